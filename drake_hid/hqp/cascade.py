@@ -1,0 +1,381 @@
+"""The strict cascade of QPs (de Lasa 2010, Kanoun / Mansard), with exact shortcuts.
+
+Level k minimises ``|v_k|^2 + |W_k (B_k y + b_k)|^2`` s.t. ``V_k (A_k y + a_k) <= v_k`` over
+``y = y*_{k-1} + Z_{k-1} u``, keeping every earlier level's inequalities at their optimal slacks
+(``V_j (A_j y + a_j) <= v_j* + feasibility_tolerance``). ``Z_k = Z_{k-1} N(W_k B_k Z_{k-1})`` is an
+orthonormal basis from an SVD.
+
+Shortcuts, each exact:
+
+- Empty null space: the level cannot change y ("skipped").
+- Equalities only: the least-squares step ``u = -pinv(W B Z) W (B y + b)`` is optimal when it
+  satisfies every inherited inequality (it is the unconstrained optimum), "closed_form";
+  otherwise a QP.
+- Deferral: a level with inequalities is assumed to reach zero slack together with its own
+  least-squares equality optimum. It is passed down with its equalities taken in closed form and
+  its inequalities as hard rows (slack 0). The assumption holds iff the set
+  {least-squares optima} ∩ {its rows at slack 0} ∩ {inherited rows} is not empty; then that set is
+  exactly the level's optimal set (its objective sits at its lower bound). Any later y that meets
+  all rows proves the set non-empty ("deferred" confirmed). A later QP that OSQP finds infeasible
+  (or fails, or whose result violates the rows), or a final y that violates them, means some
+  unconfirmed deferred level was wrong: the cascade returns to the latest one, solves it as a QP
+  and continues from there. Each return forces one more QP, so at most one per level.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.solvers import OsqpSolver, SolverOptions
+
+from drake_hid.errors import HqpError
+from drake_hid.hqp.level import HqpSolution, Level, LevelSolution
+from drake_hid.hqp.program import LevelProgram
+
+
+@dataclass
+class CascadeOptions:
+    """Options of the cascade.
+
+    Attributes:
+        defer_inequalities: Pass levels with inequalities down unsolved (slack 0) and solve them
+            only when a later level proves the assumption wrong. Exact either way.
+        use_closed_form: Use least-squares steps where they are provably optimal. False forces a
+            QP at every level with a non-empty null space (for benchmarks and checks).
+        rank_tolerance: A singular value s of W B Z counts as nonzero when
+            s > rank_tolerance * max(1, s_max).
+        feasibility_tolerance: Added to every inherited bound: later levels keep
+            V_j (A_j y + a_j) <= v_j* + feasibility_tolerance (weighted row units).
+        violation_tolerance: A QP result (or the final y) may exceed an inherited bound by this
+            much before it counts as violating it (covers OSQP's eps).
+        eps_abs: OSQP absolute tolerance.
+        eps_rel: OSQP relative tolerance.
+        max_iter: OSQP iteration limit.
+        polishing: OSQP solution polishing.
+        warm_start: Start OSQP from the previous call's solution of the same level, projected onto
+            this call's affine set.
+        raise_on_failure: Raise HqpError when a level cannot be solved; if False, return
+            success=False with y from the levels above the failed one.
+    """
+
+    defer_inequalities: bool = True
+    use_closed_form: bool = True
+    rank_tolerance: float = 1e-9
+    feasibility_tolerance: float = 1e-7
+    violation_tolerance: float = 1e-6
+    eps_abs: float = 1e-7
+    eps_rel: float = 1e-7
+    max_iter: int = 20000
+    polishing: bool = True
+    warm_start: bool = True
+    raise_on_failure: bool = True
+    # Extra OSQP options by OSQP 1.x name (ints must be Python ints).
+    osqp_options: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        for name in ("rank_tolerance", "feasibility_tolerance", "violation_tolerance",
+                     "eps_abs", "eps_rel"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise HqpError(f"CascadeOptions.{name} must be finite and >= 0, got {value}",
+                               status="invalid")
+        if int(self.max_iter) != self.max_iter or self.max_iter < 1:
+            raise HqpError(f"CascadeOptions.max_iter must be a positive integer, "
+                           f"got {self.max_iter}", status="invalid")
+
+
+@dataclass
+class _Block:
+    """Inherited rows G y <= h of one earlier level."""
+
+    G: np.ndarray
+    h: np.ndarray
+    level_index: int
+    deferred: bool
+
+
+class _Failure(Exception):
+    """A level's QP could not be solved (internal; becomes a backtrack or an HqpError)."""
+
+    def __init__(self, status, iterations, infeasible, max_violation=None):
+        super().__init__(status)
+        self.status = status
+        self.iterations = iterations
+        self.infeasible = infeasible
+        self.max_violation = max_violation
+
+
+def _stack(blocks, num_variables):
+    if not blocks:
+        return np.zeros((0, num_variables)), np.zeros(0)
+    if len(blocks) == 1:
+        return blocks[0].G, blocks[0].h
+    return (np.vstack([block.G for block in blocks]),
+            np.concatenate([block.h for block in blocks]))
+
+
+def _max_excess(G, h, y):
+    if G.shape[0] == 0:
+        return -np.inf
+    return float(np.max(G @ y - h))
+
+
+class CascadeSolver:
+    """Persistent cascade solver for a control loop.
+
+    Keeps one LevelProgram per (level index, null-space dim, inequality rows, inherited rows) and
+    updates its coefficients in place each call; a shape change builds a new one (kept, so
+    alternating shapes do not rebuild). Not thread-safe; one instance per controller.
+
+    Args:
+        num_variables: n, the size of y.
+        options: CascadeOptions; defaults if None.
+    """
+
+    def __init__(self, num_variables: int, options: CascadeOptions | None = None):
+        if int(num_variables) != num_variables or num_variables < 1:
+            raise HqpError(f"num_variables must be a positive integer, got {num_variables}",
+                           status="invalid")
+        self.num_variables = int(num_variables)
+        self.options = options if options is not None else CascadeOptions()
+        self._solver = OsqpSolver()
+        self._solver_options = SolverOptions()
+        osqp_id = OsqpSolver.id()
+        settings = {
+            "eps_abs": float(self.options.eps_abs),
+            "eps_rel": float(self.options.eps_rel),
+            "max_iter": int(self.options.max_iter),
+            "polishing": int(bool(self.options.polishing)),
+            "verbose": 0,
+        }
+        settings.update(self.options.osqp_options)
+        for name, value in settings.items():
+            self._solver_options.SetOption(osqp_id, name, value)
+        self._programs: dict[tuple, LevelProgram] = {}
+        # Number of programs built so far (a rebuild counter for tests and benchmarks).
+        self.num_programs_built = 0
+
+    def solve(self, levels: Sequence[Level]) -> HqpSolution:
+        """Solves the cascade.
+
+        Args:
+            levels: Levels in priority order (highest first).
+
+        Returns:
+            HqpSolution with finite y.
+
+        Raises:
+            HqpError: a level has the wrong number of columns, or a level could not be solved
+                (unless options.raise_on_failure is False).
+        """
+        start = time.perf_counter()
+        n = self.num_variables
+        options = self.options
+        for index, level in enumerate(levels):
+            columns = level.num_columns
+            if columns is not None and columns != n:
+                raise HqpError(
+                    f"level '{level.name}' (index {index}) has {columns} columns, "
+                    f"expected num_variables={n}",
+                    level_name=level.name, status="invalid")
+        weighted = [(level.weighted_inequalities(n), level.weighted_equalities(n))
+                    for level in levels]
+        num_levels = len(levels)
+        statuses = [""] * num_levels
+        times = [0.0] * num_levels
+        iterations = [0] * num_levels
+        null_dims = [0] * num_levels
+        force_qp = [False] * num_levels
+        entry_state = [None] * num_levels
+
+        y = np.zeros(n)
+        Z = np.eye(n)
+        blocks: list[_Block] = []
+        pending: tuple[int, ...] = ()
+        success = True
+        k = 0
+        while k < num_levels:
+            level_start = time.perf_counter()
+            entry_state[k] = (y, Z, list(blocks), pending)
+            (Aw, aw), (Bw, bw) = weighted[k]
+            num_ineq = Aw.shape[0]
+            num_eq = Bw.shape[0]
+            r = Z.shape[1]
+            if r == 0:
+                statuses[k] = "skipped"
+                null_dims[k] = 0
+                times[k] += time.perf_counter() - level_start
+                k += 1
+                continue
+
+            G, h = _stack(blocks, n)
+            residual = Bw @ y + bw
+            if num_eq:
+                E = Bw @ Z
+                U, s, Vt = np.linalg.svd(E, full_matrices=True)
+                rank = int(np.sum(s > options.rank_tolerance * max(1.0, s[0] if s.size else 0.0)))
+                Z_next = Z @ Vt[rank:].T
+            else:
+                E = np.zeros((0, r))
+                rank = 0
+                Z_next = Z
+
+            def least_squares_y():
+                if rank == 0:
+                    return y
+                coefficients = (U[:, :rank].T @ residual) / s[:rank]
+                return y - Z @ (Vt[:rank].T @ coefficients)
+
+            y_next = None
+            status = "qp"
+            if num_ineq == 0 and num_eq == 0:
+                y_next = y
+                status = "closed_form"
+            elif options.use_closed_form and not force_qp[k]:
+                if num_ineq and options.defer_inequalities:
+                    y_next = least_squares_y()
+                    status = "deferred"
+                else:
+                    candidate = least_squares_y()
+                    own_ok = num_ineq == 0 or np.max(Aw @ candidate + aw) <= \
+                        options.feasibility_tolerance
+                    if own_ok and _max_excess(G, h, candidate) <= 0.0:
+                        y_next = candidate
+                        status = "closed_form"
+            elif num_ineq and options.defer_inequalities and not force_qp[k]:
+                # Deferral without closed forms: the equalities are still taken in closed form,
+                # since deferral is defined by it.
+                y_next = least_squares_y()
+                status = "deferred"
+
+            if y_next is None:
+                try:
+                    y_next, its = self._solve_qp(k, levels[k], y, Z, E, residual, Aw, aw, G, h)
+                    iterations[k] += its
+                except _Failure as failure:
+                    iterations[k] += failure.iterations
+                    times[k] += time.perf_counter() - level_start
+                    if pending:
+                        k = self._backtrack(pending[-1], entry_state, force_qp, statuses)
+                        y, Z, blocks, pending = self._restore(entry_state[k])
+                        continue
+                    success = False
+                    statuses[k] = "failed"
+                    details = {
+                        "level_index": k, "num_inequalities": num_ineq,
+                        "num_equalities": num_eq, "null_space_dim": r,
+                        "num_inherited_rows": G.shape[0], "A": levels[k].A, "a": levels[k].a,
+                        "B": levels[k].B, "b": levels[k].b,
+                        "max_violation": failure.max_violation,
+                    }
+                    if options.raise_on_failure:
+                        raise HqpError(
+                            f"level '{levels[k].name}' (index {k}; {num_ineq} inequality rows, "
+                            f"{num_eq} equality rows, null space {r}, {G.shape[0]} inherited "
+                            f"rows) could not be solved: {failure.status}",
+                            level_name=levels[k].name, status=failure.status, details=details)
+                    for j in range(k + 1, num_levels):
+                        statuses[j] = "skipped"
+                        null_dims[j] = r
+                    null_dims[k] = r
+                    break
+
+            if num_ineq:
+                if status == "deferred":
+                    bound = -aw + options.feasibility_tolerance
+                else:
+                    slack = np.maximum(0.0, Aw @ y_next + aw)
+                    bound = slack - aw + options.feasibility_tolerance
+                blocks = blocks + [_Block(Aw, bound, k, status == "deferred")]
+            if status == "deferred":
+                pending = pending + (k,)
+            if pending:
+                G_all, h_all = _stack(blocks, n)
+                if _max_excess(G_all, h_all, y_next) <= options.violation_tolerance:
+                    # y_next meets every row: each deferred assumption is proven.
+                    pending = ()
+            y = y_next
+            Z = Z_next
+            statuses[k] = status
+            null_dims[k] = Z.shape[1]
+            times[k] += time.perf_counter() - level_start
+            k += 1
+            if k == num_levels and pending:
+                k = self._backtrack(pending[-1], entry_state, force_qp, statuses)
+                y, Z, blocks, pending = self._restore(entry_state[k])
+
+        level_solutions = []
+        for index, level in enumerate(levels):
+            (Aw, aw), (Bw, bw) = weighted[index]
+            level_solutions.append(LevelSolution(
+                name=level.name,
+                v=np.maximum(0.0, Aw @ y + aw),
+                w=Bw @ y + bw,
+                status=statuses[index],
+                solve_time_s=times[index],
+                iterations=iterations[index],
+                null_space_dim=null_dims[index],
+            ))
+        return HqpSolution(y=y, levels=level_solutions, success=success,
+                           solve_time_s=time.perf_counter() - start)
+
+    @staticmethod
+    def _restore(state):
+        y, Z, blocks, pending = state
+        return y, Z, list(blocks), pending
+
+    @staticmethod
+    def _backtrack(level_index, entry_state, force_qp, statuses):
+        force_qp[level_index] = True
+        for j in range(level_index, len(statuses)):
+            statuses[j] = ""
+        return level_index
+
+    def _solve_qp(self, k, level, y, Z, E, residual, Aw, aw, G, h):
+        """Solves level k's QP over y + Z u; returns (y_next, iterations) or raises _Failure."""
+        options = self.options
+        r = Z.shape[1]
+        num_ineq = Aw.shape[0]
+        num_inherited = G.shape[0]
+        key = (k, r, num_ineq, num_inherited)
+        program = self._programs.get(key)
+        if program is None:
+            program = LevelProgram(r, num_ineq, num_inherited)
+            self._programs[key] = program
+            self.num_programs_built += 1
+        F = Aw @ Z
+        f = Aw @ y + aw
+        GZ = G @ Z
+        program.update(E, residual, F, f, GZ, h - G @ y)
+        # y + Z 0 meets every inherited row, so u = 0 is a feasible start; the previous call's
+        # solution projected onto this call's affine set is usually closer.
+        u0 = np.zeros(r)
+        if options.warm_start and program.last_y is not None:
+            u0 = Z.T @ (program.last_y - y)
+        v0 = np.maximum(0.0, F @ u0 + f)
+        x, status, iterations, infeasible = program.solve(
+            self._solver, self._solver_options, np.concatenate([u0, v0]))
+        if x is None:
+            raise _Failure(status, iterations, infeasible)
+        y_next = y + Z @ x[:r]
+        excess = _max_excess(G, h, y_next)
+        if excess > options.violation_tolerance:
+            raise _Failure(f"{status}, but inherited rows violated by {excess:.3g}",
+                           iterations, False, max_violation=excess)
+        program.last_y = y_next
+        return y_next, iterations
+
+
+def solve(levels: Sequence[Level], num_variables: int, *,
+          options: CascadeOptions | None = None) -> HqpSolution:
+    """Solves a cascade once (builds a CascadeSolver and calls it).
+
+    Args:
+        levels: Levels in priority order (highest first).
+        num_variables: n, the size of y.
+        options: CascadeOptions; defaults if None.
+    """
+    return CascadeSolver(num_variables, options).solve(levels)

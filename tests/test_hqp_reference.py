@@ -1,0 +1,193 @@
+"""The cascade against hand-solved problems with known lexicographic optima."""
+
+import numpy as np
+import pytest
+
+from drake_hid.errors import HqpError
+from drake_hid.hqp import CascadeOptions, CascadeSolver, Level, solve
+
+# Every option combination must give the same lexicographic optimum.
+ALL_OPTIONS = [
+    CascadeOptions(defer_inequalities=True, use_closed_form=True),
+    CascadeOptions(defer_inequalities=False, use_closed_form=True),
+    CascadeOptions(defer_inequalities=False, use_closed_form=False),
+]
+OPTION_IDS = ["defer", "no_defer", "force_qp"]
+
+# OSQP eps is 1e-7 and inherited bounds carry feasibility_tolerance 1e-7.
+QP_TOL = 1e-5
+
+
+@pytest.mark.parametrize("options", ALL_OPTIONS, ids=OPTION_IDS)
+def test_equality_cascade_matches_null_space_projection(options):
+    """A cascade of equality levels equals the classic null-space projection
+    y2 = y1 + pinv(B2 N1) (-b2 - B2 y1), y1 = -pinv(B1) b1, N1 = I - pinv(B1) B1
+    (to 1e-9 in closed form, QP_TOL when QPs are forced)."""
+    rng = np.random.default_rng(1)
+    B1, b1 = rng.normal(size=(2, 5)), rng.normal(size=2)
+    B2, b2 = rng.normal(size=(4, 5)), rng.normal(size=4)
+    y1 = -np.linalg.pinv(B1) @ b1
+    N1 = np.eye(5) - np.linalg.pinv(B1) @ B1
+    y2 = y1 + np.linalg.pinv(B2 @ N1, rcond=1e-10) @ (-b2 - B2 @ y1)
+    solution = solve([Level(B=B1, b=b1, name="one"), Level(B=B2, b=b2, name="two")], 5,
+                     options=options)
+    tol = 1e-9 if options.use_closed_form else QP_TOL
+    np.testing.assert_allclose(solution.y, y2, atol=tol)
+    assert [level.null_space_dim for level in solution.levels] == [3, 0]
+    expected = "closed_form" if options.use_closed_form else "qp"
+    assert [level.status for level in solution.levels] == [expected, expected]
+
+
+@pytest.mark.parametrize("options", ALL_OPTIONS, ids=OPTION_IDS)
+def test_inequality_dominates_lower_equality(options):
+    """Level 1: y0 <= 1, y0 + y1 = 3; level 2: y = (2, 2). The optimum is y = (1, 2): level 2
+    keeps a residual w2 = (-1, 0) (to QP_TOL)."""
+    levels = [
+        Level(A=[[1.0, 0.0]], a=[-1.0], B=[[1.0, 1.0]], b=[-3.0], name="limit"),
+        Level(B=np.eye(2), b=[-2.0, -2.0], name="target"),
+    ]
+    solution = solve(levels, 2, options=options)
+    assert solution.success
+    np.testing.assert_allclose(solution.y, [1.0, 2.0], atol=QP_TOL)
+    np.testing.assert_allclose(solution.levels[0].v, [0.0], atol=QP_TOL)
+    np.testing.assert_allclose(solution.levels[1].w, [-1.0, 0.0], atol=QP_TOL)
+
+
+@pytest.mark.parametrize("options", ALL_OPTIONS, ids=OPTION_IDS)
+def test_conflicting_weighted_inequalities_have_known_slacks(options):
+    """Level 1: y0 <= 1 (weight 1) and y0 >= 2 (weight 2) conflict: min (y0-1)^2 + 4 (2-y0)^2
+    gives y0 = 1.8, slacks v = (0.8, 0.4). Level 2 asks y = (0, 5) but must keep both slacks,
+    so y = (1.8, 5) (to QP_TOL)."""
+    levels = [
+        Level(A=[[1.0, 0.0], [-1.0, 0.0]], a=[-1.0, 2.0], weights_ineq=[1.0, 2.0], name="box"),
+        Level(B=np.eye(2), b=[0.0, -5.0], name="target"),
+    ]
+    solution = solve(levels, 2, options=options)
+    np.testing.assert_allclose(solution.y, [1.8, 5.0], atol=QP_TOL)
+    np.testing.assert_allclose(solution.levels[0].v, [0.8, 0.4], atol=QP_TOL)
+    np.testing.assert_allclose(solution.levels[1].w, [1.8, 0.0], atol=QP_TOL)
+    if options.defer_inequalities:
+        # Deferred with slack 0, proven wrong by level 2, then solved as a QP.
+        assert solution.levels[0].status == "qp"
+
+
+@pytest.mark.parametrize("options", ALL_OPTIONS, ids=OPTION_IDS)
+def test_dependent_equality_rows(options):
+    """Level 1: y0 + y1 = 1, y0 + y1 = 3 (duplicated row), 2 (y0 + y1) = 4: least squares gives
+    y0 + y1 = 2, residuals (1, -1, 0), rank 1 (null space 2). Level 2: min |(y0, y1, y2 - 7)|
+    gives y = (1, 1, 7) (1e-9 closed form, QP_TOL forced QP)."""
+    levels = [
+        Level(B=[[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [2.0, 2.0, 0.0]], b=[-1.0, -3.0, -4.0],
+              name="dependent"),
+        Level(B=np.eye(3), b=[0.0, 0.0, -7.0], name="posture"),
+    ]
+    solution = solve(levels, 3, options=options)
+    tol = 1e-9 if options.use_closed_form else QP_TOL
+    np.testing.assert_allclose(solution.y, [1.0, 1.0, 7.0], atol=tol)
+    np.testing.assert_allclose(solution.levels[0].w, [1.0, -1.0, 0.0], atol=tol)
+    assert [level.null_space_dim for level in solution.levels] == [2, 0]
+
+
+@pytest.mark.parametrize("options", ALL_OPTIONS, ids=OPTION_IDS)
+def test_empty_null_space_skips_later_levels(options):
+    """Level 1 fixes y = (1, -2); levels 2 and 3 are skipped, their residuals reported at that y
+    (1e-9 closed form, QP_TOL forced QP)."""
+    levels = [
+        Level(B=np.eye(2), b=[-1.0, 2.0], name="fix"),
+        Level(A=[[1.0, 0.0]], a=[0.0], B=[[0.0, 1.0]], b=[0.0], name="late"),
+        Level(name="empty"),
+    ]
+    solution = solve(levels, 2, options=options)
+    tol = 1e-9 if options.use_closed_form else QP_TOL
+    np.testing.assert_allclose(solution.y, [1.0, -2.0], atol=tol)
+    assert [level.status for level in solution.levels][1:] == ["skipped", "skipped"]
+    np.testing.assert_allclose(solution.levels[1].v, [1.0], atol=tol)
+    np.testing.assert_allclose(solution.levels[1].w, [-2.0], atol=tol)
+    assert solution.levels[2].v.shape == (0,) and solution.levels[2].w.shape == (0,)
+
+
+def test_deferred_level_resolved_when_infeasible_with_zero_slack():
+    """Level 1: y0 <= 1 and y0 >= 2 cannot both hold with slack 0. Deferred, it makes level 2's
+    QP infeasible; the cascade solves level 1 (y0 = 1.5, slacks 0.5, 0.5) and level 2 gets y1 = 3.
+    Same result as without deferral (to QP_TOL)."""
+    levels = [
+        Level(A=[[1.0, 0.0], [-1.0, 0.0]], a=[-1.0, 2.0], name="conflict"),
+        Level(A=[[0.0, -1.0]], a=[-10.0], B=[[0.0, 1.0], [1.0, 0.0]], b=[-3.0, 0.0],
+              name="task"),
+    ]
+    deferred = solve(levels, 2, options=CascadeOptions(defer_inequalities=True))
+    direct = solve(levels, 2, options=CascadeOptions(defer_inequalities=False))
+    for solution in (deferred, direct):
+        np.testing.assert_allclose(solution.y, [1.5, 3.0], atol=QP_TOL)
+        np.testing.assert_allclose(solution.levels[0].v, [0.5, 0.5], atol=QP_TOL)
+    assert deferred.levels[0].status == "qp"
+
+
+def test_deferred_last_level_checked_at_the_end():
+    """A deferred level with nothing below it is verified on the final y: y0 <= 1, y0 >= 2 alone
+    gives y0 = 1.5 (to QP_TOL)."""
+    levels = [Level(A=[[1.0], [-1.0]], a=[-1.0, 2.0], name="only")]
+    solution = solve(levels, 1, options=CascadeOptions(defer_inequalities=True))
+    np.testing.assert_allclose(solution.y, [1.5], atol=QP_TOL)
+    assert solution.levels[0].status == "qp"
+
+
+def test_satisfiable_deferred_level_needs_no_qp():
+    """A deferred level whose rows the least-squares step of the next level meets is never solved:
+    level 1 y0 <= 1 (deferred), level 2 y = (0.5, 4) in closed form, exact to 1e-12."""
+    levels = [
+        Level(A=[[1.0, 0.0]], a=[-1.0], name="limit"),
+        Level(B=np.eye(2), b=[-0.5, -4.0], name="target"),
+    ]
+    solution = solve(levels, 2)
+    assert [level.status for level in solution.levels] == ["deferred", "closed_form"]
+    assert [level.iterations for level in solution.levels] == [0, 0]
+    np.testing.assert_allclose(solution.y, [0.5, 4.0], atol=1e-12)
+
+
+def test_persistent_solver_reuses_programs_and_matches_fresh_solves():
+    """CascadeSolver called repeatedly with changing coefficients of the same shapes builds each
+    program once and matches a fresh solve() (to QP_TOL)."""
+    options = CascadeOptions(defer_inequalities=False, use_closed_form=False)
+    solver = CascadeSolver(3, options)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        levels = [
+            Level(A=rng.normal(size=(4, 3)), a=rng.normal(size=4), B=rng.normal(size=(1, 3)),
+                  b=rng.normal(size=1), name="one"),
+            Level(B=np.eye(3), b=rng.normal(size=3), name="two"),
+        ]
+        persistent = solver.solve(levels)
+        fresh = solve(levels, 3, options=options)
+        for mine, reference in zip(persistent.levels, fresh.levels):
+            assert abs(mine.objective - reference.objective) <= QP_TOL * (1 + reference.objective)
+    assert solver.num_programs_built == 2
+
+
+def test_invalid_shapes_name_level_and_arrays():
+    """Shape errors raise HqpError naming the level, the array and the shapes."""
+    with pytest.raises(HqpError, match=r"level 'bad'.*a must have shape \(2,\).*\(3,\)"):
+        Level(A=np.zeros((2, 3)), a=np.zeros(3), name="bad")
+    with pytest.raises(HqpError, match=r"level 'bad'.*A and a"):
+        Level(A=np.zeros((2, 3)), name="bad")
+    with pytest.raises(HqpError, match=r"level 'bad'.*non-finite"):
+        Level(B=[[np.nan, 1.0]], b=[0.0], name="bad")
+    with pytest.raises(HqpError, match=r"level 'bad'.*weights_eq must be > 0"):
+        Level(B=[[1.0, 1.0]], b=[0.0], weights_eq=[0.0], name="bad")
+    with pytest.raises(HqpError, match=r"level 'wide'.*3 columns, expected num_variables=2"):
+        solve([Level(B=np.zeros((1, 3)), b=[0.0], name="wide")], 2)
+
+
+def test_failed_qp_raises_or_reports_without_nan():
+    """An OSQP failure (iteration limit 1) raises HqpError with level name and status, or with
+    raise_on_failure=False returns success=False and a finite y."""
+    levels = [Level(A=[[1.0, 1.0], [-1.0, 2.0]], a=[1.0, 3.0], B=[[1.0, -1.0]], b=[5.0],
+                    name="hard")]
+    options = dict(defer_inequalities=False, use_closed_form=False, max_iter=1, polishing=False)
+    with pytest.raises(HqpError, match="level 'hard'") as info:
+        solve(levels, 2, options=CascadeOptions(**options))
+    assert info.value.level_name == "hard" and info.value.status
+    solution = solve(levels, 2, options=CascadeOptions(raise_on_failure=False, **options))
+    assert not solution.success
+    assert solution.levels[0].status == "failed"
+    assert np.all(np.isfinite(solution.y))
