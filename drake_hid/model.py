@@ -1,0 +1,270 @@
+"""The robot model: where its URDFs live, how to add it to a MultibodyPlant, names and the stance.
+
+The models are in ``<repo>/models/sarcos_lower_body`` (a ROS-style package named
+``sarcos_lower_body``); their provenance is documented in that folder's README.md. Frames:
+x forward, y left, z up; the floating base is the link ``pelvis``.
+"""
+
+import functools
+import os
+import pathlib
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.tree import ModelInstanceIndex, WeldJoint
+
+from drake_hid.errors import ModelError
+
+# The models directory sits next to the package in a source checkout (editable install). A
+# non-editable install does not carry it; DRAKE_HID_MODELS_DIR can point at a copy.
+MODELS_DIR = pathlib.Path(
+    os.environ.get("DRAKE_HID_MODELS_DIR", pathlib.Path(__file__).resolve().parent.parent / "models")
+)
+PACKAGE_NAME = "sarcos_lower_body"
+
+VARIANT_FILES = {
+    "lower_body": "sarcos_lower_body.urdf",
+    "25dof": "sarcos_25dof.urdf",
+}
+
+# Joint names without the side prefix, pelvis to foot.
+LEG_JOINTS = ("HAA", "HFE", "HFR", "KFE", "AR", "AFE", "AAA")
+# Torso chain, pelvis to torso.
+TORSO_JOINTS = ("B_TR", "B_TAA", "B_TFE")
+# Arm chain of the 25-DoF variant, torso to forearm (names without the side prefix).
+ARM_JOINTS = ("SFE", "SAA", "HR", "EB")
+SIDES = ("L", "R")
+LEFT_LEG_JOINTS = tuple(f"L_{name}" for name in LEG_JOINTS)
+RIGHT_LEG_JOINTS = tuple(f"R_{name}" for name in LEG_JOINTS)
+
+BASE_LINK = "pelvis"
+TORSO_LINK = "torso"
+FOOT_LINKS = ("l_foot", "r_foot")
+# Ankle axis projected on the sole, axes aligned with the foot (x forward).
+SOLE_FRAMES = ("l_sole", "r_sole")
+# Frames at the F/T sensors; the sensor is the fixed joint between foot and sole plate.
+FT_SENSOR_FRAMES = ("l_ft_sensor", "r_ft_sensor")
+FT_SENSOR_JOINTS = ("l_ft_sensor_joint", "r_ft_sensor_joint")
+SOLE_PLATE_LINKS = ("l_sole_plate", "r_sole_plate")
+
+# Foot outline in the sole frame [m] (REFERENCE section 1, [cfg]).
+FOOT_HEEL_X = -0.065
+FOOT_METATARSAL_X = 0.14
+FOOT_TOE_X = 0.18
+# Half-widths towards the body's midline (inner) and away from it (outer).
+FOOT_INNER_HALF_WIDTH = 0.04
+FOOT_OUTER_HALF_WIDTH = 0.06
+# The foot is not rigid past the metatarsal: the controller keeps the CoP in the rear part of
+# the heel-to-metatarsal length [cfg].
+COP_REGION_LENGTH = 0.145
+# Shrink factor applied to the CoP region by the controller (0.75-0.8 [cfg]).
+COP_SHRINK_FACTOR = 0.8
+# Sphere radius of the 4 contact points per foot, bottoms on the sole plane [est].
+CONTACT_SPHERE_RADIUS = 0.01
+
+# Nominal stance [cfg]: HFE 0.12, KFE 0.7, feet flat (AFE follows the pelvis pitch), rest 0.
+NOMINAL_HFE = 0.12
+NOMINAL_KFE = 0.7
+# Elbows slightly bent so that the nominal pose is strictly inside the elbow range [est].
+NOMINAL_EB = 0.3
+# Standing: the CoM is placed over the middle of [heel, heel + CoP region] of the feet, in x of
+# the sole frames (= (-0.065 + 0.08) / 2).
+STANDING_COM_X_IN_SOLE = FOOT_HEEL_X + COP_REGION_LENGTH / 2
+# Pelvis pitch search bracket [rad] (about world y, positive = leaning forward).
+_PITCH_BRACKET = (-0.6, 0.1)
+
+
+def model_path(variant="lower_body"):
+    """Path of a variant's URDF.
+
+    Args:
+        variant: "lower_body" (17 DoF: legs and torso) or "25dof" (plus two 4-DoF arms).
+
+    Returns:
+        pathlib.Path of the URDF file.
+
+    Raises:
+        ModelError: unknown variant, or the models directory is missing.
+    """
+    if variant not in VARIANT_FILES:
+        raise ModelError(f"unknown model variant {variant!r}; valid variants: {sorted(VARIANT_FILES)}")
+    path = MODELS_DIR / PACKAGE_NAME / VARIANT_FILES[variant]
+    if not path.is_file():
+        raise ModelError(
+            f"robot model {path} not found: drake_hid expects the repository's models/ directory next to "
+            "the package (use an editable install, `pip install -e .`), or set DRAKE_HID_MODELS_DIR to a "
+            "copy of it"
+        )
+    return path
+
+
+def joint_names(variant="lower_body", weld_torso=False):
+    """Actuated joint names of a variant: left leg, right leg, torso (unless welded), arms."""
+    if variant not in VARIANT_FILES:
+        raise ModelError(f"unknown model variant {variant!r}; valid variants: {sorted(VARIANT_FILES)}")
+    names = list(LEFT_LEG_JOINTS + RIGHT_LEG_JOINTS)
+    if not weld_torso:
+        names += TORSO_JOINTS
+    if variant == "25dof":
+        names += [f"{side}_{joint}" for side in SIDES for joint in ARM_JOINTS]
+    return tuple(names)
+
+
+def add_robot(plant, variant="lower_body", weld_torso=True, model_name="sarcos"):
+    """Parses the robot into a plant that is not finalized yet.
+
+    With ``weld_torso`` the three torso joints and their actuators are replaced by welds at their
+    nominal angle 0, as in the paper's 14-DoF experiments (the lower body then has nv = 6 + 14 and
+    14 actuators; unwelded 6 + 17 and 17; the 25-DoF variant 6 + 25 and 25, or 6 + 22 welded).
+
+    Args:
+        plant: MultibodyPlant, not finalized; its SceneGraph (if registered) receives geometry.
+        variant: "lower_body" or "25dof".
+        weld_torso: Weld the torso joints at 0.
+        model_name: Name given to the model instance.
+
+    Returns:
+        The ModelInstanceIndex of the robot.
+    """
+    path = model_path(variant)
+    if plant.is_finalized():
+        raise ModelError("add_robot needs a plant that is not finalized yet")
+    parser = Parser(plant)
+    package_map = parser.package_map()
+    if not package_map.Contains(PACKAGE_NAME):
+        package_map.AddPackageXml(str(path.parent / "package.xml"))
+    (instance,) = parser.AddModels(str(path))
+    if model_name:
+        plant.RenameModelInstance(instance, model_name)
+    if weld_torso:
+        for name in TORSO_JOINTS:
+            joint = plant.GetJointByName(name, instance)
+            # (The per-instance overload of GetJointActuatorIndices is empty before Finalize.)
+            for index in plant.GetJointActuatorIndices():
+                actuator = plant.get_joint_actuator(index)
+                if actuator.joint().index() == joint.index():
+                    plant.RemoveJointActuator(actuator)
+            parent_frame, child_frame = joint.frame_on_parent(), joint.frame_on_child()
+            plant.RemoveJoint(joint)
+            # A revolute joint at angle 0 has coincident parent and child frames.
+            plant.AddJoint(WeldJoint(f"{name}_weld", parent_frame, child_frame, RigidTransform()))
+    return instance
+
+
+def _robot_instance(plant, model_instance):
+    if model_instance is not None:
+        return model_instance
+    instances = [
+        ModelInstanceIndex(i) for i in range(plant.num_model_instances())
+        if plant.HasBodyNamed(BASE_LINK, ModelInstanceIndex(i))
+    ]
+    if len(instances) != 1:
+        raise ModelError(
+            f"set_standing_pose: found {len(instances)} model instances with a body named {BASE_LINK!r}; "
+            "pass model_instance"
+        )
+    return instances[0]
+
+
+def _set_pose(plant, context, instance, pitch, joint_values):
+    """Sets joints and a pelvis pitched by `pitch`, shifted so the soles' mean sits at the origin."""
+    for name, value in joint_values.items():
+        if plant.HasJointNamed(name, instance):
+            joint = plant.GetJointByName(name, instance)
+            if joint.num_positions() == 1:
+                joint.set_angle(context, value)
+    ankle_flexion = pitch + joint_values["L_KFE"] - joint_values["L_HFE"]
+    for side in SIDES:
+        plant.GetJointByName(f"{side}_AFE", instance).set_angle(context, ankle_flexion)
+    pelvis = plant.GetBodyByName(BASE_LINK, instance)
+    rotation = RotationMatrix.MakeYRotation(pitch)
+    plant.SetFreeBodyPose(context, pelvis, RigidTransform(rotation, np.zeros(3)))
+    soles = [plant.GetFrameByName(name, instance).CalcPoseInWorld(context).translation() for name in SOLE_FRAMES]
+    plant.SetFreeBodyPose(context, pelvis, RigidTransform(rotation, -np.mean(soles, axis=0)))
+    return ankle_flexion
+
+
+def _com_error(plant, context, instance, pitch, joint_values):
+    _set_pose(plant, context, instance, pitch, joint_values)
+    com = plant.CalcCenterOfMassPositionInWorld(context, [instance])
+    # The soles' mean is at the origin and the soles are world-aligned.
+    return com[0] - STANDING_COM_X_IN_SOLE
+
+
+def _base_joint_values(instance_joint_names):
+    values = {}
+    for name in instance_joint_names:
+        joint = name.split("_", 1)[1] if name[:2] in ("L_", "R_") else name
+        values[name] = {"HFE": NOMINAL_HFE, "KFE": NOMINAL_KFE, "EB": NOMINAL_EB}.get(joint, 0.0)
+    return values
+
+
+def set_standing_pose(plant, context, model_instance=None):
+    """Sets the nominal stance: feet flat at z = 0, CoM over the feet's CoP region, zero velocity.
+
+    Joint angles are HFE 0.12, KFE 0.7, AFE so that the feet are flat, others 0 (elbows 0.3).
+    The feet keep the hip width (soles at y = +-0.0889) and their mean is at the world origin.
+    The pelvis pitch (about world y) is found by bisection so that the whole-body CoM lies at
+    x = STANDING_COM_X_IN_SOLE in the soles' frames. Deterministic.
+
+    Args:
+        plant: Finalized MultibodyPlant holding the robot (torso welded or not).
+        context: The plant's context; modified.
+        model_instance: The robot's instance; found by its `pelvis` body if None.
+
+    Raises:
+        ModelError: the CoM cannot be placed within the pitch bracket.
+    """
+    instance = _robot_instance(plant, model_instance)
+    names = [
+        plant.get_joint(index).name()
+        for index in plant.GetJointIndices(instance)
+        if plant.get_joint(index).num_positions() == 1
+    ]
+    values = _base_joint_values(names)
+    low, high = _PITCH_BRACKET
+    error_low = _com_error(plant, context, instance, low, values)
+    error_high = _com_error(plant, context, instance, high, values)
+    if error_low * error_high > 0:
+        raise ModelError(
+            f"set_standing_pose: no pelvis pitch in {_PITCH_BRACKET} rad puts the CoM at x = "
+            f"{STANDING_COM_X_IN_SOLE} m in the sole frames (errors {error_low:.3f}, {error_high:.3f} m)"
+        )
+    for _ in range(60):
+        middle = 0.5 * (low + high)
+        error_middle = _com_error(plant, context, instance, middle, values)
+        if (error_middle > 0) == (error_low > 0):
+            low, error_low = middle, error_middle
+        else:
+            high = middle
+    _set_pose(plant, context, instance, 0.5 * (low + high), values)
+    plant.SetVelocities(context, instance, np.zeros(plant.num_velocities(instance)))
+
+
+@functools.lru_cache(maxsize=None)
+def _standing_solution(variant):
+    from pydrake.multibody.plant import MultibodyPlant
+
+    plant = MultibodyPlant(0.0)
+    instance = add_robot(plant, variant, weld_torso=False)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    set_standing_pose(plant, context, instance)
+    angles = {name: plant.GetJointByName(name, instance).get_angle(context) for name in joint_names(variant)}
+    pitch = RotationMatrix(plant.GetBodyByName(BASE_LINK, instance).EvalPoseInWorld(context).rotation()).ToRollPitchYaw().pitch_angle()
+    return angles, pitch
+
+
+def nominal_joint_positions(variant="lower_body"):
+    """Joint angles of the nominal stance [rad], by joint name (all joints, torso included).
+
+    HFE 0.12, KFE 0.7, AFE such that the feet are flat with the pelvis pitch of
+    `set_standing_pose`, others 0 (elbows 0.3 in the 25-DoF variant).
+    """
+    return dict(_standing_solution(variant)[0])
+
+
+def nominal_pelvis_pitch(variant="lower_body"):
+    """Pelvis pitch of the standing pose [rad] about world y (negative = leaning back)."""
+    return _standing_solution(variant)[1]
