@@ -252,7 +252,8 @@ def _standing_solution(variant):
     context = plant.CreateDefaultContext()
     set_standing_pose(plant, context, instance)
     angles = {name: plant.GetJointByName(name, instance).get_angle(context) for name in joint_names(variant)}
-    pitch = RotationMatrix(plant.GetBodyByName(BASE_LINK, instance).EvalPoseInWorld(context).rotation()).ToRollPitchYaw().pitch_angle()
+    X_WP = plant.GetBodyByName(BASE_LINK, instance).EvalPoseInWorld(context)
+    pitch = X_WP.rotation().ToRollPitchYaw().pitch_angle()
     return angles, pitch
 
 
