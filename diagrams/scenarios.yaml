@@ -1,0 +1,45 @@
+# drake-hid scenarios. Each top-level key is a scenario; `drake-hid run diagrams/scenarios.yaml
+# --scenario_name NAME`. Tasks are tagged entries (!Momentum {}, ...); unknown keys are errors.
+
+# The seed's momentum-based balance (REFERENCE section 3): one level of hard constraints, one of
+# weighted motion tasks. Level 1 is passed down unsolved; most ticks need no QP at all.
+momentum_balance:
+  description: "momentum-based balance, 14 DoF (seed table: max 0.4 ms)"
+  duration_s: 10.0
+  hierarchical_controller:
+    levels:
+      - name: constraints
+        tasks:
+          - !NewtonEuler {}
+          - !TorqueLimits {}
+          - !Contact {}
+          - !CenterOfPressure {}
+          - !Friction { coefficient: 0.8 }
+          - !JointAccelerationLimits {}
+      - name: motion
+        tasks:
+          - !Momentum {}
+          - !Posture { weight: 0.1 }
+          - !ForceRegularizer { weight: 0.001 }
+
+# The same with one push: 50 N for 0.1 s (5 Ns) at the pelvis from behind.
+push_recovery:
+  description: "momentum-based balance, one 5 Ns push at the pelvis"
+  duration_s: 4.0
+  pushes:
+    - { body: pelvis, start_s: 1.0, duration_s: 0.1, force_W: [50.0, 0.0, 0.0] }
+  hierarchical_controller:
+    levels:
+      - name: constraints
+        tasks:
+          - !NewtonEuler {}
+          - !TorqueLimits {}
+          - !Contact {}
+          - !CenterOfPressure {}
+          - !Friction { coefficient: 0.8 }
+          - !JointAccelerationLimits {}
+      - name: motion
+        tasks:
+          - !Momentum {}
+          - !Posture { weight: 0.1 }
+          - !ForceRegularizer { weight: 0.001 }

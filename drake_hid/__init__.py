@@ -1,0 +1,1 @@
+"""drake-hid: hierarchical inverse dynamics for torque-controlled humanoids, as Drake systems."""

@@ -1,0 +1,302 @@
+"""The hierarchical inverse dynamics controller as a Drake LeafSystem running at 1 kHz.
+
+Every tick it sets the estimated state into its own MultibodyPlant, computes the robot quantities,
+lets each task write its rows, solves the cascade of QPs over ``y = [qdd; lambda]`` and holds the
+substituted torques ``tau = S (M qdd + h - Jc^T lambda)`` in discrete state, fed forward to the
+actuators as on the robot (the plant sees them one tick later, like hardware).
+
+The solver's persistent programs live in a Python attribute of the system: a controller instance
+must not be simulated in two contexts at once (clone the Diagram by building it again instead).
+"""
+
+
+import time
+from dataclasses import dataclass, field
+from typing import List
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+from drake_hid.errors import HqpError, ScenarioError
+from drake_hid.hierarchy import HierarchyAssembly, LevelConfig
+from drake_hid.hqp import CascadeOptions, CascadeSolver
+from drake_hid.references import ReferenceLayout
+from drake_hid.robot import RobotQuantities
+from drake_hid.tasks import References, TaskInputs, VariableLayout, support_rectangle
+from drake_hid.tasks import CenterOfPressure, Friction
+
+LEVEL_STATUS_CODES = {"closed_form": 0, "qp": 1, "deferred": 2, "skipped": 3, "failed": 4}
+
+
+@dataclass
+class SolverConfig:
+    """OSQP and cascade settings for every level.
+
+    Attributes:
+        eps_abs: OSQP absolute tolerance. eps_rel: OSQP relative tolerance.
+        max_iter: OSQP iteration cap per level (an int).
+        defer_inequalities: Pass levels whose inequalities are expected to hold down unsolved
+            (the seed's "first level without a QP"); exact, re-solved only when needed.
+    """
+
+    eps_abs: float = 1e-6
+    eps_rel: float = 1e-6
+    max_iter: int = 4000
+    defer_inequalities: bool = True
+
+
+@dataclass
+class HierarchicalControllerConfig:
+    """The hierarchical controller's settings.
+
+    Attributes:
+        period_s: Control period [s] (1 kHz on the robot).
+        levels: Priority levels, highest first.
+        solver: Cascade and OSQP settings.
+    """
+
+    period_s: float = 1e-3
+    levels: List[LevelConfig] = field(default_factory=list)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+
+
+@dataclass
+class NominalPose:
+    """The stance the posture and swing tasks return to, read from the initial state.
+
+    Attributes:
+        joint_positions: Actuated joints, actuator order [rad].
+        base_position: Pelvis position in World [m]. base_rotation: its orientation, (3, 3).
+        sole_positions: Each sole's position in World, (num_feet, 3) [m].
+        sole_rotations: Each sole's orientation, list of (3, 3).
+    """
+
+    joint_positions: np.ndarray
+    base_position: np.ndarray
+    base_rotation: np.ndarray
+    sole_positions: np.ndarray
+    sole_rotations: list
+
+    @staticmethod
+    def from_robot(robot: RobotQuantities, x0: np.ndarray) -> "NominalPose":
+        robot.update(x0)
+        return NominalPose(
+            joint_positions=robot.q[robot.actuated_q].copy(),
+            base_position=robot.p_WB.copy(), base_rotation=robot.R_WB.copy(),
+            sole_positions=np.array([f.p_WS for f in robot.feet]),
+            sole_rotations=[f.R_WS.copy() for f in robot.feet])
+
+
+class DiagnosticsLayout:
+    """Index layout of the controller's `diagnostics` output vector.
+
+    Per level k (in order): max inequality slack, largest |equality residual|, solve time [s],
+    status code (`LEVEL_STATUS_CODES`), OSQP iterations. Then the tick's timing split [s]
+    (robot quantities, task assembly, cascade, whole tick), each foot's wrench [torque; force]
+    (World, at the sole), each foot's CoP in World (3), the Newton-Euler residual (inf-norm),
+    the largest friction-pyramid violation [N], the largest CoP violation [m], the count of
+    failed ticks so far, the CoM (3), the CoM reference (3) and the centroidal momentum (6).
+    """
+
+    PER_LEVEL = 5
+
+    def __init__(self, num_levels: int, num_feet: int = 2):
+        self.num_levels = num_levels
+        self.num_feet = num_feet
+        n = self.PER_LEVEL * num_levels
+        self.levels = slice(0, n)
+        self.timing = slice(n, n + 4)
+        n += 4
+        self.wrenches = slice(n, n + 6 * num_feet)
+        n += 6 * num_feet
+        self.cops = slice(n, n + 3 * num_feet)
+        n += 3 * num_feet
+        self.newton_euler_residual = n
+        self.friction_violation = n + 1
+        self.cop_violation = n + 2
+        self.failures = n + 3
+        n += 4
+        self.com = slice(n, n + 3)
+        self.com_reference = slice(n + 3, n + 6)
+        self.momentum = slice(n + 6, n + 12)
+        self.size = n + 12
+
+    def level(self, k: int, field_name: str) -> int:
+        offsets = {"max_slack": 0, "max_residual": 1, "solve_time": 2, "status": 3,
+                   "iterations": 4}
+        return self.PER_LEVEL * k + offsets[field_name]
+
+
+class HierarchicalInverseDynamicsController(LeafSystem):
+    """Strict hierarchy of QPs over y = [qdd; lambda], torques substituted out.
+
+    Input ports:
+        estimated_state: [q; v] in the controller plant's layout.
+        references: the `ReferenceLayout` vector (CoM, contact schedule, force shares, swing).
+    Output ports:
+        actuation: joint torques in actuator order [N m], held between ticks.
+        diagnostics: the `DiagnosticsLayout` vector of the last tick.
+
+    Args:
+        plant: The controller's own finalized MultibodyPlant of the robot (not the simulated one).
+        config: `HierarchicalControllerConfig`.
+        nominal: The stance the posture tasks return to.
+        foot_frames: Sole frame names, left first. foot_is_left: which feet are left feet.
+        initial_state: If given, the torques of the first tick are computed at this state at
+            initialisation, so the plant's first step already gets a balancing torque.
+    """
+
+    def __init__(self, plant, config: HierarchicalControllerConfig, nominal: NominalPose,
+                 foot_frames=("l_sole", "r_sole"), foot_is_left=(True, False),
+                 initial_state=None):
+        super().__init__()
+        if not config.period_s > 0:
+            raise ScenarioError(
+                f"controller period_s must be > 0, got {config.period_s} "
+                f"(scenario key hierarchical_controller.period_s)")
+        self.config = config
+        self.robot = RobotQuantities(plant, foot_frames)
+        robot = self.robot
+        self.layout = VariableLayout(robot.nv, len(foot_frames))
+        self.references = References(self.layout.num_feet)
+        self.inputs = TaskInputs(robot, self.layout, self.references)
+        self.inputs.nominal_joint_positions[:] = nominal.joint_positions
+        self.inputs.nominal_base_position[:] = nominal.base_position
+        self.inputs.nominal_base_rotation[:] = nominal.base_rotation
+        self.inputs.nominal_sole_positions[:] = nominal.sole_positions
+        self.inputs.nominal_sole_rotations = [R.copy() for R in nominal.sole_rotations]
+        self.hierarchy = HierarchyAssembly(config.levels, self.layout, robot, foot_is_left,
+                                           gravity=-plant.gravity_field().gravity_vector()[2])
+        solver = config.solver
+        if not isinstance(solver.max_iter, int) or solver.max_iter <= 0:
+            raise ScenarioError(
+                f"solver.max_iter must be a positive integer, got {solver.max_iter!r}")
+        self.solver = CascadeSolver(self.layout.num_variables, CascadeOptions(
+            eps_abs=solver.eps_abs, eps_rel=solver.eps_rel, max_iter=solver.max_iter,
+            defer_inequalities=solver.defer_inequalities))
+        self.diagnostics_layout = DiagnosticsLayout(len(self.hierarchy.levels),
+                                                    self.layout.num_feet)
+        self.reference_layout = ReferenceLayout(self.layout.num_feet)
+
+        # Checks of the solution use the scenario's own friction and CoP numbers.
+        friction = self.hierarchy.find_tasks("friction")
+        self.check_mu = friction[0].mu if friction else Friction().coefficient
+        cop = self.hierarchy.find_tasks("center_of_pressure")
+        cop_config = cop[0].config if cop else CenterOfPressure()
+        self.rectangles = [support_rectangle(cop_config, left) for left in foot_is_left]
+
+        nu = plant.num_actuators()
+        self.num_actuators = nu
+        self._torques = np.zeros(nu)
+        self._failures = 0
+        self._diagnostics = np.zeros(self.diagnostics_layout.size)
+
+        self.state_port = self.DeclareVectorInputPort(
+            "estimated_state", robot.nq + robot.nv)
+        self.references_port = self.DeclareVectorInputPort(
+            "references", self.reference_layout.size)
+        self._actuation_index = self.DeclareDiscreteState(nu)
+        self._diagnostics_index = self.DeclareDiscreteState(self.diagnostics_layout.size)
+        self.DeclareStateOutputPort("actuation", self._actuation_index)
+        self.DeclareStateOutputPort("diagnostics", self._diagnostics_index)
+        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)
+
+    # ----------------------------------------------------------------------------------------
+    def _update(self, context, discrete_state):
+        x = self.state_port.Eval(context)
+        refs = self.references_port.Eval(context)
+        torques, diagnostics = self.compute(x, refs)
+        discrete_state.get_mutable_vector(self._actuation_index).SetFromVector(torques)
+        discrete_state.get_mutable_vector(self._diagnostics_index).SetFromVector(diagnostics)
+        return EventStatus.Succeeded()
+
+    def compute(self, x: np.ndarray, refs: np.ndarray):
+        """One control tick: returns (torques, diagnostics) for state x and references refs.
+
+        Raises:
+            SignalError: x or refs is not finite or has the wrong size.
+        """
+        start = time.perf_counter()
+        robot, inputs = self.robot, self.inputs
+        if refs.shape != (self.reference_layout.size,) or not np.all(np.isfinite(refs)):
+            from drake_hid.errors import SignalError
+            raise SignalError(
+                f"references must be {self.reference_layout.size} finite numbers, got {refs}")
+        robot.update(x)
+        self.references.set(refs)
+        inputs.update_contacts()
+        t_quantities = time.perf_counter()
+        self.hierarchy.write(inputs)
+        t_assembly = time.perf_counter()
+        failed = False
+        try:
+            solution = self.solver.solve(self.hierarchy.cascade_levels)
+            failed = not solution.success
+        except HqpError:
+            solution, failed = None, True
+        t_solve = time.perf_counter()
+        d, lay = self._diagnostics, self.diagnostics_layout
+        if failed:
+            # Hold the last good torques rather than pass on anything unverified.
+            self._failures += 1
+            d[lay.failures] = self._failures
+        else:
+            y = solution.y
+            nv = robot.nv
+            for i in range(self.layout.num_feet):
+                if not inputs.in_contact[i]:
+                    y[self.layout.wrench(i)] = 0.0
+            tau = robot.actuated_torques(y, inputs.Jc_T)
+            if np.all(np.isfinite(tau)):
+                np.clip(tau, -robot.torque_limits, robot.torque_limits, out=self._torques)
+            else:
+                self._failures += 1
+            self._write_diagnostics(solution, y, nv)
+        end = time.perf_counter()
+        d[lay.timing] = (t_quantities - start, t_assembly - t_quantities, t_solve - t_assembly,
+                         end - start)
+        return self._torques, d
+
+    def _write_diagnostics(self, solution, y, nv):
+        robot, inputs = self.robot, self.inputs
+        d, lay = self._diagnostics, self.diagnostics_layout
+        for k, level in enumerate(solution.levels):
+            base = lay.PER_LEVEL * k
+            d[base] = float(np.max(level.v)) if level.v.size else 0.0
+            d[base + 1] = float(np.max(np.abs(level.w))) if level.w.size else 0.0
+            d[base + 2] = level.solve_time_s
+            d[base + 3] = LEVEL_STATUS_CODES.get(level.status, 4)
+            d[base + 4] = level.iterations
+        wrenches = y[nv:]
+        d[lay.wrenches] = wrenches
+        residual = robot.M[:6] @ y[:nv] + robot.h[:6] - inputs.Jc_T[:6] @ wrenches
+        d[lay.newton_euler_residual] = float(np.max(np.abs(residual)))
+        friction_violation = 0.0
+        cop_violation = 0.0
+        cops = d[lay.cops]
+        for i, foot in enumerate(robot.feet):
+            wrench = wrenches[6 * i:6 * i + 6]
+            R_SW = foot.R_WS.T
+            n_S, f_S = R_SW @ wrench[:3], R_SW @ wrench[3:]
+            if not inputs.in_contact[i] or f_S[2] <= 1e-9:
+                cops[3 * i:3 * i + 3] = foot.p_WS
+                continue
+            friction_violation = max(friction_violation,
+                                     abs(f_S[0]) - self.check_mu * f_S[2],
+                                     abs(f_S[1]) - self.check_mu * f_S[2])
+            cop_S = np.array([-n_S[1] / f_S[2], n_S[0] / f_S[2], 0.0])
+            x_min, x_max, y_min, y_max = self.rectangles[i]
+            cop_violation = max(cop_violation, x_min - cop_S[0], cop_S[0] - x_max,
+                                y_min - cop_S[1], cop_S[1] - y_max)
+            cops[3 * i:3 * i + 3] = foot.p_WS + foot.R_WS @ cop_S
+        d[lay.friction_violation] = max(friction_violation, 0.0)
+        d[lay.cop_violation] = max(cop_violation, 0.0)
+        d[lay.failures] = self._failures
+        d[lay.com] = robot.p_WCcm
+        d[lay.com_reference] = self.references.com_position
+        d[lay.momentum] = robot.momentum
+
+    def level_row_counts(self, in_contact=(True, True)):
+        """Returns [(name, equality rows, inequality rows)] per level for a contact state."""
+        return [(level.name, *level.active_rows(in_contact)) for level in self.hierarchy.levels]

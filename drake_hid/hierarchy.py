@@ -1,0 +1,120 @@
+"""From a scenario's list of levels to the cascade's `Level`s, refilled in place every tick.
+
+Each level owns preallocated row arrays; each task writes into its own slice of them, so a tick
+rebuilds nothing: `HierarchyAssembly.write(inputs)` refreshes the numbers and the same `Level`
+objects go to the persistent `CascadeSolver`.
+"""
+
+
+from dataclasses import dataclass, field
+from typing import List, Union
+
+import numpy as np
+
+from drake_hid.errors import ScenarioError
+from drake_hid.hqp import Level
+from drake_hid import tasks as T
+
+TaskConfig = Union[
+    T.NewtonEuler, T.TorqueLimits, T.Contact, T.CenterOfPressure, T.Friction,
+    T.JointAccelerationLimits, T.Momentum, T.CenterOfMass, T.Posture, T.ForceRegularizer,
+    T.SwingFoot,
+]
+
+
+@dataclass
+class LevelConfig:
+    """One priority level of the hierarchy, as written in a scenario.
+
+    Attributes:
+        name: Shown in summaries and diagnostics.
+        tasks: The level's tasks, each a tagged entry such as `!Momentum {}` or `!Posture {}`.
+    """
+
+    name: str = ""
+    tasks: List[TaskConfig] = field(default_factory=list)
+
+
+def make_task(config, layout, robot, foot_is_left, gravity):
+    """Returns the Task for one scenario entry."""
+    if isinstance(config, T.NewtonEuler):
+        return T.NewtonEulerTask(config, layout)
+    if isinstance(config, T.TorqueLimits):
+        return T.TorqueLimitsTask(config, layout, robot)
+    if isinstance(config, T.Contact):
+        return T.ContactTask(config, layout)
+    if isinstance(config, T.CenterOfPressure):
+        return T.CenterOfPressureTask(config, layout, foot_is_left)
+    if isinstance(config, T.Friction):
+        return T.FrictionTask(config, layout)
+    if isinstance(config, T.JointAccelerationLimits):
+        return T.JointAccelerationLimitsTask(config, layout, robot)
+    if isinstance(config, T.Momentum):
+        return T.MomentumTask(config, layout)
+    if isinstance(config, T.CenterOfMass):
+        return T.CenterOfMassTask(config, layout)
+    if isinstance(config, T.Posture):
+        return T.PostureTask(config, layout, robot)
+    if isinstance(config, T.ForceRegularizer):
+        return T.ForceRegularizerTask(config, layout, gravity)
+    if isinstance(config, T.SwingFoot):
+        return T.SwingFootTask(config, layout)
+    raise ScenarioError(f"unknown task entry {config!r}; valid: {TaskConfig.__args__}")
+
+
+class AssembledLevel:
+    """A level's tasks and the preallocated arrays they write into."""
+
+    def __init__(self, name, task_list, num_variables):
+        self.name = name
+        self.tasks = task_list
+        num_eq = sum(t.num_eq for t in task_list)
+        num_ineq = sum(t.num_ineq for t in task_list)
+        self.B = np.zeros((num_eq, num_variables))
+        self.b = np.zeros(num_eq)
+        self.A = np.zeros((num_ineq, num_variables))
+        self.a = np.zeros(num_ineq)
+        eq, ineq = 0, 0
+        for task in task_list:
+            task.bind(self.B[eq:eq + task.num_eq], self.b[eq:eq + task.num_eq],
+                      self.A[ineq:ineq + task.num_ineq], self.a[ineq:ineq + task.num_ineq])
+            task.eq_rows = slice(eq, eq + task.num_eq)
+            task.ineq_rows = slice(ineq, ineq + task.num_ineq)
+            eq += task.num_eq
+            ineq += task.num_ineq
+        self.level = Level(A=self.A if num_ineq else None, a=self.a if num_ineq else None,
+                           B=self.B if num_eq else None, b=self.b if num_eq else None, name=name)
+
+    def active_rows(self, in_contact):
+        eq = ineq = 0
+        for task in self.tasks:
+            e, i = task.active_rows(in_contact)
+            eq += e
+            ineq += i
+        return eq, ineq
+
+
+class HierarchyAssembly:
+    """All levels of a hierarchy, built once from the scenario and refilled every tick."""
+
+    def __init__(self, level_configs, layout, robot, foot_is_left, gravity=9.81):
+        if not level_configs:
+            raise ScenarioError("controller.levels is empty: a hierarchy needs at least one level")
+        self.layout = layout
+        self.levels = []
+        for k, level_config in enumerate(level_configs):
+            name = level_config.name or f"level {k + 1}"
+            if not level_config.tasks:
+                raise ScenarioError(f"controller.levels[{k}] ({name!r}) has no tasks")
+            task_list = [make_task(c, layout, robot, foot_is_left, gravity)
+                         for c in level_config.tasks]
+            self.levels.append(AssembledLevel(name, task_list, layout.num_variables))
+        self.cascade_levels = [level.level for level in self.levels]
+
+    def write(self, inputs) -> None:
+        for level in self.levels:
+            for task in level.tasks:
+                task.write(inputs)
+
+    def find_tasks(self, kind):
+        return [t for level in self.levels for t in level.tasks if t.kind == kind]

@@ -1,0 +1,54 @@
+"""External pushes on named bodies, as a source of ExternallyAppliedSpatialForce lists."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.systems.framework import LeafSystem
+
+from drake_hid.errors import ScenarioError
+
+
+class PushSource(LeafSystem):
+    """Outputs the pushes acting at the context's time.
+
+    Output port `spatial_forces`: list of ExternallyAppliedSpatialForce, for the plant's
+    `applied_spatial_force` input.
+
+    Args:
+        plant: The simulated plant (finalized), to resolve body names.
+        pushes: The scenario's `Push` list.
+    """
+
+    def __init__(self, plant, pushes):
+        super().__init__()
+        self._pushes = []
+        for k, push in enumerate(pushes):
+            if not plant.HasBodyNamed(push.body):
+                bodies = sorted({plant.get_body(i).name() for i in plant.GetBodyIndices(
+                    plant.GetModelInstanceByName("sarcos"))})
+                raise ScenarioError(
+                    f"pushes[{k}].body: no body named {push.body!r}; valid bodies: {bodies}")
+            body = plant.GetBodyByName(push.body)
+            applied = ExternallyAppliedSpatialForce()
+            applied.body_index = body.index()
+            applied.p_BoBq_B = np.asarray(push.p_BoBq_B, dtype=float)
+            applied.F_Bq_W = SpatialForce(np.zeros(3), np.asarray(push.force_W, dtype=float))
+            self._pushes.append((push.start_s, push.start_s + push.duration_s, applied))
+        self.DeclareAbstractOutputPort(
+            "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc)
+
+    def active_force(self, t: float) -> np.ndarray:
+        """Returns the sum of the forces acting at time t [N]."""
+        total = np.zeros(3)
+        for start, end, applied in self._pushes:
+            if start <= t < end:
+                total += applied.F_Bq_W.translational()
+        return total
+
+    def _calc(self, context, output):
+        t = context.get_time()
+        output.set_value([applied for start, end, applied in self._pushes if start <= t < end])

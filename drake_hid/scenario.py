@@ -1,0 +1,221 @@
+"""Scenarios as data: typed dataclasses loaded from YAML with Drake's `yaml_load_typed`.
+
+A YAML file holds named scenarios (top-level keys); `load_scenario(file, name, text)` reads one,
+applies an optional override text on top, validates every value and raises `ScenarioError`
+naming the key, the value and what is valid, before anything is built or simulated.
+"""
+
+
+import math
+import pathlib
+from dataclasses import dataclass, field
+from typing import List
+
+from pydrake.common.yaml import yaml_load_typed
+
+from drake_hid.controller import HierarchicalControllerConfig
+from drake_hid.errors import ScenarioError
+from drake_hid.references import ReferenceConfig, validate_references
+
+ACTUATORS = ("ideal", "hydraulic")
+CONTROLLERS = ("hierarchical", "orthogonal")
+VARIANTS = ("lower_body", "25dof")
+CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar", "tamsi")
+CONTACT_MODELS = ("point", "hydroelastic_with_fallback", "hydroelastic")
+
+
+@dataclass
+class Push:
+    """An external force on a named body during a time window.
+
+    Attributes:
+        body: Name of the body pushed (e.g. pelvis, torso).
+        start_s: When the push starts [s]. duration_s: how long it lasts [s].
+        force_W: Force in World [N].
+        p_BoBq_B: Application point in the body's frame [m].
+    """
+
+    body: str = "pelvis"
+    start_s: float = 1.0
+    duration_s: float = 0.1
+    force_W: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    p_BoBq_B: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclass
+class RobotConfig:
+    """Which model to simulate.
+
+    Attributes:
+        variant: `lower_body` (17 DoF) or `25dof` (with arms).
+        weld_torso: Weld the torso joints (the seed's 14-DoF experiments).
+    """
+
+    variant: str = "lower_body"
+    weld_torso: bool = True
+
+
+@dataclass
+class PlantConfig:
+    """The simulated MultibodyPlant and its ground.
+
+    Attributes:
+        time_step: Discrete plant step [s] (1 ms or finer).
+        discrete_contact_approximation: Drake's discrete solver approximation.
+        contact_model: Drake's contact model name.
+        friction_coefficient: Static (and dynamic) friction between feet and ground.
+        ground_slope_rad: Inclination of the ground [rad]; the fall line runs along World y.
+        penetration_allowance: Drake's penetration allowance for point contact [m].
+    """
+
+    time_step: float = 1e-3
+    discrete_contact_approximation: str = "sap"
+    contact_model: str = "point"
+    friction_coefficient: float = 1.0
+    ground_slope_rad: float = 0.0
+    penetration_allowance: float = 5e-4
+
+
+@dataclass
+class Scenario:
+    """One simulation: the robot, the plant, the controller, the references and the pushes.
+
+    Attributes:
+        description: Free text shown in summaries.
+        duration_s: Simulated time [s].
+        actuator: `ideal` (torques straight to the plant) or `hydraulic`.
+        controller: `hierarchical` or `orthogonal`.
+        random_seed: Seed of every noise source in the diagram.
+    """
+
+    description: str = ""
+    duration_s: float = 5.0
+    actuator: str = "ideal"
+    controller: str = "hierarchical"
+    random_seed: int = 0
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    hierarchical_controller: HierarchicalControllerConfig = field(
+        default_factory=HierarchicalControllerConfig)
+    references: ReferenceConfig = field(default_factory=ReferenceConfig)
+    pushes: List[Push] = field(default_factory=list)
+
+
+def _finite(key, value, minimum=None, strict=False):
+    if not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ScenarioError(f"{key} must be a finite number, got {value!r}")
+    if minimum is not None and (value < minimum or (strict and value == minimum)):
+        relation = ">" if strict else ">="
+        raise ScenarioError(f"{key} must be {relation} {minimum}, got {value}")
+
+
+def _one_of(key, value, valid):
+    if value not in valid:
+        raise ScenarioError(f"{key} must be one of {list(valid)}, got {value!r}")
+
+
+def validate(scenario: Scenario) -> Scenario:
+    """Checks every value of a scenario; raises ScenarioError naming the first bad key."""
+    _finite("duration_s", scenario.duration_s, 0.0, strict=True)
+    _one_of("actuator", scenario.actuator, ACTUATORS)
+    _one_of("controller", scenario.controller, CONTROLLERS)
+    if not isinstance(scenario.random_seed, int) or scenario.random_seed < 0:
+        raise ScenarioError(f"random_seed must be an integer >= 0, got {scenario.random_seed!r}")
+    _one_of("robot.variant", scenario.robot.variant, VARIANTS)
+    plant = scenario.plant
+    _finite("plant.time_step", plant.time_step, 0.0, strict=True)
+    if plant.time_step > 1e-3 + 1e-12:
+        raise ScenarioError(f"plant.time_step must be <= 0.001 s, got {plant.time_step}")
+    _one_of("plant.discrete_contact_approximation", plant.discrete_contact_approximation,
+            CONTACT_APPROXIMATIONS)
+    _one_of("plant.contact_model", plant.contact_model, CONTACT_MODELS)
+    _finite("plant.friction_coefficient", plant.friction_coefficient, 0.0, strict=True)
+    _finite("plant.ground_slope_rad", plant.ground_slope_rad)
+    if abs(plant.ground_slope_rad) >= 0.6:
+        raise ScenarioError(
+            f"plant.ground_slope_rad must be within (-0.6, 0.6), got {plant.ground_slope_rad}")
+    _finite("plant.penetration_allowance", plant.penetration_allowance, 0.0, strict=True)
+    controller = scenario.hierarchical_controller
+    _finite("hierarchical_controller.period_s", controller.period_s, 0.0, strict=True)
+    if scenario.controller == "hierarchical" and not controller.levels:
+        raise ScenarioError(
+            "hierarchical_controller.levels is empty: list the levels, highest priority first, "
+            "each with tasks such as !NewtonEuler {} or !Momentum {}")
+    for k, level in enumerate(controller.levels):
+        if not level.tasks:
+            raise ScenarioError(f"hierarchical_controller.levels[{k}].tasks is empty")
+        for j, task in enumerate(level.tasks):
+            weight = getattr(task, "weight", 1.0)
+            _finite(f"hierarchical_controller.levels[{k}].tasks[{j}].weight", weight, 0.0,
+                    strict=True)
+    solver = controller.solver
+    _finite("hierarchical_controller.solver.eps_abs", solver.eps_abs, 0.0, strict=True)
+    _finite("hierarchical_controller.solver.eps_rel", solver.eps_rel, 0.0)
+    if not isinstance(solver.max_iter, int) or solver.max_iter <= 0:
+        raise ScenarioError(
+            f"hierarchical_controller.solver.max_iter must be a positive integer, "
+            f"got {solver.max_iter!r}")
+    validate_references(scenario.references)
+    for k, push in enumerate(scenario.pushes):
+        key = f"pushes[{k}]"
+        _finite(f"{key}.start_s", push.start_s, 0.0)
+        _finite(f"{key}.duration_s", push.duration_s, 0.0, strict=True)
+        for name in ("force_W", "p_BoBq_B"):
+            values = getattr(push, name)
+            if len(values) != 3 or not all(math.isfinite(float(v)) for v in values):
+                raise ScenarioError(f"{key}.{name} must be 3 finite numbers, got {values}")
+        if not push.body:
+            raise ScenarioError(f"{key}.body must name a body of the robot, got {push.body!r}")
+    return scenario
+
+
+def scenario_names(filename) -> list[str]:
+    """Returns the scenario names (top-level keys) of a scenario file."""
+    from pydrake.common.yaml import yaml_load
+
+    data = yaml_load(filename=str(filename))
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{filename}: a scenario file must map scenario names to scenarios")
+    return list(data.keys())
+
+
+def load_scenario(filename=None, scenario_name=None, scenario_text="{}") -> Scenario:
+    """Reads one scenario from a YAML file and applies `scenario_text` on top of it.
+
+    Args:
+        filename: Path of a YAML file whose top-level keys are scenario names; None starts from
+            the defaults.
+        scenario_name: Which scenario of the file; required when the file holds more than one.
+        scenario_text: YAML overrides, e.g. ``"{duration_s: 2, actuator: hydraulic}"``.
+
+    Raises:
+        ScenarioError: unknown file, name, key, type or value (nothing half-read is returned).
+    """
+    scenario = Scenario()
+    if filename is not None:
+        path = pathlib.Path(filename)
+        if not path.is_file():
+            raise ScenarioError(f"scenario file {str(path)!r} does not exist")
+        try:
+            names = scenario_names(path)
+        except RuntimeError as error:
+            raise ScenarioError(f"{path}: not valid YAML: {error}") from None
+        if scenario_name is None:
+            if len(names) != 1:
+                raise ScenarioError(
+                    f"{path} holds scenarios {names}: choose one with --scenario_name")
+            scenario_name = names[0]
+        if scenario_name not in names:
+            raise ScenarioError(
+                f"scenario {scenario_name!r} is not in {path}; valid names: {names}")
+        try:
+            scenario = yaml_load_typed(schema=Scenario, filename=str(path),
+                                       child_name=scenario_name, defaults=scenario)
+        except RuntimeError as error:
+            raise ScenarioError(f"{path}, scenario {scenario_name!r}: {error}") from None
+    if scenario_text and scenario_text.strip() not in ("", "{}"):
+        try:
+            scenario = yaml_load_typed(schema=Scenario, data=scenario_text, defaults=scenario)
+        except RuntimeError as error:
+            raise ScenarioError(f"--scenario_text {scenario_text!r}: {error}") from None
+    return validate(scenario)

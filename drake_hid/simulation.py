@@ -1,0 +1,205 @@
+"""Simulating a scenario and summarising the run."""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
+
+from drake_hid.builder import BuiltDiagram, build_diagram
+from drake_hid.scenario import Scenario
+
+FALL_CHECK_PERIOD_S = 0.01
+
+
+@dataclass
+class RunResult:
+    """What a run produced: the summary and the logs behind it."""
+
+    summary: dict
+    built: BuiltDiagram
+    logs: dict = field(default_factory=dict)
+
+
+class FallMonitor:
+    """Watches the run: a fall is any robot body but the feet touching the ground, or the pelvis
+    below half its initial height. Checked every `FALL_CHECK_PERIOD_S` of simulated time."""
+
+    def __init__(self, built: BuiltDiagram, progress=None):
+        self.built = built
+        plant = built.plant
+        self.plant = plant
+        self.inspector = built.scene_graph.model_inspector()
+        self.foot_body_indices = {b.index() for b in built.foot_bodies}
+        self.pelvis = plant.GetBodyByName("pelvis", built.robot_instance)
+        self.initial_height = None
+        self.fell = False
+        self.fall_time = None
+        self.fall_reason = ""
+        self.next_check = 0.0
+        self.progress = progress
+
+    def __call__(self, root_context):
+        t = root_context.get_time()
+        if t + 1e-9 < self.next_check:
+            return EventStatus.DidNothing()
+        self.next_check = t + FALL_CHECK_PERIOD_S
+        if self.progress is not None:
+            self.progress(t)
+        plant_context = self.plant.GetMyContextFromRoot(root_context)
+        height = self.pelvis.EvalPoseInWorld(plant_context).translation()[2]
+        if self.initial_height is None:
+            self.initial_height = height
+        if height < 0.5 * self.initial_height:
+            return self._fall(t, f"pelvis height {height:.3f} m below half its initial height")
+        contacts = self.plant.get_contact_results_output_port().Eval(plant_context)
+        for i in range(contacts.num_point_pair_contacts()):
+            info = contacts.point_pair_contact_info(i)
+            for body_index in (info.bodyA_index(), info.bodyB_index()):
+                body = self.plant.get_body(body_index)
+                if body.model_instance() == self.built.robot_instance and \
+                        body_index not in self.foot_body_indices:
+                    return self._fall(t, f"body {body.name()!r} touched the ground")
+        return EventStatus.DidNothing()
+
+    def _fall(self, t, reason):
+        self.fell = True
+        self.fall_time = t
+        self.fall_reason = reason
+        return EventStatus.ReachedTermination(None, reason)
+
+
+class Progress:
+    """One updating line: simulated time, real-time factor, worst controller tick so far."""
+
+    def __init__(self, built, duration, enabled):
+        self.built = built
+        self.duration = duration
+        self.enabled = enabled
+        self.start = time.perf_counter()
+        self.last_print = self.start
+        self.worst_tick = 0.0
+
+    def __call__(self, t):
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if now - self.last_print < 0.5 or now - self.start < 2.0:
+            return
+        self.last_print = now
+        lay = self.built.controller.diagnostics_layout
+        tick = self.built.controller._diagnostics[lay.timing][3]
+        self.worst_tick = max(self.worst_tick, tick)
+        sys.stderr.write(f"\r  t = {t:6.2f} / {self.duration:.2f} s   real-time factor "
+                         f"{t / (now - self.start):5.2f}   worst tick {1e3 * self.worst_tick:6.3f} ms")
+        sys.stderr.flush()
+
+    def close(self):
+        if self.enabled and time.perf_counter() - self.start >= 2.0:
+            sys.stderr.write("\n")
+
+
+def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=False,
+                 built: BuiltDiagram | None = None) -> RunResult:
+    """Builds (unless given) and simulates a scenario; returns the summary and logs."""
+    built = built or build_diagram(scenario, meshcat=meshcat)
+    duration = scenario.duration_s if duration_s is None else duration_s
+    simulator = Simulator(built.diagram)
+    root_context = simulator.get_mutable_context()
+    plant_context = built.plant.GetMyMutableContextFromRoot(root_context)
+    built.plant.SetPositionsAndVelocities(plant_context, built.initial_state)
+    reporter = Progress(built, duration, progress)
+    monitor = FallMonitor(built, reporter)
+    simulator.set_monitor(monitor)
+    if built.meshcat_visualizer is not None and "record" in built.extras:
+        built.meshcat_visualizer.StartRecording(set_transforms_while_recording=False)
+    wall_start = time.perf_counter()
+    simulator.Initialize()
+    status = simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - wall_start
+    reporter.close()
+    if built.meshcat_visualizer is not None and "record" in built.extras:
+        built.meshcat_visualizer.StopRecording()
+        built.meshcat_visualizer.PublishRecording()
+    simulated = root_context.get_time()
+    logs = collect_logs(built, root_context)
+    summary = summarize(scenario, built, logs, monitor, simulated, wall)
+    summary["termination"] = status.FormatMessage() if monitor.fell else "reached end time"
+    return RunResult(summary=summary, built=built, logs=logs)
+
+
+def collect_logs(built: BuiltDiagram, root_context) -> dict:
+    """The logged signals as arrays (time along axis 0)."""
+    def log_of(logger):
+        log = logger.FindLog(root_context)
+        return log.sample_times().copy(), log.data().T.copy()
+
+    state_t, state = log_of(built.state_logger)
+    diag_t, diagnostics = log_of(built.diagnostics_logger)
+    act_t, actuation = log_of(built.actuation_logger)
+    return {"state_time": state_t, "state": state, "diagnostics_time": diag_t,
+            "diagnostics": diagnostics, "actuation_time": act_t, "actuation": actuation}
+
+
+def true_com(built: BuiltDiagram, states: np.ndarray) -> np.ndarray:
+    """CoM of the simulated robot for each logged state, shape (N, 3)."""
+    plant = built.plant
+    context = plant.CreateDefaultContext()
+    out = np.zeros((len(states), 3))
+    for k, x in enumerate(states):
+        plant.SetPositionsAndVelocities(context, x)
+        out[k] = plant.CalcCenterOfMassPositionInWorld(context, [built.robot_instance])
+    return out
+
+
+def summarize(scenario, built, logs, monitor, simulated, wall) -> dict:
+    """The run's summary (the `drake-hid run --summary` JSON)."""
+    controller = built.controller
+    lay = controller.diagnostics_layout
+    diagnostics = logs["diagnostics"]
+    # The first sample is the initialisation tick; the ticks after it are the 1 kHz loop.
+    ticks = diagnostics[1:] if len(diagnostics) > 1 else diagnostics
+    tick_ms = 1e3 * ticks[:, lay.timing][:, 3]
+    com = true_com(built, logs["state"])
+    reference = np.array([built.references.evaluate(t)[0:3].copy()
+                          for t in logs["state_time"]])
+    com_error = np.linalg.norm(com - reference, axis=1)
+    levels = []
+    for k, (name, eq_rows, ineq_rows) in enumerate(controller.level_row_counts()):
+        levels.append({
+            "name": name, "eq_rows": eq_rows, "ineq_rows": ineq_rows,
+            "max_slack": float(np.max(ticks[:, lay.level(k, "max_slack")])),
+            "max_eq_residual": float(np.max(ticks[:, lay.level(k, "max_residual")])),
+            "solve_ms_median": float(1e3 * np.median(ticks[:, lay.level(k, "solve_time")])),
+            "solve_ms_max": float(1e3 * np.max(ticks[:, lay.level(k, "solve_time")])),
+            "qp_fraction": float(np.mean(ticks[:, lay.level(k, "status")] == 1)),
+        })
+    timing = 1e3 * ticks[:, lay.timing]
+    return {
+        "scenario": scenario.description,
+        "fell": bool(monitor.fell),
+        "fall_time_s": monitor.fall_time,
+        "fall_reason": monitor.fall_reason,
+        "duration_s": float(simulated),
+        "com_error_final_m": float(com_error[-1]),
+        "com_error_max_m": float(np.max(com_error)),
+        "tick_ms_median": float(np.median(tick_ms)),
+        "tick_ms_p99": float(np.percentile(tick_ms, 99)),
+        "tick_ms_max": float(np.max(tick_ms)),
+        "tick_split_ms_median": {
+            "robot_quantities": float(np.median(timing[:, 0])),
+            "task_assembly": float(np.median(timing[:, 1])),
+            "cascade": float(np.median(timing[:, 2])),
+        },
+        "levels": levels,
+        "newton_euler_residual_max": float(np.max(ticks[:, lay.newton_euler_residual])),
+        "friction_violation_max_n": float(np.max(ticks[:, lay.friction_violation])),
+        "cop_violation_max_m": float(np.max(ticks[:, lay.cop_violation])),
+        "failed_ticks": int(ticks[-1, lay.failures]) if len(ticks) else 0,
+        "realtime_factor": float(simulated / wall) if wall > 0 else None,
+        "wall_time_s": float(wall),
+    }

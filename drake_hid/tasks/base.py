@@ -1,0 +1,147 @@
+"""What every task shares: the decision-vector layout, the per-tick inputs and the Task base class.
+
+A task turns robot quantities into rows on ``y = [qdd; lambda]``: inequalities ``A y + a <= 0``
+and equalities ``B y + b = 0``. Each task writes into views of its level's preallocated arrays,
+so a tick allocates no new matrices for the rows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_hid.errors import ScenarioError
+
+
+@dataclass(frozen=True)
+class VariableLayout:
+    """Where each quantity sits in y = [qdd (nv); lambda_0 (6); lambda_1 (6); ...]."""
+
+    nv: int
+    num_feet: int
+
+    @property
+    def num_variables(self) -> int:
+        return self.nv + 6 * self.num_feet
+
+    def wrench(self, foot: int) -> slice:
+        """The slice of y holding foot `foot`'s wrench [torque; force] (World, at the sole)."""
+        start = self.nv + 6 * foot
+        return slice(start, start + 6)
+
+    @property
+    def wrenches(self) -> slice:
+        return slice(self.nv, self.nv + 6 * self.num_feet)
+
+
+class References:
+    """The task references of one tick, as views into the reference vector.
+
+    Layout of the vector (see `drake_hid.references.ReferenceLayout`):
+    CoM position, velocity, acceleration (3 each), then per foot: contact flag (1),
+    share of the weight it should carry (1), sole position offset from its nominal pose (3),
+    its velocity (3) and acceleration (3).
+    """
+
+    def __init__(self, num_feet: int):
+        from drake_hid.references import ReferenceLayout
+
+        self.layout = ReferenceLayout(num_feet)
+        self.vector = np.zeros(self.layout.size)
+        self.set(self.vector)
+
+    def set(self, vector: np.ndarray) -> None:
+        self.vector = vector
+        lay = self.layout
+        self.com_position = vector[lay.com_position]
+        self.com_velocity = vector[lay.com_velocity]
+        self.com_acceleration = vector[lay.com_acceleration]
+        self.contact = vector[lay.contact]
+        self.force_share = vector[lay.force_share]
+        self.foot_offset = [vector[s] for s in lay.foot_offset]
+        self.foot_velocity = [vector[s] for s in lay.foot_velocity]
+        self.foot_acceleration = [vector[s] for s in lay.foot_acceleration]
+
+
+class TaskInputs:
+    """Everything a task reads in one tick; filled once per tick by the controller.
+
+    Attributes:
+        robot: The `RobotQuantities`, already updated to this tick's state.
+        references: This tick's `References`.
+        in_contact: Whether each foot is a stance foot, shape (num_feet,), bool.
+        Jc_T: Stacked J_i^T of the stance feet (zero blocks for swing feet), shape
+            (nv, 6 num_feet), so that tau_generalized = M qdd + h - Jc_T lambda.
+        nominal_sole_positions: Each sole's position at the start, shape (num_feet, 3); swing
+            references are offsets from it.
+    """
+
+    def __init__(self, robot, layout: VariableLayout, references: References):
+        self.robot = robot
+        self.layout = layout
+        self.references = references
+        self.in_contact = np.ones(layout.num_feet, dtype=bool)
+        self.Jc_T = np.zeros((layout.nv, 6 * layout.num_feet))
+        self.nominal_sole_positions = np.zeros((layout.num_feet, 3))
+        self.nominal_sole_rotations = [np.eye(3) for _ in range(layout.num_feet)]
+        self.nominal_joint_positions = np.zeros(len(robot.actuated_q))
+        self.nominal_base_position = np.zeros(3)
+        self.nominal_base_rotation = np.eye(3)
+
+    def update_contacts(self) -> None:
+        """Sets in_contact from the references and rebuilds Jc_T."""
+        robot = self.robot
+        for i, foot in enumerate(robot.feet):
+            active = self.references.contact[i] > 0.5
+            self.in_contact[i] = active
+            block = self.Jc_T[:, 6 * i:6 * i + 6]
+            if active:
+                block[:] = foot.J.T
+            else:
+                block[:] = 0.0
+
+
+class Task:
+    """Base class: a named source of rows, sized once, written every tick.
+
+    Subclasses set `num_eq` and `num_ineq` (allocated rows) in their constructor and implement
+    `write(inputs)`, which fills `self.B`, `self.b`, `self.A`, `self.a` (views into the level's
+    arrays, bound by `bind`). `active_rows(in_contact)` says how many of the allocated rows the
+    task formulates for a contact state (the figure reported against the paper's tables).
+    """
+
+    kind = "task"
+    num_eq = 0
+    num_ineq = 0
+
+    def __init__(self, config, layout: VariableLayout, name: str = ""):
+        self.config = config
+        self.layout = layout
+        self.name = name or self.kind
+        weight = getattr(config, "weight", 1.0)
+        if not np.isfinite(weight) or weight <= 0:
+            raise ScenarioError(
+                f"task {self.name!r}: weight must be a finite number > 0, got {weight}")
+        self.weight = float(weight)
+
+    def bind(self, B, b, A, a) -> None:
+        self.B, self.b, self.A, self.a = B, b, A, a
+
+    def write(self, inputs: TaskInputs) -> None:
+        raise NotImplementedError
+
+    def active_rows(self, in_contact) -> tuple[int, int]:
+        """Returns (equality rows, inequality rows) formulated for this contact state."""
+        return self.num_eq, self.num_ineq
+
+
+def check_gains(task_name: str, key: str, values, size: int) -> np.ndarray:
+    """Returns `values` as a float array of length `size` (a scalar is broadcast), or raises."""
+    array = np.atleast_1d(np.asarray(values, dtype=float))
+    if array.size == 1:
+        array = np.full(size, array[0])
+    if array.shape != (size,) or not np.all(np.isfinite(array)) or np.any(array < 0):
+        raise ScenarioError(
+            f"task {task_name!r}: {key} must be one or {size} finite numbers >= 0, got {values}")
+    return array

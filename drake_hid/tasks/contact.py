@@ -1,0 +1,43 @@
+"""Contact constraints: a stance foot does not accelerate, ``J qdd + Jdot v = 0`` (6 rows each).
+
+An optional damping term ``- damping * J v`` removes the drift that numerical integration leaves
+in a foot that should be still. Swing feet formulate no rows (their rows stay zero).
+"""
+
+from dataclasses import dataclass
+
+from drake_hid.tasks.base import Task
+
+
+@dataclass
+class Contact:
+    """Scenario entry for the contact constraints.
+
+    Attributes:
+        damping: Gain on the foot's measured spatial velocity [1/s]; 0 for the plain constraint.
+    """
+
+    damping: float = 0.0
+    weight: float = 1.0
+
+
+class ContactTask(Task):
+    kind = "contact"
+
+    def __init__(self, config, layout, name=""):
+        super().__init__(config, layout, name)
+        self.num_eq = 6 * layout.num_feet
+
+    def write(self, inputs):
+        nv, w, d = self.layout.nv, self.weight, self.config.damping
+        self.B[:] = 0.0
+        self.b[:] = 0.0
+        for i, foot in enumerate(inputs.robot.feet):
+            if not inputs.in_contact[i]:
+                continue
+            rows = slice(6 * i, 6 * i + 6)
+            self.B[rows, :nv] = w * foot.J
+            self.b[rows] = w * (foot.Jdot_v + d * foot.V_WS)
+
+    def active_rows(self, in_contact):
+        return 6 * int(sum(in_contact)), 0

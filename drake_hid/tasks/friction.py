@@ -1,0 +1,50 @@
+"""Contact forces inside linearised friction cones (a 4-sided pyramid per foot).
+
+In the sole frame S: ``f_x - mu f_z <= 0``, ``-f_x - mu f_z <= 0``, and the same for f_y. Their sum
+implies ``f_z >= 0``. `inner` scales mu by 1/sqrt(2) so the pyramid lies inside the cone.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_hid.errors import ScenarioError
+from drake_hid.tasks.base import Task
+
+
+@dataclass
+class Friction:
+    """Scenario entry for the friction pyramids.
+
+    Attributes:
+        coefficient: Static friction coefficient mu the controller assumes, > 0.
+        inner: Whether to inscribe the pyramid in the cone (mu / sqrt(2) per axis).
+    """
+
+    coefficient: float = 0.8
+    inner: bool = False
+    weight: float = 1.0
+
+
+class FrictionTask(Task):
+    kind = "friction"
+
+    def __init__(self, config, layout, name=""):
+        super().__init__(config, layout, name)
+        if not np.isfinite(config.coefficient) or config.coefficient <= 0:
+            raise ScenarioError(
+                f"task {self.name!r}: coefficient must be > 0, got {config.coefficient}")
+        self.mu = config.coefficient / (np.sqrt(2.0) if config.inner else 1.0)
+        self.num_ineq = 4 * layout.num_feet
+        mu = self.mu
+        # Coefficients on the sole-frame force [f_x, f_y, f_z].
+        self._rows = np.array([[1.0, 0, -mu], [-1.0, 0, -mu], [0, 1.0, -mu], [0, -1.0, -mu]])
+
+    def write(self, inputs):
+        w = self.weight
+        self.A[:] = 0.0
+        self.a[:] = 0.0
+        for i, foot in enumerate(inputs.robot.feet):
+            force = self.layout.wrench(i)
+            cols = slice(force.start + 3, force.stop)
+            self.A[4 * i:4 * i + 4, cols] = w * self._rows @ foot.R_WS.T

@@ -1,0 +1,32 @@
+"""Newton-Euler rows: the floating base's six rows of the equations of motion.
+
+With torques substituted out, the unactuated rows of ``M qdd + h = S^T tau + Jc^T lambda`` are
+``M_b qdd + h_b - Jc_b^T lambda = 0`` (the first six rows): the contact wrenches must produce the
+momentum change the accelerations imply.
+"""
+
+from dataclasses import dataclass
+
+from drake_hid.tasks.base import Task
+
+
+@dataclass
+class NewtonEuler:
+    """Scenario entry for the Newton-Euler rows (no parameters)."""
+
+    weight: float = 1.0
+
+
+class NewtonEulerTask(Task):
+    kind = "newton_euler"
+    num_eq = 6
+
+    def write(self, inputs):
+        robot, nv = inputs.robot, self.layout.nv
+        w = self.weight
+        self.B[:, :nv] = robot.M[:6]
+        self.B[:, nv:] = -inputs.Jc_T[:6]
+        self.b[:] = robot.h[:6]
+        if w != 1.0:
+            self.B *= w
+            self.b *= w

@@ -1,0 +1,58 @@
+"""Posture PD on every joint and on the floating base (nj + 6 rows).
+
+Joints: ``qdd_j = kp (q_nom - q) - kd v``. Base: the angular acceleration follows a PD on the
+rotation from the pelvis orientation to its nominal one, the linear acceleration a PD on the
+pelvis position.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_hid.tasks.base import Task
+from drake_hid.tasks.orientation import rotation_error
+
+
+@dataclass
+class Posture:
+    """Scenario entry for the posture PD task.
+
+    Attributes:
+        joint_kp: Joint position gain [1/s^2]. joint_kd: joint velocity gain [1/s].
+        base_kp: Pelvis position and orientation gain [1/s^2]. base_kd: its velocity gain [1/s].
+    """
+
+    joint_kp: float = 50.0
+    joint_kd: float = 14.0
+    base_kp: float = 50.0
+    base_kd: float = 14.0
+    weight: float = 1.0
+
+
+class PostureTask(Task):
+    kind = "posture"
+
+    def __init__(self, config, layout, robot, name=""):
+        super().__init__(config, layout, name)
+        self.q_index = robot.actuated_q
+        self.v_index = robot.actuated_v
+        n = len(self.v_index)
+        self.num_eq = n + 6
+        self._n = n
+
+    def bind(self, B, b, A, a):
+        super().bind(B, b, A, a)
+        n, w = self._n, self.weight
+        B[:] = 0.0
+        B[np.arange(n), self.v_index] = w
+        B[n + np.arange(6), np.arange(6)] = w
+
+    def write(self, inputs):
+        robot, c, n, w = inputs.robot, self.config, self._n, self.weight
+        q = robot.q[self.q_index]
+        v = robot.v[self.v_index]
+        self.b[:n] = -w * (c.joint_kp * (inputs.nominal_joint_positions - q) - c.joint_kd * v)
+        angular = rotation_error(inputs.nominal_base_rotation, robot.R_WB)
+        self.b[n:n + 3] = -w * (c.base_kp * angular - c.base_kd * robot.v[:3])
+        self.b[n + 3:] = -w * (c.base_kp * (inputs.nominal_base_position - robot.p_WB)
+                               - c.base_kd * robot.v[3:6])

@@ -1,0 +1,50 @@
+"""Torque limits on the substituted torques tau = S (M qdd + h - Jc^T lambda).
+
+Rows: ``tau - tau_max <= 0`` and ``-tau - tau_max <= 0`` (2 per actuated joint), with tau_max
+the actuators' effort limits scaled by `fraction`.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_hid.errors import ScenarioError
+from drake_hid.tasks.base import Task
+
+
+@dataclass
+class TorqueLimits:
+    """Scenario entry for the torque limits.
+
+    Attributes:
+        fraction: Share of each actuator's effort limit the controller may use, in (0, 1].
+    """
+
+    fraction: float = 1.0
+    weight: float = 1.0
+
+
+class TorqueLimitsTask(Task):
+    kind = "torque_limits"
+
+    def __init__(self, config, layout, robot, name=""):
+        super().__init__(config, layout, name)
+        if not 0 < config.fraction <= 1:
+            raise ScenarioError(
+                f"task {self.name!r}: fraction must be in (0, 1], got {config.fraction}")
+        self.rows = robot.actuated_v
+        self.limits = robot.torque_limits * config.fraction
+        self.num_ineq = 2 * len(self.rows)
+
+    def write(self, inputs):
+        robot, nv, n = inputs.robot, self.layout.nv, len(self.rows)
+        upper, lower = self.A[:n], self.A[n:]
+        upper[:, :nv] = robot.M[self.rows]
+        upper[:, nv:] = -inputs.Jc_T[self.rows]
+        np.negative(upper, out=lower)
+        h = robot.h[self.rows]
+        self.a[:n] = h - self.limits
+        self.a[n:] = -h - self.limits
+        if self.weight != 1.0:
+            self.A *= self.weight
+            self.a *= self.weight
