@@ -1,0 +1,436 @@
+"""Identification and tuning of the hydraulic force loops on a joint-level model.
+
+The joint-level model is one `HydraulicCore` joint driving a rigid load: inertia I about the joint
+axis, a centring spring k about q0 (stands in for gravity and posture stiffness) and viscous
+damping b, integrated with semi-implicit Euler at the actuator's sub-step (so the hydraulic
+stiffness against light loads stays resolved). Every routine runs many copies in parallel: the
+core is vectorised, so a frequency sweep of all gain candidates is one simulation.
+
+- `fit_force_gains`: least squares of ``Fdot = k_u u - k_x xdot`` (REFERENCE section 2).
+- `identify_joint`: an open-loop valve excitation at several joint positions gives k_u, k_x and
+  the schedule ``K_vc(q) = k_x / k_u``.
+- `frequency_response` / `torque_bandwidth`: stepped sines; bandwidth is the lowest frequency
+  where the load-cell/command amplitude ratio falls below -3 dB.
+- `tune_joint`: grid over (Kp, Kd), keeps the widest bandwidth whose resonance peak is below
+  `max_peak_db` (3 dB by default: the stated stability margin) and whose response is settled.
+
+Gains file (`TunedActuatorGains.to_file` / `from_file`), YAML::
+
+    joints:
+    - name: l_KFE                 # joint name (or kind) the gains belong to
+      proportional_gain: 0.0004   # [1/(N m)]
+      derivative_gain: 1.0e-07    # [s/(N m)]
+      velocity_compensation_positions: [0.01, 0.53, ...]   # [rad]
+      velocity_compensation_gains: [1.1, 1.2, ...]         # [s/m]
+      k_u: [...]                  # identified [N/s] at those positions
+      k_x: [...]                  # identified [N/m]
+      bandwidth_hz: 61.0          # -3 dB, joint-level model, tuned gains
+      peak_db: 1.2
+      hand_bandwidth_hz: 35.0     # same, hand-set gains
+      hand_peak_db: 0.3
+      load_inertia: 0.3           # [kg m^2] load used
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from typing import List, Sequence
+
+import numpy as np
+
+from drake_hid.errors import ScenarioError
+from drake_hid.hydraulic_actuator import (
+    HydraulicActuatorConfig, HydraulicCore, HydraulicJointConfig, sarcos_joint_kind)
+
+
+@dataclass
+class JointLoad:
+    """Rigid load of one joint on the fixed-base leg."""
+
+    # Inertia of the distal links about the joint axis [kg m^2].
+    inertia: float = 0.3
+    # Natural frequency of the centring spring with this inertia [Hz] (gravity stand-in).
+    spring_frequency: float = 1.0
+    # Viscous damping [N m s/rad].
+    damping: float = 0.05
+
+    @property
+    def stiffness(self) -> float:
+        return self.inertia * (2 * np.pi * self.spring_frequency) ** 2
+
+
+# Representative in-air loads of a fixed-base leg [est]: the distal chain's mass (link masses
+# [cfg]) at its centre of mass distance from the axis, plus a solid-body estimate of its own
+# inertia; the knee's shank+foot 5.2 kg at about 0.2 m.
+SARCOS_JOINT_LOADS = {
+    "HAA": JointLoad(inertia=1.9), "HFE": JointLoad(inertia=1.9),
+    "HFR": JointLoad(inertia=0.08), "KFE": JointLoad(inertia=0.30),
+    "AR": JointLoad(inertia=0.03), "AFE": JointLoad(inertia=0.012),
+    "AAA": JointLoad(inertia=0.008),
+}
+
+
+def _copies(joint: HydraulicJointConfig, count: int, **overrides) -> List[HydraulicJointConfig]:
+    """`count` copies of `joint`, each field in `overrides` taken per copy from a sequence."""
+    result = []
+    for i in range(count):
+        c = copy.deepcopy(joint)
+        for key, values in overrides.items():
+            setattr(c, key, values[i])
+        result.append(c)
+    return result
+
+
+def simulate_joint_load(joints: Sequence[HydraulicJointConfig], loads: Sequence[JointLoad],
+                        q0: np.ndarray, torque_command, duration: float,
+                        period: float = 1e-3, substeps: int = 4,
+                        velocity_compensation: bool = True, open_loop_valve=None,
+                        record_every: int = 1):
+    """Simulates M independent joint/load pairs coupled at the sub-step.
+
+    Args:
+        joints: M joint configurations.
+        loads: M loads.
+        q0: spring centres and initial angles [rad], shape (M,).
+        torque_command: f(t) -> desired torque [N m], shape (M,), held over each period.
+        duration: simulated time [s].
+        period, substeps: the actuator's update period and sub-steps; the force loop and the
+            load run at period / substeps.
+        open_loop_valve: optional f(t) -> valve command (M,) that replaces the force loop
+            (gains set to zero, offset = command) for identification.
+    Returns:
+        dict of arrays: t (T,), command, torque (load cell), q, v, piston_velocity,
+        valve_command (T, M), pressures (T, 2M).
+    """
+    m = len(joints)
+    h = period / substeps
+    config = HydraulicActuatorConfig(joints=list(joints), update_period=h, substeps=1,
+                                     velocity_compensation=velocity_compensation)
+    if open_loop_valve is not None:
+        config = copy.deepcopy(config)
+        for j in config.joints:
+            j.proportional_gain = 0.0
+            j.derivative_gain = 0.0
+        config.velocity_compensation = False
+    core = HydraulicCore(config)
+    inertia = np.array([ld.inertia for ld in loads])
+    stiffness = np.array([ld.stiffness for ld in loads])
+    damping = np.array([ld.damping for ld in loads])
+    q = np.array(q0, float).copy()
+    v = np.zeros(m)
+    q_centre = q.copy()
+    tau0 = torque_command(0.0)
+    state = core.initial_state(tau0, q)
+    steps = int(round(duration / period))
+    records = steps // record_every
+    out = {k: np.zeros((records, m)) for k in
+           ["command", "torque", "q", "v", "piston_velocity", "valve_command"]}
+    out["pressures"] = np.zeros((records, 2 * m))
+    out["t"] = np.zeros(records)
+    u = np.zeros(m)
+    for step in range(steps):
+        t = step * period
+        command = np.asarray(torque_command(t), float)
+        if open_loop_valve is not None:
+            core.offset = np.asarray(open_loop_valve(t), float)
+        for _ in range(substeps):
+            torque = core.torque(state, q)
+            core.step(state, command, q, v, u)
+            v += h * (torque - stiffness * (q - q_centre) - damping * v) / inertia
+            q += h * v
+        if step % record_every == 0 and step // record_every < records:
+            i = step // record_every
+            out["t"][i] = t + period
+            out["command"][i] = command
+            out["torque"][i] = core.torque(state, q)
+            out["q"][i] = q
+            out["v"][i] = v
+            out["piston_velocity"][i] = core.moment_arm(q) * v
+            out["valve_command"][i] = u
+            out["pressures"][i] = state[2 * m:4 * m]
+    return out
+
+
+def sine_fit(t: np.ndarray, y: np.ndarray, frequency) -> tuple:
+    """Least-squares fit ``y ~ c + a cos(w t) + b sin(w t)`` per column.
+
+    Args:
+        t: times (T,). y: samples (T, M). frequency: [Hz], scalar or shape (M,).
+    Returns:
+        (amplitude (M,), phase (M,) [rad] of y = amplitude sin(w t + phase), offset (M,)).
+    """
+    frequency = np.broadcast_to(np.asarray(frequency, float), (y.shape[1],))
+    amplitude = np.zeros(y.shape[1])
+    phase = np.zeros(y.shape[1])
+    offset = np.zeros(y.shape[1])
+    for i, f in enumerate(frequency):
+        w = 2 * np.pi * f
+        basis = np.column_stack([np.ones_like(t), np.cos(w * t), np.sin(w * t)])
+        c, a, b = np.linalg.lstsq(basis, y[:, i], rcond=None)[0]
+        amplitude[i] = np.hypot(a, b)
+        phase[i] = np.arctan2(a, b)
+        offset[i] = c
+    return amplitude, phase, offset
+
+
+def frequency_response(joints: Sequence[HydraulicJointConfig], loads: Sequence[JointLoad],
+                       q0: np.ndarray, frequencies: np.ndarray, amplitude: np.ndarray,
+                       duration: float = 1.0, settle: float = 0.4, **kwargs):
+    """Load-cell torque / command for M copies, each driven by its own sine.
+
+    Args:
+        frequencies, amplitude: per copy [Hz], [N m], shape (M,).
+        duration, settle: run length and the initial part left out of the fit [s].
+    Returns:
+        (amplitude ratio (M,), phase (M,) [rad], negative = lag).
+    """
+    frequencies = np.asarray(frequencies, float)
+    amplitude = np.asarray(amplitude, float)
+    w = 2 * np.pi * frequencies
+
+    def command(t):
+        return amplitude * np.sin(w * t)
+
+    out = simulate_joint_load(joints, loads, q0, command, duration, **kwargs)
+    t = out["t"]
+    keep = t >= settle
+    # The command is held over each period: fit it too, so the ZOH is not counted as lag.
+    a_cmd, ph_cmd, _ = sine_fit(t[keep], out["command"][keep], frequencies)
+    a_out, ph_out, _ = sine_fit(t[keep], out["torque"][keep], frequencies)
+    phase = np.angle(np.exp(1j * (ph_out - ph_cmd)))
+    return a_out / a_cmd, phase
+
+
+def torque_bandwidth(frequencies: np.ndarray, ratio: np.ndarray) -> tuple:
+    """(-3 dB bandwidth [Hz], resonance peak [dB]) from a sorted sweep; inf if never below."""
+    gain_db = 20 * np.log10(np.maximum(ratio, 1e-12))
+    peak = float(np.max(gain_db))
+    below = np.nonzero(gain_db < -3.0)[0]
+    if len(below) == 0:
+        return float("inf"), peak
+    i = below[0]
+    if i == 0:
+        return float(frequencies[0]), peak
+    # Interpolate in log frequency between the last point above and the first below.
+    f0, f1 = np.log(frequencies[i - 1]), np.log(frequencies[i])
+    g0, g1 = gain_db[i - 1], gain_db[i]
+    return float(np.exp(f0 + (-3.0 - g0) * (f1 - f0) / (g1 - g0))), peak
+
+
+DEFAULT_SWEEP = np.geomspace(3.0, 200.0, 20)
+
+
+def _sweep_amplitude(load: JointLoad, joint: HydraulicJointConfig, f_min: float) -> float:
+    """Sine amplitude [N m]: the seed's 5 N m unless the load would move more than 0.03 rad."""
+    w = 2 * np.pi * f_min
+    motion_limited = 0.03 * abs(load.inertia * w * w - load.stiffness)
+    return float(min(5.0, motion_limited))
+
+
+def joint_bandwidths(joints: Sequence[HydraulicJointConfig], loads: Sequence[JointLoad],
+                     q0: np.ndarray, frequencies: np.ndarray = DEFAULT_SWEEP, **kwargs):
+    """(bandwidth [Hz] (K,), peak [dB] (K,)) of K joint configurations, one parallel sweep."""
+    k, f = len(joints), len(frequencies)
+    all_joints, all_loads, all_q0, all_f, all_amp = [], [], [], [], []
+    for i in range(k):
+        amp = _sweep_amplitude(loads[i], joints[i], frequencies[0])
+        for fr in frequencies:
+            all_joints.append(joints[i])
+            all_loads.append(loads[i])
+            all_q0.append(q0[i])
+            all_f.append(fr)
+            all_amp.append(amp)
+    ratio, _ = frequency_response(all_joints, all_loads, np.array(all_q0), np.array(all_f),
+                                  np.array(all_amp), **kwargs)
+    ratio = ratio.reshape(k, f)
+    results = [torque_bandwidth(frequencies, ratio[i]) for i in range(k)]
+    return np.array([r[0] for r in results]), np.array([r[1] for r in results])
+
+
+def fit_force_gains(force: np.ndarray, valve_command: np.ndarray,
+                    piston_velocity: np.ndarray, period: float) -> tuple:
+    """Least squares of ``Fdot = k_u u - k_x xdot`` (REFERENCE section 2).
+
+    Fdot is the central difference of the force samples; u and xdot are taken at the same
+    (interior) samples.
+
+    Args:
+        force: piston force samples [N], shape (T,).
+        valve_command: valve command [-], shape (T,).
+        piston_velocity: piston velocity [m/s], shape (T,).
+        period: sample period [s].
+    Returns:
+        (k_u [N/s], k_x [N/m], relative residual of the fit).
+    """
+    fdot = (force[2:] - force[:-2]) / (2 * period)
+    regressors = np.column_stack([valve_command[1:-1], -piston_velocity[1:-1]])
+    (k_u, k_x), *_ = np.linalg.lstsq(regressors, fdot, rcond=None)
+    residual = np.linalg.norm(regressors @ np.array([k_u, k_x]) - fdot) / np.linalg.norm(fdot)
+    return float(k_u), float(k_x), float(residual)
+
+
+def _excitation(count: int, seed: int, period: float, amplitude: float, bandwidth_hz: float):
+    """Band-limited random valve commands, f(t) -> (count,), reproducible from `seed`."""
+    rng = np.random.default_rng(seed)
+    steps = 20000
+    raw = rng.standard_normal((steps, count))
+    alpha = 1 - np.exp(-2 * np.pi * bandwidth_hz * period)
+    filtered = np.zeros_like(raw)
+    for i in range(1, steps):
+        filtered[i] = filtered[i - 1] + alpha * (raw[i] - filtered[i - 1])
+    filtered *= amplitude / (filtered.std(axis=0) + 1e-12)
+
+    def command(t):
+        return filtered[min(int(round(t / period)), steps - 1)]
+
+    return command
+
+
+def identify_joint(joint: HydraulicJointConfig, load: JointLoad, positions: np.ndarray,
+                   seed: int = 0, duration: float = 1.0, period: float = 1e-3,
+                   valve_amplitude: float = 0.01, excitation_bandwidth: float = 20.0):
+    """Identifies k_u, k_x at each joint position from an open-loop valve excitation.
+
+    The valve is driven with band-limited noise around null while the load moves; the force is
+    sampled at `period` and fitted with `fit_force_gains`.
+
+    Returns:
+        (k_u (P,), k_x (P,), residual (P,)).
+    """
+    positions = np.asarray(positions, float)
+    p = len(positions)
+    joints = [joint] * p
+    loads = [load] * p
+    valve = _excitation(p, seed, period, valve_amplitude, excitation_bandwidth)
+    out = simulate_joint_load(joints, loads, positions, lambda t: np.zeros(p), duration,
+                              period=period, open_loop_valve=valve)
+    core_force = out["torque"] / np.array([joint.moment_arm(q) for q in out["q"].T]).T
+    k_u = np.zeros(p)
+    k_x = np.zeros(p)
+    residual = np.zeros(p)
+    for i in range(p):
+        k_u[i], k_x[i], residual[i] = fit_force_gains(
+            core_force[:, i], out["valve_command"][:, i], out["piston_velocity"][:, i], period)
+    return k_u, k_x, residual
+
+
+@dataclass
+class TunedJointGains:
+    """Tuned force-loop gains of one joint, and what they achieved on the joint-level model."""
+
+    # Joint name (or kind, e.g. "KFE") these gains apply to.
+    name: str = ""
+    # [1/(N m)]
+    proportional_gain: float = 0.0
+    # [s/(N m)]
+    derivative_gain: float = 0.0
+    # Velocity compensation schedule: positions [rad] and gains [s/m].
+    velocity_compensation_positions: List[float] = field(default_factory=list)
+    velocity_compensation_gains: List[float] = field(default_factory=list)
+    # Identified k_u [N/s] and k_x [N/m] at the schedule's positions.
+    k_u: List[float] = field(default_factory=list)
+    k_x: List[float] = field(default_factory=list)
+    # -3 dB bandwidth [Hz] and resonance peak [dB], tuned and hand-set gains.
+    bandwidth_hz: float = 0.0
+    peak_db: float = 0.0
+    hand_bandwidth_hz: float = 0.0
+    hand_peak_db: float = 0.0
+    # Load inertia used [kg m^2].
+    load_inertia: float = 0.0
+
+
+@dataclass
+class TunedActuatorGains:
+    """A gains file: one entry per joint (see the module docstring for the format)."""
+
+    joints: List[TunedJointGains] = field(default_factory=list)
+
+    @staticmethod
+    def from_file(filename: str) -> "TunedActuatorGains":
+        """Loads a YAML gains file (unknown keys are errors)."""
+        from pydrake.common.yaml import yaml_load_typed
+        return yaml_load_typed(schema=TunedActuatorGains, filename=filename,
+                               defaults=TunedActuatorGains())
+
+    def to_file(self, filename: str) -> None:
+        from pydrake.common.yaml import yaml_dump_typed
+        with open(filename, "w") as f:
+            f.write(yaml_dump_typed(self))
+
+    def apply(self, config: HydraulicActuatorConfig) -> HydraulicActuatorConfig:
+        """A copy of `config` with these gains on the joints whose name (or kind) matches.
+
+        An entry named exactly like a joint wins over one named by the joint's kind.
+        """
+        result = copy.deepcopy(config)
+        by_name = {g.name: g for g in self.joints}
+        for joint in result.joints:
+            gains = by_name.get(joint.name)
+            if gains is None:
+                try:
+                    gains = by_name.get(sarcos_joint_kind(joint.name))
+                except ScenarioError:
+                    gains = None
+            if gains is None:
+                continue
+            joint.proportional_gain = gains.proportional_gain
+            joint.derivative_gain = gains.derivative_gain
+            joint.velocity_compensation_positions = list(gains.velocity_compensation_positions)
+            joint.velocity_compensation_gains = list(gains.velocity_compensation_gains)
+        return result
+
+
+def tune_joint(joint: HydraulicJointConfig, load: JointLoad, q0: float | None = None,
+               proportional_gains: np.ndarray | None = None,
+               derivative_ratios: Sequence[float] = (0.0, 0.5e-3, 1e-3, 2e-3),
+               schedule_points: int = 5, max_peak_db: float = 3.0, seed: int = 0,
+               frequencies: np.ndarray = DEFAULT_SWEEP) -> TunedJointGains:
+    """Identifies the K_vc schedule and picks (Kp, Kd) for the widest -3 dB bandwidth.
+
+    The candidate set is a grid of Kp (geometric, around the hand-set value) times
+    Kd = ratio * Kp [s]. A candidate is admissible when its closed-loop resonance peak is
+    below `max_peak_db` (the stated stability margin).
+
+    Args:
+        joint: the joint's configuration (hand-set gains are its current values).
+        load: its load on the joint-level model.
+        q0: angle of the sweeps [rad] (default mid-range).
+    """
+    lower, upper = joint.joint_lower_limit, joint.joint_upper_limit
+    q0 = 0.5 * (lower + upper) if q0 is None else q0
+    positions = np.linspace(lower, upper, schedule_points)
+    k_u, k_x, _ = identify_joint(joint, load, positions, seed=seed)
+    scheduled = copy.deepcopy(joint)
+    scheduled.velocity_compensation_positions = [float(p) for p in positions]
+    scheduled.velocity_compensation_gains = [float(g) for g in k_x / k_u]
+    if proportional_gains is None:
+        proportional_gains = joint.proportional_gain * np.geomspace(0.5, 6.0, 10)
+    candidates = []
+    for kp in proportional_gains:
+        for ratio in derivative_ratios:
+            c = copy.deepcopy(scheduled)
+            c.proportional_gain = float(kp)
+            c.derivative_gain = float(kp * ratio)
+            candidates.append(c)
+    sweep_joints = [joint] + candidates
+    bandwidth, peak = joint_bandwidths(sweep_joints, [load] * len(sweep_joints),
+                                       np.full(len(sweep_joints), q0), frequencies)
+    hand_bandwidth, hand_peak = bandwidth[0], peak[0]
+    bandwidth, peak = bandwidth[1:], peak[1:]
+    admissible = np.isfinite(bandwidth) & (peak < max_peak_db)
+    if not np.any(admissible):
+        best_joint, best_bw, best_peak = scheduled, float("nan"), float("nan")
+    else:
+        score = np.where(admissible, bandwidth, -np.inf)
+        best = int(np.argmax(score))
+        best_joint, best_bw, best_peak = candidates[best], bandwidth[best], peak[best]
+    return TunedJointGains(
+        name=joint.name, proportional_gain=best_joint.proportional_gain,
+        derivative_gain=best_joint.derivative_gain,
+        velocity_compensation_positions=scheduled.velocity_compensation_positions,
+        velocity_compensation_gains=scheduled.velocity_compensation_gains,
+        k_u=[float(v) for v in k_u], k_x=[float(v) for v in k_x],
+        bandwidth_hz=float(best_bw), peak_db=float(best_peak),
+        hand_bandwidth_hz=float(hand_bandwidth), hand_peak_db=float(hand_peak),
+        load_inertia=float(load.inertia))

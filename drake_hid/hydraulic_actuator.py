@@ -1,0 +1,628 @@
+"""Valve-controlled hydraulic joint actuators with the seed's force loop, as a Drake LeafSystem.
+
+Each joint is a double-acting piston (HFR: a rotary actuator, modelled as an equivalent piston on
+a constant moment arm) driven by a four-way servo valve between supply and tank. Per joint:
+
+    spool:      xv'' = wn^2 (u - xv) - 2 zeta wn xv'                 (xv, u in [-1, 1])
+    flow:       Q = K_v * opening * sqrt(|dp|) * sign(dp)            (metering edge in use)
+    chambers:   pa' = beta / Va(x) (Qa - Aa x' - C_leak (pa - pb))
+                pb' = beta / Vb(x) (Qb + Ab x' + C_leak (pa - pb))
+    force:      F = Aa pa - Ab pb,  torque = r(q) F,  x' = r(q) q'
+    controller: u = Kp (tau_des - tau_meas) + Kd d/dt(error) + K_vc(q) x' + c, clipped to [-1, 1]
+
+The linkage is a position-dependent moment arm ``r(q) = c0 + c1 q + c2 q^2``; the piston position
+is its integral, so ``x' = r(q) q'`` and ``torque = r(q) F`` are consistent by virtual work.
+
+Integration: the hydraulics are stiff (the square-root law has an unbounded slope at zero
+pressure drop). Every period (1 kHz by default) the update takes ``substeps`` sub-steps; the force
+loop runs once per sub-step (an onboard loop faster than the 1 kHz whole-body controller), the
+linear spool is stepped with its exact zero-order-hold discretisation and each chamber pressure
+with a linearly implicit Euler step, which is unconditionally stable because ``dQ/dp <= 0``. The
+joint velocity is held over the period (the plant is a 1 ms discrete system). Pressures are then
+limited to [tank, supply]: physically the supply relief valve and the anti-cavitation check
+valves to tank.
+
+The ``torque`` output is ``r(q) F`` with the pressures held in the discrete state (integrated up
+to the current time in the previous update) and the current joint angle, so the plant gets the
+pistons' torque without an extra tick of delay.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from typing import List
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from drake_hid.errors import ScenarioError, SignalError
+
+_LITRE_PER_MINUTE = 1e-3 / 60.0
+
+
+@dataclass
+class HydraulicJointConfig:
+    """Physical parameters and force-loop gains of one joint's actuator (SI units).
+
+    Source tags: [seed] stated in the seed slides, [cfg] read from the robot's public
+    configuration, [est] an engineering estimate of this project.
+    """
+
+    # Joint name (matched against the plant's joint names by the builder).
+    name: str = "KFE"
+    # Supply pressure [Pa] [seed/cfg: 3000 psi].
+    supply_pressure: float = 21e6
+    # Tank (return) pressure [Pa] [est: ~0].
+    tank_pressure: float = 0.0
+    # Oil bulk modulus including hose compliance [Pa] [est: 0.7-1.4 GPa].
+    bulk_modulus: float = 1.0e9
+    # Valve rated flow [m^3/s] [seed: Moog 30 series, about 12 L/min].
+    rated_flow: float = 12.0 * _LITRE_PER_MINUTE
+    # Total valve pressure drop at which rated_flow is given (two metering edges) [Pa] [seed: 7 MPa].
+    rated_valve_drop: float = 7e6
+    # Equivalent opening of each metering edge at null, as a fraction of full opening; models the
+    # null leakage of a real valve, which holds the chambers near half supply [est].
+    null_opening: float = 0.002
+    # Pressure drop below which the orifice law is regularised to laminar flow [Pa] [est].
+    laminar_pressure_drop: float = 1e5
+    # Spool natural frequency [Hz] [seed/est: ~150 Hz].
+    spool_natural_frequency: float = 150.0
+    # Spool damping ratio [-] [seed/est: ~0.7].
+    spool_damping: float = 0.7
+    # Cap-side piston area [m^2] [est, within the 0.8-4.4 cm^2 of REFERENCE section 2].
+    piston_area_a: float = 4.4e-4
+    # Rod-side piston area [m^2] [est: double-ended rod, equal to piston_area_a].
+    piston_area_b: float = 4.4e-4
+    # Hose and port volume of each chamber [m^3] [est].
+    dead_volume: float = 4e-6
+    # Leakage across the piston [m^3/(s Pa)] [est].
+    piston_leakage: float = 2e-14
+    # Moment arm polynomial r(q) = c0 + c1 q + c2 q^2 [m, m/rad, m/rad^2]
+    # [seed: knee 0.032 m at zero angle, up to 0.077 m flexed; shape est].
+    moment_arm_coefficients: List[float] = field(
+        default_factory=lambda: [0.032, 0.035, -0.0064])
+    # Joint range that sets the piston stroke [rad] [cfg].
+    joint_lower_limit: float = 0.01
+    joint_upper_limit: float = 2.08
+    # Force loop gains: proportional [1/(N m)] [est, hand-set].
+    proportional_gain: float = 2.5e-4
+    # Derivative gain on the torque error [s/(N m)] [est, hand-set].
+    derivative_gain: float = 0.0
+    # Cut-off of the first-order filter on the error derivative [Hz] [est].
+    derivative_filter_frequency: float = 300.0
+    # Velocity compensation schedule K_vc(q) [s/m], piecewise linear over joint position [rad];
+    # an empty list of gains means: use the analytic mid-stroke value k_x / k_u (hand-set).
+    velocity_compensation_positions: List[float] = field(default_factory=list)
+    velocity_compensation_gains: List[float] = field(default_factory=list)
+    # Lead of the velocity compensation [s]: K_vc (x' + lead x'') with x'' estimated from the
+    # last period, so the flow command arrives through the spool's lag (about 2 zeta / wn)
+    # when the piston's flow does [est].
+    velocity_compensation_lead: float = 1.5e-3
+    # Constant valve offset c (null bias) [-].
+    valve_offset: float = 0.0
+
+    def flow_gain(self) -> float:
+        """K_v of one metering edge [m^3/(s sqrt(Pa))], rated flow at half the rated valve drop."""
+        return self.rated_flow / np.sqrt(0.5 * self.rated_valve_drop)
+
+    def moment_arm(self, q):
+        """r(q) [m] for joint angle(s) q [rad]."""
+        c0, c1, c2 = self.moment_arm_coefficients
+        q = np.clip(q, self.joint_lower_limit, self.joint_upper_limit)
+        return c0 + q * (c1 + q * c2)
+
+    def piston_position(self, q):
+        """x(q) - x(q_lower) [m]: the integral of the moment arm from the lower joint limit."""
+        c0, c1, c2 = self.moment_arm_coefficients
+
+        def prim(a):
+            return a * (c0 + a * (c1 / 2 + a * c2 / 3))
+
+        q = np.clip(q, self.joint_lower_limit, self.joint_upper_limit)
+        return prim(q) - prim(self.joint_lower_limit)
+
+    def stroke(self) -> float:
+        """Piston stroke over the joint range [m]."""
+        return float(self.piston_position(self.joint_upper_limit))
+
+    def chamber_volumes(self, q):
+        """(Va, Vb) [m^3] at joint angle(s) q."""
+        x = self.piston_position(q)
+        return (self.dead_volume + self.piston_area_a * x,
+                self.dead_volume + self.piston_area_b * (self.stroke() - x))
+
+    def linearised_force_gains(self, q, pa=None, pb=None):
+        """(k_u, k_x) of ``Fdot = k_u u - k_x xdot`` at angle q and pressures (default half supply).
+
+        Small-signal model around a centred spool: k_u [N/s per unit valve command],
+        k_x [N/m].
+        """
+        ps, pt = self.supply_pressure, self.tank_pressure
+        pa = 0.5 * (ps + pt) if pa is None else pa
+        pb = 0.5 * (ps + pt) if pb is None else pb
+        va, vb = self.chamber_volumes(q)
+        kv = self.flow_gain()
+        beta = self.bulk_modulus
+        aa, ab = self.piston_area_a, self.piston_area_b
+        # Opening the valve (u > 0) connects supply->a and b->tank.
+        k_u = beta * kv * (aa * np.sqrt(max(ps - pa, 0.0)) / va
+                           + ab * np.sqrt(max(pb - pt, 0.0)) / vb)
+        k_x = beta * (aa * aa / va + ab * ab / vb)
+        return k_u, k_x
+
+    def analytic_velocity_compensation(self, q) -> float:
+        """k_x / k_u at angle q, half-supply pressures [s/m]."""
+        k_u, k_x = self.linearised_force_gains(q)
+        return k_x / k_u
+
+    def validate(self, where: str = "actuator.joints[]") -> None:
+        """Raises ScenarioError for a non-physical value, naming the key."""
+        positive = ["supply_pressure", "bulk_modulus", "rated_flow", "rated_valve_drop",
+                    "laminar_pressure_drop", "spool_natural_frequency", "spool_damping",
+                    "piston_area_a", "piston_area_b", "dead_volume",
+                    "derivative_filter_frequency"]
+        for key in positive:
+            value = getattr(self, key)
+            if not (np.isfinite(value) and value > 0):
+                raise ScenarioError(
+                    f"{key} must be > 0, got {value} (scenario key {where}.{key})")
+        for key in ["null_opening", "piston_leakage", "proportional_gain", "derivative_gain"]:
+            value = getattr(self, key)
+            if not (np.isfinite(value) and value >= 0):
+                raise ScenarioError(
+                    f"{key} must be >= 0, got {value} (scenario key {where}.{key})")
+        if not self.tank_pressure < self.supply_pressure:
+            raise ScenarioError(
+                f"tank_pressure must be < supply_pressure, got {self.tank_pressure} >= "
+                f"{self.supply_pressure} (scenario key {where}.tank_pressure)")
+        if len(self.moment_arm_coefficients) != 3:
+            raise ScenarioError(
+                f"moment_arm_coefficients needs 3 values, got {self.moment_arm_coefficients} "
+                f"(scenario key {where}.moment_arm_coefficients)")
+        if not self.joint_lower_limit < self.joint_upper_limit:
+            raise ScenarioError(
+                f"joint_lower_limit must be < joint_upper_limit, got {self.joint_lower_limit}, "
+                f"{self.joint_upper_limit} (scenario key {where}.joint_lower_limit)")
+        grid = np.linspace(self.joint_lower_limit, self.joint_upper_limit, 41)
+        if np.any(self.moment_arm(grid) <= 0):
+            raise ScenarioError(
+                f"moment arm must stay > 0 over the joint range, coefficients "
+                f"{self.moment_arm_coefficients} (scenario key {where}.moment_arm_coefficients)")
+        if len(self.velocity_compensation_positions) != len(self.velocity_compensation_gains):
+            raise ScenarioError(
+                f"velocity_compensation_positions and _gains must have equal lengths, got "
+                f"{len(self.velocity_compensation_positions)} and "
+                f"{len(self.velocity_compensation_gains)} (scenario key {where})")
+        if np.any(np.diff(self.velocity_compensation_positions) <= 0):
+            raise ScenarioError(
+                f"velocity_compensation_positions must increase, got "
+                f"{self.velocity_compensation_positions} (scenario key {where})")
+
+
+# Per-joint estimates for one leg, by joint kind. Torque limits [cfg] set the areas: the largest
+# torque at supply pressure on the smallest moment arm is about the joint's torque limit.
+_SARCOS_JOINTS = {
+    # kind: (area [m^2], moment arm coefficients, range [rad], hand-set Kp [1/(N m)])
+    "HFE": (2.2e-4, [0.050, 0.0, -0.004], (-0.49, 1.59), 4.0e-4),   # 226 N m [cfg]
+    "HAA": (1.3e-4, [0.040, 0.004, 0.0], (-0.51, 0.25), 7.0e-4),    # 107 N m [cfg]
+    # Rotary actuator [seed]: constant moment arm, displacement = area * arm = 2.0e-6 m^3/rad.
+    "HFR": (0.8e-4, [0.025, 0.0, 0.0], (-0.44, 0.44), 2.0e-3),     # 42 N m [cfg]
+    "KFE": (4.4e-4, [0.032, 0.035, -0.0064], (0.01, 2.08), 2.5e-4),  # 293 N m [cfg]
+    "AR": (1.2e-4, [0.030, 0.0, 0.0], (-0.26, 0.26), 1.2e-3),      # 74 N m [cfg]
+    # Ankle linkages: the moment arm varies most (the seed's hard case) [est].
+    "AFE": (2.2e-4, [0.045, 0.020, -0.020], (-0.53, 0.69), 5.0e-4),  # 202 N m [cfg]
+    "AAA": (2.0e-4, [0.040, 0.030, 0.050], (-0.27, 0.26), 6.0e-4),   # 167 N m [cfg]
+}
+
+SARCOS_JOINT_KINDS = tuple(_SARCOS_JOINTS)
+
+
+def sarcos_joint_kind(joint_name: str) -> str:
+    """The joint kind ("HAA", ..., "AAA") a joint name refers to, e.g. "l_KFE" -> "KFE"."""
+    upper = joint_name.upper()
+    aliases = {"KNEE": "KFE"}
+    for alias, kind in aliases.items():
+        if alias in upper:
+            return kind
+    # Longest kinds first so that "HFR" is not read as "AR"... and "AAA" before "AA".
+    for kind in sorted(_SARCOS_JOINTS, key=len, reverse=True):
+        if kind in upper:
+            return kind
+    raise ScenarioError(
+        f"cannot tell the Sarcos joint kind of '{joint_name}'; valid kinds "
+        f"{list(_SARCOS_JOINTS)} (scenario key actuator.joints[].name)")
+
+
+def sarcos_joint_config(joint_name: str, mirror: bool = False) -> HydraulicJointConfig:
+    """Default parameters of a Sarcos leg joint, by name (kind found by `sarcos_joint_kind`).
+
+    Args:
+        joint_name: e.g. "r_KFE" or "KFE".
+        mirror: True for a joint whose range is the mirror image of the table's (left leg
+            ab/adduction and rotation joints): the range and the odd moment-arm term flip sign.
+    """
+    kind = sarcos_joint_kind(joint_name)
+    area, coefficients, (lower, upper), kp = _SARCOS_JOINTS[kind]
+    coefficients = list(coefficients)
+    if mirror:
+        lower, upper = -upper, -lower
+        coefficients[1] = -coefficients[1]
+    return HydraulicJointConfig(
+        name=joint_name, piston_area_a=area, piston_area_b=area,
+        moment_arm_coefficients=coefficients, joint_lower_limit=lower,
+        joint_upper_limit=upper, proportional_gain=kp)
+
+
+@dataclass
+class HydraulicActuatorConfig:
+    """The actuators of all driven joints, in the plant's actuation order."""
+
+    # One entry per driven joint.
+    joints: List[HydraulicJointConfig] = field(
+        default_factory=lambda: [HydraulicJointConfig()])
+    # Period of the discrete update [s] (the 1 kHz control tick).
+    update_period: float = 1e-3
+    # Sub-steps per update; the onboard force loop runs at update rate x substeps.
+    substeps: int = 4
+    # Velocity compensation K_vc(q) x' in the valve command on/off (bench comparison).
+    velocity_compensation: bool = True
+
+    def validate(self) -> None:
+        """Raises ScenarioError for an invalid value, naming the key."""
+        if not self.joints:
+            raise ScenarioError("actuator.joints must not be empty")
+        if not (self.update_period > 0):
+            raise ScenarioError(
+                f"update_period must be > 0, got {self.update_period} "
+                f"(scenario key actuator.update_period)")
+        if int(self.substeps) != self.substeps or self.substeps < 1:
+            raise ScenarioError(
+                f"substeps must be an integer >= 1, got {self.substeps} "
+                f"(scenario key actuator.substeps)")
+        for i, joint in enumerate(self.joints):
+            joint.validate(f"actuator.joints[{i}]")
+
+
+def _expm(matrix: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring of a Taylor series (small matrices)."""
+    norm = np.linalg.norm(matrix, ord=np.inf)
+    squarings = max(0, int(np.ceil(np.log2(norm))) + 1) if norm > 0.5 else 0
+    scaled = matrix / (2.0 ** squarings)
+    result = np.eye(matrix.shape[0])
+    term = np.eye(matrix.shape[0])
+    for k in range(1, 20):
+        term = term @ scaled / k
+        result = result + term
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
+class HydraulicCore:
+    """The numeric actuator model, vectorised over N joints; no Drake dependency.
+
+    State arrays (each shape (N,)): spool position and velocity, chamber pressures, previous
+    torque error, filtered error derivative. `step` advances them by one period in place.
+    The LeafSystem wraps this class; the tuning tools run it directly with many parallel copies.
+    """
+
+    STATE_FIELDS = ("spool_position", "spool_velocity", "pressure_a", "pressure_b",
+                    "previous_error", "error_derivative", "previous_piston_velocity")
+    STATE_SIZE_PER_JOINT = 7
+
+    def __init__(self, config: HydraulicActuatorConfig):
+        config.validate()
+        self.config = copy.deepcopy(config)
+        joints = self.config.joints
+        self.num_joints = n = len(joints)
+        self.period = float(config.update_period)
+        self.substeps = int(config.substeps)
+        h = self.period / self.substeps
+        self.substep_period = h
+
+        def col(attr):
+            return np.array([getattr(j, attr) for j in joints], dtype=float)
+
+        self.supply = col("supply_pressure")
+        self.tank = col("tank_pressure")
+        self.beta = col("bulk_modulus")
+        self.kv = np.array([j.flow_gain() for j in joints])
+        self.null_opening = col("null_opening")
+        self.laminar = col("laminar_pressure_drop")
+        self.area_a = col("piston_area_a")
+        self.area_b = col("piston_area_b")
+        self.dead_volume = col("dead_volume")
+        self.leak = col("piston_leakage")
+        self.coefficients = np.array([j.moment_arm_coefficients for j in joints], dtype=float)
+        self.q_lower = col("joint_lower_limit")
+        self.q_upper = col("joint_upper_limit")
+        self.stroke = np.array([j.stroke() for j in joints])
+        self.x_lower = self._primitive(self.q_lower)
+        self.kp = col("proportional_gain")
+        self.kd = col("derivative_gain")
+        self.offset = col("valve_offset")
+        self.lead = col("velocity_compensation_lead")
+        # First-order filter of the error derivative, discretised exactly at the sub-step.
+        self.derivative_alpha = 1.0 - np.exp(-2 * np.pi * col("derivative_filter_frequency") * h)
+        # Exact ZOH discretisation of the linear spool, per joint.
+        self.spool_a = np.zeros((n, 2, 2))
+        self.spool_b = np.zeros((n, 2))
+        for i, j in enumerate(joints):
+            wn = 2 * np.pi * j.spool_natural_frequency
+            augmented = np.zeros((3, 3))
+            augmented[0, 1] = 1.0
+            augmented[1, 0] = -wn * wn
+            augmented[1, 1] = -2 * j.spool_damping * wn
+            augmented[1, 2] = wn * wn
+            phi = _expm(augmented * h)
+            self.spool_a[i] = phi[:2, :2]
+            self.spool_b[i] = phi[:2, 2]
+        self.velocity_compensation_enabled = bool(config.velocity_compensation)
+        self._schedules = []
+        for j in joints:
+            if j.velocity_compensation_gains:
+                self._schedules.append((np.array(j.velocity_compensation_positions, float),
+                                        np.array(j.velocity_compensation_gains, float)))
+            else:
+                mid = 0.5 * (j.joint_lower_limit + j.joint_upper_limit)
+                gain = j.analytic_velocity_compensation(mid)
+                self._schedules.append((np.array([mid]), np.array([gain])))
+        self._constant_schedule = all(len(s[0]) == 1 for s in self._schedules)
+        self._constant_gains = np.array([s[1][0] for s in self._schedules])
+        # Stacked [a; b] constants and preallocated work arrays of `step`.
+        self._supply2 = np.concatenate([self.supply, self.supply])
+        self._tank2 = np.concatenate([self.tank, self.tank])
+        self._null2 = np.concatenate([self.null_opening, self.null_opening])
+        self._kv2 = np.concatenate([self.kv, self.kv])
+        self._leak2 = np.concatenate([self.leak, self.leak])
+        self._beta_h2 = np.concatenate([self.beta, self.beta]) * h
+        self._laminar4_sq = np.tile(self.laminar, 4) ** 2
+        self._spool_coefficients = (self.spool_a[:, 0, 0].copy(), self.spool_a[:, 0, 1].copy(),
+                                    self.spool_a[:, 1, 0].copy(), self.spool_a[:, 1, 1].copy())
+        self._work = {name: np.zeros(size * n) for name, size in [
+            ("motion", 2), ("volumes", 2), ("dp", 4), ("g", 4), ("dg", 4), ("s4", 4),
+            ("inflow_open", 2), ("outflow_open", 2), ("flow", 2), ("slope", 2)]}
+
+    # --- geometry -------------------------------------------------------------------------
+    def _primitive(self, q):
+        c = self.coefficients
+        return q * (c[:, 0] + q * (c[:, 1] / 2 + q * c[:, 2] / 3))
+
+    def moment_arm(self, q: np.ndarray) -> np.ndarray:
+        """r(q) [m], shape (N,)."""
+        q = np.clip(q, self.q_lower, self.q_upper)
+        c = self.coefficients
+        return c[:, 0] + q * (c[:, 1] + q * c[:, 2])
+
+    def velocity_compensation_gain(self, q: np.ndarray) -> np.ndarray:
+        """K_vc(q) [s/m], shape (N,); zero when compensation is disabled."""
+        if not self.velocity_compensation_enabled:
+            return np.zeros(self.num_joints)
+        if self._constant_schedule:
+            return self._constant_gains
+        return np.array([np.interp(qi, s[0], s[1]) for qi, s in zip(q, self._schedules)])
+
+    def set_velocity_compensation(self, enabled: bool) -> None:
+        self.velocity_compensation_enabled = bool(enabled)
+
+    # --- state ----------------------------------------------------------------------------
+    def initial_state(self, torque: np.ndarray | None = None,
+                      q: np.ndarray | None = None) -> np.ndarray:
+        """State vector, shape (7N,), holding `torque` [N m] at angle q (default zero torque).
+
+        Chamber pressures are placed symmetrically about half supply so that
+        ``r(q) (Aa pa - Ab pb) = torque`` (clipped to what the supply can give).
+        """
+        n = self.num_joints
+        state = np.zeros(7 * n)
+        mid = 0.5 * (self.supply + self.tank)
+        pa = mid.copy()
+        pb = mid.copy()
+        if torque is not None:
+            q = np.zeros(n) if q is None else np.asarray(q, float)
+            force = np.asarray(torque, float) / self.moment_arm(q)
+            # Aa (mid + d) - Ab (mid - d) = F  ->  d = (F - (Aa - Ab) mid) / (Aa + Ab)
+            d = (force - (self.area_a - self.area_b) * mid) / (self.area_a + self.area_b)
+            pa = np.clip(mid + d, self.tank, self.supply)
+            pb = np.clip(mid - d, self.tank, self.supply)
+        state[2 * n:3 * n] = pa
+        state[3 * n:4 * n] = pb
+        return state
+
+    def piston_force(self, state: np.ndarray) -> np.ndarray:
+        n = self.num_joints
+        return self.area_a * state[2 * n:3 * n] - self.area_b * state[3 * n:4 * n]
+
+    def torque(self, state: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Joint torque r(q) F [N m], shape (N,)."""
+        return self.moment_arm(q) * self.piston_force(state)
+
+    # --- dynamics -------------------------------------------------------------------------
+    def _orifice(self, dp):
+        """Regularised sign(dp) sqrt(|dp|) and its derivative, laminar below `laminar`."""
+        s = dp * dp + self.laminar * self.laminar
+        root4 = np.sqrt(np.sqrt(s))
+        g = dp / root4
+        dg = (0.5 * dp * dp + self.laminar * self.laminar) / (s * root4)
+        return g, dg
+
+    def step(self, state: np.ndarray, desired_torque: np.ndarray, q: np.ndarray,
+             v: np.ndarray, valve_command_out: np.ndarray | None = None) -> np.ndarray:
+        """Advances `state` (shape (7N,)) by one period in place and returns it.
+
+        Args:
+            state: actuator state, modified in place.
+            desired_torque: torque command [N m], shape (N,), held over the period.
+            q, v: joint angle [rad] and velocity [rad/s], shape (N,), held over the period.
+            valve_command_out: optional array (N,) receiving the last valve command.
+        """
+        n = self.num_joints
+        h = self.substep_period
+        xv = state[0:n]
+        xvd = state[n:2 * n]
+        pa = state[2 * n:3 * n]
+        pb = state[3 * n:4 * n]
+        pressures = state[2 * n:4 * n]
+        e_prev = state[4 * n:5 * n]
+        de = state[5 * n:6 * n]
+        xdot_prev = state[6 * n:7 * n]
+        w = self._work
+        qc = np.clip(q, self.q_lower, self.q_upper)
+        c = self.coefficients
+        r = c[:, 0] + qc * (c[:, 1] + qc * c[:, 2])
+        x = self._primitive(qc) - self.x_lower
+        xdot = r * v
+        # Piston acceleration over the last period; the velocity is extrapolated with it over
+        # the sub-steps, and the compensation leads by `lead`.
+        xddot = (xdot - xdot_prev) * (1.0 / self.period)
+        xdot_prev[:] = xdot
+        kvc = self.velocity_compensation_gain(q)
+        ra = r * self.area_a
+        rb = r * self.area_b
+        # Flow taken by the moving piston, [a; b].
+        motion = w["motion"]
+        volumes = w["volumes"]
+        dp = w["dp"]
+        g = w["g"]
+        dg = w["dg"]
+        s4 = w["s4"]
+        inflow_open = w["inflow_open"]
+        outflow_open = w["outflow_open"]
+        flow = w["flow"]
+        slope = w["slope"]
+        a00, a01, a10, a11 = self._spool_coefficients
+        b0, b1 = self.spool_b[:, 0], self.spool_b[:, 1]
+        for k in range(self.substeps):
+            xdot_k = xdot + xddot * (k * h)
+            motion[:n] = -self.area_a * xdot_k
+            motion[n:] = self.area_b * xdot_k
+            vc = kvc * (xdot_k + self.lead * xddot) + self.offset
+            xk = np.clip(x + (xdot + 0.5 * k * h * xddot) * (k * h), 0.0, self.stroke)
+            volumes[:n] = self.dead_volume + self.area_a * xk
+            volumes[n:] = self.dead_volume + self.area_b * (self.stroke - xk)
+            # Force loop on the load cell (r(q) F).
+            error = desired_torque - (ra * pa - rb * pb)
+            de += self.derivative_alpha * ((error - e_prev) * (1.0 / h) - de)
+            e_prev[:] = error
+            u = np.clip(self.kp * error + self.kd * de + vc, -1.0, 1.0)
+            # Spool, exact ZOH step, limited to its travel.
+            xv_old = xv.copy()
+            np.clip(a00 * xv + a01 * xvd + b0 * u, -1.0, 1.0, out=xv)
+            xvd *= a11
+            xvd += a10 * xv_old + b1 * u
+            # Metering edges: xv > 0 opens supply->a and b->tank; xv < 0 the other two.
+            np.maximum(xv, 0.0, out=inflow_open[:n])
+            np.maximum(-xv, 0.0, out=inflow_open[n:])
+            inflow_open += self._null2
+            outflow_open[:n] = inflow_open[n:]
+            outflow_open[n:] = inflow_open[:n]
+            # Orifice law, regularised: g = dp / (dp^2 + dl^2)^(1/4), dp = [ps - p; p - pt].
+            np.subtract(self._supply2, pressures, out=dp[:2 * n])
+            np.subtract(pressures, self._tank2, out=dp[2 * n:])
+            np.multiply(dp, dp, out=s4)
+            s4 += self._laminar4_sq
+            root4 = np.sqrt(np.sqrt(s4))
+            np.divide(dp, root4, out=g)
+            np.multiply(dp, dp, out=dg)
+            dg *= 0.5
+            dg += self._laminar4_sq
+            dg /= s4 * root4
+            leak = self.leak * (pa - pb)
+            np.multiply(inflow_open, g[:2 * n], out=flow)
+            flow -= outflow_open * g[2 * n:]
+            flow *= self._kv2
+            flow += motion
+            flow[:n] -= leak
+            flow[n:] += leak
+            np.multiply(inflow_open, dg[:2 * n], out=slope)
+            slope += outflow_open * dg[2 * n:]
+            slope *= self._kv2
+            slope += self._leak2
+            # Linearly implicit Euler per chamber: p+ = p + h f / (1 - h df/dp), df/dp <= 0.
+            pressures += self._beta_h2 * flow / (volumes + self._beta_h2 * slope)
+            np.clip(pressures, self._tank2, self._supply2, out=pressures)
+        if valve_command_out is not None:
+            valve_command_out[:] = u
+        return state
+
+
+class HydraulicActuator(LeafSystem):
+    """Hydraulic joint actuators with their force loops, vectorised over N joints.
+
+    Input ports:
+        desired_torque: torque command of the whole-body controller [N m], size N.
+        joint_state: [q; v] of the driven joints [rad; rad/s], size 2N.
+    Output ports:
+        torque: torque the pistons apply on the joints [N m], size N (to the plant's actuation).
+        measured_torque: ideal load-cell reading r(q) F [N m], size N (noise: sensors.LoadCell).
+        pressures: chamber pressures [pa; pb] [Pa], size 2N.
+        valve_command: last valve command u of the force loop [-], size N.
+
+    Discrete state (one group, 7N): spool position, spool velocity, pa, pb, previous error,
+    filtered error derivative, previous piston velocity; updated periodically every `config.update_period`.
+    """
+
+    def __init__(self, config: HydraulicActuatorConfig):
+        super().__init__()
+        self.core = HydraulicCore(config)
+        self.config = self.core.config
+        n = self.num_joints = self.core.num_joints
+        self._state_index = self.DeclareDiscreteState(self.core.initial_state())
+        self._valve_index = self.DeclareDiscreteState(n)
+        self._desired = self.DeclareVectorInputPort("desired_torque", n)
+        self._joint_state = self.DeclareVectorInputPort("joint_state", 2 * n)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            self.config.update_period, 0.0, self._update)
+        state_ticket = self.discrete_state_ticket(self._state_index)
+        inputs = {state_ticket, self._joint_state.ticket()}
+        self.DeclareVectorOutputPort("torque", n, self.CalcTorque,
+                                     prerequisites_of_calc=inputs)
+        self.DeclareVectorOutputPort("measured_torque", n, self.CalcTorque,
+                                     prerequisites_of_calc=inputs)
+        self.DeclareVectorOutputPort("pressures", 2 * n, self.CalcPressures,
+                                     prerequisites_of_calc={state_ticket})
+        self.DeclareStateOutputPort("valve_command", self._valve_index)
+        self._scratch_u = np.zeros(n)
+
+    def SetInitialTorque(self, context, torque, q) -> None:
+        """Sets the chamber pressures of `context` so that the pistons hold `torque` at `q`."""
+        state = self.core.initial_state(np.asarray(torque, float), np.asarray(q, float))
+        context.SetDiscreteState(self._state_index, state)
+
+    def SetInitialJointVelocity(self, context, v, q) -> None:
+        """Sets the remembered piston velocity (used to estimate acceleration) from [q, v]."""
+        n = self.num_joints
+        state = context.get_discrete_state(self._state_index).value().copy()
+        state[6 * n:7 * n] = self.core.moment_arm(np.asarray(q, float)) * np.asarray(v, float)
+        context.SetDiscreteState(self._state_index, state)
+
+    def _inputs(self, context):
+        tau = self._desired.Eval(context)
+        xq = self._joint_state.Eval(context)
+        if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(xq))):
+            raise SignalError(
+                f"HydraulicActuator got a non-finite input at t={context.get_time():.4f}: "
+                f"desired_torque={tau}, joint_state={xq}")
+        return tau, xq
+
+    def _update(self, context, discrete_state):
+        tau, xq = self._inputs(context)
+        n = self.num_joints
+        state = discrete_state.get_mutable_vector(self._state_index)
+        values = state.get_mutable_value()
+        self.core.step(values, tau, xq[:n], xq[n:], self._scratch_u)
+        discrete_state.get_mutable_vector(self._valve_index).SetFromVector(self._scratch_u)
+
+    def CalcTorque(self, context, output):
+        xq = self._joint_state.Eval(context)
+        state = context.get_discrete_state(self._state_index).value()
+        torque = self.core.torque(state, xq[:self.num_joints])
+        if not np.all(np.isfinite(torque)):
+            raise SignalError(f"HydraulicActuator torque is not finite: {torque}")
+        output.SetFromVector(torque)
+
+    def CalcPressures(self, context, output):
+        n = self.num_joints
+        state = context.get_discrete_state(self._state_index).value()
+        output.SetFromVector(state[2 * n:4 * n])
