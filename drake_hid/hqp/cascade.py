@@ -29,7 +29,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.solvers import OsqpSolver, SolverOptions
+from pydrake.solvers import ClarabelSolver, OsqpSolver, SolverOptions
 
 from drake_hid.errors import HqpError
 from drake_hid.hqp.level import HqpSolution, Level, LevelSolution
@@ -49,6 +49,9 @@ class CascadeOptions:
             s > rank_tolerance * max(1, s_max).
         feasibility_tolerance: Added to every inherited bound: later levels keep
             V_j (A_j y + a_j) <= v_j* + feasibility_tolerance (weighted row units).
+        saturation_tolerance: After a QP, an inequality row with slack v_i* above this holds with
+            equality on the level's optimal set; it is added to the null-space rows (exact, and
+            much better conditioned than an inequality kept at v_i*).
         violation_tolerance: A QP result (or the final y) may exceed an inherited bound by this
             much before it counts as violating it (covers OSQP's eps).
         eps_abs: OSQP absolute tolerance.
@@ -66,17 +69,22 @@ class CascadeOptions:
     rank_tolerance: float = 1e-9
     feasibility_tolerance: float = 1e-7
     violation_tolerance: float = 1e-6
+    saturation_tolerance: float = 1e-6
     eps_abs: float = 1e-7
     eps_rel: float = 1e-7
-    max_iter: int = 20000
+    max_iter: int = 4000
     polishing: bool = True
     warm_start: bool = True
     raise_on_failure: bool = True
+    # When OSQP stops without a verdict (iteration limit or "solved inaccurate", typical of thin
+    # feasible strips between nearly opposite rows), re-solve that level's program with Clarabel.
+    fallback_to_clarabel: bool = True
     # Extra OSQP options by OSQP 1.x name (ints must be Python ints).
     osqp_options: dict = field(default_factory=dict)
 
     def __post_init__(self):
         for name in ("rank_tolerance", "feasibility_tolerance", "violation_tolerance",
+                     "saturation_tolerance",
                      "eps_abs", "eps_rel"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0.0):
@@ -117,6 +125,15 @@ def _stack(blocks, num_variables):
             np.concatenate([block.h for block in blocks]))
 
 
+def _null_space(M, Z, rank_tolerance):
+    """Z N(M), N(M) an orthonormal basis of the null space of M (shape (rows, r)) by SVD."""
+    if M.shape[0] == 0:
+        return Z
+    _, s, Vt = np.linalg.svd(M, full_matrices=True)
+    rank = int(np.sum(s > rank_tolerance * max(1.0, s[0] if s.size else 0.0)))
+    return Z @ Vt[rank:].T
+
+
 def _max_excess(G, h, y):
     if G.shape[0] == 0:
         return -np.inf
@@ -154,9 +171,15 @@ class CascadeSolver:
         settings.update(self.options.osqp_options)
         for name, value in settings.items():
             self._solver_options.SetOption(osqp_id, name, value)
+        self._fallback = ClarabelSolver() if self.options.fallback_to_clarabel else None
         self._programs: dict[tuple, LevelProgram] = {}
         # Number of programs built so far (a rebuild counter for tests and benchmarks).
         self.num_programs_built = 0
+
+    @property
+    def num_fallbacks(self) -> int:
+        """How many QPs OSQP left without a verdict and the fallback solver finished."""
+        return sum(program.num_fallbacks for program in self._programs.values())
 
     def solve(self, levels: Sequence[Level]) -> HqpSolution:
         """Solves the cascade.
@@ -197,7 +220,14 @@ class CascadeSolver:
         pending: tuple[int, ...] = ()
         success = True
         k = 0
-        while k < num_levels:
+        while True:
+            if k == num_levels:
+                if not pending:
+                    break
+                # Nothing below the unconfirmed deferred levels proved them: the final y does
+                # not meet their rows, so re-solve the latest one.
+                k = self._backtrack(pending[-1], entry_state, force_qp, statuses)
+                y, Z, blocks, pending = self._restore(entry_state[k])
             level_start = time.perf_counter()
             entry_state[k] = (y, Z, list(blocks), pending)
             (Aw, aw), (Bw, bw) = weighted[k]
@@ -286,10 +316,23 @@ class CascadeSolver:
             if num_ineq:
                 if status == "deferred":
                     bound = -aw + options.feasibility_tolerance
+                    blocks = blocks + [_Block(Aw, bound, k, True)]
                 else:
                     slack = np.maximum(0.0, Aw @ y_next + aw)
-                    bound = slack - aw + options.feasibility_tolerance
-                blocks = blocks + [_Block(Aw, bound, k, status == "deferred")]
+                    saturated = slack > options.saturation_tolerance
+                    if np.any(saturated):
+                        # At the optimum a row with positive slack holds with equality (the
+                        # objective is at its minimum only if every row reaches its bound v_i*),
+                        # so it joins the null space instead of staying a thin inequality.
+                        Z_next = _null_space(np.vstack([E, Aw[saturated] @ Z]), Z,
+                                             options.rank_tolerance)
+                        keep = ~saturated
+                        Aw_keep, aw_keep, slack_keep = Aw[keep], aw[keep], slack[keep]
+                    else:
+                        Aw_keep, aw_keep, slack_keep = Aw, aw, slack
+                    if Aw_keep.shape[0]:
+                        bound = slack_keep - aw_keep + options.feasibility_tolerance
+                        blocks = blocks + [_Block(Aw_keep, bound, k, False)]
             if status == "deferred":
                 pending = pending + (k,)
             if pending:
@@ -303,9 +346,6 @@ class CascadeSolver:
             null_dims[k] = Z.shape[1]
             times[k] += time.perf_counter() - level_start
             k += 1
-            if k == num_levels and pending:
-                k = self._backtrack(pending[-1], entry_state, force_qp, statuses)
-                y, Z, blocks, pending = self._restore(entry_state[k])
 
         level_solutions = []
         for index, level in enumerate(levels):
@@ -357,7 +397,7 @@ class CascadeSolver:
             u0 = Z.T @ (program.last_y - y)
         v0 = np.maximum(0.0, F @ u0 + f)
         x, status, iterations, infeasible = program.solve(
-            self._solver, self._solver_options, np.concatenate([u0, v0]))
+            self._solver, self._solver_options, np.concatenate([u0, v0]), self._fallback)
         if x is None:
             raise _Failure(status, iterations, infeasible)
         y_next = y + Z @ x[:r]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.solvers import MathematicalProgram, OsqpSolver, SolutionResult
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolutionResult
 
 
 class LevelProgram:
@@ -45,6 +45,8 @@ class LevelProgram:
             self.constraint = self.prog.AddLinearConstraint(
                 self._matrix, self._lower, self._upper, self.x)
         self.last_y = None
+        # Solves that OSQP left without a verdict and the fallback solver finished.
+        self.num_fallbacks = 0
 
     def update(self, E, e, F, f, GZ, h_minus_Gy0):
         """Writes this call's coefficients into the program (shapes must match the build)."""
@@ -64,17 +66,26 @@ class LevelProgram:
             self.constraint.evaluator().UpdateCoefficients(
                 self._matrix, self._lower, self._upper)
 
-    def solve(self, solver: OsqpSolver, solver_options, initial_guess):
-        """Solves with OSQP.
+    def solve(self, solver: OsqpSolver, solver_options, initial_guess, fallback=None):
+        """Solves with OSQP; if OSQP stops without a verdict (iteration limit, inaccurate) and a
+        fallback solver is given, solves the same program with it.
 
         Returns:
-            (x or None, status text, iterations, primal_infeasible): x is None unless OSQP solved.
+            (x or None, status text, iterations, primal_infeasible): x is None unless solved.
         """
         result = solver.Solve(self.prog, initial_guess, solver_options)
         details = result.get_solver_details()
         iterations = int(details.iter)
         solution_result = result.get_solution_result()
         status = f"{solution_result.name} (osqp status_val {details.status_val})"
+        # OSQP_SOLVED_INACCURATE (2) counts as success in Drake; it is not accurate enough here.
+        undecided = not result.is_success() or int(details.status_val) == 2
+        if (undecided and fallback is not None
+                and solution_result != SolutionResult.kInfeasibleConstraints):
+            self.num_fallbacks += 1
+            result = fallback.Solve(self.prog)
+            solution_result = result.get_solution_result()
+            status += f"; fallback {fallback.solver_id().name()}: {solution_result.name}"
         if not result.is_success():
             infeasible = solution_result == SolutionResult.kInfeasibleConstraints
             return None, status, iterations, infeasible
