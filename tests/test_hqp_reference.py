@@ -179,11 +179,12 @@ def test_invalid_shapes_name_level_and_arrays():
 
 
 def test_failed_qp_raises_or_reports_without_nan():
-    """An OSQP failure (iteration limit 1) raises HqpError with level name and status, or with
+    """An OSQP failure (iteration limit 1, no fallback solver) raises HqpError with level name and status, or with
     raise_on_failure=False returns success=False and a finite y."""
     levels = [Level(A=[[1.0, 1.0], [-1.0, 2.0]], a=[1.0, 3.0], B=[[1.0, -1.0]], b=[5.0],
                     name="hard")]
-    options = dict(defer_inequalities=False, use_closed_form=False, max_iter=1, polishing=False)
+    options = dict(defer_inequalities=False, use_closed_form=False, max_iter=1, polishing=False,
+                   fallback_to_clarabel=False)
     with pytest.raises(HqpError, match="level 'hard'") as info:
         solve(levels, 2, options=CascadeOptions(**options))
     assert info.value.level_name == "hard" and info.value.status
