@@ -10,9 +10,9 @@ momentum_balance:
     levels:
       - name: constraints
         tasks:
-          - !NewtonEuler {}
+          - !NewtonEuler { weight: 1000.0 }
           - !TorqueLimits {}
-          - !Contact {}
+          - !Contact { weight: 100.0 }
           - !CenterOfPressure {}
           - !Friction { coefficient: 0.8 }
           - !JointAccelerationLimits {}
@@ -32,9 +32,9 @@ push_recovery:
     levels:
       - name: constraints
         tasks:
-          - !NewtonEuler {}
+          - !NewtonEuler { weight: 1000.0 }
           - !TorqueLimits {}
-          - !Contact {}
+          - !Contact { weight: 100.0 }
           - !CenterOfPressure {}
           - !Friction { coefficient: 0.8 }
           - !JointAccelerationLimits {}

@@ -39,9 +39,11 @@ class SolverConfig:
             (the seed's "first level without a QP"); exact, re-solved only when needed.
     """
 
-    eps_abs: float = 1e-6
-    eps_rel: float = 1e-6
+    eps_abs: float = 1e-5
+    eps_rel: float = 1e-5
     max_iter: int = 4000
+    # OSQP's polishing prints a line to stdout whenever it finds no active set; off by default.
+    polishing: bool = False
     defer_inequalities: bool = True
 
 
@@ -173,7 +175,7 @@ class HierarchicalInverseDynamicsController(LeafSystem):
                 f"solver.max_iter must be a positive integer, got {solver.max_iter!r}")
         self.solver = CascadeSolver(self.layout.num_variables, CascadeOptions(
             eps_abs=solver.eps_abs, eps_rel=solver.eps_rel, max_iter=solver.max_iter,
-            defer_inequalities=solver.defer_inequalities))
+            polishing=solver.polishing, defer_inequalities=solver.defer_inequalities))
         self.diagnostics_layout = DiagnosticsLayout(len(self.hierarchy.levels),
                                                     self.layout.num_feet)
         self.reference_layout = ReferenceLayout(self.layout.num_feet)

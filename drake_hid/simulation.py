@@ -11,6 +11,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from drake_hid.builder import BuiltDiagram, build_diagram
+from drake_hid.metrics import experiment_metrics
 from drake_hid.scenario import Scenario
 
 FALL_CHECK_PERIOD_S = 0.01
@@ -179,7 +180,7 @@ def summarize(scenario, built, logs, monitor, simulated, wall) -> dict:
             "qp_fraction": float(np.mean(ticks[:, lay.level(k, "status")] == 1)),
         })
     timing = 1e3 * ticks[:, lay.timing]
-    return {
+    summary = {
         "scenario": scenario.description,
         "fell": bool(monitor.fell),
         "fall_time_s": monitor.fall_time,
@@ -203,3 +204,5 @@ def summarize(scenario, built, logs, monitor, simulated, wall) -> dict:
         "realtime_factor": float(simulated / wall) if wall > 0 else None,
         "wall_time_s": float(wall),
     }
+    summary.update(experiment_metrics(scenario, built, logs, com, reference))
+    return summary

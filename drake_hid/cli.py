@@ -1,0 +1,97 @@
+"""The `drake-hid` command line: run a scenario and print or save its summary.
+
+    drake-hid run FILE [--scenario_name NAME] [--scenario_text YAML] [--duration S]
+                       [--meshcat] [--summary OUT.json] [--quiet]
+"""
+
+import argparse
+import json
+import sys
+
+from drake_hid.errors import DrakeHidError
+
+
+def _add_scenario_arguments(parser):
+    parser.add_argument("file", help="scenario YAML file (e.g. diagrams/scenarios.yaml)")
+    parser.add_argument("--scenario_name", default=None,
+                        help="which scenario of the file (required if it holds several)")
+    parser.add_argument("--scenario_text", default="{}",
+                        help="YAML overrides applied on top, e.g. \"{duration_s: 2}\"")
+
+
+def _format_summary(summary) -> str:
+    lines = [f"scenario: {summary['scenario']}",
+             f"  fell: {summary['fell']}" + (f" at {summary['fall_time_s']:.3f} s "
+                                             f"({summary['fall_reason']})" if summary["fell"]
+                                             else ""),
+             f"  simulated {summary['duration_s']:.2f} s, real-time factor "
+             f"{summary['realtime_factor']:.2f}",
+             f"  CoM error: final {1e3 * summary['com_error_final_m']:.2f} mm, "
+             f"max {1e3 * summary['com_error_max_m']:.2f} mm",
+             f"  controller tick: median {summary['tick_ms_median']:.3f} ms, "
+             f"p99 {summary['tick_ms_p99']:.3f} ms, max {summary['tick_ms_max']:.3f} ms",
+             "  levels:"]
+    for k, level in enumerate(summary["levels"]):
+        lines.append(f"    {k + 1}. {level['name']:<14} {level['eq_rows']:3d} eq "
+                     f"{level['ineq_rows']:3d} ineq   max slack {level['max_slack']:.2e}   "
+                     f"QP on {100 * level['qp_fraction']:.1f} % of ticks")
+    for push in summary.get("pushes", []):
+        recovery = push["recovery_time_s"]
+        lines.append(f"  push on {push['body']} at {push['start_s']:.2f} s "
+                     f"({push['impulse_ns']:.1f} Ns): CoM excursion "
+                     f"{1e3 * push['com_excursion_m']:.1f} mm, back within 1 cm after "
+                     + (f"{recovery:.2f} s" if recovery is not None else "never"))
+    return "\n".join(lines)
+
+
+def command_run(args) -> int:
+    from drake_hid.scenario import load_scenario
+    from drake_hid.simulation import run_scenario
+
+    scenario = load_scenario(args.file, args.scenario_name, args.scenario_text)
+    if args.duration is not None and not args.duration > 0:
+        raise DrakeHidError(f"--duration must be > 0, got {args.duration}")
+    meshcat = None
+    if args.meshcat:
+        from pydrake.geometry import StartMeshcat
+
+        meshcat = StartMeshcat()
+        print(f"Meshcat: open {meshcat.web_url()} in a browser", flush=True)
+    result = run_scenario(scenario, duration_s=args.duration, meshcat=meshcat,
+                          progress=not args.quiet)
+    print(_format_summary(result.summary))
+    if args.summary:
+        with open(args.summary, "w") as f:
+            json.dump(result.summary, f, indent=2)
+        print(f"summary written to {args.summary}")
+    return 0
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(
+        prog="drake-hid",
+        description="Hierarchical inverse dynamics for a torque-controlled humanoid, in Drake.")
+    commands = parser.add_subparsers(dest="command", required=True)
+    run = commands.add_parser("run", help="simulate a scenario and print its summary")
+    _add_scenario_arguments(run)
+    run.add_argument("--duration", type=float, default=None,
+                     help="simulated time [s] (default: the scenario's duration_s)")
+    run.add_argument("--meshcat", action="store_true", help="show the run in Meshcat")
+    run.add_argument("--summary", default=None, help="write the summary JSON here")
+    run.add_argument("--quiet", action="store_true", help="no progress line")
+    run.set_defaults(func=command_run)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except DrakeHidError as error:
+        print(f"drake-hid: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
