@@ -37,6 +37,7 @@ class LevelConfig:
 
 def make_task(config, layout, robot, foot_is_left, gravity):
     """Returns the Task for one scenario entry."""
+    weight_force = robot.mass * gravity
     if isinstance(config, T.NewtonEuler):
         return T.NewtonEulerTask(config, layout)
     if isinstance(config, T.TorqueLimits):
@@ -44,9 +45,9 @@ def make_task(config, layout, robot, foot_is_left, gravity):
     if isinstance(config, T.Contact):
         return T.ContactTask(config, layout)
     if isinstance(config, T.CenterOfPressure):
-        return T.CenterOfPressureTask(config, layout, foot_is_left)
+        return T.CenterOfPressureTask(config, layout, foot_is_left, weight_force)
     if isinstance(config, T.Friction):
-        return T.FrictionTask(config, layout)
+        return T.FrictionTask(config, layout, weight_force)
     if isinstance(config, T.JointAccelerationLimits):
         return T.JointAccelerationLimitsTask(config, layout, robot)
     if isinstance(config, T.Momentum):

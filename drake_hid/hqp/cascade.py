@@ -140,6 +140,30 @@ def _max_excess(G, h, y):
     return float(np.max(G @ y - h))
 
 
+_SOLVERS_WARM = False
+
+
+def _warm_up_solvers() -> None:
+    """Builds and solves one tiny program, once per process.
+
+    The first MathematicalProgram of a process costs about 0.1 s (pydrake's lazy set-up); paying
+    it when a solver is constructed keeps it out of the first control tick that needs a QP.
+    """
+    global _SOLVERS_WARM
+    if _SOLVERS_WARM:
+        return
+    from pydrake.solvers import MathematicalProgram
+
+    program = MathematicalProgram()
+    x = program.NewContinuousVariables(2)
+    program.AddQuadraticCost(np.eye(2), np.zeros(2), x, is_convex=True)
+    program.AddLinearConstraint(np.ones((1, 2)), [-1.0], [1.0], x)
+    options = SolverOptions()
+    options.SetOption(OsqpSolver.id(), "polishing", 0)
+    OsqpSolver().Solve(program, None, options)
+    _SOLVERS_WARM = True
+
+
 class CascadeSolver:
     """Persistent cascade solver for a control loop.
 
@@ -158,6 +182,7 @@ class CascadeSolver:
                            status="invalid")
         self.num_variables = int(num_variables)
         self.options = options if options is not None else CascadeOptions()
+        _warm_up_solvers()
         self._solver = OsqpSolver()
         self._solver_options = SolverOptions()
         osqp_id = OsqpSolver.id()

@@ -3,7 +3,8 @@
 With the foot's wrench [n; f] at the sole origin rotated into the sole frame S, the CoP is
 ``x = -n_y / f_z``, ``y = n_x / f_z``; ``x_min <= x <= x_max`` and ``y_min <= y <= y_max`` are
 linear in the wrench: ``-n_y - x_max f_z <= 0``, ``n_y + x_min f_z <= 0``,
-``n_x - y_max f_z <= 0``, ``-n_x + y_min f_z <= 0``.
+``n_x - y_max f_z <= 0``, ``-n_x + y_min f_z <= 0``. The rows are divided by the robot's weight
+times 0.1 m, so that they are of unit scale.
 """
 
 from dataclasses import dataclass, field
@@ -50,8 +51,9 @@ def support_rectangle(config: CenterOfPressure, foot_is_left: bool) -> np.ndarra
 class CenterOfPressureTask(Task):
     kind = "center_of_pressure"
 
-    def __init__(self, config, layout, foot_is_left, name=""):
+    def __init__(self, config, layout, foot_is_left, weight_force=1.0, name=""):
         super().__init__(config, layout, name)
+        self._scale = self.weight / (0.1 * weight_force)
         if len(config.x_range_m) != 2 or not config.x_range_m[0] < config.x_range_m[1]:
             raise ScenarioError(
                 f"task {self.name!r}: x_range_m must be [min, max] with min < max, "
@@ -64,7 +66,7 @@ class CenterOfPressureTask(Task):
         self._rows = np.zeros((4, 6))
 
     def write(self, inputs):
-        w = self.weight
+        w = self._scale
         self.A[:] = 0.0
         self.a[:] = 0.0
         rows = self._rows

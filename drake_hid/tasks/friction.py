@@ -1,7 +1,8 @@
 """Contact forces inside linearised friction cones (a 4-sided pyramid per foot).
 
 In the sole frame S: ``f_x - mu f_z <= 0``, ``-f_x - mu f_z <= 0``, and the same for f_y. Their sum
-implies ``f_z >= 0``. `inner` scales mu by 1/sqrt(2) so the pyramid lies inside the cone.
+implies ``f_z >= 0``. `inner` scales mu by 1/sqrt(2) so the pyramid lies inside the cone. The rows
+are divided by the robot's weight so that they are of unit scale.
 """
 
 from dataclasses import dataclass
@@ -29,8 +30,9 @@ class Friction:
 class FrictionTask(Task):
     kind = "friction"
 
-    def __init__(self, config, layout, name=""):
+    def __init__(self, config, layout, weight_force=1.0, name=""):
         super().__init__(config, layout, name)
+        self._scale = self.weight / weight_force
         if not np.isfinite(config.coefficient) or config.coefficient <= 0:
             raise ScenarioError(
                 f"task {self.name!r}: coefficient must be > 0, got {config.coefficient}")
@@ -41,7 +43,7 @@ class FrictionTask(Task):
         self._rows = np.array([[1.0, 0, -mu], [-1.0, 0, -mu], [0, 1.0, -mu], [0, -1.0, -mu]])
 
     def write(self, inputs):
-        w = self.weight
+        w = self._scale
         self.A[:] = 0.0
         self.a[:] = 0.0
         for i, foot in enumerate(inputs.robot.feet):

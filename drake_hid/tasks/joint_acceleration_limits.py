@@ -2,7 +2,8 @@
 
 ``-gain tanh(q - q_min') <= qdd <= -gain tanh(q - q_max')`` with ``q_min' = q_min + padding`` and
 ``q_max' = q_max - padding`` (REFERENCE section 3): far from a limit the bound is about +-gain; at
-the padded limit the joint may not accelerate further towards it.
+the padded limit the joint may not accelerate further towards it. The rows are divided by the
+gain so that they are of unit scale.
 """
 
 from dataclasses import dataclass
@@ -46,14 +47,14 @@ class JointAccelerationLimitsTask(Task):
 
     def bind(self, B, b, A, a):
         super().bind(B, b, A, a)
-        n, w = self._n, self.weight
+        n, w = self._n, self.weight / self.config.gain
         A[:] = 0.0
         A[np.arange(n), self.v_index] = w
         A[n + np.arange(n), self.v_index] = -w
 
     def write(self, inputs):
         q = inputs.robot.q[self.q_index]
-        n, g, w = self._n, self.config.gain, self.weight
-        # qdd - upper_bound <= 0 and lower_bound - qdd <= 0.
-        self.a[:n] = w * g * np.tanh(q - self.upper)
-        self.a[n:] = -w * g * np.tanh(q - self.lower)
+        n, w = self._n, self.weight
+        # (qdd - upper_bound) / gain <= 0 and (lower_bound - qdd) / gain <= 0.
+        self.a[:n] = w * np.tanh(q - self.upper)
+        self.a[n:] = -w * np.tanh(q - self.lower)

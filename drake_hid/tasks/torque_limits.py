@@ -1,7 +1,8 @@
 """Torque limits on the substituted torques tau = S (M qdd + h - Jc^T lambda).
 
-Rows: ``tau - tau_max <= 0`` and ``-tau - tau_max <= 0`` (2 per actuated joint), with tau_max
-the actuators' effort limits scaled by `fraction`.
+Rows: ``(tau - tau_max) / tau_max <= 0`` and ``(-tau - tau_max) / tau_max <= 0`` (2 per actuated
+joint), with tau_max the actuators' effort limits scaled by `fraction`. Each row is divided by its
+limit so that every row is of unit scale and a slack reads as a fraction of the limit.
 """
 
 from dataclasses import dataclass
@@ -35,16 +36,16 @@ class TorqueLimitsTask(Task):
         self.rows = robot.actuated_v
         self.limits = robot.torque_limits * config.fraction
         self.num_ineq = 2 * len(self.rows)
+        self._scale = (self.weight / self.limits)[:, None]
 
     def write(self, inputs):
         robot, nv, n = inputs.robot, self.layout.nv, len(self.rows)
         upper, lower = self.A[:n], self.A[n:]
         upper[:, :nv] = robot.M[self.rows]
         upper[:, nv:] = -inputs.Jc_T[self.rows]
+        upper *= self._scale
         np.negative(upper, out=lower)
-        h = robot.h[self.rows]
-        self.a[:n] = h - self.limits
-        self.a[n:] = -h - self.limits
-        if self.weight != 1.0:
-            self.A *= self.weight
-            self.a *= self.weight
+        scale = self._scale[:, 0]
+        h = robot.h[self.rows] * scale
+        self.a[:n] = h - self.weight
+        self.a[n:] = -h - self.weight
