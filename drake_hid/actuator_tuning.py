@@ -31,7 +31,6 @@ Gains file (`TunedActuatorGains.to_file` / `from_file`), YAML::
       load_inertia: 0.3           # [kg m^2] load used
 """
 
-from __future__ import annotations
 
 import copy
 from dataclasses import dataclass, field

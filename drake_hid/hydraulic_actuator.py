@@ -27,7 +27,6 @@ to the current time in the previous update) and the current joint angle, so the 
 pistons' torque without an extra tick of delay.
 """
 
-from __future__ import annotations
 
 import copy
 from dataclasses import dataclass, field
@@ -208,7 +207,7 @@ _SARCOS_JOINTS = {
     "HAA": (1.3e-4, [0.040, 0.004, 0.0], (-0.51, 0.25), 7.0e-4),    # 107 N m [cfg]
     # Rotary actuator [seed]: constant moment arm, displacement = area * arm = 2.0e-6 m^3/rad.
     "HFR": (0.8e-4, [0.025, 0.0, 0.0], (-0.44, 0.44), 2.0e-3),     # 42 N m [cfg]
-    "KFE": (4.4e-4, [0.032, 0.035, -0.0064], (0.01, 2.08), 2.5e-4),  # 293 N m [cfg]
+    "KFE": (4.4e-4, [0.032, 0.035, -0.0064], (0.01, 2.08), 5.0e-4),  # 293 N m [cfg]
     "AR": (1.2e-4, [0.030, 0.0, 0.0], (-0.26, 0.26), 1.2e-3),      # 74 N m [cfg]
     # Ankle linkages: the moment arm varies most (the seed's hard case) [est].
     "AFE": (2.2e-4, [0.045, 0.020, -0.020], (-0.53, 0.69), 5.0e-4),  # 202 N m [cfg]
@@ -234,24 +233,45 @@ def sarcos_joint_kind(joint_name: str) -> str:
         f"{list(_SARCOS_JOINTS)} (scenario key actuator.joints[].name)")
 
 
-def sarcos_joint_config(joint_name: str, mirror: bool = False) -> HydraulicJointConfig:
+def sarcos_joint_config(joint_name: str, lower: float | None = None,
+                        upper: float | None = None) -> HydraulicJointConfig:
     """Default parameters of a Sarcos leg joint, by name (kind found by `sarcos_joint_kind`).
 
     Args:
-        joint_name: e.g. "r_KFE" or "KFE".
-        mirror: True for a joint whose range is the mirror image of the table's (left leg
-            ab/adduction and rotation joints): the range and the odd moment-arm term flip sign.
+        joint_name: e.g. "R_KFE" or "KFE".
+        lower, upper: the model's joint range [rad] (default the table's, the right leg's).
+            A range that mirrors the table's (left-leg ab/adduction and rotation joints) flips
+            the sign of the odd moment-arm term, so the linkage mirrors too.
     """
     kind = sarcos_joint_kind(joint_name)
-    area, coefficients, (lower, upper), kp = _SARCOS_JOINTS[kind]
+    area, coefficients, (table_lower, table_upper), kp = _SARCOS_JOINTS[kind]
     coefficients = list(coefficients)
-    if mirror:
-        lower, upper = -upper, -lower
+    lower = table_lower if lower is None else float(lower)
+    upper = table_upper if upper is None else float(upper)
+    mirrored = (abs(lower + table_upper) < 0.02 and abs(upper + table_lower) < 0.02
+                and abs(table_lower + table_upper) > 0.02)
+    if mirrored:
         coefficients[1] = -coefficients[1]
     return HydraulicJointConfig(
         name=joint_name, piston_area_a=area, piston_area_b=area,
         moment_arm_coefficients=coefficients, joint_lower_limit=lower,
         joint_upper_limit=upper, proportional_gain=kp)
+
+
+def sarcos_actuator_config(plant, joint_names, **kwargs) -> "HydraulicActuatorConfig":
+    """Actuators for `joint_names` of a finalized plant, ranges read from the plant.
+
+    Args:
+        plant: the MultibodyPlant holding the joints.
+        joint_names: the driven joints in the plant's actuation order.
+        kwargs: other HydraulicActuatorConfig fields.
+    """
+    joints = []
+    for name in joint_names:
+        joint = plant.GetJointByName(name)
+        joints.append(sarcos_joint_config(name, joint.position_lower_limits()[0],
+                                          joint.position_upper_limits()[0]))
+    return HydraulicActuatorConfig(joints=joints, **kwargs)
 
 
 @dataclass

@@ -1,0 +1,142 @@
+"""6-axis force/torque sensor between a foot and its sole plate."""
+
+
+from dataclasses import dataclass, field
+from typing import List
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialForce
+from pydrake.systems.framework import LeafSystem
+
+from drake_hid.errors import ModelError
+from drake_hid.filters import (
+    butterworth_lowpass_coefficients, butterworth_steady_state, butterworth_step)
+from drake_hid.sensors._common import (
+    SeededNoise, as_vector, check_finite, check_nonnegative, check_period)
+
+
+@dataclass
+class ForceTorqueSensorConfig:
+    """One foot's F/T sensor. Wrench order [torque (3); force (3)]."""
+
+    # Standard deviation of the force noise [N] [est].
+    force_noise_std: float = 1.0
+    # Standard deviation of the torque noise [N m] [est].
+    torque_noise_std: float = 0.05
+    # Constant bias [torque (3); force (3)] [N m; N]: empty = none [est].
+    bias: List[float] = field(default_factory=list)
+    # Cut-off of the 2nd-order Butterworth on the reading [Hz]; 0 = off [est, as the load cells].
+    filter_frequency: float = 50.0
+    # Sample period [s].
+    update_period: float = 1e-3
+    # Seed of the noise.
+    seed: int = 2
+
+    def validate(self, where: str = "sensors.force_torque") -> None:
+        check_period(self, where)
+        check_nonnegative(self, ["force_noise_std", "torque_noise_std", "filter_frequency"],
+                          where)
+
+
+class ForceTorqueSensor(LeafSystem):
+    """Reads the reaction wrench of the weld joint that attaches a sole plate to its foot.
+
+    The reading is the wrench the sole-plate side exerts on the foot side through the sensor,
+    about the sensor frame's origin, expressed in the sensor frame: in stance that is the
+    ground's contact wrench on the plate, moved to the sensor, minus the plate's weight (and
+    inertial forces) between the ground and the sensor. Plant reaction forces are sampled: the
+    value of the last plant step.
+
+    Input ports:
+        reaction_forces: plant.get_reaction_forces_output_port() (abstract, SpatialForce per
+            joint).
+    Output ports:
+        wrench: [torque (3); force (3)] [N m; N] in the sensor frame, size 6.
+    """
+
+    def __init__(self, plant, joint_name: str = "l_ft_sensor_joint",
+                 sensor_frame_name: str | None = None,
+                 config: ForceTorqueSensorConfig = ForceTorqueSensorConfig()):
+        """
+        Args:
+            plant: the finalized MultibodyPlant.
+            joint_name: the weld joint between foot (parent) and sole plate (child).
+            sensor_frame_name: frame of the reading, fixed on the joint's child body
+                (default: the joint's child frame Jc; the model's "l_ft_sensor" coincides).
+            config: noise, bias, filter.
+        """
+        super().__init__()
+        config.validate()
+        self.config = config
+        if not plant.HasJointNamed(joint_name):
+            raise ModelError(f"the plant has no joint named {joint_name!r} for the F/T sensor")
+        joint = plant.GetJointByName(joint_name)
+        self.joint_name = joint_name
+        # The reaction forces vector is indexed by JointIndex.
+        self._joint_index = int(joint.index())
+        frame_jc = joint.frame_on_child()
+        child = joint.child_body()
+        context = plant.CreateDefaultContext()
+        if sensor_frame_name is None:
+            X_JcS = frame_jc.CalcPose(context, frame_jc)
+        else:
+            sensor_frame = plant.GetFrameByName(sensor_frame_name)
+            if sensor_frame.body().index() != child.index():
+                raise ModelError(
+                    f"sensor frame {sensor_frame_name!r} must be fixed on {child.name()!r}, the "
+                    f"child body of {joint_name!r}")
+            X_JcS = sensor_frame.CalcPose(context, frame_jc)
+        self._p_JcS_Jc = X_JcS.translation()
+        self._R_SJc = X_JcS.rotation().inverse()
+        self._bias = as_vector(config.bias, 6, "sensors.force_torque.bias")
+        self._std = np.array([config.torque_noise_std] * 3 + [config.force_noise_std] * 3)
+        self._noise = SeededNoise(config.seed)
+        self._b, self._a = butterworth_lowpass_coefficients(
+            config.filter_frequency, config.update_period) if config.filter_frequency > 0 \
+            else (None, None)
+        self._state = self.DeclareDiscreteState(18)
+        self._input = self.DeclareAbstractInputPort(
+            "reaction_forces", AbstractValue.Make([SpatialForce()]))
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
+        self.DeclarePeriodicDiscreteUpdateEvent(config.update_period, 0.0, self._update)
+        self.DeclareVectorOutputPort(
+            "wrench", 6, self._calc,
+            prerequisites_of_calc={self.discrete_state_ticket(self._state)})
+
+    def TrueWrench(self, reaction_forces) -> np.ndarray:
+        """The noise-free reading [torque; force] in the sensor frame from the reaction forces."""
+        F_CJc_Jc = reaction_forces[self._joint_index]
+        # Wrench on the foot (parent side) = minus that on the child; move to S, express in S.
+        F_on_foot_Jc = SpatialForce(-F_CJc_Jc.rotational(), -F_CJc_Jc.translational())
+        F_S_Jc = F_on_foot_Jc.Shift(self._p_JcS_Jc)
+        torque = self._R_SJc.multiply(F_S_Jc.rotational())
+        force = self._R_SJc.multiply(F_S_Jc.translational())
+        return np.concatenate([torque, force])
+
+    def _true(self, context):
+        wrench = self.TrueWrench(self._input.Eval(context))
+        check_finite(f"ForceTorqueSensor({self.joint_name})", wrench, context.get_time())
+        return wrench
+
+    def _initialize(self, context, discrete_state):
+        self._noise.reset()
+        reading = self._true(context) + self._bias
+        state = np.zeros(18)
+        state[:6] = reading
+        if self._b is not None:
+            state[6:] = butterworth_steady_state(self._b, self._a, reading).ravel()
+        discrete_state.get_mutable_vector(self._state).SetFromVector(state)
+
+    def _update(self, context, discrete_state):
+        state = context.get_discrete_state(self._state).value().copy()
+        raw = self._true(context) + self._bias + self._noise.normal(self._std, 6)
+        if self._b is not None:
+            filter_state = state[6:].reshape(2, 6)
+            state[:6] = butterworth_step(self._b, self._a, filter_state, raw)
+        else:
+            state[:6] = raw
+        discrete_state.get_mutable_vector(self._state).SetFromVector(state)
+
+    def _calc(self, context, output):
+        output.SetFromVector(context.get_discrete_state(self._state).value()[:6])

@@ -1,0 +1,205 @@
+"""The torque-tracking bench: one hydraulic joint of a fixed-base leg tracking a sine torque.
+
+The seed's test (REFERENCE section 2): the knee of a leg hanging from a pelvis welded to the
+world, shank and foot as load, commanded ``tau_hold + 5 sin(2 pi 15 t)`` N m, where ``tau_hold``
+balances gravity at the initial angle. Every other joint of the robot is welded at 0 (held), so
+the plant has one degree of freedom. The load-cell torque is compared with the command.
+
+`build_torque_bench` returns the Diagram; `run_torque_bench` simulates it and fits the response.
+"""
+
+
+import copy
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import WeldJoint
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOutput, Sine
+
+from drake_hid.actuator_tuning import JointLoad, sine_fit
+from drake_hid.errors import ModelError
+from drake_hid.hydraulic_actuator import (
+    HydraulicActuator, HydraulicActuatorConfig, sarcos_joint_config)
+
+
+@dataclass
+class TorqueBenchConfig:
+    """Settings of the torque-tracking bench."""
+
+    # The driven joint (all other joints are welded at 0).
+    joint: str = "L_KFE"
+    # Initial (and mean) angle of the driven joint [rad] (nominal stance knee [cfg]).
+    initial_position: float = 0.7
+    # Sine command: frequency [Hz] and amplitude [N m] [seed: 15 Hz, 5 N m].
+    frequency: float = 15.0
+    amplitude: float = 5.0
+    # Simulated time and the initial part left out of the fit [s].
+    duration: float = 1.0
+    settle: float = 0.3
+    # Plant time step [s].
+    time_step: float = 1e-3
+    # Actuator of the driven joint; None: the Sarcos defaults for that joint.
+    actuator: Optional[HydraulicActuatorConfig] = None
+    # Velocity compensation on/off (overrides actuator.velocity_compensation).
+    velocity_compensation: bool = True
+
+
+@dataclass
+class TorqueBenchResult:
+    """The fitted response of the load-cell torque to the sine command."""
+
+    # Load-cell / command amplitude at the command frequency [-].
+    amplitude_ratio: float = 0.0
+    # Phase lag of the load-cell torque behind the command [deg] (positive = lag).
+    phase_lag_deg: float = 0.0
+    # RMS of (load-cell torque - command) after `settle` [N m].
+    rms_error_nm: float = 0.0
+    # Samples: times [s], command and load-cell torque [N m], joint angle [rad].
+    t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    command: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    measured: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    position: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+def add_fixed_base_leg(plant, driven_joints):
+    """Adds the robot with its pelvis welded to the world and all but `driven_joints` welded.
+
+    Args:
+        plant: a MultibodyPlant, not finalized.
+        driven_joints: names of the joints left free (and actuated).
+    Returns:
+        The robot's ModelInstanceIndex.
+    """
+    from drake_hid.model import add_robot, BASE_LINK
+    instance = add_robot(plant, weld_torso=True)
+    driven = set(driven_joints)
+    for index in list(plant.GetJointIndices(instance)):
+        joint = plant.get_joint(index)
+        if joint.num_velocities() != 1 or joint.name() in driven:
+            continue
+        for actuator_index in plant.GetJointActuatorIndices():
+            actuator = plant.get_joint_actuator(actuator_index)
+            if actuator.joint().index() == joint.index():
+                plant.RemoveJointActuator(actuator)
+        parent, child = joint.frame_on_parent(), joint.frame_on_child()
+        plant.RemoveJoint(joint)
+        plant.AddJoint(WeldJoint(f"{joint.name()}_held", parent, child, RigidTransform()))
+    missing = driven - {plant.get_joint(i).name() for i in plant.GetJointIndices(instance)}
+    if missing:
+        raise ModelError(f"joints {sorted(missing)} are not in the robot model")
+    # High enough that the hanging leg never reaches the ground (there is none anyway).
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(BASE_LINK, instance),
+                     RigidTransform([0, 0, 1.2]))
+    return instance
+
+
+def leg_joint_loads(joint_names, positions=None) -> dict:
+    """Each joint's load on the fixed-base leg: the inertia its actuator sees, others held.
+
+    The inertia is the joint's diagonal entry of the fixed-base mass matrix at `positions`
+    (default the nominal stance angles), i.e. the distal links and the model's reflected
+    actuator inertia about the axis with every other joint locked.
+
+    Returns:
+        {joint name: JointLoad}.
+    """
+    from pydrake.multibody.plant import MultibodyPlant
+    from drake_hid.model import add_robot, BASE_LINK, nominal_joint_positions
+    plant = MultibodyPlant(time_step=0.0)
+    instance = add_robot(plant, weld_torso=True)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(BASE_LINK, instance))
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    if positions is None:
+        positions = nominal_joint_positions()
+    for name, value in dict(positions).items():
+        if plant.HasJointNamed(name):
+            plant.GetJointByName(name).set_angle(context, value)
+    mass = plant.CalcMassMatrix(context)
+    loads = {}
+    for name in joint_names:
+        joint = plant.GetJointByName(name)
+        i = joint.velocity_start()
+        loads[name] = JointLoad(inertia=float(mass[i, i]))
+    return loads
+
+
+def build_torque_bench(config: TorqueBenchConfig):
+    """Builds the bench Diagram.
+
+    Returns:
+        (diagram, parts): parts is a dict with "plant", "actuator", "hold_torque" [N m] and the
+        loggers "command_log", "measured_log", "state_log".
+    """
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=config.time_step), builder)
+    add_fixed_base_leg(plant, [config.joint])
+    plant.Finalize()
+    if plant.num_velocities() != 1 or plant.num_actuators() != 1:
+        raise ModelError(f"the bench expects 1 DoF and 1 actuator, got "
+                         f"{plant.num_velocities()} and {plant.num_actuators()}")
+    joint = plant.GetJointByName(config.joint)
+    # Gravity torque to hold at the initial angle.
+    context = plant.CreateDefaultContext()
+    joint.set_angle(context, config.initial_position)
+    hold = -float(plant.CalcGravityGeneralizedForces(context)[0])
+
+    if config.actuator is None:
+        actuator_config = HydraulicActuatorConfig(joints=[sarcos_joint_config(
+            config.joint, joint.position_lower_limits()[0], joint.position_upper_limits()[0])])
+    else:
+        actuator_config = copy.deepcopy(config.actuator)
+    actuator_config.velocity_compensation = config.velocity_compensation
+    actuator = builder.AddSystem(HydraulicActuator(actuator_config))
+    actuator.set_name("hydraulic_actuator")
+
+    sine = builder.AddSystem(Sine(config.amplitude, 2 * np.pi * config.frequency, 0.0, 1))
+    offset = builder.AddSystem(ConstantVectorSource([hold]))
+    adder = builder.AddSystem(Adder(2, 1))
+    builder.Connect(sine.get_output_port(0), adder.get_input_port(0))
+    builder.Connect(offset.get_output_port(), adder.get_input_port(1))
+    builder.Connect(adder.get_output_port(), actuator.GetInputPort("desired_torque"))
+    builder.Connect(plant.get_state_output_port(), actuator.GetInputPort("joint_state"))
+    builder.Connect(actuator.GetOutputPort("torque"), plant.get_actuation_input_port())
+    period = actuator_config.update_period
+    # Log at the control instants, before that instant's updates (the signals the loop sees).
+    command_log = LogVectorOutput(adder.get_output_port(), builder, publish_period=period)
+    measured_log = LogVectorOutput(actuator.GetOutputPort("measured_torque"), builder,
+                                   publish_period=period)
+    state_log = LogVectorOutput(plant.get_state_output_port(), builder, publish_period=period)
+    diagram = builder.Build()
+    parts = dict(plant=plant, actuator=actuator, hold_torque=hold, command_log=command_log,
+                 measured_log=measured_log, state_log=state_log)
+    return diagram, parts
+
+
+def run_torque_bench(config: TorqueBenchConfig) -> TorqueBenchResult:
+    """Simulates the bench and fits amplitude ratio, phase lag and RMS error."""
+    diagram, parts = build_torque_bench(config)
+    plant, actuator = parts["plant"], parts["actuator"]
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.GetJointByName(config.joint).set_angle(plant_context, config.initial_position)
+    actuator.SetInitialTorque(actuator.GetMyMutableContextFromRoot(context),
+                              [parts["hold_torque"]], [config.initial_position])
+    simulator.AdvanceTo(config.duration)
+    command_log = parts["command_log"].FindLog(context)
+    t = command_log.sample_times()
+    command = command_log.data()[0]
+    measured = parts["measured_log"].FindLog(context).data()[0]
+    position = parts["state_log"].FindLog(context).data()[0]
+    keep = t >= config.settle
+    a_cmd, ph_cmd, c_cmd = sine_fit(t[keep], command[keep][:, None], config.frequency)
+    a_out, ph_out, _ = sine_fit(t[keep], measured[keep][:, None], config.frequency)
+    lag = -np.degrees(np.angle(np.exp(1j * (ph_out[0] - ph_cmd[0]))))
+    rms = float(np.sqrt(np.mean((measured[keep] - command[keep]) ** 2)))
+    return TorqueBenchResult(
+        amplitude_ratio=float(a_out[0] / a_cmd[0]), phase_lag_deg=float(lag), rms_error_nm=rms,
+        t=t, command=command, measured=measured, position=position)

@@ -1,0 +1,66 @@
+"""Identification of k_u, k_x, the gains file, and the tuning's admissibility rule."""
+
+import numpy as np
+
+from drake_hid.actuator_tuning import (
+    SARCOS_JOINT_LOADS, TunedActuatorGains, TunedJointGains, fit_force_gains, identify_joint,
+    torque_bandwidth)
+from drake_hid.hydraulic_actuator import HydraulicActuatorConfig, sarcos_joint_config
+
+
+def test_fit_recovers_known_gains_from_simulated_excitation():
+    """Fdot = k_u u - k_x xdot simulated with known gains, noisy force: both within 5 %."""
+    rng = np.random.default_rng(7)
+    k_u, k_x = 1.2e7, 1.5e7
+    period, steps = 1e-4, 20000
+    mass, stiffness = 5.0, 2e4
+    u = np.convolve(rng.standard_normal(steps), np.ones(50) / 50, mode="same") * 0.01
+    force = np.zeros(steps)
+    x = np.zeros(steps)
+    xdot = np.zeros(steps)
+    for i in range(1, steps):
+        # Piston on a mass-spring load driven by the actuator force (semi-implicit Euler).
+        xdot[i] = xdot[i - 1] + period * (force[i - 1] - stiffness * x[i - 1]) / mass
+        x[i] = x[i - 1] + period * xdot[i]
+        force[i] = force[i - 1] + period * (k_u * u[i - 1] - k_x * xdot[i])
+    force_measured = force + rng.standard_normal(steps) * 0.5
+    fit_u, fit_x, _ = fit_force_gains(force_measured, u, xdot, period)
+    assert abs(fit_u / k_u - 1) < 0.05
+    assert abs(fit_x / k_x - 1) < 0.05
+
+
+def test_identification_on_hydraulic_model_is_near_the_linearisation():
+    """On the knee's hydraulic model at mid-range, k_x within 10 % and k_u within 25 % of the
+    small-signal values (the spool's lag, absent from the linear model, biases k_u low)."""
+    joint = sarcos_joint_config("R_KFE")
+    q = np.array([1.0])
+    k_u, k_x, _ = identify_joint(joint, SARCOS_JOINT_LOADS["KFE"], q, seed=3)
+    lin_u, lin_x = joint.linearised_force_gains(1.0)
+    assert abs(k_x[0] / lin_x - 1) < 0.10
+    assert abs(k_u[0] / lin_u - 1) < 0.25
+
+
+def test_gains_file_round_trip_and_apply(tmp_path):
+    """to_file / from_file keep every field; apply sets the gains on joints of that kind."""
+    gains = TunedActuatorGains(joints=[TunedJointGains(
+        name="KFE", proportional_gain=1e-3, derivative_gain=1e-7,
+        velocity_compensation_positions=[0.1, 1.0], velocity_compensation_gains=[1.2, 1.3])])
+    path = tmp_path / "gains.yaml"
+    gains.to_file(str(path))
+    loaded = TunedActuatorGains.from_file(str(path))
+    assert loaded == gains
+    config = HydraulicActuatorConfig(joints=[sarcos_joint_config("L_KFE"),
+                                             sarcos_joint_config("L_AFE")])
+    tuned = loaded.apply(config)
+    assert tuned.joints[0].proportional_gain == 1e-3
+    assert tuned.joints[0].velocity_compensation_gains == [1.2, 1.3]
+    assert tuned.joints[1].proportional_gain == config.joints[1].proportional_gain
+
+
+def test_bandwidth_interpolates_the_minus_3db_crossing():
+    """A first-order response with a 40 Hz pole gives a 40 Hz bandwidth (2 % with 30 points)."""
+    f = np.geomspace(1, 400, 30)
+    ratio = 1 / np.abs(1 + 1j * f / 40.0)
+    bandwidth, peak = torque_bandwidth(f, ratio)
+    assert abs(bandwidth / 40.0 - 1) < 0.02
+    assert peak <= 0.0

@@ -1,0 +1,94 @@
+"""HydraulicActuator: equilibrium, pressure bounds, signal checks and the 15 Hz bench."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from drake_hid.actuator_tuning import JointLoad, simulate_joint_load
+from drake_hid.errors import ScenarioError, SignalError
+from drake_hid.hydraulic_actuator import (
+    HydraulicActuator, HydraulicActuatorConfig, HydraulicJointConfig, sarcos_joint_config)
+from drake_hid.torque_bench import TorqueBenchConfig, run_torque_bench
+
+LEG = ["R_HAA", "R_HFE", "R_HFR", "R_KFE", "R_AR", "R_AFE", "R_AAA"]
+
+
+def leg_config(**kwargs):
+    return HydraulicActuatorConfig(joints=[sarcos_joint_config(n) for n in LEG], **kwargs)
+
+
+def test_zero_command_at_equal_pressures_holds_still():
+    """Zero command, chambers at half supply, free load: |F| < 1e-6 N, drift < 1e-9 rad in 1 s."""
+    joints = [sarcos_joint_config(n) for n in LEG]
+    loads = [JointLoad(inertia=0.1, spring_frequency=0.0, damping=0.0)] * len(LEG)
+    q0 = np.array([0.5 * (j.joint_lower_limit + j.joint_upper_limit) for j in joints])
+    out = simulate_joint_load(joints, loads, q0, lambda t: np.zeros(len(LEG)), 1.0)
+    force = out["torque"] / np.array([j.moment_arm(q) for j, q in zip(joints, q0)])
+    assert np.max(np.abs(force)) < 1e-6
+    assert np.max(np.abs(out["q"] - q0)) < 1e-9
+
+
+def test_leaf_system_zero_command_keeps_pressures_equal():
+    """The LeafSystem with fixed zero inputs keeps pa = pb = ps/2 (1e-6 Pa) and torque 0 over 1 s."""
+    actuator = HydraulicActuator(leg_config())
+    context = actuator.CreateDefaultContext()
+    actuator.GetInputPort("desired_torque").FixValue(context, np.zeros(7))
+    actuator.GetInputPort("joint_state").FixValue(context, np.zeros(14))
+    simulator = Simulator(actuator, context)
+    simulator.AdvanceTo(1.0)
+    pressures = actuator.GetOutputPort("pressures").Eval(context)
+    np.testing.assert_allclose(pressures, 10.5e6, atol=1e-6)
+    assert np.max(np.abs(actuator.GetOutputPort("torque").Eval(context))) < 1e-9
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_pressures_stay_within_tank_and_supply_under_saturated_commands(sign):
+    """Saturated commands against fast piston motion both ways: tank <= p <= supply every tick."""
+    actuator = HydraulicActuator(leg_config())
+    context = actuator.CreateDefaultContext()
+    desired = actuator.GetInputPort("desired_torque")
+    state = actuator.GetInputPort("joint_state")
+    simulator = Simulator(actuator, context)
+    q = np.array([0.5 * (j.joint_lower_limit + j.joint_upper_limit)
+                  for j in actuator.config.joints])
+    lowest, highest = np.inf, -np.inf
+    for k in range(400):
+        phase = 1.0 if (k // 50) % 2 == 0 else -1.0
+        desired.FixValue(context, sign * phase * 1e4 * np.ones(7))
+        # Piston driven against the valve at 5 rad/s (4-9 times any torque-loop speed here).
+        state.FixValue(context, np.concatenate([q, -sign * phase * 5.0 * np.ones(7)]))
+        simulator.AdvanceTo((k + 1) * 1e-3)
+        p = actuator.GetOutputPort("pressures").Eval(context)
+        lowest, highest = min(lowest, p.min()), max(highest, p.max())
+        assert np.all(np.isfinite(actuator.GetOutputPort("torque").Eval(context)))
+    assert lowest >= 0.0 and highest <= 21e6
+    # The commands did saturate the chambers.
+    assert lowest < 0.5e6 and highest > 20.5e6
+
+
+def test_non_finite_input_raises_signal_error():
+    """A NaN torque command raises SignalError in the update."""
+    actuator = HydraulicActuator(leg_config())
+    context = actuator.CreateDefaultContext()
+    actuator.GetInputPort("desired_torque").FixValue(context, np.full(7, np.nan))
+    actuator.GetInputPort("joint_state").FixValue(context, np.zeros(14))
+    simulator = Simulator(actuator, context)
+    with pytest.raises(SignalError):
+        simulator.AdvanceTo(2e-3)
+
+
+def test_invalid_config_names_the_key():
+    """A negative bulk modulus is a ScenarioError naming the key."""
+    with pytest.raises(ScenarioError, match="bulk_modulus"):
+        HydraulicActuator(HydraulicActuatorConfig(joints=[HydraulicJointConfig(bulk_modulus=-1)]))
+
+
+def test_knee_bench_15hz_with_and_without_velocity_compensation():
+    """Seed's bench, 15 Hz / 5 N m: with compensation ratio within 10 % and lag < 30 deg;
+    without, the ratio is below 0.6 (visibly worse)."""
+    with_vc = run_torque_bench(TorqueBenchConfig(velocity_compensation=True))
+    without = run_torque_bench(TorqueBenchConfig(velocity_compensation=False))
+    assert abs(with_vc.amplitude_ratio - 1.0) < 0.10
+    assert with_vc.phase_lag_deg < 30.0
+    assert without.amplitude_ratio < 0.6
+    assert without.rms_error_nm > 1.5 * with_vc.rms_error_nm
