@@ -73,8 +73,11 @@ class ForceTorqueSensor(LeafSystem):
             raise ModelError(f"the plant has no joint named {joint_name!r} for the F/T sensor")
         joint = plant.GetJointByName(joint_name)
         self.joint_name = joint_name
-        # The reaction forces vector is indexed by JointIndex.
-        self._joint_index = int(joint.index())
+        # The reaction forces vector has num_joints() entries in joint ordinal order: with
+        # removed joints (the model's torso welds) that is the position among the remaining
+        # joint indices, not the JointIndex itself.
+        remaining = sorted(int(i) for i in plant.GetJointIndices())
+        self._joint_index = remaining.index(int(joint.index()))
         frame_jc = joint.frame_on_child()
         child = joint.child_body()
         context = plant.CreateDefaultContext()
