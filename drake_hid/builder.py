@@ -80,12 +80,36 @@ def filter_self_collisions(plant, scene_graph, instance) -> None:
         CollisionFilterDeclaration().ExcludeWithin(geometries))
 
 
-def build_diagram(scenario: Scenario, meshcat=None) -> BuiltDiagram:
+def add_overlays(builder, scenario, meshcat, plant, instance, controller, references, pushes):
+    """Adds the `BalanceOverlay` (CoM, CoPs, support polygons, forces) fed by the controller's
+    diagnostics; returns it, or None when every overlay is off or the controller has no
+    diagnostics layout."""
+    from drake_hid.visualization import BalanceOverlay
+
+    config = scenario.visualization
+    layout = getattr(controller, "diagnostics_layout", None)
+    if not config.any_enabled() or layout is None:
+        return None
+    overlay = builder.AddNamedSystem("overlays", BalanceOverlay(
+        meshcat, config, layout, controller.reference_layout,
+        [plant.GetFrameByName(name, instance) for name in SOLE_FRAMES],
+        controller.rectangles, controller.check_mu, scenario.plant.ground_slope_rad))
+    builder.Connect(controller.GetOutputPort("diagnostics"), overlay.GetInputPort("diagnostics"))
+    builder.Connect(references.get_output_port(), overlay.GetInputPort("references"))
+    builder.Connect(plant.get_body_poses_output_port(), overlay.GetInputPort("body_poses"))
+    builder.Connect(pushes.get_output_port(), overlay.GetInputPort("spatial_forces"))
+    return overlay
+
+
+def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagram:
     """Builds the Diagram of a (validated) scenario.
 
     Args:
         scenario: The scenario; validated again here.
         meshcat: A `pydrake.geometry.Meshcat` to draw into, or None for a headless diagram.
+            With a Meshcat, the overlays of `scenario.visualization` are drawn too.
+        record: With a Meshcat, `run_scenario` records the run into a Meshcat animation
+            (for `meshcat.StaticHtml()`).
     """
     validate(scenario)
     builder = DiagramBuilder()
@@ -135,10 +159,15 @@ def build_diagram(scenario: Scenario, meshcat=None) -> BuiltDiagram:
     actuation_logger.set_name("actuation_logger")
 
     visualizer = None
+    extras = {}
     if meshcat is not None:
         params = MeshcatVisualizerParams()
         params.role = Role.kIllustration
         visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+        extras["overlays"] = add_overlays(builder, scenario, meshcat, plant, instance,
+                                          controller, references, pushes)
+        if record:
+            extras["record"] = True
 
     diagram = builder.Build()
     diagram.set_name(f"drake_hid: {scenario.description or 'scenario'}")
@@ -148,4 +177,5 @@ def build_diagram(scenario: Scenario, meshcat=None) -> BuiltDiagram:
         references=references, pushes=pushes, initial_state=initial_state,
         initial_com=initial_com, state_logger=state_logger,
         diagnostics_logger=diagnostics_logger, actuation_logger=actuation_logger,
-        foot_bodies=foot_bodies, robot_instance=instance, meshcat_visualizer=visualizer)
+        foot_bodies=foot_bodies, robot_instance=instance, meshcat_visualizer=visualizer,
+        extras=extras)

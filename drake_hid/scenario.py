@@ -16,6 +16,7 @@ from pydrake.common.yaml import yaml_load_typed
 from drake_hid.controller import HierarchicalControllerConfig
 from drake_hid.errors import ScenarioError
 from drake_hid.references import ReferenceConfig, validate_references
+from drake_hid.visualization import VisualizationConfig, validate_visualization
 
 ACTUATORS = ("ideal", "hydraulic")
 CONTROLLERS = ("hierarchical", "orthogonal")
@@ -99,6 +100,8 @@ class Scenario:
         default_factory=HierarchicalControllerConfig)
     references: ReferenceConfig = field(default_factory=ReferenceConfig)
     pushes: List[Push] = field(default_factory=list)
+    # Meshcat overlays, drawn only when the run has a Meshcat (--meshcat, --html).
+    visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
 
 
 def _finite(key, value, minimum=None, strict=False):
@@ -166,6 +169,7 @@ def validate(scenario: Scenario) -> Scenario:
                 raise ScenarioError(f"{key}.{name} must be 3 finite numbers, got {values}")
         if not push.body:
             raise ScenarioError(f"{key}.body must name a body of the robot, got {push.body!r}")
+    validate_visualization(scenario.visualization)
     return scenario
 
 
