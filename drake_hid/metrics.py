@@ -33,9 +33,120 @@ def push_recovery_metrics(scenario, logs, com, reference, tolerance_m=0.01):
     return results
 
 
+def fit_sine(times, values, frequency_hz):
+    """Least-squares fit of ``c + a cos(w t) + b sin(w t)`` at a known frequency.
+
+    Returns (amplitude, phase [rad], offset) with ``values ~ offset + amplitude cos(w t + phase)``.
+    """
+    w = 2 * np.pi * frequency_hz
+    basis = np.column_stack([np.ones_like(times), np.cos(w * times), np.sin(w * times)])
+    (c, a, b), *_ = np.linalg.lstsq(basis, values, rcond=None)
+    # a cos + b sin = r cos(w t + phase) with r cos(phase) = a, r sin(phase) = -b.
+    return float(np.hypot(a, b)), float(np.arctan2(-b, a)), float(c)
+
+
+def _wrap_deg(angle_rad):
+    return float(np.degrees((angle_rad + np.pi) % (2 * np.pi) - np.pi))
+
+
+def true_com_velocity(built, states) -> np.ndarray:
+    """CoM velocity of the simulated robot for each logged state, shape (N, 3) [m/s]."""
+    plant = built.plant
+    context = plant.CreateDefaultContext()
+    out = np.zeros((len(states), 3))
+    for k, x in enumerate(states):
+        plant.SetPositionsAndVelocities(context, x)
+        out[k] = plant.CalcCenterOfMassTranslationalVelocityInWorld(
+            context, [built.robot_instance])
+    return out
+
+
+def squat_metrics(scenario, built, logs, com, reference) -> dict:
+    """CoM sine tracking on the sine's axis of largest amplitude, from the logged (true) CoM.
+
+    After the first period of the sine, a sine at the known frequency is fitted by least squares
+    to the reference and to the actual CoM position (and velocity); the ratio of the fitted
+    amplitudes and the phase of the reference minus that of the actual CoM (positive = the CoM
+    lags) are reported, with RMS tracking errors over the same window.
+    """
+    sine = scenario.references.com_sine
+    axis = int(np.argmax(np.abs(sine.amplitude_m)))
+    times = logs["state_time"]
+    window = times >= sine.start_s + 1.0 / sine.frequency_hz
+    if np.count_nonzero(window) < 10:
+        return {}
+    t = times[window]
+    velocity = true_com_velocity(built, logs["state"][window])[:, axis]
+    reference_velocity = np.array([built.references.evaluate(s)[3 + axis] for s in t])
+    out = {"com_sine_axis": "xyz"[axis], "com_sine_fit_window_s": [float(t[0]), float(t[-1])]}
+    for label, actual, desired in (("", com[window, axis], reference[window, axis]),
+                                   ("_velocity", velocity, reference_velocity)):
+        amplitude, phase, _ = fit_sine(t, actual, sine.frequency_hz)
+        amplitude_ref, phase_ref, _ = fit_sine(t, desired, sine.frequency_hz)
+        out[f"com{label}_amplitude_ratio"] = amplitude / amplitude_ref
+        out[f"com{label}_phase_lag_deg"] = _wrap_deg(phase_ref - phase)
+        out[f"com{label}_rms_error"] = float(np.sqrt(np.mean((actual - desired) ** 2)))
+    return out
+
+
+def contact_switch_times(scenario) -> list:
+    """[(time, foot, 'lift_off' or 'touch_down')] of the keyframes' contact flag changes."""
+    frames = scenario.references.keyframes
+    switches = []
+    previous = [True, True]
+    for frame in frames:
+        for foot, (before, now) in enumerate(zip(previous, frame.contact)):
+            if before != now:
+                switches.append((frame.time_s, foot, "lift_off" if before else "touch_down"))
+        previous = list(frame.contact)
+    return switches
+
+
+def torque_jump_metrics(scenario, logs, half_window_s=0.02) -> dict:
+    """The largest change of any joint torque between consecutive ticks within +-half_window_s of
+    each contact switch (from the logged actuation), and the largest elsewhere for scale."""
+    times, tau = logs["actuation_time"], logs["actuation"]
+    if len(times) < 3:
+        return {}
+    # Tick k -> k + 1, dated at the later tick; the first sample is the initialisation tick.
+    jumps = np.abs(np.diff(tau[1:], axis=0)).max(axis=1)
+    jump_times = times[2:]
+    near_any = np.zeros(len(jumps), dtype=bool)
+    per_switch = []
+    for time_s, foot, kind in contact_switch_times(scenario):
+        near = np.abs(jump_times - time_s) <= half_window_s + 1e-9
+        near_any |= near
+        if np.any(near):
+            k = int(np.argmax(np.where(near, jumps, -1.0)))
+            per_switch.append({"time_s": time_s, "foot": ["left", "right"][foot], "kind": kind,
+                               "max_torque_jump_nm": float(jumps[k]),
+                               "at_s": float(jump_times[k])})
+    if not per_switch:
+        return {}
+    pushed = np.zeros(len(jumps), dtype=bool)
+    for push in scenario.pushes:
+        pushed |= (jump_times >= push.start_s - half_window_s) & \
+                  (jump_times <= push.start_s + push.duration_s + half_window_s)
+    elsewhere = ~near_any & ~pushed
+    return {"max_torque_jump_nm": max(s["max_torque_jump_nm"] for s in per_switch),
+            "torque_jumps": per_switch,
+            "max_torque_step_elsewhere_nm": float(jumps[elsewhere].max()) if np.any(elsewhere)
+            else 0.0}
+
+
 def experiment_metrics(scenario, built, logs, com, reference) -> dict:
     """The summary keys this scenario's experiment adds."""
     out = {}
     if scenario.pushes:
         out["pushes"] = push_recovery_metrics(scenario, logs, com, reference)
+    if scenario.references.com_sine.frequency_hz > 0 and any(scenario.references.com_sine.amplitude_m):
+        out.update(squat_metrics(scenario, built, logs, com, reference))
+    switches = contact_switch_times(scenario)
+    if switches:
+        out.update(torque_jump_metrics(scenario, logs))
+        feet = [True] * 2
+        feet[switches[0][1]] = False
+        out["levels_single_support"] = [
+            {"name": name, "eq_rows": eq, "ineq_rows": ineq}
+            for name, eq, ineq in built.controller.level_row_counts(tuple(feet))]
     return out
