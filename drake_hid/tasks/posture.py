@@ -20,12 +20,15 @@ class Posture:
     Attributes:
         joint_kp: Joint position gain [1/s^2]. joint_kd: joint velocity gain [1/s].
         base_kp: Pelvis position and orientation gain [1/s^2]. base_kd: its velocity gain [1/s].
+        include_base: Whether to formulate the 6 floating-base rows (the seed's single-support
+            table has the 14 joint rows only).
     """
 
     joint_kp: float = 50.0
     joint_kd: float = 14.0
     base_kp: float = 50.0
     base_kd: float = 14.0
+    include_base: bool = True
     weight: float = 1.0
 
 
@@ -37,7 +40,7 @@ class PostureTask(Task):
         self.q_index = robot.actuated_q
         self.v_index = robot.actuated_v
         n = len(self.v_index)
-        self.num_eq = n + 6
+        self.num_eq = n + 6 if config.include_base else n
         self._n = n
 
     def bind(self, B, b, A, a):
@@ -45,13 +48,16 @@ class PostureTask(Task):
         n, w = self._n, self.weight
         B[:] = 0.0
         B[np.arange(n), self.v_index] = w
-        B[n + np.arange(6), np.arange(6)] = w
+        if self.config.include_base:
+            B[n + np.arange(6), np.arange(6)] = w
 
     def write(self, inputs):
         robot, c, n, w = inputs.robot, self.config, self._n, self.weight
         q = robot.q[self.q_index]
         v = robot.v[self.v_index]
         self.b[:n] = -w * (c.joint_kp * (inputs.nominal_joint_positions - q) - c.joint_kd * v)
+        if not c.include_base:
+            return
         angular = rotation_error(inputs.nominal_base_rotation, robot.R_WB)
         self.b[n:n + 3] = -w * (c.base_kp * angular - c.base_kd * robot.v[:3])
         self.b[n + 3:] = -w * (c.base_kp * (inputs.nominal_base_position - robot.p_WB)
