@@ -10,9 +10,9 @@ momentum_balance:
     levels:
       - name: constraints
         tasks:
-          - !NewtonEuler { weight: 1000.0 }
+          - !NewtonEuler {}
           - !TorqueLimits {}
-          - !Contact { weight: 100.0 }
+          - !Contact {}
           - !CenterOfPressure {}
           - !Friction { coefficient: 0.8 }
           - !JointAccelerationLimits {}
@@ -32,9 +32,9 @@ push_recovery:
     levels:
       - name: constraints
         tasks:
-          - !NewtonEuler { weight: 1000.0 }
+          - !NewtonEuler {}
           - !TorqueLimits {}
-          - !Contact { weight: 100.0 }
+          - !Contact {}
           - !CenterOfPressure {}
           - !Friction { coefficient: 0.8 }
           - !JointAccelerationLimits {}

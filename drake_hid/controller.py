@@ -41,7 +41,7 @@ class SolverConfig:
 
     eps_abs: float = 1e-5
     eps_rel: float = 1e-5
-    max_iter: int = 4000
+    max_iter: int = 1000
     # OSQP's polishing prints a line to stdout whenever it finds no active set; off by default.
     polishing: bool = False
     defer_inequalities: bool = True
@@ -263,13 +263,19 @@ class HierarchicalInverseDynamicsController(LeafSystem):
     def _write_diagnostics(self, solution, y, nv):
         robot, inputs = self.robot, self.inputs
         d, lay = self._diagnostics, self.diagnostics_layout
-        for k, level in enumerate(solution.levels):
+        d[lay.levels] = 0.0
+        # A scenario level may be several cascade levels (its hard rows first): report the
+        # largest slack and residual, the summed time and iterations, and QP if any was one.
+        for level, k in zip(solution.levels, self.hierarchy.cascade_owner):
             base = lay.PER_LEVEL * k
-            d[base] = float(np.max(level.v)) if level.v.size else 0.0
-            d[base + 1] = float(np.max(np.abs(level.w))) if level.w.size else 0.0
-            d[base + 2] = level.solve_time_s
-            d[base + 3] = LEVEL_STATUS_CODES.get(level.status, 4)
-            d[base + 4] = level.iterations
+            if level.v.size:
+                d[base] = max(d[base], float(np.max(level.v)))
+            if level.w.size:
+                d[base + 1] = max(d[base + 1], float(np.max(np.abs(level.w))))
+            d[base + 2] += level.solve_time_s
+            code = LEVEL_STATUS_CODES.get(level.status, 4)
+            d[base + 3] = code if code in (1, 4) or d[base + 3] not in (1, 4) else d[base + 3]
+            d[base + 4] += level.iterations
         wrenches = y[nv:]
         d[lay.wrenches] = wrenches
         residual = robot.M[:6] @ y[:nv] + robot.h[:6] - inputs.Jc_T[:6] @ wrenches

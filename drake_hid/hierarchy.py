@@ -64,27 +64,44 @@ def make_task(config, layout, robot, foot_is_left, gravity):
 
 
 class AssembledLevel:
-    """A level's tasks and the preallocated arrays they write into."""
+    """A level's tasks and the preallocated arrays they write into.
+
+    Tasks marked `hard` (Newton-Euler and contact rows, unless a scenario says otherwise) are kept
+    exactly: the level is handed to the cascade as two sub-levels, its hard equality rows first,
+    so that a level whose inequalities conflict spends its slack on them and never on the
+    physics. Hard rows are always satisfiable on their own (the accelerations and wrenches are
+    free), so the first sub-level is a closed-form step that costs one small SVD.
+    """
 
     def __init__(self, name, task_list, num_variables):
         self.name = name
         self.tasks = task_list
+        hard = [t for t in task_list if getattr(t, "hard", False)]
+        soft = [t for t in task_list if not getattr(t, "hard", False)]
+        self.cascade_levels = []
+        if hard:
+            self.cascade_levels.append(self._allocate(f"{name} (hard rows)", hard, num_variables))
+        if soft or not hard:
+            self.cascade_levels.append(self._allocate(name, soft, num_variables))
+
+    @staticmethod
+    def _allocate(name, task_list, num_variables):
         num_eq = sum(t.num_eq for t in task_list)
         num_ineq = sum(t.num_ineq for t in task_list)
-        self.B = np.zeros((num_eq, num_variables))
-        self.b = np.zeros(num_eq)
-        self.A = np.zeros((num_ineq, num_variables))
-        self.a = np.zeros(num_ineq)
+        B = np.zeros((num_eq, num_variables))
+        b = np.zeros(num_eq)
+        A = np.zeros((num_ineq, num_variables))
+        a = np.zeros(num_ineq)
         eq, ineq = 0, 0
         for task in task_list:
-            task.bind(self.B[eq:eq + task.num_eq], self.b[eq:eq + task.num_eq],
-                      self.A[ineq:ineq + task.num_ineq], self.a[ineq:ineq + task.num_ineq])
+            task.bind(B[eq:eq + task.num_eq], b[eq:eq + task.num_eq],
+                      A[ineq:ineq + task.num_ineq], a[ineq:ineq + task.num_ineq])
             task.eq_rows = slice(eq, eq + task.num_eq)
             task.ineq_rows = slice(ineq, ineq + task.num_ineq)
             eq += task.num_eq
             ineq += task.num_ineq
-        self.level = Level(A=self.A if num_ineq else None, a=self.a if num_ineq else None,
-                           B=self.B if num_eq else None, b=self.b if num_eq else None, name=name)
+        return Level(A=A if num_ineq else None, a=a if num_ineq else None,
+                     B=B if num_eq else None, b=b if num_eq else None, name=name)
 
     def active_rows(self, in_contact):
         eq = ineq = 0
@@ -110,7 +127,12 @@ class HierarchyAssembly:
             task_list = [make_task(c, layout, robot, foot_is_left, gravity)
                          for c in level_config.tasks]
             self.levels.append(AssembledLevel(name, task_list, layout.num_variables))
-        self.cascade_levels = [level.level for level in self.levels]
+        # The cascade's levels, and for each the index of the scenario level it belongs to.
+        self.cascade_levels = []
+        self.cascade_owner = []
+        for k, level in enumerate(self.levels):
+            self.cascade_levels += level.cascade_levels
+            self.cascade_owner += [k] * len(level.cascade_levels)
 
     def write(self, inputs) -> None:
         for level in self.levels:

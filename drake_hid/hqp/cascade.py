@@ -45,6 +45,8 @@ class CascadeOptions:
             only when a later level proves the assumption wrong. Exact either way.
         use_closed_form: Use least-squares steps where they are provably optimal. False forces a
             QP at every level with a non-empty null space (for benchmarks and checks).
+        precondition: Change a level's QP variables so that its equality rows' Hessian is the
+            identity (singular values below 1e-3 of the largest are scaled as that floor).
         rank_tolerance: A singular value s of W B Z counts as nonzero when
             s > rank_tolerance * max(1, s_max).
         feasibility_tolerance: Added to every inherited bound: later levels keep
@@ -66,6 +68,7 @@ class CascadeOptions:
 
     defer_inequalities: bool = True
     use_closed_form: bool = True
+    precondition: bool = False
     rank_tolerance: float = 1e-9
     feasibility_tolerance: float = 1e-7
     violation_tolerance: float = 1e-6
@@ -399,6 +402,18 @@ class CascadeSolver:
             statuses[j] = ""
         return level_index
 
+    def _preconditioner(self, E, r):
+        """Returns T (r, r) with E T of unit singular values where E has rank, else identity."""
+        if not self.options.precondition or E.shape[0] == 0 or r == 0:
+            return np.eye(r)
+        _, singular, Vt = np.linalg.svd(E, full_matrices=True)
+        scales = np.zeros(r)
+        scales[:len(singular)] = singular
+        largest = scales.max()
+        if largest <= 0:
+            return np.eye(r)
+        return Vt.T * (1.0 / np.maximum(scales, 1e-3 * largest))
+
     def _solve_qp(self, k, level, y, Z, E, residual, Aw, aw, G, h):
         """Solves level k's QP over y + Z u; returns (y_next, iterations) or raises _Failure."""
         options = self.options
@@ -411,21 +426,26 @@ class CascadeSolver:
             program = LevelProgram(r, num_ineq, num_inherited)
             self._programs[key] = program
             self.num_programs_built += 1
-        F = Aw @ Z
+        # Precondition: with E = U S V', u = T z and T = V diag(1 / max(s, floor)) make the
+        # Hessian of |E u + e|^2 (nearly) the identity, which a first-order solver such as OSQP
+        # needs when the level's rows span several orders of magnitude.
+        T = self._preconditioner(E, r)
+        Z_T = Z @ T
+        F = Aw @ Z_T
         f = Aw @ y + aw
-        GZ = G @ Z
-        program.update(E, residual, F, f, GZ, h - G @ y)
+        GZ = G @ Z_T
+        program.update(E @ T, residual, F, f, GZ, h - G @ y)
         # y + Z 0 meets every inherited row, so u = 0 is a feasible start; the previous call's
         # solution projected onto this call's affine set is usually closer.
-        u0 = np.zeros(r)
+        z0 = np.zeros(r)
         if options.warm_start and program.last_y is not None:
-            u0 = Z.T @ (program.last_y - y)
-        v0 = np.maximum(0.0, F @ u0 + f)
+            z0 = np.linalg.solve(T, Z.T @ (program.last_y - y))
+        v0 = np.maximum(0.0, F @ z0 + f)
         x, status, iterations, infeasible = program.solve(
-            self._solver, self._solver_options, np.concatenate([u0, v0]), self._fallback)
+            self._solver, self._solver_options, np.concatenate([z0, v0]), self._fallback)
         if x is None:
             raise _Failure(status, iterations, infeasible)
-        y_next = y + Z @ x[:r]
+        y_next = y + Z_T @ x[:r]
         excess = _max_excess(G, h, y_next)
         if excess > options.violation_tolerance:
             raise _Failure(f"{status}, but inherited rows violated by {excess:.3g}",

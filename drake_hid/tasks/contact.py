@@ -18,10 +18,17 @@ class Contact:
     """
 
     damping: float = 0.0
+    # Kept exactly: solved before the rest of its level (see hierarchy.AssembledLevel).
+    hard: bool = True
     weight: float = 1.0
 
 
 class ContactTask(Task):
+
+    @property
+    def hard(self):
+        return self.config.hard
+
     kind = "contact"
 
     def __init__(self, config, layout, name=""):

@@ -14,10 +14,17 @@ from drake_hid.tasks.base import Task
 class NewtonEuler:
     """Scenario entry for the Newton-Euler rows (no parameters)."""
 
+    # Kept exactly: solved before the rest of its level (see hierarchy.AssembledLevel).
+    hard: bool = True
     weight: float = 1.0
 
 
 class NewtonEulerTask(Task):
+
+    @property
+    def hard(self):
+        return self.config.hard
+
     kind = "newton_euler"
     num_eq = 6
 
