@@ -15,12 +15,14 @@ from pydrake.geometry import (
     MeshcatVisualizerParams, Role)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (
-    AddMultibodyPlant, CoulombFriction, MultibodyPlant, MultibodyPlantConfig)
-from pydrake.systems.framework import DiagramBuilder
+    AddMultibodyPlant, ContactResults, CoulombFriction, MultibodyPlant, MultibodyPlantConfig)
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_hid.controller import HierarchicalInverseDynamicsController, NominalPose
 from drake_hid.model import SOLE_FRAMES, SOLE_PLATE_LINKS, add_robot, set_standing_pose
+from drake_hid.orthogonal import OrthogonalDecompositionController
 from drake_hid.pushes import PushSource
 from drake_hid.references import ReferenceSource
 from drake_hid.robot import RobotQuantities
@@ -46,6 +48,8 @@ class BuiltDiagram:
     robot_instance: object
     meshcat_visualizer: object = None
     extras: dict = field(default_factory=dict)
+    # Each foot's summed contact force in World (`FootContactForces`), logged at 1 kHz.
+    contact_force_logger: object = None
 
 
 def ground_pose(slope_rad: float) -> RigidTransform:
@@ -61,6 +65,114 @@ def add_ground(plant, scenario: Scenario) -> None:
     X_WV = X_WG @ RigidTransform([0.0, 0.0, -0.01])
     plant.RegisterVisualGeometry(plant.world_body(), X_WV, Box(4.0, 4.0, 0.02), "ground_visual",
                                  np.array([0.55, 0.6, 0.55, 1.0]))
+
+
+def place_on_slope(plant, context, instance, slope_rad, margin_rad=0.03, tolerance=1e-12):
+    """Moves a flat-ground stance onto the ground tilted by `slope_rad` about World x.
+
+    Each sole gets the flat stance's sole pose rotated about World x by the slope (flat on the
+    inclined plane through the origin, same place along the plane); the pelvis keeps its
+    orientation (upright, as on flat ground) and the whole-body CoM keeps its horizontal position
+    (over the feet). The remaining freedom (pelvis height, leg yaw) goes to the least change of
+    the pelvis position and joint angles from the flat stance, with every joint at least
+    `margin_rad` inside its range (the ankle roll alone would need the full slope, at its limit).
+    Solved by sequential QPs (Clarabel) on the linearised constraints. Velocities are untouched.
+
+    Raises:
+        ModelError: no such pose within the joint ranges (the QP fails or does not converge).
+    """
+    from pydrake.multibody.tree import JacobianWrtVariable
+    from pydrake.solvers import ClarabelSolver, MathematicalProgram
+
+    from drake_hid.errors import ModelError
+    from drake_hid.tasks.orientation import rotation_error
+
+    world = plant.world_frame()
+    soles = [plant.GetFrameByName(name, instance) for name in SOLE_FRAMES]
+    R_WG = RotationMatrix.MakeXRotation(slope_rad)
+    targets = []
+    for frame in soles:
+        X_WS = frame.CalcPoseInWorld(context)
+        targets.append((R_WG @ X_WS.rotation(), R_WG @ X_WS.translation()))
+    com_target = plant.CalcCenterOfMassPositionInWorld(context, [instance])[:2].copy()
+    q_flat = plant.GetPositions(context).copy()
+    lower = plant.GetPositionLowerLimits() + margin_rad
+    upper = plant.GetPositionUpperLimits() - margin_rad
+    nv = plant.num_velocities()
+    # The pelvis rotation (v[0:3]) stays fixed: the free velocities are its translation and joints.
+    free = np.arange(3, nv)
+    joint_q = {}
+    for index in plant.GetJointIndices(instance):
+        joint = plant.get_joint(index)
+        if joint.num_positions() == 1:
+            joint_q[joint.velocity_start()] = joint.position_start()
+    zero = np.zeros(3)
+    error = np.inf
+    for _ in range(100):
+        errors, rows = [], []
+        for frame, (R_target, p_target) in zip(soles, targets):
+            X_WS = frame.CalcPoseInWorld(context)
+            errors.append(rotation_error(R_target.matrix(), X_WS.rotation().matrix()))
+            errors.append(p_target - X_WS.translation())
+            rows.append(plant.CalcJacobianSpatialVelocity(
+                context, JacobianWrtVariable.kV, frame, zero, world, world))
+        errors.append(com_target - plant.CalcCenterOfMassPositionInWorld(context, [instance])[:2])
+        rows.append(plant.CalcJacobianCenterOfMassTranslationalVelocity(
+            context, [instance], JacobianWrtVariable.kV, world, world)[:2])
+        e = np.concatenate(errors)
+        error = float(np.max(np.abs(e)))
+        if error < tolerance:
+            return
+        q = plant.GetPositions(context)
+        offset = plant.MapQDotToVelocity(context, q - q_flat)[free]
+        prog = MathematicalProgram()
+        dv = prog.NewContinuousVariables(len(free), "dv")
+        # min 1/2 |offset + dv|^2  s.t.  J dv = e, joint limits.
+        prog.AddQuadraticCost(np.eye(len(free)), offset, dv, is_convex=True)
+        prog.AddLinearEqualityConstraint(np.vstack(rows)[:, free], e, dv)
+        for column, v_index in enumerate(free):
+            if v_index in joint_q:
+                k = joint_q[v_index]
+                prog.AddBoundingBoxConstraint(min(lower[k] - q[k], 0.0),
+                                              max(upper[k] - q[k], 0.0), dv[column])
+        result = ClarabelSolver().Solve(prog)
+        if not result.is_success():
+            raise ModelError(
+                f"place_on_slope: no stance on a {slope_rad} rad slope within the joint ranges "
+                f"(margin {margin_rad} rad): {result.get_solution_result()} "
+                f"(scenario key plant.ground_slope_rad)")
+        step = np.zeros(nv)
+        step[free] = result.GetSolution(dv)
+        plant.SetPositions(context, q + plant.MapVelocityToQDot(context, step))
+    raise ModelError(f"place_on_slope: did not converge on a {slope_rad} rad slope "
+                     f"(residual {error:.2e}; scenario key plant.ground_slope_rad)")
+
+
+class FootContactForces(LeafSystem):
+    """Each foot's summed contact force in World, from the plant's contact results.
+
+    Input port `contact_results` (the plant's); output port `foot_forces`: [f_left (3);
+    f_right (3)], the force of the ground on each foot [N] (point contact pairs only).
+    """
+
+    def __init__(self, plant, foot_bodies):
+        super().__init__()
+        self._feet = [body.index() for body in foot_bodies]
+        self._input = self.DeclareAbstractInputPort(
+            "contact_results", AbstractValue.Make(ContactResults()))
+        self.DeclareVectorOutputPort("foot_forces", 3 * len(self._feet), self._calc)
+
+    def _calc(self, context, output):
+        results = self._input.Eval(context)
+        forces = np.zeros(3 * len(self._feet))
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            # contact_force() acts on body B; body A receives its opposite.
+            for sign, body in ((1.0, info.bodyB_index()), (-1.0, info.bodyA_index())):
+                if body in self._feet:
+                    k = self._feet.index(body)
+                    forces[3 * k:3 * k + 3] += sign * info.contact_force()
+        output.SetFromVector(forces)
 
 
 def make_controller_plant(scenario: Scenario) -> MultibodyPlant:
@@ -127,6 +239,8 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
     # The initial state: the nominal stance, lifted so the contact spheres just touch the ground.
     plant_context = plant.CreateDefaultContext()
     set_standing_pose(plant, plant_context, instance)
+    if scenario.plant.ground_slope_rad != 0.0:
+        place_on_slope(plant, plant_context, instance, scenario.plant.ground_slope_rad)
     initial_state = plant.GetPositionsAndVelocities(plant_context).copy()
 
     controller_plant = make_controller_plant(scenario)
@@ -136,11 +250,20 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
     nominal = NominalPose.from_robot(robot, initial_state)
     initial_com = robot.p_WCcm.copy()
 
-    controller = builder.AddNamedSystem(
-        "hierarchical_controller",
-        HierarchicalInverseDynamicsController(
-            controller_plant, scenario.hierarchical_controller, nominal, SOLE_FRAMES,
-            (True, False)))
+    if scenario.controller == "orthogonal":
+        controller = builder.AddNamedSystem(
+            "orthogonal_controller",
+            OrthogonalDecompositionController(
+                controller_plant, scenario.orthogonal_controller, nominal, SOLE_FRAMES,
+                (True, False)))
+        period = scenario.orthogonal_controller.period_s
+    else:
+        controller = builder.AddNamedSystem(
+            "hierarchical_controller",
+            HierarchicalInverseDynamicsController(
+                controller_plant, scenario.hierarchical_controller, nominal, SOLE_FRAMES,
+                (True, False)))
+        period = scenario.hierarchical_controller.period_s
     references = builder.AddNamedSystem(
         "references", ReferenceSource(scenario.references, initial_com))
     pushes = builder.AddNamedSystem("pushes", PushSource(plant, scenario.pushes))
@@ -150,13 +273,19 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
     builder.Connect(controller.GetOutputPort("actuation"), plant.get_actuation_input_port())
     builder.Connect(pushes.get_output_port(), plant.get_applied_spatial_force_input_port())
 
-    period = scenario.hierarchical_controller.period_s
     state_logger = LogVectorOutput(plant.get_state_output_port(), builder, 0.01)
     state_logger.set_name("state_logger")
     diagnostics_logger = LogVectorOutput(controller.GetOutputPort("diagnostics"), builder, period)
     diagnostics_logger.set_name("diagnostics_logger")
     actuation_logger = LogVectorOutput(controller.GetOutputPort("actuation"), builder, period)
     actuation_logger.set_name("actuation_logger")
+    foot_bodies = [plant.GetBodyByName(name, instance) for name in SOLE_PLATE_LINKS]
+    foot_forces = builder.AddNamedSystem("foot_contact_forces",
+                                         FootContactForces(plant, foot_bodies))
+    builder.Connect(plant.get_contact_results_output_port(),
+                    foot_forces.GetInputPort("contact_results"))
+    contact_force_logger = LogVectorOutput(foot_forces.get_output_port(), builder, 1e-3)
+    contact_force_logger.set_name("contact_force_logger")
 
     visualizer = None
     extras = {}
@@ -171,8 +300,8 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
 
     diagram = builder.Build()
     diagram.set_name(f"drake_hid: {scenario.description or 'scenario'}")
-    foot_bodies = [plant.GetBodyByName(name, instance) for name in SOLE_PLATE_LINKS]
     return BuiltDiagram(
+        contact_force_logger=contact_force_logger,
         diagram=diagram, plant=plant, scene_graph=scene_graph, controller=controller,
         references=references, pushes=pushes, initial_state=initial_state,
         initial_com=initial_com, state_logger=state_logger,

@@ -134,9 +134,57 @@ def torque_jump_metrics(scenario, logs, half_window_s=0.02) -> dict:
             else 0.0}
 
 
+def ground_normal(slope_rad: float) -> np.ndarray:
+    """Unit normal of the ground tilted by `slope_rad` about World x (see builder.ground_pose)."""
+    return np.array([0.0, -np.sin(slope_rad), np.cos(slope_rad)])
+
+
+def foot_slip_metrics(scenario, built, logs) -> dict:
+    """Each sole frame's largest displacement from its initial position along the ground plane
+    (the horizontal displacement on flat ground), from the logged plant states at 100 Hz."""
+    from drake_hid.model import SOLE_FRAMES
+
+    plant = built.plant
+    context = plant.CreateDefaultContext()
+    frames = [plant.GetFrameByName(name, built.robot_instance) for name in SOLE_FRAMES]
+    normal = ground_normal(scenario.plant.ground_slope_rad)
+    states = logs["state"]
+    positions = np.zeros((len(states), len(frames), 3))
+    for k, x in enumerate(states):
+        plant.SetPositionsAndVelocities(context, x)
+        for i, frame in enumerate(frames):
+            positions[k, i] = frame.CalcPoseInWorld(context).translation()
+    if len(states) == 0:
+        return {}
+    displacement = positions - positions[0]
+    tangential = displacement - (displacement @ normal)[..., None] * normal
+    slip = np.linalg.norm(tangential, axis=2).max(axis=0)
+    return {"foot_slip_m": [float(s) for s in slip], "max_foot_slip_m": float(slip.max())}
+
+
+def force_ratio_metrics(scenario, logs, min_normal_force_n=5.0) -> dict:
+    """The largest tangential-to-normal ratio of each foot's summed contact force (ground frame)
+    over the run, from the plant's contact results logged at 1 kHz; ticks with a normal force
+    below `min_normal_force_n` (a foot barely touching) are ignored."""
+    if "foot_forces" not in logs or len(logs["foot_forces"]) == 0:
+        return {}
+    normal = ground_normal(scenario.plant.ground_slope_rad)
+    forces = logs["foot_forces"].reshape(len(logs["foot_forces"]), -1, 3)
+    f_normal = forces @ normal
+    f_tangential = np.linalg.norm(forces - f_normal[..., None] * normal, axis=2)
+    loaded = f_normal >= min_normal_force_n
+    ratio = np.where(loaded, f_tangential / np.where(loaded, f_normal, 1.0), 0.0)
+    per_foot = ratio.max(axis=0)
+    return {"force_ratio_max": [float(r) for r in per_foot],
+            "max_force_ratio": float(per_foot.max()),
+            "friction_coefficient": float(scenario.plant.friction_coefficient)}
+
+
 def experiment_metrics(scenario, built, logs, com, reference) -> dict:
     """The summary keys this scenario's experiment adds."""
     out = {}
+    out.update(foot_slip_metrics(scenario, built, logs))
+    out.update(force_ratio_metrics(scenario, logs))
     if scenario.pushes:
         out["pushes"] = push_recovery_metrics(scenario, logs, com, reference)
     if scenario.references.com_sine.frequency_hz > 0 and any(scenario.references.com_sine.amplitude_m):

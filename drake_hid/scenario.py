@@ -14,6 +14,7 @@ from typing import List
 from pydrake.common.yaml import yaml_load_typed
 
 from drake_hid.controller import HierarchicalControllerConfig
+from drake_hid.orthogonal import OrthogonalControllerConfig, validate_orthogonal_config
 from drake_hid.errors import ScenarioError
 from drake_hid.references import ReferenceConfig, validate_references
 from drake_hid.visualization import VisualizationConfig, validate_visualization
@@ -98,6 +99,9 @@ class Scenario:
     plant: PlantConfig = field(default_factory=PlantConfig)
     hierarchical_controller: HierarchicalControllerConfig = field(
         default_factory=HierarchicalControllerConfig)
+    # Used when `controller: orthogonal`.
+    orthogonal_controller: OrthogonalControllerConfig = field(
+        default_factory=OrthogonalControllerConfig)
     references: ReferenceConfig = field(default_factory=ReferenceConfig)
     pushes: List[Push] = field(default_factory=list)
     # Meshcat overlays, drawn only when the run has a Meshcat (--meshcat, --html).
@@ -158,6 +162,7 @@ def validate(scenario: Scenario) -> Scenario:
         raise ScenarioError(
             f"hierarchical_controller.solver.max_iter must be a positive integer, "
             f"got {solver.max_iter!r}")
+    validate_orthogonal_config(scenario.orthogonal_controller)
     validate_references(scenario.references)
     for k, push in enumerate(scenario.pushes):
         key = f"pushes[{k}]"

@@ -142,8 +142,11 @@ def collect_logs(built: BuiltDiagram, root_context) -> dict:
     state_t, state = log_of(built.state_logger)
     diag_t, diagnostics = log_of(built.diagnostics_logger)
     act_t, actuation = log_of(built.actuation_logger)
-    return {"state_time": state_t, "state": state, "diagnostics_time": diag_t,
+    logs = {"state_time": state_t, "state": state, "diagnostics_time": diag_t,
             "diagnostics": diagnostics, "actuation_time": act_t, "actuation": actuation}
+    if built.contact_force_logger is not None:
+        logs["foot_force_time"], logs["foot_forces"] = log_of(built.contact_force_logger)
+    return logs
 
 
 def true_com(built: BuiltDiagram, states: np.ndarray) -> np.ndarray:
