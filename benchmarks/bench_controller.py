@@ -1,0 +1,87 @@
+"""Per-tick time of the hierarchical controller on momentum_balance (a benchmark, not a test).
+
+Simulates momentum_balance with the four 5 Ns pelvis pushes, records every tick's state and
+references, then replays the ticks through a fresh controller in a tight loop and prints the
+distribution (median, p99, max) of: robot quantities, task assembly, each level's solve, the
+whole tick; split by ticks that needed no QP and ticks that did. The seed's maximum for this
+hierarchy is 0.4 ms (C++, i7-2600 at 3.4 GHz).
+
+    python benchmarks/bench_controller.py [--repeats 3]
+"""
+
+import argparse
+import time
+
+import numpy as np
+
+from drake_hid.builder import build_diagram
+from drake_hid.scenario import load_scenario
+from drake_hid.simulation import run_scenario
+
+PUSHES = ("[{body: pelvis, start_s: 0.5, duration_s: 0.1, force_W: [50, 0, 0]},"
+          " {body: pelvis, start_s: 2.0, duration_s: 0.1, force_W: [-50, 0, 0]},"
+          " {body: pelvis, start_s: 3.5, duration_s: 0.1, force_W: [0, 50, 0]},"
+          " {body: pelvis, start_s: 5.0, duration_s: 0.1, force_W: [0, -50, 0]}]")
+
+
+def stats(name, values_ms):
+    v = np.asarray(values_ms)
+    print(f"  {name:<28} median {np.median(v):7.3f}  p99 {np.percentile(v, 99):7.3f}  "
+          f"max {np.max(v):7.3f} ms   (n = {len(v)})")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3, help="replays of the recorded ticks")
+    parser.add_argument("--duration", type=float, default=6.5)
+    args = parser.parse_args()
+    scenario = load_scenario("diagrams/scenarios.yaml", "momentum_balance",
+                             f"{{duration_s: {args.duration}, pushes: {PUSHES}}}")
+    # Record the states and references the controller saw.
+    built = build_diagram(scenario)
+    recorded = []
+    original = built.controller.compute
+
+    def recording(x, refs):
+        recorded.append((np.array(x), np.array(refs)))
+        return original(x, refs)
+
+    built.controller.compute = recording
+    result = run_scenario(scenario, built=built)
+    print(f"simulated {result.summary['duration_s']:.1f} s, fell: {result.summary['fell']}, "
+          f"{len(recorded)} ticks recorded")
+
+    # Replay through a fresh controller, in a tight loop.
+    controller = build_diagram(scenario).controller
+    lay = controller.diagnostics_layout
+    names = [level["name"] for level in result.summary["levels"]]
+    rows = []
+    for _ in range(args.repeats):
+        for x, refs in recorded:
+            _, d = controller.compute(x, refs)
+            rows.append(d.copy())
+    rows = np.array(rows)
+    timing = 1e3 * rows[:, lay.timing]
+    qp = np.zeros(len(rows), dtype=bool)
+    for k in range(len(names)):
+        qp |= rows[:, lay.level(k, "status")] == 1
+    print(f"replayed {len(rows)} ticks; {100 * qp.mean():.1f} % needed a QP")
+    print("all ticks:")
+    stats("robot quantities", timing[:, 0])
+    stats("task assembly", timing[:, 1])
+    for k, name in enumerate(names):
+        stats(f"level {k + 1} ({name})", 1e3 * rows[:, lay.level(k, "solve_time")])
+    stats("cascade (all levels)", timing[:, 2])
+    stats("whole tick", timing[:, 3])
+    if qp.any() and (~qp).any():
+        print("ticks without a QP:")
+        stats("whole tick", timing[~qp, 3])
+        print("ticks with a QP:")
+        stats("whole tick", timing[qp, 3])
+        print(f"ratio of medians, QP / no QP: "
+              f"{np.median(timing[qp, 3]) / np.median(timing[~qp, 3]):.2f}")
+    print(f"fraction of ticks under the seed's 0.4 ms: {np.mean(timing[:, 3] < 0.4):.3f}")
+
+
+if __name__ == "__main__":
+    main()
