@@ -1,7 +1,10 @@
 """The `drake-hid` command line: run a scenario and print or save its summary.
 
     drake-hid run FILE [--scenario_name NAME] [--scenario_text YAML] [--duration S]
-                       [--meshcat] [--summary OUT.json] [--quiet]
+                       [--meshcat] [--html OUT.html] [--log OUT.npz] [--summary OUT.json]
+                       [--quiet]
+    drake-hid plot OUT.npz --out DIR
+    drake-hid diagram FILE [--scenario_name NAME] [--scenario_text YAML] --out diagram.svg
 """
 
 import argparse
@@ -52,18 +55,53 @@ def command_run(args) -> int:
     if args.duration is not None and not args.duration > 0:
         raise DrakeHidError(f"--duration must be > 0, got {args.duration}")
     meshcat = None
-    if args.meshcat:
+    if args.meshcat or args.html:
         from pydrake.geometry import StartMeshcat
 
+        from drake_hid.replay import set_default_camera
+
         meshcat = StartMeshcat()
+        set_default_camera(meshcat)
         print(f"Meshcat: open {meshcat.web_url()} in a browser", flush=True)
+    built = None
+    if args.html:
+        from drake_hid.builder import build_diagram
+
+        built = build_diagram(scenario, meshcat=meshcat, record=True)
     result = run_scenario(scenario, duration_s=args.duration, meshcat=meshcat,
-                          progress=not args.quiet)
+                          progress=not args.quiet, built=built)
     print(_format_summary(result.summary))
+    if args.html:
+        from drake_hid.replay import write_replay_html
+
+        print(f"replay written to {write_replay_html(meshcat, args.html)}")
+    if args.log:
+        from drake_hid.replay import save_run_log
+
+        print(f"log written to {save_run_log(result, args.log, scenario)}")
     if args.summary:
         with open(args.summary, "w") as f:
             json.dump(result.summary, f, indent=2)
         print(f"summary written to {args.summary}")
+    return 0
+
+
+def command_plot(args) -> int:
+    from drake_hid.plotting import plot_run_log
+
+    for path in plot_run_log(args.log, args.out):
+        print(f"plot written to {path}")
+    return 0
+
+
+def command_diagram(args) -> int:
+    from drake_hid.builder import build_diagram
+    from drake_hid.plotting import render_diagram
+    from drake_hid.scenario import load_scenario
+
+    scenario = load_scenario(args.file, args.scenario_name, args.scenario_text)
+    built = build_diagram(scenario)
+    print(f"diagram written to {render_diagram(built.diagram, args.out, args.max_depth)}")
     return 0
 
 
@@ -79,7 +117,22 @@ def build_parser():
     run.add_argument("--meshcat", action="store_true", help="show the run in Meshcat")
     run.add_argument("--summary", default=None, help="write the summary JSON here")
     run.add_argument("--quiet", action="store_true", help="no progress line")
+    run.add_argument("--html", default=None,
+                     help="record the run and write a self-contained Meshcat replay here")
+    run.add_argument("--log", default=None,
+                     help="save the logged signals here (.npz), for `drake-hid plot`")
     run.set_defaults(func=command_run)
+    plot = commands.add_parser("plot", help="write PNG plots of a run saved with --log")
+    plot.add_argument("log", help="a run log written by `drake-hid run ... --log OUT.npz`")
+    plot.add_argument("--out", required=True, help="directory for the PNGs (created)")
+    plot.set_defaults(func=command_plot)
+    diagram = commands.add_parser("diagram", help="render a scenario's Diagram with Graphviz")
+    _add_scenario_arguments(diagram)
+    diagram.add_argument("--out", required=True,
+                         help="output file: .svg, .png, .pdf (needs Graphviz) or .dot")
+    diagram.add_argument("--max_depth", type=int, default=1,
+                         help="how many levels of nested diagrams to expand (default 1)")
+    diagram.set_defaults(func=command_diagram)
     return parser
 
 

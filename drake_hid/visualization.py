@@ -334,8 +334,8 @@ class BalanceOverlay(LeafSystem):
                 path = self._path("cop", name)
                 self._set_visible(path, on, t)
                 if on:
-                    m.SetTransform(path, RigidTransform(X_WS.rotation().multiply(
-                        RotationMatrix.MakeXRotation(math.pi / 2)), p_WCop), t)
+                    # A Drake Cylinder's axis is its z: lay the disc flat on the sole.
+                    m.SetTransform(path, RigidTransform(X_WS.rotation(), p_WCop), t)
             if c.friction_pyramids:
                 path = self._path("friction", name)
                 self._set_visible(path, on, t)

@@ -1,0 +1,294 @@
+"""PNG plots of a saved run (`drake-hid run ... --log OUT.npz`, then `drake-hid plot OUT.npz`).
+
+Each function takes the arrays and metadata of `drake_hid.replay.load_run_log` and writes one
+figure; `plot_run_log(path, out_dir)` writes them all and returns their paths:
+
+- `com.png`: CoM desired (the controller's reference) vs actual, per axis, and the error;
+- `momentum.png`: centroidal momentum (angular [N m s], linear [N s]);
+- `cop.png`: top view of each foot's allowed CoP rectangle and the CoP traces, and each CoP in
+  its sole frame against the rectangle's bounds over time;
+- `contact_forces.png`: each foot's planned contact force (World x, y, z);
+- `slacks.png`: per-level largest inequality slack and largest equality residual (log scale);
+- `solve_time.png`: per-level histogram of solve time.
+
+Also `render_diagram(diagram, out)`: the Diagram as Graphviz (SVG, PNG or PDF) with Debian's `dot`.
+"""
+
+from __future__ import annotations
+
+import pathlib
+import shutil
+import subprocess
+
+import numpy as np
+
+from drake_hid.errors import DrakeHidError
+from drake_hid.replay import load_run_log
+
+PLOT_NAMES = ("com", "momentum", "cop", "contact_forces", "slacks", "solve_time")
+DIAGRAM_FORMATS = ("svg", "png", "pdf", "dot")
+
+
+class GraphvizMissingError(DrakeHidError):
+    """Graphviz's `dot` is not installed, or failed to render."""
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _slice(meta, name):
+    start, stop = meta["diagnostics_layout"][name]
+    return slice(start, stop)
+
+
+def _ticks(arrays):
+    """Diagnostics samples after the initialisation tick (time, values)."""
+    t, d = arrays["diagnostics_time"], arrays["diagnostics"]
+    if len(t) > 1:
+        t, d = t[1:], d[1:]
+    return t, d
+
+
+def _shade_pushes(axes, meta):
+    for push in meta.get("pushes", []):
+        for ax in np.atleast_1d(axes).ravel():
+            ax.axvspan(push["start_s"], push["start_s"] + push["duration_s"], color="orange",
+                       alpha=0.2, lw=0)
+
+
+def _title(meta, what):
+    description = meta.get("description") or "drake-hid run"
+    return f"{what}\n{description}"
+
+
+def plot_com(arrays, meta, out):
+    plt = _pyplot()
+    t, d = _ticks(arrays)
+    com, ref = d[:, _slice(meta, "com")], d[:, _slice(meta, "com_reference")]
+    fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
+    for k, axis in enumerate("xyz"):
+        axes[k].plot(t, ref[:, k], "--", color="tab:green", label="desired")
+        axes[k].plot(t, com[:, k], color="tab:red", label="actual")
+        axes[k].set_ylabel(f"CoM {axis} [m]")
+    axes[0].legend(loc="best")
+    axes[3].plot(t, 1e3 * np.linalg.norm(com - ref, axis=1), color="k")
+    axes[3].set_ylabel("|error| [mm]")
+    axes[3].set_xlabel("time [s]")
+    _shade_pushes(axes, meta)
+    fig.suptitle(_title(meta, "Centre of mass: desired vs actual"))
+    return _save(fig, out)
+
+
+def plot_momentum(arrays, meta, out):
+    plt = _pyplot()
+    t, d = _ticks(arrays)
+    h = d[:, _slice(meta, "momentum")]
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for k, axis in enumerate("xyz"):
+        axes[0].plot(t, h[:, k], label=f"k_{axis}")
+        axes[1].plot(t, h[:, 3 + k], label=f"l_{axis}")
+    axes[0].set_ylabel("angular [N m s]")
+    axes[1].set_ylabel("linear [N s]")
+    axes[1].set_xlabel("time [s]")
+    for ax in axes:
+        ax.legend(loc="best", ncol=3)
+    _shade_pushes(axes, meta)
+    fig.suptitle(_title(meta, "Centroidal momentum about the CoM (World)"))
+    return _save(fig, out)
+
+
+def _nearest(sample_times, times):
+    index = np.searchsorted(sample_times, times)
+    return np.clip(index, 0, len(sample_times) - 1)
+
+
+def _rectangle_loop(rectangle):
+    x_min, x_max, y_min, y_max = rectangle
+    return np.array([[x_min, y_min, 0], [x_max, y_min, 0], [x_max, y_max, 0], [x_min, y_max, 0],
+                     [x_min, y_min, 0]], dtype=float)
+
+
+def plot_cop(arrays, meta, out):
+    plt = _pyplot()
+    t, d = _ticks(arrays)
+    cops = d[:, _slice(meta, "cops")]
+    wrenches = d[:, _slice(meta, "wrenches")]
+    rectangles = arrays["cop_rectangles"]
+    positions, rotations = arrays["sole_positions"], arrays["sole_rotations"]
+    nearest = _nearest(arrays["state_time"], t)
+    names = meta.get("foot_names", [])
+    num_feet = len(rectangles)
+    colors = ["tab:blue", "tab:red", "tab:green", "tab:purple"]
+    fig = plt.figure(figsize=(11, 6))
+    top = fig.add_subplot(1, 2, 1)
+    side = [fig.add_subplot(2 * num_feet, 2, 2 * (2 * i + j) + 2) for i in range(num_feet)
+            for j in range(2)]
+    for i in range(num_feet):
+        name = names[i] if i < len(names) else f"foot {i}"
+        loop = _rectangle_loop(rectangles[i])
+        for k in sorted({0, len(positions) - 1}):
+            loop_W = positions[k, i] + loop @ rotations[k, i].T
+            top.plot(loop_W[:, 0], loop_W[:, 1], color=colors[i], alpha=1.0 if k == 0 else 0.4,
+                     label=f"{name} CoP region" if k == 0 else None)
+        loaded = wrenches[:, 6 * i + 5] > 1.0
+        cop_W = cops[:, 3 * i:3 * i + 3]
+        top.plot(cop_W[loaded, 0], cop_W[loaded, 1], ".", ms=2, color=colors[i],
+                 label=f"{name} CoP")
+        # The CoP in its own sole frame, against the rectangle's bounds.
+        p, R = positions[nearest, i], rotations[nearest, i]
+        cop_S = np.einsum("nji,nj->ni", R, cop_W - p)
+        for j, (axis, low, high) in enumerate((("x", *rectangles[i][:2]),
+                                               ("y", *rectangles[i][2:]))):
+            ax = side[2 * i + j]
+            values = np.where(loaded, cop_S[:, j], np.nan)
+            ax.plot(t, 1e3 * values, color=colors[i])
+            ax.axhline(1e3 * low, ls="--", color="k", lw=0.8)
+            ax.axhline(1e3 * high, ls="--", color="k", lw=0.8)
+            ax.set_ylabel(f"{name} {axis}_S [mm]", fontsize=8)
+            if 2 * i + j == 2 * num_feet - 1:
+                ax.set_xlabel("time [s]")
+            _shade_pushes(ax, meta)
+    com = d[:, _slice(meta, "com")]
+    top.plot(com[:, 0], com[:, 1], color="k", lw=1, label="CoM (ground projection)")
+    top.set_aspect("equal", adjustable="datalim")
+    top.set_xlabel("World x [m]")
+    top.set_ylabel("World y [m]")
+    top.legend(loc="best", fontsize=7)
+    top.set_title("top view")
+    fig.suptitle(_title(meta, "Centres of pressure inside the allowed support rectangles"))
+    return _save(fig, out)
+
+
+def plot_contact_forces(arrays, meta, out):
+    plt = _pyplot()
+    t, d = _ticks(arrays)
+    wrenches = d[:, _slice(meta, "wrenches")]
+    num_feet = wrenches.shape[1] // 6
+    names = meta.get("foot_names", [])
+    fig, axes = plt.subplots(num_feet, 1, figsize=(8, 3 * num_feet), sharex=True, squeeze=False)
+    for i in range(num_feet):
+        ax = axes[i, 0]
+        for k, axis in enumerate("xyz"):
+            ax.plot(t, wrenches[:, 6 * i + 3 + k], label=f"f_{axis}")
+        ax.set_ylabel(f"{names[i] if i < len(names) else i} foot [N]")
+        ax.legend(loc="best", ncol=3)
+    axes[-1, 0].set_xlabel("time [s]")
+    _shade_pushes(axes, meta)
+    fig.suptitle(_title(meta, "Planned contact forces at the soles (World)"))
+    return _save(fig, out)
+
+
+def _level_column(meta, k, field):
+    lay = meta["diagnostics_layout"]
+    return lay["per_level"] * k + lay["level_fields"][field]
+
+
+def _level_names(meta):
+    names = meta.get("level_names") or []
+    count = meta["diagnostics_layout"]["num_levels"]
+    return [names[k] if k < len(names) else f"level {k + 1}" for k in range(count)]
+
+
+def plot_slacks(arrays, meta, out):
+    plt = _pyplot()
+    t, d = _ticks(arrays)
+    names = _level_names(meta)
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    floor = 1e-12
+    for k, name in enumerate(names):
+        axes[0].semilogy(t, np.maximum(d[:, _level_column(meta, k, "max_slack")], floor),
+                         label=f"{k + 1}. {name}")
+        axes[1].semilogy(t, np.maximum(d[:, _level_column(meta, k, "max_residual")], floor),
+                         label=f"{k + 1}. {name}")
+    axes[0].set_ylabel("max inequality slack")
+    axes[1].set_ylabel("max |equality residual|")
+    axes[1].set_xlabel("time [s]")
+    for ax in axes:
+        ax.legend(loc="best")
+    _shade_pushes(axes, meta)
+    fig.suptitle(_title(meta, f"Per-level slacks (floor {floor:g} on the log scale)"))
+    return _save(fig, out)
+
+
+def plot_solve_time(arrays, meta, out):
+    plt = _pyplot()
+    _, d = _ticks(arrays)
+    names = _level_names(meta)
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    times = [1e3 * d[:, _level_column(meta, k, "solve_time")] for k in range(len(names))]
+    top = max((float(np.max(x)) for x in times if x.size), default=1.0) or 1.0
+    bins = np.linspace(0.0, top, 60)
+    for k, (name, x) in enumerate(zip(names, times)):
+        ax.hist(x, bins=bins, alpha=0.6, label=f"{k + 1}. {name}: median {np.median(x):.3f} ms, "
+                f"max {np.max(x):.3f} ms")
+    ax.set_yscale("log")
+    ax.set_xlabel("solve time per tick [ms]")
+    ax.set_ylabel("ticks")
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(_title(meta, "Per-level solve time"))
+    return _save(fig, out)
+
+
+def _save(fig, out):
+    out = pathlib.Path(out)
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return out
+
+
+PLOTTERS = {"com": plot_com, "momentum": plot_momentum, "cop": plot_cop,
+            "contact_forces": plot_contact_forces, "slacks": plot_slacks,
+            "solve_time": plot_solve_time}
+
+
+def plot_run_log(path, out_dir) -> list:
+    """Writes every plot of a run log into `out_dir` (created); returns the PNG paths."""
+    arrays, meta = load_run_log(path)
+    out_dir = pathlib.Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return [PLOTTERS[name](arrays, meta, out_dir / f"{name}.png") for name in PLOT_NAMES]
+
+
+def render_diagram(diagram, out, max_depth: int = 1) -> pathlib.Path:
+    """Renders `diagram.GetGraphvizString(max_depth)` with Graphviz's `dot` into `out`.
+
+    The format follows the extension: .svg, .png, .pdf, or .dot (the DOT text, no Graphviz
+    needed).
+
+    Raises:
+        GraphvizMissingError: `dot` is not on PATH, or it failed.
+        DrakeHidError: unknown extension, or max_depth < 1.
+    """
+    out = pathlib.Path(out)
+    fmt = out.suffix.lstrip(".").lower()
+    if fmt not in DIAGRAM_FORMATS:
+        raise DrakeHidError(f"--out {str(out)!r}: the extension must be one of "
+                            f"{['.' + f for f in DIAGRAM_FORMATS]}, got {out.suffix!r}")
+    if not isinstance(max_depth, int) or max_depth < 1:
+        raise DrakeHidError(f"--max_depth must be an integer >= 1, got {max_depth!r}")
+    dot_text = diagram.GetGraphvizString(max_depth=max_depth)
+    if fmt == "dot":
+        out.write_text(dot_text)
+        return out
+    dot = shutil.which("dot")
+    if dot is None:
+        raise GraphvizMissingError(
+            "Graphviz's `dot` is not installed (needed to render the diagram as "
+            f"{fmt}); install it with `apt-get install graphviz`, or write DOT text with "
+            "--out diagram.dot")
+    completed = subprocess.run([dot, f"-T{fmt}", "-o", str(out)], input=dot_text.encode(),
+                               capture_output=True, check=False)
+    if completed.returncode != 0:
+        raise GraphvizMissingError(
+            f"`dot -T{fmt}` failed with exit code {completed.returncode}: "
+            f"{completed.stderr.decode(errors='replace').strip()}")
+    return out

@@ -1,0 +1,137 @@
+"""Saving what a run showed: a self-contained Meshcat replay (HTML) and the logged signals (.npz).
+
+`write_replay_html(meshcat, path)` writes `meshcat.StaticHtml()`: one file with the scene and the
+recorded animation inlined, that plays from `file://` with no server and no network.
+
+`save_run_log(result, path)` writes `RunResult.logs` plus what `drake_hid.plotting` needs to read
+them without building the Diagram again: the diagnostics layout's indices, the level names, each
+foot's allowed CoP rectangle and the soles' poses at the logged states, and the pushes.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+
+import numpy as np
+
+from drake_hid.errors import DrakeHidError
+from drake_hid.model import SOLE_FRAMES
+
+LOG_FORMAT_VERSION = 1
+
+# Where the camera looks from in replays and screenshots: in front of the robot, to its right,
+# a little above the pelvis, so both feet and the overlays between them are in view.
+CAMERA_IN_WORLD = np.array([1.5, -1.2, 1.0])
+CAMERA_TARGET_IN_WORLD = np.array([0.0, 0.0, 0.45])
+
+
+class LogFileError(DrakeHidError):
+    """A run log (.npz) is missing, unreadable, or lacks a field the reader needs."""
+
+
+def set_default_camera(meshcat) -> None:
+    """Points Meshcat's camera at the robot (see CAMERA_IN_WORLD)."""
+    meshcat.SetCameraPose(CAMERA_IN_WORLD, CAMERA_TARGET_IN_WORLD)
+
+
+def write_replay_html(meshcat, path) -> pathlib.Path:
+    """Writes Meshcat's static export (scene and recording, one file) to `path`."""
+    path = pathlib.Path(path)
+    if path.parent and not path.parent.exists():
+        raise DrakeHidError(f"--html {str(path)!r}: directory {str(path.parent)!r} does not exist")
+    path.write_text(meshcat.StaticHtml(), encoding="utf-8")
+    return path
+
+
+def _layout_indices(layout) -> dict:
+    out = {"num_levels": layout.num_levels, "num_feet": layout.num_feet,
+           "per_level": layout.PER_LEVEL, "size": layout.size}
+    for name, value in vars(layout).items():
+        if isinstance(value, slice):
+            out[name] = [value.start, value.stop]
+        elif isinstance(value, int) and name not in out:
+            out[name] = value
+    out["level_fields"] = {name: layout.level(0, name) for name in (
+        "max_slack", "max_residual", "solve_time", "status", "iterations")}
+    return out
+
+
+def sole_poses(built, states: np.ndarray):
+    """Positions (N, F, 3) and rotations (N, F, 3, 3) of the soles at the logged states."""
+    plant = built.plant
+    context = plant.CreateDefaultContext()
+    frames = [plant.GetFrameByName(name, built.robot_instance) for name in SOLE_FRAMES]
+    positions = np.zeros((len(states), len(frames), 3))
+    rotations = np.zeros((len(states), len(frames), 3, 3))
+    for k, x in enumerate(states):
+        plant.SetPositionsAndVelocities(context, x)
+        for i, frame in enumerate(frames):
+            X_WS = frame.CalcPoseInWorld(context)
+            positions[k, i] = X_WS.translation()
+            rotations[k, i] = X_WS.rotation().matrix()
+    return positions, rotations
+
+
+def save_run_log(result, path, scenario=None) -> pathlib.Path:
+    """Writes a run's logs and the metadata the plots need to `path` (.npz, compressed)."""
+    path = pathlib.Path(path)
+    if path.parent and not path.parent.exists():
+        raise DrakeHidError(f"--log {str(path)!r}: directory {str(path.parent)!r} does not exist")
+    built = result.built
+    controller = built.controller
+    arrays = {key: np.asarray(value) for key, value in result.logs.items()
+              if isinstance(value, np.ndarray)}
+    positions, rotations = sole_poses(built, result.logs["state"])
+    arrays["sole_positions"] = positions
+    arrays["sole_rotations"] = rotations
+    arrays["cop_rectangles"] = np.array(getattr(controller, "rectangles", []), dtype=float)
+    pushes = []
+    if scenario is not None:
+        pushes = [{"body": p.body, "start_s": p.start_s, "duration_s": p.duration_s,
+                   "force_W": list(map(float, p.force_W))} for p in scenario.pushes]
+    meta = {
+        "format_version": LOG_FORMAT_VERSION,
+        "description": scenario.description if scenario is not None else "",
+        "level_names": [name for name, _, _ in controller.level_row_counts()]
+        if hasattr(controller, "level_row_counts") else [],
+        "diagnostics_layout": _layout_indices(controller.diagnostics_layout),
+        "foot_names": ["left", "right"],
+        "pushes": pushes,
+        "summary": {k: v for k, v in result.summary.items()
+                    if isinstance(v, (int, float, str, bool, type(None)))},
+    }
+    arrays["meta_json"] = np.array(json.dumps(meta))
+    np.savez_compressed(path, **arrays)
+    return path
+
+
+def load_run_log(path):
+    """Reads a log written by `save_run_log`; returns (arrays dict, meta dict).
+
+    Raises:
+        LogFileError: the file is missing, not an .npz, or not a drake-hid run log.
+    """
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise LogFileError(f"log file {str(path)!r} does not exist (write one with "
+                           f"`drake-hid run ... --log {path.name}`)")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {key: data[key] for key in data.files}
+    except (OSError, ValueError) as error:
+        raise LogFileError(f"log file {str(path)!r} is not a readable .npz: {error}") from None
+    if "meta_json" not in arrays:
+        raise LogFileError(f"log file {str(path)!r} has no meta_json: not written by "
+                           f"`drake-hid run --log`; keys found: {sorted(arrays)}")
+    meta = json.loads(str(arrays.pop("meta_json")))
+    version = meta.get("format_version")
+    if version != LOG_FORMAT_VERSION:
+        raise LogFileError(f"log file {str(path)!r} has format_version {version!r}; "
+                           f"this drake-hid reads version {LOG_FORMAT_VERSION}")
+    required = ("diagnostics_time", "diagnostics", "state_time", "sole_positions",
+                "sole_rotations", "cop_rectangles")
+    missing = [key for key in required if key not in arrays]
+    if missing:
+        raise LogFileError(f"log file {str(path)!r} lacks {missing}; valid logs hold {required}")
+    return arrays, meta
