@@ -1,0 +1,59 @@
+"""Single-support balance with contact switches and hip pushes from the front of 4.5, 5.0, 5.8 Ns."""
+
+import argparse
+import json
+
+from drake_hid import experiments
+
+
+def push_text(impulse_ns, duration_s=0.1):
+    force = impulse_ns / duration_s
+    return ("{pushes: [{body: pelvis, start_s: 8.5, duration_s: %g, force_W: [%g, 0.0, 0.0], "
+            "p_BoBq_B: [0.1, 0.0, 0.0]}]}" % (duration_s, -force))
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--impulses", type=float, nargs="+", default=[4.5, 5.0, 5.8],
+                        help="push impulses at the front of the hip [N s]")
+    parser.add_argument("--out", default="docs/results", help="directory for plots and JSON")
+    parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
+    args = parser.parse_args()
+    meshcat = None
+    if not args.no_meshcat:
+        from pydrake.geometry import StartMeshcat
+
+        meshcat = StartMeshcat()
+    rows = []
+    for impulse in args.impulses:
+        result = experiments.run("single_support", push_text(impulse), meshcat=meshcat)
+        s = result.summary
+        push = s["pushes"][0]
+        row = {"impulse_ns": impulse, "fell": s["fell"], "fall_reason": s["fall_reason"],
+               "com_excursion_m": push["com_excursion_m"],
+               "recovery_time_s": push["recovery_time_s"],
+               "max_torque_jump_nm": s.get("max_torque_jump_nm"),
+               "torque_jumps": s.get("torque_jumps"),
+               "max_torque_step_elsewhere_nm": s.get("max_torque_step_elsewhere_nm"),
+               "cop_violation_max_m": s["cop_violation_max_m"],
+               "levels_double_support": s["levels"],
+               "levels_single_support": s.get("levels_single_support"),
+               "timing": experiments.timing_row("single_support", s)}
+        rows.append(row)
+        print(f"push {impulse:.1f} Ns: fell={s['fell']} excursion "
+              f"{1e3 * push['com_excursion_m']:.1f} mm, max torque jump across switches "
+              f"{s.get('max_torque_jump_nm', float('nan')):.3f} N m (largest step elsewhere "
+              f"{s.get('max_torque_step_elsewhere_nm', float('nan')):.3f} N m), tick median "
+              f"{s['tick_ms_median']:.3f} ms max {s['tick_ms_max']:.3f} ms", flush=True)
+        if impulse == max(args.impulses):
+            for path in experiments.plot_run(result, args.out, f"single_support_{impulse:g}ns"):
+                print(f"plot: {path}")
+    print(experiments.levels_text(rows[-1]["levels_double_support"]))
+    print("single support:", json.dumps(rows[-1]["levels_single_support"]))
+    path = f"{args.out}/single_support.json"
+    experiments.write_json(path, rows)
+    print(f"results written to {path}")
+
+
+if __name__ == "__main__":
+    main()
