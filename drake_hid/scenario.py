@@ -207,7 +207,7 @@ def load_scenario(filename=None, scenario_name=None, scenario_text="{}") -> Scen
             raise ScenarioError(f"scenario file {str(path)!r} does not exist")
         try:
             names = scenario_names(path)
-        except RuntimeError as error:
+        except (RuntimeError, ValueError) as error:
             raise ScenarioError(f"{path}: not valid YAML: {error}") from None
         if scenario_name is None:
             if len(names) != 1:
@@ -220,11 +220,11 @@ def load_scenario(filename=None, scenario_name=None, scenario_text="{}") -> Scen
         try:
             scenario = yaml_load_typed(schema=Scenario, filename=str(path),
                                        child_name=scenario_name, defaults=scenario)
-        except RuntimeError as error:
+        except (RuntimeError, ValueError) as error:
             raise ScenarioError(f"{path}, scenario {scenario_name!r}: {error}") from None
     if scenario_text and scenario_text.strip() not in ("", "{}"):
         try:
             scenario = yaml_load_typed(schema=Scenario, data=scenario_text, defaults=scenario)
-        except RuntimeError as error:
+        except (RuntimeError, ValueError) as error:
             raise ScenarioError(f"--scenario_text {scenario_text!r}: {error}") from None
     return validate(scenario)

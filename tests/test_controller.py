@@ -1,0 +1,232 @@
+"""Tier 2: HierarchicalInverseDynamicsController with fixed inputs, against an independent
+computation of the equations of motion (plant.CalcInverseDynamics) and the contact conditions."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from drake_hid.builder import make_controller_plant
+from drake_hid.controller import HierarchicalInverseDynamicsController, NominalPose
+from drake_hid.errors import SignalError
+from drake_hid.references import ReferenceSource
+from drake_hid.robot import RobotQuantities
+from drake_hid.scenario import load_scenario
+from drake_hid.tasks import support_rectangle
+
+from conftest import perturb
+
+MU = 0.8  # the momentum_balance scenario's friction coefficient
+SOLES = ("l_sole", "r_sole")
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario("diagrams/scenarios.yaml", "momentum_balance")
+
+
+@pytest.fixture(scope="module")
+def setup(scenario, standing_state):
+    """The controller plant, its nominal pose and the t = 0 references of momentum_balance."""
+    plant = make_controller_plant(scenario)
+    robot = RobotQuantities(plant, SOLES)
+    nominal = NominalPose.from_robot(robot, np.array(standing_state))
+    refs = ReferenceSource(scenario.references, robot.p_WCcm.copy()).evaluate(0.0).copy()
+    return plant, nominal, refs
+
+
+@pytest.fixture
+def make_controller(scenario, setup):
+    """Factory: a fresh controller of the momentum_balance hierarchy, with a spy that keeps
+    every HqpSolution its cascade returns (controller.solutions)."""
+    plant, nominal, _ = setup
+
+    def make():
+        controller = HierarchicalInverseDynamicsController(
+            plant, scenario.hierarchical_controller, nominal, SOLES, (True, False))
+        controller.solutions = []
+        solve = controller.solver.solve
+
+        def spy(levels):
+            solution = solve(levels)
+            controller.solutions.append(solution)
+            return solution
+
+        controller.solver.solve = spy
+        return controller
+
+    return make
+
+
+@pytest.fixture(scope="module")
+def mildly_perturbed_state(plant, standing_state):
+    """A perturbed state (fixed seed) gentle enough for the present solver settings."""
+    return perturb(plant, standing_state, joint_range=0.05, angle_range=0.05, speed=0.3)
+
+
+# The conftest's perturbed state (0.8 rad/s joint speeds, 0.2 rad pelvis tilt) makes a torque
+# limit active; the level-2 QP's OSQP answer (eps_abs = eps_rel = 1e-5 from SolverConfig) breaks
+# an inherited row by 6.5e-6 > CascadeOptions.violation_tolerance 1e-6 and the tick fails with
+# HqpError (caught: torques held at zero). With eps 1e-7 it solves. See the report.
+TOLERANCE_MISMATCH = pytest.mark.xfail(
+    strict=True, reason="controller SolverConfig eps 1e-5 vs cascade violation_tolerance 1e-6: "
+    "a tick with an active torque limit fails")
+STATES = ["standing_state", "mildly_perturbed_state",
+          pytest.param("perturbed_state", marks=TOLERANCE_MISMATCH)]
+
+
+@pytest.mark.parametrize("state_name", STATES)
+def test_solution_satisfies_the_equations_of_motion_and_contact_conditions(
+        setup, make_controller, inverse_dynamics, request, state_name):
+    """At the standing pose and a perturbed state (references at t = 0), the solution's qdd and
+    wrenches with the output torques satisfy M qdd + h - Jc^T lambda = S^T tau computed by
+    plant.CalcInverseDynamics (gravity, wrenches on the sole bodies): base rows 0 to 1e-6 N,
+    actuated rows tau to 1e-6 of each effort limit (output torques are clipped to the limits). Torques are finite and within the effort limits; each foot's
+    wrench lies in its friction pyramid (mu = 0.8, 1e-6 relative to f_z) with f_z > 0 and its
+    CoP in the shrunk support rectangle (1e-6 m); the diagnostics report these wrenches and a
+    Newton-Euler residual <= 1e-6."""
+    plant, _, refs = setup
+    state = np.array(request.getfixturevalue(state_name))
+    controller = make_controller()
+    torques, diagnostics = controller.compute(state, refs)
+    torques = np.array(torques)
+    solution = controller.solutions[-1]
+    assert solution.success
+    nv = plant.num_velocities()
+    qdd, wrenches = solution.y[:nv], solution.y[nv:].reshape(2, 6)
+
+    generalized = inverse_dynamics(plant, state, qdd, list(wrenches))
+    np.testing.assert_allclose(generalized[:6], 0.0, rtol=0, atol=1e-6)
+    actuated_v = [plant.get_joint_actuator(i).joint().velocity_start()
+                  for i in plant.GetJointActuatorIndices()]
+    limits = np.array([plant.get_joint_actuator(i).effort_limit()
+                       for i in plant.GetJointActuatorIndices()])
+    # Relative to each limit: output torques are clipped to the limits, which the solution may
+    # exceed by the cascade's feasibility tolerance (1e-7 of the limit on unit-scale rows).
+    assert np.all(np.abs(torques - generalized[actuated_v]) <= 1e-6 * limits)
+    assert np.all(np.isfinite(torques)) and np.all(np.abs(torques) <= limits)
+
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, state)
+    for i, name in enumerate(SOLES):
+        R_WS = plant.GetFrameByName(name).CalcPoseInWorld(context).rotation().matrix()
+        n_S, f_S = R_WS.T @ wrenches[i, :3], R_WS.T @ wrenches[i, 3:]
+        assert f_S[2] > 0
+        assert abs(f_S[0]) <= MU * f_S[2] * (1 + 1e-6)
+        assert abs(f_S[1]) <= MU * f_S[2] * (1 + 1e-6)
+        x_min, x_max, y_min, y_max = support_rectangle(
+            controller.hierarchy.find_tasks("center_of_pressure")[0].config, i == 0)
+        cop = np.array([-n_S[1] / f_S[2], n_S[0] / f_S[2]])
+        assert x_min - 1e-6 <= cop[0] <= x_max + 1e-6
+        assert y_min - 1e-6 <= cop[1] <= y_max + 1e-6
+
+    lay = controller.diagnostics_layout
+    np.testing.assert_allclose(diagnostics[lay.wrenches], wrenches.ravel(), atol=0)
+    assert diagnostics[lay.newton_euler_residual] <= 1e-6
+    assert diagnostics[lay.friction_violation] <= 1e-6
+    assert diagnostics[lay.cop_violation] <= 1e-6
+    assert diagnostics[lay.failures] == 0
+
+
+def test_standing_wrenches_carry_the_weight(setup, make_controller, standing_state):
+    """Standing still, the two feet's vertical forces sum to m g within 1e-6 N (the robot does
+    not accelerate its CoM: the momentum task is satisfied) and the CoM reference is the CoM."""
+    plant, _, refs = setup
+    controller = make_controller()
+    _, diagnostics = controller.compute(np.array(standing_state), refs)
+    lay = controller.diagnostics_layout
+    wrenches = diagnostics[lay.wrenches].reshape(2, 6)
+    mass = plant.CalcTotalMass(plant.CreateDefaultContext())
+    assert abs(wrenches[:, 5].sum() - mass * 9.81) < 1e-6
+    np.testing.assert_allclose(diagnostics[lay.com], diagnostics[lay.com_reference], atol=1e-12)
+
+
+@pytest.mark.parametrize("state_name", ["standing_state", "mildly_perturbed_state"])
+def test_drake_context_update_equals_compute(setup, make_controller, request, state_name):
+    """With the inputs fixed in a Drake context, the periodic update
+    (EvalUniquePeriodicDiscreteUpdate), the initialization event (Simulator.Initialize) and
+    give the same actuation as compute(x, refs) on a fresh controller, to 1e-9 N m; three more
+    ticks (AdvanceTo 3 ms, warm-started OSQP on the same problem) agree to 1e-3 of each effort
+    limit; the output ports have the layouts' sizes."""
+    plant, _, refs = setup
+    state = np.array(request.getfixturevalue(state_name))
+    expected = np.array(make_controller().compute(state, refs)[0])
+
+    controller = make_controller()
+    context = controller.CreateDefaultContext()
+    controller.GetInputPort("estimated_state").FixValue(context, state)
+    controller.GetInputPort("references").FixValue(context, refs)
+    update = controller.EvalUniquePeriodicDiscreteUpdate(context)
+    np.testing.assert_allclose(update.get_vector(0).CopyToVector(), expected, rtol=0, atol=1e-9)
+
+    controller = make_controller()
+    context = controller.CreateDefaultContext()
+    controller.GetInputPort("estimated_state").FixValue(context, state)
+    controller.GetInputPort("references").FixValue(context, refs)
+    simulator = Simulator(controller, context)
+    simulator.Initialize()
+    actuation = controller.GetOutputPort("actuation")
+    np.testing.assert_allclose(actuation.Eval(context), expected, rtol=0, atol=1e-9)
+    simulator.AdvanceTo(0.003)
+    limits = np.array([plant.get_joint_actuator(i).effort_limit()
+                       for i in plant.GetJointActuatorIndices()])
+    assert np.all(np.abs(actuation.Eval(simulator.get_context()) - expected) <= 1e-3 * limits)
+    assert actuation.size() == plant.num_actuators()
+    assert controller.GetOutputPort("diagnostics").size() == controller.diagnostics_layout.size
+
+
+def test_non_finite_or_missized_signals_raise(setup, make_controller, standing_state):
+    """A NaN or inf in estimated_state, a state of the wrong size, or non-finite references
+    raise SignalError, from compute and from a Drake update alike; the held torques are not
+    touched."""
+    _, _, refs = setup
+    controller = make_controller()
+    good = np.array(controller.compute(np.array(standing_state), refs)[0])
+    for bad_value in (np.nan, np.inf):
+        state = np.array(standing_state)
+        state[10] = bad_value
+        with pytest.raises(SignalError):
+            controller.compute(state, refs)
+    with pytest.raises(SignalError):
+        controller.compute(np.array(standing_state)[:-1], refs)
+    bad_refs = refs.copy()
+    bad_refs[0] = np.nan
+    with pytest.raises(SignalError):
+        controller.compute(np.array(standing_state), bad_refs)
+    np.testing.assert_array_equal(controller._torques, good)
+
+    context = controller.CreateDefaultContext()
+    state = np.array(standing_state)
+    state[3] = np.nan
+    controller.GetInputPort("estimated_state").FixValue(context, state)
+    controller.GetInputPort("references").FixValue(context, refs)
+    with pytest.raises(SignalError):
+        controller.EvalUniquePeriodicDiscreteUpdate(context)
+
+
+def test_row_counts_match_the_seed_table(make_controller):
+    """The momentum_balance hierarchy has the seed's rows: level 1 (constraints) 18 equalities
+    (Newton-Euler 6, contact 2 x 6) and 72 inequalities (torque 2 x 14, CoP 2 x 4, friction
+    2 x 4, joint acceleration 2 x 14); level 2 (motion) 38 equalities (momentum 6, posture
+    14 + 6, regulariser 2 x 6). Allocated arrays have these sizes; the diagnostics vector holds
+    5 numbers per level plus the fixed tail."""
+    controller = make_controller()
+    assert controller.level_row_counts((True, True)) == [
+        ("constraints", 18, 72), ("motion", 38, 0)]
+    per_task = [[(t.kind, *t.active_rows((True, True))) for t in level.tasks]
+                for level in controller.hierarchy.levels]
+    assert per_task == [
+        [("newton_euler", 6, 0), ("torque_limits", 0, 28), ("contact", 12, 0),
+         ("center_of_pressure", 0, 8), ("friction", 0, 8), ("joint_acceleration_limits", 0, 28)],
+        [("momentum", 6, 0), ("posture", 20, 0), ("force_regularizer", 12, 0)]]
+    # A scenario level may become several cascade levels (hard rows first): the rows they
+    # allocate add up to the table's.
+    allocated = {0: [0, 0], 1: [0, 0]}
+    for level, owner in zip(controller.hierarchy.cascade_levels,
+                            controller.hierarchy.cascade_owner):
+        for matrix, column in ((level.B, 0), (level.A, 1)):
+            if matrix is not None:
+                assert matrix.shape[1] == 32
+                allocated[owner][column] += matrix.shape[0]
+    assert allocated == {0: [18, 72], 1: [38, 0]}
+    lay = controller.diagnostics_layout
+    assert lay.num_levels == 2 and lay.size == 5 * 2 + 4 + 12 + 6 + 4 + 12

@@ -1,0 +1,116 @@
+"""Tier 1: scenario schema and validation (drake_hid.scenario), push bodies (drake_hid.pushes)."""
+
+import pathlib
+
+import pytest
+from pydrake.multibody.plant import MultibodyPlant
+
+from drake_hid.errors import ScenarioError
+from drake_hid.model import add_robot
+from drake_hid.pushes import PushSource
+from drake_hid.scenario import Push, load_scenario, scenario_names
+
+DIAGRAMS = pathlib.Path(__file__).resolve().parent.parent / "diagrams"
+SCENARIOS = DIAGRAMS / "scenarios.yaml"
+ALL_SCENARIOS = [(path.name, name) for path in sorted(DIAGRAMS.glob("*.yaml"))
+                 for name in scenario_names(path)]
+
+
+@pytest.mark.parametrize("filename, name", ALL_SCENARIOS)
+def test_every_named_scenario_loads(filename, name):
+    """Each named scenario of every diagrams/*.yaml file loads and validates."""
+    scenario = load_scenario(DIAGRAMS / filename, name)
+    assert scenario.duration_s > 0
+
+
+def test_momentum_balance_is_the_seed_hierarchy():
+    """momentum_balance has two levels, named constraints and motion, with the seed's tasks."""
+    scenario = load_scenario(SCENARIOS, "momentum_balance")
+    kinds = [[type(t).__name__ for t in level.tasks]
+             for level in scenario.hierarchical_controller.levels]
+    assert kinds == [["NewtonEuler", "TorqueLimits", "Contact", "CenterOfPressure", "Friction",
+                      "JointAccelerationLimits"], ["Momentum", "Posture", "ForceRegularizer"]]
+
+
+def test_override_text_is_applied_on_top():
+    """--scenario_text values replace the file's, the rest is kept."""
+    scenario = load_scenario(SCENARIOS, "momentum_balance",
+                             "{duration_s: 2.5, plant: {friction_coefficient: 0.6}}")
+    assert scenario.duration_s == 2.5 and scenario.plant.friction_coefficient == 0.6
+    assert len(scenario.hierarchical_controller.levels) == 2
+
+
+@pytest.mark.parametrize("text, key", [
+    ("{bogus_key: 1}", "bogus_key"),
+    ("{plant: {friction_coefficent: 1.0}}", "friction_coefficent"),
+    ("{pushes: [{body: pelvis, force: [1, 2, 3]}]}", "force"),
+    ("{duration_s: [1, 2]}", "duration_s"),
+    ("{random_seed: 1.5}", "random_seed"),
+    ("{robot: {weld_torso: maybe}}", "weld_torso"),
+    ("{duration_s: -1.0}", "duration_s"),
+    ("{duration_s: 0}", "duration_s"),
+    ("{actuator: magic}", "actuator"),
+    ("{controller: pid}", "controller"),
+    ("{robot: {variant: humanoid}}", "robot.variant"),
+    ("{plant: {friction_coefficient: 0.0}}", "plant.friction_coefficient"),
+    ("{plant: {friction_coefficient: -0.3}}", "plant.friction_coefficient"),
+    ("{plant: {time_step: 0.002}}", "plant.time_step"),
+    ("{plant: {time_step: 0.0}}", "plant.time_step"),
+    ("{plant: {contact_model: magic}}", "plant.contact_model"),
+    ("{pushes: [{body: pelvis, force_W: [50.0, 0.0]}]}", r"pushes\[0\].force_W"),
+    ("{pushes: [{body: pelvis, duration_s: -0.1, force_W: [1, 0, 0]}]}",
+     r"pushes\[0\].duration_s"),
+    ("{pushes: [{body: '', force_W: [1, 0, 0]}]}", r"pushes\[0\].body"),
+    ("{hierarchical_controller: {levels: []}}", "hierarchical_controller.levels"),
+    ("{hierarchical_controller: {solver: {max_iter: 0}}}", "max_iter"),
+    ("{references: {keyframes: [{time_s: 1.0}, {time_s: 0.5}]}}", "time_s"),
+])
+def test_bad_input_is_a_scenario_error_naming_the_key(text, key):
+    """Unknown keys, wrong types and bad values raise ScenarioError whose message names the key."""
+    with pytest.raises(ScenarioError, match=key):
+        load_scenario(SCENARIOS, "momentum_balance", text)
+
+
+def test_unparsable_number_is_a_scenario_error():
+    """A string where a number belongs ({duration_s: abc}) raises ScenarioError quoting the text
+    (pydrake raises a bare ValueError here, whose message does not name the key)."""
+    with pytest.raises(ScenarioError, match="duration_s: abc"):
+        load_scenario(SCENARIOS, "momentum_balance", "{duration_s: abc}")
+
+
+def test_unknown_scenario_name_lists_the_valid_ones():
+    """An unknown scenario name raises ScenarioError naming it and the file's valid names."""
+    with pytest.raises(ScenarioError, match="no_such_scenario.*momentum_balance"):
+        load_scenario(SCENARIOS, "no_such_scenario")
+
+
+def test_missing_file_is_a_scenario_error(tmp_path):
+    """A missing file raises ScenarioError naming the path; a file holding several scenarios
+    needs a name."""
+    missing = tmp_path / "missing.yaml"
+    with pytest.raises(ScenarioError, match="missing.yaml"):
+        load_scenario(missing, "momentum_balance")
+    with pytest.raises(ScenarioError, match="scenario_name"):
+        load_scenario(SCENARIOS)
+
+
+def test_file_with_a_bad_key_names_it(tmp_path):
+    """An unknown key inside a scenario file raises ScenarioError naming the file, the scenario
+    and the key."""
+    path = tmp_path / "bad.yaml"
+    path.write_text("only:\n  duration_s: 1.0\n  plant: {tme_step: 0.001}\n")
+    with pytest.raises(ScenarioError, match="only.*tme_step"):
+        load_scenario(path, "only")
+
+
+def test_bad_push_body_is_caught_at_build_time_naming_valid_bodies():
+    """A push on a body the robot does not have passes the schema but PushSource raises
+    ScenarioError naming the push, the bad name and the valid bodies (pelvis among them)."""
+    scenario = load_scenario(SCENARIOS, "push_recovery",
+                             "{pushes: [{body: torsoo, force_W: [50, 0, 0]}]}")
+    plant = MultibodyPlant(1e-3)
+    add_robot(plant, scenario.robot.variant, weld_torso=scenario.robot.weld_torso)
+    plant.Finalize()
+    with pytest.raises(ScenarioError, match=r"pushes\[0\].body.*torsoo.*pelvis"):
+        PushSource(plant, scenario.pushes)
+    PushSource(plant, [Push(body="pelvis", force_W=[50.0, 0.0, 0.0])])
