@@ -19,8 +19,7 @@ with `SetLine` (live only; a recording shows its last shape). The per-foot recta
 animated in recordings.
 """
 
-from __future__ import annotations
-
+# No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
 import math
 from dataclasses import dataclass
 
@@ -164,6 +163,8 @@ class _Arrow:
     def __init__(self, meshcat, path, rgba, shaft_radius=0.008, head_length=0.04,
                  head_radius=0.02):
         self.meshcat, self.path, self.head_length = meshcat, path, head_length
+        # The last (start, vector) drawn, World [m]; read by tests.
+        self.last = None
         meshcat.SetObject(f"{path}/shaft/scaled", Cylinder(shaft_radius, 1.0), rgba)
         meshcat.SetObject(f"{path}/head/cone", MeshcatCone(head_length, head_radius,
                                                            head_radius), rgba)
@@ -181,6 +182,7 @@ class _Arrow:
         m.SetTransform(f"{self.path}/shaft", RigidTransform([0.0, 0.0, 0.5 * shaft]), t)
         m.SetProperty(f"{self.path}/shaft/scaled", "scale", [1.0, 1.0, shaft], t)
         m.SetTransform(f"{self.path}/head", RigidTransform(self._flip, [0.0, 0.0, length]), t)
+        self.last = (np.array(p_start_W, dtype=float), np.array(vector_W, dtype=float))
         return True
 
 
@@ -234,6 +236,8 @@ class BalanceOverlay(LeafSystem):
         self.publish_count = 0
         self._visible = {}
         self._hull = None
+        # Path -> World position [m] of the last pose sent, for tests and debugging.
+        self.drawn = {}
 
         self.diagnostics_port = self.DeclareVectorInputPort("diagnostics",
                                                             diagnostics_layout.size)
@@ -280,6 +284,14 @@ class BalanceOverlay(LeafSystem):
         self.push_arrow = _Arrow(m, self._path("push"), PUSH_COLOR, 0.012, 0.06, 0.03) \
             if c.push_forces else None
 
+    def _move(self, path, X, t):
+        self.meshcat.SetTransform(path, X, t)
+        self.drawn[path] = X.translation().copy()
+
+    def is_visible(self, path) -> bool:
+        """Whether the overlay at `path` is shown (its own flag and the root's)."""
+        return bool(self._visible.get(OVERLAY_ROOT, False) and self._visible.get(path, True))
+
     def _set_visible(self, path, visible, t):
         if self._visible.get(path) is not visible:
             self.meshcat.SetProperty(path, "visible", visible, t)
@@ -299,12 +311,12 @@ class BalanceOverlay(LeafSystem):
             return
         self._set_visible(OVERLAY_ROOT, True, t)
         if c.com:
-            m.SetTransform(self._path("com"), RigidTransform(com), t)
+            self._move(self._path("com"), RigidTransform(com), t)
         if c.com_reference:
-            m.SetTransform(self._path("com_reference"), RigidTransform(d[lay.com_reference]), t)
+            self._move(self._path("com_reference"), RigidTransform(d[lay.com_reference]), t)
         if c.com_ground_projection:
             p_ground = ground_projection(com, self.ground_slope_rad)
-            m.SetTransform(self._path("com_projection"), RigidTransform(p_ground), t)
+            self._move(self._path("com_projection"), RigidTransform(p_ground), t)
             m.SetTransform(self._path("com_projection", "disc"),
                            RigidTransform(RollPitchYaw(self.ground_slope_rad, 0, 0),
                                           [0.0, 0.0, 0.003]), t)
@@ -327,7 +339,7 @@ class BalanceOverlay(LeafSystem):
                 path = self._path("support", name)
                 self._set_visible(path, on, t)
                 if on:
-                    m.SetTransform(path, X_WS, t)
+                    self._move(path, X_WS, t)
                     for corner in rectangle_corners(self.rectangles[i]):
                         hull_points.append(X_WS.multiply(corner))
             if c.centers_of_pressure:
@@ -335,12 +347,12 @@ class BalanceOverlay(LeafSystem):
                 self._set_visible(path, on, t)
                 if on:
                     # A Drake Cylinder's axis is its z: lay the disc flat on the sole.
-                    m.SetTransform(path, RigidTransform(X_WS.rotation(), p_WCop), t)
+                    self._move(path, RigidTransform(X_WS.rotation(), p_WCop), t)
             if c.friction_pyramids:
                 path = self._path("friction", name)
                 self._set_visible(path, on, t)
                 if on:
-                    m.SetTransform(path, RigidTransform(X_WS.rotation(), p_WCop), t)
+                    self._move(path, RigidTransform(X_WS.rotation(), p_WCop), t)
             if c.contact_forces:
                 arrow = self.force_arrows[i]
                 drawn = on and arrow.update(p_WCop, c.force_scale_m_per_n * force_W, t)
