@@ -3,6 +3,11 @@
 ``A_G qdd + Adot_G v = mdot_ref`` with, for the linear part,
 ``l_dot_ref = P m (x_des - x) + D_l (m xd_des - l) + m xdd_des`` and, for the angular part about
 the CoM, ``k_dot_ref = -D_k k`` (6 rows, angular first as in Drake).
+
+With ``feedback: lqr`` the linear gains P and D are not taken from the scenario but computed once
+by an LQR (`pydrake.systems.controllers.LinearQuadraticRegulator`) on the double integrator of
+each CoM axis, state ``[x - x_des; xd - xd_des]``, input ``xdd - xdd_des = l_dot / m - xdd_des``:
+``u = -[k_p, k_d] e`` is the PD law above with ``P = k_p`` and ``D = k_d``.
 """
 
 from dataclasses import dataclass, field
@@ -10,7 +15,10 @@ from typing import List
 
 import numpy as np
 
+from drake_hid.errors import ScenarioError
 from drake_hid.tasks.base import Task, check_gains
+
+FEEDBACK_LAWS = ("pd", "lqr")
 
 
 @dataclass
@@ -21,12 +29,37 @@ class Momentum:
         position_gain: P on the CoM position error, per axis x, y, z [1/s^2].
         linear_damping: D on the linear momentum error, per axis [1/s].
         angular_damping: D on the angular momentum about the CoM, per axis [1/s].
+        feedback: `pd` (position_gain, linear_damping as given) or `lqr` (gains from an LQR on
+            the CoM double integrator of each axis, with the costs below).
+        lqr_position_cost: LQR state cost on the CoM position error per axis [1/m^2]. The
+            defaults follow Bryson's rule: 2 cm, 0.2 m/s and, horizontally, the 0.73 m/s^2 a CoP
+            5 cm off the CoM allows at 0.67 m height (g 0.05 / 0.67); vertically 1 m/s^2.
+        lqr_velocity_cost: LQR state cost on the CoM velocity error per axis [s^2/m^2].
+        lqr_input_cost: LQR cost on the CoM acceleration per axis [s^4/m^2].
     """
 
     position_gain: List[float] = field(default_factory=lambda: [20.0, 20.0, 40.0])
     linear_damping: List[float] = field(default_factory=lambda: [8.0, 8.0, 12.0])
     angular_damping: List[float] = field(default_factory=lambda: [8.0, 8.0, 8.0])
+    feedback: str = "pd"
+    lqr_position_cost: List[float] = field(default_factory=lambda: [2500.0, 2500.0, 2500.0])
+    lqr_velocity_cost: List[float] = field(default_factory=lambda: [25.0, 25.0, 25.0])
+    lqr_input_cost: List[float] = field(default_factory=lambda: [1.9, 1.9, 1.0])
     weight: float = 1.0
+
+
+def lqr_gains(position_cost, velocity_cost, input_cost):
+    """Per-axis (k_p, k_d) of the LQR on the double integrator ``e_dd = u``, arrays of shape (3,)."""
+    from pydrake.systems.controllers import LinearQuadraticRegulator
+
+    A = np.array([[0.0, 1.0], [0.0, 0.0]])
+    B = np.array([[0.0], [1.0]])
+    kp, kd = np.zeros(3), np.zeros(3)
+    for j in range(3):
+        K, _ = LinearQuadraticRegulator(A, B, np.diag([position_cost[j], velocity_cost[j]]),
+                                        np.array([[input_cost[j]]]))
+        kp[j], kd[j] = K[0, 0], K[0, 1]
+    return kp, kd
 
 
 class MomentumTask(Task):
@@ -38,6 +71,19 @@ class MomentumTask(Task):
         self.kp = check_gains(self.name, "position_gain", config.position_gain, 3)
         self.kd_linear = check_gains(self.name, "linear_damping", config.linear_damping, 3)
         self.kd_angular = check_gains(self.name, "angular_damping", config.angular_damping, 3)
+        if config.feedback not in FEEDBACK_LAWS:
+            raise ScenarioError(
+                f"task {self.name!r}: feedback must be one of {list(FEEDBACK_LAWS)}, "
+                f"got {config.feedback!r}")
+        if config.feedback == "lqr":
+            position = check_gains(self.name, "lqr_position_cost", config.lqr_position_cost, 3)
+            velocity = check_gains(self.name, "lqr_velocity_cost", config.lqr_velocity_cost, 3)
+            effort = check_gains(self.name, "lqr_input_cost", config.lqr_input_cost, 3)
+            if np.any(position <= 0) or np.any(effort <= 0):
+                raise ScenarioError(
+                    f"task {self.name!r}: lqr_position_cost and lqr_input_cost must be > 0, got "
+                    f"{config.lqr_position_cost} and {config.lqr_input_cost}")
+            self.kp, self.kd_linear = lqr_gains(position, velocity, effort)
         self.mdot_ref = np.zeros(6)
 
     def write(self, inputs):
