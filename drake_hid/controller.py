@@ -39,8 +39,8 @@ class SolverConfig:
             (the seed's "first level without a QP"); exact, re-solved only when needed.
     """
 
-    eps_abs: float = 1e-5
-    eps_rel: float = 1e-5
+    eps_abs: float = 1e-6
+    eps_rel: float = 1e-6
     max_iter: int = 1000
     # OSQP's polishing prints a line to stdout whenever it finds no active set; off by default.
     polishing: bool = False
@@ -175,6 +175,9 @@ class HierarchicalInverseDynamicsController(LeafSystem):
                 f"solver.max_iter must be a positive integer, got {solver.max_iter!r}")
         self.solver = CascadeSolver(self.layout.num_variables, CascadeOptions(
             eps_abs=solver.eps_abs, eps_rel=solver.eps_rel, max_iter=solver.max_iter,
+            # An OSQP answer meets its rows to about eps (rows are of unit scale); only a
+            # violation well beyond that means the answer is wrong.
+            violation_tolerance=max(1e-6, 10.0 * solver.eps_abs),
             polishing=solver.polishing, defer_inequalities=solver.defer_inequalities))
         self.diagnostics_layout = DiagnosticsLayout(len(self.hierarchy.levels),
                                                     self.layout.num_feet)

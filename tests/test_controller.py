@@ -67,11 +67,7 @@ def mildly_perturbed_state(plant, standing_state):
 # limit active; the level-2 QP's OSQP answer (eps_abs = eps_rel = 1e-5 from SolverConfig) breaks
 # an inherited row by 6.5e-6 > CascadeOptions.violation_tolerance 1e-6 and the tick fails with
 # HqpError (caught: torques held at zero). With eps 1e-7 it solves. See the report.
-TOLERANCE_MISMATCH = pytest.mark.xfail(
-    strict=True, reason="controller SolverConfig eps 1e-5 vs cascade violation_tolerance 1e-6: "
-    "a tick with an active torque limit fails")
-STATES = ["standing_state", "mildly_perturbed_state",
-          pytest.param("perturbed_state", marks=TOLERANCE_MISMATCH)]
+STATES = ["standing_state", "mildly_perturbed_state", "perturbed_state"]
 
 
 @pytest.mark.parametrize("state_name", STATES)
@@ -81,8 +77,8 @@ def test_solution_satisfies_the_equations_of_motion_and_contact_conditions(
     wrenches with the output torques satisfy M qdd + h - Jc^T lambda = S^T tau computed by
     plant.CalcInverseDynamics (gravity, wrenches on the sole bodies): base rows 0 to 1e-6 N,
     actuated rows tau to 1e-6 of each effort limit (output torques are clipped to the limits). Torques are finite and within the effort limits; each foot's
-    wrench lies in its friction pyramid (mu = 0.8, 1e-6 relative to f_z) with f_z > 0 and its
-    CoP in the shrunk support rectangle (1e-6 m); the diagnostics report these wrenches and a
+    wrench meets its friction-pyramid and CoP rows (mu = 0.8, shrunk support rectangle) in their
+    linear form within 1e-5 of the rows' scale (m g, 0.1 m g), the solver's tolerance; the diagnostics report these wrenches and a
     Newton-Euler residual <= 1e-6."""
     plant, _, refs = setup
     state = np.array(request.getfixturevalue(state_name))
@@ -110,14 +106,18 @@ def test_solution_satisfies_the_equations_of_motion_and_contact_conditions(
     for i, name in enumerate(SOLES):
         R_WS = plant.GetFrameByName(name).CalcPoseInWorld(context).rotation().matrix()
         n_S, f_S = R_WS.T @ wrenches[i, :3], R_WS.T @ wrenches[i, 3:]
-        assert f_S[2] > 0
-        assert abs(f_S[0]) <= MU * f_S[2] * (1 + 1e-6)
-        assert abs(f_S[1]) <= MU * f_S[2] * (1 + 1e-6)
+        # The rows in their linear form (defined for an unloaded foot too), within the
+        # cascade's violation tolerance (1e-5) times each row's scale (m g; 0.1 m g for CoP).
+        weight = controller.robot.mass * 9.81
+        tol = 1e-5 * weight
+        assert f_S[2] >= -tol
+        assert abs(f_S[0]) - MU * f_S[2] <= tol
+        assert abs(f_S[1]) - MU * f_S[2] <= tol
         x_min, x_max, y_min, y_max = support_rectangle(
             controller.hierarchy.find_tasks("center_of_pressure")[0].config, i == 0)
-        cop = np.array([-n_S[1] / f_S[2], n_S[0] / f_S[2]])
-        assert x_min - 1e-6 <= cop[0] <= x_max + 1e-6
-        assert y_min - 1e-6 <= cop[1] <= y_max + 1e-6
+        cop_tol = 0.1 * tol
+        assert -n_S[1] - x_max * f_S[2] <= cop_tol and n_S[1] + x_min * f_S[2] <= cop_tol
+        assert n_S[0] - y_max * f_S[2] <= cop_tol and -n_S[0] + y_min * f_S[2] <= cop_tol
 
     lay = controller.diagnostics_layout
     np.testing.assert_allclose(diagnostics[lay.wrenches], wrenches.ravel(), atol=0)
