@@ -1,0 +1,74 @@
+"""The command line from a user's point of view: `drake-hid run --log --html`, `drake-hid plot`
+and `drake-hid diagram`, each run as a subprocess of the installed `drake-hid` script."""
+
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+SCENARIOS = REPO / "diagrams" / "scenarios.yaml"
+
+
+def drake_hid(*args, env=None, cwd=None):
+    return subprocess.run([sys.executable, "-m", "drake_hid.cli", *map(str, args)],
+                          capture_output=True, text=True, timeout=300, env=env, cwd=cwd)
+
+
+def test_run_log_html_then_plot(tmp_path):
+    """Property: `run --duration 0.2 --log --html` exits 0 and writes a non-empty .npz and an
+    HTML file holding Meshcat's static viewer (> 1 MB, no http script); `plot` of that log
+    exits 0 and writes its 6 PNGs."""
+    log, html = tmp_path / "run.npz", tmp_path / "replay.html"
+    run = drake_hid("run", SCENARIOS, "--scenario_name", "momentum_balance", "--duration",
+                    "0.2", "--log", log, "--html", html, "--quiet")
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert log.stat().st_size > 1000
+    text = html.read_text()
+    assert len(text) > 1_000_000 and "<script src=\"http" not in text
+    plot = drake_hid("plot", log, "--out", tmp_path / "plots")
+    assert plot.returncode == 0, plot.stderr[-3000:]
+    assert sorted(p.name for p in (tmp_path / "plots").glob("*.png")) == sorted(
+        ["com.png", "momentum.png", "cop.png", "contact_forces.png", "slacks.png",
+         "solve_time.png"])
+
+
+def test_diagram_svg_names_the_systems(tmp_path):
+    """Property: `diagram --out diagram.svg` exits 0 and writes an SVG naming the controller,
+    the plant and the references (Graphviz installed, as .ci/run ensures)."""
+    if shutil.which("dot") is None:
+        pytest.fail("Graphviz is not installed: `apt-get install -y graphviz`")
+    out = tmp_path / "diagram.svg"
+    result = drake_hid("diagram", SCENARIOS, "--scenario_name", "momentum_balance",
+                       "--out", out)
+    assert result.returncode == 0, result.stderr[-3000:]
+    svg = out.read_text()
+    assert svg.lstrip().startswith("<?xml") and "<svg" in svg
+    for name in ("hierarchical_controller", "plant", "references"):
+        assert name in svg, name
+
+
+def test_diagram_without_graphviz_says_how_to_install_it(tmp_path):
+    """Property: with no `dot` on PATH, `diagram --out x.svg` exits 2 and the error says
+    `apt-get install graphviz`; `--out x.dot` still works (DOT text, no Graphviz)."""
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    (bin_dir / "python").symlink_to(sys.executable)
+    env = dict(os.environ, PATH=str(bin_dir))
+    result = drake_hid("diagram", SCENARIOS, "--scenario_name", "momentum_balance",
+                       "--out", tmp_path / "x.svg", env=env)
+    assert result.returncode == 2 and "apt-get install graphviz" in result.stderr, result.stderr
+    result = drake_hid("diagram", SCENARIOS, "--scenario_name", "momentum_balance",
+                       "--out", tmp_path / "x.dot", env=env)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert (tmp_path / "x.dot").read_text().lstrip().startswith("digraph")
+
+
+def test_diagram_rejects_an_unknown_extension(tmp_path):
+    """Property: `--out diagram.jpg` exits 2 naming the valid extensions."""
+    result = drake_hid("diagram", SCENARIOS, "--scenario_name", "momentum_balance",
+                       "--out", tmp_path / "diagram.jpg")
+    assert result.returncode == 2 and ".svg" in result.stderr and ".jpg" in result.stderr

@@ -1,0 +1,76 @@
+"""Plots of a saved run log: a short real run saved with save_run_log, read back and plotted."""
+
+import json
+import pathlib
+
+import numpy as np
+import pytest
+from matplotlib.image import imread
+
+from drake_hid.plotting import PLOT_NAMES, plot_run_log
+from drake_hid.replay import LogFileError, load_run_log, save_run_log
+from drake_hid.scenario import load_scenario
+from drake_hid.simulation import run_scenario
+
+SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
+
+
+@pytest.fixture(scope="module")
+def run_log(tmp_path_factory):
+    """A 0.3 s push_recovery run (push moved to 0.1 s) saved as .npz."""
+    scenario = load_scenario(SCENARIOS, "push_recovery",
+                             "{duration_s: 0.3, pushes: [{body: pelvis, start_s: 0.1, "
+                             "duration_s: 0.1, force_W: [50.0, 0.0, 0.0]}]}")
+    result = run_scenario(scenario)
+    path = tmp_path_factory.mktemp("log") / "run.npz"
+    save_run_log(result, path, scenario)
+    return path, result
+
+
+def test_log_round_trip_keeps_the_logs_and_the_layout(run_log):
+    """Property: every array of RunResult.logs reads back bit-identical, the layout indices
+    equal the controller's DiagnosticsLayout, and the sole poses have one row per state sample
+    with rotation matrices orthonormal to 1e-12."""
+    path, result = run_log
+    arrays, meta = load_run_log(path)
+    for key, value in result.logs.items():
+        assert np.array_equal(arrays[key], value), key
+    lay = result.built.controller.diagnostics_layout
+    assert meta["diagnostics_layout"]["com"] == [lay.com.start, lay.com.stop]
+    assert meta["diagnostics_layout"]["size"] == lay.size
+    assert meta["level_names"] == ["constraints", "motion"]
+    R = arrays["sole_rotations"]
+    assert R.shape == (len(result.logs["state"]), 2, 3, 3)
+    assert np.max(np.abs(np.einsum("nfij,nfkj->nfik", R, R) - np.eye(3))) <= 1e-12
+    assert meta["pushes"][0]["start_s"] == 0.1
+
+
+def test_plot_run_log_writes_every_png(run_log, tmp_path):
+    """Property: plot_run_log writes the 6 PNGs (com, momentum, cop, contact_forces, slacks,
+    solve_time), each at least 300 x 300 pixels and not blank (pixel std > 0.01)."""
+    path, _ = run_log
+    written = plot_run_log(path, tmp_path / "plots")
+    assert [p.stem for p in written] == list(PLOT_NAMES)
+    for png in written:
+        image = imread(png)
+        assert image.shape[0] >= 300 and image.shape[1] >= 300, png
+        assert float(np.std(image[:, :, :3])) > 0.01, png
+
+
+def test_reading_a_file_that_is_not_a_run_log_names_the_problem(tmp_path):
+    """Property: a missing file, a non-npz file and an npz without metadata raise LogFileError
+    naming the path."""
+    with pytest.raises(LogFileError, match="does not exist"):
+        load_run_log(tmp_path / "missing.npz")
+    bad = tmp_path / "bad.npz"
+    bad.write_text("not a zip")
+    with pytest.raises(LogFileError, match="not a readable .npz"):
+        load_run_log(bad)
+    other = tmp_path / "other.npz"
+    np.savez(other, x=np.zeros(3))
+    with pytest.raises(LogFileError, match="no meta_json"):
+        load_run_log(other)
+    old = tmp_path / "old.npz"
+    np.savez(old, meta_json=np.array(json.dumps({"format_version": 0})))
+    with pytest.raises(LogFileError, match="format_version 0"):
+        load_run_log(old)
