@@ -21,6 +21,7 @@ animated in recordings.
 
 # No `from __future__ import annotations`: yaml_load_typed reads the dataclass field types.
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -238,6 +239,8 @@ class BalanceOverlay(LeafSystem):
         self._hull = None
         # Path -> World position [m] of the last pose sent, for tests and debugging.
         self.drawn = {}
+        # Wall time spent in publishing [s], for benchmarks/bench_overlays.py.
+        self.publish_seconds = 0.0
 
         self.diagnostics_port = self.DeclareVectorInputPort("diagnostics",
                                                             diagnostics_layout.size)
@@ -299,6 +302,13 @@ class BalanceOverlay(LeafSystem):
 
     # ----------------------------------------------------------------------------------------
     def _publish(self, context):
+        start = time.perf_counter()
+        try:
+            self._draw(context)
+        finally:
+            self.publish_seconds += time.perf_counter() - start
+
+    def _draw(self, context):
         c, m, lay = self.config, self.meshcat, self.layout
         t = context.get_time()
         self.publish_count += 1
