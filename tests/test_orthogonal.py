@@ -97,8 +97,8 @@ def test_single_contact_projection_leaves_nv_minus_six_rows():
 
 def test_implied_contact_forces_match_the_plant_in_static_stance():
     """After 1 s of standing on flat ground, each foot's implied force (lambda, World) equals the
-    force the simulated plant's contact results report on that foot within 2 N per component
-    (about 0.5 % of the robot's weight), and the implied normal forces sum to the weight within
+    force the simulated plant's contact results report on that foot within 0.05 N per component
+    (measured: 3e-4 N; the robot weighs 440 N), and the implied normal forces sum to the weight within
     1 %."""
     scenario, built = built_controller()
     simulator = Simulator(built.diagram)
@@ -111,7 +111,7 @@ def test_implied_contact_forces_match_the_plant_in_static_stance():
     plant_forces = logs["foot_forces"][-1].reshape(2, 3)
     lay = built.controller.diagnostics_layout
     implied = built.controller._diagnostics[lay.wrenches].reshape(2, 6)[:, 3:]
-    assert np.max(np.abs(implied - plant_forces)) < 2.0
+    assert np.max(np.abs(implied - plant_forces)) < 0.05
     weight = built.controller.robot.mass * 9.81
     assert abs(implied[:, 2].sum() - weight) < 0.01 * weight
 
