@@ -50,7 +50,7 @@ class FallMonitor:
             return EventStatus.DidNothing()
         self.next_check = t + FALL_CHECK_PERIOD_S
         if self.progress is not None:
-            self.progress(t)
+            self.progress(t, root_context)
         plant_context = self.plant.GetMyContextFromRoot(root_context)
         height = self.pelvis.EvalPoseInWorld(plant_context).translation()[2]
         if self.initial_height is None:
@@ -84,20 +84,31 @@ class Progress:
         self.start = time.perf_counter()
         self.last_print = self.start
         self.worst_tick = 0.0
+        self.ticks_seen = 0
 
-    def __call__(self, t):
+    def __call__(self, t, root_context=None):
         if not self.enabled:
             return
         now = time.perf_counter()
         if now - self.last_print < 0.5 or now - self.start < 2.0:
             return
         self.last_print = now
-        lay = self.built.controller.diagnostics_layout
-        tick = self.built.controller._diagnostics[lay.timing][3]
-        self.worst_tick = max(self.worst_tick, tick)
+        self.worst_tick = max(self.worst_tick, self._worst_logged_tick(root_context))
         sys.stderr.write(f"\r  t = {t:6.2f} / {self.duration:.2f} s   real-time factor "
                          f"{t / (now - self.start):5.2f}   worst tick {1e3 * self.worst_tick:6.3f} ms")
         sys.stderr.flush()
+
+    def _worst_logged_tick(self, root_context) -> float:
+        """Worst whole-tick time [s] among the ticks logged since the last print (every tick is
+        logged; the initialisation tick, sample 0, is left out as in the summary)."""
+        lay = getattr(self.built.controller, "diagnostics_layout", None)
+        if lay is None or root_context is None:
+            return 0.0
+        data = self.built.diagnostics_logger.FindLog(root_context).data()
+        row = lay.timing.start + 3
+        first = max(self.ticks_seen, 1)
+        self.ticks_seen = data.shape[1]
+        return float(np.max(data[row, first:])) if data.shape[1] > first else 0.0
 
     def close(self):
         if self.enabled and time.perf_counter() - self.start >= 2.0:
