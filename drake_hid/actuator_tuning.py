@@ -228,8 +228,12 @@ def _sweep_amplitude(load: JointLoad, joint: HydraulicJointConfig, f_min: float)
 
 
 def joint_bandwidths(joints: Sequence[HydraulicJointConfig], loads: Sequence[JointLoad],
-                     q0: np.ndarray, frequencies: np.ndarray = DEFAULT_SWEEP, **kwargs):
-    """(bandwidth [Hz] (K,), peak [dB] (K,)) of K joint configurations, one parallel sweep."""
+                     q0: np.ndarray, frequencies: np.ndarray = DEFAULT_SWEEP,
+                     return_low_frequency_gain: bool = False, **kwargs):
+    """(bandwidth [Hz] (K,), peak [dB] (K,)) of K joint configurations, one parallel sweep.
+
+    With `return_low_frequency_gain`, also the gain at the lowest frequency [dB] (K,).
+    """
     k, f = len(joints), len(frequencies)
     all_joints, all_loads, all_q0, all_f, all_amp = [], [], [], [], []
     for i in range(k):
@@ -244,7 +248,11 @@ def joint_bandwidths(joints: Sequence[HydraulicJointConfig], loads: Sequence[Joi
                                   np.array(all_amp), **kwargs)
     ratio = ratio.reshape(k, f)
     results = [torque_bandwidth(frequencies, ratio[i]) for i in range(k)]
-    return np.array([r[0] for r in results]), np.array([r[1] for r in results])
+    bandwidth = np.array([r[0] for r in results])
+    peak = np.array([r[1] for r in results])
+    if return_low_frequency_gain:
+        return bandwidth, peak, 20 * np.log10(np.maximum(ratio[:, 0], 1e-12))
+    return bandwidth, peak
 
 
 def fit_force_gains(force: np.ndarray, valve_command: np.ndarray,
@@ -287,12 +295,16 @@ def _excitation(count: int, seed: int, period: float, amplitude: float, bandwidt
 
 
 def identify_joint(joint: HydraulicJointConfig, load: JointLoad, positions: np.ndarray,
-                   seed: int = 0, duration: float = 1.0, period: float = 1e-3,
-                   valve_amplitude: float = 0.01, excitation_bandwidth: float = 20.0):
+                   seed: int = 0, duration: float = 2.0, period: float = 1e-3,
+                   valve_amplitude: float = 0.003, excitation_bandwidth: float = 5.0):
     """Identifies k_u, k_x at each joint position from an open-loop valve excitation.
 
-    The valve is driven with band-limited noise around null while the load moves; the force is
-    sampled at `period` and fitted with `fit_force_gains`.
+    The valve is driven with band-limited noise around null (force loop off) while the load
+    moves on its centring spring; the valve command u, piston force and velocity are sampled at
+    `period` and fitted with `fit_force_gains`. The excitation is slow next to the spool
+    (5 Hz against 150 Hz) because the spool's lag, absent from the fitted model, biases k_u
+    low; the small amplitude keeps the joint near its position and the pressures near half
+    supply. Positions should be inside the joint range (the joint-level model has no stops).
 
     Returns:
         (k_u (P,), k_x (P,), residual (P,)).
@@ -304,14 +316,34 @@ def identify_joint(joint: HydraulicJointConfig, load: JointLoad, positions: np.n
     valve = _excitation(p, seed, period, valve_amplitude, excitation_bandwidth)
     out = simulate_joint_load(joints, loads, positions, lambda t: np.zeros(p), duration,
                               period=period, open_loop_valve=valve)
-    core_force = out["torque"] / np.array([joint.moment_arm(q) for q in out["q"].T]).T
+    arms = np.array([joint.moment_arm(q) for q in out["q"].T]).T
+    force = out["torque"] / arms
+    valve = spool_response(joint, out["valve_command"], period)
     k_u = np.zeros(p)
     k_x = np.zeros(p)
     residual = np.zeros(p)
     for i in range(p):
         k_u[i], k_x[i], residual[i] = fit_force_gains(
-            core_force[:, i], out["valve_command"][:, i], out["piston_velocity"][:, i], period)
+            force[:, i], valve[:, i], out["piston_velocity"][:, i], period)
     return k_u, k_x, residual
+
+
+def spool_response(joint: HydraulicJointConfig, command: np.ndarray, period: float):
+    """The valve commands (T, M) passed through the valve's datasheet spool dynamics.
+
+    The regression then sees the spool position the flow follows rather than the command,
+    which removes the bias the spool's lag puts on k_u.
+    """
+    core = HydraulicCore(HydraulicActuatorConfig(joints=[joint], update_period=period,
+                                                 substeps=1))
+    a, b = core.spool_a[0], core.spool_b[0]
+    x = np.zeros((2, command.shape[1]))
+    out = np.zeros_like(command)
+    # Commands are held over the period, as the loop holds them.
+    for k in range(command.shape[0]):
+        out[k] = x[0]
+        x = a @ x + np.outer(b, command[k])
+    return out
 
 
 @dataclass
@@ -382,14 +414,18 @@ class TunedActuatorGains:
 
 def tune_joint(joint: HydraulicJointConfig, load: JointLoad, q0: float | None = None,
                proportional_gains: np.ndarray | None = None,
-               derivative_ratios: Sequence[float] = (0.0, 0.5e-3, 1e-3, 2e-3),
+               derivative_ratios: Sequence[float] = (0.0, 1e-3),
+               compensation_scales: Sequence[float] = (0.85, 0.9, 0.94, 0.97, 1.0),
                schedule_points: int = 5, max_peak_db: float = 3.0, seed: int = 0,
                frequencies: np.ndarray = DEFAULT_SWEEP) -> TunedJointGains:
     """Identifies the K_vc schedule and picks (Kp, Kd) for the widest -3 dB bandwidth.
 
     The candidate set is a grid of Kp (geometric, around the hand-set value) times
-    Kd = ratio * Kp [s]. A candidate is admissible when its closed-loop resonance peak is
-    below `max_peak_db` (the stated stability margin).
+    Kd = ratio * Kp [s] times a scale of the identified K_vc schedule (over-compensation makes
+    the loop unstable while the identification has errors of order 10 %, so smaller scales
+    are tried). A candidate is admissible when its closed-loop resonance peak is below
+    `max_peak_db` (the stated stability margin) and its gain at the lowest swept frequency is
+    within 1 dB of unity (it tracks slow commands).
 
     Args:
         joint: the joint's configuration (hand-set gains are its current values).
@@ -398,28 +434,32 @@ def tune_joint(joint: HydraulicJointConfig, load: JointLoad, q0: float | None = 
     """
     lower, upper = joint.joint_lower_limit, joint.joint_upper_limit
     q0 = 0.5 * (lower + upper) if q0 is None else q0
-    positions = np.linspace(lower, upper, schedule_points)
+    # Interior points: the joint-level model has no joint stops.
+    positions = np.linspace(lower, upper, schedule_points + 2)[1:-1]
     k_u, k_x, _ = identify_joint(joint, load, positions, seed=seed)
     scheduled = copy.deepcopy(joint)
     scheduled.velocity_compensation_positions = [float(p) for p in positions]
     scheduled.velocity_compensation_gains = [float(g) for g in k_x / k_u]
     if proportional_gains is None:
-        proportional_gains = joint.proportional_gain * np.geomspace(0.5, 6.0, 10)
+        proportional_gains = joint.proportional_gain * np.geomspace(0.7, 5.0, 6)
     candidates = []
     for kp in proportional_gains:
         for ratio in derivative_ratios:
-            c = copy.deepcopy(scheduled)
-            c.proportional_gain = float(kp)
-            c.derivative_gain = float(kp * ratio)
-            candidates.append(c)
+            for scale in compensation_scales:
+                c = copy.deepcopy(scheduled)
+                c.proportional_gain = float(kp)
+                c.derivative_gain = float(kp * ratio)
+                c.velocity_compensation_gains = [float(g * scale) for g in k_x / k_u]
+                candidates.append(c)
     sweep_joints = [joint] + candidates
-    bandwidth, peak = joint_bandwidths(sweep_joints, [load] * len(sweep_joints),
-                                       np.full(len(sweep_joints), q0), frequencies)
+    bandwidth, peak, low = joint_bandwidths(sweep_joints, [load] * len(sweep_joints),
+                                            np.full(len(sweep_joints), q0), frequencies,
+                                            return_low_frequency_gain=True)
     hand_bandwidth, hand_peak = bandwidth[0], peak[0]
-    bandwidth, peak = bandwidth[1:], peak[1:]
-    admissible = np.isfinite(bandwidth) & (peak < max_peak_db)
+    bandwidth, peak, low = bandwidth[1:], peak[1:], low[1:]
+    admissible = np.isfinite(bandwidth) & (peak < max_peak_db) & (np.abs(low) < 1.0)
     if not np.any(admissible):
-        best_joint, best_bw, best_peak = scheduled, float("nan"), float("nan")
+        best_joint, best_bw, best_peak = joint, float(hand_bandwidth), float(hand_peak)
     else:
         score = np.where(admissible, bandwidth, -np.inf)
         best = int(np.argmax(score))
@@ -427,8 +467,8 @@ def tune_joint(joint: HydraulicJointConfig, load: JointLoad, q0: float | None = 
     return TunedJointGains(
         name=joint.name, proportional_gain=best_joint.proportional_gain,
         derivative_gain=best_joint.derivative_gain,
-        velocity_compensation_positions=scheduled.velocity_compensation_positions,
-        velocity_compensation_gains=scheduled.velocity_compensation_gains,
+        velocity_compensation_positions=list(best_joint.velocity_compensation_positions),
+        velocity_compensation_gains=list(best_joint.velocity_compensation_gains),
         k_u=[float(v) for v in k_u], k_x=[float(v) for v in k_x],
         bandwidth_hz=float(best_bw), peak_db=float(best_peak),
         hand_bandwidth_hz=float(hand_bandwidth), hand_peak_db=float(hand_peak),

@@ -30,14 +30,14 @@ def test_fit_recovers_known_gains_from_simulated_excitation():
 
 
 def test_identification_on_hydraulic_model_is_near_the_linearisation():
-    """On the knee's hydraulic model at mid-range, k_x within 10 % and k_u within 25 % of the
-    small-signal values (the spool's lag, absent from the linear model, biases k_u low)."""
+    """On the knee's hydraulic model, k_x within 10 % and k_u within 15 % of the small-signal
+    values at half supply (the excitation moves the pressures and the joint off that point)."""
     joint = sarcos_joint_config("R_KFE")
     q = np.array([1.0])
     k_u, k_x, _ = identify_joint(joint, SARCOS_JOINT_LOADS["KFE"], q, seed=3)
     lin_u, lin_x = joint.linearised_force_gains(1.0)
     assert abs(k_x[0] / lin_x - 1) < 0.10
-    assert abs(k_u[0] / lin_u - 1) < 0.25
+    assert abs(k_u[0] / lin_u - 1) < 0.15
 
 
 def test_gains_file_round_trip_and_apply(tmp_path):

@@ -1,0 +1,52 @@
+"""Identifies K_vc schedules and tunes P/D of every leg joint; writes the gains file."""
+
+import argparse
+import pathlib
+
+import numpy as np
+
+from drake_hid.actuator_tuning import TunedActuatorGains, tune_joint
+from drake_hid.hydraulic_actuator import sarcos_joint_config
+from drake_hid.torque_bench import leg_joint_loads
+
+LEG = ("HAA", "HFE", "HFR", "KFE", "AR", "AFE", "AAA")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--side", default="R", choices=["L", "R"],
+                        help="leg to tune (the other is its mirror image)")
+    parser.add_argument("--max_peak_db", type=float, default=3.0)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--output", default="tuned_actuator_gains.yaml")
+    args = parser.parse_args()
+    from pydrake.multibody.plant import MultibodyPlant
+    from drake_hid.model import add_robot
+    plant = MultibodyPlant(0.0)
+    add_robot(plant)
+    plant.Finalize()
+    names = [f"{args.side}_{kind}" for kind in LEG]
+    loads = leg_joint_loads(names)
+    gains = TunedActuatorGains()
+    print(f"{'joint':8s} {'load':>8s} {'hand Kp':>9s} {'hand BW':>8s} {'peak':>6s} "
+          f"{'tuned Kp':>9s} {'Kd':>9s} {'BW':>7s} {'peak':>6s}  K_vc(q) [s/m]")
+    for name in names:
+        joint = plant.GetJointByName(name)
+        config = sarcos_joint_config(name, joint.position_lower_limits()[0],
+                                     joint.position_upper_limits()[0])
+        tuned = tune_joint(config, loads[name], max_peak_db=args.max_peak_db, seed=args.seed)
+        # Entries named by kind apply to both legs.
+        tuned.name = name.split("_", 1)[1]
+        gains.joints.append(tuned)
+        print(f"{name:8s} {loads[name].inertia:8.3f} {config.proportional_gain:9.2e} "
+              f"{tuned.hand_bandwidth_hz:8.1f} {tuned.hand_peak_db:6.2f} "
+              f"{tuned.proportional_gain:9.2e} {tuned.derivative_gain:9.2e} "
+              f"{tuned.bandwidth_hz:7.1f} {tuned.peak_db:6.2f}  "
+              f"{np.round(tuned.velocity_compensation_gains, 3)}")
+    output = pathlib.Path(args.output).resolve()
+    gains.to_file(str(output))
+    print(f"gains written to {output}")
+
+
+if __name__ == "__main__":
+    main()
