@@ -1,6 +1,7 @@
-"""Identifies K_vc schedules and tunes P/D of every leg joint; writes the gains file."""
+"""Identifies K_vc schedules and tunes P/D of one leg's joints (mirrored to the other); writes the gains file."""
 
 import argparse
+import copy
 import pathlib
 
 import numpy as np
@@ -10,6 +11,23 @@ from drake_hid.hydraulic_actuator import sarcos_joint_config
 from drake_hid.torque_bench import leg_joint_loads
 
 LEG = ("HAA", "HFE", "HFR", "KFE", "AR", "AFE", "AAA")
+
+
+def mirrored_entry(plant, tuned, name, other_side):
+    """The same gains for the other leg's joint; a mirrored range mirrors the K_vc schedule."""
+    other = copy.deepcopy(tuned)
+    other.name = f"{other_side}_{name.split('_', 1)[1]}"
+    a = plant.GetJointByName(name)
+    b = plant.GetJointByName(other.name)
+    lower_a, upper_a = a.position_lower_limits()[0], a.position_upper_limits()[0]
+    lower_b, upper_b = b.position_lower_limits()[0], b.position_upper_limits()[0]
+    if abs(lower_a - lower_b) > 1e-6 or abs(upper_a - upper_b) > 1e-6:
+        other.velocity_compensation_positions = [-q for q in
+                                                 reversed(tuned.velocity_compensation_positions)]
+        other.velocity_compensation_gains = list(reversed(tuned.velocity_compensation_gains))
+        other.k_u = list(reversed(tuned.k_u))
+        other.k_x = list(reversed(tuned.k_x))
+    return other
 
 
 def main():
@@ -26,6 +44,7 @@ def main():
     add_robot(plant)
     plant.Finalize()
     names = [f"{args.side}_{kind}" for kind in LEG]
+    other_side = "L" if args.side == "R" else "R"
     loads = leg_joint_loads(names)
     gains = TunedActuatorGains()
     print(f"{'joint':8s} {'load':>8s} {'hand Kp':>9s} {'hand BW':>8s} {'peak':>6s} "
@@ -35,9 +54,8 @@ def main():
         config = sarcos_joint_config(name, joint.position_lower_limits()[0],
                                      joint.position_upper_limits()[0])
         tuned = tune_joint(config, loads[name], max_peak_db=args.max_peak_db, seed=args.seed)
-        # Entries named by kind apply to both legs.
-        tuned.name = name.split("_", 1)[1]
         gains.joints.append(tuned)
+        gains.joints.append(mirrored_entry(plant, tuned, name, other_side))
         print(f"{name:8s} {loads[name].inertia:8.3f} {config.proportional_gain:9.2e} "
               f"{tuned.hand_bandwidth_hz:8.1f} {tuned.hand_peak_db:6.2f} "
               f"{tuned.proportional_gain:9.2e} {tuned.derivative_gain:9.2e} "
