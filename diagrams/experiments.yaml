@@ -112,3 +112,92 @@ single_support:
       - name: forces
         tasks:
           - !ForceRegularizer {}
+
+# Push recovery in double support with the seed's momentum-based balance, 14 DoF (seed table:
+# max 0.4 ms). 1) Newton-Euler 6 eq, torque limits 2x14, contact 2x6 eq, CoP 2x4, friction 2x4,
+# joint acceleration limits 2x14; 2) momentum PD 6 eq, posture 14+6 eq, force regulariser
+# 2x6 eq. One push, set by `pushes`: here the table's strongest, 9.5 Ns (288 N for 33 ms) at the
+# back of the torso above the hip. examples/push_table.py runs it for 7 points x 4 strengths.
+push_recovery:
+  description: "momentum-based balance, one 9.5 Ns push on the torso (seed table: max 0.4 ms)"
+  duration_s: 4.0
+  pushes:
+    - { body: torso, start_s: 1.0, duration_s: 0.033, force_W: [287.9, 0.0, 0.0],
+        p_BoBq_B: [-0.12, 0.0, 0.1] }
+  hierarchical_controller:
+    levels:
+      - name: constraints
+        tasks:
+          - !NewtonEuler {}
+          - !TorqueLimits {}
+          - !Contact {}
+          - !CenterOfPressure {}
+          - !Friction { coefficient: 0.8 }
+          - !JointAccelerationLimits {}
+      - name: motion
+        tasks:
+          - !Momentum {}
+          - !Posture { weight: 0.1 }
+          - !ForceRegularizer { weight: 0.001 }
+
+# The same with the momentum task's linear gains from an LQR on the CoM double integrator
+# (tasks/momentum.py: Bryson costs 2 cm, 0.2 m/s, 0.73 m/s^2 horizontally) instead of the
+# robot's PD gains.
+push_recovery_lqr:
+  description: "momentum-based balance with LQR momentum gains, one 9.5 Ns push on the torso"
+  duration_s: 4.0
+  pushes:
+    - { body: torso, start_s: 1.0, duration_s: 0.033, force_W: [287.9, 0.0, 0.0],
+        p_BoBq_B: [-0.12, 0.0, 0.1] }
+  hierarchical_controller:
+    levels:
+      - name: constraints
+        tasks:
+          - !NewtonEuler {}
+          - !TorqueLimits {}
+          - !Contact {}
+          - !CenterOfPressure {}
+          - !Friction { coefficient: 0.8 }
+          - !JointAccelerationLimits {}
+      - name: motion
+        tasks:
+          - !Momentum { feedback: lqr }
+          - !Posture { weight: 0.1 }
+          - !ForceRegularizer { weight: 0.001 }
+
+# The full stack on the 25-DoF model (legs 14, torso 3, arms 8), seed table max 3 ms with the
+# torque substitution (5 ms without). Level 1 of the seed's table (the 25 equations of motion)
+# disappears with the substitution: 1) Newton-Euler 6 eq, torque limits 2x25, contact c x 6 eq,
+# CoP c x 4, friction c x 4, joint acceleration limits 2x25; 2) CoM PD 3 eq, swing foot
+# (2 - c) x 6 eq; 3) posture 25+6 eq; 4) force regulariser c x 6 eq. Balance while the CoM
+# moves: a 3 cm sideways shift and back, then a vertical sine of 2 cm at 0.3 Hz.
+full_stack_25dof:
+  description: "full stack, 25 DoF, torques substituted (seed table: max 3 ms)"
+  duration_s: 8.0
+  robot: { variant: 25dof, weld_torso: false }
+  references:
+    keyframes:
+      - { time_s: 0.5 }
+      - { time_s: 2.0, com_offset_m: [0.0, 0.03, 0.0] }
+      - { time_s: 3.5 }
+    com_sine: { amplitude_m: [0.0, 0.0, 0.02], frequency_hz: 0.3, start_s: 4.0 }
+  hierarchical_controller:
+    levels:
+      - name: constraints
+        tasks:
+          - !NewtonEuler {}
+          - !TorqueLimits {}
+          - !Contact {}
+          - !CenterOfPressure {}
+          - !Friction { coefficient: 0.8 }
+          - !JointAccelerationLimits {}
+      - name: motion
+        tasks:
+          - !CenterOfMass {}
+          - !SwingFoot {}
+      - name: posture
+        tasks:
+          - !Posture {}
+      - name: forces
+        tasks:
+          - !ForceRegularizer {}

@@ -36,6 +36,9 @@ class Momentum:
             5 cm off the CoM allows at 0.67 m height (g 0.05 / 0.67); vertically 1 m/s^2.
         lqr_velocity_cost: LQR state cost on the CoM velocity error per axis [s^2/m^2].
         lqr_input_cost: LQR cost on the CoM acceleration per axis [s^4/m^2].
+        angular_weight: Extra factor on the three angular rows (relative to the linear rows):
+            below 1 the level gives up angular momentum first when the CoP saturates, so the
+            hips may swing to keep the linear momentum (the hip strategy).
     """
 
     position_gain: List[float] = field(default_factory=lambda: [20.0, 20.0, 40.0])
@@ -45,6 +48,7 @@ class Momentum:
     lqr_position_cost: List[float] = field(default_factory=lambda: [2500.0, 2500.0, 2500.0])
     lqr_velocity_cost: List[float] = field(default_factory=lambda: [25.0, 25.0, 25.0])
     lqr_input_cost: List[float] = field(default_factory=lambda: [1.9, 1.9, 1.0])
+    angular_weight: float = 1.0
     weight: float = 1.0
 
 
@@ -96,3 +100,6 @@ class MomentumTask(Task):
         self.B[:, :nv] = w * robot.A_G
         self.B[:, nv:] = 0.0
         self.b[:] = w * (robot.Adot_G_v - self.mdot_ref)
+        if self.config.angular_weight != 1.0:
+            self.B[:3] *= self.config.angular_weight
+            self.b[:3] *= self.config.angular_weight

@@ -1,0 +1,110 @@
+"""Push recovery table: 7 push points x 4 strengths up to 9.5 Ns (peak 288 N), PD vs LQR momentum gains."""
+
+import argparse
+import json
+import math
+
+from drake_hid import experiments
+
+# Seven push points: four on the torso above the hip (front, right, back, left), a higher one
+# on the back of the torso (chest height, more angular momentum), the front of the pelvis and a
+# diagonal one on the torso. (body, point in the body frame [m], unit push direction in World).
+POINTS = {
+    "torso front": ("torso", [0.12, 0.0, 0.1], [-1.0, 0.0, 0.0]),
+    "torso right": ("torso", [0.0, -0.17, 0.1], [0.0, 1.0, 0.0]),
+    "torso back": ("torso", [-0.12, 0.0, 0.1], [1.0, 0.0, 0.0]),
+    "torso left": ("torso", [0.0, 0.17, 0.1], [0.0, -1.0, 0.0]),
+    "torso back, high": ("torso", [-0.12, 0.0, 0.3], [1.0, 0.0, 0.0]),
+    "pelvis front": ("pelvis", [0.11, 0.0, 0.06], [-1.0, 0.0, 0.0]),
+    "torso front-left": ("torso", [0.085, 0.12, 0.1], [-math.sqrt(0.5), -math.sqrt(0.5), 0.0]),
+}
+# Strengths rising to the journal's 9.5 Ns with a peak of about 290 N: a 33 ms constant force.
+IMPULSES_NS = (2.5, 5.0, 7.5, 9.5)
+DURATION_S = 0.033
+
+
+def push_text(point, impulse_ns):
+    body, p, direction = POINTS[point]
+    force = [impulse_ns / DURATION_S * u for u in direction]
+    return ("{pushes: [{body: %s, start_s: 1.0, duration_s: %g, force_W: [%.4f, %.4f, %.4f], "
+            "p_BoBq_B: [%g, %g, %g]}]}" % (body, DURATION_S, *force, *p))
+
+
+def markdown(rows, title):
+    lines = [f"### {title}", "",
+             "| push point | impulse [Ns] | peak [N] | fall | CoM excursion [mm] | "
+             "recovery to 1 cm [s] |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        recovery = "never" if r["recovery_time_s"] is None else f"{r['recovery_time_s']:.2f}"
+        lines.append(f"| {r['point']} | {r['impulse_ns']:.1f} | {r['peak_n']:.0f} | "
+                     f"{'**fall**' if r['fell'] else 'no fall'} | "
+                     f"{1e3 * r['com_excursion_m']:.1f} | {recovery} |")
+    falls = sum(r["fell"] for r in rows)
+    lines += ["", f"{falls} falls in {len(rows)} pushes.", ""]
+    return "\n".join(lines)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--feedback", nargs="+", default=["pd", "lqr"], choices=["pd", "lqr"])
+    parser.add_argument("--points", nargs="+", default=list(POINTS), choices=list(POINTS))
+    parser.add_argument("--impulses", type=float, nargs="+", default=list(IMPULSES_NS))
+    parser.add_argument("--table", default="docs/push_table.md", help="markdown table written here")
+    parser.add_argument("--out", default="docs/results", help="directory for the JSON")
+    parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
+    args = parser.parse_args()
+    meshcat = None
+    if not args.no_meshcat:
+        from pydrake.geometry import StartMeshcat
+
+        meshcat = StartMeshcat()
+    scenario = {"pd": "push_recovery", "lqr": "push_recovery_lqr"}
+    results = {}
+    for feedback in args.feedback:
+        rows = []
+        for point in args.points:
+            for impulse in args.impulses:
+                s = experiments.run(scenario[feedback], push_text(point, impulse),
+                                    meshcat=meshcat).summary
+                push = s["pushes"][0]
+                rows.append({"point": point, "impulse_ns": impulse,
+                             "peak_n": impulse / DURATION_S, "fell": s["fell"],
+                             "com_excursion_m": push["com_excursion_m"],
+                             "recovery_time_s": push["recovery_time_s"],
+                             "tick_ms_median": s["tick_ms_median"],
+                             "tick_ms_max": s["tick_ms_max"]})
+                print(f"{feedback} {point:18s} {impulse:4.1f} Ns: fell={s['fell']} excursion "
+                      f"{1e3 * push['com_excursion_m']:6.1f} mm recovery "
+                      f"{push['recovery_time_s']}", flush=True)
+        results[feedback] = rows
+    text = ["# Push recovery table", "",
+            "Momentum-based balance in double support (`diagrams/experiments.yaml`, scenarios "
+            "`push_recovery` and `push_recovery_lqr`); one push per run at t = 1 s, a constant "
+            f"force for {1e3 * DURATION_S:.0f} ms; CoM excursion is the largest distance of the "
+            "CoM from its reference after the push starts; recovery is the time after the push "
+            "until the CoM stays within 1 cm of it. Written by "
+            "`python examples/push_table.py --no-meshcat`.", ""]
+    titles = {"pd": "Momentum PD (the robot's gains P = (20, 20, 40), D = (8, 8, 12, 8, 8, 8))",
+              "lqr": "Momentum with LQR gains (tasks/momentum.py, Bryson costs)"}
+    for feedback, rows in results.items():
+        text.append(markdown(rows, titles[feedback]))
+    if len(results) == 2:
+        text += ["### PD vs LQR", "", "| push point | impulse [Ns] | PD excursion [mm] | "
+                 "LQR excursion [mm] | PD recovery [s] | LQR recovery [s] |",
+                 "|---|---|---|---|---|---|"]
+        for a, b in zip(results["pd"], results["lqr"]):
+            def rec(r):
+                return "fall" if r["fell"] else (
+                    "never" if r["recovery_time_s"] is None else f"{r['recovery_time_s']:.2f}")
+            text.append(f"| {a['point']} | {a['impulse_ns']:.1f} | "
+                        f"{1e3 * a['com_excursion_m']:.1f} | {1e3 * b['com_excursion_m']:.1f} | "
+                        f"{rec(a)} | {rec(b)} |")
+        text.append("")
+    with open(args.table, "w") as f:
+        f.write("\n".join(text))
+    experiments.write_json(f"{args.out}/push_table.json", results)
+    print(f"table written to {args.table}")
+
+
+if __name__ == "__main__":
+    main()
