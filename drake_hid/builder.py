@@ -18,7 +18,7 @@ from pydrake.multibody.plant import (
     AddMultibodyPlant, ContactResults, CoulombFriction, MultibodyPlant, MultibodyPlantConfig)
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import LogVectorOutput, MatrixGain
 
 from drake_hid.controller import HierarchicalInverseDynamicsController, NominalPose
 from drake_hid.model import SOLE_FRAMES, SOLE_PLATE_LINKS, add_robot, set_standing_pose
@@ -213,6 +213,87 @@ def add_overlays(builder, scenario, meshcat, plant, instance, controller, refere
     return overlay
 
 
+def joint_state_selector(plant, joint_names) -> np.ndarray:
+    """The matrix that picks [q_j; v_j] of the named joints out of the plant state [q; v]."""
+    nq, n = plant.num_positions(), len(joint_names)
+    selector = np.zeros((2 * n, nq + plant.num_velocities()))
+    for k, name in enumerate(joint_names):
+        joint = plant.GetJointByName(name)
+        selector[k, joint.position_start()] = 1.0
+        selector[n + k, nq + joint.velocity_start()] = 1.0
+    return selector
+
+
+def add_actuation(builder, scenario, plant, controller, joint_names):
+    """Connects the controller's torques to the plant: directly (`ideal`) or through the
+    hydraulic actuators' force loops (`hydraulic`). Returns (actuator or None, joint-state
+    selector system or None)."""
+    if scenario.actuator == "ideal":
+        builder.Connect(controller.GetOutputPort("actuation"), plant.get_actuation_input_port())
+        return None, None
+    from drake_hid.hydraulic_actuator import HydraulicActuator, sarcos_actuator_config
+
+    config = sarcos_actuator_config(
+        plant, joint_names, update_period=scenario.hierarchical_controller.period_s,
+        substeps=scenario.hydraulic.substeps,
+        velocity_compensation=scenario.hydraulic.velocity_compensation)
+    if scenario.hydraulic.gains_file:
+        from drake_hid.actuator_tuning import apply_gains_file
+
+        config = apply_gains_file(config, scenario.hydraulic.gains_file)
+    actuator = builder.AddNamedSystem("hydraulic_actuators", HydraulicActuator(config))
+    selector = builder.AddNamedSystem(
+        "joint_state_selector", MatrixGain(joint_state_selector(plant, joint_names)))
+    builder.Connect(plant.get_state_output_port(), selector.get_input_port())
+    builder.Connect(selector.get_output_port(), actuator.GetInputPort("joint_state"))
+    builder.Connect(controller.GetOutputPort("actuation"), actuator.GetInputPort("desired_torque"))
+    builder.Connect(actuator.GetOutputPort("torque"), plant.get_actuation_input_port())
+    return actuator, selector
+
+
+def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
+    """Adds the robot's sensors (joints, load cells, foot F/T, pelvis IMU) and their loggers;
+    returns {name: logger}."""
+    from drake_hid.model import FT_SENSOR_FRAMES, FT_SENSOR_JOINTS
+    from drake_hid.sensors import ForceTorqueSensor, Imu, JointSensors, LoadCell
+
+    config = scenario.sensors
+    loggers = {}
+    n = len(joint_names)
+    if selector is None:
+        selector = builder.AddNamedSystem(
+            "joint_state_selector", MatrixGain(joint_state_selector(plant, joint_names)))
+        builder.Connect(plant.get_state_output_port(), selector.get_input_port())
+    joints = builder.AddNamedSystem("joint_sensors", JointSensors(n, config.joints))
+    builder.Connect(selector.get_output_port(), joints.GetInputPort("joint_state"))
+    loggers["joint_state"] = LogVectorOutput(joints.GetOutputPort("measured_state"), builder,
+                                             config.joints.update_period)
+    load_cells = builder.AddNamedSystem("load_cells", LoadCell(n, config.load_cells))
+    torque_port = (actuator.GetOutputPort("measured_torque") if actuator is not None
+                   else plant.get_net_actuation_output_port())
+    builder.Connect(torque_port, load_cells.GetInputPort("torque"))
+    loggers["load_cells"] = LogVectorOutput(load_cells.get_output_port(), builder,
+                                            config.load_cells.update_period)
+    for joint_name, frame_name in zip(FT_SENSOR_JOINTS, FT_SENSOR_FRAMES):
+        sensor = builder.AddNamedSystem(
+            f"{frame_name}_sensor",
+            ForceTorqueSensor(plant, joint_name, config=config.force_torque))
+        builder.Connect(plant.get_reaction_forces_output_port(),
+                        sensor.GetInputPort("reaction_forces"))
+        loggers[frame_name] = LogVectorOutput(sensor.GetOutputPort("wrench"), builder,
+                                              config.force_torque.update_period)
+    imu = builder.AddNamedSystem("imu", Imu(plant, "pelvis", config=config.imu))
+    builder.Connect(plant.get_body_poses_output_port(), imu.GetInputPort("body_poses"))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                    imu.GetInputPort("body_spatial_velocities"))
+    builder.Connect(plant.get_body_spatial_accelerations_output_port(),
+                    imu.GetInputPort("body_spatial_accelerations"))
+    for port in ("orientation", "angular_velocity", "linear_acceleration"):
+        loggers[f"imu_{port}"] = LogVectorOutput(imu.GetOutputPort(port), builder,
+                                                 config.imu.update_period)
+    return loggers
+
+
 def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagram:
     """Builds the Diagram of a (validated) scenario.
 
@@ -270,8 +351,13 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
 
     builder.Connect(plant.get_state_output_port(), controller.GetInputPort("estimated_state"))
     builder.Connect(references.get_output_port(), controller.GetInputPort("references"))
-    builder.Connect(controller.GetOutputPort("actuation"), plant.get_actuation_input_port())
     builder.Connect(pushes.get_output_port(), plant.get_applied_spatial_force_input_port())
+    actuator, selector = add_actuation(builder, scenario, plant, controller,
+                                       robot.actuator_names)
+    sensor_loggers = {}
+    if scenario.sensors.enabled:
+        sensor_loggers = add_sensors(builder, scenario, plant, robot.actuator_names, actuator,
+                                     selector)
 
     state_logger = LogVectorOutput(plant.get_state_output_port(), builder, 0.01)
     state_logger.set_name("state_logger")
@@ -288,7 +374,7 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
     contact_force_logger.set_name("contact_force_logger")
 
     visualizer = None
-    extras = {}
+    extras = {"actuator": actuator, "sensor_loggers": sensor_loggers}
     if meshcat is not None:
         params = MeshcatVisualizerParams()
         params.role = Role.kIllustration

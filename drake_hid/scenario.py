@@ -17,6 +17,8 @@ from drake_hid.controller import HierarchicalControllerConfig
 from drake_hid.orthogonal import OrthogonalControllerConfig, validate_orthogonal_config
 from drake_hid.errors import ScenarioError
 from drake_hid.references import ReferenceConfig, validate_references
+from drake_hid.sensors import (
+    ForceTorqueSensorConfig, ImuConfig, JointSensorsConfig, LoadCellConfig)
 from drake_hid.visualization import VisualizationConfig, validate_visualization
 
 ACTUATORS = ("ideal", "hydraulic")
@@ -79,6 +81,37 @@ class PlantConfig:
 
 
 @dataclass
+class HydraulicSettings:
+    """The hydraulic actuators used when `actuator: hydraulic`.
+
+    Attributes:
+        velocity_compensation: Velocity compensation K_vc(q) x' in the force loops.
+        substeps: Sub-steps of the hydraulics per 1 ms update.
+        gains_file: Tuned force-loop gains written by `examples/tune_actuators.py` ("" = the
+            hand-set gains of `drake_hid.hydraulic_actuator`).
+    """
+
+    velocity_compensation: bool = True
+    substeps: int = 4
+    gains_file: str = ""
+
+
+@dataclass
+class SensorsConfig:
+    """The robot's sensors (joint encoders and velocity filter, load cells, foot F/T, IMU).
+
+    They are added to the Diagram and logged when `enabled`; the controller still reads the
+    true state until a state estimator consumes them.
+    """
+
+    enabled: bool = False
+    joints: JointSensorsConfig = field(default_factory=JointSensorsConfig)
+    load_cells: LoadCellConfig = field(default_factory=LoadCellConfig)
+    force_torque: ForceTorqueSensorConfig = field(default_factory=ForceTorqueSensorConfig)
+    imu: ImuConfig = field(default_factory=ImuConfig)
+
+
+@dataclass
 class Scenario:
     """One simulation: the robot, the plant, the controller, the references and the pushes.
 
@@ -104,6 +137,8 @@ class Scenario:
         default_factory=OrthogonalControllerConfig)
     references: ReferenceConfig = field(default_factory=ReferenceConfig)
     pushes: List[Push] = field(default_factory=list)
+    hydraulic: HydraulicSettings = field(default_factory=HydraulicSettings)
+    sensors: SensorsConfig = field(default_factory=SensorsConfig)
     # Meshcat overlays, drawn only when the run has a Meshcat (--meshcat, --html).
     visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
 
@@ -164,6 +199,19 @@ def validate(scenario: Scenario) -> Scenario:
             f"got {solver.max_iter!r}")
     validate_orthogonal_config(scenario.orthogonal_controller)
     validate_references(scenario.references)
+    hydraulic = scenario.hydraulic
+    if not isinstance(hydraulic.substeps, int) or hydraulic.substeps < 1:
+        raise ScenarioError(
+            f"hydraulic.substeps must be an integer >= 1, got {hydraulic.substeps!r}")
+    if hydraulic.gains_file and not pathlib.Path(hydraulic.gains_file).is_file():
+        raise ScenarioError(
+            f"hydraulic.gains_file {hydraulic.gains_file!r} does not exist (write one with "
+            f"examples/tune_actuators.py, or leave it empty for the hand-set gains)")
+    sensors = scenario.sensors
+    sensors.joints.validate("sensors.joints")
+    sensors.load_cells.validate("sensors.load_cells")
+    sensors.force_torque.validate("sensors.force_torque")
+    sensors.imu.validate("sensors.imu")
     for k, push in enumerate(scenario.pushes):
         key = f"pushes[{k}]"
         _finite(f"{key}.start_s", push.start_s, 0.0)
