@@ -238,9 +238,9 @@ def add_actuation(builder, scenario, plant, controller, joint_names):
         substeps=scenario.hydraulic.substeps,
         velocity_compensation=scenario.hydraulic.velocity_compensation)
     if scenario.hydraulic.gains_file:
-        from drake_hid.actuator_tuning import apply_gains_file
+        from drake_hid.actuator_tuning import TunedActuatorGains
 
-        config = apply_gains_file(config, scenario.hydraulic.gains_file)
+        config = TunedActuatorGains.from_file(scenario.hydraulic.gains_file).apply(config)
     actuator = builder.AddNamedSystem("hydraulic_actuators", HydraulicActuator(config))
     selector = builder.AddNamedSystem(
         "joint_state_selector", MatrixGain(joint_state_selector(plant, joint_names)))
