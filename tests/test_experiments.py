@@ -1,0 +1,130 @@
+"""Scenario tier: the seed's experiments of `diagrams/experiments.yaml` (issue 4).
+
+Default tier: every scenario of the file runs briefly (1.5 s simulated) without a fall, and its
+levels have exactly the seed table's row counts (REFERENCE section 3). Experiment tier
+(`pytest -m experiment`): the acceptance figures measured on full runs.
+"""
+
+import sys
+import pathlib
+
+import pytest
+
+from drake_hid.scenario import load_scenario, scenario_names
+from drake_hid.simulation import run_scenario
+
+REPO = pathlib.Path(__file__).resolve().parent.parent
+EXPERIMENTS = REPO / "diagrams" / "experiments.yaml"
+sys.path.insert(0, str(REPO / "examples"))
+
+# (eq, ineq) rows per level in double support, from the seed's tables with 2 stance feet (c = 2).
+SQUAT = [(6, 28), (12, 8 + 8 + 28), (3, 0), (14 + 6, 0), (12, 0)]
+MOMENTUM_BALANCE = [(6 + 12, 28 + 8 + 8 + 28), (6 + 14 + 6 + 12, 0)]
+SEED_TABLES = {
+    "squat_high": SQUAT,
+    "squat_low": SQUAT,
+    # Single support in double support: contact 12, swing foot 0; regulariser 2 x 6.
+    "single_support": [(6, 28), (0, 8 + 8 + 28), (6 + 12 + 0 + 14, 0), (12, 0)],
+    "push_recovery": MOMENTUM_BALANCE,
+    "push_recovery_lqr": MOMENTUM_BALANCE,
+    # 25 DoF with the torque substitution: the seed's level 1 (25 EoM rows) is not formulated.
+    "full_stack_25dof": [(6 + 12, 50 + 8 + 8 + 50), (3 + 0, 0), (25 + 6, 0), (12, 0)],
+}
+# The single-support table on one foot: contact 6, swing foot 6, regulariser 1 x 6.
+SINGLE_SUPPORT_ONE_FOOT = [(6, 28), (0, 8 + 8 + 28), (6 + 6 + 6 + 14, 0), (6, 0)]
+# The largest joint-torque change per 1 ms tick allowed across a contact switch [N m]: the
+# slope of the seed's torque-tracking benchmark (a 5 N m sine at 15 Hz, 2 pi 15 5 = 471 N m/s),
+# i.e. a step the hydraulic torque loop follows within one tick.
+TORQUE_JUMP_BOUND_NM = 2 * 3.141592653589793 * 15 * 5 * 1e-3
+
+
+def rows(levels):
+    return [(level["eq_rows"], level["ineq_rows"]) for level in levels]
+
+
+def test_every_scenario_has_a_seed_table():
+    """Every scenario of experiments.yaml is checked against a seed table below (exact)."""
+    assert sorted(scenario_names(EXPERIMENTS)) == sorted(SEED_TABLES)
+
+
+@pytest.fixture(scope="module", params=sorted(SEED_TABLES))
+def short_run(request):
+    scenario = load_scenario(EXPERIMENTS, request.param, "{duration_s: 1.5}")
+    return request.param, run_scenario(scenario).summary
+
+
+def test_short_run_stands(short_run):
+    """A 1.5 s run of each experiment scenario does not fall and no tick fails (exact)."""
+    name, summary = short_run
+    assert not summary["fell"], f"{name}: {summary['fall_reason']}"
+    assert summary["failed_ticks"] == 0, name
+
+
+def test_levels_match_seed_table(short_run):
+    """Each scenario's per-level equality/inequality row counts equal the seed's table (exact);
+    for single support also on one foot."""
+    name, summary = short_run
+    assert rows(summary["levels"]) == SEED_TABLES[name], name
+    if name == "single_support":
+        assert rows(summary["levels_single_support"]) == SINGLE_SUPPORT_ONE_FOOT
+
+
+# ------------------------------------------------------------------------------------------------
+# Experiment tier: the acceptance figures on full runs.
+
+@pytest.mark.experiment
+@pytest.mark.parametrize("name", ["squat_high", "squat_low"])
+def test_squat_tracking(name):
+    """Squatting: the fitted CoM position amplitude ratio is within [0.9, 1.1] and the phase lag
+    below 20 degrees, after the first period of the sine; no fall."""
+    summary = run_scenario(load_scenario(EXPERIMENTS, name)).summary
+    assert not summary["fell"]
+    assert 0.9 <= summary["com_amplitude_ratio"] <= 1.1
+    assert abs(summary["com_phase_lag_deg"]) < 20.0
+
+
+@pytest.mark.experiment
+@pytest.mark.parametrize("impulse_ns", [4.5, 5.0, 5.8])
+def test_single_support_sequence_and_push(impulse_ns):
+    """Single support: the whole sequence (shift, unload, lift-off, 5 s on one foot with a hip
+    push from the front of `impulse_ns`, put down, double support) runs without a fall; every
+    torque change per tick within 20 ms of a contact switch stays below TORQUE_JUMP_BOUND_NM
+    (0.47 N m); the controller's CoPs stay in their regions (1e-4 m)."""
+    from single_support import push_text
+
+    summary = run_scenario(load_scenario(EXPERIMENTS, "single_support",
+                                         push_text(impulse_ns))).summary
+    assert not summary["fell"], summary["fall_reason"]
+    assert len(summary["torque_jumps"]) == 2
+    assert summary["max_torque_jump_nm"] < TORQUE_JUMP_BOUND_NM
+    assert summary["cop_violation_max_m"] < 1e-4
+
+
+def _push_cases():
+    from push_table import IMPULSES_NS, POINTS
+
+    return [(point, impulse) for point in POINTS for impulse in IMPULSES_NS]
+
+
+@pytest.mark.experiment
+@pytest.mark.parametrize("point,impulse_ns", _push_cases())
+def test_push_table_no_fall(point, impulse_ns):
+    """Push recovery with the momentum PD task: no fall at any of the 28 pushes (7 points x 4
+    strengths up to 9.5 Ns, 288 N peak), and the CoM is back within 1 cm of its reference by
+    the end of the 4 s run."""
+    from push_table import push_text
+
+    summary = run_scenario(load_scenario(EXPERIMENTS, "push_recovery",
+                                         push_text(point, impulse_ns))).summary
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["pushes"][0]["recovery_time_s"] is not None
+
+
+@pytest.mark.experiment
+def test_full_stack_25dof_balances():
+    """The 25-DoF full stack balances through its CoM motion (8 s) without a fall or a failed
+    tick, and the CoM stays within 1 cm of its reference."""
+    summary = run_scenario(load_scenario(EXPERIMENTS, "full_stack_25dof")).summary
+    assert not summary["fell"]
+    assert summary["failed_ticks"] == 0
+    assert summary["com_error_max_m"] < 0.01
