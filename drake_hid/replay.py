@@ -20,9 +20,9 @@ from drake_hid.model import SOLE_FRAMES
 
 LOG_FORMAT_VERSION = 1
 
-# Where the camera looks from in replays and screenshots: in front of the robot, to its right,
-# a little above the pelvis, so both feet and the overlays between them are in view.
-CAMERA_IN_WORLD = np.array([1.5, -1.2, 1.0])
+# Where the camera looks from in replays and screenshots: from the robot's right, a little ahead,
+# so pushes from behind or ahead, both feet and the overlays between them are in view.
+CAMERA_IN_WORLD = np.array([0.6, -1.7, 0.8])
 CAMERA_TARGET_IN_WORLD = np.array([0.0, 0.0, 0.45])
 
 
