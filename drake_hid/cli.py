@@ -23,6 +23,14 @@ def _add_scenario_arguments(parser):
 
 
 def _format_summary(summary) -> str:
+    if "torque_amplitude_ratio" in summary:
+        return "\n".join([
+            f"scenario: {summary['scenario']}",
+            f"  torque bench on {summary['torque_bench_joint']}, velocity compensation "
+            f"{'on' if summary['velocity_compensation'] else 'off'}",
+            f"  amplitude ratio {summary['torque_amplitude_ratio']:.3f}, phase lag "
+            f"{summary['torque_phase_lag_deg']:.1f} deg, RMS error "
+            f"{summary['torque_rms_error_nm']:.2f} N m"])
     lines = [f"scenario: {summary['scenario']}",
              f"  fell: {summary['fell']}" + (f" at {summary['fall_time_s']:.3f} s "
                                              f"({summary['fall_reason']})" if summary["fell"]

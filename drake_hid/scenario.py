@@ -97,6 +97,28 @@ class HydraulicSettings:
 
 
 @dataclass
+class TorqueBench:
+    """The seed's torque-tracking test: one joint of a fixed-base leg commanded a sine torque.
+
+    When `enabled`, `drake-hid run` runs this bench instead of a balance simulation (with the
+    scenario's `hydraulic` settings) and reports amplitude ratio, phase lag and RMS error of the
+    load-cell torque against the command.
+
+    Attributes:
+        joint: The driven joint (the knee by default; shank and foot are its load).
+        initial_position: Its angle [rad]. frequency_hz, amplitude_nm: the sine.
+        settle_s: Time before the fit starts [s].
+    """
+
+    enabled: bool = False
+    joint: str = "L_KFE"
+    initial_position: float = 0.7
+    frequency_hz: float = 15.0
+    amplitude_nm: float = 5.0
+    settle_s: float = 0.3
+
+
+@dataclass
 class SensorsConfig:
     """The robot's sensors (joint encoders and velocity filter, load cells, foot F/T, IMU).
 
@@ -139,6 +161,7 @@ class Scenario:
     pushes: List[Push] = field(default_factory=list)
     hydraulic: HydraulicSettings = field(default_factory=HydraulicSettings)
     sensors: SensorsConfig = field(default_factory=SensorsConfig)
+    torque_bench: TorqueBench = field(default_factory=TorqueBench)
     # Meshcat overlays, drawn only when the run has a Meshcat (--meshcat, --html).
     visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
 
@@ -179,7 +202,16 @@ def validate(scenario: Scenario) -> Scenario:
     _finite("plant.penetration_allowance", plant.penetration_allowance, 0.0, strict=True)
     controller = scenario.hierarchical_controller
     _finite("hierarchical_controller.period_s", controller.period_s, 0.0, strict=True)
-    if scenario.controller == "hierarchical" and not controller.levels:
+    bench = scenario.torque_bench
+    if bench.enabled:
+        _finite("torque_bench.frequency_hz", bench.frequency_hz, 0.0, strict=True)
+        _finite("torque_bench.amplitude_nm", bench.amplitude_nm, 0.0, strict=True)
+        _finite("torque_bench.settle_s", bench.settle_s, 0.0)
+        if bench.settle_s >= scenario.duration_s:
+            raise ScenarioError(
+                f"torque_bench.settle_s ({bench.settle_s}) must be shorter than duration_s "
+                f"({scenario.duration_s})")
+    if scenario.controller == "hierarchical" and not controller.levels and not bench.enabled:
         raise ScenarioError(
             "hierarchical_controller.levels is empty: list the levels, highest priority first, "
             "each with tasks such as !NewtonEuler {} or !Momentum {}")

@@ -115,9 +115,40 @@ class Progress:
             sys.stderr.write("\n")
 
 
+def run_torque_bench_scenario(scenario: Scenario, duration_s=None) -> RunResult:
+    """Runs a scenario's `torque_bench`; the summary carries the tracking figures."""
+    from drake_hid.torque_bench import TorqueBenchConfig, run_torque_bench
+
+    bench = scenario.torque_bench
+    duration = scenario.duration_s if duration_s is None else duration_s
+    config = TorqueBenchConfig(
+        joint=bench.joint, initial_position=bench.initial_position,
+        frequency=bench.frequency_hz, amplitude=bench.amplitude_nm, duration=duration,
+        settle=bench.settle_s, time_step=scenario.plant.time_step,
+        velocity_compensation=scenario.hydraulic.velocity_compensation)
+    start = time.perf_counter()
+    result = run_torque_bench(config)
+    wall = time.perf_counter() - start
+    summary = {
+        "scenario": scenario.description, "fell": False, "duration_s": float(duration),
+        "torque_bench_joint": bench.joint,
+        "velocity_compensation": scenario.hydraulic.velocity_compensation,
+        "torque_amplitude_ratio": float(result.amplitude_ratio),
+        "torque_phase_lag_deg": float(result.phase_lag_deg),
+        "torque_rms_error_nm": float(result.rms_error_nm),
+        "realtime_factor": float(duration / wall) if wall > 0 else None,
+        "wall_time_s": float(wall),
+    }
+    logs = {"time": result.t, "command": result.command, "measured": result.measured,
+            "position": result.position}
+    return RunResult(summary=summary, built=None, logs=logs)
+
+
 def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=False,
                  built: BuiltDiagram | None = None) -> RunResult:
     """Builds (unless given) and simulates a scenario; returns the summary and logs."""
+    if scenario.torque_bench.enabled:
+        return run_torque_bench_scenario(scenario, duration_s)
     built = built or build_diagram(scenario, meshcat=meshcat)
     duration = scenario.duration_s if duration_s is None else duration_s
     simulator = Simulator(built.diagram)

@@ -1,0 +1,31 @@
+"""The seed's 15 Hz / 5 N m torque-tracking test as a scenario (`torque_tracking_15hz`)."""
+
+import pytest
+
+from drake_hid.scenario import load_scenario
+from drake_hid.simulation import run_scenario
+
+
+def run(text="{}"):
+    return run_scenario(load_scenario("diagrams/scenarios.yaml", "torque_tracking_15hz", text))
+
+
+def test_tracking_with_velocity_compensation_meets_the_seed_target():
+    """With velocity compensation the load-cell torque tracks the 15 Hz, 5 N m sine with an
+    amplitude within 10 % of the command and a phase lag under 30 degrees (sine fit after the
+    settling time, against the commanded sine)."""
+    summary = run().summary
+    assert abs(summary["torque_amplitude_ratio"] - 1.0) <= 0.10
+    assert 0.0 <= summary["torque_phase_lag_deg"] < 30.0
+
+
+def test_tracking_without_velocity_compensation_is_worse():
+    """Without velocity compensation the amplitude error and the RMS error are both larger than
+    with it (the seed's point that the compensation is key); the amplitude error by at least a
+    factor 2."""
+    with_compensation = run().summary
+    without = run("{hydraulic: {velocity_compensation: false}}").summary
+    error_with = abs(with_compensation["torque_amplitude_ratio"] - 1.0)
+    error_without = abs(without["torque_amplitude_ratio"] - 1.0)
+    assert error_without >= 2.0 * error_with
+    assert without["torque_rms_error_nm"] > with_compensation["torque_rms_error_nm"]
