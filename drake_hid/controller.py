@@ -17,7 +17,7 @@ from typing import List
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from drake_hid.errors import HqpError, ScenarioError
+from drake_hid.errors import HqpError, ScenarioError, SignalError
 from drake_hid.hierarchy import HierarchyAssembly, LevelConfig
 from drake_hid.hqp import CascadeOptions, CascadeSolver
 from drake_hid.references import ReferenceLayout
@@ -144,13 +144,13 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         config: `HierarchicalControllerConfig`.
         nominal: The stance the posture tasks return to.
         foot_frames: Sole frame names, left first. foot_is_left: which feet are left feet.
-        initial_state: If given, the torques of the first tick are computed at this state at
-            initialisation, so the plant's first step already gets a balancing torque.
+
+    The first tick also runs at initialisation, so the plant's first step already gets a
+    balancing torque.
     """
 
     def __init__(self, plant, config: HierarchicalControllerConfig, nominal: NominalPose,
-                 foot_frames=("l_sole", "r_sole"), foot_is_left=(True, False),
-                 initial_state=None):
+                 foot_frames=("l_sole", "r_sole"), foot_is_left=(True, False)):
         super().__init__()
         if not config.period_s > 0:
             raise ScenarioError(
@@ -225,7 +225,6 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         start = time.perf_counter()
         robot, inputs = self.robot, self.inputs
         if refs.shape != (self.reference_layout.size,) or not np.all(np.isfinite(refs)):
-            from drake_hid.errors import SignalError
             raise SignalError(
                 f"references must be {self.reference_layout.size} finite numbers, got {refs}")
         robot.update(x)
