@@ -53,6 +53,18 @@ def butterworth_step(b: np.ndarray, a: np.ndarray, state: np.ndarray,
     return y
 
 
+def butterworth_step_matrix(b: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """The (3, 3) matrix of one filter sample on stacked rows: ``[y; s0'; s1'] = M [x; s0; s1]``.
+
+    The same recursion as `butterworth_step` (y = b0 x + s0, s0' = b1 x - a1 y + s1,
+    s1' = b2 x - a2 y) with y substituted; one matrix product advances every channel of an
+    array of shape (3, C), which is cheaper than nine small array operations per sample.
+    """
+    return np.array([[b[0], 1.0, 0.0],
+                     [b[1] - a[1] * b[0], -a[1], 1.0],
+                     [b[2] - a[2] * b[0], -a[2], 0.0]])
+
+
 def butterworth_steady_state(b: np.ndarray, a: np.ndarray, x: np.ndarray) -> np.ndarray:
     """The state (2, C) of a filter that has seen the constant input x for ever (output x)."""
     x = np.asarray(x, float)

@@ -398,11 +398,47 @@ class HydraulicCore:
         self._leak2 = np.concatenate([self.leak, self.leak])
         self._beta_h2 = np.concatenate([self.beta, self.beta]) * h
         self._laminar4_sq = np.tile(self.laminar, 4) ** 2
-        self._spool_coefficients = (self.spool_a[:, 0, 0].copy(), self.spool_a[:, 0, 1].copy(),
-                                    self.spool_a[:, 1, 0].copy(), self.spool_a[:, 1, 1].copy())
+        # Spool ZOH step on the stacked [xv; xv'] (2, N): new = A0 xv + A1 xv' + B u.
+        self._spool_a0 = np.stack([self.spool_a[:, 0, 0], self.spool_a[:, 1, 0]])
+        self._spool_a1 = np.stack([self.spool_a[:, 0, 1], self.spool_a[:, 1, 1]])
+        self._spool_b2 = np.stack([self.spool_b[:, 0], self.spool_b[:, 1]])
+        # Moment-arm polynomial and its primitive, per joint.
+        self._c0 = self.coefficients[:, 0].copy()
+        self._c1 = self.coefficients[:, 1].copy()
+        self._c2 = self.coefficients[:, 2].copy()
+        self._c1_half = self._c1 / 2
+        self._c2_third = self._c2 / 3
+        # Index maps: [a; b] from a per-joint array, and the four metering edges
+        # [supply->a, supply->b, a->tank, b->tank] from the spool position (sign: the edge opens
+        # for xv > 0 (+1) or xv < 0 (-1)).
+        joints_index = np.arange(n)
+        self._pair = np.concatenate([joints_index, joints_index])
+        self._edge_index = np.tile(joints_index, 4)
+        self._edge_sign = np.concatenate([np.ones(n), -np.ones(n), -np.ones(n), np.ones(n)])
+        self._null4 = np.tile(self.null_opening, 4)
+        # Flow taken by the moving piston, [a; b] per unit piston velocity; chamber volumes
+        # [Va; Vb] = const + slope * x.
+        self._motion_coefficients = np.concatenate([-self.area_a, self.area_b])
+        self._volume_constant = np.concatenate(
+            [self.dead_volume, self.dead_volume + self.area_b * self.stroke])
+        self._volume_slope = np.concatenate([self.area_a, -self.area_b])
+        self._signed_area2 = np.concatenate([self.area_a, -self.area_b])
+        # Leakage across the piston as a matrix on [pa; pb] (dense only for small N).
+        self._leak_matrix = None
+        if n <= 32:
+            leak = np.diag(self.leak)
+            self._leak_matrix = np.block([[-leak, leak], [leak, -leak]])
+        # Error-derivative filter: de <- keep de + rate (e - e_prev).
+        self._derivative_keep = 1.0 - self.derivative_alpha
+        self._derivative_rate = self.derivative_alpha / h
+        # Per sub-step times k h and 0.5 k h, shape (substeps, 1).
+        self._substep_times = np.array([[k * h] for k in range(self.substeps)])
+        self._substep_half_times = np.array([[0.5 * k * h] for k in range(self.substeps)])
         self._work = {name: np.zeros(size * n) for name, size in [
-            ("motion", 2), ("volumes", 2), ("dp", 4), ("g", 4), ("dg", 4), ("s4", 4),
-            ("inflow_open", 2), ("outflow_open", 2), ("flow", 2), ("slope", 2)]}
+            ("load2", 2), ("load", 1), ("error", 1), ("diff", 1), ("u", 1), ("spool", 2),
+            ("open", 4), ("dp", 4), ("sq", 4), ("s4", 4), ("root4", 4), ("g", 4), ("dg", 4),
+            ("flow", 2), ("slope", 2), ("leak", 2)]}
+        self._work["spool"] = self._work["spool"].reshape(2, n)
 
     # --- geometry -------------------------------------------------------------------------
     def _primitive(self, q):
@@ -411,9 +447,8 @@ class HydraulicCore:
 
     def moment_arm(self, q: np.ndarray) -> np.ndarray:
         """r(q) [m], shape (N,)."""
-        q = np.clip(q, self.q_lower, self.q_upper)
-        c = self.coefficients
-        return c[:, 0] + q * (c[:, 1] + q * c[:, 2])
+        q = np.minimum(np.maximum(q, self.q_lower), self.q_upper)
+        return self._c0 + q * (self._c1 + q * self._c2)
 
     def velocity_compensation_gain(self, q: np.ndarray) -> np.ndarray:
         """K_vc(q) [s/m], shape (N,); zero when compensation is disabled."""
@@ -476,92 +511,117 @@ class HydraulicCore:
             desired_torque: torque command [N m], shape (N,), held over the period.
             q, v: joint angle [rad] and velocity [rad/s], shape (N,), held over the period.
             valve_command_out: optional array (N,) receiving the last valve command.
+
+        Cost: the update runs every control tick, so it is written for few numpy calls on
+        tiny arrays: everything that does not depend on the sub-step's pressures or spool
+        (piston motion, chamber volumes, velocity compensation) is computed for all sub-steps
+        at once before the loop, and the loop works in place on preallocated arrays (clipping
+        with np.maximum/np.minimum: np.clip is a Python wrapper costing several ufunc calls).
         """
         n = self.num_joints
-        h = self.substep_period
+        n2 = 2 * n
+        spool = state[0:n2].reshape(2, n)
         xv = state[0:n]
-        xvd = state[n:2 * n]
-        pa = state[2 * n:3 * n]
-        pb = state[3 * n:4 * n]
-        pressures = state[2 * n:4 * n]
+        xvd = state[n:n2]
+        pressures = state[n2:4 * n]
         e_prev = state[4 * n:5 * n]
         de = state[5 * n:6 * n]
         xdot_prev = state[6 * n:7 * n]
         w = self._work
-        qc = np.clip(q, self.q_lower, self.q_upper)
-        c = self.coefficients
-        r = c[:, 0] + qc * (c[:, 1] + qc * c[:, 2])
-        x = self._primitive(qc) - self.x_lower
+        qc = np.minimum(np.maximum(q, self.q_lower), self.q_upper)
+        r = self._c0 + qc * (self._c1 + qc * self._c2)
+        x = qc * (self._c0 + qc * (self._c1_half + qc * self._c2_third)) - self.x_lower
         xdot = r * v
         # Piston acceleration over the last period; the velocity is extrapolated with it over
         # the sub-steps, and the compensation leads by `lead`.
         xddot = (xdot - xdot_prev) * (1.0 / self.period)
         xdot_prev[:] = xdot
         kvc = self.velocity_compensation_gain(q)
-        ra = r * self.area_a
-        rb = r * self.area_b
-        # Flow taken by the moving piston, [a; b].
-        motion = w["motion"]
-        volumes = w["volumes"]
-        dp = w["dp"]
-        g = w["g"]
-        dg = w["dg"]
-        s4 = w["s4"]
-        inflow_open = w["inflow_open"]
-        outflow_open = w["outflow_open"]
-        flow = w["flow"]
-        slope = w["slope"]
-        a00, a01, a10, a11 = self._spool_coefficients
-        b0, b1 = self.spool_b[:, 0], self.spool_b[:, 1]
+        # Every sub-step's piston velocity, compensation, position, motion flow [a; b] and
+        # chamber volumes [a; b], shape (substeps, .).
+        times = self._substep_times
+        xdot_all = xdot + xddot * times
+        vc_all = kvc * (xdot_all + self.lead * xddot) + self.offset
+        xk_all = np.minimum(np.maximum(
+            x + (xdot + xddot * self._substep_half_times) * times, 0.0), self.stroke)
+        motion_all = xdot_all[:, self._pair] * self._motion_coefficients
+        volume_all = self._volume_constant + self._volume_slope * xk_all[:, self._pair]
+        # Linearly implicit Euler per chamber, p+ = p + h beta/V f / (1 - h beta/V df/dp),
+        # written p+ = p + f / (V / (h beta) - df/dp); the leak's part of -df/dp is constant.
+        denominator_all = volume_all / self._beta_h2 + self._leak2
+        # Load cell r(q) F = [r Aa; -r Ab] . [pa; pb].
+        r_area2 = r[self._pair] * self._signed_area2
+        kp, kd = self.kp, self.kd
+        use_kd = bool(np.any(kd))
+        keep, rate = self._derivative_keep, self._derivative_rate
+        a0, a1, b2 = self._spool_a0, self._spool_a1, self._spool_b2
+        load2, load, error, diff, u = w["load2"], w["load"], w["error"], w["diff"], w["u"]
+        spool_new, opening, dp, sq, s4 = w["spool"], w["open"], w["dp"], w["sq"], w["s4"]
+        root4, g, dg, flow, slope = w["root4"], w["g"], w["dg"], w["flow"], w["slope"]
+        dp_supply, dp_tank = dp[:n2], dp[n2:]
+        laminar_sq = self._laminar4_sq
+        leak_matrix = self._leak_matrix
         for k in range(self.substeps):
-            xdot_k = xdot + xddot * (k * h)
-            motion[:n] = -self.area_a * xdot_k
-            motion[n:] = self.area_b * xdot_k
-            vc = kvc * (xdot_k + self.lead * xddot) + self.offset
-            xk = np.clip(x + (xdot + 0.5 * k * h * xddot) * (k * h), 0.0, self.stroke)
-            volumes[:n] = self.dead_volume + self.area_a * xk
-            volumes[n:] = self.dead_volume + self.area_b * (self.stroke - xk)
             # Force loop on the load cell (r(q) F).
-            error = desired_torque - (ra * pa - rb * pb)
-            de += self.derivative_alpha * ((error - e_prev) * (1.0 / h) - de)
+            np.multiply(r_area2, pressures, out=load2)
+            np.add(load2[:n], load2[n:], out=load)
+            np.subtract(desired_torque, load, out=error)
+            np.subtract(error, e_prev, out=diff)
+            de *= keep
+            diff *= rate
+            de += diff
             e_prev[:] = error
-            u = np.clip(self.kp * error + self.kd * de + vc, -1.0, 1.0)
+            np.multiply(kp, error, out=u)
+            if use_kd:
+                u += kd * de
+            u += vc_all[k]
+            np.maximum(u, -1.0, out=u)
+            np.minimum(u, 1.0, out=u)
             # Spool, exact ZOH step, limited to its travel.
-            xv_old = xv.copy()
-            np.clip(a00 * xv + a01 * xvd + b0 * u, -1.0, 1.0, out=xv)
-            xvd *= a11
-            xvd += a10 * xv_old + b1 * u
-            # Metering edges: xv > 0 opens supply->a and b->tank; xv < 0 the other two.
-            np.maximum(xv, 0.0, out=inflow_open[:n])
-            np.maximum(-xv, 0.0, out=inflow_open[n:])
-            inflow_open += self._null2
-            outflow_open[:n] = inflow_open[n:]
-            outflow_open[n:] = inflow_open[:n]
-            # Orifice law, regularised: g = dp / (dp^2 + dl^2)^(1/4), dp = [ps - p; p - pt].
-            np.subtract(self._supply2, pressures, out=dp[:2 * n])
-            np.subtract(pressures, self._tank2, out=dp[2 * n:])
-            np.multiply(dp, dp, out=s4)
-            s4 += self._laminar4_sq
-            root4 = np.sqrt(np.sqrt(s4))
+            np.multiply(a0, xv, out=spool_new)
+            spool_new += a1 * xvd
+            spool_new += b2 * u
+            spool[:] = spool_new
+            np.maximum(xv, -1.0, out=xv)
+            np.minimum(xv, 1.0, out=xv)
+            # Metering edges [supply->a, supply->b, a->tank, b->tank]: xv > 0 opens the first
+            # and the last, xv < 0 the middle two; plus the null opening.
+            np.take(xv, self._edge_index, out=opening)
+            opening *= self._edge_sign
+            np.maximum(opening, 0.0, out=opening)
+            opening += self._null4
+            # Orifice law, regularised: g = dp / (dp^2 + dl^2)^(1/4), dp = [ps - p; p - pt],
+            # and dg/d(dp) = (dp^2 / 2 + dl^2) / (dp^2 + dl^2)^(5/4).
+            np.subtract(self._supply2, pressures, out=dp_supply)
+            np.subtract(pressures, self._tank2, out=dp_tank)
+            np.multiply(dp, dp, out=sq)
+            np.add(sq, laminar_sq, out=s4)
+            np.sqrt(s4, out=root4)
+            np.sqrt(root4, out=root4)
             np.divide(dp, root4, out=g)
-            np.multiply(dp, dp, out=dg)
-            dg *= 0.5
-            dg += self._laminar4_sq
-            dg /= s4 * root4
-            leak = self.leak * (pa - pb)
-            np.multiply(inflow_open, g[:2 * n], out=flow)
-            flow -= outflow_open * g[2 * n:]
+            sq *= 0.5
+            sq += laminar_sq
+            root4 *= s4
+            np.divide(sq, root4, out=dg)
+            g *= opening
+            dg *= opening
+            # Chamber flows [a; b] and -d(flow)/dp.
+            np.subtract(g[:n2], g[n2:], out=flow)
             flow *= self._kv2
-            flow += motion
-            flow[:n] -= leak
-            flow[n:] += leak
-            np.multiply(inflow_open, dg[:2 * n], out=slope)
-            slope += outflow_open * dg[2 * n:]
+            flow += motion_all[k]
+            if leak_matrix is not None:
+                flow += leak_matrix @ pressures
+            else:
+                leak = self.leak * (pressures[:n] - pressures[n:])
+                flow[:n] -= leak
+                flow[n:] += leak
+            np.add(dg[:n2], dg[n2:], out=slope)
             slope *= self._kv2
-            slope += self._leak2
-            # Linearly implicit Euler per chamber: p+ = p + h f / (1 - h df/dp), df/dp <= 0.
-            pressures += self._beta_h2 * flow / (volumes + self._beta_h2 * slope)
-            np.clip(pressures, self._tank2, self._supply2, out=pressures)
+            slope += denominator_all[k]
+            flow /= slope
+            pressures += flow
+            np.maximum(pressures, self._tank2, out=pressures)
+            np.minimum(pressures, self._supply2, out=pressures)
         if valve_command_out is not None:
             valve_command_out[:] = u
         return state
@@ -596,10 +656,12 @@ class HydraulicActuator(LeafSystem):
             self.config.update_period, 0.0, self._update)
         state_ticket = self.discrete_state_ticket(self._state_index)
         inputs = {state_ticket, self._joint_state.ticket()}
-        self.DeclareVectorOutputPort("torque", n, self.CalcTorque,
-                                     prerequisites_of_calc=inputs)
-        self.DeclareVectorOutputPort("measured_torque", n, self.CalcTorque,
-                                     prerequisites_of_calc=inputs)
+        # The plant evaluates `torque` (cached on these prerequisites, so once per state);
+        # `measured_torque` reads the cached `torque` instead of computing it again.
+        self._torque_port = self.DeclareVectorOutputPort("torque", n, self.CalcTorque,
+                                                         prerequisites_of_calc=inputs)
+        self.DeclareVectorOutputPort("measured_torque", n, self.CalcMeasuredTorque,
+                                     prerequisites_of_calc={self._torque_port.cache_entry().ticket()})
         self.DeclareVectorOutputPort("pressures", 2 * n, self.CalcPressures,
                                      prerequisites_of_calc={state_ticket})
         self.DeclareStateOutputPort("valve_command", self._valve_index)
@@ -638,9 +700,12 @@ class HydraulicActuator(LeafSystem):
         xq = self._joint_state.Eval(context)
         state = context.get_discrete_state(self._state_index).value()
         torque = self.core.torque(state, xq[:self.num_joints])
-        if not np.all(np.isfinite(torque)):
+        if not np.isfinite(torque.sum()):
             raise SignalError(f"HydraulicActuator torque is not finite: {torque}")
         output.SetFromVector(torque)
+
+    def CalcMeasuredTorque(self, context, output):
+        output.SetFromVector(self._torque_port.Eval(context))
 
     def CalcPressures(self, context, output):
         n = self.num_joints

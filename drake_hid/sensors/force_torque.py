@@ -11,7 +11,7 @@ from pydrake.systems.framework import LeafSystem
 
 from drake_hid.errors import ModelError
 from drake_hid.filters import (
-    butterworth_lowpass_coefficients, butterworth_steady_state, butterworth_step)
+    butterworth_lowpass_coefficients, butterworth_steady_state, butterworth_step_matrix)
 from drake_hid.sensors._common import (
     SeededNoise, as_vector, check_finite, check_nonnegative, check_period)
 
@@ -98,6 +98,19 @@ class ForceTorqueSensor(LeafSystem):
         self._b, self._a = butterworth_lowpass_coefficients(
             config.filter_frequency, config.update_period) if config.filter_frequency > 0 \
             else (None, None)
+        # The reading as one matrix on the joint's reaction [torque; force] F_CJc_Jc: the
+        # wrench on the foot is its negative, shifted to S (torque - p_JcS x force) and
+        # expressed in S.
+        R = self._R_SJc.matrix()
+        px, py, pz = self._p_JcS_Jc
+        skew = np.array([[0.0, -pz, py], [pz, 0.0, -px], [-py, px, 0.0]])
+        self._reading_matrix = np.zeros((6, 6))
+        self._reading_matrix[:3, :3] = -R
+        self._reading_matrix[:3, 3:] = R @ skew
+        self._reading_matrix[3:, 3:] = -R
+        self._filter_matrix = (butterworth_step_matrix(self._b, self._a)
+                               if self._b is not None else None)
+        self._stacked = np.zeros((3, 6))
         self._state = self.DeclareDiscreteState(18)
         self._input = self.DeclareAbstractInputPort(
             "reaction_forces", AbstractValue.Make([SpatialForce()]))
@@ -109,17 +122,13 @@ class ForceTorqueSensor(LeafSystem):
 
     def TrueWrench(self, reaction_forces) -> np.ndarray:
         """The noise-free reading [torque; force] in the sensor frame from the reaction forces."""
-        F_CJc_Jc = reaction_forces[self._joint_index]
         # Wrench on the foot (parent side) = minus that on the child; move to S, express in S.
-        F_on_foot_Jc = SpatialForce(-F_CJc_Jc.rotational(), -F_CJc_Jc.translational())
-        F_S_Jc = F_on_foot_Jc.Shift(self._p_JcS_Jc)
-        torque = self._R_SJc.multiply(F_S_Jc.rotational())
-        force = self._R_SJc.multiply(F_S_Jc.translational())
-        return np.concatenate([torque, force])
+        return self._reading_matrix @ reaction_forces[self._joint_index].get_coeffs()
 
     def _true(self, context):
         wrench = self.TrueWrench(self._input.Eval(context))
-        check_finite(f"ForceTorqueSensor({self.joint_name})", wrench, context.get_time())
+        if not np.isfinite(wrench.sum()):
+            check_finite(f"ForceTorqueSensor({self.joint_name})", wrench, context.get_time())
         return wrench
 
     def _initialize(self, context, discrete_state):
@@ -132,14 +141,18 @@ class ForceTorqueSensor(LeafSystem):
         discrete_state.get_mutable_vector(self._state).SetFromVector(state)
 
     def _update(self, context, discrete_state):
-        state = context.get_discrete_state(self._state).value().copy()
         raw = self._true(context) + self._bias + self._noise.normal(self._std, 6)
-        if self._b is not None:
-            filter_state = state[6:].reshape(2, 6)
-            state[:6] = butterworth_step(self._b, self._a, filter_state, raw)
+        out = discrete_state.get_mutable_vector(self._state)
+        if self._filter_matrix is not None:
+            # State [y (6); s0 (6); s1 (6)] is the filter's stacked [y; s0'; s1'].
+            stacked = self._stacked
+            stacked[0] = raw
+            stacked[1:] = context.get_discrete_state(self._state).value()[6:].reshape(2, 6)
+            out.SetFromVector((self._filter_matrix @ stacked).ravel())
         else:
+            state = context.get_discrete_state(self._state).value().copy()
             state[:6] = raw
-        discrete_state.get_mutable_vector(self._state).SetFromVector(state)
+            out.SetFromVector(state)
 
     def _calc(self, context, output):
         output.SetFromVector(context.get_discrete_state(self._state).value()[:6])

@@ -3,6 +3,7 @@
 
 from dataclasses import dataclass, field
 from typing import List
+import math
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
@@ -42,12 +43,18 @@ class ImuConfig:
                                  "gyro_bias_random_walk", "accelerometer_noise_std"], where)
 
 
-def _small_rotation(rotation_vector: np.ndarray) -> RotationMatrix:
-    angle = np.linalg.norm(rotation_vector)
+def _small_rotation(rotation_vector: np.ndarray) -> np.ndarray:
+    """The rotation matrix (3, 3) of a rotation vector (Rodrigues' formula, scalar math)."""
+    x, y, z = float(rotation_vector[0]), float(rotation_vector[1]), float(rotation_vector[2])
+    angle = math.sqrt(x * x + y * y + z * z)
     if angle < 1e-12:
-        return RotationMatrix()
-    from pydrake.common.eigen_geometry import AngleAxis
-    return RotationMatrix(AngleAxis(angle, rotation_vector / angle))
+        return np.eye(3)
+    x, y, z = x / angle, y / angle, z / angle
+    s, c = math.sin(angle), math.cos(angle)
+    t = 1.0 - c
+    return np.array([[c + t * x * x, t * x * y - s * z, t * x * z + s * y],
+                     [t * x * y + s * z, c + t * y * y, t * y * z - s * x],
+                     [t * x * z - s * y, t * y * z + s * x, c + t * z * z]])
 
 
 class Imu(LeafSystem):
@@ -81,6 +88,14 @@ class Imu(LeafSystem):
         self._accel_bias = as_vector(config.accelerometer_bias, 3,
                                      "sensors.imu.accelerometer_bias")
         self._noise = SeededNoise(config.seed)
+        # Per-tick math in numpy (Drake's math objects cost microseconds per call from Python).
+        self._R_BS = self._X_BS.rotation().matrix()
+        self._p_BS = self._X_BS.translation().copy()
+        self._has_offset = bool(np.any(self._p_BS != 0.0))
+        # One noise draw per sample: [orientation (3), gyro (3), accelerometer (3)].
+        self._noise_std = np.array([config.orientation_noise_std] * 3
+                                   + [config.gyro_noise_std] * 3
+                                   + [config.accelerometer_noise_std] * 3)
         # [quaternion (4), angular velocity (3), specific force (3), gyro bias (3)]
         self._state = self.DeclareDiscreteState(13)
         self._poses = self.DeclareAbstractInputPort(
@@ -101,29 +116,37 @@ class Imu(LeafSystem):
 
     def TrueReadings(self, context):
         """(R_WS, w_WS_S, specific force in S) without noise or bias, from the inputs."""
-        X_WB = self._poses.Eval(context)[self._body_index]
-        V_WB = self._velocities.Eval(context)[self._body_index]
-        A_WB = self._accelerations.Eval(context)[self._body_index]
-        R_WB = X_WB.rotation()
-        R_WS = R_WB.multiply(self._X_BS.rotation())
-        p_BoSo_W = R_WB.multiply(self._X_BS.translation())
-        w_WB_W = V_WB.rotational()
-        a_WSo_W = A_WB.Shift(p_BoSo_W, w_WB_W).translational()
-        R_SW = R_WS.inverse()
-        return R_WS, R_SW.multiply(w_WB_W), R_SW.multiply(a_WSo_W - self._gravity)
+        R_WS, w_S, f_S = self._true_readings(context)
+        return RotationMatrix(R_WS), w_S, f_S
+
+    def _true_readings(self, context):
+        """As `TrueReadings`, R_WS as a numpy (3, 3) array."""
+        R_WB = self._poses.Eval(context)[self._body_index].rotation().matrix()
+        w_WB_W = self._velocities.Eval(context)[self._body_index].rotational()
+        A_WB = self._accelerations.Eval(context)[self._body_index].get_coeffs()
+        a_WSo_W = A_WB[3:]
+        if self._has_offset:
+            # a_WSo = a_WBo + alpha x p + w x (w x p), p = p_BoSo_W.
+            p = R_WB @ self._p_BS
+            a_WSo_W = a_WSo_W + np.cross(A_WB[:3], p) + np.cross(w_WB_W, np.cross(w_WB_W, p))
+        R_WS = R_WB @ self._R_BS
+        # R_SW v = R_WS^T v = v @ R_WS.
+        return R_WS, w_WB_W @ R_WS, (a_WSo_W - self._gravity) @ R_WS
 
     def _sample(self, context, gyro_bias):
-        R_WS, w_S, f_S = self.TrueReadings(context)
-        noise = self._noise
-        c = self.config
-        R_noisy = R_WS.multiply(_small_rotation(noise.normal(c.orientation_noise_std, 3)))
-        q = R_noisy.ToQuaternion()
-        state = np.zeros(13)
-        state[:4] = [q.w(), q.x(), q.y(), q.z()]
-        state[4:7] = w_S + gyro_bias + noise.normal(c.gyro_noise_std, 3)
-        state[7:10] = f_S + self._accel_bias + noise.normal(c.accelerometer_noise_std, 3)
+        R_WS, w_S, f_S = self._true_readings(context)
+        z = self._noise.normal(self._noise_std, 9)
+        q = RotationMatrix(R_WS @ _small_rotation(z[:3])).ToQuaternion()
+        state = np.empty(13)
+        state[0] = q.w()
+        state[1] = q.x()
+        state[2] = q.y()
+        state[3] = q.z()
+        state[4:7] = w_S + gyro_bias + z[3:6]
+        state[7:10] = f_S + self._accel_bias + z[6:9]
         state[10:13] = gyro_bias
-        check_finite("Imu", state, context.get_time())
+        if not math.isfinite(state.sum()):
+            check_finite("Imu", state, context.get_time())
         return state
 
     def _initialize(self, context, discrete_state):

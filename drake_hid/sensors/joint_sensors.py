@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_hid.filters import (
-    butterworth_lowpass_coefficients, butterworth_steady_state, butterworth_step)
+    butterworth_lowpass_coefficients, butterworth_steady_state, butterworth_step_matrix)
 from drake_hid.sensors._common import (
     SeededNoise, as_vector, check_finite, check_nonnegative, check_period)
 
@@ -63,6 +63,13 @@ class JointSensors(LeafSystem):
         self._pb, self._pa = butterworth_lowpass_coefficients(
             config.position_filter_frequency, period) if config.position_filter_frequency > 0 \
             else (None, None)
+        # Filters as one matrix product per sample on stacked [x; s0; s1] (3, N) arrays.
+        self._velocity_matrix = (butterworth_step_matrix(self._vb, self._va)
+                                 if self._vb is not None else None)
+        self._position_matrix = (butterworth_step_matrix(self._pb, self._pa)
+                                 if self._pb is not None else None)
+        self._stacked = np.zeros((3, n))
+        self._rate = 1.0 / period
         # [measured q (N), measured v (N), previous raw q (N), velocity filter (2N),
         #  position filter (2N)]
         self._state = self.DeclareDiscreteState(7 * n)
@@ -100,24 +107,31 @@ class JointSensors(LeafSystem):
     def _update(self, context, discrete_state):
         n = self.num_joints
         x = self._input.Eval(context)
-        check_finite("JointSensors.joint_state", x, context.get_time())
-        state = context.get_discrete_state(self._state).value().copy()
+        if not np.isfinite(x.sum()):
+            check_finite("JointSensors.joint_state", x, context.get_time())
+        state = context.get_discrete_state(self._state).value()
+        new = state.copy()
         raw = self._quantise(x[:n] + self._noise.normal(self.config.position_noise_std, n))
-        difference = (raw - state[2 * n:3 * n]) * (1.0 / self.config.update_period)
-        state[2 * n:3 * n] = raw
-        if self._vb is not None:
-            filter_state = state[3 * n:5 * n].reshape(2, n)
-            state[n:2 * n] = butterworth_step(self._vb, self._va, filter_state, difference)
-            state[3 * n:5 * n] = filter_state.ravel()
+        difference = (raw - state[2 * n:3 * n]) * self._rate
+        new[2 * n:3 * n] = raw
+        stacked = self._stacked
+        if self._velocity_matrix is not None:
+            stacked[0] = difference
+            stacked[1:] = state[3 * n:5 * n].reshape(2, n)
+            filtered = self._velocity_matrix @ stacked
+            new[n:2 * n] = filtered[0]
+            new[3 * n:5 * n] = filtered[1:].ravel()
         else:
-            state[n:2 * n] = difference
-        if self._pb is not None:
-            filter_state = state[5 * n:7 * n].reshape(2, n)
-            state[:n] = butterworth_step(self._pb, self._pa, filter_state, raw)
-            state[5 * n:7 * n] = filter_state.ravel()
+            new[n:2 * n] = difference
+        if self._position_matrix is not None:
+            stacked[0] = raw
+            stacked[1:] = state[5 * n:7 * n].reshape(2, n)
+            filtered = self._position_matrix @ stacked
+            new[:n] = filtered[0]
+            new[5 * n:7 * n] = filtered[1:].ravel()
         else:
-            state[:n] = raw
-        discrete_state.get_mutable_vector(self._state).SetFromVector(state)
+            new[:n] = raw
+        discrete_state.get_mutable_vector(self._state).SetFromVector(new)
 
     def _calc_position(self, context, output):
         output.SetFromVector(context.get_discrete_state(self._state).value()[:self.num_joints])
@@ -169,6 +183,9 @@ class LoadCell(LeafSystem):
         self._b, self._a = butterworth_lowpass_coefficients(
             config.filter_frequency, config.update_period) if config.filter_frequency > 0 \
             else (None, None)
+        self._filter_matrix = (butterworth_step_matrix(self._b, self._a)
+                               if self._b is not None else None)
+        self._stacked = np.zeros((3, n))
         self._state = self.DeclareDiscreteState(3 * n)
         self._input = self.DeclareVectorInputPort("torque", n)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
@@ -190,16 +207,21 @@ class LoadCell(LeafSystem):
     def _update(self, context, discrete_state):
         n = self.num_joints
         torque = self._input.Eval(context)
-        check_finite("LoadCell.torque", torque, context.get_time())
-        state = context.get_discrete_state(self._state).value().copy()
+        if not np.isfinite(torque.sum()):
+            check_finite("LoadCell.torque", torque, context.get_time())
         raw = torque + self._bias + self._noise.normal(self.config.noise_std, n)
-        if self._b is not None:
-            filter_state = state[n:].reshape(2, n)
-            state[:n] = butterworth_step(self._b, self._a, filter_state, raw)
-            state[n:] = filter_state.ravel()
+        state = context.get_discrete_state(self._state).value()
+        out = discrete_state.get_mutable_vector(self._state)
+        if self._filter_matrix is not None:
+            # State [y (N); s0 (N); s1 (N)] is the filter's stacked [y; s0'; s1'].
+            stacked = self._stacked
+            stacked[0] = raw
+            stacked[1:] = state[n:].reshape(2, n)
+            out.SetFromVector((self._filter_matrix @ stacked).ravel())
         else:
-            state[:n] = raw
-        discrete_state.get_mutable_vector(self._state).SetFromVector(state)
+            new = state.copy()
+            new[:n] = raw
+            out.SetFromVector(new)
 
     def _calc(self, context, output):
         output.SetFromVector(context.get_discrete_state(self._state).value()[:self.num_joints])

@@ -1,0 +1,61 @@
+"""Wall-time cost of hydraulic actuators and sensors on momentum_balance (a benchmark, not a test).
+
+In one process, simulates momentum_balance (3 s by default) with ideal actuators, hydraulic
+actuators, and hydraulic actuators plus sensors, alternating the variants so that a change of
+machine load hits all of them alike; each variant `--repeats` times (default 2). Only the
+simulation (Initialize + AdvanceTo, the `wall_time_s` of the run summary) is timed, not the
+diagram build. Prints per variant the median and max wall time and real-time factor, and the
+ratios hydraulic/ideal and hydraulic+sensors/ideal of the median wall times (issue 3 target:
+hydraulic/ideal <= 1.5). Optionally `--sensors-only` adds ideal actuators plus sensors.
+
+    python benchmarks/bench_hydraulic.py [--repeats 2] [--duration 3] [--sensors-only]
+"""
+
+import argparse
+
+import numpy as np
+
+from drake_hid.scenario import load_scenario
+from drake_hid.simulation import run_scenario
+
+SCENARIOS = "diagrams/scenarios.yaml"
+VARIANTS = {
+    "ideal": "{}",
+    "hydraulic": "{actuator: hydraulic}",
+    "hydraulic+sensors": "{actuator: hydraulic, sensors: {enabled: true}}",
+}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--duration", type=float, default=3.0)
+    parser.add_argument("--sensors-only", action="store_true",
+                        help="also time ideal actuators with sensors")
+    args = parser.parse_args()
+    variants = dict(VARIANTS)
+    if args.sensors_only:
+        variants["ideal+sensors"] = "{sensors: {enabled: true}}"
+    walls = {name: [] for name in variants}
+    for repeat in range(args.repeats):
+        for name, text in variants.items():
+            scenario = load_scenario(SCENARIOS, "momentum_balance", text)
+            summary = run_scenario(scenario, duration_s=args.duration).summary
+            if summary["fell"]:
+                print(f"  warning: {name} fell ({summary['fall_reason']})")
+            walls[name].append(summary["wall_time_s"])
+            print(f"  run {repeat + 1} {name:<18} wall {summary['wall_time_s']:6.2f} s  "
+                  f"RTF {summary['realtime_factor']:.2f}", flush=True)
+    print(f"momentum_balance, {args.duration:g} s simulated, {args.repeats} repeats each")
+    for name, values in walls.items():
+        v = np.asarray(values)
+        print(f"  {name:<18} wall median {np.median(v):6.2f} s  max {np.max(v):6.2f} s  "
+              f"RTF (median) {args.duration / np.median(v):.2f}")
+    ideal = np.median(walls["ideal"])
+    for name in variants:
+        if name != "ideal":
+            print(f"  ratio {name}/ideal: {np.median(walls[name]) / ideal:.2f}")
+
+
+if __name__ == "__main__":
+    main()
