@@ -9,9 +9,14 @@
 # z(t) = z0 + A (cos(2 pi f t) - 1): here A = 6 cm at 0.25 Hz (12 cm peak to peak).
 squat_high:
   description: "squatting, 0.25 Hz, 6 cm amplitude (seed table: max 0.9 ms)"
-  duration_s: 12.5
+  duration_s: 13.5
+  # The CoM first rises 3 cm (straighter knees), so the 12 cm sine ends 9 cm below the nominal
+  # stance: a squat to 12 cm below it drives the ankle flexion into its acceleration barrier.
   references:
-    com_sine: { amplitude_m: [0.0, 0.0, 0.06], frequency_hz: 0.25, start_s: 0.5 }
+    keyframes:
+      - { time_s: 0.2 }
+      - { time_s: 1.2, com_offset_m: [0.0, 0.0, 0.03] }
+    com_sine: { amplitude_m: [0.0, 0.0, 0.06], frequency_hz: 0.25, start_s: 1.5 }
   hierarchical_controller:
     levels:
       - name: dynamics
