@@ -137,6 +137,21 @@ def _null_space(M, Z, rank_tolerance):
     return Z @ Vt[rank:].T
 
 
+def _full_rank_normal_matrix(E, condition_limit=1e-6):
+    """Returns E'E if E has full column rank with singular values within a factor
+    1/condition_limit of each other (checked by a Cholesky factor), else None."""
+    if E.shape[0] < E.shape[1] or E.shape[1] == 0:
+        return None
+    normal = E.T @ E
+    try:
+        diagonal = np.diag(np.linalg.cholesky(normal))
+    except np.linalg.LinAlgError:
+        return None
+    if diagonal.min() <= condition_limit * diagonal.max():
+        return None
+    return normal
+
+
 def _max_excess(G, h, y):
     if G.shape[0] == 0:
         return -np.inf
@@ -271,11 +286,21 @@ class CascadeSolver:
 
             G, h = _stack(blocks, n)
             residual = Bw @ y + bw
+            normal = None
             if num_eq:
                 E = Bw @ Z
-                U, s, Vt = np.linalg.svd(E, full_matrices=True)
-                rank = int(np.sum(s > options.rank_tolerance * max(1.0, s[0] if s.size else 0.0)))
-                Z_next = Z @ Vt[rank:].T
+                normal = _full_rank_normal_matrix(E) if (
+                    k == num_levels - 1 and num_ineq == 0) else None
+                if normal is not None:
+                    # The last level needs no null space: a well-conditioned E of full column
+                    # rank leaves none, and its least-squares step is the normal equations'.
+                    rank = r
+                    Z_next = Z[:, :0]
+                else:
+                    U, s, Vt = np.linalg.svd(E, full_matrices=True)
+                    rank = int(np.sum(
+                        s > options.rank_tolerance * max(1.0, s[0] if s.size else 0.0)))
+                    Z_next = Z @ Vt[rank:].T
             else:
                 E = np.zeros((0, r))
                 rank = 0
@@ -284,6 +309,8 @@ class CascadeSolver:
             def least_squares_y():
                 if rank == 0:
                     return y
+                if normal is not None:
+                    return y - Z @ np.linalg.solve(normal, E.T @ residual)
                 coefficients = (U[:, :rank].T @ residual) / s[:rank]
                 return y - Z @ (Vt[:rank].T @ coefficients)
 
