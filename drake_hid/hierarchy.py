@@ -124,8 +124,14 @@ class HierarchyAssembly:
             name = level_config.name or f"level {k + 1}"
             if not level_config.tasks:
                 raise ScenarioError(f"controller.levels[{k}] ({name!r}) has no tasks")
-            task_list = [make_task(c, layout, robot, foot_is_left, gravity)
-                         for c in level_config.tasks]
+            task_list = []
+            for j, task_config in enumerate(level_config.tasks):
+                try:
+                    task_list.append(make_task(task_config, layout, robot, foot_is_left,
+                                               gravity))
+                except ScenarioError as error:
+                    raise ScenarioError(
+                        f"hierarchical_controller.levels[{k}].tasks[{j}]: {error}") from None
             self.levels.append(AssembledLevel(name, task_list, layout.num_variables))
         # The cascade's levels, and for each the index of the scenario level it belongs to.
         self.cascade_levels = []
