@@ -258,6 +258,52 @@ def validate(scenario: Scenario) -> Scenario:
     return scenario
 
 
+def _find_bad_value(schema, data, prefix=""):
+    """Returns (key, value, expected type name) of the first scalar in `data` (plain YAML data)
+    whose type does not fit the dataclass `schema`, or None. Used to name the key in errors that
+    pydrake reports without it."""
+    import dataclasses
+    import typing
+
+    if not isinstance(data, dict) or not dataclasses.is_dataclass(schema):
+        return None
+    hints = typing.get_type_hints(schema)
+    for key, value in data.items():
+        kind = hints.get(key)
+        path = f"{prefix}{key}"
+        if kind is None:
+            continue
+        if kind is float and not (isinstance(value, (int, float)) and not isinstance(value, bool)):
+            return path, value, "a number"
+        if kind is int and not (isinstance(value, int) and not isinstance(value, bool)):
+            return path, value, "an integer"
+        if kind is bool and not isinstance(value, bool):
+            return path, value, "true or false"
+        if kind is str and not isinstance(value, str):
+            return path, value, "a string"
+        if dataclasses.is_dataclass(kind):
+            found = _find_bad_value(kind, value, path + ".")
+            if found:
+                return found
+    return None
+
+
+def _explain(error, data_text=None, filename=None, child_name=None):
+    """The error text, with the offending key named when pydrake's message lacks it."""
+    from pydrake.common.yaml import yaml_load
+
+    try:
+        data = yaml_load(data=data_text) if data_text is not None else \
+            yaml_load(filename=str(filename))[child_name]
+    except Exception:  # the original error is the one to report
+        return str(error)
+    found = _find_bad_value(Scenario, data)
+    if found is None:
+        return str(error)
+    key, value, expected = found
+    return f"{key} must be {expected}, got {value!r} ({error})"
+
+
 def scenario_names(filename) -> list[str]:
     """Returns the scenario names (top-level keys) of a scenario file."""
     from pydrake.common.yaml import yaml_load
@@ -301,10 +347,13 @@ def load_scenario(filename=None, scenario_name=None, scenario_text="{}") -> Scen
             scenario = yaml_load_typed(schema=Scenario, filename=str(path),
                                        child_name=scenario_name, defaults=scenario)
         except (RuntimeError, ValueError) as error:
-            raise ScenarioError(f"{path}, scenario {scenario_name!r}: {error}") from None
+            raise ScenarioError(f"{path}, scenario {scenario_name!r}: "
+                                f"{_explain(error, filename=path, child_name=scenario_name)}"
+                                ) from None
     if scenario_text and scenario_text.strip() not in ("", "{}"):
         try:
             scenario = yaml_load_typed(schema=Scenario, data=scenario_text, defaults=scenario)
         except (RuntimeError, ValueError) as error:
-            raise ScenarioError(f"--scenario_text {scenario_text!r}: {error}") from None
+            raise ScenarioError(f"--scenario_text {scenario_text!r}: "
+                                f"{_explain(error, data_text=scenario_text)}") from None
     return validate(scenario)

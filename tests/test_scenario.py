@@ -1,6 +1,7 @@
 """Tier 1: scenario schema and validation (drake_hid.scenario), push bodies (drake_hid.pushes)."""
 
 import pathlib
+import re
 
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
@@ -114,3 +115,16 @@ def test_bad_push_body_is_caught_at_build_time_naming_valid_bodies():
     with pytest.raises(ScenarioError, match=r"pushes\[0\].body.*torsoo.*pelvis"):
         PushSource(plant, scenario.pushes)
     PushSource(plant, [Push(body="pelvis", force_W=[50.0, 0.0, 0.0])])
+
+
+@pytest.mark.parametrize("text, key", [
+    ("{duration_s: abc}", "duration_s must be a number"),
+    ("{plant: {time_step: fast}}", "plant.time_step must be a number"),
+    ("{robot: {weld_torso: 3}}", "robot.weld_torso must be true or false"),
+    ("{random_seed: 1.5}", "random_seed must be an integer"),
+])
+def test_wrong_type_names_the_nested_key(text, key):
+    """A value of the wrong type in an override names its full key path and the expected type
+    (pydrake's own message names neither for numbers)."""
+    with pytest.raises(ScenarioError, match=re.escape(key)):
+        load_scenario(SCENARIOS, "momentum_balance", text)
