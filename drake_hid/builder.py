@@ -253,18 +253,20 @@ def add_actuation(builder, scenario, plant, controller, joint_names):
 
 def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
     """Adds the robot's sensors (joints, load cells, foot F/T, pelvis IMU) and their loggers;
-    returns {name: logger}."""
+    returns ({name: logger}, {"joints": JointSensors, "imu": Imu})."""
     from drake_hid.model import FT_SENSOR_FRAMES, FT_SENSOR_JOINTS
     from drake_hid.sensors import ForceTorqueSensor, Imu, JointSensors, LoadCell
 
     config = scenario.sensors
     loggers = {}
+    systems = {}
     n = len(joint_names)
     if selector is None:
         selector = builder.AddNamedSystem(
             "joint_state_selector", MatrixGain(joint_state_selector(plant, joint_names)))
         builder.Connect(plant.get_state_output_port(), selector.get_input_port())
     joints = builder.AddNamedSystem("joint_sensors", JointSensors(n, config.joints))
+    systems["joints"] = joints
     builder.Connect(selector.get_output_port(), joints.GetInputPort("joint_state"))
     loggers["joint_state"] = LogVectorOutput(joints.GetOutputPort("measured_state"), builder,
                                              config.joints.update_period)
@@ -283,6 +285,7 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
         loggers[frame_name] = LogVectorOutput(sensor.GetOutputPort("wrench"), builder,
                                               config.force_torque.update_period)
     imu = builder.AddNamedSystem("imu", Imu(plant, "pelvis", config=config.imu))
+    systems["imu"] = imu
     builder.Connect(plant.get_body_poses_output_port(), imu.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(),
                     imu.GetInputPort("body_spatial_velocities"))
@@ -291,7 +294,7 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
     for port in ("orientation", "angular_velocity", "linear_acceleration"):
         loggers[f"imu_{port}"] = LogVectorOutput(imu.GetOutputPort(port), builder,
                                                  config.imu.update_period)
-    return loggers
+    return loggers, systems
 
 
 def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagram:
@@ -349,15 +352,34 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         "references", ReferenceSource(scenario.references, initial_com))
     pushes = builder.AddNamedSystem("pushes", PushSource(plant, scenario.pushes))
 
-    builder.Connect(plant.get_state_output_port(), controller.GetInputPort("estimated_state"))
     builder.Connect(references.get_output_port(), controller.GetInputPort("references"))
     builder.Connect(pushes.get_output_port(), plant.get_applied_spatial_force_input_port())
     actuator, selector = add_actuation(builder, scenario, plant, controller,
                                        robot.actuator_names)
-    sensor_loggers = {}
+    sensor_loggers, sensors = {}, {}
     if scenario.sensors.enabled:
-        sensor_loggers = add_sensors(builder, scenario, plant, robot.actuator_names, actuator,
-                                     selector)
+        sensor_loggers, sensors = add_sensors(builder, scenario, plant, robot.actuator_names,
+                                              actuator, selector)
+    estimator = None
+    if scenario.estimator.enabled:
+        from drake_hid.estimator import StateEstimator
+
+        estimator_plant = make_controller_plant(scenario)
+        estimator = builder.AddNamedSystem("state_estimator", StateEstimator(
+            estimator_plant, RobotQuantities(estimator_plant, SOLE_FRAMES), scenario.estimator,
+            initial_state, controller.reference_layout))
+        builder.Connect(sensors["joints"].GetOutputPort("measured_state"),
+                        estimator.GetInputPort("joint_state"))
+        builder.Connect(sensors["imu"].GetOutputPort("orientation"),
+                        estimator.GetInputPort("imu_orientation"))
+        builder.Connect(sensors["imu"].GetOutputPort("angular_velocity"),
+                        estimator.GetInputPort("imu_angular_velocity"))
+        builder.Connect(references.get_output_port(), estimator.GetInputPort("references"))
+        builder.Connect(estimator.GetOutputPort("estimated_state"),
+                        controller.GetInputPort("estimated_state"))
+    else:
+        builder.Connect(plant.get_state_output_port(),
+                        controller.GetInputPort("estimated_state"))
 
     state_logger = LogVectorOutput(plant.get_state_output_port(), builder, 0.01)
     state_logger.set_name("state_logger")
@@ -374,7 +396,7 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
     contact_force_logger.set_name("contact_force_logger")
 
     visualizer = None
-    extras = {"actuator": actuator, "sensor_loggers": sensor_loggers}
+    extras = {"actuator": actuator, "sensor_loggers": sensor_loggers, "estimator": estimator}
     if meshcat is not None:
         params = MeshcatVisualizerParams()
         params.role = Role.kIllustration

@@ -16,6 +16,7 @@ from pydrake.common.yaml import yaml_load_typed
 from drake_hid.controller import HierarchicalControllerConfig
 from drake_hid.orthogonal import OrthogonalControllerConfig, validate_orthogonal_config
 from drake_hid.errors import ScenarioError
+from drake_hid.estimator import EstimatorConfig
 from drake_hid.references import ReferenceConfig, validate_references
 from drake_hid.sensors import (
     ForceTorqueSensorConfig, ImuConfig, JointSensorsConfig, LoadCellConfig)
@@ -162,6 +163,7 @@ class Scenario:
     hydraulic: HydraulicSettings = field(default_factory=HydraulicSettings)
     sensors: SensorsConfig = field(default_factory=SensorsConfig)
     torque_bench: TorqueBench = field(default_factory=TorqueBench)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     # Meshcat overlays, drawn only when the run has a Meshcat (--meshcat, --html).
     visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
 
@@ -244,6 +246,10 @@ def validate(scenario: Scenario) -> Scenario:
     sensors.load_cells.validate("sensors.load_cells")
     sensors.force_torque.validate("sensors.force_torque")
     sensors.imu.validate("sensors.imu")
+    scenario.estimator.validate("estimator")
+    if scenario.estimator.enabled and not sensors.enabled:
+        raise ScenarioError("estimator.enabled needs sensors.enabled: true (the estimator reads "
+                            "the joint sensors and the IMU)")
     for k, push in enumerate(scenario.pushes):
         key = f"pushes[{k}]"
         _finite(f"{key}.start_s", push.start_s, 0.0)
