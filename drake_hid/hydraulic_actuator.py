@@ -423,11 +423,23 @@ class HydraulicCore:
             [self.dead_volume, self.dead_volume + self.area_b * self.stroke])
         self._volume_slope = np.concatenate([self.area_a, -self.area_b])
         self._signed_area2 = np.concatenate([self.area_a, -self.area_b])
-        # Leakage across the piston as a matrix on [pa; pb] (dense only for small N).
-        self._leak_matrix = None
-        if n <= 32:
+        # For small N (the robot), the sub-step's maps that are linear in the pressures are one
+        # dense product, lin = M p + c: rows [error (N); dp = [ps - p; p - pt] (4N); leakage
+        # flow [a; b] (2N)]; the error rows [-r Aa, r Ab] and c[:N] = tau_des are set per step.
+        # Likewise the spool's ZOH step is one block-diagonal (2N, 2N) product. Larger N (the
+        # tuning's many parallel copies) takes the elementwise path.
+        self._dense = n <= 32
+        if self._dense:
             leak = np.diag(self.leak)
-            self._leak_matrix = np.block([[-leak, leak], [leak, -leak]])
+            eye2 = np.eye(2 * n)
+            self._linear_matrix = np.vstack([
+                np.zeros((n, 2 * n)), -eye2, eye2, np.block([[-leak, leak], [leak, -leak]])])
+            self._linear_offset = np.concatenate(
+                [np.zeros(n), self._supply2, -self._tank2, np.zeros(2 * n)])
+            self._error_rows = np.concatenate([joints_index, joints_index])
+            self._error_columns = np.arange(2 * n)
+            self._spool_matrix = np.block([[np.diag(self._spool_a0[0]), np.diag(self._spool_a1[0])],
+                                           [np.diag(self._spool_a0[1]), np.diag(self._spool_a1[1])]])
         # Error-derivative filter: de <- keep de + rate (e - e_prev).
         self._derivative_keep = 1.0 - self.derivative_alpha
         self._derivative_rate = self.derivative_alpha / h
@@ -437,7 +449,7 @@ class HydraulicCore:
         self._work = {name: np.zeros(size * n) for name, size in [
             ("load2", 2), ("load", 1), ("error", 1), ("diff", 1), ("u", 1), ("spool", 2),
             ("open", 4), ("dp", 4), ("sq", 4), ("s4", 4), ("root4", 4), ("g", 4), ("dg", 4),
-            ("flow", 2), ("slope", 2), ("leak", 2)]}
+            ("flow", 2), ("slope", 2), ("leak", 2), ("linear", 7), ("spool_flat", 2)]}
         self._work["spool"] = self._work["spool"].reshape(2, n)
 
     # --- geometry -------------------------------------------------------------------------
@@ -560,12 +572,28 @@ class HydraulicCore:
         root4, g, dg, flow, slope = w["root4"], w["g"], w["dg"], w["flow"], w["slope"]
         dp_supply, dp_tank = dp[:n2], dp[n2:]
         laminar_sq = self._laminar4_sq
-        leak_matrix = self._leak_matrix
+        dense = self._dense
+        if dense:
+            linear_matrix, linear_offset = self._linear_matrix, self._linear_offset
+            linear_matrix[self._error_rows, self._error_columns] = -r_area2
+            linear_offset[:n] = desired_torque
+            linear = w["linear"]
+            error = linear[:n]
+            dp = linear[n:5 * n]
+            leak_flow = linear[5 * n:]
+            spool_matrix = self._spool_matrix
+            spool_flat = state[0:n2]
+            spool_flat_new = w["spool_flat"]
+            spool_new = spool_flat_new.reshape(2, n)
         for k in range(self.substeps):
             # Force loop on the load cell (r(q) F).
-            np.multiply(r_area2, pressures, out=load2)
-            np.add(load2[:n], load2[n:], out=load)
-            np.subtract(desired_torque, load, out=error)
+            if dense:
+                np.dot(linear_matrix, pressures, out=linear)
+                linear += linear_offset
+            else:
+                np.multiply(r_area2, pressures, out=load2)
+                np.add(load2[:n], load2[n:], out=load)
+                np.subtract(desired_torque, load, out=error)
             np.subtract(error, e_prev, out=diff)
             de *= keep
             diff *= rate
@@ -578,10 +606,15 @@ class HydraulicCore:
             np.maximum(u, -1.0, out=u)
             np.minimum(u, 1.0, out=u)
             # Spool, exact ZOH step, limited to its travel.
-            np.multiply(a0, xv, out=spool_new)
-            spool_new += a1 * xvd
-            spool_new += b2 * u
-            spool[:] = spool_new
+            if dense:
+                np.dot(spool_matrix, spool_flat, out=spool_flat_new)
+                spool_new += b2 * u
+                spool_flat[:] = spool_flat_new
+            else:
+                np.multiply(a0, xv, out=spool_new)
+                spool_new += a1 * xvd
+                spool_new += b2 * u
+                spool[:] = spool_new
             np.maximum(xv, -1.0, out=xv)
             np.minimum(xv, 1.0, out=xv)
             # Metering edges [supply->a, supply->b, a->tank, b->tank]: xv > 0 opens the first
@@ -592,8 +625,9 @@ class HydraulicCore:
             opening += self._null4
             # Orifice law, regularised: g = dp / (dp^2 + dl^2)^(1/4), dp = [ps - p; p - pt],
             # and dg/d(dp) = (dp^2 / 2 + dl^2) / (dp^2 + dl^2)^(5/4).
-            np.subtract(self._supply2, pressures, out=dp_supply)
-            np.subtract(pressures, self._tank2, out=dp_tank)
+            if not dense:
+                np.subtract(self._supply2, pressures, out=dp_supply)
+                np.subtract(pressures, self._tank2, out=dp_tank)
             np.multiply(dp, dp, out=sq)
             np.add(sq, laminar_sq, out=s4)
             np.sqrt(s4, out=root4)
@@ -609,8 +643,8 @@ class HydraulicCore:
             np.subtract(g[:n2], g[n2:], out=flow)
             flow *= self._kv2
             flow += motion_all[k]
-            if leak_matrix is not None:
-                flow += leak_matrix @ pressures
+            if dense:
+                flow += leak_flow
             else:
                 leak = self.leak * (pressures[:n] - pressures[n:])
                 flow[:n] -= leak
@@ -682,7 +716,7 @@ class HydraulicActuator(LeafSystem):
     def _inputs(self, context):
         tau = self._desired.Eval(context)
         xq = self._joint_state.Eval(context)
-        if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(xq))):
+        if not np.isfinite(tau.sum() + xq.sum()):
             raise SignalError(
                 f"HydraulicActuator got a non-finite input at t={context.get_time():.4f}: "
                 f"desired_torque={tau}, joint_state={xq}")
