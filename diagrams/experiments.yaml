@@ -206,3 +206,46 @@ full_stack_25dof:
       - name: forces
         tasks:
           - !ForceRegularizer {}
+
+# The same stack without the torque substitution (seed table max 5 ms): y = [qdd; tau; lambda]
+# (31 + 25 + 12 variables in double support) and the seed's 5-level table. 1) equations of
+# motion M qdd + h - S^T tau - Jc^T lambda = 0: the seed counts 25 rows for its 25 DoF; with the
+# floating base there are nv = 25 + 6 = 31 (the 6 base rows, where S^T tau is zero, are the
+# Newton-Euler rows; the 25 joint rows define tau); 2) Newton-Euler 6 eq (implied by level 1, kept
+# as in the table), torque limits 2x25 ineq (bounds on the tau columns), contact c x 6 eq, CoP
+# c x 4, friction c x 4, joint acceleration limits 2x25; 3) CoM PD 3 eq, swing foot (2 - c) x 6;
+# 4) posture 25+6 eq; 5) force regulariser c x 6 eq. Same references as full_stack_25dof.
+full_stack_25dof_unsubstituted:
+  description: "full stack, 25 DoF, torques in the decision vector (seed table: max 5 ms)"
+  duration_s: 8.0
+  robot: { variant: 25dof, weld_torso: false }
+  references:
+    keyframes:
+      - { time_s: 0.5 }
+      - { time_s: 2.0, com_offset_m: [0.0, 0.03, 0.0] }
+      - { time_s: 3.5 }
+    com_sine: { amplitude_m: [0.0, 0.0, 0.02], frequency_hz: 0.3, start_s: 4.0 }
+  hierarchical_controller:
+    substitute_torques: false
+    levels:
+      - name: dynamics
+        tasks:
+          - !EquationsOfMotion {}
+      - name: constraints
+        tasks:
+          - !NewtonEuler {}
+          - !TorqueLimits {}
+          - !Contact {}
+          - !CenterOfPressure {}
+          - !Friction { coefficient: 0.8 }
+          - !JointAccelerationLimits {}
+      - name: motion
+        tasks:
+          - !CenterOfMass {}
+          - !SwingFoot {}
+      - name: posture
+        tasks:
+          - !Posture {}
+      - name: forces
+        tasks:
+          - !ForceRegularizer {}

@@ -55,11 +55,15 @@ class HierarchicalControllerConfig:
         period_s: Control period [s] (1 kHz on the robot).
         levels: Priority levels, highest first.
         solver: Cascade and OSQP settings.
+        substitute_torques: Solve over y = [qdd; lambda] with tau = S (M qdd + h - Jc^T lambda)
+            substituted out (the seed's speed-up); false keeps tau in y = [qdd; tau; lambda] and
+            needs an `!EquationsOfMotion {}` level.
     """
 
     period_s: float = 1e-3
     levels: List[LevelConfig] = field(default_factory=list)
     solver: SolverConfig = field(default_factory=SolverConfig)
+    substitute_torques: bool = True
 
 
 @dataclass
@@ -159,7 +163,8 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         self.config = config
         self.robot = RobotQuantities(plant, foot_frames)
         robot = self.robot
-        self.layout = VariableLayout(robot.nv, len(foot_frames))
+        num_torques = 0 if config.substitute_torques else plant.num_actuators()
+        self.layout = VariableLayout(robot.nv, len(foot_frames), num_torques)
         self.references = References(self.layout.num_feet)
         self.inputs = TaskInputs(robot, self.layout, self.references)
         self.inputs.nominal_joint_positions[:] = nominal.joint_positions
@@ -251,7 +256,10 @@ class HierarchicalInverseDynamicsController(LeafSystem):
             for i in range(self.layout.num_feet):
                 if not inputs.in_contact[i]:
                     y[self.layout.wrench(i)] = 0.0
-            tau = robot.actuated_torques(y, inputs.Jc_T)
+            if self.layout.num_torques:
+                tau = y[self.layout.torques]
+            else:
+                tau = robot.actuated_torques(y, inputs.Jc_T)
             if np.all(np.isfinite(tau)):
                 np.clip(tau, -robot.torque_limits, robot.torque_limits, out=self._torques)
             else:
@@ -278,7 +286,7 @@ class HierarchicalInverseDynamicsController(LeafSystem):
             code = LEVEL_STATUS_CODES.get(level.status, 4)
             d[base + 3] = code if code in (1, 4) or d[base + 3] not in (1, 4) else d[base + 3]
             d[base + 4] += level.iterations
-        wrenches = y[nv:]
+        wrenches = y[self.layout.wrenches]
         d[lay.wrenches] = wrenches
         residual = robot.M[:6] @ y[:nv] + robot.h[:6] - inputs.Jc_T[:6] @ wrenches
         d[lay.newton_euler_residual] = float(np.max(np.abs(residual)))

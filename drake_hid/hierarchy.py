@@ -18,7 +18,7 @@ from drake_hid import tasks as T
 TaskConfig = Union[
     T.NewtonEuler, T.TorqueLimits, T.Contact, T.CenterOfPressure, T.Friction,
     T.JointAccelerationLimits, T.Momentum, T.CenterOfMass, T.Posture, T.ForceRegularizer,
-    T.SwingFoot,
+    T.SwingFoot, T.EquationsOfMotion,
 ]
 
 
@@ -60,6 +60,8 @@ def make_task(config, layout, robot, foot_is_left, gravity):
         return T.ForceRegularizerTask(config, layout, gravity)
     if isinstance(config, T.SwingFoot):
         return T.SwingFootTask(config, layout)
+    if isinstance(config, T.EquationsOfMotion):
+        return T.EquationsOfMotionTask(config, layout, robot)
     raise ScenarioError(f"unknown task entry {config!r}; valid: {TaskConfig.__args__}")
 
 

@@ -29,6 +29,9 @@ SEED_TABLES = {
     "push_recovery_lqr": MOMENTUM_BALANCE,
     # 25 DoF with the torque substitution: the seed's level 1 (25 EoM rows) is not formulated.
     "full_stack_25dof": [(6 + 12, 50 + 8 + 8 + 50), (3 + 0, 0), (25 + 6, 0), (12, 0)],
+    # Without the substitution: level 1 is the 25 + 6 = 31 equations of motion (nv rows).
+    "full_stack_25dof_unsubstituted": [(25 + 6, 0), (6 + 12, 50 + 8 + 8 + 50), (3 + 0, 0),
+                                       (25 + 6, 0), (12, 0)],
 }
 # The single-support table on one foot: contact 6, swing foot 6, regulariser 1 x 6.
 SINGLE_SUPPORT_ONE_FOOT = [(6, 28), (0, 8 + 8 + 28), (6 + 6 + 6 + 14, 0), (6, 0)]

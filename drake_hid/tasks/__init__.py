@@ -5,6 +5,7 @@ from drake_hid.tasks.center_of_mass import CenterOfMass, CenterOfMassTask
 from drake_hid.tasks.center_of_pressure import (
     CenterOfPressure, CenterOfPressureTask, support_rectangle)
 from drake_hid.tasks.contact import Contact, ContactTask
+from drake_hid.tasks.equations_of_motion import EquationsOfMotion, EquationsOfMotionTask
 from drake_hid.tasks.force_regularizer import ForceRegularizer, ForceRegularizerTask
 from drake_hid.tasks.friction import Friction, FrictionTask
 from drake_hid.tasks.joint_acceleration_limits import (
@@ -17,7 +18,8 @@ from drake_hid.tasks.torque_limits import TorqueLimits, TorqueLimitsTask
 
 __all__ = [
     "CenterOfMass", "CenterOfMassTask", "CenterOfPressure", "CenterOfPressureTask", "Contact",
-    "ContactTask", "ForceRegularizer", "ForceRegularizerTask", "Friction", "FrictionTask",
+    "ContactTask", "EquationsOfMotion", "EquationsOfMotionTask", "ForceRegularizer",
+    "ForceRegularizerTask", "Friction", "FrictionTask",
     "JointAccelerationLimits", "JointAccelerationLimitsTask", "Momentum", "MomentumTask",
     "NewtonEuler", "NewtonEulerTask", "Posture", "PostureTask", "References", "SwingFoot",
     "SwingFootTask", "Task", "TaskInputs", "TorqueLimits", "TorqueLimitsTask", "VariableLayout",

@@ -1,6 +1,7 @@
 """What every task shares: the decision-vector layout, the per-tick inputs and the Task base class.
 
-A task turns robot quantities into rows on ``y = [qdd; lambda]``: inequalities ``A y + a <= 0``
+A task turns robot quantities into rows on ``y = [qdd; lambda]`` (or ``[qdd; tau; lambda]``
+without the torque substitution, see `VariableLayout`): inequalities ``A y + a <= 0``
 and equalities ``B y + b = 0``. Each task writes into views of its level's preallocated arrays,
 so a tick allocates no new matrices for the rows.
 """
@@ -16,23 +17,34 @@ from drake_hid.errors import ScenarioError
 
 @dataclass(frozen=True)
 class VariableLayout:
-    """Where each quantity sits in y = [qdd (nv); lambda_0 (6); lambda_1 (6); ...]."""
+    """Where each quantity sits in y = [qdd (nv); tau (num_torques); lambda_0 (6); lambda_1 (6); ...].
+
+    With the torque substitution (the default) num_torques is 0 and y = [qdd; lambda]; without
+    it the actuator torques (actuator order) sit between the accelerations and the wrenches.
+    """
 
     nv: int
     num_feet: int
+    num_torques: int = 0
 
     @property
     def num_variables(self) -> int:
-        return self.nv + 6 * self.num_feet
+        return self.nv + self.num_torques + 6 * self.num_feet
+
+    @property
+    def torques(self) -> slice:
+        """The slice of y holding the actuator torques (empty when substituted)."""
+        return slice(self.nv, self.nv + self.num_torques)
 
     def wrench(self, foot: int) -> slice:
         """The slice of y holding foot `foot`'s wrench [torque; force] (World, at the sole)."""
-        start = self.nv + 6 * foot
+        start = self.nv + self.num_torques + 6 * foot
         return slice(start, start + 6)
 
     @property
     def wrenches(self) -> slice:
-        return slice(self.nv, self.nv + 6 * self.num_feet)
+        start = self.nv + self.num_torques
+        return slice(start, start + 6 * self.num_feet)
 
 
 class References:

@@ -2,7 +2,8 @@
 
 With torques substituted out, the unactuated rows of ``M qdd + h = S^T tau + Jc^T lambda`` are
 ``M_b qdd + h_b - Jc_b^T lambda = 0`` (the first six rows): the contact wrenches must produce the
-momentum change the accelerations imply.
+momentum change the accelerations imply. Without the substitution these are the same rows (the
+actuators act on no base row), written on the qdd and lambda columns of ``[qdd; tau; lambda]``.
 """
 
 from dataclasses import dataclass
@@ -32,7 +33,8 @@ class NewtonEulerTask(Task):
         robot, nv = inputs.robot, self.layout.nv
         w = self.weight
         self.B[:, :nv] = robot.M[:6]
-        self.B[:, nv:] = -inputs.Jc_T[:6]
+        # Without the substitution the tau columns stay zero: tau has no base rows.
+        self.B[:, self.layout.wrenches] = -inputs.Jc_T[:6]
         self.b[:] = robot.h[:6]
         if w != 1.0:
             self.B *= w

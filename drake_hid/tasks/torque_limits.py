@@ -3,6 +3,8 @@
 Rows: ``(tau - tau_max) / tau_max <= 0`` and ``(-tau - tau_max) / tau_max <= 0`` (2 per actuated
 joint), with tau_max the actuators' effort limits scaled by `fraction`. Each row is divided by its
 limit so that every row is of unit scale and a slack reads as a fraction of the limit.
+Without the substitution (tau in y) the rows are bounds on the tau columns, constant and written
+once in `bind`.
 """
 
 from dataclasses import dataclass
@@ -38,11 +40,22 @@ class TorqueLimitsTask(Task):
         self.num_ineq = 2 * len(self.rows)
         self._scale = (self.weight / self.limits)[:, None]
 
+    def bind(self, B, b, A, a):
+        super().bind(B, b, A, a)
+        if self.layout.num_torques:
+            n, scale = len(self.rows), self._scale[:, 0]
+            A[:] = 0.0
+            A[np.arange(n), self.layout.torques.start + np.arange(n)] = scale
+            A[n + np.arange(n), self.layout.torques.start + np.arange(n)] = -scale
+            a[:] = -self.weight
+
     def write(self, inputs):
+        if self.layout.num_torques:
+            return
         robot, nv, n = inputs.robot, self.layout.nv, len(self.rows)
         upper, lower = self.A[:n], self.A[n:]
         upper[:, :nv] = robot.M[self.rows]
-        upper[:, nv:] = -inputs.Jc_T[self.rows]
+        upper[:, self.layout.wrenches] = -inputs.Jc_T[self.rows]
         upper *= self._scale
         np.negative(upper, out=lower)
         scale = self._scale[:, 0]
