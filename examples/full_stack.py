@@ -1,34 +1,76 @@
-"""Full stack on the 25-DoF model (legs, torso, arms): balance with CoM motion, solve times per level."""
+"""Full stack on the 25-DoF model (legs, torso, arms): balance with CoM motion, solve times per level.
+
+Runs the stack with the torque substitution (`full_stack_25dof`, y = [qdd; lambda], seed max
+3 ms) and without it (`full_stack_25dof_unsubstituted`, y = [qdd; tau; lambda] with an EoM level,
+seed max 5 ms), one after the other, and prints their tick and per-level times side by side with
+the ratio unsubstituted / substituted.
+
+    python examples/full_stack.py --no-meshcat [--duration 8] [--only substituted|unsubstituted]
+"""
 
 import argparse
 
 from drake_hid import experiments
 
+VARIANTS = {"substituted": ("full_stack_25dof", 3.0),
+            "unsubstituted": ("full_stack_25dof_unsubstituted", 5.0)}
+
+
+def _ratio(a, b):
+    return f"{b / a:5.2f}" if a and b is not None else "    -"
+
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=None, help="simulated time [s]")
     parser.add_argument("--out", default="docs/results", help="directory for plots and JSON")
     parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
+    parser.add_argument("--only", choices=sorted(VARIANTS), default=None,
+                        help="run one variant only")
     args = parser.parse_args()
     meshcat = None
     if not args.no_meshcat:
         from pydrake.geometry import StartMeshcat
 
         meshcat = StartMeshcat()
-    name = "full_stack_25dof"
     text = "{}" if args.duration is None else "{duration_s: %g}" % args.duration
-    result = experiments.run(name, text, meshcat=meshcat)
-    s = result.summary
-    print(f"{name}: fell={s['fell']} CoM error max {1e3 * s['com_error_max_m']:.2f} mm; tick "
-          f"median {s['tick_ms_median']:.3f} ms, p99 {s['tick_ms_p99']:.3f} ms, max "
-          f"{s['tick_ms_max']:.3f} ms (seed max 3 ms with the substitution)")
-    print(experiments.levels_text(s["levels"]))
-    for path in experiments.plot_run(result, args.out, name):
-        print(f"plot: {path}")
-    experiments.write_json(f"{args.out}/full_stack.json",
-                           {"levels": s["levels"], "timing": experiments.timing_row(name, s),
-                            "fell": s["fell"], "com_error_max_m": s["com_error_max_m"]})
+    summaries, report = {}, {}
+    for variant in ([args.only] if args.only else list(VARIANTS)):
+        name, seed_max = VARIANTS[variant]
+        result = experiments.run(name, text, meshcat=meshcat)
+        s = result.summary
+        summaries[variant] = s
+        print(f"{name}: fell={s['fell']} failed ticks {s['failed_ticks']} CoM error max "
+              f"{1e3 * s['com_error_max_m']:.2f} mm; tick median {s['tick_ms_median']:.3f} ms, "
+              f"p99 {s['tick_ms_p99']:.3f} ms, max {s['tick_ms_max']:.3f} ms "
+              f"(seed max {seed_max:g} ms)")
+        print(experiments.levels_text(s["levels"]))
+        for path in experiments.plot_run(result, args.out, name):
+            print(f"plot: {path}")
+        timing = experiments.timing_row(name, s)
+        timing["seed_max_ms"] = seed_max
+        report[variant] = {"levels": s["levels"], "timing": timing, "fell": s["fell"],
+                           "failed_ticks": s["failed_ticks"],
+                           "com_error_max_m": s["com_error_max_m"]}
+    if len(summaries) == 2:
+        a, b = summaries["substituted"], summaries["unsubstituted"]
+        print("\nper tick [ms]            substituted  unsubstituted  ratio")
+        for key in ("tick_ms_median", "tick_ms_p99", "tick_ms_max"):
+            print(f"  {key:<22} {a[key]:11.3f}  {b[key]:13.3f}  {_ratio(a[key], b[key])}")
+        for part in ("cascade",):
+            x, y = a["tick_split_ms_median"][part], b["tick_split_ms_median"][part]
+            print(f"  {part + ' median':<22} {x:11.3f}  {y:13.3f}  {_ratio(x, y)}")
+        print("per level, solve median / max [ms]")
+        levels_a = {level["name"]: level for level in a["levels"]}
+        for level in b["levels"]:
+            other = levels_a.get(level["name"])
+            med_a = other["solve_ms_median"] if other else None
+            max_a = other["solve_ms_max"] if other else None
+            left = f"{med_a:.3f} / {max_a:.3f}" if other else "(not formulated)"
+            print(f"  {level['name']:<12} {left:>18}  {level['solve_ms_median']:.3f} / "
+                  f"{level['solve_ms_max']:.3f}  median ratio "
+                  f"{_ratio(med_a, level['solve_ms_median'])}")
+    experiments.write_json(f"{args.out}/full_stack.json", report)
     print(f"results written to {args.out}/full_stack.json")
 
 
