@@ -117,28 +117,29 @@ class RobotQuantities:
         self.x[:] = x
         plant, context = self.plant, self.context
         plant.SetPositionsAndVelocities(context, x)
-        self.M[:] = plant.CalcMassMatrix(context)
+        # pydrake returns new arrays: keep them (rebinding) rather than copy them again.
+        self.M = plant.CalcMassMatrix(context)
         Cv = plant.CalcBiasTerm(context)
-        np.subtract(Cv, plant.CalcGravityGeneralizedForces(context), out=self.h)
-        world = self._world
+        self.h = Cv - plant.CalcGravityGeneralizedForces(context)
+        world, zero, v = self._world, self._zero3, self.v
         for frame, foot in zip(self.foot_frames, self.feet):
-            foot.J[:] = plant.CalcJacobianSpatialVelocity(
-                context, JacobianWrtVariable.kV, frame, self._zero3, world, world)
-            foot.Jdot_v[:] = plant.CalcBiasSpatialAcceleration(
-                context, JacobianWrtVariable.kV, frame, self._zero3, world, world).get_coeffs()
+            foot.J = plant.CalcJacobianSpatialVelocity(
+                context, JacobianWrtVariable.kV, frame, zero, world, world)
+            foot.Jdot_v = plant.CalcBiasSpatialAcceleration(
+                context, JacobianWrtVariable.kV, frame, zero, world, world).get_coeffs()
             X_WS = frame.CalcPoseInWorld(context)
-            foot.R_WS[:] = X_WS.rotation().matrix()
-            foot.p_WS[:] = X_WS.translation()
-            foot.V_WS[:] = foot.J @ self.v
+            foot.R_WS = X_WS.rotation().matrix()
+            foot.p_WS = X_WS.translation()
+            foot.V_WS = foot.J @ v
         X_WB = self.base.EvalPoseInWorld(context)
-        self.R_WB[:] = X_WB.rotation().matrix()
-        self.p_WB[:] = X_WB.translation()
-        self.p_WCcm[:] = plant.CalcCenterOfMassPositionInWorld(context)
+        self.R_WB = X_WB.rotation().matrix()
+        self.p_WB = X_WB.translation()
+        self.p_WCcm = plant.CalcCenterOfMassPositionInWorld(context)
         self._X[0:3, 3:6] = skew(self.p_WB - self.p_WCcm)
         np.matmul(self._X, self.M[:6], out=self.A_G)
         np.matmul(self._X, Cv[:6], out=self.Adot_G_v)
-        np.matmul(self.A_G, self.v, out=self.momentum)
-        self.v_WCcm[:] = self.momentum[3:6] / self.mass
+        np.matmul(self.A_G, v, out=self.momentum)
+        np.multiply(self.momentum[3:6], 1.0 / self.mass, out=self.v_WCcm)
 
     def actuated_torques(self, y: np.ndarray, lambda_matrix: np.ndarray) -> np.ndarray:
         """Returns tau = S (M qdd + h - Jc^T lambda) for y = [qdd; lambda].
