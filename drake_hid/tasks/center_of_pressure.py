@@ -62,23 +62,29 @@ class CenterOfPressureTask(Task):
             raise ScenarioError(f"task {self.name!r}: shrink must be in (0, 1], got {config.shrink}")
         self.rectangles = [support_rectangle(config, left) for left in foot_is_left]
         self.num_ineq = 4 * layout.num_feet
-        # Sole-frame selector: rows of [n_S; f_S] the four constraints combine.
-        self._rows = np.zeros((4, 6))
-
-    def write(self, inputs):
-        w = self._scale
-        self.A[:] = 0.0
-        self.a[:] = 0.0
-        rows = self._rows
-        for i, foot in enumerate(inputs.robot.feet):
-            x_min, x_max, y_min, y_max = self.rectangles[i]
-            R_SW = foot.R_WS.T
-            # Coefficients on the sole-frame wrench [n_x, n_y, n_z, f_x, f_y, f_z].
-            rows[:] = 0.0
+        # Per foot, the (scaled) coefficients of the four rows on the sole-frame wrench
+        # [n_x, n_y, n_z, f_x, f_y, f_z]; a tick only rotates them into World.
+        self._coefficients = []
+        for x_min, x_max, y_min, y_max in self.rectangles:
+            rows = np.zeros((4, 6))
             rows[0, 1], rows[0, 5] = -1.0, -x_max
             rows[1, 1], rows[1, 5] = 1.0, x_min
             rows[2, 0], rows[2, 5] = 1.0, -y_max
             rows[3, 0], rows[3, 5] = -1.0, y_min
-            block = self.A[4 * i:4 * i + 4, self.layout.wrench(i)]
-            block[:, :3] = w * rows[:, :3] @ R_SW
-            block[:, 3:] = w * rows[:, 3:] @ R_SW
+            rows *= self._scale
+            self._coefficients.append((rows[:, :3].copy(), rows[:, 3:].copy()))
+
+    def bind(self, B, b, A, a):
+        super().bind(B, b, A, a)
+        A[:] = 0.0
+        a[:] = 0.0
+        self._blocks = [A[4 * i:4 * i + 4, self.layout.wrench(i)]
+                        for i in range(self.layout.num_feet)]
+
+    def write(self, inputs):
+        # Only the wrench columns of each foot's rows change; the rest stays zero from bind.
+        for foot, block, (torque_rows, force_rows) in zip(
+                inputs.robot.feet, self._blocks, self._coefficients):
+            R_WS = foot.R_WS
+            np.matmul(torque_rows, R_WS.T, out=block[:, :3])
+            np.matmul(force_rows, R_WS.T, out=block[:, 3:])

@@ -33,23 +33,30 @@ class ForceRegularizerTask(Task):
         self.gravity = gravity
         self._row_weights = np.array([config.torque_weight] * 3 + [1.0] * 3) * self.weight
 
+    def bind(self, B, b, A, a):
+        super().bind(B, b, A, a)
+        B[:] = 0.0
+        b[:] = 0.0
+        self._diagonal = np.diag(self._row_weights)
+        self._blocks = [B[6 * i:6 * i + 6, self.layout.wrench(i)]
+                        for i in range(self.layout.num_feet)]
+        self._active = np.zeros(self.layout.num_feet, dtype=bool)
+
     def write(self, inputs):
         refs = inputs.references
-        self.B[:] = 0.0
-        self.b[:] = 0.0
-        shares = np.where(inputs.in_contact, np.maximum(refs.force_share, 0.0), 0.0)
+        in_contact = inputs.in_contact
+        shares = np.where(in_contact, np.maximum(refs.force_share, 0.0), 0.0)
         total = shares.sum()
         if total > 0:
             shares = shares / total
         weight_force = inputs.robot.mass * self.gravity
-        rw = self._row_weights
-        for i in range(self.layout.num_feet):
-            if not inputs.in_contact[i]:
-                continue
-            rows = slice(6 * i, 6 * i + 6)
-            cols = self.layout.wrench(i)
-            self.B[rows, cols] = np.diag(rw)
-            self.b[6 * i + 5] = -rw[5] * shares[i] * weight_force
+        rw5 = self._row_weights[5]
+        for i, block in enumerate(self._blocks):
+            # The rows only change when a foot's contact state does.
+            if in_contact[i] != self._active[i]:
+                block[:] = self._diagonal if in_contact[i] else 0.0
+                self._active[i] = in_contact[i]
+            self.b[6 * i + 5] = -rw5 * shares[i] * weight_force if in_contact[i] else 0.0
 
     def active_rows(self, in_contact):
         return 6 * int(sum(in_contact)), 0

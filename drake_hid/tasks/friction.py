@@ -42,11 +42,17 @@ class FrictionTask(Task):
         # Coefficients on the sole-frame force [f_x, f_y, f_z].
         self._rows = np.array([[1.0, 0, -mu], [-1.0, 0, -mu], [0, 1.0, -mu], [0, -1.0, -mu]])
 
-    def write(self, inputs):
-        w = self._scale
-        self.A[:] = 0.0
-        self.a[:] = 0.0
-        for i, foot in enumerate(inputs.robot.feet):
+    def bind(self, B, b, A, a):
+        super().bind(B, b, A, a)
+        A[:] = 0.0
+        a[:] = 0.0
+        self._scaled_rows = self._scale * self._rows
+        self._blocks = []
+        for i in range(self.layout.num_feet):
             force = self.layout.wrench(i)
-            cols = slice(force.start + 3, force.stop)
-            self.A[4 * i:4 * i + 4, cols] = w * self._rows @ foot.R_WS.T
+            self._blocks.append(A[4 * i:4 * i + 4, force.start + 3:force.stop])
+
+    def write(self, inputs):
+        # Only each foot's force columns change; the rest stays zero from bind.
+        for foot, block in zip(inputs.robot.feet, self._blocks):
+            np.matmul(self._scaled_rows, foot.R_WS.T, out=block)
