@@ -36,6 +36,18 @@ class EstimatorConfig:
     # Time constant of the complementary filter that integrates the gyro and pulls the result
     # towards the IMU's orientation reading [s]; 0 = use the reading as it is.
     orientation_time_constant_s: float = 0.5
+    # Where the pelvis velocity comes from while a foot stands: `kinematics` = all six
+    # components from the stance soles' velocity being zero (angular and linear, so the base
+    # velocity carries the same filter lag as the joint velocities it is computed from), `imu` =
+    # the gyro for the angular part and the stance soles for the linear part only. Mixing the
+    # unfiltered gyro with the 50 Hz-filtered joint velocities gives a pelvis linear velocity
+    # error of about (pelvis height) x (angular acceleration) x (filter delay), which
+    # destabilises momentum control; see tests/test_estimator_loop.py.
+    base_velocity: str = "kinematics"
+    # Compute the output from the current inputs (`direct`: the sensors' sample of this tick
+    # reaches the controller in the same tick) or hold the last update's estimate (`held`:
+    # one more tick of delay).
+    output: str = "direct"
 
     def validate(self, where: str = "estimator") -> None:
         if not self.update_period > 0:
@@ -43,6 +55,12 @@ class EstimatorConfig:
         if not self.orientation_time_constant_s >= 0:
             raise ScenarioError(f"{where}.orientation_time_constant_s must be >= 0, got "
                                 f"{self.orientation_time_constant_s}")
+        if self.base_velocity not in ("kinematics", "imu"):
+            raise ScenarioError(f"{where}.base_velocity must be 'kinematics' or 'imu', got "
+                                f"{self.base_velocity!r}")
+        if self.output not in ("direct", "held"):
+            raise ScenarioError(f"{where}.output must be 'direct' or 'held', got "
+                                f"{self.output!r}")
         if not self.gyro_bias_calibration_s >= 0:
             raise ScenarioError(f"{where}.gyro_bias_calibration_s must be >= 0, got "
                                 f"{self.gyro_bias_calibration_s}")
@@ -57,7 +75,13 @@ class StateEstimator(LeafSystem):
         imu_angular_velocity: the pelvis angular velocity in the pelvis frame [rad/s] (3).
         references: the controller's reference vector (its contact flags say which feet stand).
     Output port:
-        estimated_state: [q; v] in the plant's layout, held between updates.
+        estimated_state: [q; v] in the plant's layout. With `output: direct` it is computed
+            from this tick's inputs (direct feedthrough: no delay beyond the sensors' own);
+            with `output: held` it is the last update's estimate (one tick more).
+
+    The filter memory (complementary-filter quaternion, gyro-bias sums, sole anchors, which
+    feet stood) is discrete state; each periodic update advances it with the same step the
+    direct output computes, so the output is a function of the context only.
 
     Args:
         plant: A finalized MultibodyPlant of the robot (the controller's copy will do).
@@ -83,15 +107,23 @@ class StateEstimator(LeafSystem):
         self._v_index = robot.actuated_v
         self._initial_state = np.array(initial_state, dtype=float)
         plant.SetPositionsAndVelocities(self.context, self._initial_state)
-        self.anchors = np.array([frame.CalcPoseInWorld(self.context).translation()
-                                 for frame in self.soles])
-        self._x = self._initial_state.copy()
-        self._gyro_sum = np.zeros(3)
-        self._gyro_count = 0
-        self._gyro_bias = np.zeros(3)
+        anchors = np.array([frame.CalcPoseInWorld(self.context).translation()
+                            for frame in self.soles])
+        nf = self._num_feet = len(self.soles)
+        # Memory layout: [q_WB (4), q_WB valid (1), gyro sum (3), gyro count (1),
+        #                 anchors (3 nf), stood (nf)].
+        self._m_quat, self._m_valid, self._m_sum, self._m_count = (
+            slice(0, 4), 4, slice(5, 8), 8)
+        self._m_anchors = slice(9, 9 + 3 * nf)
+        self._m_stood = slice(9 + 3 * nf, 9 + 4 * nf)
+        memory = np.zeros(9 + 4 * nf)
+        memory[self._m_quat] = [1.0, 0.0, 0.0, 0.0]
+        memory[self._m_anchors] = anchors.ravel()
+        memory[self._m_stood] = 1.0
         self._zero3 = np.zeros(3)
-        self._stood = np.ones(len(self.soles), dtype=bool)
-        self._q_WB = None
+        self._world = plant.world_frame()
+        self._memo_key = None
+        self._memo = None
 
         self.joint_port = self.DeclareVectorInputPort("joint_state", 2 * n)
         self.orientation_port = self.DeclareVectorInputPort("imu_orientation", 4)
@@ -99,89 +131,143 @@ class StateEstimator(LeafSystem):
         self.references_port = self.DeclareVectorInputPort("references",
                                                            reference_layout.size)
         self._state_index = self.DeclareDiscreteState(self._initial_state)
-        self.DeclareStateOutputPort("estimated_state", self._state_index)
+        self._memory_index = self.DeclareDiscreteState(memory)
+        if config.output == "held":
+            self.DeclareStateOutputPort("estimated_state", self._state_index)
+        else:
+            tickets = {self.input_port_ticket(port.get_index()) for port in (
+                self.joint_port, self.orientation_port, self.gyro_port, self.references_port)}
+            tickets |= {self.discrete_state_ticket(self._memory_index), self.time_ticket()}
+            self.DeclareVectorOutputPort("estimated_state", self.nq + self.nv,
+                                         self._calc_output, prerequisites_of_calc=tickets)
         self.DeclarePeriodicDiscreteUpdateEvent(config.update_period, 0.0, self._update)
 
-    def _update(self, context, discrete_state):
+    def _inputs(self, context):
         joints = self.joint_port.Eval(context)
         quaternion = self.orientation_port.Eval(context)
         gyro = self.gyro_port.Eval(context)
         refs = self.references_port.Eval(context)
-        x = self.estimate(context.get_time(), joints, quaternion, gyro, refs[self.contact_slice])
+        return joints, quaternion, gyro, refs[self.contact_slice]
+
+    def _evaluate(self, context):
+        """(estimate, new memory) from the context's inputs and memory, memoised per tick."""
+        t = context.get_time()
+        joints, quaternion, gyro, contact = self._inputs(context)
+        memory = context.get_discrete_state(self._memory_index).value()
+        key = (t, joints.tobytes(), quaternion.tobytes(), gyro.tobytes(), contact.tobytes(),
+               memory.tobytes())
+        if key != self._memo_key:
+            self._memo = self.step(t, joints, quaternion, gyro, contact, memory)
+            self._memo_key = key
+        return self._memo
+
+    def _calc_output(self, context, output):
+        output.SetFromVector(self._evaluate(context)[0])
+
+    def _update(self, context, discrete_state):
+        x, memory = self._evaluate(context)
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
+        discrete_state.get_mutable_vector(self._memory_index).SetFromVector(memory)
         return EventStatus.Succeeded()
 
-    def _filter_orientation(self, measured, omega_B):
+    def _filter_orientation(self, previous, measured, omega_B):
         """Complementary filter: gyro integration, pulled towards the measured quaternion."""
         measured = measured / np.linalg.norm(measured)
         tau = self.config.orientation_time_constant_s
-        if tau <= 0 or self._q_WB is None:
-            self._q_WB = measured.copy()
-            return self._q_WB
+        if tau <= 0 or previous is None:
+            return measured.copy()
         dt = self.config.update_period
-        w, x, y, z = self._q_WB
+        w, x, y, z = previous
         p, q, r = omega_B
         # q_dot = 1/2 q * (0, omega_B) (body-frame rate).
         q_dot = 0.5 * np.array([-x * p - y * q - z * r, w * p + y * r - z * q,
                                 w * q - x * r + z * p, w * r + x * q - y * p])
-        predicted = self._q_WB + dt * q_dot
+        predicted = previous + dt * q_dot
         if predicted @ measured < 0:
             measured = -measured
         alpha = min(1.0, dt / tau)
         blended = (1.0 - alpha) * predicted + alpha * measured
-        self._q_WB = blended / np.linalg.norm(blended)
-        return self._q_WB
+        return blended / np.linalg.norm(blended)
 
-    def estimate(self, t, joints, quaternion, gyro, contact):
-        """One estimation step; returns [q; v] (a view of an internal buffer)."""
+    def step(self, t, joints, quaternion, gyro, contact, memory):
+        """One estimation step: returns ([q; v], the memory after this step); pure."""
         for name, value in (("joint_state", joints), ("imu_orientation", quaternion),
                             ("imu_angular_velocity", gyro)):
             if not np.all(np.isfinite(value)):
                 raise SignalError(f"state estimator input {name} is not finite at t = {t}: "
                                   f"{value}")
+        memory = np.array(memory, dtype=float)
+        if not np.any(quaternion):
+            # The sensors' outputs before their initialization events ran (another system's
+            # initialization may evaluate the direct output then): report the initial state.
+            return self._initial_state.copy(), memory
         n = len(self._q_index)
+        nf = self._num_feet
         if t < self.config.gyro_bias_calibration_s:
-            self._gyro_sum += gyro
-            self._gyro_count += 1
-            self._gyro_bias = self._gyro_sum / self._gyro_count
-        plant, ctx, x = self.plant, self.context, self._x
+            memory[self._m_sum] += gyro
+            memory[self._m_count] += 1
+        count = memory[self._m_count]
+        gyro_bias = memory[self._m_sum] / count if count > 0 else self._zero3
+        anchors = memory[self._m_anchors].reshape(nf, 3)
+        stood = memory[self._m_stood] > 0.5
+        plant, ctx = self.plant, self.context
+        x = self._initial_state.copy()
         q, v = x[:self.nq], x[self.nq:]
         q[self._q_index] = joints[:n]
         v[self._v_index] = joints[n:]
-        omega_B = gyro - self._gyro_bias
-        q_WB = self._filter_orientation(np.asarray(quaternion, dtype=float), omega_B)
+        omega_B = gyro - gyro_bias
+        previous = memory[self._m_quat] if memory[self._m_valid] > 0.5 else None
+        q_WB = self._filter_orientation(previous, np.asarray(quaternion, dtype=float), omega_B)
+        memory[self._m_quat] = q_WB
+        memory[self._m_valid] = 1.0
         R_WB = RotationMatrix(Quaternion(q_WB))
         omega_W = R_WB @ omega_B
         # Place the pelvis at the origin with the estimated orientation, then shift it so the
         # stance soles sit at their anchors on average.
         plant.SetPositions(ctx, q)
         plant.SetFreeBodyPose(ctx, self.base, RigidTransform(R_WB, np.zeros(3)))
-        stance = [i for i in range(len(self.soles)) if contact[i] > 0.5] or \
-            list(range(len(self.soles)))
+        stance = [i for i in range(nf) if contact[i] > 0.5] or list(range(nf))
         # Feet that stood last tick locate the pelvis; a foot that just touched down is
         # anchored where that puts it.
-        standing = [i for i in stance if self._stood[i]] or stance
+        standing = [i for i in stance if stood[i]] or stance
         offset = np.zeros(3)
         for i in standing:
-            offset += self.anchors[i] - self.soles[i].CalcPoseInWorld(ctx).translation()
+            offset += anchors[i] - self.soles[i].CalcPoseInWorld(ctx).translation()
         offset /= len(standing)
         plant.SetFreeBodyPose(ctx, self.base, RigidTransform(R_WB, offset))
         for i in stance:
-            if not self._stood[i]:
-                self.anchors[i] = self.soles[i].CalcPoseInWorld(ctx).translation()
-        self._stood[:] = False
-        self._stood[stance] = True
+            if not stood[i]:
+                anchors[i] = self.soles[i].CalcPoseInWorld(ctx).translation()
+        stood[:] = False
+        stood[stance] = True
+        memory[self._m_anchors] = anchors.ravel()
+        memory[self._m_stood] = stood
         q[:] = plant.GetPositions(ctx)
-        # Pelvis linear velocity: stance soles do not move. With v = [omega; v_B; v_j], a sole's
-        # translational velocity is J_w omega + v_B + J_j v_j (its Jacobian's v_B block is I).
+        # Pelvis velocity: stance soles do not move. With v = [omega; v_B; v_j], a sole's
+        # spatial velocity is J_b [omega; v_B] + J_j v_j.
         v[0:3] = omega_W
         v[3:6] = 0.0
         plant.SetVelocities(ctx, v)
-        world = plant.world_frame()
-        linear = np.zeros(3)
-        for i in stance:
-            J = plant.CalcJacobianTranslationalVelocity(
-                ctx, JacobianWrtVariable.kV, self.soles[i], self._zero3, world, world)
-            linear -= J @ v
-        v[3:6] = linear / len(stance)
-        return x
+        world = self._world
+        if self.config.base_velocity == "kinematics":
+            # Least squares over the stance soles: sum_i J_bi^T (J_bi v_b + J_ji v_j) = 0.
+            normal, rhs = np.zeros((6, 6)), np.zeros(6)
+            v_joints = v.copy()
+            v_joints[:6] = 0.0
+            for i in stance:
+                J = plant.CalcJacobianSpatialVelocity(
+                    ctx, JacobianWrtVariable.kV, self.soles[i], self._zero3, world, world)
+                J_b = J[:, :6]
+                normal += J_b.T @ J_b
+                rhs -= J_b.T @ (J @ v_joints)
+            v[0:6] = np.linalg.solve(normal, rhs)
+        else:
+            # Angular velocity from the gyro; a sole's translational velocity is
+            # J_w omega + v_B + J_j v_j (its Jacobian's v_B block is I).
+            linear = np.zeros(3)
+            for i in stance:
+                J = plant.CalcJacobianTranslationalVelocity(
+                    ctx, JacobianWrtVariable.kV, self.soles[i], self._zero3, world, world)
+                linear -= J @ v
+            v[3:6] = linear / len(stance)
+        return x, memory
