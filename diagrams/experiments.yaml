@@ -123,6 +123,9 @@ single_support:
 # joint acceleration limits 2x14; 2) momentum PD 6 eq, posture 14+6 eq, force regulariser
 # 2x6 eq. One push, set by `pushes`: here the table's strongest, 9.5 Ns (288 N for 33 ms) at the
 # back of the torso above the hip. examples/push_table.py runs it for 7 points x 4 strengths.
+# The CoP and friction rows are written in the ground's frame (`frame: ground`, tasks/surface.py):
+# in the soles' measured frames, tilted by ~5e-4 rad, free internal forces bought CoP margin once
+# the CoP saturated, twisted the legs to their torque limits and spun the feet (docs/push_table.md).
 push_recovery:
   description: "momentum-based balance, one 9.5 Ns push on the torso (seed table: max 0.4 ms)"
   duration_s: 4.0
@@ -136,8 +139,8 @@ push_recovery:
           - !NewtonEuler {}
           - !TorqueLimits {}
           - !Contact {}
-          - !CenterOfPressure {}
-          - !Friction { coefficient: 0.8 }
+          - !CenterOfPressure { frame: ground }
+          - !Friction { coefficient: 0.8, frame: ground }
           - !JointAccelerationLimits {}
       - name: motion
         tasks:
@@ -161,8 +164,8 @@ push_recovery_lqr:
           - !NewtonEuler {}
           - !TorqueLimits {}
           - !Contact {}
-          - !CenterOfPressure {}
-          - !Friction { coefficient: 0.8 }
+          - !CenterOfPressure { frame: ground }
+          - !Friction { coefficient: 0.8, frame: ground }
           - !JointAccelerationLimits {}
       - name: motion
         tasks:

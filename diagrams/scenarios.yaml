@@ -23,6 +23,7 @@ momentum_balance:
           - !ForceRegularizer { weight: 0.001 }
 
 # The same with one push: 50 N for 0.1 s (5 Ns) at the pelvis from behind.
+# CoP and friction rows in the ground's frame, as in experiments.yaml push_recovery.
 push_recovery:
   description: "momentum-based balance, one 5 Ns push at the pelvis"
   duration_s: 4.0
@@ -35,8 +36,8 @@ push_recovery:
           - !NewtonEuler {}
           - !TorqueLimits {}
           - !Contact {}
-          - !CenterOfPressure {}
-          - !Friction { coefficient: 0.8 }
+          - !CenterOfPressure { frame: ground }
+          - !Friction { coefficient: 0.8, frame: ground }
           - !JointAccelerationLimits {}
       - name: motion
         tasks:

@@ -24,6 +24,7 @@ from drake_hid.references import ReferenceLayout
 from drake_hid.robot import RobotQuantities
 from drake_hid.tasks import References, TaskInputs, VariableLayout, support_rectangle
 from drake_hid.tasks import CenterOfPressure, Friction
+from drake_hid.tasks.surface import surface_rotation
 
 LEVEL_STATUS_CODES = {"closed_form": 0, "qp": 1, "deferred": 2, "skipped": 3, "failed": 4}
 
@@ -194,6 +195,9 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         cop = self.hierarchy.find_tasks("center_of_pressure")
         cop_config = cop[0].config if cop else CenterOfPressure()
         self.rectangles = [support_rectangle(cop_config, left) for left in foot_is_left]
+        # The frame the rows are written in (tasks/surface.py): the check uses the same one.
+        self.check_ground_frame = [getattr(cop_config, "frame", "sole") == "ground",
+                                   bool(friction) and friction[0].config.frame == "ground"]
 
         nu = plant.num_actuators()
         self.num_actuators = nu
@@ -295,7 +299,10 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         cops = d[lay.cops]
         for i, foot in enumerate(robot.feet):
             wrench = wrenches[6 * i:6 * i + 6]
-            R_SW = foot.R_WS.T
+            R_WS = foot.R_WS
+            if inputs.in_contact[i] and any(self.check_ground_frame):
+                R_WS = surface_rotation(inputs, i)
+            R_SW = R_WS.T
             n_S, f_S = R_SW @ wrench[:3], R_SW @ wrench[3:]
             if not inputs.in_contact[i] or f_S[2] <= 1e-9:
                 cops[3 * i:3 * i + 3] = foot.p_WS
@@ -307,7 +314,7 @@ class HierarchicalInverseDynamicsController(LeafSystem):
             x_min, x_max, y_min, y_max = self.rectangles[i]
             cop_violation = max(cop_violation, x_min - cop_S[0], cop_S[0] - x_max,
                                 y_min - cop_S[1], cop_S[1] - y_max)
-            cops[3 * i:3 * i + 3] = foot.p_WS + foot.R_WS @ cop_S
+            cops[3 * i:3 * i + 3] = foot.p_WS + R_WS @ cop_S
         d[lay.friction_violation] = max(friction_violation, 0.0)
         d[lay.cop_violation] = max(cop_violation, 0.0)
         d[lay.failures] = self._failures

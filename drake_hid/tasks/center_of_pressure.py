@@ -14,6 +14,7 @@ import numpy as np
 
 from drake_hid.errors import ScenarioError
 from drake_hid.tasks.base import Task
+from drake_hid.tasks.surface import check_frame, surface_rotation
 
 
 @dataclass
@@ -33,6 +34,9 @@ class CenterOfPressure:
     outer_half_width_m: float = 0.06
     shrink: float = 0.8
     weight: float = 1.0
+    # `sole`: rows in the measured sole frame; `ground`: in the contact-surface frame (the
+    # nominal sole normal, the measured heading; tasks/surface.py).
+    frame: str = "sole"
 
 
 def support_rectangle(config: CenterOfPressure, foot_is_left: bool) -> np.ndarray:
@@ -61,6 +65,7 @@ class CenterOfPressureTask(Task):
         if not 0 < config.shrink <= 1:
             raise ScenarioError(f"task {self.name!r}: shrink must be in (0, 1], got {config.shrink}")
         self.rectangles = [support_rectangle(config, left) for left in foot_is_left]
+        self._ground = check_frame(self.name, config.frame)
         self.num_ineq = 4 * layout.num_feet
         # Per foot, the (scaled) coefficients of the four rows on the sole-frame wrench
         # [n_x, n_y, n_z, f_x, f_y, f_z]; a tick only rotates them into World.
@@ -85,6 +90,6 @@ class CenterOfPressureTask(Task):
         # Only the wrench columns of each foot's rows change; the rest stays zero from bind.
         for foot, block, (torque_rows, force_rows) in zip(
                 inputs.robot.feet, self._blocks, self._coefficients):
-            R_WS = foot.R_WS
+            R_WS = surface_rotation(inputs, foot) if self._ground else foot.R_WS
             np.matmul(torque_rows, R_WS.T, out=block[:, :3])
             np.matmul(force_rows, R_WS.T, out=block[:, 3:])

@@ -11,6 +11,7 @@ import numpy as np
 
 from drake_hid.errors import ScenarioError
 from drake_hid.tasks.base import Task
+from drake_hid.tasks.surface import check_frame, surface_rotation
 
 
 @dataclass
@@ -25,6 +26,9 @@ class Friction:
     coefficient: float = 0.8
     inner: bool = False
     weight: float = 1.0
+    # `sole`: rows in the measured sole frame; `ground`: in the contact-surface frame (the
+    # nominal sole normal, the measured heading; tasks/surface.py).
+    frame: str = "sole"
 
 
 class FrictionTask(Task):
@@ -36,6 +40,7 @@ class FrictionTask(Task):
         if not np.isfinite(config.coefficient) or config.coefficient <= 0:
             raise ScenarioError(
                 f"task {self.name!r}: coefficient must be > 0, got {config.coefficient}")
+        self._ground = check_frame(self.name, config.frame)
         self.mu = config.coefficient / (np.sqrt(2.0) if config.inner else 1.0)
         self.num_ineq = 4 * layout.num_feet
         mu = self.mu
@@ -55,4 +60,5 @@ class FrictionTask(Task):
     def write(self, inputs):
         # Only each foot's force columns change; the rest stays zero from bind.
         for foot, block in zip(inputs.robot.feet, self._blocks):
-            np.matmul(self._scaled_rows, foot.R_WS.T, out=block)
+            R_WS = surface_rotation(inputs, foot) if self._ground else foot.R_WS
+            np.matmul(self._scaled_rows, R_WS.T, out=block)

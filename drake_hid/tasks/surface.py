@@ -1,0 +1,47 @@
+"""The contact-surface frame of a stance foot, in which the CoP and friction rows are written.
+
+The support rectangle and the friction pyramid belong to the ground the sole rests on, not to
+the sole's measured orientation: a flat foot's sole tilts by a few 1e-4 rad on the contact's
+compliance, and rows written in that tilted frame let a lateral force or a yaw moment buy
+sole-frame normal force or pitch moment (e.g. f_z,S = f_z + tilt f_y). Once the CoP saturates,
+the motion level then spends free internal forces (opposite lateral forces, opposite yaw
+moments; only the 1e-3 force regulariser prices them) to win that margin, up to the friction
+and torque limits: the legs twist, the feet spin and the robot falls (tests/test_robustness.py).
+
+`CenterOfPressure` and `Friction` take `frame: ground` for these rows (default `sole`, the
+measured sole frame). The surface frame keeps the foot's heading but takes its normal from the ground: z is the sole
+normal of the nominal stance (flat ground or slope), x the sole's x-axis projected onto the
+ground plane.
+"""
+
+import numpy as np
+
+from drake_hid.errors import ScenarioError
+
+FRAMES = ("sole", "ground")
+
+
+def check_frame(task_name: str, frame: str) -> bool:
+    """Returns whether `frame` is `ground`; raises ScenarioError unless it is one of FRAMES."""
+    if frame not in FRAMES:
+        raise ScenarioError(f"task {task_name!r}: frame must be one of {list(FRAMES)}, got {frame!r}")
+    return frame == "ground"
+
+
+def surface_rotation(inputs, foot) -> np.ndarray:
+    """R_W,surface (3, 3) for `foot` (one of inputs.robot.feet, or its index): the nominal
+    sole normal as z, the measured sole's heading as x."""
+    if isinstance(foot, (int, np.integer)):
+        foot = inputs.robot.feet[foot]
+    i = next(k for k, f in enumerate(inputs.robot.feet) if f is foot)
+    R_WS = foot.R_WS
+    z = inputs.nominal_sole_rotations[i][:, 2]
+    x = R_WS[:, 0] - (R_WS[:, 0] @ z) * z
+    norm = np.linalg.norm(x)
+    if norm < 1e-6:
+        # The sole stands on its toe or heel (x along the normal): keep the measured frame.
+        return R_WS
+    x = x / norm
+    R = np.empty((3, 3))
+    R[:, 0], R[:, 1], R[:, 2] = x, np.cross(z, x), z
+    return R

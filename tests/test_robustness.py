@@ -1,0 +1,118 @@
+"""Robustness of the hierarchical controller under large pushes (issue 4): reproductions of the
+bugs found, each with the property it checks."""
+
+import numpy as np
+import pytest
+
+from drake_hid.builder import make_controller_plant
+from drake_hid.controller import HierarchicalInverseDynamicsController, NominalPose
+from drake_hid.robot import RobotQuantities
+from drake_hid.scenario import load_scenario
+from drake_hid.simulation import run_scenario
+
+EXPERIMENTS = "diagrams/experiments.yaml"
+SOLES = ("l_sole", "r_sole")
+# The soles' roll and pitch measured just after a 7.5 Ns push (tick 1025 of the torso-front run).
+TILT_RAD = 5e-4
+
+
+def _controller(scenario_text):
+    scenario = load_scenario(EXPERIMENTS, "push_recovery", scenario_text)
+    plant = make_controller_plant(scenario)
+    return plant, scenario
+
+
+def _tilted_feet_state(plant, standing_state):
+    """The standing state with the ankle ab/adduction joints turned by +-TILT_RAD (soles rolled
+    outward by TILT_RAD, mirrored) and the ankle flexions by TILT_RAD."""
+    state = np.array(standing_state)
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, state)
+    for side, sign in (("L", 1.0), ("R", -1.0)):
+        for joint, delta in (("AAA", sign * TILT_RAD), ("AFE", TILT_RAD)):
+            j = plant.GetJointByName(f"{side}_{joint}")
+            j.set_angle(context, j.get_angle(context) + delta)
+    return plant.GetPositionsAndVelocities(context)
+
+
+@pytest.mark.parametrize("frame", ["ground"])
+def test_internal_forces_do_not_buy_cop_or_friction_margin(standing_state, frame):
+    """With the soles tilted by 5e-4 rad (as measured after a push), an internal wrench pair
+    (opposite lateral forces, opposite yaw moments of 100 N / 100 N m) changes none of the
+    push_recovery scenario's CoP and friction rows' left-hand sides by more than 1e-12 (row
+    units). In the soles' measured frames it changed them by ~5e-4 of the pair, which the
+    motion level, pricing internal forces at 1e-3, used to drive HAA, HFR and AR to their torque
+    limits once the CoP saturated."""
+    plant, scenario = _controller("{}")
+    robot = RobotQuantities(plant, SOLES)
+    nominal = NominalPose.from_robot(robot, np.array(standing_state))
+    controller = HierarchicalInverseDynamicsController(
+        plant, scenario.hierarchical_controller, nominal, SOLES, (True, False))
+    x = _tilted_feet_state(plant, standing_state)
+    controller.robot.update(x)
+    tilt = max(np.linalg.norm(f.R_WS[:2, 2]) for f in controller.robot.feet)
+    assert tilt > 0.5 * TILT_RAD
+    refs = np.zeros(controller.reference_layout.size)
+    refs[controller.reference_layout.contact] = 1.0
+    refs[controller.reference_layout.force_share] = 0.5
+    controller.references.set(refs)
+    controller.inputs.update_contacts()
+    controller.hierarchy.write(controller.inputs)
+    layout = controller.layout
+    pair = np.zeros(layout.num_variables)
+    pair[layout.wrench(0)] = [0.0, 0.0, 100.0, 0.0, 100.0, 0.0]
+    pair[layout.wrench(1)] = [0.0, 0.0, -100.0, 0.0, -100.0, 0.0]
+    for kind in ("center_of_pressure", "friction"):
+        (task,) = controller.hierarchy.find_tasks(kind)
+        assert task.config.frame == frame
+        change = task.A @ pair
+        if kind == "friction":
+            # The lateral force enters the f_y rows (+-f_y) by design; the f_x rows and the
+            # normal-force parts of every row must not see it.
+            change = change.reshape(2, 4)[:, :2]
+        np.testing.assert_allclose(change, 0.0, rtol=0, atol=1e-12)
+
+
+def test_sole_frame_rows_see_the_internal_pair(standing_state):
+    """The reproduction's premise: in the measured sole frame (`frame: sole`, the default) the
+    same internal pair changes the CoP rows by more than 1e-5 (row units)."""
+    text = ("{hierarchical_controller: {levels: [{name: constraints, tasks: [!NewtonEuler {}, "
+            "!TorqueLimits {}, !Contact {}, !CenterOfPressure {}, !Friction { coefficient: 0.8 }, "
+            "!JointAccelerationLimits {}]}, {name: motion, tasks: [!Momentum {}, "
+            "!Posture { weight: 0.1 }, !ForceRegularizer { weight: 0.001 }]}]}}")
+    plant, scenario = _controller(text)
+    robot = RobotQuantities(plant, SOLES)
+    nominal = NominalPose.from_robot(robot, np.array(standing_state))
+    controller = HierarchicalInverseDynamicsController(
+        plant, scenario.hierarchical_controller, nominal, SOLES, (True, False))
+    controller.robot.update(_tilted_feet_state(plant, standing_state))
+    refs = np.zeros(controller.reference_layout.size)
+    refs[controller.reference_layout.contact] = 1.0
+    controller.references.set(refs)
+    controller.inputs.update_contacts()
+    controller.hierarchy.write(controller.inputs)
+    layout = controller.layout
+    pair = np.zeros(layout.num_variables)
+    pair[layout.wrench(0)] = [0.0, 0.0, 100.0, 0.0, 100.0, 0.0]
+    pair[layout.wrench(1)] = [0.0, 0.0, -100.0, 0.0, -100.0, 0.0]
+    (task,) = controller.hierarchy.find_tasks("center_of_pressure")
+    assert np.max(np.abs(task.A @ pair)) > 1e-5
+
+
+def test_torso_front_push_7_5_ns_no_fall():
+    """The torso-front 7.5 Ns push (227 N for 33 ms, backwards, at the torso above the hip):
+    no fall, no failed tick, and the CoM back within 1 cm of its reference within 2 s. Before
+    the CoP and friction rows moved to the ground's frame the legs twisted to the HAA, HFR and
+    AR torque limits from t = 1.016 s, the feet spun (13 rad/s yaw) and the robot fell at
+    1.56 s."""
+    import sys
+
+    sys.path.insert(0, "examples")
+    from push_table import push_text
+
+    summary = run_scenario(load_scenario(EXPERIMENTS, "push_recovery",
+                                         push_text("torso front", 7.5))).summary
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["failed_ticks"] == 0
+    recovery = summary["pushes"][0]["recovery_time_s"]
+    assert recovery is not None and recovery <= 2.0
