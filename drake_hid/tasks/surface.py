@@ -43,5 +43,10 @@ def surface_rotation(inputs, foot) -> np.ndarray:
         return R_WS
     x = x / norm
     R = np.empty((3, 3))
-    R[:, 0], R[:, 1], R[:, 2] = x, np.cross(z, x), z
+    R[:, 0] = x
+    # z x x written out: np.cross costs ~15 us on 3-vectors, this is the hot path.
+    R[0, 1] = z[1] * x[2] - z[2] * x[1]
+    R[1, 1] = z[2] * x[0] - z[0] * x[2]
+    R[2, 1] = z[0] * x[1] - z[1] * x[0]
+    R[:, 2] = z
     return R
