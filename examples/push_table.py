@@ -83,7 +83,18 @@ def main():
             f"force for {1e3 * DURATION_S:.0f} ms; CoM excursion is the largest distance of the "
             "CoM from its reference after the push starts; recovery is the time after the push "
             "until the CoM stays within 1 cm of it. Written by "
-            "`python examples/push_table.py --no-meshcat`.", ""]
+            f"`python examples/push_table.py --no-meshcat --feedback {' '.join(args.feedback)}`"
+            + ("" if args.points == list(POINTS) and args.impulses == list(IMPULSES_NS)
+               else " (a subset of the points or strengths)") + ".",
+            "",
+            "The CoP and friction rows are written in the ground's frame (`frame: ground`, "
+            "`drake_hid/tasks/surface.py`). In the soles' measured frames, which tilt by about "
+            "5e-4 rad on the contact's compliance, opposite lateral forces and yaw moments of the "
+            "two feet (internal forces, priced only by the 1e-3 force regulariser) bought "
+            "sole-frame normal force and CoP margin once the CoP saturated at the heels: the motion "
+            "level drove HAA, HFR and AR to their torque limits in opposite directions, the feet "
+            "spun (13 rad/s yaw) and the constraint level turned infeasible; 13 of the 28 pushes "
+            "fell (tests/test_robustness.py).", ""]
     titles = {"pd": "Momentum PD (the robot's gains P = (20, 20, 40), D = (8, 8, 12, 8, 8, 8))",
               "lqr": "Momentum with LQR gains (tasks/momentum.py, Bryson costs)"}
     for feedback, rows in results.items():
