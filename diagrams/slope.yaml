@@ -33,6 +33,8 @@ slope_min_torque:
     distribution: min_torque
 
 # The hierarchy on the same slope and sway: its friction rows assume mu 0.35 as well.
+# CoP and friction rows in the slope's frame (`frame: ground`, tasks/surface.py): in the soles'
+# measured frames the constraint level needed slack (6.5e-2 on 0.3 % of ticks, CoP 0.2 mm out).
 slope_hierarchical:
   description: "0.25 rad slope, mu 0.4: hierarchical inverse dynamics (momentum-based balance)"
   duration_s: 5.5
@@ -45,8 +47,8 @@ slope_hierarchical:
           - !NewtonEuler { weight: 1000.0 }
           - !TorqueLimits {}
           - !Contact { weight: 100.0 }
-          - !CenterOfPressure {}
-          - !Friction { coefficient: 0.35 }
+          - !CenterOfPressure { frame: ground }
+          - !Friction { coefficient: 0.35, frame: ground }
           - !JointAccelerationLimits {}
       - name: motion
         tasks:
