@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import List
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_hid.errors import HqpError, ScenarioError, SignalError
 from drake_hid.hierarchy import HierarchyAssembly, LevelConfig
@@ -134,7 +134,39 @@ class DiagnosticsLayout:
         return self.PER_LEVEL * k + offsets[field_name]
 
 
-class HierarchicalInverseDynamicsController(LeafSystem):
+class BalanceControllerSystem(LeafSystem):
+    """What every balance controller of the package shares as a Drake system.
+
+    Input ports `estimated_state` ([q; v]) and `references` (the `ReferenceLayout` vector);
+    output ports `actuation` (torques, actuator order) and `diagnostics` (the
+    `DiagnosticsLayout` vector), both held in discrete state and refreshed by one periodic
+    update (and at initialisation) that calls the subclass's `compute(x, refs)`.
+    """
+
+    def _declare_controller_ports(self, state_size, reference_size, num_actuators,
+                                  diagnostics_size, period_s):
+        self.state_port = self.DeclareVectorInputPort("estimated_state", state_size)
+        self.references_port = self.DeclareVectorInputPort("references", reference_size)
+        self._actuation_index = self.DeclareDiscreteState(num_actuators)
+        self._diagnostics_index = self.DeclareDiscreteState(diagnostics_size)
+        self.DeclareStateOutputPort("actuation", self._actuation_index)
+        self.DeclareStateOutputPort("diagnostics", self._diagnostics_index)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)
+
+    def _update(self, context, discrete_state):
+        x = self.state_port.Eval(context)
+        refs = self.references_port.Eval(context)
+        torques, diagnostics = self.compute(x, refs)
+        discrete_state.get_mutable_vector(self._actuation_index).SetFromVector(torques)
+        discrete_state.get_mutable_vector(self._diagnostics_index).SetFromVector(diagnostics)
+        return EventStatus.Succeeded()
+
+    def compute(self, x, refs):
+        raise NotImplementedError
+
+
+class HierarchicalInverseDynamicsController(BalanceControllerSystem):
     """Strict hierarchy of QPs over y = [qdd; lambda], torques substituted out.
 
     Input ports:
@@ -205,25 +237,8 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         self._failures = 0
         self._diagnostics = np.zeros(self.diagnostics_layout.size)
 
-        self.state_port = self.DeclareVectorInputPort(
-            "estimated_state", robot.nq + robot.nv)
-        self.references_port = self.DeclareVectorInputPort(
-            "references", self.reference_layout.size)
-        self._actuation_index = self.DeclareDiscreteState(nu)
-        self._diagnostics_index = self.DeclareDiscreteState(self.diagnostics_layout.size)
-        self.DeclareStateOutputPort("actuation", self._actuation_index)
-        self.DeclareStateOutputPort("diagnostics", self._diagnostics_index)
-        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._update)
-        self.DeclareInitializationDiscreteUpdateEvent(self._update)
-
-    # ----------------------------------------------------------------------------------------
-    def _update(self, context, discrete_state):
-        x = self.state_port.Eval(context)
-        refs = self.references_port.Eval(context)
-        torques, diagnostics = self.compute(x, refs)
-        discrete_state.get_mutable_vector(self._actuation_index).SetFromVector(torques)
-        discrete_state.get_mutable_vector(self._diagnostics_index).SetFromVector(diagnostics)
-        return EventStatus.Succeeded()
+        self._declare_controller_ports(robot.nq + robot.nv, self.reference_layout.size, nu,
+                                       self.diagnostics_layout.size, config.period_s)
 
     def compute(self, x: np.ndarray, refs: np.ndarray):
         """One control tick: returns (torques, diagnostics) for state x and references refs.

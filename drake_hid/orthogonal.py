@@ -40,10 +40,10 @@ from typing import List, Union
 
 import numpy as np
 from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
-from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_hid import tasks as T
-from drake_hid.controller import LEVEL_STATUS_CODES, DiagnosticsLayout, NominalPose
+from drake_hid.controller import (
+    LEVEL_STATUS_CODES, BalanceControllerSystem, DiagnosticsLayout, NominalPose)
 from drake_hid.errors import ScenarioError, SignalError
 from drake_hid.hierarchy import make_task
 from drake_hid.references import ReferenceLayout
@@ -170,7 +170,7 @@ def decompose(Jc_T: np.ndarray, active) -> Decomposition:
     return Decomposition(Qc=Q[:, :k], Qu=Q[:, k:], R=R[:k], active=list(active))
 
 
-class OrthogonalDecompositionController(LeafSystem):
+class OrthogonalDecompositionController(BalanceControllerSystem):
     """Orthogonal-decomposition inverse dynamics with a QP over torques for the contact forces.
 
     Input ports:
@@ -258,15 +258,8 @@ class OrthogonalDecompositionController(LeafSystem):
         self.diagnostics_layout = DiagnosticsLayout(1, self.num_feet)
         self._diagnostics = np.zeros(self.diagnostics_layout.size)
         self.reference_layout = ReferenceLayout(self.num_feet)
-        self.state_port = self.DeclareVectorInputPort("estimated_state", robot.nq + nv)
-        self.references_port = self.DeclareVectorInputPort(
-            "references", self.reference_layout.size)
-        self._actuation_index = self.DeclareDiscreteState(nu)
-        self._diagnostics_index = self.DeclareDiscreteState(self.diagnostics_layout.size)
-        self.DeclareStateOutputPort("actuation", self._actuation_index)
-        self.DeclareStateOutputPort("diagnostics", self._diagnostics_index)
-        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._update)
-        self.DeclareInitializationDiscreteUpdateEvent(self._update)
+        self._declare_controller_ports(robot.nq + nv, self.reference_layout.size, nu,
+                                       self.diagnostics_layout.size, config.period_s)
 
     def _build_program(self):
         """The QP over tau, of fixed size: nv - 6 equality rows (a single stance foot's count;
@@ -303,14 +296,6 @@ class OrthogonalDecompositionController(LeafSystem):
         self._lb_contact = np.full(CONTACT_ROWS_PER_FOOT * self.num_feet, -np.inf)
 
     # ----------------------------------------------------------------------------------------
-    def _update(self, context, discrete_state):
-        x = self.state_port.Eval(context)
-        refs = self.references_port.Eval(context)
-        torques, diagnostics = self.compute(x, refs)
-        discrete_state.get_mutable_vector(self._actuation_index).SetFromVector(torques)
-        discrete_state.get_mutable_vector(self._diagnostics_index).SetFromVector(diagnostics)
-        return EventStatus.Succeeded()
-
     def stance_jacobian_transpose(self):
         """Returns (Jc^T of the stance feet (nv, 6 c), their indices) at the current state."""
         active = [i for i in range(self.num_feet) if self.inputs.in_contact[i]]
