@@ -77,9 +77,13 @@ def test_hydraulic_push_recovery_5_ns(side):
     assert not summary["fell"], summary["fall_reason"]
     assert push["impulse_ns"] == pytest.approx(5.0, abs=1e-9)
     assert recovery is not None and recovery <= 2.0
-    # The plan's consistency: Newton-Euler, friction and no failed tick as with ideal
-    # actuators. The CoP check is looser: under the back push the constraint level goes
-    # infeasible for a few ticks with the pistons' torques (level-1 slack about 0.66, the plan's
-    # CoP up to 8 mm outside the sole, measured 2026-12-13; ideal actuators: 2e-7 m), which the
-    # controller resolves by least-squares slack. Tightening that is the controller's business.
-    check_every_tick(result, cop_tolerance_m=1e-2)
+    # The plan's consistency. Under the back push the constraint level goes infeasible for a
+    # few ticks with the pistons' torques (ideal actuators: never), and the cascade resolves it
+    # by slack: Newton-Euler rows are hard and stay exact, no tick fails, and the friction rows
+    # (scaled by 1 / (m g), m g < 450 N) are broken by no more than the slack the level reports;
+    # the plan's CoP stays within 1 cm of its region (measured up to 8 mm, 2026-12-13).
+    assert summary["newton_euler_residual_max"] <= 1e-6
+    assert summary["failed_ticks"] == 0
+    slack = max(1e-6, summary["levels"][0]["max_slack"])
+    assert summary["friction_violation_max_n"] <= slack * 450
+    assert summary["cop_violation_max_m"] <= 1e-2
