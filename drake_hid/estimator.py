@@ -32,7 +32,10 @@ class EstimatorConfig:
 
     enabled: bool = False
     update_period: float = 1e-3
-    gyro_bias_calibration_s: float = 0.2
+    # Off by default: the robot sways while it settles at the start, and a mean taken then
+    # biases the orientation more (4.6e-3 rad) than the gyro's own bias does through the
+    # complementary filter (time constant x bias, about 1e-3 rad).
+    gyro_bias_calibration_s: float = 0.0
     # Time constant of the complementary filter that integrates the gyro and pulls the result
     # towards the IMU's orientation reading [s]; 0 = use the reading as it is.
     orientation_time_constant_s: float = 0.5
