@@ -94,6 +94,14 @@ class NominalPose:
             sole_rotations=[f.R_WS.copy() for f in robot.feet])
 
 
+def center_of_pressure(n_S, f_S, rectangle):
+    """A foot's CoP in its frame S from its wrench [n_S; f_S] at the frame's origin (f_z > 0),
+    and how far it lies outside `rectangle` = [x_min, x_max, y_min, y_max] [m] (<= 0 inside)."""
+    cop_S = np.array([-n_S[1] / f_S[2], n_S[0] / f_S[2], 0.0])
+    x_min, x_max, y_min, y_max = rectangle
+    return cop_S, max(x_min - cop_S[0], cop_S[0] - x_max, y_min - cop_S[1], cop_S[1] - y_max)
+
+
 class DiagnosticsLayout:
     """Index layout of the controller's `diagnostics` output vector.
 
@@ -325,10 +333,8 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
             friction_violation = max(friction_violation,
                                      abs(f_S[0]) - self.check_mu * f_S[2],
                                      abs(f_S[1]) - self.check_mu * f_S[2])
-            cop_S = np.array([-n_S[1] / f_S[2], n_S[0] / f_S[2], 0.0])
-            x_min, x_max, y_min, y_max = self.rectangles[i]
-            cop_violation = max(cop_violation, x_min - cop_S[0], cop_S[0] - x_max,
-                                y_min - cop_S[1], cop_S[1] - y_max)
+            cop_S, violation = center_of_pressure(n_S, f_S, self.rectangles[i])
+            cop_violation = max(cop_violation, violation)
             cops[3 * i:3 * i + 3] = foot.p_WS + R_WS @ cop_S
         d[lay.friction_violation] = max(friction_violation, 0.0)
         d[lay.cop_violation] = max(cop_violation, 0.0)

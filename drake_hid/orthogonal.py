@@ -43,7 +43,8 @@ from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
 
 from drake_hid import tasks as T
 from drake_hid.controller import (
-    LEVEL_STATUS_CODES, BalanceControllerSystem, DiagnosticsLayout, NominalPose)
+    LEVEL_STATUS_CODES, BalanceControllerSystem, DiagnosticsLayout, NominalPose,
+    center_of_pressure)
 from drake_hid.errors import ScenarioError, SignalError
 from drake_hid.hierarchy import make_task
 from drake_hid.references import ReferenceLayout
@@ -433,10 +434,8 @@ class OrthogonalDecompositionController(BalanceControllerSystem):
             if f_S[2] <= 1e-9:
                 cops[3 * i:3 * i + 3] = foot.p_WS
                 continue
-            cop_S = np.array([-n_S[1] / f_S[2], n_S[0] / f_S[2], 0.0])
-            x_min, x_max, y_min, y_max = self.rectangles[i]
-            cop_violation = max(cop_violation, x_min - cop_S[0], cop_S[0] - x_max,
-                                y_min - cop_S[1], cop_S[1] - y_max)
+            cop_S, violation = center_of_pressure(n_S, f_S, self.rectangles[i])
+            cop_violation = max(cop_violation, violation)
             cops[3 * i:3 * i + 3] = foot.p_WS + foot.R_WS @ cop_S
         d[lay.level(0, "max_slack")] = max(max_slack, 0.0)
         d[lay.friction_violation] = max(friction_violation, 0.0)
