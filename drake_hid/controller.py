@@ -24,7 +24,6 @@ from drake_hid.references import ReferenceLayout
 from drake_hid.robot import RobotQuantities
 from drake_hid.tasks import References, TaskInputs, VariableLayout, support_rectangle
 from drake_hid.tasks import CenterOfPressure, Friction
-from drake_hid.tasks.surface import surface_rotation
 
 LEVEL_STATUS_CODES = {"closed_form": 0, "qp": 1, "deferred": 2, "skipped": 3, "failed": 4}
 
@@ -172,6 +171,17 @@ class BalanceControllerSystem(LeafSystem):
 
     def compute(self, x, refs):
         raise NotImplementedError
+
+    def _write_common_diagnostics(self, friction_violation, cop_violation):
+        """The diagnostics every controller reports the same way: the contact checks, the
+        failed-tick count, the CoM and its reference, the centroidal momentum."""
+        d, lay, robot = self._diagnostics, self.diagnostics_layout, self.robot
+        d[lay.friction_violation] = max(friction_violation, 0.0)
+        d[lay.cop_violation] = max(cop_violation, 0.0)
+        d[lay.failures] = self._failures
+        d[lay.com] = robot.p_WCcm
+        d[lay.com_reference] = self.references.com_position
+        d[lay.momentum] = robot.momentum
 
 
 class HierarchicalInverseDynamicsController(BalanceControllerSystem):
@@ -324,7 +334,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
             wrench = wrenches[6 * i:6 * i + 6]
             R_WS = foot.R_WS
             if inputs.in_contact[i] and any(self.check_ground_frame):
-                R_WS = surface_rotation(inputs, i)
+                R_WS = inputs.surface_rotation(i)
             R_SW = R_WS.T
             n_S, f_S = R_SW @ wrench[:3], R_SW @ wrench[3:]
             if not inputs.in_contact[i] or f_S[2] <= 1e-9:
@@ -336,12 +346,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
             cop_S, violation = center_of_pressure(n_S, f_S, self.rectangles[i])
             cop_violation = max(cop_violation, violation)
             cops[3 * i:3 * i + 3] = foot.p_WS + R_WS @ cop_S
-        d[lay.friction_violation] = max(friction_violation, 0.0)
-        d[lay.cop_violation] = max(cop_violation, 0.0)
-        d[lay.failures] = self._failures
-        d[lay.com] = robot.p_WCcm
-        d[lay.com_reference] = self.references.com_position
-        d[lay.momentum] = robot.momentum
+        self._write_common_diagnostics(friction_violation, cop_violation)
 
     def level_row_counts(self, in_contact=(True, True)):
         """Returns [(name, equality rows, inequality rows)] per level for a contact state."""

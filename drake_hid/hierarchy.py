@@ -38,30 +38,24 @@ class LevelConfig:
 def make_task(config, layout, robot, foot_is_left, gravity):
     """Returns the Task for one scenario entry."""
     weight_force = robot.mass * gravity
-    if isinstance(config, T.NewtonEuler):
-        return T.NewtonEulerTask(config, layout)
-    if isinstance(config, T.TorqueLimits):
-        return T.TorqueLimitsTask(config, layout, robot)
-    if isinstance(config, T.Contact):
-        return T.ContactTask(config, layout)
-    if isinstance(config, T.CenterOfPressure):
-        return T.CenterOfPressureTask(config, layout, foot_is_left, weight_force)
-    if isinstance(config, T.Friction):
-        return T.FrictionTask(config, layout, weight_force)
-    if isinstance(config, T.JointAccelerationLimits):
-        return T.JointAccelerationLimitsTask(config, layout, robot)
-    if isinstance(config, T.Momentum):
-        return T.MomentumTask(config, layout)
-    if isinstance(config, T.CenterOfMass):
-        return T.CenterOfMassTask(config, layout)
-    if isinstance(config, T.Posture):
-        return T.PostureTask(config, layout, robot)
-    if isinstance(config, T.ForceRegularizer):
-        return T.ForceRegularizerTask(config, layout, gravity)
-    if isinstance(config, T.SwingFoot):
-        return T.SwingFootTask(config, layout)
-    if isinstance(config, T.EquationsOfMotion):
-        return T.EquationsOfMotionTask(config, layout, robot)
+    factories = {
+        T.NewtonEuler: lambda: T.NewtonEulerTask(config, layout),
+        T.TorqueLimits: lambda: T.TorqueLimitsTask(config, layout, robot),
+        T.Contact: lambda: T.ContactTask(config, layout),
+        T.CenterOfPressure: lambda: T.CenterOfPressureTask(
+            config, layout, foot_is_left, weight_force),
+        T.Friction: lambda: T.FrictionTask(config, layout, weight_force),
+        T.JointAccelerationLimits: lambda: T.JointAccelerationLimitsTask(config, layout, robot),
+        T.Momentum: lambda: T.MomentumTask(config, layout),
+        T.CenterOfMass: lambda: T.CenterOfMassTask(config, layout),
+        T.Posture: lambda: T.PostureTask(config, layout, robot),
+        T.ForceRegularizer: lambda: T.ForceRegularizerTask(config, layout, gravity),
+        T.SwingFoot: lambda: T.SwingFootTask(config, layout),
+        T.EquationsOfMotion: lambda: T.EquationsOfMotionTask(config, layout, robot),
+    }
+    factory = factories.get(type(config))
+    if factory is not None:
+        return factory()
     raise ScenarioError(f"unknown task entry {config!r}; valid: {TaskConfig.__args__}")
 
 

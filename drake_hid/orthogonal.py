@@ -438,12 +438,7 @@ class OrthogonalDecompositionController(BalanceControllerSystem):
             cop_violation = max(cop_violation, violation)
             cops[3 * i:3 * i + 3] = foot.p_WS + foot.R_WS @ cop_S
         d[lay.level(0, "max_slack")] = max(max_slack, 0.0)
-        d[lay.friction_violation] = max(friction_violation, 0.0)
-        d[lay.cop_violation] = max(cop_violation, 0.0)
-        d[lay.failures] = self._failures
-        d[lay.com] = robot.p_WCcm
-        d[lay.com_reference] = self.references.com_position
-        d[lay.momentum] = robot.momentum
+        self._write_common_diagnostics(friction_violation, cop_violation)
 
     def level_row_counts(self, in_contact=(True, True)):
         """Returns [(name, equality rows, inequality rows)] of the distribution QP for a contact

@@ -100,6 +100,7 @@ class TaskInputs:
         self.nominal_joint_positions = np.zeros(len(robot.actuated_q))
         self.nominal_base_position = np.zeros(3)
         self.nominal_base_rotation = np.eye(3)
+        self._surface_rotations = [None] * layout.num_feet
 
     def update_contacts(self) -> None:
         """Sets in_contact from the references and rebuilds Jc_T."""
@@ -112,6 +113,16 @@ class TaskInputs:
                 block[:] = foot.J.T
             else:
                 block[:] = 0.0
+        self._surface_rotations = [None] * len(robot.feet)
+
+    def surface_rotation(self, foot: int) -> np.ndarray:
+        """The contact-surface frame of foot `foot` this tick (tasks/surface.py), computed once
+        per tick however many tasks and checks ask for it."""
+        if self._surface_rotations[foot] is None:
+            from drake_hid.tasks.surface import surface_rotation
+
+            self._surface_rotations[foot] = surface_rotation(self, foot)
+        return self._surface_rotations[foot]
 
 
 class Task:

@@ -14,7 +14,7 @@ import numpy as np
 
 from drake_hid.errors import ScenarioError
 from drake_hid.tasks.base import Task
-from drake_hid.tasks.surface import check_frame, surface_rotation
+from drake_hid.tasks.surface import check_frame
 
 
 @dataclass
@@ -88,8 +88,8 @@ class CenterOfPressureTask(Task):
 
     def write(self, inputs):
         # Only the wrench columns of each foot's rows change; the rest stays zero from bind.
-        for foot, block, (torque_rows, force_rows) in zip(
-                inputs.robot.feet, self._blocks, self._coefficients):
-            R_WS = surface_rotation(inputs, foot) if self._ground else foot.R_WS
+        for i, (foot, block, (torque_rows, force_rows)) in enumerate(zip(
+                inputs.robot.feet, self._blocks, self._coefficients)):
+            R_WS = inputs.surface_rotation(i) if self._ground else foot.R_WS
             np.matmul(torque_rows, R_WS.T, out=block[:, :3])
             np.matmul(force_rows, R_WS.T, out=block[:, 3:])

@@ -11,7 +11,7 @@ import numpy as np
 
 from drake_hid.errors import ScenarioError
 from drake_hid.tasks.base import Task
-from drake_hid.tasks.surface import check_frame, surface_rotation
+from drake_hid.tasks.surface import check_frame
 
 
 @dataclass
@@ -59,6 +59,6 @@ class FrictionTask(Task):
 
     def write(self, inputs):
         # Only each foot's force columns change; the rest stays zero from bind.
-        for foot, block in zip(inputs.robot.feet, self._blocks):
-            R_WS = surface_rotation(inputs, foot) if self._ground else foot.R_WS
+        for i, (foot, block) in enumerate(zip(inputs.robot.feet, self._blocks)):
+            R_WS = inputs.surface_rotation(i) if self._ground else foot.R_WS
             np.matmul(self._scaled_rows, R_WS.T, out=block)
