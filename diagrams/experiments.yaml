@@ -126,6 +126,9 @@ single_support:
 # The CoP and friction rows are written in the ground's frame (`frame: ground`, tasks/surface.py):
 # in the soles' measured frames, tilted by ~5e-4 rad, free internal forces bought CoP margin once
 # the CoP saturated, twisted the legs to their torque limits and spun the feet (docs/push_table.md).
+# The force regulariser weighs 1e-2: at 1e-3 (a curvature of 1e-6 per N^2) the motion level spent
+# +-172 N of opposite fore-aft forces and 16 N m yaw moments per foot for a 1e-3 N gain in its
+# momentum rows once the CoP saturated (tests/test_robustness.py).
 push_recovery:
   description: "momentum-based balance, one 9.5 Ns push on the torso (seed table: max 0.4 ms)"
   duration_s: 4.0
@@ -146,7 +149,7 @@ push_recovery:
         tasks:
           - !Momentum {}
           - !Posture { weight: 0.1 }
-          - !ForceRegularizer { weight: 0.001 }
+          - !ForceRegularizer { weight: 0.01 }
 
 # The same with the momentum task's linear gains from an LQR on the CoM double integrator
 # (tasks/momentum.py: Bryson costs 2 cm, 0.2 m/s, 0.73 m/s^2 horizontally) instead of the
@@ -171,7 +174,7 @@ push_recovery_lqr:
         tasks:
           - !Momentum { feedback: lqr }
           - !Posture { weight: 0.1 }
-          - !ForceRegularizer { weight: 0.001 }
+          - !ForceRegularizer { weight: 0.01 }
 
 # The full stack on the 25-DoF model (legs 14, torso 3, arms 8), seed table max 3 ms with the
 # torque substitution (5 ms without). Level 1 of the seed's table (the 25 equations of motion)

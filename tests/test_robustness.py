@@ -116,3 +116,36 @@ def test_torso_front_push_7_5_ns_no_fall():
     assert summary["failed_ticks"] == 0
     recovery = summary["pushes"][0]["recovery_time_s"]
     assert recovery is not None and recovery <= 2.0
+
+
+# Torsional friction a foot can carry, as a lever arm on mu f_z: the sole's smallest half-size
+# (the inner half-width, 0.04 m) is a lower bound on the mean distance of a patch's pressure
+# from its CoP, so |n_z| <= mu f_z 0.04 m is a conservative capacity.
+TORSION_LEVER_M = 0.04
+
+
+def test_saturated_cop_does_not_buy_internal_yaw_moments():
+    """The torso-front 9.5 Ns push, to 0.3 s after the push: the planned yaw moment of each
+    foot stays within its torsional friction (|n_z| <= 0.8 f_z 0.04 m), and the two feet's
+    fore-aft forces never oppose each other by more than 5 N. With the force regulariser at
+    1e-3 (curvature 1e-6 per N^2) the motion level, its CoP at the heels and its momentum rows
+    64 N short, traded a 1e-3 N gain in those rows (a 6e-6 coupling) for +-172 N fore-aft
+    forces and 16 N m yaw moments per foot at t = 1.222 s (the exact optimum: Clarabel and
+    OSQP agreed); at 1e-2 the same tick plans 2 N and 0.3 N m."""
+    import sys
+
+    sys.path.insert(0, "examples")
+    from push_table import push_text
+
+    scenario = load_scenario(EXPERIMENTS, "push_recovery", push_text("torso front", 9.5))
+    scenario.duration_s = 1.333
+    result = run_scenario(scenario)
+    layout = result.built.controller.diagnostics_layout
+    t = result.logs["diagnostics_time"]
+    wrenches = result.logs["diagnostics"][:, layout.wrenches].reshape(len(t), 2, 6)
+    after = t >= 1.0
+    n_z, f_x, f_z = (wrenches[after, :, k] for k in (2, 3, 5))
+    capacity = 0.8 * f_z * TORSION_LEVER_M
+    assert np.all(np.abs(n_z) <= capacity), np.max(np.abs(n_z) - capacity)
+    opposing = np.where(f_x[:, 0] * f_x[:, 1] < 0, np.min(np.abs(f_x), axis=1), 0.0)
+    assert np.max(opposing) <= 5.0, np.max(opposing)
