@@ -22,13 +22,46 @@ SOLVE_TIME_MAXIMA_MS = {
 }
 
 
-def run(name: str, scenario_text: str = "{}", meshcat=None, filename=EXPERIMENTS_FILE):
-    """Loads scenario `name` (with overrides) and simulates it; returns the RunResult."""
+# The plant and loop an experiment runs with: the seed's experiments by default use ideal
+# actuators on the true state; the others put in the hydraulic actuators (with their joint and
+# foot sensors) and/or the state estimator, which reads the sensors.
+VARIANTS = {
+    "ideal": "",
+    "hydraulic": "actuator: hydraulic, sensors: {enabled: true}",
+    "estimator": "sensors: {enabled: true}, estimator: {enabled: true}",
+    "hydraulic+estimator": ("actuator: hydraulic, sensors: {enabled: true}, "
+                            "estimator: {enabled: true}"),
+}
+
+
+def with_variant(scenario_text: str, variant: str) -> str:
+    """The scenario override text `scenario_text` (a YAML flow mapping) with `variant`'s keys
+    (one of VARIANTS) put in front."""
+    if variant not in VARIANTS:
+        raise ScenarioError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
+    text = scenario_text.strip()
+    if not (text.startswith("{") and text.endswith("}")):
+        raise ScenarioError(f"scenario text must be a YAML flow mapping {{...}}, got {text!r}")
+    body = text[1:-1].strip()
+    keys = ", ".join(k for k in (VARIANTS[variant], body) if k)
+    return "{" + keys + "}"
+
+
+def run(name: str, scenario_text: str = "{}", meshcat=None, filename=EXPERIMENTS_FILE,
+        variant: str = "ideal"):
+    """Loads scenario `name` (with overrides, in the given VARIANTS entry) and simulates it;
+    returns the RunResult."""
     from drake_hid.scenario import load_scenario
     from drake_hid.simulation import run_scenario
 
-    scenario = load_scenario(filename, name, scenario_text)
+    scenario = load_scenario(filename, name, with_variant(scenario_text, variant))
     return run_scenario(scenario, meshcat=meshcat)
+
+
+def output_name(base: str, variant: str) -> str:
+    """File-name stem of an example's results: `base` for the ideal variant, else
+    `base_<variant>` (`+` spelled `_`)."""
+    return base if variant == "ideal" else f"{base}_{variant.replace('+', '_')}"
 
 
 def timing_row(name: str, summary: dict) -> dict:

@@ -18,6 +18,9 @@ def main():
                         help="push impulses at the front of the hip [N s]")
     parser.add_argument("--out", default="docs/results", help="directory for plots and JSON")
     parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
+    parser.add_argument("--variant", choices=list(experiments.VARIANTS), default="ideal",
+                        help="ideal actuators on the true state (the seed's runs), or with the "
+                             "hydraulic actuators and/or the state estimator")
     args = parser.parse_args()
     meshcat = None
     if not args.no_meshcat:
@@ -26,10 +29,12 @@ def main():
         meshcat = StartMeshcat()
     rows = []
     for impulse in args.impulses:
-        result = experiments.run("single_support", push_text(impulse), meshcat=meshcat)
+        result = experiments.run("single_support", push_text(impulse), meshcat=meshcat,
+                                 variant=args.variant)
         s = result.summary
         push = s["pushes"][0]
-        row = {"impulse_ns": impulse, "fell": s["fell"], "fall_reason": s["fall_reason"],
+        row = {"impulse_ns": impulse, "variant": args.variant, "fell": s["fell"],
+               "fall_reason": s["fall_reason"],
                "com_excursion_m": push["com_excursion_m"],
                "recovery_time_s": push["recovery_time_s"],
                "max_torque_jump_nm": s.get("max_torque_jump_nm"),
@@ -46,11 +51,13 @@ def main():
               f"{s.get('max_torque_step_elsewhere_nm', float('nan')):.3f} N m), tick median "
               f"{s['tick_ms_median']:.3f} ms max {s['tick_ms_max']:.3f} ms", flush=True)
         if impulse == max(args.impulses):
-            for path in experiments.plot_run(result, args.out, f"single_support_{impulse:g}ns"):
+            for path in experiments.plot_run(
+                    result, args.out,
+                    experiments.output_name(f"single_support_{impulse:g}ns", args.variant)):
                 print(f"plot: {path}")
     print(experiments.levels_text(rows[-1]["levels_double_support"]))
     print("single support:", json.dumps(rows[-1]["levels_single_support"]))
-    path = f"{args.out}/single_support.json"
+    path = f"{args.out}/{experiments.output_name('single_support', args.variant)}.json"
     experiments.write_json(path, rows)
     print(f"results written to {path}")
 

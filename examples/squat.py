@@ -13,6 +13,9 @@ def main():
     parser.add_argument("--scenarios", nargs="+", default=["squat_high", "squat_low"])
     parser.add_argument("--out", default="docs/results", help="directory for plots and JSON")
     parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
+    parser.add_argument("--variant", choices=list(experiments.VARIANTS), default="ideal",
+                        help="ideal actuators on the true state (the seed's runs), or with the "
+                             "hydraulic actuators and/or the state estimator")
     args = parser.parse_args()
     meshcat = None
     if not args.no_meshcat:
@@ -21,9 +24,10 @@ def main():
         meshcat = StartMeshcat()
     rows = []
     for name in args.scenarios:
-        result = experiments.run(name, meshcat=meshcat)
+        result = experiments.run(name, meshcat=meshcat, variant=args.variant)
         s = result.summary
-        row = {"scenario": name, "fell": s["fell"], **{k: s.get(k) for k in KEYS},
+        row = {"scenario": name, "variant": args.variant, "fell": s["fell"],
+               **{k: s.get(k) for k in KEYS},
                "levels": s["levels"], "timing": experiments.timing_row(name, s)}
         rows.append(row)
         print(f"{name}: fell={s['fell']} amplitude ratio {s['com_amplitude_ratio']:.3f}, phase lag "
@@ -34,9 +38,10 @@ def main():
               f"{s['tick_ms_median']:.3f} ms, p99 {s['tick_ms_p99']:.3f} ms, max "
               f"{s['tick_ms_max']:.3f} ms (seed max 0.9 ms)", flush=True)
         print(experiments.levels_text(s["levels"]))
-        for path in experiments.plot_run(result, args.out, name):
+        prefix = experiments.output_name(name, args.variant)
+        for path in experiments.plot_run(result, args.out, prefix):
             print(f"plot: {path}")
-    path = f"{args.out}/squat.json"
+    path = f"{args.out}/{experiments.output_name('squat', args.variant)}.json"
     experiments.write_json(path, rows)
     print(f"results written to {path}")
 

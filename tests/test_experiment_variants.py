@@ -1,0 +1,74 @@
+"""The seed's experiments with the hydraulic actuators and/or the state estimator in the loop
+(issue 4: "and with `actuator: hydraulic` and an estimator where those exist"), experiment tier;
+and the 25-DoF model's refusal of hydraulics it has no model for (default tier)."""
+
+import pathlib
+import sys
+
+import pytest
+
+from drake_hid import experiments
+from drake_hid.errors import ScenarioError
+from drake_hid.scenario import load_scenario
+from drake_hid.simulation import run_scenario
+
+REPO = pathlib.Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "examples"))
+
+
+@pytest.mark.experiment
+@pytest.mark.parametrize("name", ["squat_high", "squat_low"])
+def test_squat_tracking_with_hydraulics_on_the_estimate(name):
+    """Squatting with the hydraulic actuators, their sensors and the controller on the
+    estimator's state: no fall, the true CoM's amplitude ratio within [0.9, 1.1] and its phase
+    lag below 20 degrees (the ideal runs' acceptance)."""
+    summary = experiments.run(name, variant="hydraulic+estimator").summary
+    assert not summary["fell"], summary["fall_reason"]
+    assert 0.9 <= summary["com_amplitude_ratio"] <= 1.1
+    assert abs(summary["com_phase_lag_deg"]) < 20.0
+
+
+@pytest.mark.experiment
+@pytest.mark.parametrize("variant", ["hydraulic", "estimator"])
+def test_single_support_with_hydraulics_or_estimator(variant):
+    """Single support's whole sequence with the 5.0 Ns hip push, with the hydraulic actuators
+    (true state) or with the estimator (ideal actuators): no fall, the CoM back within 1 cm of
+    its reference after the push, within 2 cm of it throughout."""
+    from single_support import push_text
+
+    summary = experiments.run("single_support", push_text(5.0), variant=variant).summary
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["pushes"][0]["recovery_time_s"] is not None
+    assert summary["com_error_max_m"] < 0.02
+
+
+@pytest.mark.experiment
+@pytest.mark.xfail(strict=True, reason="not reached: with both, the robot falls at 3.16 s, "
+                   "when the weight shift has unloaded the right foot (docs/experiments.md)")
+def test_single_support_with_hydraulics_on_the_estimate():
+    """The same with the hydraulic actuators and the estimator together: no fall."""
+    from single_support import push_text
+
+    summary = experiments.run("single_support", push_text(5.0),
+                              variant="hydraulic+estimator").summary
+    assert not summary["fell"], summary["fall_reason"]
+
+
+def test_hydraulics_on_the_25dof_model_are_refused_with_the_joint_named():
+    """The hydraulic actuator model exists for the leg joints' kinds only: the 25-DoF model
+    with `actuator: hydraulic` is refused before anything runs, naming the first torso joint
+    and the valid kinds."""
+    scenario = load_scenario(experiments.EXPERIMENTS_FILE, "full_stack_25dof",
+                             experiments.with_variant("{}", "hydraulic"))
+    with pytest.raises(ScenarioError, match=r"B_TR.*HFE"):
+        run_scenario(scenario, duration_s=0.01)
+
+
+def test_variant_text_keeps_the_overrides():
+    """`with_variant` puts the variant's keys in front of the given overrides, and refuses an
+    unknown variant by name."""
+    text = experiments.with_variant("{duration_s: 1.0}", "estimator")
+    assert text == "{sensors: {enabled: true}, estimator: {enabled: true}, duration_s: 1.0}"
+    assert experiments.with_variant("{}", "ideal") == "{}"
+    with pytest.raises(ScenarioError, match="variant must be one of .*'hydraulic'"):
+        experiments.with_variant("{}", "pneumatic")
