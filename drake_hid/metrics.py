@@ -7,9 +7,80 @@ the common summary (push recovery, squat tracking, ...). Each helper reads only 
 import numpy as np
 
 
-def push_recovery_metrics(scenario, logs, com, reference, tolerance_m=0.01):
+def convex_hull_2d(points) -> np.ndarray:
+    """Counter-clockwise vertices of the convex hull of 2-D points (Andrew's monotone chain)."""
+    pts = sorted(set(map(tuple, np.round(np.asarray(points, dtype=float), 12))))
+    if len(pts) < 3:
+        return np.array(pts)
+
+    def half(sequence):
+        chain = []
+        for p in sequence:
+            while len(chain) >= 2 and ((chain[-1][0] - chain[-2][0]) * (p[1] - chain[-2][1])
+                                       - (chain[-1][1] - chain[-2][1]) * (p[0] - chain[-2][0])) <= 0:
+                chain.pop()
+            chain.append(p)
+        return chain
+
+    lower, upper = half(pts), half(reversed(pts))
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def polygon_margin(vertices, point) -> float:
+    """Signed distance of `point` from the edges of a convex counter-clockwise polygon: the
+    smallest distance to an edge's line when inside (positive), minus the largest excess over
+    an edge's line when outside (negative)."""
+    edges = np.roll(vertices, -1, axis=0) - vertices
+    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return float(np.min(np.einsum("ij,ij->i", normals, vertices - point)))
+
+
+def capture_margins(built, logs, push):
+    """How far the push left the robot inside what its CoP can recover, at the push's end.
+
+    With the CoM c, its height z over the support, omega = sqrt(g / z), the centroidal momentum
+    [L; p] and the mass m, the capture point (divergent component of motion) is
+    xi = c_xy + p_xy / (m omega). The first margin is xi's signed distance from the support
+    polygon's edges (the convex hull of the stance feet's shrunk CoP rectangles); negative: the
+    linear inverted pendulum cannot stop the CoM with the CoP alone. Bringing the angular
+    momentum L back to zero moves the centroidal moment pivot by Ldot / (m g) (x by Ldot_y,
+    y by -Ldot_x), which shifts xi by omega / (m g) [L_y, -L_x] when done at once; the second
+    margin is that of the shifted point. Both in m; None when the run ended before the push did.
+    """
+    controller = built.controller
+    robot, lay = controller.robot, controller.diagnostics_layout
+    end = push.start_s + push.duration_s
+    if logs["diagnostics_time"][-1] < end or logs["state_time"][-1] < end:
+        return None
+    k = min(int(np.searchsorted(logs["diagnostics_time"], end)), len(logs["diagnostics_time"]) - 1)
+    com = logs["diagnostics"][k, lay.com]
+    momentum = logs["diagnostics"][k, lay.momentum]
+    ks = min(int(np.searchsorted(logs["state_time"], end)), len(logs["state_time"]) - 1)
+    # The run is over: the controller's robot quantities may be moved to the logged state.
+    robot.update(logs["state"][ks])
+    in_contact = built.references.evaluate(end)[controller.reference_layout.contact] > 0.5
+    corners = []
+    for i, foot in enumerate(robot.feet):
+        if in_contact[i]:
+            x_min, x_max, y_min, y_max = controller.rectangles[i]
+            rectangle = np.array([[x_min, y_min, 0], [x_max, y_min, 0], [x_max, y_max, 0],
+                                  [x_min, y_max, 0]])
+            corners.append(foot.p_WS + rectangle @ foot.R_WS.T)
+    corners = np.vstack(corners)
+    gravity = float(np.linalg.norm(built.plant.gravity_field().gravity_vector()))
+    omega = np.sqrt(gravity / (com[2] - np.mean(corners[:, 2])))
+    mass = robot.mass
+    xi = com[:2] + momentum[3:5] / (mass * omega)
+    xi_angular = xi + omega / (mass * gravity) * np.array([momentum[1], -momentum[0]])
+    hull = convex_hull_2d(corners[:, :2])
+    return polygon_margin(hull, xi), polygon_margin(hull, xi_angular)
+
+
+def push_recovery_metrics(scenario, logs, com, reference, tolerance_m=0.01, built=None):
     """Per push: the largest CoM excursion and the time after the push ends until the CoM stays
-    within `tolerance_m` of its reference (None if it never settles)."""
+    within `tolerance_m` of its reference (None if it never settles); with `built`, also the
+    capture margins at the push's end (`capture_margins`)."""
     times = logs["state_time"]
     error = np.linalg.norm(com - reference, axis=1)
     results = []
@@ -30,6 +101,11 @@ def push_recovery_metrics(scenario, logs, com, reference, tolerance_m=0.01):
         results.append({"body": push.body, "start_s": push.start_s,
                         "impulse_ns": float(np.linalg.norm(push.force_W) * push.duration_s),
                         "com_excursion_m": excursion, "recovery_time_s": recovery})
+        margins = None
+        if built is not None and np.linalg.norm(push.force_W[:2]) > 0:
+            margins = capture_margins(built, logs, push)
+        if margins is not None:
+            results[-1]["capture_margin_m"], results[-1]["capture_margin_with_angular_m"] = margins
     return results
 
 
@@ -186,7 +262,7 @@ def experiment_metrics(scenario, built, logs, com, reference) -> dict:
     out.update(foot_slip_metrics(scenario, built, logs))
     out.update(force_ratio_metrics(scenario, logs))
     if scenario.pushes:
-        out["pushes"] = push_recovery_metrics(scenario, logs, com, reference)
+        out["pushes"] = push_recovery_metrics(scenario, logs, com, reference, built=built)
     if scenario.references.com_sine.frequency_hz > 0 and any(scenario.references.com_sine.amplitude_m):
         out.update(squat_metrics(scenario, built, logs, com, reference))
     switches = contact_switch_times(scenario)

@@ -33,12 +33,15 @@ def push_text(point, impulse_ns):
 def markdown(rows, title):
     lines = [f"### {title}", "",
              "| push point | impulse [Ns] | peak [N] | fall | CoM excursion [mm] | "
-             "recovery to 1 cm [s] |", "|---|---|---|---|---|---|"]
+             "recovery to 1 cm [s] | capture margin [mm] | with L returned [mm] |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         recovery = "never" if r["recovery_time_s"] is None else f"{r['recovery_time_s']:.2f}"
         lines.append(f"| {r['point']} | {r['impulse_ns']:.1f} | {r['peak_n']:.0f} | "
                      f"{'**fall**' if r['fell'] else 'no fall'} | "
-                     f"{1e3 * r['com_excursion_m']:.1f} | {recovery} |")
+                     f"{1e3 * r['com_excursion_m']:.1f} | {recovery} | "
+                     f"{1e3 * r['capture_margin_m']:.1f} | "
+                     f"{1e3 * r['capture_margin_with_angular_m']:.1f} |")
     falls = sum(r["fell"] for r in rows)
     lines += ["", f"{falls} falls in {len(rows)} pushes.", ""]
     return "\n".join(lines)
@@ -71,6 +74,8 @@ def main():
                              "peak_n": impulse / DURATION_S, "fell": s["fell"],
                              "com_excursion_m": push["com_excursion_m"],
                              "recovery_time_s": push["recovery_time_s"],
+                             "capture_margin_m": push["capture_margin_m"],
+                             "capture_margin_with_angular_m": push["capture_margin_with_angular_m"],
                              "tick_ms_median": s["tick_ms_median"],
                              "tick_ms_max": s["tick_ms_max"]})
                 print(f"{feedback} {point:18s} {impulse:4.1f} Ns: fell={s['fell']} excursion "
@@ -87,14 +92,22 @@ def main():
             + ("" if args.points == list(POINTS) and args.impulses == list(IMPULSES_NS)
                else " (a subset of the points or strengths)") + ".",
             "",
+            "Capture margins, at the push's end (`drake_hid/metrics.py`, `capture_margins`): "
+            "the signed distance of the capture point c + v / omega (omega = sqrt(g / z)) from "
+            "the edges of the support polygon (the convex hull of the feet's shrunk CoP "
+            "rectangles); negative means the linear inverted pendulum cannot stop the CoM with "
+            "the CoP alone. The second margin also brings the angular momentum L the push gave "
+            "back to zero at once, which moves the capture point by omega L / (m g): a push that "
+            "ends with a negative second margin can only be survived by keeping L for a while, "
+            "i.e. by swinging the pelvis and torso about the hips (the hip strategy) within the "
+            "hips' range.",
+            "",
             "The CoP and friction rows are written in the ground's frame (`frame: ground`, "
-            "`drake_hid/tasks/surface.py`). In the soles' measured frames, which tilt by about "
-            "5e-4 rad on the contact's compliance, opposite lateral forces and yaw moments of the "
-            "two feet (internal forces, priced only by the 1e-3 force regulariser) bought "
-            "sole-frame normal force and CoP margin once the CoP saturated at the heels: the motion "
-            "level drove HAA, HFR and AR to their torque limits in opposite directions, the feet "
-            "spun (13 rad/s yaw) and the constraint level turned infeasible; 13 of the 28 pushes "
-            "fell (tests/test_robustness.py).", ""]
+            "`drake_hid/tasks/surface.py`): in the soles' measured frames, which tilt by about "
+            "5e-4 rad on the contact's compliance, internal forces bought CoP margin once the CoP "
+            "saturated and 13 of the 28 pushes fell. The force regulariser weighs 1e-2: at 1e-3 "
+            "the motion level traded a 1e-3 N gain in its momentum rows for +-172 N opposite "
+            "fore-aft forces and 16 N m yaw moments per foot (tests/test_robustness.py).", ""]
     titles = {"pd": "Momentum PD (the robot's gains P = (20, 20, 40), D = (8, 8, 12, 8, 8, 8))",
               "lqr": "Momentum with LQR gains (tasks/momentum.py, Bryson costs)"}
     for feedback, rows in results.items():

@@ -111,10 +111,13 @@ def test_single_support_sequence_and_push(impulse_ns):
 # half-widths 0.04 / 0.06 m shrunk by 0.8 about their centre leave 0.010 m; the heel 0.0145 m).
 FOOT_MARGIN_OUTSIDE_COP_REGION_M = 0.010
 
-# Not reached (issue 4): these two 9.5 Ns pushes still fall. The motion level puts opposite
-# fore-aft forces (~170 N) with yaw moments on the two feet once the CoP saturates at the heel;
-# no row bounds a foot's yaw moment in the seed's table (docs/push_table.md). Strict: the
-# mark turns into a failure the day they stop falling.
+# Not reached (issue 4): these two 9.5 Ns pushes still fall. At the push's end the capture
+# point is 1.6-1.7 mm inside the reach of the shrunk CoP rectangles, and returning the angular
+# momentum the push gave (3.5 and 5.4 N m s) to zero would move it 29 and 41 mm outside
+# (`capture_margins`, docs/push_table.md): the robot has to keep that momentum by pitching the
+# pelvis about the hips, and backwards the hip extension range (HFE down to -0.49 rad from
+# 0.12) runs out after 0.22 s. With the CoP region unshrunk both are survived. Strict: the mark
+# turns into a failure the day they stop falling.
 KNOWN_FALLS = {("torso front", 9.5), ("torso back, high", 9.5)}
 
 
