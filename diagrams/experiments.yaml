@@ -75,6 +75,10 @@ squat_low:
 # unload the right foot by ramping its force share to 0 while it still touches (3-4.5 s), lift
 # it by 5 cm (5-6 s), stand on one foot (6-11 s) and take a 5 Ns push at the front of the hip
 # at 8.5 s, put the foot down (11-12 s), reload it (12.3-13.8 s), CoM back to the middle.
+# Posture weight 0.3: with the seed's base rows left out, the joint posture is all that holds
+# the pelvis orientation in the momentum's null space; at 0.1 the hydraulic actuators' torque
+# errors let the pelvis pitch 0.1 rad back in the first second and 0.37 rad by the end of the
+# weight shift (and with the estimator in the loop the robot fell at 2.8 s).
 single_support:
   description: "single-support balance with contact switches (seed table: max 1.05 ms)"
   duration_s: 17.0
@@ -113,7 +117,7 @@ single_support:
           - !Momentum {}
           - !Contact { weight: 10.0 }
           - !SwingFoot { weight: 10.0 }
-          - !Posture { include_base: false, weight: 0.1 }
+          - !Posture { include_base: false, weight: 0.3 }
       - name: forces
         tasks:
           - !ForceRegularizer {}

@@ -18,7 +18,7 @@ from pydrake.multibody.plant import (
     AddMultibodyPlant, ContactResults, CoulombFriction, MultibodyPlant, MultibodyPlantConfig)
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import LogVectorOutput, MatrixGain
+from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
 
 from drake_hid.controller import HierarchicalInverseDynamicsController, NominalPose
 from drake_hid.model import SOLE_FRAMES, SOLE_PLATE_LINKS, add_robot, set_standing_pose
@@ -253,7 +253,8 @@ def add_actuation(builder, scenario, plant, controller, joint_names):
 
 def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
     """Adds the robot's sensors (joints, load cells, foot F/T, pelvis IMU) and their loggers;
-    returns ({name: logger}, {"joints": JointSensors, "imu": Imu})."""
+    returns ({name: logger}, {"joints": JointSensors, "imu": Imu,
+    "force_torque": [ForceTorqueSensor per foot, in SOLE_FRAMES order]})."""
     from drake_hid.model import FT_SENSOR_FRAMES, FT_SENSOR_JOINTS
     from drake_hid.sensors import ForceTorqueSensor, Imu, JointSensors, LoadCell
 
@@ -276,6 +277,7 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
     builder.Connect(torque_port, load_cells.GetInputPort("torque"))
     loggers["load_cells"] = LogVectorOutput(load_cells.get_output_port(), builder,
                                             config.load_cells.update_period)
+    systems["force_torque"] = []
     for joint_name, frame_name in zip(FT_SENSOR_JOINTS, FT_SENSOR_FRAMES):
         sensor = builder.AddNamedSystem(
             f"{frame_name}_sensor",
@@ -284,6 +286,7 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
                         sensor.GetInputPort("reaction_forces"))
         loggers[frame_name] = LogVectorOutput(sensor.GetOutputPort("wrench"), builder,
                                               config.force_torque.update_period)
+        systems["force_torque"].append(sensor)
     imu = builder.AddNamedSystem("imu", Imu(plant, "pelvis", config=config.imu))
     systems["imu"] = imu
     builder.Connect(plant.get_body_poses_output_port(), imu.GetInputPort("body_poses"))
@@ -375,6 +378,10 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         builder.Connect(sensors["imu"].GetOutputPort("angular_velocity"),
                         estimator.GetInputPort("imu_angular_velocity"))
         builder.Connect(references.get_output_port(), estimator.GetInputPort("references"))
+        wrenches = builder.AddNamedSystem("foot_wrenches", Multiplexer([6] * len(SOLE_FRAMES)))
+        for i, sensor in enumerate(sensors["force_torque"]):
+            builder.Connect(sensor.GetOutputPort("wrench"), wrenches.get_input_port(i))
+        builder.Connect(wrenches.get_output_port(), estimator.GetInputPort("foot_wrenches"))
         builder.Connect(estimator.GetOutputPort("estimated_state"),
                         controller.GetInputPort("estimated_state"))
     else:

@@ -51,6 +51,12 @@ class EstimatorConfig:
     # reaches the controller in the same tick) or hold the last update's estimate (`held`:
     # one more tick of delay).
     output: str = "direct"
+    # A foot the references flag as in contact takes part in the leg kinematics only while its
+    # F/T sensor reads at least this normal force [N]; 0 = the flags alone. A flagged foot that
+    # carries nothing (touched down but not yet loaded, or lifting) may move, and one moving
+    # "stance" foot corrupts the pelvis velocity of both (the hydraulic single-support run fell
+    # at touch-down that way).
+    stance_force_threshold_n: float = 30.0
 
     def validate(self, where: str = "estimator") -> None:
         if not self.update_period > 0:
@@ -64,6 +70,10 @@ class EstimatorConfig:
         if self.output not in ("direct", "held"):
             raise ScenarioError(f"{where}.output must be 'direct' or 'held', got "
                                 f"{self.output!r}")
+        if not (np.isfinite(self.stance_force_threshold_n)
+                and self.stance_force_threshold_n >= 0):
+            raise ScenarioError(f"{where}.stance_force_threshold_n must be a finite number >= 0, "
+                                f"got {self.stance_force_threshold_n}")
         if not self.gyro_bias_calibration_s >= 0:
             raise ScenarioError(f"{where}.gyro_bias_calibration_s must be >= 0, got "
                                 f"{self.gyro_bias_calibration_s}")
@@ -77,6 +87,9 @@ class StateEstimator(LeafSystem):
         imu_orientation: quaternion [w, x, y, z] of the pelvis in World (4).
         imu_angular_velocity: the pelvis angular velocity in the pelvis frame [rad/s] (3).
         references: the controller's reference vector (its contact flags say which feet stand).
+        foot_wrenches: optional, the feet's F/T readings [torque; force] in their sensor
+            frames, 6 per foot; when connected, a flagged foot stands only while its normal
+            force (the reading's f_z) is at least `stance_force_threshold_n`.
     Output port:
         estimated_state: [q; v] in the plant's layout. With `output: direct` it is computed
             from this tick's inputs (direct feedthrough: no delay beyond the sensors' own);
@@ -133,13 +146,16 @@ class StateEstimator(LeafSystem):
         self.gyro_port = self.DeclareVectorInputPort("imu_angular_velocity", 3)
         self.references_port = self.DeclareVectorInputPort("references",
                                                            reference_layout.size)
+        self.foot_wrenches_port = self.DeclareVectorInputPort("foot_wrenches", 6 * len(self.soles))
+        self._contact = np.zeros(len(self.soles))
         self._state_index = self.DeclareDiscreteState(self._initial_state)
         self._memory_index = self.DeclareDiscreteState(memory)
         if config.output == "held":
             self.DeclareStateOutputPort("estimated_state", self._state_index)
         else:
             tickets = {self.input_port_ticket(port.get_index()) for port in (
-                self.joint_port, self.orientation_port, self.gyro_port, self.references_port)}
+                self.joint_port, self.orientation_port, self.gyro_port, self.references_port,
+                self.foot_wrenches_port)}
             tickets |= {self.discrete_state_ticket(self._memory_index), self.time_ticket()}
             self.DeclareVectorOutputPort("estimated_state", self.nq + self.nv,
                                          self._calc_output, prerequisites_of_calc=tickets)
@@ -150,7 +166,13 @@ class StateEstimator(LeafSystem):
         quaternion = self.orientation_port.Eval(context)
         gyro = self.gyro_port.Eval(context)
         refs = self.references_port.Eval(context)
-        return joints, quaternion, gyro, refs[self.contact_slice]
+        contact = self._contact
+        contact[:] = refs[self.contact_slice]
+        threshold = self.config.stance_force_threshold_n
+        if threshold > 0 and self.foot_wrenches_port.HasValue(context):
+            normal = self.foot_wrenches_port.Eval(context)[5::6]
+            contact[normal < threshold] = 0.0
+        return joints, quaternion, gyro, contact
 
     def _evaluate(self, context):
         """(estimate, new memory) from the context's inputs and memory, memoised per tick."""

@@ -68,3 +68,63 @@ def test_estimator_needs_sensors():
     with pytest.raises(ScenarioError, match="sensors.enabled"):
         load_scenario("diagrams/scenarios.yaml", "momentum_balance",
                       "{estimator: {enabled: true}}")
+
+
+def _moving_right_foot_estimate(threshold_n, right_normal_force_n):
+    """The estimator's base velocity for the standing pose with the pelvis and the left leg at
+    rest and the right leg's HFE and KFE turning at 0.5 rad/s (so the right sole moves), both
+    feet flagged in contact, the left F/T sensor reading 220 N and the right one
+    `right_normal_force_n`."""
+    from drake_hid.builder import make_controller_plant
+    from drake_hid.estimator import EstimatorConfig, StateEstimator
+    from drake_hid.model import SOLE_FRAMES, set_standing_pose
+    from drake_hid.references import ReferenceLayout
+    from drake_hid.robot import RobotQuantities
+
+    scenario = load_scenario("diagrams/scenarios.yaml", "momentum_balance")
+    plant = make_controller_plant(scenario)
+    plant_context = plant.CreateDefaultContext()
+    set_standing_pose(plant, plant_context)
+    x0 = plant.GetPositionsAndVelocities(plant_context)
+    robot = RobotQuantities(plant, SOLE_FRAMES)
+    layout = ReferenceLayout(2)
+    estimator = StateEstimator(plant, robot, EstimatorConfig(
+        enabled=True, orientation_time_constant_s=0.0, stance_force_threshold_n=threshold_n),
+        x0, layout)
+    context = estimator.CreateDefaultContext()
+    nq = plant.num_positions()
+    q, v = x0[:nq], np.zeros(plant.num_velocities())
+    for name in ("R_HFE", "R_KFE"):
+        v[plant.GetJointByName(name).velocity_start()] = 0.5
+    joints = np.concatenate([q[robot.actuated_q], v[robot.actuated_v]])
+    estimator.GetInputPort("joint_state").FixValue(context, joints)
+    estimator.GetInputPort("imu_orientation").FixValue(context, q[:4])
+    estimator.GetInputPort("imu_angular_velocity").FixValue(context, np.zeros(3))
+    refs = np.zeros(layout.size)
+    refs[layout.contact] = 1.0
+    estimator.GetInputPort("references").FixValue(context, refs)
+    wrenches = np.zeros(12)
+    wrenches[5], wrenches[11] = 220.0, right_normal_force_n
+    estimator.GetInputPort("foot_wrenches").FixValue(context, wrenches)
+    context.SetTime(0.001)
+    x = estimator.get_output_port().Eval(context)
+    return x[nq:nq + 6]
+
+
+def test_an_unloaded_flagged_foot_is_left_out_of_the_kinematics():
+    """A foot flagged in contact whose F/T sensor reads less than stance_force_threshold_n
+    (30 N) does not take part in the leg kinematics: with the pelvis truly at rest and only the
+    right leg moving, the estimated pelvis velocity is zero (1e-9) when the right sensor reads
+    5 N; with the flags alone (threshold 0) or a loaded right foot (200 N) the moving foot is
+    taken as fixed and the estimate is off by more than 0.05 (rad/s, m/s)."""
+    np.testing.assert_allclose(_moving_right_foot_estimate(30.0, 5.0), 0.0, atol=1e-9)
+    assert np.max(np.abs(_moving_right_foot_estimate(0.0, 5.0))) > 0.05
+    assert np.max(np.abs(_moving_right_foot_estimate(30.0, 200.0))) > 0.05
+
+
+def test_negative_stance_threshold_is_refused_by_name():
+    """A negative stance force threshold is a scenario error naming the key and the value."""
+    with pytest.raises(ScenarioError, match=r"estimator.stance_force_threshold_n .*-5"):
+        load_scenario("diagrams/scenarios.yaml", "momentum_balance",
+                      "{sensors: {enabled: true}, estimator: {enabled: true, "
+                      "stance_force_threshold_n: -5.0}}")

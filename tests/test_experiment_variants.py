@@ -29,29 +29,19 @@ def test_squat_tracking_with_hydraulics_on_the_estimate(name):
 
 
 @pytest.mark.experiment
-@pytest.mark.parametrize("variant", ["hydraulic", "estimator"])
-def test_single_support_with_hydraulics_or_estimator(variant):
+@pytest.mark.parametrize("variant", ["hydraulic", "estimator", "hydraulic+estimator"])
+def test_single_support_with_hydraulics_and_estimator(variant):
     """Single support's whole sequence with the 5.0 Ns hip push, with the hydraulic actuators
-    (true state) or with the estimator (ideal actuators): no fall, the CoM back within 1 cm of
-    its reference after the push, within 2 cm of it throughout."""
+    (true state), with the estimator (ideal actuators) and with both: no fall, the CoM back
+    within 1 cm of its reference after the push and within 2 cm of it throughout. (With both,
+    it fell at 2.8 s until the posture weight went from 0.1 to 0.3, and at the touch-down until
+    the estimator left out flagged feet that carry less than 30 N.)"""
     from single_support import push_text
 
     summary = experiments.run("single_support", push_text(5.0), variant=variant).summary
     assert not summary["fell"], summary["fall_reason"]
     assert summary["pushes"][0]["recovery_time_s"] is not None
     assert summary["com_error_max_m"] < 0.02
-
-
-@pytest.mark.experiment
-@pytest.mark.xfail(strict=True, reason="not reached: with both, the robot falls at 3.16 s, "
-                   "when the weight shift has unloaded the right foot (docs/experiments.md)")
-def test_single_support_with_hydraulics_on_the_estimate():
-    """The same with the hydraulic actuators and the estimator together: no fall."""
-    from single_support import push_text
-
-    summary = experiments.run("single_support", push_text(5.0),
-                              variant="hydraulic+estimator").summary
-    assert not summary["fell"], summary["fall_reason"]
 
 
 def test_hydraulics_on_the_25dof_model_are_refused_with_the_joint_named():
