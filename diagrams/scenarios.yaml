@@ -3,6 +3,10 @@
 
 # The seed's momentum-based balance (REFERENCE section 3): one level of hard constraints, one of
 # weighted motion tasks. Level 1 is passed down unsolved; most ticks need no QP at all.
+# The force regulariser weighs 1e-2: at 1e-3 the level priced internal wrenches so low that,
+# once the CoP saturated, it bought 1e-3 N of momentum for 170 N of opposite foot forces
+# (tests/test_robustness.py); with the hydraulic actuators on the estimate the 5 Ns push
+# then fell.
 momentum_balance:
   description: "momentum-based balance, 14 DoF (seed table: max 0.4 ms)"
   duration_s: 10.0
@@ -20,7 +24,7 @@ momentum_balance:
         tasks:
           - !Momentum {}
           - !Posture { weight: 0.1 }
-          - !ForceRegularizer { weight: 0.001 }
+          - !ForceRegularizer { weight: 0.01 }
 
 # The same with one push: 50 N for 0.1 s (5 Ns) at the pelvis from behind.
 # CoP and friction rows in the ground's frame, as in experiments.yaml push_recovery.
@@ -43,7 +47,7 @@ push_recovery:
         tasks:
           - !Momentum {}
           - !Posture { weight: 0.1 }
-          - !ForceRegularizer { weight: 0.001 }
+          - !ForceRegularizer { weight: 0.01 }
 
 # The seed's torque-tracking test (Boaventura et al. 2012): the knee of a fixed-base leg, shank
 # and foot as load, commanded a 15 Hz sine of 5 N m through its hydraulic force loop. Turn

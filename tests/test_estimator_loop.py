@@ -45,9 +45,11 @@ def test_momentum_balance_on_the_estimate_hydraulic():
 
 
 @pytest.mark.experiment
-@pytest.mark.xfail(strict=True, reason="not reached: falls at 3.6 s, the force loops' lag on "
-                   "top of the sensors' (see the closing note of the founding session)")
 def test_push_recovery_on_the_estimate_hydraulic():
-    """Hydraulic actuators on the estimate: no fall through the 5 Ns push and the 4 s run."""
+    """Hydraulic actuators on the estimate: no fall through the 5 Ns push and the 4 s run, and
+    the CoM back within 1 cm of its reference within 2 s of the push. (It fell at 3.6 s while
+    the force regulariser weighed 1e-3.)"""
     summary = run(", actuator: hydraulic")
-    assert not summary["fell"]
+    assert not summary["fell"], summary["fall_reason"]
+    (push,) = summary["pushes"]
+    assert push["recovery_time_s"] is not None and push["recovery_time_s"] <= 2.0
