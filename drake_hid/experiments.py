@@ -48,13 +48,22 @@ def with_variant(scenario_text: str, variant: str) -> str:
 
 
 def run(name: str, scenario_text: str = "{}", meshcat=None, filename=EXPERIMENTS_FILE,
-        variant: str = "ideal"):
+        variant: str = "ideal", cop_shrink: float | None = None):
     """Loads scenario `name` (with overrides, in the given VARIANTS entry) and simulates it;
-    returns the RunResult."""
+    returns the RunResult. `cop_shrink`, if given, replaces the `shrink` of every
+    `!CenterOfPressure` task of the hierarchy (a sensitivity study of the CoP region)."""
     from drake_hid.scenario import load_scenario
     from drake_hid.simulation import run_scenario
+    from drake_hid.tasks import CenterOfPressure
 
     scenario = load_scenario(filename, name, with_variant(scenario_text, variant))
+    if cop_shrink is not None:
+        if not 0.0 < cop_shrink <= 1.0:
+            raise ScenarioError(f"cop_shrink must be in (0, 1], got {cop_shrink}")
+        for level in scenario.hierarchical_controller.levels:
+            for task in level.tasks:
+                if isinstance(task, CenterOfPressure):
+                    task.shrink = cop_shrink
     return run_scenario(scenario, meshcat=meshcat)
 
 

@@ -55,6 +55,9 @@ def main():
     parser.add_argument("--table", default="docs/push_table.md", help="markdown table written here")
     parser.add_argument("--out", default="docs/results", help="directory for the JSON")
     parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
+    parser.add_argument("--cop-shrink", type=float, default=None,
+                        help="replace the CoP rectangles' shrink factor (scenario: 0.8 of the "
+                             "lengths), for a sensitivity table; write it elsewhere with --table")
     args = parser.parse_args()
     meshcat = None
     if not args.no_meshcat:
@@ -68,7 +71,7 @@ def main():
         for point in args.points:
             for impulse in args.impulses:
                 s = experiments.run(scenario[feedback], push_text(point, impulse),
-                                    meshcat=meshcat).summary
+                                    meshcat=meshcat, cop_shrink=args.cop_shrink).summary
                 push = s["pushes"][0]
                 rows.append({"point": point, "impulse_ns": impulse,
                              "peak_n": impulse / DURATION_S, "fell": s["fell"],
@@ -89,8 +92,11 @@ def main():
             "CoM from its reference after the push starts; recovery is the time after the push "
             "until the CoM stays within 1 cm of it. Written by "
             f"`python examples/push_table.py --no-meshcat --feedback {' '.join(args.feedback)}`"
+            + (f" --cop-shrink {args.cop_shrink:g}" if args.cop_shrink is not None else "")
             + ("" if args.points == list(POINTS) and args.impulses == list(IMPULSES_NS)
-               else " (a subset of the points or strengths)") + ".",
+               else " (a subset of the points or strengths)") + "."
+            + (f" The CoP rectangles are shrunk by {args.cop_shrink:g} of their lengths instead "
+               "of the scenario's 0.8." if args.cop_shrink is not None else ""),
             "",
             "Capture margins, at the push's end (`drake_hid/metrics.py`, `capture_margins`): "
             "the signed distance of the capture point c + v / omega (omega = sqrt(g / z)) from "
@@ -126,7 +132,8 @@ def main():
         text.append("")
     with open(args.table, "w") as f:
         f.write("\n".join(text))
-    experiments.write_json(f"{args.out}/push_table.json", results)
+    name = "push_table" if args.cop_shrink is None else f"push_table_shrink_{args.cop_shrink:g}"
+    experiments.write_json(f"{args.out}/{name}.json", results)
     print(f"table written to {args.table}")
 
 

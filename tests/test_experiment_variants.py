@@ -62,3 +62,14 @@ def test_variant_text_keeps_the_overrides():
     assert experiments.with_variant("{}", "ideal") == "{}"
     with pytest.raises(ScenarioError, match="variant must be one of .*'hydraulic'"):
         experiments.with_variant("{}", "pneumatic")
+
+
+def test_cop_shrink_study_is_checked_and_reaches_the_rows():
+    """`experiments.run(cop_shrink=...)` refuses a factor outside (0, 1] before it runs, and a
+    valid one reaches every CoP task: on a 0.01 s run the controller's rectangles are the
+    unshrunk x range [-0.065, 0.08] m at 1.0."""
+    with pytest.raises(ScenarioError, match=r"cop_shrink must be in \(0, 1\], got 1.5"):
+        experiments.run("push_recovery", "{duration_s: 0.01}", cop_shrink=1.5)
+    result = experiments.run("push_recovery", "{duration_s: 0.01}", cop_shrink=1.0)
+    for x_min, x_max, _, _ in result.built.controller.rectangles:
+        assert (x_min, x_max) == pytest.approx((-0.065, 0.08), abs=1e-12)
