@@ -69,3 +69,39 @@ def test_bad_coefficient_raises(make_robot, standing_state, coefficient):
     with pytest.raises(ScenarioError, match="coefficient"):
         make_task(Friction(coefficient=coefficient), VariableLayout(robot.nv, 2), robot,
                   (True, False), 9.81)
+
+
+def test_torsion_rows_bound_the_yaw_moment(make_robot, make_inputs, bind, perturbed_state):
+    """With torsion_lever_m = r, each foot gets 6 rows: the pyramid's 4 and
+    [n_z / r - mu f_z, -n_z / r - mu f_z] / (m g) on its sole-frame wrench (1e-12), so a yaw
+    moment within mu r f_z passes and one beyond it does not; without the option the task keeps
+    the seed's 4 rows per foot. A negative lever is an error naming the key."""
+    robot = make_robot(perturbed_state)
+    inputs = make_inputs(robot)
+    layout = VariableLayout(robot.nv, 2)
+    mu, lever = 0.8, 0.04
+    assert make_task(Friction(coefficient=mu), layout, robot, (True, False), 9.81).num_ineq == 8
+    task = make_task(Friction(coefficient=mu, torsion_lever_m=lever), layout, robot,
+                     (True, False), 9.81)
+    _, _, A, a = bind(task)
+    task.write(inputs)
+    assert task.active_rows(inputs.in_contact) == (0, 12)
+    weight_force = robot.mass * 9.81
+    fz = 200.0
+    capacity = mu * lever * fz
+    for i in range(2):
+        R_WS = robot.feet[i].R_WS
+        for n_z, inside in ((0.0, True), (0.9 * capacity, True), (-0.9 * capacity, True),
+                            (1.1 * capacity, False), (-1.1 * capacity, False)):
+            y = np.zeros(layout.num_variables)
+            y[layout.wrench(i)] = np.r_[R_WS @ np.array([0.0, 0.0, n_z]),
+                                        R_WS @ np.array([0.0, 0.0, fz])]
+            rows = (A @ y + a)[6 * i:6 * i + 6]
+            expected = np.array([n_z / lever - mu * fz, -n_z / lever - mu * fz]) / weight_force
+            np.testing.assert_allclose(rows[4:], expected, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(rows[:4], -mu * fz / weight_force, rtol=0, atol=1e-12)
+            assert bool(np.all(rows <= 0)) == inside
+            assert np.all((A @ y + a)[6 * (1 - i):6 * (1 - i) + 6] == 0.0)
+    with pytest.raises(ScenarioError, match=r"torsion_lever_m must be a finite number >= 0, "
+                                            r"got -0.1"):
+        make_task(Friction(torsion_lever_m=-0.1), layout, robot, (True, False), 9.81)

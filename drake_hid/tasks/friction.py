@@ -3,6 +3,13 @@
 In the sole frame S: ``f_x - mu f_z <= 0``, ``-f_x - mu f_z <= 0``, and the same for f_y. Their sum
 implies ``f_z >= 0``. `inner` scales mu by 1/sqrt(2) so the pyramid lies inside the cone. The rows
 are divided by the robot's weight so that they are of unit scale.
+
+Optionally (`torsion_lever_m` > 0, not in the seed's table) two more rows per foot bound the yaw
+moment by torsional friction, ``|n_z| <= mu r f_z`` with r the lever (a conservative r is the
+sole's smallest half-size: the mean distance of a patch's pressure from its CoP is at least
+that); divided by the weight times r. Without them nothing but the force regulariser prices a
+foot's yaw moment, and once the CoP saturates the motion level may plan more than the contact
+can carry (the feet spin).
 """
 
 from dataclasses import dataclass
@@ -26,6 +33,9 @@ class Friction:
     coefficient: float = 0.8
     inner: bool = False
     weight: float = 1.0
+    # Lever r of the torsional-friction rows |n_z| <= mu r f_z [m]; 0 = no such rows (the
+    # seed's 4 rows per foot).
+    torsion_lever_m: float = 0.0
     # `sole`: rows in the measured sole frame; `ground`: in the contact-surface frame (the
     # nominal sole normal, the measured heading; tasks/surface.py).
     frame: str = "sole"
@@ -42,23 +52,45 @@ class FrictionTask(Task):
                 f"task {self.name!r}: coefficient must be > 0, got {config.coefficient}")
         self._ground = check_frame(self.name, config.frame)
         self.mu = config.coefficient / (np.sqrt(2.0) if config.inner else 1.0)
-        self.num_ineq = 4 * layout.num_feet
+        lever = config.torsion_lever_m
+        if not np.isfinite(lever) or lever < 0:
+            raise ScenarioError(
+                f"task {self.name!r}: torsion_lever_m must be a finite number >= 0, got {lever}")
+        self._torsion = lever > 0
+        self.rows_per_foot = 6 if self._torsion else 4
+        self.num_ineq = self.rows_per_foot * layout.num_feet
         mu = self.mu
         # Coefficients on the sole-frame force [f_x, f_y, f_z].
         self._rows = np.array([[1.0, 0, -mu], [-1.0, 0, -mu], [0, 1.0, -mu], [0, -1.0, -mu]])
+        # Torsion rows on the sole-frame wrench [n; f], scaled by 1 / r: +-n_z / r - mu f_z.
+        self._torsion_rows = np.zeros((2, 6))
+        if self._torsion:
+            self._torsion_rows[:, 2] = [1.0 / lever, -1.0 / lever]
+            self._torsion_rows[:, 5] = -mu
 
     def bind(self, B, b, A, a):
         super().bind(B, b, A, a)
         A[:] = 0.0
         a[:] = 0.0
         self._scaled_rows = self._scale * self._rows
+        self._scaled_torsion = (self._scale * self._torsion_rows[:, :3].copy(),
+                                self._scale * self._torsion_rows[:, 3:].copy())
         self._blocks = []
+        self._torsion_blocks = []
+        k = self.rows_per_foot
         for i in range(self.layout.num_feet):
-            force = self.layout.wrench(i)
-            self._blocks.append(A[4 * i:4 * i + 4, force.start + 3:force.stop])
+            wrench = self.layout.wrench(i)
+            self._blocks.append(A[k * i:k * i + 4, wrench.start + 3:wrench.stop])
+            if self._torsion:
+                self._torsion_blocks.append(A[k * i + 4:k * i + 6, wrench])
 
     def write(self, inputs):
-        # Only each foot's force columns change; the rest stays zero from bind.
+        # Only each foot's force (and, with torsion rows, torque) columns change; the rest stays
+        # zero from bind.
         for i, (foot, block) in enumerate(zip(inputs.robot.feet, self._blocks)):
             R_WS = inputs.surface_rotation(i) if self._ground else foot.R_WS
             np.matmul(self._scaled_rows, R_WS.T, out=block)
+            if self._torsion:
+                torsion = self._torsion_blocks[i]
+                np.matmul(self._scaled_torsion[0], R_WS.T, out=torsion[:, :3])
+                np.matmul(self._scaled_torsion[1], R_WS.T, out=torsion[:, 3:])
