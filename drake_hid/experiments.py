@@ -12,6 +12,7 @@ import pathlib
 import numpy as np
 
 from drake_hid.errors import ScenarioError
+from drake_hid.polygons import rectangle_corners
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 EXPERIMENTS_FILE = REPO / "diagrams" / "experiments.yaml"
@@ -67,6 +68,22 @@ def run(name: str, scenario_text: str = "{}", meshcat=None, filename=EXPERIMENTS
     return run_scenario(scenario, meshcat=meshcat)
 
 
+def add_variant_argument(parser) -> None:
+    """Adds `--variant` (one of VARIANTS, default `ideal`) to an example's argument parser."""
+    parser.add_argument("--variant", choices=list(VARIANTS), default="ideal",
+                        help="ideal actuators on the true state (the seed's runs), or with the "
+                             "hydraulic actuators and/or the state estimator")
+
+
+def start_meshcat(no_meshcat: bool):
+    """A Meshcat for an example to draw into, or None when it runs with --no-meshcat."""
+    if no_meshcat:
+        return None
+    from pydrake.geometry import StartMeshcat
+
+    return StartMeshcat()
+
+
 def output_name(base: str, variant: str) -> str:
     """File-name stem of an example's results: `base` for the ideal variant, else
     `base_<variant>` (`+` spelled `_`)."""
@@ -105,10 +122,8 @@ def _support_polygons(result):
     robot.update(result.built.initial_state)
     loops = []
     for i, foot in enumerate(robot.feet):
-        x_min, x_max, y_min, y_max = controller.rectangles[i]
-        corners = np.array([[x_min, y_min, 0], [x_max, y_min, 0], [x_max, y_max, 0],
-                            [x_min, y_max, 0], [x_min, y_min, 0]])
-        loops.append(foot.p_WS + corners @ foot.R_WS.T)
+        corners = rectangle_corners(controller.rectangles[i])
+        loops.append(foot.p_WS + np.vstack([corners, corners[:1]]) @ foot.R_WS.T)
     return np.array(loops)
 
 

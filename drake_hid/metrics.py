@@ -6,34 +6,7 @@ the common summary (push recovery, squat tracking, ...). Each helper reads only 
 
 import numpy as np
 
-
-def convex_hull_2d(points) -> np.ndarray:
-    """Counter-clockwise vertices of the convex hull of 2-D points (Andrew's monotone chain)."""
-    pts = sorted(set(map(tuple, np.round(np.asarray(points, dtype=float), 12))))
-    if len(pts) < 3:
-        return np.array(pts)
-
-    def half(sequence):
-        chain = []
-        for p in sequence:
-            while len(chain) >= 2 and ((chain[-1][0] - chain[-2][0]) * (p[1] - chain[-2][1])
-                                       - (chain[-1][1] - chain[-2][1]) * (p[0] - chain[-2][0])) <= 0:
-                chain.pop()
-            chain.append(p)
-        return chain
-
-    lower, upper = half(pts), half(reversed(pts))
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def polygon_margin(vertices, point) -> float:
-    """Signed distance of `point` from the edges of a convex counter-clockwise polygon: the
-    smallest distance to an edge's line when inside (positive), minus the largest excess over
-    an edge's line when outside (negative)."""
-    edges = np.roll(vertices, -1, axis=0) - vertices
-    normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return float(np.min(np.einsum("ij,ij->i", normals, vertices - point)))
+from drake_hid.polygons import convex_hull_2d, polygon_margin, rectangle_corners
 
 
 def capture_margins(built, logs, push):
@@ -63,10 +36,7 @@ def capture_margins(built, logs, push):
     corners = []
     for i, foot in enumerate(robot.feet):
         if in_contact[i]:
-            x_min, x_max, y_min, y_max = controller.rectangles[i]
-            rectangle = np.array([[x_min, y_min, 0], [x_max, y_min, 0], [x_max, y_max, 0],
-                                  [x_min, y_max, 0]])
-            corners.append(foot.p_WS + rectangle @ foot.R_WS.T)
+            corners.append(foot.p_WS + rectangle_corners(controller.rectangles[i]) @ foot.R_WS.T)
     corners = np.vstack(corners)
     gravity = float(np.linalg.norm(built.plant.gravity_field().gravity_vector()))
     omega = np.sqrt(gravity / (com[2] - np.mean(corners[:, 2])))

@@ -23,6 +23,7 @@ import subprocess
 import numpy as np
 
 from drake_hid.errors import DrakeHidError
+from drake_hid.polygons import rectangle_corners
 from drake_hid.replay import load_run_log
 
 PLOT_NAMES = ("com", "momentum", "cop", "contact_forces", "slacks", "solve_time")
@@ -109,9 +110,8 @@ def _nearest(sample_times, times):
 
 
 def _rectangle_loop(rectangle):
-    x_min, x_max, y_min, y_max = rectangle
-    return np.array([[x_min, y_min, 0], [x_max, y_min, 0], [x_max, y_max, 0], [x_min, y_max, 0],
-                     [x_min, y_min, 0]], dtype=float)
+    corners = rectangle_corners(rectangle)
+    return np.vstack([corners, corners[:1]])
 
 
 def plot_cop(arrays, meta, out):

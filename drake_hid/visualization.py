@@ -32,6 +32,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
 from drake_hid.errors import ScenarioError
+from drake_hid.polygons import convex_hull_2d, rectangle_corners
 
 OVERLAY_ROOT = "/drake_hid_overlays"
 
@@ -108,34 +109,6 @@ def validate_visualization(config: VisualizationConfig, key: str = "visualizatio
         scale = getattr(config, name)
         if not isinstance(scale, (int, float)) or not math.isfinite(scale) or not scale > 0:
             raise ScenarioError(f"{key}.{name} must be > 0, got {scale!r}")
-
-
-def rectangle_corners(rectangle) -> np.ndarray:
-    """Corners of [x_min, x_max, y_min, y_max] at z = 0, counter-clockwise, shape (4, 3)."""
-    x_min, x_max, y_min, y_max = rectangle
-    return np.array([[x_min, y_min, 0.0], [x_max, y_min, 0.0], [x_max, y_max, 0.0],
-                     [x_min, y_max, 0.0]])
-
-
-def convex_hull_2d(points: np.ndarray) -> np.ndarray:
-    """Convex hull of points (N, 2) by Andrew's monotone chain, counter-clockwise, (M, 2)."""
-    pts = sorted(set(map(tuple, np.round(np.asarray(points, dtype=float), 12))))
-    if len(pts) <= 2:
-        return np.array(pts)
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower, upper = [], []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
 
 
 def friction_pyramid_mesh(mu: float, height: float):

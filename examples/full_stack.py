@@ -28,11 +28,7 @@ def main():
     parser.add_argument("--only", choices=sorted(VARIANTS), default=None,
                         help="run one variant only")
     args = parser.parse_args()
-    meshcat = None
-    if not args.no_meshcat:
-        from pydrake.geometry import StartMeshcat
-
-        meshcat = StartMeshcat()
+    meshcat = experiments.start_meshcat(args.no_meshcat)
     text = "{}" if args.duration is None else "{duration_s: %g}" % args.duration
     summaries, report = {}, {}
     for variant in ([args.only] if args.only else list(VARIANTS)):

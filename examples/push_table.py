@@ -59,11 +59,7 @@ def main():
                         help="replace the CoP rectangles' shrink factor (scenario: 0.8 of the "
                              "lengths), for a sensitivity table; write it elsewhere with --table")
     args = parser.parse_args()
-    meshcat = None
-    if not args.no_meshcat:
-        from pydrake.geometry import StartMeshcat
-
-        meshcat = StartMeshcat()
+    meshcat = experiments.start_meshcat(args.no_meshcat)
     scenario = {"pd": "push_recovery", "lqr": "push_recovery_lqr"}
     results = {}
     for feedback in args.feedback:

@@ -13,15 +13,9 @@ def main():
     parser.add_argument("--scenarios", nargs="+", default=["squat_high", "squat_low"])
     parser.add_argument("--out", default="docs/results", help="directory for plots and JSON")
     parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
-    parser.add_argument("--variant", choices=list(experiments.VARIANTS), default="ideal",
-                        help="ideal actuators on the true state (the seed's runs), or with the "
-                             "hydraulic actuators and/or the state estimator")
+    experiments.add_variant_argument(parser)
     args = parser.parse_args()
-    meshcat = None
-    if not args.no_meshcat:
-        from pydrake.geometry import StartMeshcat
-
-        meshcat = StartMeshcat()
+    meshcat = experiments.start_meshcat(args.no_meshcat)
     rows = []
     for name in args.scenarios:
         result = experiments.run(name, meshcat=meshcat, variant=args.variant)

@@ -59,7 +59,7 @@ def test_capture_margins_match_the_plant():
 def test_polygon_margin_of_a_unit_square():
     """The hull of a square's corners and inner points is the square; the margin of its centre
     is 0.5, of a point 0.2 outside its right edge -0.2."""
-    from drake_hid.metrics import convex_hull_2d, polygon_margin
+    from drake_hid.polygons import convex_hull_2d, polygon_margin
 
     points = [(0, 0), (1, 0), (1, 1), (0, 1), (0.5, 0.5), (0.2, 0.7)]
     hull = convex_hull_2d(points)

@@ -1,6 +1,9 @@
 """Robustness of the hierarchical controller under large pushes (issue 4): reproductions of the
 bugs found, each with the property it checks."""
 
+import pathlib
+import sys
+
 import numpy as np
 import pytest
 
@@ -11,6 +14,8 @@ from drake_hid.scenario import load_scenario
 from drake_hid.simulation import run_scenario
 
 EXPERIMENTS = "diagrams/experiments.yaml"
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "examples"))
+from push_table import push_text  # noqa: E402  (examples/push_table.py)
 SOLES = ("l_sole", "r_sole")
 # The soles' roll and pitch measured just after a 7.5 Ns push (tick 1025 of the torso-front run).
 TILT_RAD = 5e-4
@@ -105,11 +110,6 @@ def test_torso_front_push_7_5_ns_no_fall():
     the CoP and friction rows moved to the ground's frame the legs twisted to the HAA, HFR and
     AR torque limits from t = 1.016 s, the feet spun (13 rad/s yaw) and the robot fell at
     1.56 s."""
-    import sys
-
-    sys.path.insert(0, "examples")
-    from push_table import push_text
-
     summary = run_scenario(load_scenario(EXPERIMENTS, "push_recovery",
                                          push_text("torso front", 7.5))).summary
     assert not summary["fell"], summary["fall_reason"]
@@ -132,11 +132,6 @@ def test_saturated_cop_does_not_buy_internal_yaw_moments():
     64 N short, traded a 1e-3 N gain in those rows (a 6e-6 coupling) for +-172 N fore-aft
     forces and 16 N m yaw moments per foot at t = 1.222 s (the exact optimum: Clarabel and
     OSQP agreed); at 1e-2 the same tick plans 2 N and 0.3 N m."""
-    import sys
-
-    sys.path.insert(0, "examples")
-    from push_table import push_text
-
     scenario = load_scenario(EXPERIMENTS, "push_recovery", push_text("torso front", 9.5))
     scenario.duration_s = 1.333
     result = run_scenario(scenario)

@@ -62,19 +62,19 @@ class FrictionTask(Task):
         mu = self.mu
         # Coefficients on the sole-frame force [f_x, f_y, f_z].
         self._rows = np.array([[1.0, 0, -mu], [-1.0, 0, -mu], [0, 1.0, -mu], [0, -1.0, -mu]])
-        # Torsion rows on the sole-frame wrench [n; f], scaled by 1 / r: +-n_z / r - mu f_z.
-        self._torsion_rows = np.zeros((2, 6))
+        # Torsion rows +-n_z / r - mu f_z: coefficients on the sole-frame torque and force.
+        self._torsion_rows = None
         if self._torsion:
-            self._torsion_rows[:, 2] = [1.0 / lever, -1.0 / lever]
-            self._torsion_rows[:, 5] = -mu
+            self._torsion_rows = (np.array([[0, 0, 1.0], [0, 0, -1.0]]) / lever,
+                                  np.array([[0, 0, -mu], [0, 0, -mu]]))
 
     def bind(self, B, b, A, a):
         super().bind(B, b, A, a)
         A[:] = 0.0
         a[:] = 0.0
         self._scaled_rows = self._scale * self._rows
-        self._scaled_torsion = (self._scale * self._torsion_rows[:, :3].copy(),
-                                self._scale * self._torsion_rows[:, 3:].copy())
+        if self._torsion:
+            self._scaled_torsion = tuple(self._scale * rows for rows in self._torsion_rows)
         self._blocks = []
         self._torsion_blocks = []
         k = self.rows_per_foot
