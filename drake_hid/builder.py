@@ -50,6 +50,10 @@ class BuiltDiagram:
     extras: dict = field(default_factory=dict)
     # Each foot's summed contact force in World (`FootContactForces`), logged at 1 kHz.
     contact_force_logger: object = None
+    # The torques the plant applies (its net actuation): the controller's command with ideal
+    # actuators, the pistons' torques with hydraulic ones. Logged at the controller's period; the
+    # sample at t is the actuation of the plant's discrete step that ended at t.
+    applied_torque_logger: object = None
 
 
 def ground_pose(slope_rad: float) -> RigidTransform:
@@ -394,6 +398,8 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
     diagnostics_logger.set_name("diagnostics_logger")
     actuation_logger = LogVectorOutput(controller.GetOutputPort("actuation"), builder, period)
     actuation_logger.set_name("actuation_logger")
+    applied_torque_logger = LogVectorOutput(plant.get_net_actuation_output_port(), builder, period)
+    applied_torque_logger.set_name("applied_torque_logger")
     foot_bodies = [plant.GetBodyByName(name, instance) for name in SOLE_PLATE_LINKS]
     foot_forces = builder.AddNamedSystem("foot_contact_forces",
                                          FootContactForces(plant, foot_bodies))
@@ -416,7 +422,7 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
     diagram = builder.Build()
     diagram.set_name(f"drake_hid: {scenario.description or 'scenario'}")
     return BuiltDiagram(
-        contact_force_logger=contact_force_logger,
+        contact_force_logger=contact_force_logger, applied_torque_logger=applied_torque_logger,
         diagram=diagram, plant=plant, scene_graph=scene_graph, controller=controller,
         references=references, pushes=pushes, initial_state=initial_state,
         initial_com=initial_com, state_logger=state_logger,

@@ -26,7 +26,7 @@ from drake_hid.errors import DrakeHidError
 from drake_hid.polygons import rectangle_corners
 from drake_hid.replay import load_run_log
 
-PLOT_NAMES = ("com", "momentum", "cop", "contact_forces", "slacks", "solve_time")
+PLOT_NAMES = ("com", "momentum", "cop", "contact_forces", "torques", "slacks", "solve_time")
 DIAGRAM_FORMATS = ("svg", "png", "pdf", "dot")
 
 
@@ -184,6 +184,35 @@ def plot_contact_forces(arrays, meta, out):
     return _save(fig, out)
 
 
+def plot_torques(arrays, meta, out):
+    """Each joint's commanded torque beside the torque the plant applied (the pistons' with
+    hydraulic actuators) and, when the sensors ran, the load cells' reading."""
+    plt = _pyplot()
+    t_cmd, command = arrays["actuation_time"], arrays["actuation"]
+    t_app, applied = arrays["applied_torque_time"], arrays["applied_torque"]
+    cells = arrays.get("sensor_load_cells")
+    names = meta.get("actuator_names") or [f"joint {i}" for i in range(command.shape[1])]
+    columns = 2 if len(names) % 2 == 0 else 1
+    rows = len(names) // columns
+    fig, axes = plt.subplots(rows, columns, figsize=(5 * columns, 1.4 * rows + 1), sharex=True,
+                             squeeze=False)
+    for i, name in enumerate(names):
+        ax = axes[i % rows, i // rows]
+        if cells is not None:
+            ax.plot(arrays["sensor_load_cells_time"], cells[:, i], color="0.75", lw=0.6,
+                    label="load cell")
+        ax.plot(t_app, applied[:, i], lw=0.9, label="applied")
+        ax.plot(t_cmd, command[:, i], "--", lw=0.9, label="commanded")
+        ax.set_ylabel(f"{name} [N m]", fontsize=7)
+        ax.tick_params(labelsize=7)
+    axes[0, 0].legend(loc="best", fontsize=6, ncol=3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    _shade_pushes(axes, meta)
+    fig.suptitle(_title(meta, "Joint torques: commanded and applied"))
+    return _save(fig, out)
+
+
 def _level_column(meta, k, field):
     lay = meta["diagnostics_layout"]
     return lay["per_level"] * k + lay["level_fields"][field]
@@ -246,7 +275,7 @@ def _save(fig, out):
 
 
 PLOTTERS = {"com": plot_com, "momentum": plot_momentum, "cop": plot_cop,
-            "contact_forces": plot_contact_forces, "slacks": plot_slacks,
+            "contact_forces": plot_contact_forces, "torques": plot_torques, "slacks": plot_slacks,
             "solve_time": plot_solve_time}
 
 
@@ -255,7 +284,9 @@ def plot_run_log(path, out_dir) -> list:
     arrays, meta = load_run_log(path)
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    return [PLOTTERS[name](arrays, meta, out_dir / f"{name}.png") for name in PLOT_NAMES]
+    # Logs written before the applied torques were logged have no torque plot.
+    names = [name for name in PLOT_NAMES if name != "torques" or "applied_torque" in arrays]
+    return [PLOTTERS[name](arrays, meta, out_dir / f"{name}.png") for name in names]
 
 
 def render_diagram(diagram, out, max_depth: int = 1) -> pathlib.Path:

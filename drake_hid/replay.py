@@ -97,6 +97,7 @@ def save_run_log(result, path, scenario=None) -> pathlib.Path:
         if hasattr(controller, "level_row_counts") else [],
         "diagnostics_layout": _layout_indices(controller.diagnostics_layout),
         "foot_names": ["left", "right"],
+        "actuator_names": list(getattr(getattr(controller, "robot", None), "actuator_names", [])),
         "pushes": pushes,
         "summary": {k: v for k, v in result.summary.items()
                     if isinstance(v, (int, float, str, bool, type(None)))},

@@ -188,6 +188,11 @@ def collect_logs(built: BuiltDiagram, root_context) -> dict:
             "diagnostics": diagnostics, "actuation_time": act_t, "actuation": actuation}
     if built.contact_force_logger is not None:
         logs["foot_force_time"], logs["foot_forces"] = log_of(built.contact_force_logger)
+    if built.applied_torque_logger is not None:
+        logs["applied_torque_time"], logs["applied_torque"] = log_of(built.applied_torque_logger)
+    # The sensors' readings (joint state, load cells, foot F/T wrenches, IMU), when enabled.
+    for name, logger in built.extras.get("sensor_loggers", {}).items():
+        logs[f"sensor_{name}_time"], logs[f"sensor_{name}"] = log_of(logger)
     return logs
 
 

@@ -12,6 +12,7 @@ left/right: CoM excursion 16.9/9.2/11.2/11.1 mm, back within 1 cm after 0.59/0.0
 The module takes about 48 s of wall time (RTF about 0.55), so it stays in the default tier.
 """
 
+import numpy as np
 import pytest
 
 from drake_hid.scenario import load_scenario
@@ -87,3 +88,32 @@ def test_hydraulic_push_recovery_5_ns(side):
     slack = max(1e-6, summary["levels"][0]["max_slack"])
     assert summary["friction_violation_max_n"] <= slack * 450
     assert summary["cop_violation_max_m"] <= 1e-2
+
+
+def test_hydraulic_run_logs_applied_torques_and_sensor_readings(standing):
+    """The run's logs carry the torques the plant applied and the sensors' readings.
+
+    Independent check: the load cells (noise 0.3 N m, filtered at 50 Hz) read, on average over
+    the last 9 s, the plant's net actuation to within 0.05 N m per joint. And the force loops,
+    P + D on the torque error without an integral (the robot's configuration), deliver less
+    than commanded in steady state: the knees' mean torque stays within 10 % of the command but
+    short of it, which is why the CoM settles a few mm under its reference with hydraulics.
+    """
+    logs = standing.logs
+    for key in ("applied_torque", "sensor_load_cells", "sensor_joint_state",
+                "sensor_l_ft_sensor", "sensor_r_ft_sensor", "sensor_imu_orientation"):
+        assert key in logs and len(logs[key]) == len(logs[key + "_time"]) > 0, key
+    late = logs["applied_torque_time"] > 1.0
+    applied = logs["applied_torque"][late].mean(axis=0)
+    command = logs["actuation"][logs["actuation_time"] > 1.0].mean(axis=0)
+    cells = logs["sensor_load_cells"][logs["sensor_load_cells_time"] > 1.0].mean(axis=0)
+    print(f"\nload cells - applied, mean per joint: max {abs(cells - applied).max():.4f} N m")
+    assert np.all(np.abs(cells - applied) <= 0.05)
+    plant = standing.built.plant
+    names = [plant.get_joint_actuator(index).joint().name()
+             for index in plant.GetJointActuatorIndices()]
+    knees = [i for i, name in enumerate(names) if name.endswith("KFE")]
+    assert len(knees) == 2
+    ratio = applied[knees] / command[knees]
+    print(f"knees: applied / commanded {ratio.round(4)}")
+    assert np.all((ratio > 0.9) & (ratio < 1.0))

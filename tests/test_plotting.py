@@ -46,8 +46,8 @@ def test_log_round_trip_keeps_the_logs_and_the_layout(run_log):
 
 
 def test_plot_run_log_writes_every_png(run_log, tmp_path):
-    """Property: plot_run_log writes the 6 PNGs (com, momentum, cop, contact_forces, slacks,
-    solve_time), each at least 300 x 300 pixels and not blank (pixel std > 0.01)."""
+    """Property: plot_run_log writes the 7 PNGs (com, momentum, cop, contact_forces, torques,
+    slacks, solve_time), each at least 300 x 300 pixels and not blank (pixel std > 0.01)."""
     path, _ = run_log
     written = plot_run_log(path, tmp_path / "plots")
     assert [p.stem for p in written] == list(PLOT_NAMES)
@@ -55,6 +55,21 @@ def test_plot_run_log_writes_every_png(run_log, tmp_path):
         image = imread(png)
         assert image.shape[0] >= 300 and image.shape[1] >= 300, png
         assert float(np.std(image[:, :, :3])) > 0.01, png
+
+
+def test_ideal_actuators_apply_the_command_and_the_log_names_the_joints(run_log):
+    """Property: with ideal actuators the torques the plant applied (its net actuation output,
+    logged separately) equal the controller's command to 1e-9 N m at every tick: the sample at
+    t_k is the actuation of the plant's step that ended at t_k, i.e. the command of t_(k-1)
+    (plant step = controller period = 1 ms). And the log names the 14 actuated joints in that
+    order."""
+    path, result = run_log
+    arrays, meta = load_run_log(path)
+    assert np.array_equal(arrays["applied_torque_time"], arrays["actuation_time"])
+    assert np.max(np.abs(arrays["applied_torque"][1:] - arrays["actuation"][:-1])) <= 1e-9
+    plant = result.built.plant
+    joints = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]
+    assert meta["actuator_names"] == joints and len(joints) == 14
 
 
 def test_reading_a_file_that_is_not_a_run_log_names_the_problem(tmp_path):
