@@ -217,6 +217,52 @@ full_stack_25dof:
         tasks:
           - !ForceRegularizer {}
 
+# The full stack with an arm reaching task (an extension of the seed's table): the hands'
+# positions (3 rows each) get their own level under the CoM and swing foot, so balance is never
+# traded for reach; posture and force regulariser as in full_stack_25dof. Both hands reach
+# forward and up, hold, then the left hand goes 0.6 m forward, further than the arm reaches
+# from where the shoulder starts (0.84 m away, arm 0.58 m): the reach level, with the joints
+# the CoM leaves free, flexes the hips and the torso and turns the torso towards it.
+# References are offsets of each hand from its initial position. Keep targets within reach of
+# arm, torso and hips: an unreachable one makes the strict reach level recruit every joint the
+# CoM leaves free (hip and shank rotations too) until they hit their limits, and the robot
+# falls (docs/experiments.md).
+full_stack_25dof_reach:
+  description: "full stack, 25 DoF, with two hands reaching (seed table plus 2 x 3 hand rows)"
+  duration_s: 9.0
+  robot: { variant: 25dof, weld_torso: false }
+  references:
+    keyframes:
+      - { time_s: 0.5 }
+      - { time_s: 2.0, left_hand_offset_m: [0.25, 0.04, 0.28], right_hand_offset_m: [0.2, 0.06, 0.18] }
+      - { time_s: 4.0, left_hand_offset_m: [0.25, 0.04, 0.28], right_hand_offset_m: [0.2, 0.06, 0.18] }
+      - { time_s: 5.5, left_hand_offset_m: [0.6, 0.0, 0.3] }
+      - { time_s: 7.0, left_hand_offset_m: [0.6, 0.0, 0.3] }
+      - { time_s: 8.5 }
+  hierarchical_controller:
+    levels:
+      - name: constraints
+        tasks:
+          - !NewtonEuler {}
+          - !TorqueLimits {}
+          - !Contact {}
+          - !CenterOfPressure {}
+          - !Friction { coefficient: 0.8 }
+          - !JointAccelerationLimits {}
+      - name: motion
+        tasks:
+          - !CenterOfMass {}
+          - !SwingFoot {}
+      - name: reach
+        tasks:
+          - !HandPosition {}
+      - name: posture
+        tasks:
+          - !Posture {}
+      - name: forces
+        tasks:
+          - !ForceRegularizer {}
+
 # The same stack without the torque substitution (seed table max 5 ms): y = [qdd; tau; lambda]
 # (31 + 25 + 12 variables in double support) and the seed's 5-level table. 1) equations of
 # motion M qdd + h - S^T tau - Jc^T lambda = 0: the seed counts 25 rows for its 25 DoF; with the

@@ -20,6 +20,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 from drake_hid.errors import HqpError, ScenarioError, SignalError
 from drake_hid.hierarchy import HierarchyAssembly, LevelConfig
 from drake_hid.hqp import CascadeOptions, CascadeSolver
+from drake_hid.model import HAND_FRAMES
 from drake_hid.references import ReferenceLayout
 from drake_hid.robot import RobotQuantities
 from drake_hid.tasks import References, TaskInputs, VariableLayout, support_rectangle
@@ -75,6 +76,8 @@ class NominalPose:
         base_position: Pelvis position in World [m]. base_rotation: its orientation, (3, 3).
         sole_positions: Each sole's position in World, (num_feet, 3) [m].
         sole_rotations: Each sole's orientation, list of (3, 3).
+        hand_positions: Each hand frame's position in World (left, right), (2, 3) [m]; NaN for a
+            model without hands.
     """
 
     joint_positions: np.ndarray
@@ -82,6 +85,7 @@ class NominalPose:
     base_rotation: np.ndarray
     sole_positions: np.ndarray
     sole_rotations: list
+    hand_positions: np.ndarray = field(default_factory=lambda: np.full((2, 3), np.nan))
 
     @staticmethod
     def from_robot(robot: RobotQuantities, x0: np.ndarray) -> "NominalPose":
@@ -90,7 +94,11 @@ class NominalPose:
             joint_positions=robot.q[robot.actuated_q].copy(),
             base_position=robot.p_WB.copy(), base_rotation=robot.R_WB.copy(),
             sole_positions=np.array([f.p_WS for f in robot.feet]),
-            sole_rotations=[f.R_WS.copy() for f in robot.feet])
+            sole_rotations=[f.R_WS.copy() for f in robot.feet],
+            hand_positions=np.array([
+                robot.plant.GetFrameByName(name).CalcPoseInWorld(robot.context).translation()
+                if robot.plant.HasFrameNamed(name) else np.full(3, np.nan)
+                for name in HAND_FRAMES]))
 
 
 def center_of_pressure(n_S, f_S, rectangle):
@@ -223,6 +231,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         self.inputs.nominal_base_rotation[:] = nominal.base_rotation
         self.inputs.nominal_sole_positions[:] = nominal.sole_positions
         self.inputs.nominal_sole_rotations = [R.copy() for R in nominal.sole_rotations]
+        self.inputs.nominal_hand_positions[:] = nominal.hand_positions
         self.hierarchy = HierarchyAssembly(config.levels, self.layout, robot, foot_is_left,
                                            gravity=-plant.gravity_field().gravity_vector()[2])
         solver = config.solver

@@ -227,6 +227,21 @@ def plot_run(result, out_dir, prefix: str) -> list:
         axes[0, k].set_title(names[k], fontsize=9)
         axes[0, k].set_xlabel("solve time [ms]")
     save(fig, "solve_times")
+
+    # Hands desired vs actual, when a HandPosition task reaches (simulated plant's kinematics).
+    if "hand_error_max_m" in result.summary:
+        from drake_hid.metrics import hand_tracks
+
+        times, positions, targets = hand_tracks(built, logs)
+        fig, axes = plt.subplots(3, 2, figsize=(11, 7), sharex=True)
+        for i, side in enumerate(("left", "right")):
+            for j, axis in enumerate("xyz"):
+                axes[j, i].plot(times, targets[:, i, j], "k--", label="desired")
+                axes[j, i].plot(times, positions[:, i, j], label="actual")
+                axes[j, i].set_ylabel(f"{side} hand {axis} [m]")
+            axes[-1, i].set_xlabel("time [s]")
+        axes[0, 0].legend()
+        save(fig, "hands")
     return paths
 
 

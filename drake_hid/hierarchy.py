@@ -18,7 +18,7 @@ from drake_hid import tasks as T
 TaskConfig = Union[
     T.NewtonEuler, T.TorqueLimits, T.Contact, T.CenterOfPressure, T.Friction,
     T.JointAccelerationLimits, T.Momentum, T.CenterOfMass, T.Posture, T.ForceRegularizer,
-    T.SwingFoot, T.EquationsOfMotion,
+    T.SwingFoot, T.EquationsOfMotion, T.HandPosition,
 ]
 
 
@@ -52,6 +52,7 @@ def make_task(config, layout, robot, foot_is_left, gravity):
         T.ForceRegularizer: lambda: T.ForceRegularizerTask(config, layout, gravity),
         T.SwingFoot: lambda: T.SwingFootTask(config, layout),
         T.EquationsOfMotion: lambda: T.EquationsOfMotionTask(config, layout, robot),
+        T.HandPosition: lambda: T.HandPositionTask(config, layout, robot),
     }
     factory = factories.get(type(config))
     if factory is not None:

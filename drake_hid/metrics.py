@@ -231,6 +231,7 @@ def experiment_metrics(scenario, built, logs, com, reference) -> dict:
     out = {}
     out.update(foot_slip_metrics(scenario, built, logs))
     out.update(force_ratio_metrics(scenario, logs))
+    out.update(hand_tracking_metrics(scenario, built, logs))
     if scenario.pushes:
         out["pushes"] = push_recovery_metrics(scenario, logs, com, reference, built=built)
     if scenario.references.com_sine.frequency_hz > 0 and any(scenario.references.com_sine.amplitude_m):
@@ -244,3 +245,52 @@ def experiment_metrics(scenario, built, logs, com, reference) -> dict:
             {"name": name, "eq_rows": eq, "ineq_rows": ineq}
             for name, eq, ineq in built.controller.level_row_counts(tuple(feet))]
     return out
+
+
+def hand_tracks(built, logs):
+    """Each hand frame's position and its reference (initial position + the references' hand
+    offset) at the logged plant states (100 Hz), from the simulated plant's kinematics (not the
+    controller's). Returns (times (N,), positions (N, 2, 3), targets (N, 2, 3)), left first."""
+    from drake_hid.model import HAND_FRAMES
+
+    states, times = logs["state"], logs["state_time"]
+    plant = built.plant
+    context = plant.CreateDefaultContext()
+    frames = [plant.GetFrameByName(name, built.robot_instance) for name in HAND_FRAMES]
+    plant.SetPositionsAndVelocities(context, built.initial_state)
+    nominal = np.array([frame.CalcPoseInWorld(context).translation() for frame in frames])
+    layout = built.references.layout
+    positions = np.zeros((len(states), len(frames), 3))
+    targets = np.zeros_like(positions)
+    for k, (t, x) in enumerate(zip(times, states)):
+        plant.SetPositionsAndVelocities(context, x)
+        refs = built.references.evaluate(float(t))
+        for i, frame in enumerate(frames):
+            positions[k, i] = frame.CalcPoseInWorld(context).translation()
+            targets[k, i] = nominal[i] + refs[layout.hand_offset[i]]
+    return times, positions, targets
+
+
+def has_hand_task(scenario) -> bool:
+    from drake_hid.tasks import HandPosition
+
+    levels = getattr(scenario.hierarchical_controller, "levels", [])
+    return any(isinstance(task, HandPosition) for level in levels for task in level.tasks)
+
+
+def hand_tracking_metrics(scenario, built, logs) -> dict:
+    """For scenarios with a `HandPosition` task: each hand's distance from its reference
+    (`hand_tracks`). Keys: `hand_error_rms_m`, `hand_error_max_m` (per hand, left first) and
+    `hand_error_at_keyframes_m` (per keyframe: its time and both hands' errors there)."""
+    if not has_hand_task(scenario) or len(logs["state"]) == 0:
+        return {}
+    times, positions, targets = hand_tracks(built, logs)
+    error = np.linalg.norm(positions - targets, axis=2)
+    at_keyframes = []
+    for keyframe in scenario.references.keyframes:
+        k = min(int(np.searchsorted(times, keyframe.time_s)), len(times) - 1)
+        at_keyframes.append({"time_s": float(keyframe.time_s),
+                             "error_m": [float(e) for e in error[k]]})
+    return {"hand_error_rms_m": [float(e) for e in np.sqrt(np.mean(error ** 2, axis=0))],
+            "hand_error_max_m": [float(e) for e in error.max(axis=0)],
+            "hand_error_at_keyframes_m": at_keyframes}

@@ -43,6 +43,8 @@ TORSO_LINK = "torso"
 FOOT_LINKS = ("l_foot", "r_foot")
 # Ankle axis projected on the sole, axes aligned with the foot (x forward).
 SOLE_FRAMES = ("l_sole", "r_sole")
+# Hand frames at the forearms' tips (25-DoF variant only), left first.
+HAND_FRAMES = ("l_hand", "r_hand")
 # Frames at the F/T sensors; the sensor is the fixed joint between foot and sole plate.
 FT_SENSOR_FRAMES = ("l_ft_sensor", "r_ft_sensor")
 FT_SENSOR_JOINTS = ("l_ft_sensor_joint", "r_ft_sensor_joint")

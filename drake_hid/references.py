@@ -7,8 +7,13 @@ class ReferenceLayout:
 
     [com_position (3), com_velocity (3), com_acceleration (3),
      contact (num_feet), force_share (num_feet),
-     then per foot: foot_offset (3), foot_velocity (3), foot_acceleration (3)]
+     then per foot: foot_offset (3), foot_velocity (3), foot_acceleration (3),
+     then per hand (left, right): hand_offset (3), hand_velocity (3), hand_acceleration (3)]
+
+    The hands' entries are there for every model; only a `HandPosition` task reads them.
     """
+
+    num_hands = 2
 
     def __init__(self, num_feet: int = 2):
         self.num_feet = num_feet
@@ -26,7 +31,16 @@ class ReferenceLayout:
             self.foot_offset.append(slice(base, base + 3))
             self.foot_velocity.append(slice(base + 3, base + 6))
             self.foot_acceleration.append(slice(base + 6, base + 9))
-        self.size = start + 9 * num_feet
+        start += 9 * num_feet
+        self.hand_offset = []
+        self.hand_velocity = []
+        self.hand_acceleration = []
+        for i in range(self.num_hands):
+            base = start + 9 * i
+            self.hand_offset.append(slice(base, base + 3))
+            self.hand_velocity.append(slice(base + 3, base + 6))
+            self.hand_acceleration.append(slice(base + 6, base + 9))
+        self.size = start + 9 * self.num_hands
 
 
 import math
@@ -52,6 +66,9 @@ class Keyframe:
             happen at the keyframe's time, not blended).
         left_foot_offset_m: Left sole position relative to its initial position [m].
         right_foot_offset_m: Right sole position relative to its initial position [m].
+        left_hand_offset_m: Left hand frame's position relative to its initial position, World
+            [m] (read by a `HandPosition` task; models with arms only).
+        right_hand_offset_m: The same for the right hand [m].
     """
 
     time_s: float = 0.0
@@ -60,6 +77,8 @@ class Keyframe:
     contact: List[bool] = field(default_factory=lambda: [True, True])
     left_foot_offset_m: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     right_foot_offset_m: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    left_hand_offset_m: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    right_hand_offset_m: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
 @dataclass
@@ -110,6 +129,8 @@ def validate_references(config: ReferenceConfig, num_feet: int = 2) -> None:
                 f"got {frame.contact}")
         _check_vector(f"{key}.left_foot_offset_m", frame.left_foot_offset_m, 3)
         _check_vector(f"{key}.right_foot_offset_m", frame.right_foot_offset_m, 3)
+        _check_vector(f"{key}.left_hand_offset_m", frame.left_hand_offset_m, 3)
+        _check_vector(f"{key}.right_hand_offset_m", frame.right_hand_offset_m, 3)
     sine = config.com_sine
     _check_vector("references.com_sine.amplitude_m", sine.amplitude_m, 3)
     if not math.isfinite(sine.frequency_hz) or sine.frequency_hz < 0:
@@ -147,7 +168,8 @@ class ReferenceSource(LeafSystem):
         self.times = np.array([f.time_s for f in frames])
         self.values = np.array([
             list(f.com_offset_m) + list(f.force_share) + list(f.left_foot_offset_m)
-            + list(f.right_foot_offset_m) for f in frames])
+            + list(f.right_foot_offset_m) + list(f.left_hand_offset_m)
+            + list(f.right_hand_offset_m) for f in frames])
         self.contacts = np.array([[1.0 if c else 0.0 for c in f.contact] for f in frames])
         self._vector = np.zeros(self.layout.size)
         self.DeclareVectorOutputPort("references", self.layout.size, self._calc)
@@ -179,6 +201,11 @@ class ReferenceSource(LeafSystem):
             out[lay.foot_offset[i]] = value[base:base + 3]
             out[lay.foot_velocity[i]] = rate[base:base + 3]
             out[lay.foot_acceleration[i]] = accel[base:base + 3]
+        for i in range(lay.num_hands):
+            base = 5 + 3 * self.layout.num_feet + 3 * i
+            out[lay.hand_offset[i]] = value[base:base + 3]
+            out[lay.hand_velocity[i]] = rate[base:base + 3]
+            out[lay.hand_acceleration[i]] = accel[base:base + 3]
         sine = self.config.com_sine
         if sine.frequency_hz > 0 and t >= sine.start_s:
             w = 2 * math.pi * sine.frequency_hz

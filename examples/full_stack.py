@@ -3,9 +3,10 @@
 Runs the stack with the torque substitution (`full_stack_25dof`, y = [qdd; lambda], seed max
 3 ms) and without it (`full_stack_25dof_unsubstituted`, y = [qdd; tau; lambda] with an EoM level,
 seed max 5 ms), one after the other, and prints their tick and per-level times side by side with
-the ratio unsubstituted / substituted.
+the ratio unsubstituted / substituted. Then the stack with both hands reaching in a level of
+their own under the CoM (`full_stack_25dof_reach`) and its hand-tracking errors.
 
-    python examples/full_stack.py --no-meshcat [--duration 8] [--only substituted|unsubstituted]
+    python examples/full_stack.py --no-meshcat [--duration 8] [--only substituted|unsubstituted|reach]
 """
 
 import argparse
@@ -13,7 +14,8 @@ import argparse
 from drake_hid import experiments
 
 VARIANTS = {"substituted": ("full_stack_25dof", 3.0),
-            "unsubstituted": ("full_stack_25dof_unsubstituted", 5.0)}
+            "unsubstituted": ("full_stack_25dof_unsubstituted", 5.0),
+            "reach": ("full_stack_25dof_reach", 3.0)}
 
 
 def _ratio(a, b):
@@ -41,6 +43,13 @@ def main():
               f"p99 {s['tick_ms_p99']:.3f} ms, max {s['tick_ms_max']:.3f} ms "
               f"(seed max {seed_max:g} ms)")
         print(experiments.levels_text(s["levels"]))
+        if "hand_error_max_m" in s:
+            rms, top = s["hand_error_rms_m"], s["hand_error_max_m"]
+            print(f"hands (left, right): error RMS {1e3 * rms[0]:.2f} / {1e3 * rms[1]:.2f} mm, "
+                  f"max {1e3 * top[0]:.2f} / {1e3 * top[1]:.2f} mm")
+            for row in s["hand_error_at_keyframes_m"]:
+                print(f"  at keyframe {row['time_s']:4.1f} s: "
+                      f"{1e3 * row['error_m'][0]:.3f} / {1e3 * row['error_m'][1]:.3f} mm")
         for path in experiments.plot_run(result, args.out, name):
             print(f"plot: {path}")
         timing = experiments.timing_row(name, s)
@@ -48,7 +57,10 @@ def main():
         report[variant] = {"levels": s["levels"], "timing": timing, "fell": s["fell"],
                            "failed_ticks": s["failed_ticks"],
                            "com_error_max_m": s["com_error_max_m"]}
-    if len(summaries) == 2:
+        for key in ("hand_error_rms_m", "hand_error_max_m", "hand_error_at_keyframes_m"):
+            if key in s:
+                report[variant][key] = s[key]
+    if "substituted" in summaries and "unsubstituted" in summaries:
         a, b = summaries["substituted"], summaries["unsubstituted"]
         print("\nper tick [ms]            substituted  unsubstituted  ratio")
         for key in ("tick_ms_median", "tick_ms_p99", "tick_ms_max"):
@@ -66,8 +78,10 @@ def main():
             print(f"  {level['name']:<12} {left:>18}  {level['solve_ms_median']:.3f} / "
                   f"{level['solve_ms_max']:.3f}  median ratio "
                   f"{_ratio(med_a, level['solve_ms_median'])}")
-    experiments.write_json(f"{args.out}/full_stack.json", report)
-    print(f"results written to {args.out}/full_stack.json")
+    # One variant alone goes to its own file, so that it does not replace the comparison's.
+    path = f"{args.out}/full_stack{'_' + args.only if args.only else ''}.json"
+    experiments.write_json(path, report)
+    print(f"results written to {path}")
 
 
 if __name__ == "__main__":

@@ -32,8 +32,8 @@ def test_run_log_html_then_plot(tmp_path):
     plot = drake_hid("plot", log, "--out", tmp_path / "plots")
     assert plot.returncode == 0, plot.stderr[-3000:]
     assert sorted(p.name for p in (tmp_path / "plots").glob("*.png")) == sorted(
-        ["com.png", "momentum.png", "cop.png", "contact_forces.png", "slacks.png",
-         "solve_time.png"])
+        ["com.png", "momentum.png", "cop.png", "contact_forces.png", "torques.png",
+         "slacks.png", "solve_time.png"])
 
 
 def test_diagram_svg_names_the_systems(tmp_path):

@@ -32,6 +32,9 @@ SEED_TABLES = {
     # Without the substitution: level 1 is the 25 + 6 = 31 equations of motion (nv rows).
     "full_stack_25dof_unsubstituted": [(25 + 6, 0), (6 + 12, 50 + 8 + 8 + 50), (3 + 0, 0),
                                        (25 + 6, 0), (12, 0)],
+    # Not a seed table: full_stack_25dof with a reach level (2 hands x 3 rows) under the CoM.
+    "full_stack_25dof_reach": [(6 + 12, 50 + 8 + 8 + 50), (3 + 0, 0), (2 * 3, 0), (25 + 6, 0),
+                               (12, 0)],
 }
 # The single-support table on one foot: contact 6, swing foot 6, regulariser 1 x 6.
 SINGLE_SUPPORT_ONE_FOOT = [(6, 28), (0, 8 + 8 + 28), (6 + 6 + 6 + 14, 0), (6, 0)]
@@ -147,6 +150,22 @@ def test_push_table_no_fall(point, impulse_ns):
                                          push_text(point, impulse_ns))).summary
     assert not summary["fell"], summary["fall_reason"]
     assert summary["pushes"][0]["recovery_time_s"] is not None
+
+
+@pytest.mark.experiment
+def test_full_stack_25dof_reach_tracks_the_hands_under_the_com():
+    """The reach level under the CoM: both hands follow their references (simulated plant's
+    hand frames against initial position + offset) within 5 mm throughout and 0.1 mm at the
+    keyframes where they hold (4.0 and 7.0 s), while the CoM stays within 0.1 mm of its
+    reference, the left hand 0.6 m forward (past the arm's 0.58 m reach from the shoulder's
+    start) included; no fall, no failed tick."""
+    summary = run_scenario(load_scenario(EXPERIMENTS, "full_stack_25dof_reach")).summary
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["failed_ticks"] == 0
+    assert summary["com_error_max_m"] < 1e-4
+    assert max(summary["hand_error_max_m"]) < 5e-3
+    holds = {row["time_s"]: row["error_m"] for row in summary["hand_error_at_keyframes_m"]}
+    assert max(holds[4.0]) < 1e-4 and max(holds[7.0]) < 1e-4
 
 
 @pytest.mark.experiment

@@ -16,7 +16,11 @@ KEYFRAMES = [
     Keyframe(time_s=2.0, com_offset_m=[0.0, 0.08, -0.02], force_share=[1.0, 0.0],
              contact=[True, False], right_foot_offset_m=[0.02, 0.0, 0.05]),
     Keyframe(time_s=3.0, com_offset_m=[0.01, 0.06, -0.01], force_share=[1.0, 0.0],
-             contact=[True, False], right_foot_offset_m=[0.05, -0.01, 0.1]),
+             contact=[True, False], right_foot_offset_m=[0.05, -0.01, 0.1],
+             left_hand_offset_m=[0.2, 0.05, 0.3]),
+    Keyframe(time_s=4.0, com_offset_m=[0.01, 0.06, -0.01], force_share=[1.0, 0.0],
+             contact=[True, False], right_foot_offset_m=[0.05, -0.01, 0.1],
+             left_hand_offset_m=[0.1, 0.0, 0.1], right_hand_offset_m=[0.15, -0.05, 0.2]),
 ]
 LAYOUT = ReferenceLayout(2)
 
@@ -31,20 +35,22 @@ def at(src, t):
 
 
 def blended(src):
-    """The blended channels: CoM, force shares and both foot offsets (positions)."""
+    """The blended channels: CoM, force shares, both foot and both hand offsets (positions)."""
     lay = LAYOUT
     return lambda r: np.r_[r[lay.com_position], r[lay.force_share], r[lay.foot_offset[0]],
-                           r[lay.foot_offset[1]]]
+                           r[lay.foot_offset[1]], r[lay.hand_offset[0]], r[lay.hand_offset[1]]]
 
 
 def test_layout_is_contiguous():
-    """The layout's slices tile [0, size) without gaps or overlaps (9 + 2 + 2 + 2 x 9 = 31)."""
+    """The layout's slices tile [0, size) without gaps or overlaps
+    (9 + 2 + 2 + 2 x 9 feet + 2 x 9 hands = 49)."""
     lay = ReferenceLayout(2)
     used = np.zeros(lay.size, dtype=int)
     for s in [lay.com_position, lay.com_velocity, lay.com_acceleration, lay.contact,
-              lay.force_share, *lay.foot_offset, *lay.foot_velocity, *lay.foot_acceleration]:
+              lay.force_share, *lay.foot_offset, *lay.foot_velocity, *lay.foot_acceleration,
+              *lay.hand_offset, *lay.hand_velocity, *lay.hand_acceleration]:
         used[s] += 1
-    assert lay.size == 31 and np.all(used == 1)
+    assert lay.size == 49 and np.all(used == 1)
 
 
 def test_keyframe_values_are_reached_and_blending_is_continuous():
@@ -60,8 +66,10 @@ def test_keyframe_values_are_reached_and_blending_is_continuous():
                                    atol=1e-12)
         np.testing.assert_allclose(r[lay.force_share], frame.force_share, atol=1e-12)
         np.testing.assert_allclose(r[lay.foot_offset[1]], frame.right_foot_offset_m, atol=1e-12)
+        np.testing.assert_allclose(r[lay.hand_offset[0]], frame.left_hand_offset_m, atol=1e-12)
+        np.testing.assert_allclose(r[lay.hand_offset[1]], frame.right_hand_offset_m, atol=1e-12)
         for s in [lay.com_velocity, lay.com_acceleration, *lay.foot_velocity,
-                  *lay.foot_acceleration]:
+                  *lay.foot_acceleration, *lay.hand_velocity, *lay.hand_acceleration]:
             np.testing.assert_allclose(r[s], 0.0, atol=1e-9)
         before, after = at(src, frame.time_s - 1e-9), at(src, frame.time_s + 1e-9)
         np.testing.assert_allclose(blended(src)(before), blended(src)(after), atol=1e-9)
@@ -74,9 +82,9 @@ def test_keyframe_values_are_reached_and_blending_is_continuous():
     np.testing.assert_allclose(late[lay.com_velocity], 0.0, atol=0)
 
 
-@pytest.mark.parametrize("t", [0.1, 0.37, 0.9, 1.2, 1.77, 2.4, 2.95])
+@pytest.mark.parametrize("t", [0.1, 0.37, 0.9, 1.2, 1.77, 2.4, 2.95, 3.3, 3.8])
 def test_rates_match_finite_differences(t):
-    """Between keyframes, CoM and foot velocities equal central differences (dt = 1e-6 s) of
+    """Between keyframes, CoM, foot and hand velocities equal central differences (dt = 1e-6 s) of
     the positions to 1e-6, accelerations central differences of the velocities to 1e-5."""
     src = source()
     lay = LAYOUT
@@ -84,7 +92,8 @@ def test_rates_match_finite_differences(t):
     plus, minus, now = at(src, t + dt), at(src, t - dt), at(src, t)
     for position, velocity, acceleration in [
             (lay.com_position, lay.com_velocity, lay.com_acceleration),
-            *zip(lay.foot_offset, lay.foot_velocity, lay.foot_acceleration)]:
+            *zip(lay.foot_offset, lay.foot_velocity, lay.foot_acceleration),
+            *zip(lay.hand_offset, lay.hand_velocity, lay.hand_acceleration)]:
         np.testing.assert_allclose(now[velocity], (plus[position] - minus[position]) / (2 * dt),
                                    rtol=0, atol=1e-6)
         np.testing.assert_allclose(now[acceleration],
@@ -161,6 +170,8 @@ def test_output_port_equals_evaluate():
     ([Keyframe(force_share=[-0.1, 1.0])], "force_share"),
     ([Keyframe(contact=[False, False])], "contact"),
     ([Keyframe(right_foot_offset_m=[0.0, float("nan"), 0.0])], "right_foot_offset_m"),
+    ([Keyframe(left_hand_offset_m=[0.0, 0.1])], "left_hand_offset_m"),
+    ([Keyframe(right_hand_offset_m=[float("inf"), 0.0, 0.0])], "right_hand_offset_m"),
 ])
 def test_bad_keyframes_raise(keyframes, key):
     """Each bad keyframe value is a ScenarioError naming its key."""

@@ -8,6 +8,7 @@ from drake_hid.tasks.contact import Contact, ContactTask
 from drake_hid.tasks.equations_of_motion import EquationsOfMotion, EquationsOfMotionTask
 from drake_hid.tasks.force_regularizer import ForceRegularizer, ForceRegularizerTask
 from drake_hid.tasks.friction import Friction, FrictionTask
+from drake_hid.tasks.hand_position import HandPosition, HandPositionTask
 from drake_hid.tasks.joint_acceleration_limits import (
     JointAccelerationLimits, JointAccelerationLimitsTask)
 from drake_hid.tasks.momentum import Momentum, MomentumTask
@@ -19,7 +20,7 @@ from drake_hid.tasks.torque_limits import TorqueLimits, TorqueLimitsTask
 __all__ = [
     "CenterOfMass", "CenterOfMassTask", "CenterOfPressure", "CenterOfPressureTask", "Contact",
     "ContactTask", "EquationsOfMotion", "EquationsOfMotionTask", "ForceRegularizer",
-    "ForceRegularizerTask", "Friction", "FrictionTask",
+    "ForceRegularizerTask", "Friction", "FrictionTask", "HandPosition", "HandPositionTask",
     "JointAccelerationLimits", "JointAccelerationLimitsTask", "Momentum", "MomentumTask",
     "NewtonEuler", "NewtonEulerTask", "Posture", "PostureTask", "References", "SwingFoot",
     "SwingFootTask", "Task", "TaskInputs", "TorqueLimits", "TorqueLimitsTask", "VariableLayout",

@@ -53,19 +53,17 @@ class References:
     Layout of the vector (see `drake_hid.references.ReferenceLayout`):
     CoM position, velocity, acceleration (3 each), then per foot: contact flag (1),
     share of the weight it should carry (1), sole position offset from its nominal pose (3),
-    its velocity (3) and acceleration (3).
+    its velocity (3) and acceleration (3); then the same three for each hand (left, right).
     """
 
     def __init__(self, num_feet: int):
         from drake_hid.references import ReferenceLayout
 
         self.layout = ReferenceLayout(num_feet)
-        self.vector = np.zeros(self.layout.size)
-        self.set(self.vector)
-
-    def set(self, vector: np.ndarray) -> None:
-        self.vector = vector
         lay = self.layout
+        # One buffer for the life of the controller, its views made once: `set` copies into it.
+        self.vector = np.zeros(lay.size)
+        vector = self.vector
         self.com_position = vector[lay.com_position]
         self.com_velocity = vector[lay.com_velocity]
         self.com_acceleration = vector[lay.com_acceleration]
@@ -74,6 +72,13 @@ class References:
         self.foot_offset = [vector[s] for s in lay.foot_offset]
         self.foot_velocity = [vector[s] for s in lay.foot_velocity]
         self.foot_acceleration = [vector[s] for s in lay.foot_acceleration]
+        self.hand_offset = [vector[s] for s in lay.hand_offset]
+        self.hand_velocity = [vector[s] for s in lay.hand_velocity]
+        self.hand_acceleration = [vector[s] for s in lay.hand_acceleration]
+
+    def set(self, vector: np.ndarray) -> None:
+        """Copies this tick's reference vector (the `ReferenceLayout`) into the buffer."""
+        self.vector[:] = vector
 
 
 class TaskInputs:
@@ -87,6 +92,8 @@ class TaskInputs:
             (nv, 6 num_feet), so that tau_generalized = M qdd + h - Jc_T lambda.
         nominal_sole_positions: Each sole's position at the start, shape (num_feet, 3); swing
             references are offsets from it.
+        nominal_hand_positions: Each hand frame's position at the start (left, right), shape
+            (2, 3), for models with hands (NaN without); hand references are offsets from it.
     """
 
     def __init__(self, robot, layout: VariableLayout, references: References):
@@ -100,6 +107,7 @@ class TaskInputs:
         self.nominal_joint_positions = np.zeros(len(robot.actuated_q))
         self.nominal_base_position = np.zeros(3)
         self.nominal_base_rotation = np.eye(3)
+        self.nominal_hand_positions = np.full((2, 3), np.nan)
         self._surface_rotations = [None] * layout.num_feet
 
     def update_contacts(self) -> None:

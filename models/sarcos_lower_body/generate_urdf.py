@@ -296,6 +296,9 @@ def add_arm(w, side):
     w.link(f"{p}_upper_arm", ARM_MASSES["HR"], upper, "arm", [collision(upper)])
     w.joint(f"{side}_EB", "revolute", f"{p}_upper_arm", f"{p}_forearm", (0, 0, -UPPER_ARM_LENGTH), (0, -1, 0), limits("EB"))
     w.link(f"{p}_forearm", ARM_MASSES["EB"], fore, "arm", [collision(fore)])
+    # The hand frame (massless) at the forearm's tip: what a reaching task moves.
+    w.joint(f"{p}_hand_joint", "fixed", f"{p}_forearm", f"{p}_hand", (0, 0, -FOREARM_LENGTH))
+    w.link(f"{p}_hand", 0.0)
 
 
 def build(with_arms):

@@ -283,6 +283,12 @@
     <visual><origin xyz="0 0 -0.15" rpy="0 0 0"/><geometry><cylinder radius="0.035" length="0.3"/></geometry><material name="arm"/></visual>
     <collision><origin xyz="0 0 -0.15" rpy="0 0 0"/><geometry><cylinder radius="0.035" length="0.3"/></geometry></collision>
   </link>
+  <joint name="l_hand_joint" type="fixed">
+    <parent link="l_forearm"/><child link="l_hand"/>
+    <origin xyz="0 0 -0.3" rpy="0 0 0"/>
+  </joint>
+  <link name="l_hand">
+  </link>
   <joint name="R_SFE" type="revolute">
     <parent link="torso"/><child link="r_shoulder_fe"/>
     <origin xyz="0 -0.21 0.36" rpy="0 0 0"/>
@@ -324,6 +330,12 @@
     <inertial><origin xyz="0 0 -0.15"/><mass value="1.3"/><inertia ixx="0.0101481" ixy="0" ixz="0" iyy="0.0101481" iyz="0" izz="0.00079625"/></inertial>
     <visual><origin xyz="0 0 -0.15" rpy="0 0 0"/><geometry><cylinder radius="0.035" length="0.3"/></geometry><material name="arm"/></visual>
     <collision><origin xyz="0 0 -0.15" rpy="0 0 0"/><geometry><cylinder radius="0.035" length="0.3"/></geometry></collision>
+  </link>
+  <joint name="r_hand_joint" type="fixed">
+    <parent link="r_forearm"/><child link="r_hand"/>
+    <origin xyz="0 0 -0.3" rpy="0 0 0"/>
+  </joint>
+  <link name="r_hand">
   </link>
   <transmission name="B_TR_transmission">
     <type>transmission_interface/SimpleTransmission</type>
@@ -554,10 +566,12 @@
     <drake:member link="l_shoulder_aa"/>
     <drake:member link="l_upper_arm"/>
     <drake:member link="l_forearm"/>
+    <drake:member link="l_hand"/>
     <drake:member link="r_shoulder_fe"/>
     <drake:member link="r_shoulder_aa"/>
     <drake:member link="r_upper_arm"/>
     <drake:member link="r_forearm"/>
+    <drake:member link="r_hand"/>
     <drake:ignored_collision_filter_group name="robot"/>
   </drake:collision_filter_group>
 </robot>
