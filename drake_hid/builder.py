@@ -7,6 +7,7 @@ model, the reference and push sources, loggers, and Meshcat when one is given.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -255,6 +256,16 @@ def add_actuation(builder, scenario, plant, controller, joint_names):
     return actuator, selector
 
 
+def noise_config(config, random_seed: int, stream: int = 0):
+    """A sensor config whose noise seed also depends on the scenario's `random_seed` and on a
+    stream number (one per sensor sharing a config, e.g. the two feet's F/T sensors); returned
+    unchanged for random_seed 0 and stream 0, so that seed 0 keeps each sensor's own seed."""
+    if random_seed == 0 and stream == 0:
+        return config
+    seed = np.random.SeedSequence([int(config.seed), int(random_seed), int(stream)])
+    return dataclasses.replace(config, seed=int(seed.generate_state(1)[0]))
+
+
 def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
     """Adds the robot's sensors (joints, load cells, foot F/T, pelvis IMU) and their loggers;
     returns ({name: logger}, {"joints": JointSensors, "imu": Imu,
@@ -270,28 +281,34 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
         selector = builder.AddNamedSystem(
             "joint_state_selector", MatrixGain(joint_state_selector(plant, joint_names)))
         builder.Connect(plant.get_state_output_port(), selector.get_input_port())
-    joints = builder.AddNamedSystem("joint_sensors", JointSensors(n, config.joints))
+    seed = scenario.random_seed
+    joints = builder.AddNamedSystem("joint_sensors",
+                                    JointSensors(n, noise_config(config.joints, seed)))
     systems["joints"] = joints
     builder.Connect(selector.get_output_port(), joints.GetInputPort("joint_state"))
     loggers["joint_state"] = LogVectorOutput(joints.GetOutputPort("measured_state"), builder,
                                              config.joints.update_period)
-    load_cells = builder.AddNamedSystem("load_cells", LoadCell(n, config.load_cells))
+    load_cells = builder.AddNamedSystem("load_cells",
+                                        LoadCell(n, noise_config(config.load_cells, seed)))
     torque_port = (actuator.GetOutputPort("measured_torque") if actuator is not None
                    else plant.get_net_actuation_output_port())
     builder.Connect(torque_port, load_cells.GetInputPort("torque"))
     loggers["load_cells"] = LogVectorOutput(load_cells.get_output_port(), builder,
                                             config.load_cells.update_period)
     systems["force_torque"] = []
-    for joint_name, frame_name in zip(FT_SENSOR_JOINTS, FT_SENSOR_FRAMES):
+    for k, (joint_name, frame_name) in enumerate(zip(FT_SENSOR_JOINTS, FT_SENSOR_FRAMES)):
+        # One noise stream per foot: the feet share a config, not their noise.
         sensor = builder.AddNamedSystem(
             f"{frame_name}_sensor",
-            ForceTorqueSensor(plant, joint_name, config=config.force_torque))
+            ForceTorqueSensor(plant, joint_name,
+                              config=noise_config(config.force_torque, seed, stream=k)))
         builder.Connect(plant.get_reaction_forces_output_port(),
                         sensor.GetInputPort("reaction_forces"))
         loggers[frame_name] = LogVectorOutput(sensor.GetOutputPort("wrench"), builder,
                                               config.force_torque.update_period)
         systems["force_torque"].append(sensor)
-    imu = builder.AddNamedSystem("imu", Imu(plant, "pelvis", config=config.imu))
+    imu = builder.AddNamedSystem("imu", Imu(plant, "pelvis",
+                                            config=noise_config(config.imu, seed)))
     systems["imu"] = imu
     builder.Connect(plant.get_body_poses_output_port(), imu.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(),

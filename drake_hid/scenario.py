@@ -143,7 +143,8 @@ class Scenario:
         duration_s: Simulated time [s].
         actuator: `ideal` (torques straight to the plant) or `hydraulic`.
         controller: `hierarchical` or `orthogonal`.
-        random_seed: Seed of every noise source in the diagram.
+        random_seed: Seed of every noise source in the diagram: combined with each sensor's own
+            seed (`builder.noise_config`); 0 keeps the sensors' own seeds.
     """
 
     description: str = ""

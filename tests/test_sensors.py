@@ -178,3 +178,37 @@ def test_load_cell_bias_and_noise():
     readings = np.array(readings)
     assert np.all(np.abs(readings.mean(axis=0) - [10.5, 19.0]) < 4 * 0.3 / np.sqrt(2000))
     assert np.all(np.abs(readings.std(axis=0) / 0.3 - 1) < 0.1)
+
+
+def test_random_seed_reseeds_every_sensor_and_each_foot_has_its_own_noise():
+    """`random_seed` (documented as the seed of every noise source) changes every sensor's
+    reading; the same seed gives bit-identical logs; seed 0 keeps the sensors' own seeds; and
+    the two F/T sensors, which share one config, draw different noise (the standing pose is
+    mirror-symmetric, so left minus mirrored right is noise only: its spread must be that of
+    two independent streams, not zero)."""
+    from drake_hid.builder import noise_config
+    from drake_hid.scenario import load_scenario
+    from drake_hid.sensors import ForceTorqueSensorConfig
+    from drake_hid.simulation import run_scenario
+
+    config = ForceTorqueSensorConfig()
+    assert noise_config(config, 0) is config
+    assert len({noise_config(config, 0, 0).seed, noise_config(config, 0, 1).seed,
+                noise_config(config, 1, 0).seed, noise_config(config, 1, 1).seed}) == 4
+
+    def logs(seed):
+        scenario = load_scenario("diagrams/scenarios.yaml", "momentum_balance",
+                                 "{duration_s: 0.2, random_seed: %d, sensors: {enabled: true}}"
+                                 % seed)
+        return run_scenario(scenario).logs
+
+    first, again, other = logs(0), logs(0), logs(1)
+    keys = [k for k in first if k.startswith("sensor_") and not k.endswith("_time")]
+    assert len(keys) == 7
+    for key in keys:
+        assert np.array_equal(first[key], again[key]), key
+        assert np.max(np.abs(first[key] - other[key])) > 1e-6, key
+    # Mirror the right foot's wrench [tau; f] about the sagittal plane: tau_x, tau_z, f_y flip.
+    left, right = first["sensor_l_ft_sensor"], first["sensor_r_ft_sensor"] * [-1, 1, -1, 1, -1, 1]
+    late = first["sensor_l_ft_sensor_time"] > 0.1
+    assert np.std((left - right)[late, 5]) > 0.1
