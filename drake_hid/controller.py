@@ -38,6 +38,9 @@ class SolverConfig:
         max_iter: OSQP iteration cap per level (an int).
         defer_inequalities: Pass levels whose inequalities are expected to hold down unsolved
             (the seed's "first level without a QP"); exact, re-solved only when needed.
+        defer_equalities: Pass an equality-only level whose least-squares step breaks an
+            inherited inequality down as its least-squares set, re-solved as a QP only when a
+            later level proves that set misses the inequalities; exact.
     """
 
     eps_abs: float = 1e-6
@@ -46,6 +49,7 @@ class SolverConfig:
     # OSQP's polishing prints a line to stdout whenever it finds no active set; off by default.
     polishing: bool = False
     defer_inequalities: bool = True
+    defer_equalities: bool = True
 
 
 @dataclass
@@ -243,7 +247,8 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
             # An OSQP answer meets its rows to about eps (rows are of unit scale); only a
             # violation well beyond that means the answer is wrong.
             violation_tolerance=max(1e-6, 10.0 * solver.eps_abs),
-            polishing=solver.polishing, defer_inequalities=solver.defer_inequalities))
+            polishing=solver.polishing, defer_inequalities=solver.defer_inequalities,
+            defer_equalities=solver.defer_equalities))
         self.diagnostics_layout = DiagnosticsLayout(len(self.hierarchy.levels),
                                                     self.layout.num_feet)
         self.reference_layout = ReferenceLayout(self.layout.num_feet)

@@ -145,6 +145,41 @@ def test_satisfiable_deferred_level_needs_no_qp():
     np.testing.assert_allclose(solution.y, [0.5, 4.0], atol=1e-12)
 
 
+def test_deferred_equality_level_kept_when_its_least_squares_set_meets_the_rows():
+    """Level 1: y0 + y1 <= 1. Level 2: y0 = 2, whose least-squares step (2, 0, 0) breaks
+    level 1's row but whose least-squares set {y0 = 2} meets it (y1 <= -1). Level 3: y1 = 0,
+    y2 = 0.5. Lexicographic optimum y = (2, -1, 0.5) (to QP_TOL): with equality deferral level 2
+    needs no QP (only level 3 does, and proves level 2); without it, the same y."""
+    levels = [
+        Level(A=[[1.0, 1.0, 0.0]], a=[-1.0], name="limit"),
+        Level(B=[[1.0, 0.0, 0.0]], b=[-2.0], name="first task"),
+        Level(B=[[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], b=[0.0, -0.5], name="second task"),
+    ]
+    deferred = solve(levels, 3, options=CascadeOptions(defer_equalities=True))
+    direct = solve(levels, 3, options=CascadeOptions(defer_equalities=False))
+    for solution in (deferred, direct):
+        np.testing.assert_allclose(solution.y, [2.0, -1.0, 0.5], atol=QP_TOL)
+    assert [level.status for level in deferred.levels] == ["deferred", "deferred", "qp"]
+    assert direct.levels[1].status == "qp"
+
+
+def test_deferred_equality_level_resolved_when_its_least_squares_set_misses_the_rows():
+    """Level 1: y0 <= 1. Level 2: y0 = 2: its least-squares set misses level 1's row, so the
+    deferral is wrong; level 3 (y1 = 3) finds its QP infeasible, the cascade returns to level 2
+    and solves it as a QP (y0 = 1, residual 1). y = (1, 3) (to QP_TOL), as without deferral."""
+    levels = [
+        Level(A=[[1.0, 0.0]], a=[-1.0], name="limit"),
+        Level(B=[[1.0, 0.0]], b=[-2.0], name="first task"),
+        Level(B=[[0.0, 1.0]], b=[-3.0], name="second task"),
+    ]
+    deferred = solve(levels, 2, options=CascadeOptions(defer_equalities=True))
+    direct = solve(levels, 2, options=CascadeOptions(defer_equalities=False))
+    for solution in (deferred, direct):
+        np.testing.assert_allclose(solution.y, [1.0, 3.0], atol=QP_TOL)
+        np.testing.assert_allclose(solution.levels[1].w, [-1.0], atol=QP_TOL)
+    assert deferred.levels[1].status == "qp"
+
+
 def test_persistent_solver_reuses_programs_and_matches_fresh_solves():
     """CascadeSolver called repeatedly with changing coefficients of the same shapes builds each
     program once and matches a fresh solve() (to QP_TOL)."""

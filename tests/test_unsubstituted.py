@@ -107,10 +107,12 @@ def _check_eom(controller, y):
 @pytest.mark.parametrize("eps,tolerance", [(1e-6, QP_TOLERANCE), (1e-8, 1e-2 * QP_TOLERANCE)])
 def test_same_answer_when_qps_are_solved(recorded, eps, tolerance):
     """With the CoM reference 1 cm ahead (the CoM and posture levels need OSQP at every compared
-    tick), both hierarchies solve every tick and give the same torques [N m] and wrenches to
-    `tolerance`; the difference shrinks with OSQP's eps (100x tighter at eps 1e-8), so it is the
-    solver's accuracy and not a different problem. The EoM rows hold to EOM_TOLERANCE."""
-    text = "{hierarchical_controller: {solver: {eps_abs: %g, eps_rel: %g}}}" % (eps, eps)
+    tick once equality deferral, which would spare them, is off), both hierarchies solve every
+    tick and give the same torques [N m] and wrenches to `tolerance`; the difference shrinks
+    with OSQP's eps (100x tighter at eps 1e-8), so it is the solver's accuracy and not a
+    different problem. The EoM rows hold to EOM_TOLERANCE."""
+    text = ("{hierarchical_controller: {solver: {eps_abs: %g, eps_rel: %g, "
+            "defer_equalities: false}}}" % (eps, eps))
     c0, c1 = _controller(SUBSTITUTED, text), _controller(UNSUBSTITUTED, text)
     solutions = []
     solve = c1.solver.solve
@@ -149,3 +151,29 @@ def test_short_run_stands():
                                          "{duration_s: 1.0}")).summary
     assert not summary["fell"], summary["fall_reason"]
     assert summary["failed_ticks"] == 0
+
+
+def test_equality_deferral_gives_the_qp_answer_with_fewer_qps(recorded):
+    """The same offset-reference ticks on the unsubstituted stack (which needs QPs there) with
+    equality deferral on and off: the same torques [N m] and wrenches to QP_TOLERANCE (both are the lexicographic
+    optimum; the difference is OSQP's accuracy), and with deferral fewer levels are solved as
+    QPs (status 1) over the compared ticks."""
+    off = _controller(UNSUBSTITUTED,
+                      "{hierarchical_controller: {solver: {defer_equalities: false}}}")
+    on = _controller(UNSUBSTITUTED, "{hierarchical_controller: {solver: {defer_equalities: true}}}")
+    qps = {"on": 0, "off": 0}
+    for x, refs in recorded[::10]:
+        refs = refs.copy()
+        refs[on.reference_layout.com_position][0] += 0.01
+        results = {}
+        for key, controller in (("on", on), ("off", off)):
+            tau, d = (a.copy() for a in controller.compute(x, refs))
+            lay = controller.diagnostics_layout
+            qps[key] += sum(d[lay.level(k, "status")] == 1 for k in range(lay.num_levels))
+            results[key] = tau, d[lay.wrenches]
+            assert controller._failures == 0
+        assert np.max(np.abs(results["on"][0] - results["off"][0])) < QP_TOLERANCE
+        assert np.max(np.abs(results["on"][1] - results["off"][1])) < QP_TOLERANCE
+    print(f"\nlevels solved as QPs over {len(recorded[::10])} ticks: deferral on {qps['on']}, "
+          f"off {qps['off']}")
+    assert qps["on"] < qps["off"]
