@@ -72,13 +72,18 @@ def test_single_support_in_the_robots_loop_survives_the_push(seed):
 
 @pytest.mark.experiment
 @pytest.mark.xfail(strict=True, reason="touch-down in the robot's loop: the flagged, unloaded "
-                   "foot chatters and the estimate jumps; 4 of 12 runs fall "
+                   "foot chatters and the estimate jumps; 5 of 12 runs fall after it "
                    "(docs/experiments.md)")
 def test_single_support_in_the_robots_loop_survives_the_touchdown():
-    """The whole sequence without a fall in the robot's loop for seed 3, which falls after the
-    touch-down (at 13.4 s); seeds 0 and 2 stand, seed 1 falls too."""
-    summary = robot_loop_run(3)
-    assert not summary["fell"], summary["fall_reason"]
+    """The whole sequence without a fall in the robot's loop, for every sensor-noise seed 0-3
+    (5.0 Ns push). Which seeds fall changes with any change to the numbers (the runs are
+    chaotic: 58 N and 57.99999999999999 N differ); measured, seed 0 falls at 13.4 s."""
+    falls = []
+    for seed in (0, 1, 2, 3):
+        summary = robot_loop_run(seed)
+        if summary["fell"]:
+            falls.append(f"seed {seed}: {summary['fall_reason']}")
+    assert not falls, falls
 
 
 def test_hydraulics_on_the_25dof_model_are_refused_with_the_joint_named():

@@ -66,6 +66,15 @@ def test_short_run_stands(short_run):
     assert summary["failed_ticks"] == 0, name
 
 
+def test_single_support_weight_shift_has_no_failed_tick():
+    """Through the weight shift onto the left foot (3 s): no tick fails (exact). 392 ticks
+    between 2.3 and 2.8 s failed, holding the last torques, until the cascade moved an
+    inherited bound that the entry point exceeded by OSQP's accuracy (1e-9) to that point."""
+    summary = run_scenario(load_scenario(EXPERIMENTS, "single_support", "{duration_s: 3.0}")).summary
+    assert not summary["fell"]
+    assert summary["failed_ticks"] == 0
+
+
 def test_levels_match_seed_table(short_run):
     """Each scenario's per-level equality/inequality row counts equal the seed's table (exact);
     for single support also on one foot."""

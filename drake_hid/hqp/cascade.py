@@ -477,7 +477,16 @@ class CascadeSolver:
         F = Aw @ Z_T
         f = Aw @ y + aw
         GZ = G @ Z_T
-        program.update(E @ T, residual, F, f, GZ, h - G @ y)
+        # u = 0 meets the level's own rows (their slacks are free) and, unless an unproven
+        # deferral put y outside them, the inherited ones to within violation_tolerance (an
+        # earlier QP's accuracy). Where it exceeds a bound by that little, the bound is moved to
+        # y, so that the program is feasible as it should be: kept at the bound, a set thinned
+        # by rows held at their optimal slacks can be empty by 1e-9 (both OSQP and Clarabel
+        # then call it infeasible, and the tick failed; single support, 2.3-2.8 s).
+        Gy = G @ y
+        known_feasible = _max_excess(G, h, y) <= options.violation_tolerance
+        h_minus_Gy = (np.maximum(h, Gy) if known_feasible else h) - Gy
+        program.update(E @ T, residual, F, f, GZ, h_minus_Gy)
         # y + Z 0 meets every inherited row, so u = 0 is a feasible start; the previous call's
         # solution projected onto this call's affine set is usually closer.
         z0 = np.zeros(r)
