@@ -484,7 +484,7 @@ class CascadeSolver:
         # by rows held at their optimal slacks can be empty by 1e-9 (both OSQP and Clarabel
         # then call it infeasible, and the tick failed; single support, 2.3-2.8 s).
         Gy = G @ y
-        known_feasible = _max_excess(G, h, y) <= options.violation_tolerance
+        known_feasible = G.shape[0] == 0 or np.max(Gy - h) <= options.violation_tolerance
         h_minus_Gy = (np.maximum(h, Gy) if known_feasible else h) - Gy
         program.update(E @ T, residual, F, f, GZ, h_minus_Gy)
         # y + Z 0 meets every inherited row, so u = 0 is a feasible start; the previous call's

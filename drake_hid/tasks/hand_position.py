@@ -61,13 +61,9 @@ class HandPositionTask(Task):
                     f"hand tasks need a model with arms (robot: {{variant: 25dof}})")
             self._frames.append(plant.GetFrameByName(HAND_FRAMES[i]))
         self.num_eq = 3 * len(hands)
-        self._robot = robot
         self._world = plant.world_frame()
         self._zero = np.zeros(3)
         self._acceleration = np.zeros(3)
-        # Each hand's position and velocity of the last write, (hands, 3), for diagnostics.
-        self.positions = np.zeros((len(hands), 3))
-        self.velocities = np.zeros((len(hands), 3))
 
     def write(self, inputs):
         robot, refs, nv, w, c = inputs.robot, inputs.references, self.layout.nv, self.weight, \
@@ -82,8 +78,6 @@ class HandPositionTask(Task):
                 context, JacobianWrtVariable.kV, frame, zero, world, world)[:, 0]
             p = frame.CalcPoseInWorld(context).translation()
             v = J @ robot.v
-            self.positions[k] = p
-            self.velocities[k] = v
             acc[:] = (refs.hand_acceleration[i]
                       + c.kp * (inputs.nominal_hand_positions[i] + refs.hand_offset[i] - p)
                       + c.kd * (refs.hand_velocity[i] - v))
