@@ -9,10 +9,7 @@ from __future__ import annotations
 import json
 import pathlib
 
-import numpy as np
-
 from drake_hid.errors import ScenarioError
-from drake_hid.polygons import rectangle_corners
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 EXPERIMENTS_FILE = REPO / "diagrams" / "experiments.yaml"
@@ -115,124 +112,20 @@ def write_json(path, data) -> None:
         json.dump(data, f, indent=2, default=float)
 
 
-def _support_polygons(result):
-    """Each foot's CoP rectangle corners in World at the start, (num_feet, 5, 3) closed loops."""
-    controller = result.built.controller
-    robot = controller.robot
-    robot.update(result.built.initial_state)
-    loops = []
-    for i, foot in enumerate(robot.feet):
-        corners = rectangle_corners(controller.rectangles[i])
-        loops.append(foot.p_WS + np.vstack([corners, corners[:1]]) @ foot.R_WS.T)
-    return np.array(loops)
-
-
 def plot_run(result, out_dir, prefix: str) -> list:
-    """Writes the run's PNG figures into out_dir; returns their paths."""
-    import matplotlib
+    """Writes the run's PNG figures into out_dir as `<prefix>_<name>.png`: the figures of
+    `drake-hid plot` (plotting.PLOT_NAMES, from the same arrays a run log holds) and, when a
+    HandPosition task reached, the hands desired vs actual. Returns their paths."""
+    from drake_hid.plotting import plot_log_arrays, pyplot, save_figure
+    from drake_hid.replay import run_log_arrays
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out_dir = pathlib.Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    logs, built = result.logs, result.built
-    lay = built.controller.diagnostics_layout
-    d, t = logs["diagnostics"], logs["diagnostics_time"]
-    paths = []
-
-    def save(fig, name):
-        path = out_dir / f"{prefix}_{name}.png"
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
-
-    # CoM desired vs actual, position and velocity.
-    fig, axes = plt.subplots(3, 2, figsize=(11, 7), sharex=True)
-    com, ref = d[:, lay.com], d[:, lay.com_reference]
-    com_v = d[:, lay.momentum][:, 3:] / built.controller.robot.mass
-    ref_v = np.array([built.references.evaluate(s)[3:6].copy() for s in t])
-    for j, axis in enumerate("xyz"):
-        axes[j, 0].plot(t, ref[:, j], "k--", label="desired")
-        axes[j, 0].plot(t, com[:, j], label="actual")
-        axes[j, 0].set_ylabel(f"CoM {axis} [m]")
-        axes[j, 1].plot(t, ref_v[:, j], "k--", label="desired")
-        axes[j, 1].plot(t, com_v[:, j], label="actual")
-        axes[j, 1].set_ylabel(f"CoM velocity {axis} [m/s]")
-    axes[0, 0].legend()
-    axes[-1, 0].set_xlabel("time [s]")
-    axes[-1, 1].set_xlabel("time [s]")
-    save(fig, "com")
-
-    # Centroidal momentum.
-    fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
-    momentum = d[:, lay.momentum]
-    for j, axis in enumerate("xyz"):
-        axes[0].plot(t, momentum[:, j], label=f"k_{axis}")
-        axes[1].plot(t, momentum[:, 3 + j], label=f"l_{axis}")
-    axes[0].set_ylabel("angular [N m s]")
-    axes[1].set_ylabel("linear [N s]")
-    axes[0].legend(ncol=3)
-    axes[1].legend(ncol=3)
-    axes[1].set_xlabel("time [s]")
-    save(fig, "momentum")
-
-    # CoPs in the support polygons (top view) and over time.
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
-    cops = d[:, lay.cops].reshape(len(d), -1, 3)
-    wrenches = d[:, lay.wrenches].reshape(len(d), -1, 6)
-    for i, loop in enumerate(_support_polygons(result)):
-        loaded = wrenches[:, i, 5] > 5.0
-        axes[0].plot(loop[:, 0], loop[:, 1], "k-")
-        axes[0].plot(cops[loaded, i, 0], cops[loaded, i, 1], ".", ms=2,
-                     label=["left CoP", "right CoP"][i])
-        axes[1].plot(t, np.where(loaded, cops[:, i, 0], np.nan), label=f"{'lr'[i]} x")
-        axes[1].plot(t, np.where(loaded, cops[:, i, 1], np.nan), label=f"{'lr'[i]} y")
-    axes[0].plot(com[:, 0], com[:, 1], "r-", lw=0.8, label="CoM")
-    axes[0].set_aspect("equal")
-    axes[0].set_xlabel("x [m]")
-    axes[0].set_ylabel("y [m]")
-    axes[0].legend(fontsize=8)
-    axes[1].set_xlabel("time [s]")
-    axes[1].set_ylabel("CoP in World [m] (feet loaded > 5 N)")
-    axes[1].legend(fontsize=8, ncol=2)
-    save(fig, "cop")
-
-    # Contact forces (controller's wrenches, World, at the sole).
-    fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
-    for i in range(wrenches.shape[1]):
-        for j, axis in enumerate("xyz"):
-            axes[i].plot(t, wrenches[:, i, 3 + j], label=f"f_{axis}")
-        axes[i].set_ylabel(f"{['left', 'right'][i]} foot [N]")
-        axes[i].legend(ncol=3)
-    axes[-1].set_xlabel("time [s]")
-    save(fig, "forces")
-
-    # Per-level slacks over time and solve-time histograms.
-    num_levels = lay.num_levels
-    names = [level.name for level in built.controller.hierarchy.levels]
-    names += [f"level {k + 1}" for k in range(len(names), num_levels)]
-    fig, axis = plt.subplots(figsize=(9, 4))
-    for k in range(num_levels):
-        axis.semilogy(t, np.maximum(d[:, lay.level(k, "max_slack")], 1e-12), label=names[k])
-    axis.set_xlabel("time [s]")
-    axis.set_ylabel("max inequality slack")
-    axis.legend(fontsize=8)
-    save(fig, "slacks")
-    fig, axes = plt.subplots(1, num_levels, figsize=(3 * num_levels, 3), squeeze=False)
-    for k in range(num_levels):
-        times_ms = 1e3 * d[1:, lay.level(k, "solve_time")]
-        axes[0, k].hist(times_ms, bins=50, log=True)
-        axes[0, k].set_title(names[k], fontsize=9)
-        axes[0, k].set_xlabel("solve time [ms]")
-    save(fig, "solve_times")
-
-    # Hands desired vs actual, when a HandPosition task reaches (simulated plant's kinematics).
+    arrays, meta = run_log_arrays(result)
+    paths = plot_log_arrays(arrays, meta, out_dir, f"{prefix}_")
     if "hand_error_max_m" in result.summary:
         from drake_hid.metrics import hand_tracks
 
-        times, positions, targets = hand_tracks(built, logs)
+        plt = pyplot()
+        times, positions, targets = hand_tracks(result.built, result.logs)
         fig, axes = plt.subplots(3, 2, figsize=(11, 7), sharex=True)
         for i, side in enumerate(("left", "right")):
             for j, axis in enumerate("xyz"):
@@ -241,7 +134,8 @@ def plot_run(result, out_dir, prefix: str) -> list:
                 axes[j, i].set_ylabel(f"{side} hand {axis} [m]")
             axes[-1, i].set_xlabel("time [s]")
         axes[0, 0].legend()
-        save(fig, "hands")
+        fig.suptitle(f"Hands: desired vs actual\n{meta['description']}")
+        paths.append(save_figure(fig, pathlib.Path(out_dir) / f"{prefix}_hands.png"))
     return paths
 
 

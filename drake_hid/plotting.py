@@ -3,7 +3,8 @@
 Each function takes the arrays and metadata of `drake_hid.replay.load_run_log` and writes one
 figure; `plot_run_log(path, out_dir)` writes them all and returns their paths:
 
-- `com.png`: CoM desired (the controller's reference) vs actual, per axis, and the error;
+- `com.png`: CoM desired (the controller's reference) vs actual, per axis, and the error; the
+  CoM velocity against the reference velocity beside them;
 - `momentum.png`: centroidal momentum (angular [N m s], linear [N s]);
 - `cop.png`: top view of each foot's allowed CoP rectangle and the CoP traces, and each CoP in
   its sole frame against the rectangle's bounds over time;
@@ -34,7 +35,7 @@ class GraphvizMissingError(DrakeHidError):
     """Graphviz's `dot` is not installed, or failed to render."""
 
 
-def _pyplot():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -69,25 +70,42 @@ def _title(meta, what):
 
 
 def plot_com(arrays, meta, out):
-    plt = _pyplot()
+    """CoM desired vs actual per axis and the error; beside them the CoM velocity (the linear
+    momentum over the mass) against the reference velocity, when the log has both (logs
+    written before they were logged have the position column only)."""
+    plt = pyplot()
     t, d = _ticks(arrays)
     com, ref = d[:, _slice(meta, "com")], d[:, _slice(meta, "com_reference")]
-    fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
+    with_velocity = "com_reference_velocity" in arrays and meta.get("mass_kg")
+    columns = 2 if with_velocity else 1
+    fig, axes = plt.subplots(4, columns, figsize=(8 * columns, 8), sharex=True, squeeze=False)
     for k, axis in enumerate("xyz"):
-        axes[k].plot(t, ref[:, k], "--", color="tab:green", label="desired")
-        axes[k].plot(t, com[:, k], color="tab:red", label="actual")
-        axes[k].set_ylabel(f"CoM {axis} [m]")
-    axes[0].legend(loc="best")
-    axes[3].plot(t, 1e3 * np.linalg.norm(com - ref, axis=1), color="k")
-    axes[3].set_ylabel("|error| [mm]")
-    axes[3].set_xlabel("time [s]")
+        axes[k, 0].plot(t, ref[:, k], "--", color="tab:green", label="desired")
+        axes[k, 0].plot(t, com[:, k], color="tab:red", label="actual")
+        axes[k, 0].set_ylabel(f"CoM {axis} [m]")
+    axes[0, 0].legend(loc="best")
+    axes[3, 0].plot(t, 1e3 * np.linalg.norm(com - ref, axis=1), color="k")
+    axes[3, 0].set_ylabel("|error| [mm]")
+    if with_velocity:
+        velocity = d[:, _slice(meta, "momentum")][:, 3:] / meta["mass_kg"]
+        ref_velocity = arrays["com_reference_velocity"]
+        if len(ref_velocity) == len(arrays["diagnostics_time"]) and len(ref_velocity) > 1:
+            ref_velocity = ref_velocity[1:]
+        for k, axis in enumerate("xyz"):
+            axes[k, 1].plot(t, ref_velocity[:, k], "--", color="tab:green", label="desired")
+            axes[k, 1].plot(t, velocity[:, k], color="tab:red", label="actual")
+            axes[k, 1].set_ylabel(f"CoM velocity {axis} [m/s]")
+        axes[3, 1].plot(t, 1e3 * np.linalg.norm(velocity - ref_velocity, axis=1), color="k")
+        axes[3, 1].set_ylabel("|velocity error| [mm/s]")
+    for ax in axes[3]:
+        ax.set_xlabel("time [s]")
     _shade_pushes(axes, meta)
     fig.suptitle(_title(meta, "Centre of mass: desired vs actual"))
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def plot_momentum(arrays, meta, out):
-    plt = _pyplot()
+    plt = pyplot()
     t, d = _ticks(arrays)
     h = d[:, _slice(meta, "momentum")]
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
@@ -101,7 +119,7 @@ def plot_momentum(arrays, meta, out):
         ax.legend(loc="best", ncol=3)
     _shade_pushes(axes, meta)
     fig.suptitle(_title(meta, "Centroidal momentum about the CoM (World)"))
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def _nearest(sample_times, times):
@@ -115,7 +133,7 @@ def _rectangle_loop(rectangle):
 
 
 def plot_cop(arrays, meta, out):
-    plt = _pyplot()
+    plt = pyplot()
     t, d = _ticks(arrays)
     cops = d[:, _slice(meta, "cops")]
     wrenches = d[:, _slice(meta, "wrenches")]
@@ -162,11 +180,11 @@ def plot_cop(arrays, meta, out):
     top.legend(loc="best", fontsize=7)
     top.set_title("top view")
     fig.suptitle(_title(meta, "Centres of pressure inside the allowed support rectangles"))
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def plot_contact_forces(arrays, meta, out):
-    plt = _pyplot()
+    plt = pyplot()
     t, d = _ticks(arrays)
     wrenches = d[:, _slice(meta, "wrenches")]
     num_feet = wrenches.shape[1] // 6
@@ -181,21 +199,24 @@ def plot_contact_forces(arrays, meta, out):
     axes[-1, 0].set_xlabel("time [s]")
     _shade_pushes(axes, meta)
     fig.suptitle(_title(meta, "Planned contact forces at the soles (World)"))
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def plot_torques(arrays, meta, out):
     """Each joint's commanded torque beside the torque the plant applied (the pistons' with
     hydraulic actuators) and, when the sensors ran, the load cells' reading."""
-    plt = _pyplot()
+    plt = pyplot()
     t_cmd, command = arrays["actuation_time"], arrays["actuation"]
     t_app, applied = arrays["applied_torque_time"], arrays["applied_torque"]
     cells = arrays.get("sensor_load_cells")
     names = meta.get("actuator_names") or [f"joint {i}" for i in range(command.shape[1])]
-    columns = 2 if len(names) % 2 == 0 else 1
-    rows = len(names) // columns
+    # Seven joints per column (one leg each on the 14-DoF robot; 4 columns for 25 DoF).
+    columns = max(1, -(-len(names) // 7))
+    rows = -(-len(names) // columns)
     fig, axes = plt.subplots(rows, columns, figsize=(5 * columns, 1.4 * rows + 1), sharex=True,
                              squeeze=False)
+    for i in range(len(names), rows * columns):
+        axes[i % rows, i // rows].set_visible(False)
     for i, name in enumerate(names):
         ax = axes[i % rows, i // rows]
         if cells is not None:
@@ -206,11 +227,13 @@ def plot_torques(arrays, meta, out):
         ax.set_ylabel(f"{name} [N m]", fontsize=7)
         ax.tick_params(labelsize=7)
     axes[0, 0].legend(loc="best", fontsize=6, ncol=3)
-    for ax in axes[-1]:
-        ax.set_xlabel("time [s]")
+    for column in range(columns):
+        bottom = axes[min(rows, len(names) - column * rows) - 1, column]
+        bottom.set_xlabel("time [s]")
+        bottom.tick_params(labelbottom=True)
     _shade_pushes(axes, meta)
     fig.suptitle(_title(meta, "Joint torques: commanded and applied"))
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def _level_column(meta, k, field):
@@ -225,7 +248,7 @@ def _level_names(meta):
 
 
 def plot_slacks(arrays, meta, out):
-    plt = _pyplot()
+    plt = pyplot()
     t, d = _ticks(arrays)
     names = _level_names(meta)
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
@@ -242,11 +265,11 @@ def plot_slacks(arrays, meta, out):
         ax.legend(loc="best")
     _shade_pushes(axes, meta)
     fig.suptitle(_title(meta, f"Per-level slacks (floor {floor:g} on the log scale)"))
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
 def plot_solve_time(arrays, meta, out):
-    plt = _pyplot()
+    plt = pyplot()
     _, d = _ticks(arrays)
     names = _level_names(meta)
     fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -261,10 +284,10 @@ def plot_solve_time(arrays, meta, out):
     ax.set_ylabel("ticks")
     ax.legend(loc="best", fontsize=8)
     ax.set_title(_title(meta, "Per-level solve time"))
-    return _save(fig, out)
+    return save_figure(fig, out)
 
 
-def _save(fig, out):
+def save_figure(fig, out):
     out = pathlib.Path(out)
     fig.tight_layout()
     fig.savefig(out, dpi=100)
@@ -279,14 +302,21 @@ PLOTTERS = {"com": plot_com, "momentum": plot_momentum, "cop": plot_cop,
             "solve_time": plot_solve_time}
 
 
-def plot_run_log(path, out_dir) -> list:
-    """Writes every plot of a run log into `out_dir` (created); returns the PNG paths."""
-    arrays, meta = load_run_log(path)
+def plot_log_arrays(arrays, meta, out_dir, prefix: str = "") -> list:
+    """Writes every plot of a run's arrays and metadata (`load_run_log`, or
+    `replay.run_log_arrays` in memory) into `out_dir` (created) as `<prefix><name>.png`;
+    returns the PNG paths in PLOT_NAMES order."""
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     # Logs written before the applied torques were logged have no torque plot.
     names = [name for name in PLOT_NAMES if name != "torques" or "applied_torque" in arrays]
-    return [PLOTTERS[name](arrays, meta, out_dir / f"{name}.png") for name in names]
+    return [PLOTTERS[name](arrays, meta, out_dir / f"{prefix}{name}.png") for name in names]
+
+
+def plot_run_log(path, out_dir) -> list:
+    """Writes every plot of a run log into `out_dir` (created); returns the PNG paths."""
+    arrays, meta = load_run_log(path)
+    return plot_log_arrays(arrays, meta, out_dir)
 
 
 def render_diagram(diagram, out, max_depth: int = 1) -> pathlib.Path:

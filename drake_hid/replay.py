@@ -5,7 +5,8 @@ recorded animation inlined, that plays from `file://` with no server and no netw
 
 `save_run_log(result, path)` writes `RunResult.logs` plus what `drake_hid.plotting` needs to read
 them without building the Diagram again: the diagnostics layout's indices, the level names, each
-foot's allowed CoP rectangle and the soles' poses at the logged states, and the pushes.
+foot's allowed CoP rectangle, the soles' poses at the logged states, the CoM reference velocity,
+the mass and the pushes. `run_log_arrays(result)` builds the same arrays in memory.
 """
 
 from __future__ import annotations
@@ -73,11 +74,13 @@ def sole_poses(built, states: np.ndarray):
     return positions, rotations
 
 
-def save_run_log(result, path, scenario=None) -> pathlib.Path:
-    """Writes a run's logs and the metadata the plots need to `path` (.npz, compressed)."""
-    path = pathlib.Path(path)
-    if path.parent and not path.parent.exists():
-        raise DrakeHidError(f"--log {str(path)!r}: directory {str(path.parent)!r} does not exist")
+def run_log_arrays(result, scenario=None):
+    """The arrays and metadata a run log holds (what `save_run_log` writes and
+    `load_run_log` returns), built in memory: `RunResult.logs`, the soles' poses at the logged
+    states, each foot's CoP rectangle, the CoM reference velocity at the diagnostics samples,
+    and the layout, level names, joint names, mass and pushes. `scenario` defaults to the one
+    the result was run from."""
+    scenario = scenario if scenario is not None else getattr(result, "scenario", None)
     built = result.built
     controller = built.controller
     arrays = {key: np.asarray(value) for key, value in result.logs.items()
@@ -86,10 +89,22 @@ def save_run_log(result, path, scenario=None) -> pathlib.Path:
     arrays["sole_positions"] = positions
     arrays["sole_rotations"] = rotations
     arrays["cop_rectangles"] = np.array(getattr(controller, "rectangles", []), dtype=float)
+    reference_layout = getattr(controller, "reference_layout", None)
+    if reference_layout is not None and "diagnostics_time" in arrays:
+        # The diagnostics are the controller's held discrete state, logged at its period: the
+        # sample logged at t holds the tick of t - period (the first two, the initialisation's
+        # and the first periodic update's, both read the references at 0).
+        times = arrays["diagnostics_time"]
+        period = float(times[1] - times[0]) if len(times) > 1 else 0.0
+        ticks = np.maximum(times - period, 0.0)
+        arrays["com_reference_velocity"] = np.array(
+            [built.references.evaluate(t)[reference_layout.com_velocity].copy()
+             for t in ticks]).reshape(-1, 3)
     pushes = []
     if scenario is not None:
         pushes = [{"body": p.body, "start_s": p.start_s, "duration_s": p.duration_s,
                    "force_W": list(map(float, p.force_W))} for p in scenario.pushes]
+    robot = getattr(controller, "robot", None)
     meta = {
         "format_version": LOG_FORMAT_VERSION,
         "description": scenario.description if scenario is not None else "",
@@ -97,11 +112,22 @@ def save_run_log(result, path, scenario=None) -> pathlib.Path:
         if hasattr(controller, "level_row_counts") else [],
         "diagnostics_layout": _layout_indices(controller.diagnostics_layout),
         "foot_names": ["left", "right"],
-        "actuator_names": list(getattr(getattr(controller, "robot", None), "actuator_names", [])),
+        "actuator_names": list(getattr(robot, "actuator_names", [])),
+        "mass_kg": float(robot.mass) if robot is not None else None,
         "pushes": pushes,
         "summary": {k: v for k, v in result.summary.items()
                     if isinstance(v, (int, float, str, bool, type(None)))},
     }
+    return arrays, meta
+
+
+def save_run_log(result, path, scenario=None) -> pathlib.Path:
+    """Writes a run's logs and the metadata the plots need (`run_log_arrays`) to `path`
+    (.npz, compressed)."""
+    path = pathlib.Path(path)
+    if path.parent and not path.parent.exists():
+        raise DrakeHidError(f"--log {str(path)!r}: directory {str(path.parent)!r} does not exist")
+    arrays, meta = run_log_arrays(result, scenario)
     arrays["meta_json"] = np.array(json.dumps(meta))
     np.savez_compressed(path, **arrays)
     return path

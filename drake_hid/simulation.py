@@ -24,6 +24,7 @@ class RunResult:
     summary: dict
     built: BuiltDiagram
     logs: dict = field(default_factory=dict)
+    scenario: Scenario | None = None
 
 
 class FallMonitor:
@@ -141,7 +142,7 @@ def run_torque_bench_scenario(scenario: Scenario, duration_s=None) -> RunResult:
     }
     logs = {"time": result.t, "command": result.command, "measured": result.measured,
             "position": result.position}
-    return RunResult(summary=summary, built=None, logs=logs)
+    return RunResult(summary=summary, built=None, logs=logs, scenario=scenario)
 
 
 def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=False,
@@ -172,7 +173,7 @@ def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=Fal
     logs = collect_logs(built, root_context)
     summary = summarize(scenario, built, logs, monitor, simulated, wall)
     summary["termination"] = status.FormatMessage() if monitor.fell else "reached end time"
-    return RunResult(summary=summary, built=built, logs=logs)
+    return RunResult(summary=summary, built=built, logs=logs, scenario=scenario)
 
 
 def collect_logs(built: BuiltDiagram, root_context) -> dict:

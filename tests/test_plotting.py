@@ -89,3 +89,47 @@ def test_reading_a_file_that_is_not_a_run_log_names_the_problem(tmp_path):
     np.savez(old, meta_json=np.array(json.dumps({"format_version": 0})))
     with pytest.raises(LogFileError, match="format_version 0"):
         load_run_log(old)
+
+
+def test_experiment_figures_are_the_log_figures_under_the_examples_prefix(run_log, tmp_path):
+    """Property: experiments.plot_run (the examples' figures) builds in memory the arrays the
+    saved log holds (run_log_arrays, bit-identical) and writes the figures of plot_run_log, one
+    per PLOT_NAMES entry, named <prefix>_<name>.png, each at least 300 x 300 pixels and not
+    blank (pixel std > 0.01)."""
+    from drake_hid.experiments import plot_run
+    from drake_hid.replay import run_log_arrays
+
+    path, result = run_log
+    saved, saved_meta = load_run_log(path)
+    arrays, meta = run_log_arrays(result)
+    assert sorted(arrays) == sorted(saved)
+    for key, value in arrays.items():
+        assert np.array_equal(value, saved[key]), key
+    assert meta == saved_meta
+    written = plot_run(result, tmp_path / "figures", "push")
+    assert [p.name for p in written] == [f"push_{name}.png" for name in PLOT_NAMES]
+    for png in written:
+        image = imread(png)
+        assert image.shape[0] >= 300 and image.shape[1] >= 300, png
+        assert float(np.std(image[:, :, :3])) > 0.01, png
+
+
+def test_logged_com_reference_velocity_is_the_derivative_of_the_logged_reference():
+    """Property: in a squat (CoM sine of 2.5 cm at 0.3 Hz from 0.5 s), the CoM reference
+    velocity the log carries equals the central finite difference of the CoM reference the
+    controller logged, to 2e-5 m/s (peak velocity 0.047 m/s; a one-tick misalignment would
+    show as the acceleration times 1 ms, up to 8.9e-5 m/s; the difference's own error at 1 ms
+    is about 1e-9 m/s)."""
+    from drake_hid.experiments import EXPERIMENTS_FILE
+    from drake_hid.replay import run_log_arrays
+
+    scenario = load_scenario(EXPERIMENTS_FILE, "squat_low", "{duration_s: 1.2}")
+    result = run_scenario(scenario)
+    arrays, meta = run_log_arrays(result)
+    t = arrays["diagnostics_time"]
+    ref = arrays["diagnostics"][:, slice(*meta["diagnostics_layout"]["com_reference"])]
+    fd = (ref[2:] - ref[:-2]) / (t[2:] - t[:-2])[:, None]
+    velocity = arrays["com_reference_velocity"][1:-1]
+    moving = t[1:-1] > 0.6
+    assert np.max(np.abs(velocity[moving, 2])) > 0.02
+    assert np.max(np.abs(fd[moving] - velocity[moving])) <= 2e-5
