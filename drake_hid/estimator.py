@@ -54,9 +54,13 @@ class EstimatorConfig:
     # A foot the references flag as in contact takes part in the leg kinematics only while its
     # F/T sensor reads at least this normal force [N]; 0 = the flags alone. A flagged foot that
     # carries nothing (touched down but not yet loaded, or lifting) may move, and one moving
-    # "stance" foot corrupts the pelvis velocity of both (the hydraulic single-support run fell
-    # at touch-down that way).
-    stance_force_threshold_n: float = 30.0
+    # "stance" foot corrupts the pelvis velocity of both. The threshold must lie above what an
+    # unloaded foot's sensor reads: put down on hydraulic ankles, the foot chatters on the ground
+    # and its F/T sensor reads up to 67 N from the sole plate's own inertia at ticks where the
+    # ground carries nothing (single support in the robot's loop, seed 0); at 30 N such a foot
+    # joined the stance set and 10 of 24 seeded runs fell after the touch-down (seeds 0-7 x
+    # 4.5 / 5.0 / 5.8 Ns), at 100 N none (docs/experiments.md). 100 N is 23 % of the weight.
+    stance_force_threshold_n: float = 100.0
 
     def validate(self, where: str = "estimator") -> None:
         if not self.update_period > 0:

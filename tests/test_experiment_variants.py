@@ -34,7 +34,8 @@ def test_single_support_with_hydraulics_or_estimator(variant):
     """Single support's whole sequence with the 5.0 Ns hip push, with the hydraulic actuators
     (true state) and with the estimator (ideal actuators): no fall, the CoM back within 1 cm of
     its reference after the push and within 2 cm of it throughout. (With the estimator it fell
-    at the touch-down until the estimator left out flagged feet that carry less than 30 N.)"""
+    at the touch-down until the estimator left out flagged feet that carry little: now
+    under 100 N.)"""
     from single_support import push_text
 
     summary = experiments.run("single_support", push_text(5.0), variant=variant).summary
@@ -71,13 +72,13 @@ def test_single_support_in_the_robots_loop_survives_the_push(seed):
 
 
 @pytest.mark.experiment
-@pytest.mark.xfail(strict=True, reason="touch-down in the robot's loop: the flagged, unloaded "
-                   "foot chatters and the estimate jumps; 5 of 12 runs fall after it "
-                   "(docs/experiments.md)")
 def test_single_support_in_the_robots_loop_survives_the_touchdown():
     """The whole sequence without a fall in the robot's loop, for every sensor-noise seed 0-3
-    (5.0 Ns push). Which seeds fall changes with any change to the numbers (the runs are
-    chaotic: 58 N and 57.99999999999999 N differ); measured, seed 0 falls at 13.4 s."""
+    (5.0 Ns push). The runs are chaotic (58 N and 57.99999999999999 N differed), hence four
+    seeds. With the estimator's stance threshold at 30 N, seed 0 fell here at 13.4 s (and 10
+    of 24 runs over seeds 0-7 x 4.5 / 5.0 / 5.8 Ns): the put-down foot chatters on the
+    hydraulic ankles and its F/T sensor, reading up to 67 N from the sole plate's inertia while
+    the ground carried nothing, let it into the stance set (docs/experiments.md)."""
     falls = []
     for seed in (0, 1, 2, 3):
         summary = robot_loop_run(seed)
