@@ -199,8 +199,9 @@ class HydraulicJointConfig:
                 f"{self.velocity_compensation_positions} (scenario key {where})")
 
 
-# Per-joint estimates for one leg, by joint kind. Torque limits [cfg] set the areas: the largest
-# torque at supply pressure on the smallest moment arm is about the joint's torque limit.
+# Per-joint estimates, by joint kind (a leg's, the torso's, an arm's). Torque limits set the
+# areas: the largest torque at supply pressure on the smallest moment arm is about the joint's
+# torque limit.
 _SARCOS_JOINTS = {
     # kind: (area [m^2], moment arm coefficients, range [rad], hand-set Kp [1/(N m)])
     "HFE": (2.2e-4, [0.050, 0.0, -0.004], (-0.49, 1.59), 4.0e-4),   # 226 N m [cfg]
@@ -212,13 +213,24 @@ _SARCOS_JOINTS = {
     # Ankle linkages: the moment arm varies most (the seed's hard case) [est].
     "AFE": (2.2e-4, [0.045, 0.020, -0.020], (-0.53, 0.69), 5.0e-4),  # 202 N m [cfg]
     "AAA": (2.0e-4, [0.040, 0.030, 0.050], (-0.27, 0.26), 6.0e-4),   # 167 N m [cfg]
+    # Torso and the 25-DoF model's arms: every number [est], sized the same way from the
+    # model's torque limits (models/sarcos_lower_body/README.md), Kp scaled with 1 / area as
+    # the legs' are. Rotations (TR, HR) are rotary actuators like HFR.
+    "TR": (1.9e-4, [0.025, 0.0, 0.0], (-0.31, 0.31), 6.0e-4),       # 100 N m [est]
+    "TAA": (1.8e-4, [0.040, 0.0, 0.0], (-0.48, 0.48), 6.0e-4),      # 150 N m [est]
+    "TFE": (1.9e-4, [0.050, 0.0, -0.004], (-0.17, 0.61), 5.0e-4),   # 200 N m [est]
+    "SFE": (1.4e-4, [0.040, 0.0, 0.0], (-1.0, 2.8), 7.0e-4),        # 120 N m [est]
+    "SAA": (1.4e-4, [0.040, 0.0, 0.0], (-1.6, 0.2), 7.0e-4),        # 120 N m [est]
+    "HR": (1.1e-4, [0.025, 0.0, 0.0], (-1.0, 1.0), 1.5e-3),         # 60 N m [est]
+    "EB": (1.1e-4, [0.035, 0.0, 0.0], (0.0, 2.4), 1.2e-3),          # 80 N m [est]
 }
 
 SARCOS_JOINT_KINDS = tuple(_SARCOS_JOINTS)
 
 
 def sarcos_joint_kind(joint_name: str) -> str:
-    """The joint kind ("HAA", ..., "AAA") a joint name refers to, e.g. "l_KFE" -> "KFE"."""
+    """The joint kind (a leg's "HAA", ..., "AAA", the torso's "TR", "TAA", "TFE", an arm's "SFE",
+    "SAA", "HR", "EB") a joint name refers to, e.g. "l_KFE" -> "KFE"."""
     upper = joint_name.upper()
     aliases = {"KNEE": "KFE"}
     for alias, kind in aliases.items():
@@ -235,7 +247,7 @@ def sarcos_joint_kind(joint_name: str) -> str:
 
 def sarcos_joint_config(joint_name: str, lower: float | None = None,
                         upper: float | None = None) -> HydraulicJointConfig:
-    """Default parameters of a Sarcos leg joint, by name (kind found by `sarcos_joint_kind`).
+    """Default parameters of a Sarcos joint, by name (kind found by `sarcos_joint_kind`).
 
     Args:
         joint_name: e.g. "R_KFE" or "KFE".

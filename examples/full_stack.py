@@ -4,9 +4,12 @@ Runs the stack with the torque substitution (`full_stack_25dof`, y = [qdd; lambd
 3 ms) and without it (`full_stack_25dof_unsubstituted`, y = [qdd; tau; lambda] with an EoM level,
 seed max 5 ms), one after the other, and prints their tick and per-level times side by side with
 the ratio unsubstituted / substituted. Then the stack with both hands reaching in a level of
-their own under the CoM (`full_stack_25dof_reach`) and its hand-tracking errors.
+their own under the CoM (`full_stack_25dof_reach`) and its hand-tracking errors. `--variant`
+runs them in another loop (hydraulic actuators on every joint, torso and arms included, and/or
+the state estimator).
 
     python examples/full_stack.py --no-meshcat [--duration 8] [--only substituted|unsubstituted|reach]
+        [--variant ideal|hydraulic|estimator|hydraulic+estimator]
 """
 
 import argparse
@@ -29,13 +32,14 @@ def main():
     parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
     parser.add_argument("--only", choices=sorted(VARIANTS), default=None,
                         help="run one variant only")
+    experiments.add_variant_argument(parser)
     args = parser.parse_args()
     meshcat = experiments.start_meshcat(args.no_meshcat)
     text = "{}" if args.duration is None else "{duration_s: %g}" % args.duration
     summaries, report = {}, {}
     for variant in ([args.only] if args.only else list(VARIANTS)):
         name, seed_max = VARIANTS[variant]
-        result = experiments.run(name, text, meshcat=meshcat)
+        result = experiments.run(name, text, meshcat=meshcat, variant=args.variant)
         s = result.summary
         summaries[variant] = s
         print(f"{name}: fell={s['fell']} failed ticks {s['failed_ticks']} CoM error max "
@@ -50,7 +54,8 @@ def main():
             for row in s["hand_error_at_keyframes_m"]:
                 print(f"  at keyframe {row['time_s']:4.1f} s: "
                       f"{1e3 * row['error_m'][0]:.3f} / {1e3 * row['error_m'][1]:.3f} mm")
-        for path in experiments.plot_run(result, args.out, name):
+        for path in experiments.plot_run(result, args.out,
+                                         experiments.output_name(name, args.variant)):
             print(f"plot: {path}")
         timing = experiments.timing_row(name, s)
         timing["seed_max_ms"] = seed_max
@@ -79,7 +84,9 @@ def main():
                   f"{level['solve_ms_max']:.3f}  median ratio "
                   f"{_ratio(med_a, level['solve_ms_median'])}")
     # One variant alone goes to its own file, so that it does not replace the comparison's.
-    path = f"{args.out}/full_stack{'_' + args.only if args.only else ''}.json"
+    stem = experiments.output_name("full_stack" + ("_" + args.only if args.only else ""),
+                                   args.variant)
+    path = f"{args.out}/{stem}.json"
     experiments.write_json(path, report)
     print(f"results written to {path}")
 

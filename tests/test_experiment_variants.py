@@ -1,6 +1,6 @@
 """The seed's experiments with the hydraulic actuators and/or the state estimator in the loop
 (issue 4: "and with `actuator: hydraulic` and an estimator where those exist"), experiment tier;
-and the 25-DoF model's refusal of hydraulics it has no model for (default tier)."""
+and the 25-DoF model on hydraulic actuators, torso and arms included (default tier)."""
 
 import pathlib
 import sys
@@ -87,14 +87,53 @@ def test_single_support_in_the_robots_loop_survives_the_touchdown():
     assert not falls, falls
 
 
-def test_hydraulics_on_the_25dof_model_are_refused_with_the_joint_named():
-    """The hydraulic actuator model exists for the leg joints' kinds only: the 25-DoF model
-    with `actuator: hydraulic` is refused before anything runs, naming the first torso joint
-    and the valid kinds."""
-    scenario = load_scenario(experiments.EXPERIMENTS_FILE, "full_stack_25dof",
-                             experiments.with_variant("{}", "hydraulic"))
-    with pytest.raises(ScenarioError, match=r"B_TR.*HFE"):
-        run_scenario(scenario, duration_s=0.01)
+@pytest.mark.experiment
+@pytest.mark.parametrize("name", ["full_stack_25dof", "full_stack_25dof_reach"])
+def test_full_stack_in_the_robots_loop(name):
+    """The 25-DoF stack on hydraulic actuators (every joint) and the estimator: the whole run
+    without a fall or a failed tick, the CoM within 1.5 cm of its reference (measured 7.9 /
+    7.7 mm: the pistons settle 3-4 % short, as on the squats) and, when reaching, each hand's
+    RMS error under 1 cm (measured 4.8 / 3.8 mm; ideal 0.30 / 0.35)."""
+    summary = experiments.run(name, variant="hydraulic+estimator").summary
+    assert not summary["fell"], summary["fall_reason"]
+    assert summary["failed_ticks"] == 0
+    assert summary["com_error_max_m"] < 0.015
+    if "hand_error_rms_m" in summary:
+        assert max(summary["hand_error_rms_m"]) < 0.01
+
+
+def test_hydraulics_drive_the_25dof_models_torso_and_arms():
+    """With `actuator: hydraulic` the 25-DoF model gets a piston on every joint, the torso's
+    and the arms' included (parameters [est], sized from their torque limits): a 1.5 s run of
+    full_stack_25dof stands with the CoM within 1 cm of its reference, and every joint whose
+    mean command after 0.5 s exceeds 0.5 N m (torso flexion, shoulders, elbows, the legs) gets
+    between 90 and 100 % of it from its piston (the P + D force loops settle short, as the
+    legs' do: measured 96-97 % on the torso and arms over 8 s)."""
+    import numpy as np
+
+    result = experiments.run("full_stack_25dof", "{duration_s: 1.5}", variant="hydraulic")
+    assert not result.summary["fell"], result.summary["fall_reason"]
+    assert result.summary["com_error_max_m"] < 0.01
+    logs = result.logs
+    plant = result.built.plant
+    names = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]
+    assert len(names) == 25
+    after = logs["actuation_time"] > 0.5
+    command = logs["actuation"][after].mean(axis=0)
+    applied = logs["applied_torque"][after].mean(axis=0)
+    driven = np.abs(command) > 0.5
+    assert {"B_TFE", "L_SFE", "R_SFE", "L_EB", "R_EB"} <= {n for n, d in zip(names, driven) if d}
+    ratio = applied[driven] / command[driven]
+    assert np.all((ratio > 0.9) & (ratio < 1.0)), dict(zip(np.array(names)[driven], ratio))
+
+
+def test_a_joint_without_a_hydraulic_model_is_refused_by_name():
+    """A joint name that is none of the Sarcos joint kinds gets no piston: ScenarioError naming
+    the joint and the valid kinds, before anything runs."""
+    from drake_hid.hydraulic_actuator import sarcos_joint_kind
+
+    with pytest.raises(ScenarioError, match=r"'L_WRIST'.*HFE.*EB"):
+        sarcos_joint_kind("L_WRIST")
 
 
 def test_variant_text_keeps_the_overrides():
