@@ -236,7 +236,8 @@ def sarcos_joint_kind(joint_name: str) -> str:
     for alias, kind in aliases.items():
         if alias in upper:
             return kind
-    # Longest kinds first so that "HFR" is not read as "AR"... and "AAA" before "AA".
+    # Longest kinds first, so that no two-letter kind (AR, TR, HR, EB) can take a name meant
+    # for a three-letter one; today no two-letter kind is part of a three-letter one.
     for kind in sorted(_SARCOS_JOINTS, key=len, reverse=True):
         if kind in upper:
             return kind
@@ -251,17 +252,22 @@ def sarcos_joint_config(joint_name: str, lower: float | None = None,
 
     Args:
         joint_name: e.g. "R_KFE" or "KFE".
-        lower, upper: the model's joint range [rad] (default the table's, the right leg's).
-            A range that mirrors the table's (left-leg ab/adduction and rotation joints) flips
-            the sign of the odd moment-arm term, so the linkage mirrors too.
+        lower, upper: the model's joint range [rad] (default the table's, the right side's).
+            A range that mirrors the table's (the left leg's ab/adduction joints, the left
+            arm's SAA) flips the sign of the odd moment-arm term, so the linkage mirrors too.
     """
     kind = sarcos_joint_kind(joint_name)
     area, coefficients, (table_lower, table_upper), kp = _SARCOS_JOINTS[kind]
     coefficients = list(coefficients)
     lower = table_lower if lower is None else float(lower)
     upper = table_upper if upper is None else float(upper)
-    mirrored = (abs(lower + table_upper) < 0.02 and abs(upper + table_lower) < 0.02
-                and abs(table_lower + table_upper) > 0.02)
+    # A range that is the table's negated, and not the table's own, is the other side's. A
+    # symmetric range cannot tell (its odd moment-arm term is 0 in every such kind). Exact to
+    # 1e-6 rad: AAA's range is only 0.01 rad off symmetric, and a looser test (0.02 rad, as
+    # before) took neither ankle for mirrored.
+    same = abs(lower - table_lower) < 1e-6 and abs(upper - table_upper) < 1e-6
+    negated = abs(lower + table_upper) < 1e-6 and abs(upper + table_lower) < 1e-6
+    mirrored = negated and not same
     if mirrored:
         coefficients[1] = -coefficients[1]
     return HydraulicJointConfig(

@@ -9,6 +9,8 @@ figure; `plot_run_log(path, out_dir)` writes them all and returns their paths:
 - `cop.png`: top view of each foot's allowed CoP rectangle and the CoP traces, and each CoP in
   its sole frame against the rectangle's bounds over time;
 - `contact_forces.png`: each foot's planned contact force (World x, y, z);
+- `torques.png`: each joint's commanded torque, the torque the plant applied and, with the
+  sensors on, the load cell's reading;
 - `slacks.png`: per-level largest inequality slack and largest equality residual (log scale);
 - `solve_time.png`: per-level histogram of solve time.
 

@@ -92,11 +92,10 @@ def run_log_arrays(result, scenario=None):
     reference_layout = getattr(controller, "reference_layout", None)
     if reference_layout is not None and "diagnostics_time" in arrays:
         # The diagnostics are the controller's held discrete state, logged at its period: the
-        # sample logged at t holds the tick of t - period (the first two, the initialisation's
-        # and the first periodic update's, both read the references at 0).
+        # sample logged at t_k holds the tick of t_(k-1) (the first two, the initialisation's
+        # and the first periodic update's, both read the references at t_0).
         times = arrays["diagnostics_time"]
-        period = float(times[1] - times[0]) if len(times) > 1 else 0.0
-        ticks = np.maximum(times - period, 0.0)
+        ticks = np.concatenate([times[:1], times[:-1]])
         arrays["com_reference_velocity"] = np.array(
             [built.references.evaluate(t)[reference_layout.com_velocity].copy()
              for t in ticks]).reshape(-1, 3)

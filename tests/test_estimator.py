@@ -70,11 +70,12 @@ def test_estimator_needs_sensors():
                       "{estimator: {enabled: true}}")
 
 
-def _moving_right_foot_estimate(threshold_n, right_normal_force_n):
+def _moving_right_foot_estimate(threshold_n, right_normal_force_n, left_normal_force_n=220.0,
+                                flags=(1.0, 1.0)):
     """The estimator's base velocity for the standing pose with the pelvis and the left leg at
-    rest and the right leg's HFE and KFE turning at 0.5 rad/s (so the right sole moves), both
-    feet flagged in contact, the left F/T sensor reading 220 N and the right one
-    `right_normal_force_n`."""
+    rest and the right leg's HFE and KFE turning at 0.5 rad/s (so the right sole moves), the
+    feet flagged in contact as `flags` says (left, right), the left F/T sensor reading
+    `left_normal_force_n` and the right one `right_normal_force_n`."""
     from drake_hid.builder import make_controller_plant
     from drake_hid.estimator import EstimatorConfig, StateEstimator
     from drake_hid.model import SOLE_FRAMES, set_standing_pose
@@ -101,10 +102,10 @@ def _moving_right_foot_estimate(threshold_n, right_normal_force_n):
     estimator.GetInputPort("imu_orientation").FixValue(context, q[:4])
     estimator.GetInputPort("imu_angular_velocity").FixValue(context, np.zeros(3))
     refs = np.zeros(layout.size)
-    refs[layout.contact] = 1.0
+    refs[layout.contact] = flags
     estimator.GetInputPort("references").FixValue(context, refs)
     wrenches = np.zeros(12)
-    wrenches[5], wrenches[11] = 220.0, right_normal_force_n
+    wrenches[5], wrenches[11] = left_normal_force_n, right_normal_force_n
     estimator.GetInputPort("foot_wrenches").FixValue(context, wrenches)
     context.SetTime(0.001)
     x = estimator.get_output_port().Eval(context)
@@ -120,6 +121,20 @@ def test_an_unloaded_flagged_foot_is_left_out_of_the_kinematics():
     np.testing.assert_allclose(_moving_right_foot_estimate(30.0, 5.0), 0.0, atol=1e-9)
     assert np.max(np.abs(_moving_right_foot_estimate(0.0, 5.0))) > 0.05
     assert np.max(np.abs(_moving_right_foot_estimate(30.0, 200.0))) > 0.05
+
+
+def test_a_stance_foot_reading_under_the_threshold_keeps_the_flags():
+    """When no flagged foot reads the stance threshold (single support, the stance foot's
+    reading dipping to 50 N under a 100 N threshold), the flags alone say which foot stands:
+    with the unflagged right leg moving, the estimated pelvis velocity stays zero (1e-9); with
+    every foot taken instead, the moving right sole counts as fixed and the estimate is off by
+    more than 0.05 (as the flags-alone-with-both-feet case shows)."""
+    single = (1.0, 0.0)
+    np.testing.assert_allclose(
+        _moving_right_foot_estimate(100.0, 0.0, left_normal_force_n=50.0, flags=single), 0.0,
+        atol=1e-9)
+    assert np.max(np.abs(_moving_right_foot_estimate(100.0, 0.0, left_normal_force_n=50.0,
+                                                     flags=(1.0, 1.0)))) > 0.05
 
 
 def test_negative_stance_threshold_is_refused_by_name():

@@ -1,6 +1,7 @@
 """The seed's experiments with the hydraulic actuators and/or the state estimator in the loop
 (issue 4: "and with `actuator: hydraulic` and an estimator where those exist"), experiment tier;
-and the 25-DoF model on hydraulic actuators, torso and arms included (default tier)."""
+the 25-DoF model on hydraulic actuators, torso and arms included (default tier, and in the
+robot's loop in the experiment tier)."""
 
 import pathlib
 import sys
@@ -9,8 +10,6 @@ import pytest
 
 from drake_hid import experiments
 from drake_hid.errors import ScenarioError
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "examples"))
@@ -128,8 +127,9 @@ def test_hydraulics_drive_the_25dof_models_torso_and_arms():
 
 
 def test_a_joint_without_a_hydraulic_model_is_refused_by_name():
-    """A joint name that is none of the Sarcos joint kinds gets no piston: ScenarioError naming
-    the joint and the valid kinds, before anything runs."""
+    """A joint name that is none of the Sarcos joint kinds gets no piston: sarcos_joint_kind
+    raises ScenarioError naming the joint and the valid kinds (the builder asks it for every
+    actuated joint before the Diagram is built)."""
     from drake_hid.hydraulic_actuator import sarcos_joint_kind
 
     with pytest.raises(ScenarioError, match=r"'L_WRIST'.*HFE.*EB"):

@@ -92,3 +92,27 @@ def test_knee_bench_15hz_with_and_without_velocity_compensation():
     assert with_vc.phase_lag_deg < 30.0
     assert without.amplitude_ratio < 0.6
     assert without.rms_error_nm > 1.5 * with_vc.rms_error_nm
+
+
+def test_left_leg_linkages_mirror_the_right_ones():
+    """The left leg's ab/adduction joints, whose ranges are the right's negated (HAA
+    [-0.25, 0.51] vs [-0.51, 0.25], AAA [-0.26, 0.27] vs [-0.27, 0.26]), get the mirrored
+    linkage: r_left(q) = r_right(-q) to 1e-15 m over the range. (AAA, only 0.01 rad off a
+    symmetric range, used to keep the right's linkage: a 0.03 m/rad odd term the wrong way,
+    about 20 % of its moment arm at the range's ends.) Every other joint keeps the same one."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from drake_hid.hydraulic_actuator import sarcos_actuator_config
+    from drake_hid.model import add_robot
+
+    plant = MultibodyPlant(0.0)
+    add_robot(plant, "lower_body")
+    plant.Finalize()
+    names = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]
+    joints = {j.name: j for j in sarcos_actuator_config(plant, names).joints}
+    for kind in ("HAA", "HFE", "HFR", "KFE", "AR", "AFE", "AAA"):
+        left, right = joints[f"L_{kind}"], joints[f"R_{kind}"]
+        q = np.linspace(right.joint_lower_limit, right.joint_upper_limit, 9)
+        mirror = -q if kind in ("HAA", "AAA") else q
+        np.testing.assert_allclose([left.moment_arm(x) for x in mirror],
+                                   [right.moment_arm(x) for x in q], atol=1e-15, err_msg=kind)

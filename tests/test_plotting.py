@@ -118,8 +118,8 @@ def test_logged_com_reference_velocity_is_the_derivative_of_the_logged_reference
     """Property: in a squat (CoM sine of 2.5 cm at 0.3 Hz from 0.5 s), the CoM reference
     velocity the log carries equals the central finite difference of the CoM reference the
     controller logged, to 2e-5 m/s (peak velocity 0.047 m/s; a one-tick misalignment would
-    show as the acceleration times 1 ms, up to 8.9e-5 m/s; the difference's own error at 1 ms
-    is about 1e-9 m/s)."""
+    show as the acceleration times 1 ms, up to 8.9e-5 m/s; the difference's own error at 1 ms,
+    A w^3 h^2 / 6, is 2.8e-8 m/s)."""
     from drake_hid.experiments import EXPERIMENTS_FILE
     from drake_hid.replay import run_log_arrays
 
