@@ -176,12 +176,13 @@ class StateEstimator(LeafSystem):
         contact[:] = refs[self.contact_slice]
         threshold = self.config.stance_force_threshold_n
         if threshold > 0 and self.foot_wrenches_port.HasValue(context):
-            normal = self.foot_wrenches_port.Eval(context)[5::6]
-            loaded = (contact > 0.5) & (normal >= threshold)
-            # When no flagged foot reads the threshold (a stance foot's reading dipping), the
-            # flags alone say which feet stand, not every foot.
-            if np.any(loaded):
-                contact[~loaded] = 0.0
+            below = self.foot_wrenches_port.Eval(context)[5::6] < threshold
+            if below.any():
+                kept = np.where(below, 0.0, contact)
+                # When no flagged foot reads the threshold (a stance foot's reading dipping),
+                # the flags alone say which feet stand, not every foot.
+                if kept.max() > 0.5:
+                    contact[:] = kept
         return joints, quaternion, gyro, contact
 
     def _evaluate(self, context):

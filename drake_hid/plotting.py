@@ -90,9 +90,8 @@ def plot_com(arrays, meta, out):
     axes[3, 0].set_ylabel("|error| [mm]")
     if with_velocity:
         velocity = d[:, _slice(meta, "momentum")][:, 3:] / meta["mass_kg"]
-        ref_velocity = arrays["com_reference_velocity"]
-        if len(ref_velocity) == len(arrays["diagnostics_time"]) and len(ref_velocity) > 1:
-            ref_velocity = ref_velocity[1:]
+        # The samples `_ticks` kept: the last len(t).
+        ref_velocity = arrays["com_reference_velocity"][-len(t):]
         for k, axis in enumerate("xyz"):
             axes[k, 1].plot(t, ref_velocity[:, k], "--", color="tab:green", label="desired")
             axes[k, 1].plot(t, velocity[:, k], color="tab:red", label="actual")
