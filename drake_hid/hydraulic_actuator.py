@@ -231,16 +231,12 @@ SARCOS_JOINT_KINDS = tuple(_SARCOS_JOINTS)
 def sarcos_joint_kind(joint_name: str) -> str:
     """The joint kind (a leg's "HAA", ..., "AAA", the torso's "TR", "TAA", "TFE", an arm's "SFE",
     "SAA", "HR", "EB") a joint name refers to, e.g. "l_KFE" -> "KFE"."""
-    upper = joint_name.upper()
-    aliases = {"KNEE": "KFE"}
-    for alias, kind in aliases.items():
-        if alias in upper:
-            return kind
-    # Longest kinds first, so that no two-letter kind (AR, TR, HR, EB) can take a name meant
-    # for a three-letter one; today no two-letter kind is part of a three-letter one.
-    for kind in sorted(_SARCOS_JOINTS, key=len, reverse=True):
-        if kind in upper:
-            return kind
+    # The kind is the name's last "_"-separated token: "R_HR" is a humeral rotation, and a name
+    # that merely contains a kind ("L_STRUT" holds "TR") is none.
+    token = joint_name.upper().rsplit("_", 1)[-1]
+    token = {"KNEE": "KFE"}.get(token, token)
+    if token in _SARCOS_JOINTS:
+        return token
     raise ScenarioError(
         f"cannot tell the Sarcos joint kind of '{joint_name}'; valid kinds "
         f"{list(_SARCOS_JOINTS)} (scenario key actuator.joints[].name)")

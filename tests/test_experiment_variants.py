@@ -134,6 +134,11 @@ def test_a_joint_without_a_hydraulic_model_is_refused_by_name():
 
     with pytest.raises(ScenarioError, match=r"'L_WRIST'.*HFE.*EB"):
         sarcos_joint_kind("L_WRIST")
+    # A name that only contains a kind is none of them (it used to match by substring).
+    with pytest.raises(ScenarioError, match=r"'L_STRUT'"):
+        sarcos_joint_kind("L_STRUT")
+    assert [sarcos_joint_kind(n) for n in ("R_HR", "l_knee", "B_TAA", "KFE")] == \
+        ["HR", "KFE", "TAA", "KFE"]
 
 
 def test_variant_text_keeps_the_overrides():
