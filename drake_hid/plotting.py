@@ -211,30 +211,48 @@ def plot_torques(arrays, meta, out):
     t_app, applied = arrays["applied_torque_time"], arrays["applied_torque"]
     cells = arrays.get("sensor_load_cells")
     names = meta.get("actuator_names") or [f"joint {i}" for i in range(command.shape[1])]
-    # Seven joints per column (one leg each on the 14-DoF robot; 4 columns for 25 DoF).
-    columns = max(1, -(-len(names) // 7))
-    rows = -(-len(names) // columns)
+    groups = _limb_columns(names)
+    columns, rows = len(groups), max(len(g) for g in groups)
     fig, axes = plt.subplots(rows, columns, figsize=(5 * columns, 1.4 * rows + 1), sharex=True,
                              squeeze=False)
-    for i in range(len(names), rows * columns):
-        axes[i % rows, i // rows].set_visible(False)
-    for i, name in enumerate(names):
-        ax = axes[i % rows, i // rows]
-        if cells is not None:
-            ax.plot(arrays["sensor_load_cells_time"], cells[:, i], color="0.75", lw=0.6,
-                    label="load cell")
-        ax.plot(t_app, applied[:, i], lw=0.9, label="applied")
-        ax.plot(t_cmd, command[:, i], "--", lw=0.9, label="commanded")
-        ax.set_ylabel(f"{name} [N m]", fontsize=7)
-        ax.tick_params(labelsize=7)
+    for column, group in enumerate(groups):
+        for row in range(len(group), rows):
+            axes[row, column].set_visible(False)
+        for row, i in enumerate(group):
+            ax = axes[row, column]
+            if cells is not None:
+                ax.plot(arrays["sensor_load_cells_time"], cells[:, i], color="0.75", lw=0.6,
+                        label="load cell")
+            ax.plot(t_app, applied[:, i], lw=0.9, label="applied")
+            ax.plot(t_cmd, command[:, i], "--", lw=0.9, label="commanded")
+            ax.set_ylabel(f"{names[i]} [N m]", fontsize=7)
+            ax.tick_params(labelsize=7)
     axes[0, 0].legend(loc="best", fontsize=6, ncol=3)
-    for column in range(columns):
-        bottom = axes[min(rows, len(names) - column * rows) - 1, column]
+    for column, group in enumerate(groups):
+        bottom = axes[len(group) - 1, column]
         bottom.set_xlabel("time [s]")
         bottom.tick_params(labelbottom=True)
     _shade_pushes(axes, meta)
     fig.suptitle(_title(meta, "Joint torques: commanded and applied"))
     return save_figure(fig, out)
+
+
+_ARM_KINDS = ("SFE", "SAA", "HR", "EB")
+
+
+def _limb_columns(names):
+    """Actuator indices grouped one limb per column, in the names' order: "R_HFE" ... on a
+    leg, "L_SFE" ... on an arm, "B_TR" ... on the torso. Names without a side prefix fall
+    back to seven per column."""
+    groups = {}
+    for i, name in enumerate(names):
+        side, _, kind = name.upper().rpartition("_")
+        if not side:
+            groups.setdefault(f"column {i // 7}", []).append(i)
+            continue
+        limb = "arm" if kind in _ARM_KINDS else ("torso" if side == "B" else "leg")
+        groups.setdefault((side, limb), []).append(i)
+    return list(groups.values())
 
 
 def _level_column(meta, k, field):

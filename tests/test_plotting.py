@@ -133,3 +133,28 @@ def test_logged_com_reference_velocity_is_the_derivative_of_the_logged_reference
     moving = t[1:-1] > 0.6
     assert np.max(np.abs(velocity[moving, 2])) > 0.02
     assert np.max(np.abs(fd[moving] - velocity[moving])) <= 2e-5
+
+
+def test_torque_figure_puts_one_limb_per_column():
+    """The torque figure's columns are the 25-DoF model's limbs, each joint once, in the
+    plant's actuator order: torso 3, legs 7 each, arms 4 each."""
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from drake_hid.plotting import _limb_columns
+
+    urdf = SCENARIOS.parents[1] / "models" / "sarcos_lower_body" / "sarcos_25dof.urdf"
+    plant = MultibodyPlant(0.0)
+    Parser(plant).AddModels(str(urdf))
+    plant.Finalize()
+    names = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]
+    columns = [[names[i] for i in column] for column in _limb_columns(names)]
+    assert sorted(i for column in _limb_columns(names) for i in column) == list(range(25))
+    assert sorted(len(c) for c in columns) == [3, 4, 4, 7, 7]
+    for column in columns:
+        sides = {n.split("_")[0] for n in column}
+        assert len(sides) == 1, column
+        kinds = {n.split("_")[1] in ("SFE", "SAA", "HR", "EB") for n in column}
+        assert len(kinds) == 1, column
+    # Names without a side prefix: seven per column.
+    assert [len(c) for c in _limb_columns([f"joint {i}" for i in range(9)])] == [7, 2]
