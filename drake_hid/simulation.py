@@ -11,6 +11,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from drake_hid.builder import BuiltDiagram, build_diagram
+from drake_hid.errors import ModelError, ScenarioError
 from drake_hid.metrics import experiment_metrics
 from drake_hid.scenario import Scenario
 
@@ -122,13 +123,21 @@ def run_torque_bench_scenario(scenario: Scenario, duration_s=None) -> RunResult:
 
     bench = scenario.torque_bench
     duration = scenario.duration_s if duration_s is None else duration_s
+    if not bench.settle_s < duration:
+        raise ScenarioError(f"torque_bench.settle_s ({bench.settle_s}) must be shorter than the "
+                            f"run ({duration} s): nothing would be left to fit")
     config = TorqueBenchConfig(
         joint=bench.joint, initial_position=bench.initial_position,
         frequency=bench.frequency_hz, amplitude=bench.amplitude_nm, duration=duration,
         settle=bench.settle_s, time_step=scenario.plant.time_step,
-        velocity_compensation=scenario.hydraulic.velocity_compensation)
+        velocity_compensation=scenario.hydraulic.velocity_compensation,
+        substeps=scenario.hydraulic.substeps, gains_file=scenario.hydraulic.gains_file)
     start = time.perf_counter()
-    result = run_torque_bench(config)
+    try:
+        result = run_torque_bench(config)
+    except ModelError as error:
+        raise ScenarioError(f"torque_bench (joint {bench.joint!r}, initial_position "
+                            f"{bench.initial_position}): {error}") from None
     wall = time.perf_counter() - start
     summary = {
         "scenario": scenario.description, "fell": False, "duration_s": float(duration),

@@ -21,7 +21,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOutput, Sine
 
-from drake_hid.actuator_tuning import JointLoad, sine_fit
+from drake_hid.actuator_tuning import JointLoad, TunedActuatorGains, sine_fit
 from drake_hid.errors import ModelError
 from drake_hid.hydraulic_actuator import (
     HydraulicActuator, HydraulicActuatorConfig, sarcos_joint_config)
@@ -43,8 +43,11 @@ class TorqueBenchConfig:
     settle: float = 0.3
     # Plant time step [s].
     time_step: float = 1e-3
-    # Actuator of the driven joint; None: the Sarcos defaults for that joint.
+    # Actuator of the driven joint; None: the Sarcos defaults for that joint, with `substeps`
+    # and, if given, the tuned gains of `gains_file` (examples/tune_actuators.py).
     actuator: Optional[HydraulicActuatorConfig] = None
+    substeps: int = 4
+    gains_file: str = ""
     # Velocity compensation on/off (overrides actuator.velocity_compensation).
     velocity_compensation: bool = True
 
@@ -89,9 +92,14 @@ def add_fixed_base_leg(plant, driven_joints):
         parent, child = joint.frame_on_parent(), joint.frame_on_child()
         plant.RemoveJoint(joint)
         plant.AddJoint(WeldJoint(f"{joint.name()}_held", parent, child, RigidTransform()))
-    missing = driven - {plant.get_joint(i).name() for i in plant.GetJointIndices(instance)}
+    names = {plant.get_joint(i).name() for i in plant.GetJointIndices(instance)}
+    missing = driven - names
     if missing:
-        raise ModelError(f"joints {sorted(missing)} are not in the robot model")
+        valid = sorted(n for n in names if not n.endswith("_held") and
+                       plant.GetJointByName(n, instance).num_velocities() == 1) or \
+            sorted(n[:-len("_held")] for n in names if n.endswith("_held"))
+        raise ModelError(f"joints {sorted(missing)} are not in the robot model; valid joints: "
+                         f"{valid}")
     # High enough that the hanging leg never reaches the ground (there is none anyway).
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(BASE_LINK, instance),
                      RigidTransform([0, 0, 1.2]))
@@ -145,6 +153,10 @@ def build_torque_bench(config: TorqueBenchConfig):
         raise ModelError(f"the bench expects 1 DoF and 1 actuator, got "
                          f"{plant.num_velocities()} and {plant.num_actuators()}")
     joint = plant.GetJointByName(config.joint)
+    lower, upper = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
+    if not lower <= config.initial_position <= upper:
+        raise ModelError(f"initial position {config.initial_position} rad is outside "
+                         f"{config.joint}'s range [{lower}, {upper}]")
     # Gravity torque to hold at the initial angle.
     context = plant.CreateDefaultContext()
     joint.set_angle(context, config.initial_position)
@@ -152,7 +164,11 @@ def build_torque_bench(config: TorqueBenchConfig):
 
     if config.actuator is None:
         actuator_config = HydraulicActuatorConfig(joints=[sarcos_joint_config(
-            config.joint, joint.position_lower_limits()[0], joint.position_upper_limits()[0])])
+            config.joint, joint.position_lower_limits()[0], joint.position_upper_limits()[0])],
+            substeps=config.substeps)
+        if config.gains_file:
+            actuator_config = TunedActuatorGains.from_file(config.gains_file).apply(
+                actuator_config)
     else:
         actuator_config = copy.deepcopy(config.actuator)
     actuator_config.velocity_compensation = config.velocity_compensation

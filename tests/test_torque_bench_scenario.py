@@ -29,3 +29,20 @@ def test_tracking_without_velocity_compensation_is_worse():
     error_without = abs(without["torque_amplitude_ratio"] - 1.0)
     assert error_without >= 2.0 * error_with
     assert without["torque_rms_error_nm"] > with_compensation["torque_rms_error_nm"]
+
+
+def test_the_bench_uses_the_scenarios_hydraulic_settings(tmp_path):
+    """`hydraulic.gains_file` and `hydraulic.substeps` reach the bench's piston (they were
+    once ignored): zero force-loop gains leave the load cell at the hold torque, so the
+    fitted amplitude ratio falls from about 1 to under 0.05; 20 sub-steps instead of 4 move
+    the fit (the force loop runs at 20 kHz)."""
+    gains = tmp_path / "zero.yaml"
+    gains.write_text("joints:\n  - name: KFE\n    proportional_gain: 0.0\n"
+                     "    derivative_gain: 0.0\n    velocity_compensation_positions: [0.0, 1.0]\n"
+                     "    velocity_compensation_gains: [0.0, 0.0]\n")
+    default = run().summary
+    zero = run(f"{{hydraulic: {{gains_file: '{gains}'}}}}").summary
+    fine = run("{hydraulic: {substeps: 20}}").summary
+    assert default["torque_amplitude_ratio"] > 0.9
+    assert zero["torque_amplitude_ratio"] < 0.05
+    assert fine["torque_rms_error_nm"] != pytest.approx(default["torque_rms_error_nm"], rel=1e-6)
