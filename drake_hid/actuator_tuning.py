@@ -339,10 +339,12 @@ def spool_response(joint: HydraulicJointConfig, command: np.ndarray, period: flo
     a, b = core.spool_a[0], core.spool_b[0]
     x = np.zeros((2, command.shape[1]))
     out = np.zeros_like(command)
-    # Commands are held over the period, as the loop holds them.
+    # Commands are held over the period, as the loop holds them. Sample k is the spool at the
+    # end of period k, where the force and velocity samples it is fitted with are taken (the
+    # force's centred difference at k spans periods k and k + 1: the spool's midpoint there).
     for k in range(command.shape[0]):
-        out[k] = x[0]
         x = a @ x + np.outer(b, command[k])
+        out[k] = x[0]
     return out
 
 

@@ -64,3 +64,33 @@ def test_bandwidth_interpolates_the_minus_3db_crossing():
     bandwidth, peak = torque_bandwidth(f, ratio)
     assert abs(bandwidth / 40.0 - 1) < 0.02
     assert peak <= 0.0
+
+
+def test_spool_response_is_the_spool_at_the_end_of_each_period(monkeypatch):
+    """`spool_response`'s sample k is the valve spool at the end of period k, where the force and
+    velocity samples it is regressed with are taken: recorded from the hydraulic core's own
+    state while `simulate_joint_load` runs the open-loop excitation (1e-15 m; it was one period
+    late, off by up to half the spool's RMS, which biased K_vc by up to 3.5 %)."""
+    from drake_hid import actuator_tuning
+    from drake_hid.hydraulic_actuator import HydraulicCore
+
+    joint, load = sarcos_joint_config("R_AFE"), SARCOS_JOINT_LOADS["AFE"]
+    substeps = 4
+    valve = actuator_tuning._excitation(1, 0, 1e-3, 0.003, 5.0)
+    spool_at_end, calls, step = [], [0], HydraulicCore.step
+
+    def recording_step(self, state, *args, **kwargs):
+        result = step(self, state, *args, **kwargs)
+        calls[0] += 1
+        if calls[0] % substeps == 0:
+            spool_at_end.append(float(state[0]))
+        return result
+
+    monkeypatch.setattr(HydraulicCore, "step", recording_step)
+    out = actuator_tuning.simulate_joint_load([joint], [load], np.array([0.08]),
+                                              lambda t: np.zeros(1), 0.5, substeps=substeps,
+                                              open_loop_valve=valve)
+    monkeypatch.undo()
+    spool = actuator_tuning.spool_response(joint, out["valve_command"], 1e-3)[:, 0]
+    assert np.sqrt(np.mean(np.square(spool_at_end))) > 1e-3
+    np.testing.assert_allclose(spool, spool_at_end, rtol=0, atol=1e-15)
