@@ -212,3 +212,26 @@ def test_random_seed_reseeds_every_sensor_and_each_foot_has_its_own_noise():
     left, right = first["sensor_l_ft_sensor"], first["sensor_r_ft_sensor"] * [-1, 1, -1, 1, -1, 1]
     late = first["sensor_l_ft_sensor_time"] > 0.1
     assert np.std((left - right)[late, 5]) > 0.1
+
+
+def test_a_sensor_frame_on_a_link_welded_to_the_sole_plate_is_accepted():
+    """The model's `l_ft_sensor` frame is on its own link welded to the sole plate: it is a
+    valid reading frame (the docstring's example once raised), with the sensor's pose in the
+    joint's child frame equal to the plant's relative transform (1e-12); a frame on a moving
+    body (the pelvis) is refused by name."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from drake_hid.errors import ModelError
+
+    plant = MultibodyPlant(1e-3)
+    add_robot(plant, weld_torso=True)
+    plant.Finalize()
+    sensor = ForceTorqueSensor(plant, "l_ft_sensor_joint", "l_ft_sensor")
+    joint = plant.GetJointByName("l_ft_sensor_joint")
+    X_JcS = plant.CalcRelativeTransform(plant.CreateDefaultContext(), joint.frame_on_child(),
+                                        plant.GetFrameByName("l_ft_sensor"))
+    np.testing.assert_allclose(sensor._p_JcS_Jc, X_JcS.translation(), atol=1e-12)
+    np.testing.assert_allclose(sensor._R_SJc.matrix(), X_JcS.rotation().inverse().matrix(),
+                               atol=1e-12)
+    with pytest.raises(ModelError, match="'pelvis'.*welded"):
+        ForceTorqueSensor(plant, "l_ft_sensor_joint", "pelvis")

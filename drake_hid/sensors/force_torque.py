@@ -85,10 +85,13 @@ class ForceTorqueSensor(LeafSystem):
             X_JcS = frame_jc.CalcPose(context, frame_jc)
         else:
             sensor_frame = plant.GetFrameByName(sensor_frame_name)
-            if sensor_frame.body().index() != child.index():
+            # On the child body or on a body welded to it (the model's "l_ft_sensor" frame has
+            # its own link): either way X_JcS is constant.
+            welded = {b.index() for b in plant.GetBodiesWeldedTo(child)} | {child.index()}
+            if sensor_frame.body().index() not in welded:
                 raise ModelError(
                     f"sensor frame {sensor_frame_name!r} must be fixed on {child.name()!r}, the "
-                    f"child body of {joint_name!r}")
+                    f"child body of {joint_name!r}, or on a body welded to it")
             X_JcS = sensor_frame.CalcPose(context, frame_jc)
         self._p_JcS_Jc = X_JcS.translation()
         self._R_SJc = X_JcS.rotation().inverse()
