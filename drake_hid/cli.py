@@ -9,6 +9,8 @@
 
 import argparse
 import json
+import math
+import pathlib
 import sys
 
 from drake_hid.errors import DrakeHidError
@@ -51,17 +53,43 @@ def _format_summary(summary) -> str:
         lines.append(f"  push on {push['body']} at {push['start_s']:.2f} s "
                      f"({push['impulse_ns']:.1f} Ns): CoM excursion "
                      f"{1e3 * push['com_excursion_m']:.1f} mm, back within 1 cm after "
-                     + (f"{recovery:.2f} s" if recovery is not None else "never"))
+                     + (f"{recovery:.2f} s" if recovery is not None else
+                        "never (not by the run's end)"))
+    for push in summary.get("pushes_not_applied", []):
+        lines.append(f"  push on {push['body']} at {push['start_s']:.2f} s: not applied, the run "
+                     f"ends at {summary['duration_s']:.2f} s")
     return "\n".join(lines)
 
 
+def _check_output_path(flag, path):
+    """A file the run will write: its directory must exist and it must not be a directory."""
+    if path is None:
+        return
+    path = pathlib.Path(path)
+    if path.is_dir():
+        raise DrakeHidError(f"{flag} {str(path)!r} is a directory; give a file name")
+    if not path.parent.is_dir():
+        raise DrakeHidError(f"{flag} {str(path)!r}: directory {str(path.parent)!r} does not exist")
+
+
 def command_run(args) -> int:
-    from drake_hid.scenario import load_scenario
+    from drake_hid.scenario import load_scenario, validate
     from drake_hid.simulation import run_scenario
 
     scenario = load_scenario(args.file, args.scenario_name, args.scenario_text)
-    if args.duration is not None and not args.duration > 0:
-        raise DrakeHidError(f"--duration must be > 0, got {args.duration}")
+    if args.duration is not None:
+        if not (math.isfinite(args.duration) and args.duration > 0):
+            raise DrakeHidError(f"--duration must be a finite time > 0 [s], got {args.duration}")
+        # As if the scenario said so: its checks against the run's length apply.
+        scenario.duration_s = args.duration
+        validate(scenario)
+    # Every output path is checked before the run, not after it.
+    for flag, path in (("--summary", args.summary), ("--log", args.log), ("--html", args.html)):
+        _check_output_path(flag, path)
+    if scenario.torque_bench.enabled and (args.log or args.html or args.meshcat):
+        raise DrakeHidError("--log, --html and --meshcat show a balance run; the torque bench "
+                            "(torque_bench.enabled) has no robot to show: use --summary, or "
+                            "examples/torque_tracking.py for its plot")
     meshcat = None
     if args.meshcat or args.html:
         from pydrake.geometry import StartMeshcat
@@ -76,7 +104,7 @@ def command_run(args) -> int:
         from drake_hid.builder import build_diagram
 
         built = build_diagram(scenario, meshcat=meshcat, record=True)
-    result = run_scenario(scenario, duration_s=args.duration, meshcat=meshcat,
+    result = run_scenario(scenario, meshcat=meshcat,
                           progress=not args.quiet, built=built)
     print(_format_summary(result.summary))
     if args.html:

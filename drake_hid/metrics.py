@@ -47,14 +47,23 @@ def capture_margins(built, logs, push):
     return polygon_margin(hull, xi), polygon_margin(hull, xi_angular)
 
 
+def pushes_in_run(scenario, logs):
+    """The scenario's pushes split into (those that start before the run's last logged state,
+    those that do not: a run cut short by `--duration` or a fall never applies them)."""
+    last = logs["state_time"][-1]
+    applied = [push for push in scenario.pushes if push.start_s < last]
+    return applied, [push for push in scenario.pushes if push.start_s >= last]
+
+
 def push_recovery_metrics(scenario, logs, com, reference, tolerance_m=0.01, built=None):
-    """Per push: the largest CoM excursion and the time after the push ends until the CoM stays
-    within `tolerance_m` of its reference (None if it never settles); with `built`, also the
-    capture margins at the push's end (`capture_margins`)."""
+    """Per push that started within the run (`pushes_in_run`): the largest CoM excursion and the
+    time after the push ends until the CoM stays within `tolerance_m` of its reference (None if
+    it has not settled by the run's end); with `built`, also the capture margins at the push's
+    end (`capture_margins`)."""
     times = logs["state_time"]
     error = np.linalg.norm(com - reference, axis=1)
     results = []
-    for push in scenario.pushes:
+    for push in pushes_in_run(scenario, logs)[0]:
         end = push.start_s + push.duration_s
         window = times >= push.start_s
         excursion = float(np.max(error[window])) if np.any(window) else 0.0
@@ -234,6 +243,10 @@ def experiment_metrics(scenario, built, logs, com, reference) -> dict:
     out.update(hand_tracking_metrics(scenario, built, logs))
     if scenario.pushes:
         out["pushes"] = push_recovery_metrics(scenario, logs, com, reference, built=built)
+        not_applied = pushes_in_run(scenario, logs)[1]
+        if not_applied:
+            out["pushes_not_applied"] = [{"body": push.body, "start_s": push.start_s}
+                                         for push in not_applied]
     if scenario.references.com_sine.frequency_hz > 0 and any(scenario.references.com_sine.amplitude_m):
         out.update(squat_metrics(scenario, built, logs, com, reference))
     switches = contact_switch_times(scenario)

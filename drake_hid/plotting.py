@@ -326,6 +326,8 @@ def plot_log_arrays(arrays, meta, out_dir, prefix: str = "") -> list:
     `replay.run_log_arrays` in memory) into `out_dir` (created) as `<prefix><name>.png`;
     returns the PNG paths in PLOT_NAMES order."""
     out_dir = pathlib.Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise DrakeHidError(f"--out {str(out_dir)!r} is a file; the plots need a directory")
     out_dir.mkdir(parents=True, exist_ok=True)
     # Logs written before the applied torques were logged have no torque plot.
     names = [name for name in PLOT_NAMES if name != "torques" or "applied_torque" in arrays]

@@ -25,13 +25,16 @@ class PushSource(LeafSystem):
     def __init__(self, plant, pushes):
         super().__init__()
         self._pushes = []
+        robot = plant.GetModelInstanceByName("sarcos")
         for k, push in enumerate(pushes):
-            if not plant.HasBodyNamed(push.body):
-                bodies = sorted({plant.get_body(i).name() for i in plant.GetBodyIndices(
-                    plant.GetModelInstanceByName("sarcos"))})
+            # Only the robot's bodies: "world" (or a body of another model) exists in the
+            # plant but a push on it would do nothing.
+            if not plant.HasBodyNamed(push.body, robot):
+                bodies = sorted({plant.get_body(i).name() for i in plant.GetBodyIndices(robot)})
                 raise ScenarioError(
-                    f"pushes[{k}].body: no body named {push.body!r}; valid bodies: {bodies}")
-            body = plant.GetBodyByName(push.body)
+                    f"pushes[{k}].body: no body of the robot named {push.body!r}; "
+                    f"valid bodies: {bodies}")
+            body = plant.GetBodyByName(push.body, robot)
             applied = ExternallyAppliedSpatialForce()
             applied.body_index = body.index()
             applied.p_BoBq_B = np.asarray(push.p_BoBq_B, dtype=float)

@@ -136,6 +136,9 @@ def validate_references(config: ReferenceConfig, num_feet: int = 2) -> None:
     if not math.isfinite(sine.frequency_hz) or sine.frequency_hz < 0:
         raise ScenarioError(
             f"references.com_sine.frequency_hz must be >= 0, got {sine.frequency_hz}")
+    if not math.isfinite(sine.start_s) or sine.start_s < 0:
+        raise ScenarioError(
+            f"references.com_sine.start_s must be a finite time >= 0 [s], got {sine.start_s}")
 
 
 def _quintic(tau):

@@ -11,6 +11,7 @@ import pathlib
 from dataclasses import dataclass, field
 from typing import List
 
+import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from drake_hid.controller import HierarchicalControllerConfig
@@ -210,6 +211,7 @@ def validate(scenario: Scenario) -> Scenario:
         _finite("torque_bench.frequency_hz", bench.frequency_hz, 0.0, strict=True)
         _finite("torque_bench.amplitude_nm", bench.amplitude_nm, 0.0, strict=True)
         _finite("torque_bench.settle_s", bench.settle_s, 0.0)
+        _finite("torque_bench.initial_position", bench.initial_position)
         if bench.settle_s >= scenario.duration_s:
             raise ScenarioError(
                 f"torque_bench.settle_s ({bench.settle_s}) must be shorter than duration_s "
@@ -265,10 +267,24 @@ def validate(scenario: Scenario) -> Scenario:
     return scenario
 
 
+_SCALAR_NAMES = {float: "a number", int: "an integer", bool: "true or false", str: "a string"}
+
+
+def _bad_scalar(kind, value) -> bool:
+    """Whether plain YAML `value` does not fit the scalar type `kind`."""
+    if kind is bool:
+        return not isinstance(value, bool)
+    if kind is str:
+        return not isinstance(value, str)
+    number = (int, float) if kind is float else int
+    return isinstance(value, bool) or not isinstance(value, number)
+
+
 def _find_bad_value(schema, data, prefix=""):
     """Returns (key, value, expected type name) of the first scalar in `data` (plain YAML data)
-    whose type does not fit the dataclass `schema`, or None. Used to name the key in errors that
-    pydrake reports without it."""
+    whose type does not fit the dataclass `schema`, or None; list items are checked too and
+    named by index (``pushes[0].start_s``). Used to name the key in errors that pydrake reports
+    without it."""
     import dataclasses
     import typing
 
@@ -278,20 +294,23 @@ def _find_bad_value(schema, data, prefix=""):
     for key, value in data.items():
         kind = hints.get(key)
         path = f"{prefix}{key}"
-        if kind is None:
-            continue
-        if kind is float and not (isinstance(value, (int, float)) and not isinstance(value, bool)):
-            return path, value, "a number"
-        if kind is int and not (isinstance(value, int) and not isinstance(value, bool)):
-            return path, value, "an integer"
-        if kind is bool and not isinstance(value, bool):
-            return path, value, "true or false"
-        if kind is str and not isinstance(value, str):
-            return path, value, "a string"
-        if dataclasses.is_dataclass(kind):
+        if kind in _SCALAR_NAMES:
+            if _bad_scalar(kind, value):
+                return path, value, _SCALAR_NAMES[kind]
+        elif dataclasses.is_dataclass(kind):
             found = _find_bad_value(kind, value, path + ".")
             if found:
                 return found
+        elif typing.get_origin(kind) is list:
+            if not isinstance(value, list):
+                return path, value, "a list"
+            item_kind = (typing.get_args(kind) or (None,))[0]
+            for i, item in enumerate(value):
+                if item_kind in _SCALAR_NAMES and _bad_scalar(item_kind, item):
+                    return f"{path}[{i}]", item, _SCALAR_NAMES[item_kind]
+                found = _find_bad_value(item_kind, item, f"{path}[{i}].")
+                if found:
+                    return found
     return None
 
 
@@ -309,6 +328,12 @@ def _explain(error, data_text=None, filename=None, child_name=None):
         return str(error)
     key, value, expected = found
     return f"{key} must be {expected}, got {value!r} ({error})"
+
+
+# What pydrake's YAML loading raises on bad input: its own errors (RuntimeError, ValueError), the
+# YAML parser's (yaml.YAMLError, for text that is not YAML) and AssertionError (a mapping where
+# a list belongs, e.g. `pushes: {body: pelvis}`).
+_YAML_ERRORS = (RuntimeError, ValueError, AssertionError, yaml.YAMLError)
 
 
 def scenario_names(filename) -> list[str]:
@@ -340,7 +365,7 @@ def load_scenario(filename=None, scenario_name=None, scenario_text="{}") -> Scen
             raise ScenarioError(f"scenario file {str(path)!r} does not exist")
         try:
             names = scenario_names(path)
-        except (RuntimeError, ValueError) as error:
+        except _YAML_ERRORS as error:
             raise ScenarioError(f"{path}: not valid YAML: {error}") from None
         if scenario_name is None:
             if len(names) != 1:
@@ -353,14 +378,14 @@ def load_scenario(filename=None, scenario_name=None, scenario_text="{}") -> Scen
         try:
             scenario = yaml_load_typed(schema=Scenario, filename=str(path),
                                        child_name=scenario_name, defaults=scenario)
-        except (RuntimeError, ValueError) as error:
+        except _YAML_ERRORS as error:
             raise ScenarioError(f"{path}, scenario {scenario_name!r}: "
                                 f"{_explain(error, filename=path, child_name=scenario_name)}"
                                 ) from None
     if scenario_text and scenario_text.strip() not in ("", "{}"):
         try:
             scenario = yaml_load_typed(schema=Scenario, data=scenario_text, defaults=scenario)
-        except (RuntimeError, ValueError) as error:
+        except _YAML_ERRORS as error:
             raise ScenarioError(f"--scenario_text {scenario_text!r}: "
                                 f"{_explain(error, data_text=scenario_text)}") from None
     return validate(scenario)

@@ -26,11 +26,12 @@ def main():
         result = experiments.run("single_support", push_text(impulse), meshcat=meshcat,
                                  variant=args.variant)
         s = result.summary
-        push = s["pushes"][0]
+        # No push entry when the robot fell before the push (summary "pushes_not_applied").
+        push = (s.get("pushes") or [{}])[0]
         row = {"impulse_ns": impulse, "variant": args.variant, "fell": s["fell"],
                "fall_reason": s["fall_reason"],
-               "com_excursion_m": push["com_excursion_m"],
-               "recovery_time_s": push["recovery_time_s"],
+               "com_excursion_m": push.get("com_excursion_m"),
+               "recovery_time_s": push.get("recovery_time_s"),
                "max_torque_jump_nm": s.get("max_torque_jump_nm"),
                "torque_jumps": s.get("torque_jumps"),
                "max_torque_step_elsewhere_nm": s.get("max_torque_step_elsewhere_nm"),
@@ -40,7 +41,7 @@ def main():
                "timing": experiments.timing_row("single_support", s)}
         rows.append(row)
         print(f"push {impulse:.1f} Ns: fell={s['fell']} excursion "
-              f"{1e3 * push['com_excursion_m']:.1f} mm, max torque jump across switches "
+              f"{1e3 * push.get('com_excursion_m', float('nan')):.1f} mm, max torque jump across switches "
               f"{s.get('max_torque_jump_nm', float('nan')):.3f} N m (largest step elsewhere "
               f"{s.get('max_torque_step_elsewhere_nm', float('nan')):.3f} N m), tick median "
               f"{s['tick_ms_median']:.3f} ms max {s['tick_ms_max']:.3f} ms", flush=True)

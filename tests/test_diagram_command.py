@@ -72,3 +72,44 @@ def test_diagram_rejects_an_unknown_extension(tmp_path):
     result = drake_hid("diagram", SCENARIOS, "--scenario_name", "momentum_balance",
                        "--out", tmp_path / "diagram.jpg")
     assert result.returncode == 2 and ".svg" in result.stderr and ".jpg" in result.stderr
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--duration", "inf"], "--duration must be a finite time"),
+    (["--duration", "nan"], "--duration must be a finite time"),
+    (["--summary", "/no/such/dir/out.json"], "--summary '/no/such/dir/out.json': directory"),
+    (["--log", "."], "--log '.' is a directory"),
+])
+def test_run_refuses_bad_arguments_before_running(args, message):
+    """Bad `run` arguments exit with status 2 and a message naming the flag and the value,
+    before anything is built (no Meshcat, no progress line, no summary)."""
+    run = drake_hid("run", SCENARIOS, "--scenario_name", "momentum_balance", *args)
+    assert run.returncode == 2, run.stderr[-2000:]
+    assert message in run.stderr
+    assert "scenario:" not in run.stdout
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--duration", "0.2"], "torque_bench.settle_s (0.3) must be shorter than duration_s (0.2)"),
+    (["--log", "run.npz"], "the torque bench (torque_bench.enabled) has no robot to show"),
+    (["--scenario_text", "{torque_bench: {joint: NOPE}}"], "valid joints: ['L_AAA'"),
+    (["--scenario_text", "{torque_bench: {initial_position: 5.0}}"],
+     "initial position 5.0 rad is outside L_KFE's range"),
+])
+def test_the_torque_bench_refuses_what_it_cannot_do(args, message, tmp_path):
+    """The bench scenario checks its settling time against `--duration`, refuses the balance
+    run's outputs (--log, --html, --meshcat) and names the joint key and the valid joints."""
+    run = drake_hid("run", SCENARIOS, "--scenario_name", "torque_tracking_15hz", *args,
+                    cwd=tmp_path)
+    assert run.returncode == 2, run.stderr[-2000:]
+    assert message in run.stderr
+
+
+def test_a_push_after_the_runs_end_is_reported_as_not_applied():
+    """A run cut short by `--duration` before the scenario's push says the push was not
+    applied instead of reporting an excursion and a recovery that never happened."""
+    run = drake_hid("run", SCENARIOS, "--scenario_name", "push_recovery", "--duration", "0.05",
+                    "--quiet")
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "push on pelvis at 1.00 s: not applied, the run ends at 0.05 s" in run.stdout
+    assert "CoM excursion" not in run.stdout

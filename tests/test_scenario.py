@@ -65,6 +65,9 @@ def test_override_text_is_applied_on_top():
     ("{hierarchical_controller: {levels: []}}", "hierarchical_controller.levels"),
     ("{hierarchical_controller: {solver: {max_iter: 0}}}", "max_iter"),
     ("{references: {keyframes: [{time_s: 1.0}, {time_s: 0.5}]}}", "time_s"),
+    ("{references: {com_sine: {start_s: .nan}}}", "references.com_sine.start_s"),
+    ("{references: {com_sine: {start_s: -1.0}}}", "references.com_sine.start_s"),
+    ("{torque_bench: {enabled: true, initial_position: .nan}}", "torque_bench.initial_position"),
 ])
 def test_bad_input_is_a_scenario_error_naming_the_key(text, key):
     """Unknown keys, wrong types and bad values raise ScenarioError whose message names the key."""
@@ -122,9 +125,40 @@ def test_bad_push_body_is_caught_at_build_time_naming_valid_bodies():
     ("{plant: {time_step: fast}}", "plant.time_step must be a number"),
     ("{robot: {weld_torso: 3}}", "robot.weld_torso must be true or false"),
     ("{random_seed: 1.5}", "random_seed must be an integer"),
+    ("{pushes: [{body: pelvis, start_s: x}]}", "pushes[0].start_s must be a number"),
+    ("{pushes: [{body: pelvis, force_W: [1, true, 0]}]}", "pushes[0].force_W[1] must be a number"),
+    ("{references: {keyframes: [{time_s: zero}]}}",
+     "references.keyframes[0].time_s must be a number"),
+    ("{pushes: {body: pelvis}}", "pushes must be a list"),
 ])
 def test_wrong_type_names_the_nested_key(text, key):
     """A value of the wrong type in an override names its full key path and the expected type
     (pydrake's own message names neither for numbers)."""
     with pytest.raises(ScenarioError, match=re.escape(key)):
         load_scenario(SCENARIOS, "momentum_balance", text)
+
+
+@pytest.mark.parametrize("text", ["not yaml: [", "{duration_s: 1", "[1, 2]"])
+def test_text_that_is_not_a_scenario_mapping_is_a_scenario_error(text):
+    """Override text that is not YAML, or not a mapping, raises ScenarioError quoting it (the
+    YAML parser's own exceptions used to escape as tracebacks)."""
+    with pytest.raises(ScenarioError, match=re.escape(repr(text))):
+        load_scenario(SCENARIOS, "momentum_balance", text)
+
+
+def test_broken_scenario_file_is_a_scenario_error(tmp_path):
+    """A scenario file that is not YAML raises ScenarioError naming the file."""
+    path = tmp_path / "broken.yaml"
+    path.write_text("only:\n  duration_s: [1.0\n")
+    with pytest.raises(ScenarioError, match="broken.yaml"):
+        load_scenario(path, "only")
+
+
+def test_a_push_on_the_world_is_refused():
+    """`world` is a body of the plant but not of the robot: a push on it would do nothing, so
+    PushSource refuses it like any other body the robot does not have."""
+    plant = MultibodyPlant(1e-3)
+    add_robot(plant)
+    plant.Finalize()
+    with pytest.raises(ScenarioError, match=r"pushes\[0\].body.*'world'"):
+        PushSource(plant, [Push(body="world", force_W=[50.0, 0.0, 0.0])])
