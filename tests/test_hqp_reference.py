@@ -227,3 +227,22 @@ def test_failed_qp_raises_or_reports_without_nan():
     assert not solution.success
     assert solution.levels[0].status == "failed"
     assert np.all(np.isfinite(solution.y))
+
+
+@pytest.mark.parametrize("condition", [1e3, 1e5, 1e7])
+def test_last_equality_level_is_exact_however_conditioned(condition):
+    """A last, equality-only level takes the normal equations only when E's singular values lie
+    within 1e4 of each other (E'E's eigenvalues decide it); otherwise the SVD. Either way its
+    step matches numpy's lstsq to 1e-8 relative, also for cond(E) = 1e7, which a diagonal test
+    on E'E's Cholesky factor once let through with an error of 1e-4."""
+    from drake_hid.hqp.cascade import _full_rank_normal_matrix
+
+    rng = np.random.default_rng(0)
+    U, _ = np.linalg.qr(rng.normal(size=(20, 12)))
+    V, _ = np.linalg.qr(rng.normal(size=(12, 12)))
+    B = U @ np.diag(np.logspace(0, -np.log10(condition), 12)) @ V.T
+    b = rng.normal(size=20)
+    assert (_full_rank_normal_matrix(B) is not None) == (condition <= 1e4)
+    y = solve([Level(B=B, b=b, name="last")], 12).y
+    reference = np.linalg.lstsq(B, -b, rcond=None)[0]
+    assert np.linalg.norm(y - reference) <= 1e-8 * np.linalg.norm(reference)

@@ -148,17 +148,20 @@ def _null_space(M, Z, rank_tolerance):
     return Z @ Vt[rank:].T
 
 
-def _full_rank_normal_matrix(E, condition_limit=1e-6):
+def _full_rank_normal_matrix(E, condition_limit=1e-4):
     """Returns E'E if E has full column rank with singular values within a factor
-    1/condition_limit of each other (checked by a Cholesky factor), else None."""
+    1/condition_limit of each other, else None.
+
+    The singular values come from E'E's eigenvalues (s^2): their rounding errors are about
+    eps s_max^2, far below the limit's condition_limit^2 s_max^2, so the decision is reliable.
+    Solving through E'E then costs a relative error of about eps / condition_limit^2 (1e-8);
+    a diagonal test on E'E's Cholesky factor, used before, let cond(E) = 1e7 through.
+    """
     if E.shape[0] < E.shape[1] or E.shape[1] == 0:
         return None
     normal = E.T @ E
-    try:
-        diagonal = np.diag(np.linalg.cholesky(normal))
-    except np.linalg.LinAlgError:
-        return None
-    if diagonal.min() <= condition_limit * diagonal.max():
+    eigenvalues = np.linalg.eigvalsh(normal)
+    if not eigenvalues[0] > condition_limit ** 2 * eigenvalues[-1]:
         return None
     return normal
 
