@@ -18,7 +18,8 @@ pressure drop). Every period (1 kHz by default) the update takes ``substeps`` su
 loop runs once per sub-step (an onboard loop faster than the 1 kHz whole-body controller), the
 linear spool is stepped with its exact zero-order-hold discretisation and each chamber pressure
 with a linearly implicit Euler step, which is unconditionally stable because ``dQ/dp <= 0``. The
-joint velocity is held over the period (the plant is a 1 ms discrete system). Pressures are then
+piston velocity is extrapolated over the sub-steps with the last period's piston acceleration
+(the plant is a 1 ms discrete system, so only the period's start is known). Pressures are then
 limited to [tank, supply]: physically the supply relief valve and the anti-cavitation check
 valves to tank.
 
@@ -404,6 +405,23 @@ class HydraulicCore:
                 self._schedules.append((np.array([mid]), np.array([gain])))
         self._constant_schedule = all(len(s[0]) == 1 for s in self._schedules)
         self._constant_gains = np.array([s[1][0] for s in self._schedules])
+        # The schedules padded to one (N, M) table for a vectorised np.interp: knots past a
+        # schedule's end are +inf (never counted), and each knot carries the slope to the next
+        # (0 at the last). Lookups use flat indices row * M + knot.
+        width = max(len(s[0]) for s in self._schedules)
+        self._schedule_first = np.array([s[0][0] for s in self._schedules])
+        self._schedule_last = np.array([s[0][-1] for s in self._schedules])
+        self._schedule_q = np.full((len(joints), width), np.inf)
+        self._schedule_k = np.zeros((len(joints), width))
+        self._schedule_slope = np.zeros((len(joints), width))
+        for i, (positions, gains) in enumerate(self._schedules):
+            self._schedule_q[i, :len(positions)] = positions
+            self._schedule_k[i, :len(gains)] = gains
+            self._schedule_slope[i, :len(gains) - 1] = np.diff(gains) / np.diff(positions)
+        self._schedule_row_start = np.arange(len(joints)) * width - 1
+        self._schedule_q_flat = self._schedule_q.ravel()
+        self._schedule_k_flat = self._schedule_k.ravel()
+        self._schedule_slope_flat = self._schedule_slope.ravel()
         # Stacked [a; b] constants and preallocated work arrays of `step`.
         self._supply2 = np.concatenate([self.supply, self.supply])
         self._tank2 = np.concatenate([self.tank, self.tank])
@@ -482,7 +500,13 @@ class HydraulicCore:
             return np.zeros(self.num_joints)
         if self._constant_schedule:
             return self._constant_gains
-        return np.array([np.interp(qi, s[0], s[1]) for qi, s in zip(q, self._schedules)])
+        # np.interp per joint, for all joints at once: q held to each schedule's span, then
+        # the knot at or below it (how many knots lie at or below q, less one).
+        q = np.minimum(np.maximum(q, self._schedule_first), self._schedule_last)
+        knot = np.count_nonzero(self._schedule_q <= q[:, None], axis=1) + \
+            self._schedule_row_start
+        return self._schedule_k_flat.take(knot) + self._schedule_slope_flat.take(knot) * (
+            q - self._schedule_q_flat.take(knot))
 
     def set_velocity_compensation(self, enabled: bool) -> None:
         self.velocity_compensation_enabled = bool(enabled)
@@ -535,7 +559,9 @@ class HydraulicCore:
         Args:
             state: actuator state, modified in place.
             desired_torque: torque command [N m], shape (N,), held over the period.
-            q, v: joint angle [rad] and velocity [rad/s], shape (N,), held over the period.
+            q, v: joint angle [rad] and velocity [rad/s] at the period's start, shape (N,); the
+                piston velocity is extrapolated over the sub-steps with the acceleration since
+                the last period.
             valve_command_out: optional array (N,) receiving the last valve command.
 
         Cost: the update runs every control tick, so it is written for few numpy calls on

@@ -116,3 +116,21 @@ def test_left_leg_linkages_mirror_the_right_ones():
         mirror = -q if kind in ("HAA", "AAA") else q
         np.testing.assert_allclose([left.moment_arm(x) for x in mirror],
                                    [right.moment_arm(x) for x in q], atol=1e-15, err_msg=kind)
+
+
+def test_scheduled_velocity_compensation_is_np_interp_per_joint():
+    """K_vc(q) from a position schedule (a tuned gains file's) equals np.interp joint by joint
+    (1e-12), for schedules of different lengths and angles below, inside and above them."""
+    from drake_hid.hydraulic_actuator import HydraulicActuatorConfig, HydraulicCore
+
+    joints = [sarcos_joint_config(name) for name in ("R_HFE", "R_KFE", "R_AFE")]
+    schedules = [([0.0, 0.5, 1.0], [1.0, 2.0, 1.5]), ([0.2, 1.4], [0.7, 0.9]), ([0.1], [1.3])]
+    for joint, (positions, gains) in zip(joints, schedules):
+        joint.velocity_compensation_positions = positions
+        joint.velocity_compensation_gains = gains
+    core = HydraulicCore(HydraulicActuatorConfig(joints=joints))
+    rng = np.random.default_rng(4)
+    for q in [np.array([-1.0, 0.0, 0.1]), np.array([0.5, 1.4, 2.0])] + \
+            [rng.uniform(-0.5, 2.0, 3) for _ in range(50)]:
+        expected = [np.interp(qi, p, g) for qi, (p, g) in zip(q, schedules)]
+        np.testing.assert_allclose(core.velocity_compensation_gain(q), expected, atol=1e-12)
