@@ -127,6 +127,10 @@ def validate_references(config: ReferenceConfig, num_feet: int = 2) -> None:
             raise ScenarioError(
                 f"{key}.contact must be {num_feet} booleans with at least one stance foot, "
                 f"got {frame.contact}")
+        if not sum(share for share, stance in zip(frame.force_share, frame.contact) if stance) > 0:
+            raise ScenarioError(
+                f"{key}.force_share {frame.force_share} gives the stance feet (contact "
+                f"{frame.contact}) no share of the weight: at least one stance foot's must be > 0")
         _check_vector(f"{key}.left_foot_offset_m", frame.left_foot_offset_m, 3)
         _check_vector(f"{key}.right_foot_offset_m", frame.right_foot_offset_m, 3)
         _check_vector(f"{key}.left_hand_offset_m", frame.left_hand_offset_m, 3)

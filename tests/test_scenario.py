@@ -66,6 +66,10 @@ def test_override_text_is_applied_on_top():
     ("{hierarchical_controller: {solver: {max_iter: 0}}}", "max_iter"),
     ("{references: {keyframes: [{time_s: 1.0}, {time_s: 0.5}]}}", "time_s"),
     ("{references: {com_sine: {start_s: .nan}}}", "references.com_sine.start_s"),
+    ("{references: {keyframes: [{time_s: 1.0, force_share: [0.0, 0.0]}]}}",
+     r"keyframes\[0\].force_share"),
+    ("{references: {keyframes: [{time_s: 1.0, force_share: [0.0, 1.0], contact: [true, false]}]}}",
+     r"keyframes\[0\].force_share"),
     ("{references: {com_sine: {start_s: -1.0}}}", "references.com_sine.start_s"),
     ("{torque_bench: {enabled: true, initial_position: .nan}}", "torque_bench.initial_position"),
 ])
