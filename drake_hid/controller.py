@@ -300,7 +300,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         if failed:
             # Hold the last good torques rather than pass on anything unverified.
             self._failures += 1
-            d[lay.failures] = self._failures
+            self._write_failed_diagnostics()
         else:
             y = solution.y
             nv = robot.nv
@@ -361,6 +361,20 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
             cop_violation = max(cop_violation, violation)
             cops[3 * i:3 * i + 3] = foot.p_WS + R_WS @ cop_S
         self._write_common_diagnostics(friction_violation, cop_violation)
+
+    def _write_failed_diagnostics(self):
+        """A failed tick reports itself, not the previous tick: every level's status is
+        "failed" (4) with no slack, time or iterations, no planned wrenches (CoPs at the
+        soles), and this tick's CoM, reference and momentum."""
+        d, lay = self._diagnostics, self.diagnostics_layout
+        d[lay.levels] = 0.0
+        d[lay.levels][3::lay.PER_LEVEL] = LEVEL_STATUS_CODES["failed"]
+        d[lay.wrenches] = 0.0
+        d[lay.newton_euler_residual] = 0.0
+        cops = d[lay.cops]
+        for i, foot in enumerate(self.robot.feet):
+            cops[3 * i:3 * i + 3] = foot.p_WS
+        self._write_common_diagnostics(0.0, 0.0)
 
     def level_row_counts(self, in_contact=(True, True)):
         """Returns [(name, equality rows, inequality rows)] per level for a contact state."""

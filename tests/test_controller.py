@@ -203,6 +203,31 @@ def test_non_finite_or_missized_signals_raise(setup, make_controller, standing_s
         controller.EvalUniquePeriodicDiscreteUpdate(context)
 
 
+def test_a_failed_tick_reports_itself_and_holds_the_torques(setup, make_controller,
+                                                            standing_state):
+    """A tick whose cascade fails (velocities of 1e20 rad/s: OSQP refuses the data) holds the
+    last good torques, counts the failure, marks every level "failed" (status 4) and reports
+    this tick's CoM, equal to Drake's CalcCenterOfMassPositionInWorld for that state (1e-12),
+    not the previous tick's (it used to keep the previous tick's levels and CoM)."""
+    plant, _, refs = setup
+    controller = make_controller()
+    lay = controller.diagnostics_layout
+    good = np.array(controller.compute(np.array(standing_state), refs)[0])
+    state = np.array(standing_state)
+    state[4] += 0.3
+    state[plant.num_positions():] = 1e20
+    torques, diagnostics = controller.compute(state, refs)
+    np.testing.assert_array_equal(torques, good)
+    assert diagnostics[lay.failures] == 1
+    assert [diagnostics[lay.level(k, "status")] for k in range(lay.num_levels)] == \
+        [4.0] * lay.num_levels
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, state)
+    np.testing.assert_allclose(diagnostics[lay.com],
+                               plant.CalcCenterOfMassPositionInWorld(context), atol=1e-12)
+    assert np.all(diagnostics[lay.wrenches] == 0.0)
+
+
 def test_row_counts_match_the_seed_table(make_controller):
     """The momentum_balance hierarchy has the seed's rows: level 1 (constraints) 18 equalities
     (Newton-Euler 6, contact 2 x 6) and 72 inequalities (torque 2 x 14, CoP 2 x 4, friction
