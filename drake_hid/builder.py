@@ -337,7 +337,8 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         time_step=scenario.plant.time_step,
         discrete_contact_approximation=scenario.plant.discrete_contact_approximation,
         contact_model=scenario.plant.contact_model,
-        penetration_allowance=scenario.plant.penetration_allowance)
+        penetration_allowance=scenario.plant.penetration_allowance,
+        use_sampled_output_ports=scenario.plant.use_sampled_output_ports)
     plant, scene_graph = AddMultibodyPlant(config, builder)
     instance = add_robot(plant, scenario.robot.variant, weld_torso=scenario.robot.weld_torso)
     add_ground(plant, scenario)

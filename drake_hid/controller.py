@@ -3,7 +3,10 @@
 Every tick it sets the estimated state into its own MultibodyPlant, computes the robot quantities,
 lets each task write its rows, solves the cascade of QPs over ``y = [qdd; lambda]`` and holds the
 substituted torques ``tau = S (M qdd + h - Jc^T lambda)`` in discrete state, fed forward to the
-actuators as on the robot (the plant sees them one tick later, like hardware).
+actuators. When the plant sees them depends on the plant's `use_sampled_output_ports`
+(`drake_hid.scenario.PlantConfig`): with Drake's default the tick at t reads the state the plant
+reaches at t + 1 ms and its torques drive the step from there (no delay); without sampled ports
+they reach the plant one tick later, as on hardware.
 
 The solver's persistent programs live in a Python attribute of the system: a controller instance
 must not be simulated in two contexts at once (clone the Diagram by building it again instead).

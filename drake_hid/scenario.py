@@ -72,6 +72,14 @@ class PlantConfig:
         friction_coefficient: Static (and dynamic) friction between feet and ground.
         ground_slope_rad: Inclination of the ground [rad]; the fall line runs along World y.
         penetration_allowance: Drake's penetration allowance for point contact [m].
+        use_sampled_output_ports: Drake's `MultibodyPlantConfig` field of that name. True
+            (Drake's default): the plant steps in an unrestricted update, which Drake runs
+            before the other systems' discrete updates at the same instant, so the 1 kHz
+            controller's tick at t reads the state of t + time_step and its torques drive the
+            step that starts there: no delay with ideal actuators (the hydraulic actuators'
+            own update adds one tick). False: the plant steps in a discrete update beside the
+            controller's; the tick at t reads the state of t and its torques reach the plant one
+            tick later, as on hardware.
     """
 
     time_step: float = 1e-3
@@ -80,6 +88,7 @@ class PlantConfig:
     friction_coefficient: float = 1.0
     ground_slope_rad: float = 0.0
     penetration_allowance: float = 5e-4
+    use_sampled_output_ports: bool = True
 
 
 @dataclass

@@ -76,8 +76,8 @@ TORSO_LIMITS = {
 VELOCITY_LIMIT = 6.0  # [est] rad/s; urdfdom requires one, Drake does not enforce it.
 
 # Reflected actuator inertia [est], kg m^2, written as rotor_inertia with gear_ratio 1. It stands
-# for piston, oil column and linkage inertia, and keeps light distal links stable under
-# one-tick-delayed 1 kHz torque.
+# for piston, oil column and linkage inertia, and keeps light distal links stable under 1 kHz
+# torque held over each step (one tick late through the hydraulic actuators' own update).
 ROTOR_INERTIA = {
     "HAA": 0.05, "HFE": 0.05, "HFR": 0.03, "KFE": 0.05, "AR": 0.02, "AFE": 0.03, "AAA": 0.02,
     "B_TR": 0.05, "B_TAA": 0.05, "B_TFE": 0.05,
