@@ -2,7 +2,7 @@
 
     drake-hid run FILE [--scenario_name NAME] [--scenario_text YAML] [--duration S]
                        [--meshcat] [--html OUT.html] [--log OUT.npz] [--summary OUT.json]
-                       [--quiet]
+                       [--realtime_rate R] [--quiet]
     drake-hid plot OUT.npz --out DIR
     drake-hid diagram FILE [--scenario_name NAME] [--scenario_text YAML] --out diagram.svg
 """
@@ -77,6 +77,10 @@ def command_run(args) -> int:
     from drake_hid.simulation import run_scenario
 
     scenario = load_scenario(args.file, args.scenario_name, args.scenario_text)
+    if args.realtime_rate is not None and not (math.isfinite(args.realtime_rate) and
+                                               args.realtime_rate >= 0):
+        raise DrakeHidError(f"--realtime_rate must be a finite number >= 0, got "
+                            f"{args.realtime_rate}")
     if args.duration is not None:
         if not (math.isfinite(args.duration) and args.duration > 0):
             raise DrakeHidError(f"--duration must be a finite time > 0 [s], got {args.duration}")
@@ -100,12 +104,16 @@ def command_run(args) -> int:
         set_default_camera(meshcat)
         print(f"Meshcat: open {meshcat.web_url()} in a browser", flush=True)
     built = None
-    if args.html:
+    if meshcat is not None:
         from drake_hid.builder import build_diagram
 
+        # Recorded either way: --html writes the recording, --meshcat leaves it to replay.
         built = build_diagram(scenario, meshcat=meshcat, record=True)
-    result = run_scenario(scenario, meshcat=meshcat,
-                          progress=not args.quiet, built=built)
+    realtime_rate = args.realtime_rate
+    if realtime_rate is None:
+        realtime_rate = 1.0 if args.meshcat else 0.0
+    result = run_scenario(scenario, meshcat=meshcat, progress=not args.quiet, built=built,
+                          realtime_rate=realtime_rate)
     print(_format_summary(result.summary))
     if args.html:
         from drake_hid.replay import write_replay_html
@@ -119,7 +127,21 @@ def command_run(args) -> int:
         with open(args.summary, "w") as f:
             json.dump(result.summary, f, indent=2)
         print(f"summary written to {args.summary}")
+    if args.meshcat:
+        _keep_meshcat_open(meshcat)
     return 0
+
+
+def _keep_meshcat_open(meshcat):
+    """The Meshcat server lives as long as this process: wait for the user before exiting,
+    so that the recording can be replayed (an interactive terminal only)."""
+    print(f"Meshcat: the run is recorded at {meshcat.web_url()} (replay it from the controls' "
+          f"Animation folder)", flush=True)
+    if sys.stdin is not None and sys.stdin.isatty():
+        try:
+            input("press Enter to exit ")
+        except (EOFError, KeyboardInterrupt):
+            pass
 
 
 def command_plot(args) -> int:
@@ -150,7 +172,12 @@ def build_parser():
     _add_scenario_arguments(run)
     run.add_argument("--duration", type=float, default=None,
                      help="simulated time [s] (default: the scenario's duration_s)")
-    run.add_argument("--meshcat", action="store_true", help="show the run in Meshcat")
+    run.add_argument("--meshcat", action="store_true",
+                     help="show the run in Meshcat, in real time (see --realtime_rate), record "
+                          "it for replay and wait for Enter before exiting")
+    run.add_argument("--realtime_rate", type=float, default=None,
+                     help="target real-time rate of the simulation (default 1 with --meshcat, "
+                          "else 0: as fast as possible)")
     run.add_argument("--summary", default=None, help="write the summary JSON here")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.add_argument("--html", default=None,

@@ -155,13 +155,17 @@ def run_torque_bench_scenario(scenario: Scenario, duration_s=None) -> RunResult:
 
 
 def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=False,
-                 built: BuiltDiagram | None = None) -> RunResult:
-    """Builds (unless given) and simulates a scenario; returns the summary and logs."""
+                 built: BuiltDiagram | None = None, realtime_rate: float = 0.0) -> RunResult:
+    """Builds (unless given) and simulates a scenario; returns the summary and logs.
+
+    `realtime_rate` > 0 paces the simulation (Drake's `set_target_realtime_rate`), e.g. 1 to
+    watch it in Meshcat; 0 runs as fast as possible."""
     if scenario.torque_bench.enabled:
         return run_torque_bench_scenario(scenario, duration_s)
     built = built or build_diagram(scenario, meshcat=meshcat)
     duration = scenario.duration_s if duration_s is None else duration_s
     simulator = Simulator(built.diagram)
+    simulator.set_target_realtime_rate(realtime_rate)
     root_context = simulator.get_mutable_context()
     plant_context = built.plant.GetMyMutableContextFromRoot(root_context)
     built.plant.SetPositionsAndVelocities(plant_context, built.initial_state)

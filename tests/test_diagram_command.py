@@ -113,3 +113,16 @@ def test_a_push_after_the_runs_end_is_reported_as_not_applied():
     assert run.returncode == 0, run.stderr[-2000:]
     assert "push on pelvis at 1.00 s: not applied, the run ends at 0.05 s" in run.stdout
     assert "CoM excursion" not in run.stdout
+
+
+def test_meshcat_run_is_recorded_and_exits_without_a_terminal():
+    """`run --meshcat` paces the run (real time by default), records it for replay and says
+    so; without an interactive terminal it does not wait for Enter and exits 0."""
+    run = drake_hid("run", SCENARIOS, "--scenario_name", "momentum_balance", "--duration",
+                    "0.2", "--meshcat", "--quiet")
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "Meshcat: open http" in run.stdout
+    assert "the run is recorded at http" in run.stdout
+    bad = drake_hid("run", SCENARIOS, "--scenario_name", "momentum_balance",
+                    "--realtime_rate", "-1")
+    assert bad.returncode == 2 and "--realtime_rate must be a finite number >= 0" in bad.stderr
