@@ -28,7 +28,8 @@ def _ratio(a, b):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=None, help="simulated time [s]")
-    parser.add_argument("--out", default="docs/results", help="directory for plots and JSON")
+    parser.add_argument("--out", default="results",
+                        help="directory for plots and JSON (docs/results holds the committed ones)")
     parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
     parser.add_argument("--only", choices=sorted(VARIANTS), default=None,
                         help="run one variant only")

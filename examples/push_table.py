@@ -3,6 +3,7 @@
 import argparse
 import json
 import math
+import pathlib
 
 from drake_hid import experiments
 
@@ -52,8 +53,9 @@ def main():
     parser.add_argument("--feedback", nargs="+", default=["pd", "lqr"], choices=["pd", "lqr"])
     parser.add_argument("--points", nargs="+", default=list(POINTS), choices=list(POINTS))
     parser.add_argument("--impulses", type=float, nargs="+", default=list(IMPULSES_NS))
-    parser.add_argument("--table", default="docs/push_table.md", help="markdown table written here")
-    parser.add_argument("--out", default="docs/results", help="directory for the JSON")
+    parser.add_argument("--table", default="results/push_table.md",
+                        help="markdown table written here (docs/push_table.md is the committed one)")
+    parser.add_argument("--out", default="results", help="directory for the JSON")
     parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
     parser.add_argument("--cop-shrink", type=float, default=None,
                         help="replace the CoP rectangles' shrink factor (scenario: 0.8 of the "
@@ -126,8 +128,9 @@ def main():
                         f"{1e3 * a['com_excursion_m']:.1f} | {1e3 * b['com_excursion_m']:.1f} | "
                         f"{rec(a)} | {rec(b)} |")
         text.append("")
-    with open(args.table, "w") as f:
-        f.write("\n".join(text))
+    table = pathlib.Path(args.table)
+    table.parent.mkdir(parents=True, exist_ok=True)
+    table.write_text("\n".join(text))
     name = "push_table" if args.cop_shrink is None else f"push_table_shrink_{args.cop_shrink:g}"
     experiments.write_json(f"{args.out}/{name}.json", results)
     print(f"table written to {args.table}")

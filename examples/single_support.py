@@ -16,7 +16,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--impulses", type=float, nargs="+", default=[4.5, 5.0, 5.8],
                         help="push impulses at the front of the hip [N s]")
-    parser.add_argument("--out", default="docs/results", help="directory for plots and JSON")
+    parser.add_argument("--out", default="results",
+                        help="directory for plots and JSON (docs/results holds the committed ones)")
     parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
     experiments.add_variant_argument(parser)
     args = parser.parse_args()

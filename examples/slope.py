@@ -43,7 +43,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--file", default="diagrams/slope.yaml")
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
-    parser.add_argument("--out", default="docs/results", help="directory for plots and JSON")
+    parser.add_argument("--out", default="results",
+                        help="directory for plots and JSON (docs/results holds the committed ones)")
     parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
     args = parser.parse_args()
     meshcat = None

@@ -11,7 +11,8 @@ KEYS = ("com_amplitude_ratio", "com_phase_lag_deg", "com_rms_error",
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--scenarios", nargs="+", default=["squat_high", "squat_low"])
-    parser.add_argument("--out", default="docs/results", help="directory for plots and JSON")
+    parser.add_argument("--out", default="results",
+                        help="directory for plots and JSON (docs/results holds the committed ones)")
     parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
     experiments.add_variant_argument(parser)
     args = parser.parse_args()
