@@ -420,7 +420,8 @@ def tune_joint(joint: HydraulicJointConfig, load: JointLoad, q0: float | None = 
                compensation_scales: Sequence[float] = (0.85, 0.9, 0.94, 0.97, 1.0),
                schedule_points: int = 5, max_peak_db: float = 3.0, seed: int = 0,
                frequencies: np.ndarray = DEFAULT_SWEEP) -> TunedJointGains:
-    """Identifies the K_vc schedule and picks (Kp, Kd) for the widest -3 dB bandwidth.
+    """Identifies the K_vc schedule and picks (Kp, Kd) for the widest -3 dB bandwidth, the
+    worst over q0 and the schedule's positions.
 
     The candidate set is a grid of Kp (geometric, around the hand-set value) times
     Kd = ratio * Kp [s] times a scale of the identified K_vc schedule (over-compensation makes
@@ -453,13 +454,22 @@ def tune_joint(joint: HydraulicJointConfig, load: JointLoad, q0: float | None = 
                 c.derivative_gain = float(kp * ratio)
                 c.velocity_compensation_gains = [float(g * scale) for g in k_x / k_u]
                 candidates.append(c)
+    # Every candidate is swept at q0 and at each schedule position, and judged by its worst
+    # angle: the identified K_vc varies along the range, and a schedule admissible at q0 alone
+    # over-compensated the knee at the stance's 0.7 rad (the 15 Hz bench's amplitude ratio fell
+    # from 0.98 to 0.86 and its RMS error rose from 1.4 to 5.2 N m).
+    angles = np.concatenate([[q0], positions])
     sweep_joints = [joint] + candidates
-    bandwidth, peak, low = joint_bandwidths(sweep_joints, [load] * len(sweep_joints),
-                                            np.full(len(sweep_joints), q0), frequencies,
-                                            return_low_frequency_gain=True)
+    count = len(sweep_joints)
+    bandwidth, peak, low = joint_bandwidths(
+        [j for j in sweep_joints for _ in angles], [load] * (count * len(angles)),
+        np.tile(angles, count), frequencies, return_low_frequency_gain=True)
+    bandwidth = np.where(np.isfinite(bandwidth), bandwidth, -np.inf).reshape(count, -1).min(axis=1)
+    peak = np.where(np.isfinite(peak), peak, np.inf).reshape(count, -1).max(axis=1)
+    low = np.abs(low).reshape(count, -1).max(axis=1)
     hand_bandwidth, hand_peak = bandwidth[0], peak[0]
     bandwidth, peak, low = bandwidth[1:], peak[1:], low[1:]
-    admissible = np.isfinite(bandwidth) & (peak < max_peak_db) & (np.abs(low) < 1.0)
+    admissible = np.isfinite(bandwidth) & (peak < max_peak_db) & (low < 1.0)
     if not np.any(admissible):
         best_joint, best_bw, best_peak = joint, float(hand_bandwidth), float(hand_peak)
     else:

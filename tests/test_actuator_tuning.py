@@ -4,7 +4,7 @@ import numpy as np
 
 from drake_hid.actuator_tuning import (
     SARCOS_JOINT_LOADS, TunedActuatorGains, TunedJointGains, fit_force_gains, identify_joint,
-    torque_bandwidth)
+    torque_bandwidth, tune_joint)
 from drake_hid.hydraulic_actuator import HydraulicActuatorConfig, sarcos_joint_config
 
 
@@ -94,3 +94,28 @@ def test_spool_response_is_the_spool_at_the_end_of_each_period(monkeypatch):
     spool = actuator_tuning.spool_response(joint, out["valve_command"], 1e-3)[:, 0]
     assert np.sqrt(np.mean(np.square(spool_at_end))) > 1e-3
     np.testing.assert_allclose(spool, spool_at_end, rtol=0, atol=1e-15)
+
+
+def test_tuned_knee_gains_do_not_degrade_the_15hz_bench(tmp_path):
+    """The knee's tuned gains, written to a gains file and used by the seed's 15 Hz / 5 N m
+    bench, track at least as well as the hand-set ones (RMS error within 5 %, amplitude ratio
+    within 0.9-1.1). Judged at q0 only, the tuner once picked the identified K_vc schedule,
+    4-10 % above the analytic value and past the loop's over-compensation cliff at the
+    stance's 0.7 rad: ratio 0.86, RMS 5.2 N m against 1.4."""
+    from drake_hid.scenario import load_scenario
+    from drake_hid.simulation import run_scenario
+    from drake_hid.torque_bench import leg_joint_loads
+
+    joint = sarcos_joint_config("L_KFE")
+    tuned = tune_joint(joint, leg_joint_loads(["L_KFE"])["L_KFE"])
+    path = tmp_path / "gains.yaml"
+    TunedActuatorGains(joints=[tuned]).to_file(str(path))
+
+    def bench(text):
+        return run_scenario(load_scenario("diagrams/scenarios.yaml", "torque_tracking_15hz",
+                                          text)).summary
+
+    hand = bench("{}")
+    with_tuned = bench(f"{{hydraulic: {{gains_file: '{path}'}}}}")
+    assert with_tuned["torque_rms_error_nm"] <= 1.05 * hand["torque_rms_error_nm"]
+    assert abs(with_tuned["torque_amplitude_ratio"] - 1.0) <= 0.1
