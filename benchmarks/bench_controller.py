@@ -10,6 +10,7 @@ hierarchy is 0.4 ms (C++, i7-2600 at 3.4 GHz).
 """
 
 import argparse
+import pathlib
 import time
 
 import numpy as np
@@ -23,6 +24,8 @@ PUSHES = ("[{body: pelvis, start_s: 0.5, duration_s: 0.1, force_W: [50, 0, 0]},"
           " {body: pelvis, start_s: 3.5, duration_s: 0.1, force_W: [0, 50, 0]},"
           " {body: pelvis, start_s: 5.0, duration_s: 0.1, force_W: [0, -50, 0]}]")
 
+SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
+
 
 def stats(name, values_ms):
     v = np.asarray(values_ms)
@@ -35,7 +38,7 @@ def main():
     parser.add_argument("--repeats", type=int, default=3, help="replays of the recorded ticks")
     parser.add_argument("--duration", type=float, default=6.5)
     args = parser.parse_args()
-    scenario = load_scenario("diagrams/scenarios.yaml", "momentum_balance",
+    scenario = load_scenario(SCENARIOS, "momentum_balance",
                              f"{{duration_s: {args.duration}, pushes: {PUSHES}}}")
     # Record the states and references the controller saw.
     built = build_diagram(scenario)

@@ -4,28 +4,32 @@ Builds momentum_balance with sensors and the estimator, simulates 1 s so that ev
 a real sample, then times the estimator's output evaluation (one estimation step: filter, leg
 kinematics, pelvis velocity) `--ticks` times, advancing the context's time by 1 ms each call so
 that the step's memo never answers. The two settings of `stance_force_threshold_n` (0: the
-contact flags alone, as before the check; 30 N: the flags and the feet's F/T readings) are
-interleaved tick by tick in one process, so that machine load hits both alike. Prints the
-median, p99 and max per setting [us] and the ratio of the medians.
+contact flags alone, as before the check; the default, 100 N: the flags and the feet's F/T
+readings) are interleaved tick by tick in one process, so that machine load hits both alike.
+Prints the median, p99 and max per setting [us] and the ratio of the medians.
 
     python benchmarks/bench_estimator.py [--ticks 5000]
 """
 
 import argparse
+import pathlib
 import time
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from drake_hid.builder import build_diagram
+from drake_hid.estimator import EstimatorConfig
 from drake_hid.scenario import load_scenario
+
+SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=5000)
     args = parser.parse_args()
-    scenario = load_scenario("diagrams/scenarios.yaml", "momentum_balance",
+    scenario = load_scenario(SCENARIOS, "momentum_balance",
                              "{sensors: {enabled: true}, estimator: {enabled: true}}")
     built = build_diagram(scenario)
     simulator = Simulator(built.diagram)
@@ -37,7 +41,8 @@ def main():
     estimator = built.extras["estimator"]
     context = estimator.GetMyMutableContextFromRoot(root)
     port = estimator.get_output_port()
-    settings = {"flags only (0 N)": 0.0, "flags + F/T (30 N)": 30.0}
+    default = EstimatorConfig().stance_force_threshold_n
+    settings = {"flags only (0 N)": 0.0, f"flags + F/T ({default:g} N)": default}
     times = {name: [] for name in settings}
     t0 = context.get_time()
     for k in range(args.ticks):

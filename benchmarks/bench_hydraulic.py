@@ -14,6 +14,7 @@ Optionally `--sensors-only` adds ideal actuators plus sensors.
 """
 
 import argparse
+import pathlib
 import time
 
 import numpy as np
@@ -22,7 +23,7 @@ from drake_hid.builder import build_diagram
 from drake_hid.scenario import load_scenario
 from drake_hid.simulation import run_scenario
 
-SCENARIOS = "diagrams/scenarios.yaml"
+SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
 VARIANTS = {
     "ideal": "{}",
     "hydraulic": "{actuator: hydraulic}",

@@ -8,6 +8,7 @@ uses the same motion tasks as the hierarchy's motion level (momentum PD and post
 """
 
 import argparse
+import pathlib
 import time
 
 import numpy as np
@@ -19,6 +20,8 @@ from drake_hid.simulation import run_scenario
 ORTHOGONAL = ("{{controller: orthogonal, orthogonal_controller: {{distribution: {distribution}, "
               "tasks: [!Momentum {{}}, !Posture {{weight: 0.1}}], "
               "friction: {{coefficient: 0.8}}}}}}")
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
 
 
 def time_ticks(controller, states, references, repeats):
@@ -33,7 +36,7 @@ def time_ticks(controller, states, references, repeats):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--file", default="diagrams/scenarios.yaml")
+    parser.add_argument("--file", default=str(REPO / "diagrams" / "scenarios.yaml"))
     parser.add_argument("--scenario_name", default="push_recovery")
     parser.add_argument("--duration", type=float, default=3.0, help="simulated time [s]")
     parser.add_argument("--repeats", type=int, default=2, help="passes over the logged ticks")

@@ -2,8 +2,11 @@
 
 import argparse
 import json
+import pathlib
 
 from drake_hid import load_scenario, run_scenario
+
+SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
 
 
 def main():
@@ -13,7 +16,7 @@ def main():
     parser.add_argument("--no-meshcat", action="store_true", help="run headless")
     parser.add_argument("--summary", default="balance_summary.json")
     args = parser.parse_args()
-    scenario = load_scenario("diagrams/scenarios.yaml", args.scenario_name, args.scenario_text)
+    scenario = load_scenario(SCENARIOS, args.scenario_name, args.scenario_text)
     meshcat = None
     if not args.no_meshcat:
         from pydrake.geometry import StartMeshcat

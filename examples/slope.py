@@ -41,7 +41,8 @@ def slip_and_ratio(result, slope_rad):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--file", default="diagrams/slope.yaml")
+    parser.add_argument("--file", default=str(pathlib.Path(__file__).resolve().parents[1] /
+                                              "diagrams" / "slope.yaml"))
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
     parser.add_argument("--out", default="results",
                         help="directory for plots and JSON (docs/results holds the committed ones)")
