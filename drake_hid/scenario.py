@@ -289,38 +289,38 @@ def _bad_scalar(kind, value) -> bool:
     return isinstance(value, bool) or not isinstance(value, number)
 
 
-def _find_bad_value(schema, data, prefix=""):
-    """Returns (key, value, expected type name) of the first scalar in `data` (plain YAML data)
-    whose type does not fit the dataclass `schema`, or None; list items are checked too and
-    named by index (``pushes[0].start_s``). Used to name the key in errors that pydrake reports
-    without it."""
+def _find_bad_values(schema, data, prefix=""):
+    """Returns [(key, value, expected type name)] of every scalar in `data` (plain YAML data)
+    whose type does not fit the dataclass `schema`, list items too, named by index
+    (``pushes[0].start_s``). Used to name the keys in errors that pydrake reports without
+    them."""
     import dataclasses
     import typing
 
     if not isinstance(data, dict) or not dataclasses.is_dataclass(schema):
-        return None
+        return []
     hints = typing.get_type_hints(schema)
+    found = []
     for key, value in data.items():
         kind = hints.get(key)
         path = f"{prefix}{key}"
         if kind in _SCALAR_NAMES:
             if _bad_scalar(kind, value):
-                return path, value, _SCALAR_NAMES[kind]
+                found.append((path, value, _SCALAR_NAMES[kind]))
         elif dataclasses.is_dataclass(kind):
-            found = _find_bad_value(kind, value, path + ".")
-            if found:
-                return found
+            found += _find_bad_values(kind, value, path + ".")
         elif typing.get_origin(kind) is list:
             if not isinstance(value, list):
-                return path, value, "a list"
+                found.append((path, value, "a list"))
+                continue
             item_kind = (typing.get_args(kind) or (None,))[0]
             for i, item in enumerate(value):
-                if item_kind in _SCALAR_NAMES and _bad_scalar(item_kind, item):
-                    return f"{path}[{i}]", item, _SCALAR_NAMES[item_kind]
-                found = _find_bad_value(item_kind, item, f"{path}[{i}].")
-                if found:
-                    return found
-    return None
+                if item_kind in _SCALAR_NAMES:
+                    if _bad_scalar(item_kind, item):
+                        found.append((f"{path}[{i}]", item, _SCALAR_NAMES[item_kind]))
+                else:
+                    found += _find_bad_values(item_kind, item, f"{path}[{i}].")
+    return found
 
 
 def _explain(error, data_text=None, filename=None, child_name=None):
@@ -332,11 +332,11 @@ def _explain(error, data_text=None, filename=None, child_name=None):
             yaml_load(filename=str(filename))[child_name]
     except Exception:  # the original error is the one to report
         return str(error)
-    found = _find_bad_value(Scenario, data)
-    if found is None:
+    found = _find_bad_values(Scenario, data)
+    if not found:
         return str(error)
-    key, value, expected = found
-    return f"{key} must be {expected}, got {value!r} ({error})"
+    named = "; ".join(f"{key} must be {expected}, got {value!r}" for key, value, expected in found)
+    return f"{named} ({error})"
 
 
 # What pydrake's YAML loading raises on bad input: its own errors (RuntimeError, ValueError), the

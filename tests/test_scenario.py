@@ -166,3 +166,12 @@ def test_a_push_on_the_world_is_refused():
     plant.Finalize()
     with pytest.raises(ScenarioError, match=r"pushes\[0\].body.*'world'"):
         PushSource(plant, [Push(body="world", force_W=[50.0, 0.0, 0.0])])
+
+
+def test_every_bad_value_is_named():
+    """Two values of the wrong type in one override are both named with their keys (pydrake
+    reports only one of them, without its key)."""
+    with pytest.raises(ScenarioError, match=r"duration_s must be a number, got 'y'; "
+                                            r"estimator.stance_force_threshold_n must be a number"):
+        load_scenario(SCENARIOS, "momentum_balance",
+                      "{duration_s: y, estimator: {stance_force_threshold_n: T}}")
