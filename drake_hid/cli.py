@@ -113,7 +113,7 @@ def command_run(args) -> int:
     if realtime_rate is None:
         realtime_rate = 1.0 if args.meshcat else 0.0
     result = run_scenario(scenario, meshcat=meshcat, progress=not args.quiet, built=built,
-                          realtime_rate=realtime_rate)
+                          realtime_rate=realtime_rate, live_view=args.meshcat)
     print(_format_summary(result.summary))
     if args.html:
         from drake_hid.replay import write_replay_html

@@ -371,7 +371,8 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         soles), and this tick's CoM, reference and momentum."""
         d, lay = self._diagnostics, self.diagnostics_layout
         d[lay.levels] = 0.0
-        d[lay.levels][3::lay.PER_LEVEL] = LEVEL_STATUS_CODES["failed"]
+        for k in range(lay.num_levels):
+            d[lay.level(k, "status")] = LEVEL_STATUS_CODES["failed"]
         d[lay.wrenches] = 0.0
         d[lay.newton_euler_residual] = 0.0
         cops = d[lay.cops]

@@ -239,8 +239,9 @@ def sarcos_joint_kind(joint_name: str) -> str:
     if token in _SARCOS_JOINTS:
         return token
     raise ScenarioError(
-        f"cannot tell the Sarcos joint kind of '{joint_name}'; valid kinds "
-        f"{list(_SARCOS_JOINTS)} (scenario key actuator.joints[].name)")
+        f"cannot tell the Sarcos joint kind of '{joint_name}': the kind is the name's last "
+        f"'_'-separated token (R_KFE, l_knee), one of {list(_SARCOS_JOINTS)} (scenario key "
+        f"actuator.joints[].name)")
 
 
 def sarcos_joint_config(joint_name: str, lower: float | None = None,

@@ -285,6 +285,13 @@ def _bad_scalar(kind, value) -> bool:
         return not isinstance(value, bool)
     if kind is str:
         return not isinstance(value, str)
+    if isinstance(value, str):
+        # Plain YAML reads some numbers as text ("1e-1"); the typed loader takes them.
+        try:
+            (float if kind is float else int)(value)
+            return False
+        except ValueError:
+            return True
     number = (int, float) if kind is float else int
     return isinstance(value, bool) or not isinstance(value, number)
 

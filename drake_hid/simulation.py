@@ -155,11 +155,13 @@ def run_torque_bench_scenario(scenario: Scenario, duration_s=None) -> RunResult:
 
 
 def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=False,
-                 built: BuiltDiagram | None = None, realtime_rate: float = 0.0) -> RunResult:
+                 built: BuiltDiagram | None = None, realtime_rate: float = 0.0,
+                 live_view: bool = False) -> RunResult:
     """Builds (unless given) and simulates a scenario; returns the summary and logs.
 
     `realtime_rate` > 0 paces the simulation (Drake's `set_target_realtime_rate`), e.g. 1 to
-    watch it in Meshcat; 0 runs as fast as possible."""
+    watch it in Meshcat; 0 runs as fast as possible. A diagram built with `record` records the
+    run into Meshcat; `live_view` also keeps drawing it while it records (slower)."""
     if scenario.torque_bench.enabled:
         return run_torque_bench_scenario(scenario, duration_s)
     built = built or build_diagram(scenario, meshcat=meshcat)
@@ -173,7 +175,7 @@ def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=Fal
     monitor = FallMonitor(built, reporter)
     simulator.set_monitor(monitor)
     if built.meshcat_visualizer is not None and "record" in built.extras:
-        built.meshcat_visualizer.StartRecording(set_transforms_while_recording=False)
+        built.meshcat_visualizer.StartRecording(set_transforms_while_recording=live_view)
     wall_start = time.perf_counter()
     simulator.Initialize()
     status = simulator.AdvanceTo(duration)

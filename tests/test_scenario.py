@@ -175,3 +175,13 @@ def test_every_bad_value_is_named():
                                             r"estimator.stance_force_threshold_n must be a number"):
         load_scenario(SCENARIOS, "momentum_balance",
                       "{duration_s: y, estimator: {stance_force_threshold_n: T}}")
+
+
+def test_numbers_plain_yaml_reads_as_text_are_not_blamed():
+    """`1e-1` is a number to the typed loader though plain YAML reads it as text: an error
+    elsewhere in the same override names only the bad value."""
+    with pytest.raises(ScenarioError) as error:
+        load_scenario(SCENARIOS, "momentum_balance", "{duration_s: 1e-1, random_seed: x}")
+    assert "random_seed must be an integer, got 'x'" in str(error.value)
+    assert "duration_s must be" not in str(error.value)
+    assert load_scenario(SCENARIOS, "momentum_balance", "{duration_s: 1e-1}").duration_s == 0.1

@@ -207,3 +207,20 @@ def test_scenario_switches_overlays_off(meshcat):
         meshcat=meshcat)
     assert built_off.extras["overlays"] is None
     assert not meshcat.HasPath(OVERLAY_ROOT)
+
+
+@pytest.mark.parametrize("live_view", [True, False])
+def test_a_recorded_run_draws_live_only_when_asked(meshcat, live_view):
+    """A run recorded for replay draws the robot into Meshcat as it goes only with `live_view`
+    (what `drake-hid run --meshcat` asks for): the pelvis then has a transform in the scene
+    tree; without it (`--html` alone) only the recording does."""
+    from drake_hid.simulation import run_scenario
+
+    clear(meshcat)
+    scenario = load_scenario(pathlib.Path(__file__).resolve().parents[1] / "diagrams" /
+                             "scenarios.yaml", "momentum_balance", "{duration_s: 0.05}")
+    built = build_diagram(scenario, meshcat=meshcat, record=True)
+    run_scenario(scenario, meshcat=meshcat, built=built, live_view=live_view)
+    path = "/drake/visualizer/sarcos/pelvis"
+    drawn = meshcat.HasPath(path) and len(meshcat._GetPackedTransform(path)) > 0
+    assert drawn == live_view

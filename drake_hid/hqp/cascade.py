@@ -160,7 +160,12 @@ def _full_rank_normal_matrix(E, condition_limit=1e-4):
     if E.shape[0] < E.shape[1] or E.shape[1] == 0:
         return None
     normal = E.T @ E
-    eigenvalues = np.linalg.eigvalsh(normal)
+    if not np.all(np.isfinite(normal)):
+        return None
+    try:
+        eigenvalues = np.linalg.eigvalsh(normal)
+    except np.linalg.LinAlgError:
+        return None
     if not eigenvalues[0] > condition_limit ** 2 * eigenvalues[-1]:
         return None
     return normal
