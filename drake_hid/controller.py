@@ -174,7 +174,17 @@ class BalanceControllerSystem(LeafSystem):
         self.DeclareStateOutputPort("actuation", self._actuation_index)
         self.DeclareStateOutputPort("diagnostics", self._diagnostics_index)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareInitializationDiscreteUpdateEvent(self._update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
+
+    def _initialize(self, context, discrete_state):
+        """A new simulation starts from nothing the last one left: no held torques, no failed
+        ticks, no warm starts (they live outside the Context)."""
+        self._torques[:] = 0.0
+        self._failures = 0
+        forget = getattr(self.solver, "forget_warm_starts", None)
+        if forget is not None:
+            forget()
+        return self._update(context, discrete_state)
 
     def _update(self, context, discrete_state):
         x = self.state_port.Eval(context)

@@ -255,3 +255,22 @@ def test_row_counts_match_the_seed_table(make_controller):
     assert allocated == {0: [18, 72], 1: [38, 0]}
     lay = controller.diagnostics_layout
     assert lay.num_levels == 2 and lay.size == 5 * 2 + 4 + 12 + 6 + 4 + 12
+
+
+@pytest.mark.parametrize("controller", ["hierarchical", "orthogonal"])
+def test_a_second_simulation_of_one_diagram_repeats_the_first(controller):
+    """State the controller keeps outside Drake's Context (held torques, failed-tick count,
+    warm starts) is reset by its initialization event: simulating one built diagram twice
+    gives the same logged states and torques bit for bit."""
+    from drake_hid.builder import build_diagram
+    from drake_hid.simulation import run_scenario
+
+    scenario = load_scenario("diagrams/scenarios.yaml", "push_recovery",
+                             f"{{duration_s: 0.3, controller: {controller}, pushes: "
+                             "[{body: pelvis, start_s: 0.05, duration_s: 0.1, "
+                             "force_W: [50, 0, 0]}]}")
+    built = build_diagram(scenario)
+    first = run_scenario(scenario, built=built)
+    second = run_scenario(scenario, built=built)
+    np.testing.assert_array_equal(first.logs["state"], second.logs["state"])
+    np.testing.assert_array_equal(first.logs["actuation"], second.logs["actuation"])

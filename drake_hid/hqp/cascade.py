@@ -238,6 +238,12 @@ class CascadeSolver:
         # Number of programs built so far (a rebuild counter for tests and benchmarks).
         self.num_programs_built = 0
 
+    def forget_warm_starts(self) -> None:
+        """Drops every level's previous solution, so that the next call starts cold (a new
+        simulation of the same controller then repeats the first exactly)."""
+        for program in self._programs.values():
+            program.last_y = None
+
     @property
     def num_fallbacks(self) -> int:
         """How many QPs OSQP left without a verdict and the fallback solver finished."""
