@@ -158,3 +158,15 @@ def test_torque_figure_puts_one_limb_per_column():
         assert len(kinds) == 1, column
     # Names without a side prefix: seven per column.
     assert [len(c) for c in _limb_columns([f"joint {i}" for i in range(9)])] == [7, 2]
+
+
+def test_nearest_sample_is_the_nearest():
+    """The CoP figure takes each tick's sole pose from the state sample nearest in time (it
+    took the first one at or after the tick, up to a whole state period away)."""
+    from drake_hid.plotting import _nearest
+
+    samples = np.array([0.0, 0.01, 0.02])
+    ticks = np.array([-0.003, 0.001, 0.004, 0.005, 0.006, 0.009, 0.011, 0.03])
+    brute = [int(np.argmin(np.abs(samples - t))) for t in ticks]
+    assert list(_nearest(samples, ticks)) == brute
+    assert list(_nearest(np.array([0.5]), ticks)) == [0] * len(ticks)
