@@ -210,7 +210,9 @@ def add_overlays(builder, scenario, meshcat, plant, instance, controller, refere
     overlay = builder.AddNamedSystem("overlays", BalanceOverlay(
         meshcat, config, layout, controller.reference_layout,
         [plant.GetFrameByName(name, instance) for name in SOLE_FRAMES],
-        controller.rectangles, controller.check_mu, scenario.plant.ground_slope_rad))
+        controller.rectangles, controller.check_mu, scenario.plant.ground_slope_rad,
+        surface_normals=[R[:, 2] for R in controller.inputs.nominal_sole_rotations],
+        ground_frame=getattr(controller, "check_ground_frame", (False, False))))
     builder.Connect(controller.GetOutputPort("diagnostics"), overlay.GetInputPort("diagnostics"))
     builder.Connect(references.get_output_port(), overlay.GetInputPort("references"))
     builder.Connect(plant.get_body_poses_output_port(), overlay.GetInputPort("body_poses"))

@@ -33,6 +33,7 @@ from pydrake.systems.framework import LeafSystem
 
 from drake_hid.errors import ScenarioError
 from drake_hid.polygons import convex_hull_2d, rectangle_corners
+from drake_hid.tasks.surface import surface_rotation_of
 
 OVERLAY_ROOT = "/drake_hid_overlays"
 
@@ -180,11 +181,16 @@ class BalanceOverlay(LeafSystem):
             frame [m].
         friction_coefficient: The friction coefficient the controller imposes.
         ground_slope_rad: The ground's tilt about World x [rad].
+        surface_normals: Per foot, the unit normal (World) of the surface the controller
+            writes its CoP and friction rows in when their `frame` is `ground`
+            (tasks/surface.py); None: draw both in the measured sole frame.
+        ground_frame: (CoP rows, friction rows) written in the surface frame.
     """
 
     def __init__(self, meshcat, config: VisualizationConfig, diagnostics_layout,
                  reference_layout, sole_frames, rectangles, friction_coefficient: float,
-                 ground_slope_rad: float = 0.0):
+                 ground_slope_rad: float = 0.0, surface_normals=None,
+                 ground_frame=(False, False)):
         super().__init__()
         validate_visualization(config)
         if not friction_coefficient > 0:
@@ -205,13 +211,19 @@ class BalanceOverlay(LeafSystem):
         self.ground_slope_rad = float(ground_slope_rad)
         self.sole_body_indices = [int(frame.body().index()) for frame in sole_frames]
         self.X_BS = [frame.GetFixedPoseInBodyFrame() for frame in sole_frames]
+        self.surface_normals = None if surface_normals is None else \
+            [np.asarray(z, dtype=float) for z in surface_normals]
+        self.ground_frame = tuple(bool(g) for g in ground_frame) if surface_normals is not None \
+            else (False, False)
         self.foot_names = ["left", "right"] if self.num_feet == 2 else \
             [f"foot{i}" for i in range(self.num_feet)]
         self.publish_count = 0
         self._visible = {}
         self._hull = None
-        # Path -> World position [m] of the last pose sent, for tests and debugging.
+        # Path -> World position [m] and RotationMatrix of the last pose sent, for tests and
+        # debugging.
         self.drawn = {}
+        self.drawn_rotations = {}
         # Wall time spent in publishing [s], for benchmarks/bench_overlays.py.
         self.publish_seconds = 0.0
 
@@ -263,6 +275,7 @@ class BalanceOverlay(LeafSystem):
     def _move(self, path, X, t):
         self.meshcat.SetTransform(path, X, t)
         self.drawn[path] = X.translation().copy()
+        self.drawn_rotations[path] = X.rotation()
 
     def is_visible(self, path) -> bool:
         """Whether the overlay at `path` is shown (its own flag and the root's)."""
@@ -315,6 +328,15 @@ class BalanceOverlay(LeafSystem):
         hull_points = []
         for i, name in enumerate(self.foot_names):
             X_WS = poses[self.sole_body_indices[i]] @ self.X_BS[i]
+            # The frames the controller wrote this foot's CoP and friction rows in.
+            X_cop, R_friction = X_WS, X_WS.rotation()
+            if any(self.ground_frame):
+                R_surface = RotationMatrix(surface_rotation_of(
+                    X_WS.rotation().matrix(), self.surface_normals[i]))
+                if self.ground_frame[0]:
+                    X_cop = RigidTransform(R_surface, X_WS.translation())
+                if self.ground_frame[1]:
+                    R_friction = R_surface
             force_W = wrenches[6 * i + 3:6 * i + 6]
             p_WCop = cops[3 * i:3 * i + 3]
             on = bool(stance[i])
@@ -322,20 +344,20 @@ class BalanceOverlay(LeafSystem):
                 path = self._path("support", name)
                 self._set_visible(path, on, t)
                 if on:
-                    self._move(path, X_WS, t)
+                    self._move(path, X_cop, t)
                     for corner in rectangle_corners(self.rectangles[i]):
-                        hull_points.append(X_WS.multiply(corner))
+                        hull_points.append(X_cop.multiply(corner))
             if c.centers_of_pressure:
                 path = self._path("cop", name)
                 self._set_visible(path, on, t)
                 if on:
                     # A Drake Cylinder's axis is its z: lay the disc flat on the sole.
-                    self._move(path, RigidTransform(X_WS.rotation(), p_WCop), t)
+                    self._move(path, RigidTransform(X_cop.rotation(), p_WCop), t)
             if c.friction_pyramids:
                 path = self._path("friction", name)
                 self._set_visible(path, on, t)
                 if on:
-                    self._move(path, RigidTransform(X_WS.rotation(), p_WCop), t)
+                    self._move(path, RigidTransform(R_friction, p_WCop), t)
             if c.contact_forces:
                 arrow = self.force_arrows[i]
                 drawn = on and arrow.update(p_WCop, c.force_scale_m_per_n * force_W, t)

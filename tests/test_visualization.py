@@ -224,3 +224,36 @@ def test_a_recorded_run_draws_live_only_when_asked(meshcat, live_view):
     path = "/drake/visualizer/sarcos/pelvis"
     drawn = meshcat.HasPath(path) and len(meshcat._GetPackedTransform(path)) > 0
     assert drawn == live_view
+
+
+def test_rectangles_and_pyramids_are_drawn_in_the_frame_of_the_controllers_rows(meshcat):
+    """push_recovery writes its CoP and friction rows in the ground's frame (`frame: ground`):
+    with the left ankle pitched 0.08 rad (the sole tilted 4.6 deg from the ground), the drawn
+    CoP rectangle and friction pyramid take the controller's surface rotation (1e-12), not the
+    tilted sole's (they used to), and the rectangle sits at the sole's origin."""
+    clear(meshcat)
+    scenario = load_scenario(SCENARIOS, "push_recovery", "{duration_s: 0.1}")
+    built = build_diagram(scenario, meshcat=meshcat)
+    plant, controller, overlay = built.plant, built.controller, built.extras["overlays"]
+    assert controller.check_ground_frame == [True, True]
+    x = built.initial_state.copy()
+    x[plant.GetJointByName("L_AFE", built.robot_instance).position_start()] += 0.08
+    refs = built.references.evaluate(0.0)
+    _, diagnostics = controller.compute(x, refs)
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, x)
+    overlay_context = overlay.CreateDefaultContext()
+    overlay.diagnostics_port.FixValue(overlay_context, diagnostics.copy())
+    overlay.references_port.FixValue(overlay_context, refs)
+    overlay.body_poses_port.FixValue(overlay_context,
+                                     plant.get_body_poses_output_port().Eval(context))
+    overlay.spatial_forces_port.FixValue(overlay_context, [])
+    overlay.ForcedPublish(overlay_context)
+    R_surface = controller.inputs.surface_rotation(0)
+    X_WS = plant.GetFrameByName(SOLE_FRAMES[0], built.robot_instance).CalcPoseInWorld(context)
+    tilt = math.degrees(math.acos(X_WS.rotation().matrix()[:, 2] @ R_surface[:, 2]))
+    assert tilt > 4.0
+    for path in (f"{OVERLAY_ROOT}/support/left", f"{OVERLAY_ROOT}/friction/left"):
+        np.testing.assert_allclose(overlay.drawn_rotations[path].matrix(), R_surface, atol=TOL)
+    np.testing.assert_allclose(overlay.drawn[f"{OVERLAY_ROOT}/support/left"], X_WS.translation(),
+                               atol=TOL)

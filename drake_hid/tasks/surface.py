@@ -34,8 +34,12 @@ def surface_rotation(inputs, foot) -> np.ndarray:
     if isinstance(foot, (int, np.integer)):
         foot = inputs.robot.feet[foot]
     i = next(k for k, f in enumerate(inputs.robot.feet) if f is foot)
-    R_WS = foot.R_WS
-    z = inputs.nominal_sole_rotations[i][:, 2]
+    return surface_rotation_of(foot.R_WS, inputs.nominal_sole_rotations[i][:, 2])
+
+
+def surface_rotation_of(R_WS: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """R_W,surface (3, 3) of a sole with orientation R_WS on a surface of unit normal z (World):
+    z as z, the sole's x-axis projected onto the surface as x."""
     x = R_WS[:, 0] - (R_WS[:, 0] @ z) * z
     norm = np.linalg.norm(x)
     if norm < 1e-6:
