@@ -128,20 +128,10 @@ def command_run(args) -> int:
             json.dump(result.summary, f, indent=2)
         print(f"summary written to {args.summary}")
     if args.meshcat:
-        _keep_meshcat_open(meshcat)
+        from drake_hid.replay import keep_meshcat_open
+
+        keep_meshcat_open(meshcat)
     return 0
-
-
-def _keep_meshcat_open(meshcat):
-    """The Meshcat server lives as long as this process: wait for the user before exiting,
-    so that the recording can be replayed (an interactive terminal only)."""
-    print(f"Meshcat: the run is recorded at {meshcat.web_url()} (replay it from the controls' "
-          f"Animation folder)", flush=True)
-    if sys.stdin is not None and sys.stdin.isatty():
-        try:
-            input("press Enter to exit ")
-        except (EOFError, KeyboardInterrupt):
-            pass
 
 
 def command_plot(args) -> int:

@@ -62,7 +62,12 @@ def run(name: str, scenario_text: str = "{}", meshcat=None, filename=EXPERIMENTS
             for task in level.tasks:
                 if isinstance(task, CenterOfPressure):
                     task.shrink = cop_shrink
-    return run_scenario(scenario, meshcat=meshcat)
+    built = None
+    if meshcat is not None:
+        from drake_hid.builder import build_diagram
+
+        built = build_diagram(scenario, meshcat=meshcat, record=True)
+    return run_scenario(scenario, meshcat=meshcat, built=built, live_view=True)
 
 
 def add_variant_argument(parser) -> None:
@@ -73,12 +78,27 @@ def add_variant_argument(parser) -> None:
 
 
 def start_meshcat(no_meshcat: bool):
-    """A Meshcat for an example to draw into, or None when it runs with --no-meshcat."""
+    """A Meshcat for an example to draw into (its URL printed), or None with --no-meshcat.
+    Each run is drawn as it goes and recorded; `finish_meshcat` keeps the last recording up."""
     if no_meshcat:
         return None
     from pydrake.geometry import StartMeshcat
 
-    return StartMeshcat()
+    from drake_hid.replay import set_default_camera
+
+    meshcat = StartMeshcat()
+    set_default_camera(meshcat)
+    print(f"Meshcat: open {meshcat.web_url()} in a browser", flush=True)
+    return meshcat
+
+
+def finish_meshcat(meshcat) -> None:
+    """At an example's end: with a Meshcat, wait (on a terminal) so that the last run can be
+    replayed before the server goes away."""
+    if meshcat is not None:
+        from drake_hid.replay import keep_meshcat_open
+
+        keep_meshcat_open(meshcat)
 
 
 def output_name(base: str, variant: str) -> str:

@@ -36,6 +36,20 @@ def set_default_camera(meshcat) -> None:
     meshcat.SetCameraPose(CAMERA_IN_WORLD, CAMERA_TARGET_IN_WORLD)
 
 
+def keep_meshcat_open(meshcat) -> None:
+    """The Meshcat server lives as long as this process: says where the recording is and, on an
+    interactive terminal, waits for Enter before returning, so that it can be replayed."""
+    import sys
+
+    print(f"Meshcat: the run is recorded at {meshcat.web_url()} (replay it from the controls' "
+          f"Animation folder)", flush=True)
+    if sys.stdin is not None and sys.stdin.isatty():
+        try:
+            input("press Enter to exit ")
+        except (EOFError, KeyboardInterrupt):
+            pass
+
+
 def write_replay_html(meshcat, path) -> pathlib.Path:
     """Writes Meshcat's static export (scene and recording, one file) to `path`."""
     path = pathlib.Path(path)

@@ -4,7 +4,8 @@ import argparse
 import json
 import pathlib
 
-from drake_hid import load_scenario, run_scenario
+from drake_hid import experiments, load_scenario, run_scenario
+from drake_hid.builder import build_diagram
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
 
@@ -17,19 +18,18 @@ def main():
     parser.add_argument("--summary", default="balance_summary.json")
     args = parser.parse_args()
     scenario = load_scenario(SCENARIOS, args.scenario_name, args.scenario_text)
-    meshcat = None
-    if not args.no_meshcat:
-        from pydrake.geometry import StartMeshcat
-
-        meshcat = StartMeshcat()
-        print(f"Meshcat: {meshcat.web_url()}")
-    result = run_scenario(scenario, meshcat=meshcat, progress=True)
+    meshcat = experiments.start_meshcat(args.no_meshcat)
+    built = None if meshcat is None else build_diagram(scenario, meshcat=meshcat, record=True)
+    # With Meshcat: at real time, drawn as it goes and recorded for replay.
+    result = run_scenario(scenario, meshcat=meshcat, progress=True, built=built,
+                          realtime_rate=0.0 if meshcat is None else 1.0, live_view=True)
     with open(args.summary, "w") as f:
         json.dump(result.summary, f, indent=2)
     summary = result.summary
     print(f"fell: {summary['fell']}, CoM error max {1e3 * summary['com_error_max_m']:.1f} mm, "
           f"tick median {summary['tick_ms_median']:.3f} ms")
     print(f"summary written to {args.summary}")
+    experiments.finish_meshcat(meshcat)
 
 
 if __name__ == "__main__":

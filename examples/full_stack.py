@@ -90,6 +90,7 @@ def main():
     path = f"{args.out}/{stem}.json"
     experiments.write_json(path, report)
     print(f"results written to {path}")
+    experiments.finish_meshcat(meshcat)
 
 
 if __name__ == "__main__":

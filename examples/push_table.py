@@ -134,6 +134,7 @@ def main():
     name = "push_table" if args.cop_shrink is None else f"push_table_shrink_{args.cop_shrink:g}"
     experiments.write_json(f"{args.out}/{name}.json", results)
     print(f"table written to {args.table}")
+    experiments.finish_meshcat(meshcat)
 
 
 if __name__ == "__main__":

@@ -10,6 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from drake_hid import experiments  # noqa: E402
+from drake_hid.builder import build_diagram  # noqa: E402
 from drake_hid.metrics import ground_normal  # noqa: E402
 from drake_hid.model import SOLE_FRAMES  # noqa: E402
 from drake_hid.scenario import load_scenario  # noqa: E402
@@ -48,12 +50,7 @@ def main():
                         help="directory for plots and JSON (docs/results holds the committed ones)")
     parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
     args = parser.parse_args()
-    meshcat = None
-    if not args.no_meshcat:
-        from pydrake.geometry import StartMeshcat
-
-        meshcat = StartMeshcat()
-        print(f"Meshcat: open {meshcat.web_url()}", flush=True)
+    meshcat = experiments.start_meshcat(args.no_meshcat)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     fig, (ax_slip, ax_ratio) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
@@ -62,7 +59,8 @@ def main():
           f"{'ratio R':>8} {'mu':>5} {'fell':>6} {'tick med/max [ms]':>18}")
     for name in args.scenarios:
         scenario = load_scenario(args.file, name)
-        result = run_scenario(scenario, meshcat=meshcat)
+        built = None if meshcat is None else build_diagram(scenario, meshcat=meshcat, record=True)
+        result = run_scenario(scenario, meshcat=meshcat, built=built, live_view=True)
         s = result.summary
         slip_l, slip_r = s["foot_slip_m"]
         ratio_l, ratio_r = s["force_ratio_max"]
@@ -101,6 +99,7 @@ def main():
     path = out / "slope.json"
     path.write_text(json.dumps(rows, indent=2))
     print(f"results written to {path}")
+    experiments.finish_meshcat(meshcat)
 
 
 if __name__ == "__main__":

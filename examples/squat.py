@@ -39,6 +39,7 @@ def main():
     path = f"{args.out}/{experiments.output_name('squat', args.variant)}.json"
     experiments.write_json(path, rows)
     print(f"results written to {path}")
+    experiments.finish_meshcat(meshcat)
 
 
 if __name__ == "__main__":
