@@ -179,9 +179,13 @@ class BalanceControllerSystem(LeafSystem):
     def _initialize(self, context, discrete_state):
         """A new simulation starts from nothing the last one left: no held torques, no failed
         ticks, no warm starts (they live outside the Context)."""
-        self._torques[:] = 0.0
-        self._failures = 0
-        forget = getattr(self.solver, "forget_warm_starts", None)
+        # A subclass need not keep any of these (it declares the ports and defines compute).
+        torques = getattr(self, "_torques", None)
+        if torques is not None:
+            torques[:] = 0.0
+        if hasattr(self, "_failures"):
+            self._failures = 0
+        forget = getattr(getattr(self, "solver", None), "forget_warm_starts", None)
         if forget is not None:
             forget()
         return self._update(context, discrete_state)

@@ -18,6 +18,10 @@ def main():
     parser.add_argument("--summary", default="balance_summary.json")
     args = parser.parse_args()
     scenario = load_scenario(SCENARIOS, args.scenario_name, args.scenario_text)
+    if scenario.torque_bench.enabled:
+        raise SystemExit(f"{args.scenario_name!r} is the torque bench, not a balance run: use "
+                         f"drake-hid run diagrams/scenarios.yaml --scenario_name "
+                         f"{args.scenario_name}, or examples/torque_tracking.py for its plot")
     meshcat = experiments.start_meshcat(args.no_meshcat)
     built = None if meshcat is None else build_diagram(scenario, meshcat=meshcat, record=True)
     # With Meshcat: at real time, drawn as it goes and recorded for replay.

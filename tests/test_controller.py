@@ -274,3 +274,32 @@ def test_a_second_simulation_of_one_diagram_repeats_the_first(controller):
     second = run_scenario(scenario, built=built)
     np.testing.assert_array_equal(first.logs["state"], second.logs["state"])
     np.testing.assert_array_equal(first.logs["actuation"], second.logs["actuation"])
+
+
+def test_a_minimal_subclass_of_the_controller_base_simulates():
+    """A BalanceControllerSystem subclass that only declares the ports and defines compute (the
+    base class's contract) initialises and runs: the initialization reset leaves alone what a
+    subclass does not keep. Its held output is compute's value (exactly)."""
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from drake_hid import BalanceControllerSystem
+
+    class Minimal(BalanceControllerSystem):
+        def __init__(self):
+            super().__init__()
+            self._declare_controller_ports(2, 1, 1, 1, 0.01)
+
+        def compute(self, x, refs):
+            return np.array([x[0] + refs[0]]), np.zeros(1)
+
+    builder = DiagramBuilder()
+    controller = builder.AddSystem(Minimal())
+    builder.Connect(builder.AddSystem(ConstantVectorSource([1.0, 2.0])).get_output_port(),
+                    controller.GetInputPort("estimated_state"))
+    builder.Connect(builder.AddSystem(ConstantVectorSource([0.5])).get_output_port(),
+                    controller.GetInputPort("references"))
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.02)
+    context = controller.GetMyContextFromRoot(simulator.get_context())
+    assert controller.GetOutputPort("actuation").Eval(context)[0] == 1.5
