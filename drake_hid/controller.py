@@ -169,6 +169,10 @@ class BalanceControllerSystem(LeafSystem):
                                   diagnostics_size, period_s):
         self.state_port = self.DeclareVectorInputPort("estimated_state", state_size)
         self.references_port = self.DeclareVectorInputPort("references", reference_size)
+        # What the controller keeps outside the Context: the last good torques it holds and
+        # the failed ticks so far (reset by the initialization event).
+        self._torques = np.zeros(num_actuators)
+        self._failures = 0
         self._actuation_index = self.DeclareDiscreteState(num_actuators)
         self._diagnostics_index = self.DeclareDiscreteState(diagnostics_size)
         self.DeclareStateOutputPort("actuation", self._actuation_index)
@@ -179,12 +183,9 @@ class BalanceControllerSystem(LeafSystem):
     def _initialize(self, context, discrete_state):
         """A new simulation starts from nothing the last one left: no held torques, no failed
         ticks, no warm starts (they live outside the Context)."""
-        # A subclass need not keep any of these (it declares the ports and defines compute).
-        torques = getattr(self, "_torques", None)
-        if torques is not None:
-            torques[:] = 0.0
-        if hasattr(self, "_failures"):
-            self._failures = 0
+        self._torques[:] = 0.0
+        self._failures = 0
+        # A subclass need not have a solver, nor one with warm starts.
         forget = getattr(getattr(self, "solver", None), "forget_warm_starts", None)
         if forget is not None:
             forget()
@@ -282,8 +283,6 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
 
         nu = plant.num_actuators()
         self.num_actuators = nu
-        self._torques = np.zeros(nu)
-        self._failures = 0
         self._diagnostics = np.zeros(self.diagnostics_layout.size)
 
         self._declare_controller_ports(robot.nq + robot.nv, self.reference_layout.size, nu,

@@ -413,16 +413,15 @@ class HydraulicCore:
         self._schedule_first = np.array([s[0][0] for s in self._schedules])
         self._schedule_last = np.array([s[0][-1] for s in self._schedules])
         self._schedule_q = np.full((len(joints), width), np.inf)
-        self._schedule_k = np.zeros((len(joints), width))
-        self._schedule_slope = np.zeros((len(joints), width))
+        gains_table, slopes = np.zeros((len(joints), width)), np.zeros((len(joints), width))
         for i, (positions, gains) in enumerate(self._schedules):
             self._schedule_q[i, :len(positions)] = positions
-            self._schedule_k[i, :len(gains)] = gains
-            self._schedule_slope[i, :len(gains) - 1] = np.diff(gains) / np.diff(positions)
+            gains_table[i, :len(gains)] = gains
+            slopes[i, :len(gains) - 1] = np.diff(gains) / np.diff(positions)
         self._schedule_row_start = np.arange(len(joints)) * width - 1
         self._schedule_q_flat = self._schedule_q.ravel()
-        self._schedule_k_flat = self._schedule_k.ravel()
-        self._schedule_slope_flat = self._schedule_slope.ravel()
+        self._schedule_k_flat = gains_table.ravel()
+        self._schedule_slope_flat = slopes.ravel()
         # Stacked [a; b] constants and preallocated work arrays of `step`.
         self._supply2 = np.concatenate([self.supply, self.supply])
         self._tank2 = np.concatenate([self.tank, self.tank])

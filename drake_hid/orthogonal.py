@@ -253,8 +253,6 @@ class OrthogonalDecompositionController(BalanceControllerSystem):
 
         self._build_program()
 
-        self._torques = np.zeros(nu)
-        self._failures = 0
         self.last = {}
         self.diagnostics_layout = DiagnosticsLayout(1, self.num_feet)
         self._diagnostics = np.zeros(self.diagnostics_layout.size)

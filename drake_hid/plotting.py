@@ -125,10 +125,10 @@ def plot_momentum(arrays, meta, out):
 
 def _nearest(sample_times, times):
     """Index of the sample nearest each time (the earlier one on a tie)."""
-    later = np.clip(np.searchsorted(sample_times, times), 1, len(sample_times) - 1)
-    earlier = later - 1
     if len(sample_times) == 1:
         return np.zeros(len(times), dtype=int)
+    later = np.clip(np.searchsorted(sample_times, times), 1, len(sample_times) - 1)
+    earlier = later - 1
     closer_earlier = times - sample_times[earlier] <= sample_times[later] - times
     return np.where(closer_earlier, earlier, later)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from dataclasses import dataclass, field
@@ -13,7 +14,7 @@ from pydrake.systems.framework import EventStatus
 from drake_hid.builder import BuiltDiagram, build_diagram
 from drake_hid.errors import ModelError, ScenarioError
 from drake_hid.metrics import experiment_metrics
-from drake_hid.scenario import Scenario
+from drake_hid.scenario import Scenario, validate
 
 FALL_CHECK_PERIOD_S = 0.01
 
@@ -117,15 +118,12 @@ class Progress:
             sys.stderr.write("\n")
 
 
-def run_torque_bench_scenario(scenario: Scenario, duration_s=None) -> RunResult:
+def run_torque_bench_scenario(scenario: Scenario) -> RunResult:
     """Runs a scenario's `torque_bench`; the summary carries the tracking figures."""
     from drake_hid.torque_bench import TorqueBenchConfig, run_torque_bench
 
     bench = scenario.torque_bench
-    duration = scenario.duration_s if duration_s is None else duration_s
-    if not bench.settle_s < duration:
-        raise ScenarioError(f"torque_bench.settle_s ({bench.settle_s}) must be shorter than the "
-                            f"run ({duration} s): nothing would be left to fit")
+    duration = scenario.duration_s
     config = TorqueBenchConfig(
         joint=bench.joint, initial_position=bench.initial_position,
         frequency=bench.frequency_hz, amplitude=bench.amplitude_nm, duration=duration,
@@ -162,10 +160,13 @@ def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=Fal
     `realtime_rate` > 0 paces the simulation (Drake's `set_target_realtime_rate`), e.g. 1 to
     watch it in Meshcat; 0 runs as fast as possible. A diagram built with `record` records the
     run into Meshcat; `live_view` also keeps drawing it while it records (slower)."""
+    if duration_s is not None and duration_s != scenario.duration_s:
+        # As if the scenario said so: its checks against the run's length apply.
+        scenario = validate(dataclasses.replace(scenario, duration_s=float(duration_s)))
     if scenario.torque_bench.enabled:
-        return run_torque_bench_scenario(scenario, duration_s)
+        return run_torque_bench_scenario(scenario)
     built = built or build_diagram(scenario, meshcat=meshcat)
-    duration = scenario.duration_s if duration_s is None else duration_s
+    duration = scenario.duration_s
     simulator = Simulator(built.diagram)
     simulator.set_target_realtime_rate(realtime_rate)
     root_context = simulator.get_mutable_context()

@@ -95,9 +95,8 @@ def add_fixed_base_leg(plant, driven_joints):
     names = {plant.get_joint(i).name() for i in plant.GetJointIndices(instance)}
     missing = driven - names
     if missing:
-        valid = sorted(n for n in names if not n.endswith("_held") and
-                       plant.GetJointByName(n, instance).num_velocities() == 1) or \
-            sorted(n[:-len("_held")] for n in names if n.endswith("_held"))
+        # Every one-DoF joint was welded as "<name>_held" (none was driven).
+        valid = sorted(n.removesuffix("_held") for n in names if n.endswith("_held"))
         raise ModelError(f"joints {sorted(missing)} are not in the robot model; valid joints: "
                          f"{valid}")
     # High enough that the hanging leg never reaches the ground (there is none anyway).
@@ -163,9 +162,8 @@ def build_torque_bench(config: TorqueBenchConfig):
     hold = -float(plant.CalcGravityGeneralizedForces(context)[0])
 
     if config.actuator is None:
-        actuator_config = HydraulicActuatorConfig(joints=[sarcos_joint_config(
-            config.joint, joint.position_lower_limits()[0], joint.position_upper_limits()[0])],
-            substeps=config.substeps)
+        actuator_config = HydraulicActuatorConfig(
+            joints=[sarcos_joint_config(config.joint, lower, upper)], substeps=config.substeps)
         if config.gains_file:
             actuator_config = TunedActuatorGains.from_file(config.gains_file).apply(
                 actuator_config)

@@ -211,10 +211,10 @@ class BalanceOverlay(LeafSystem):
         self.ground_slope_rad = float(ground_slope_rad)
         self.sole_body_indices = [int(frame.body().index()) for frame in sole_frames]
         self.X_BS = [frame.GetFixedPoseInBodyFrame() for frame in sole_frames]
-        self.surface_normals = None if surface_normals is None else \
-            [np.asarray(z, dtype=float) for z in surface_normals]
-        self.ground_frame = tuple(bool(g) for g in ground_frame) if surface_normals is not None \
-            else (False, False)
+        self.ground_frame = tuple(bool(g) for g in ground_frame)
+        if any(self.ground_frame) and surface_normals is None:
+            raise ScenarioError("overlays of rows in the ground's frame need the surface normals")
+        self.surface_normals = [np.asarray(z, dtype=float) for z in surface_normals or []]
         self.foot_names = ["left", "right"] if self.num_feet == 2 else \
             [f"foot{i}" for i in range(self.num_feet)]
         self.publish_count = 0
