@@ -7,7 +7,8 @@ figure; `plot_run_log(path, out_dir)` writes them all and returns their paths:
   CoM velocity against the reference velocity beside them;
 - `momentum.png`: centroidal momentum (angular [N m s], linear [N s]);
 - `cop.png`: top view of each foot's allowed CoP rectangle and the CoP traces, and each CoP in
-  its sole frame against the rectangle's bounds over time;
+  the frame the controller wrote its rows in (the sole's, or the ground's surface frame for
+  `frame: ground`) against the rectangle's bounds over time;
 - `contact_forces.png`: each foot's planned contact force (World x, y, z);
 - `torques.png`: each joint's commanded torque, the torque the plant applied and, with the
   sensors on, the load cell's reading;
@@ -144,7 +145,9 @@ def plot_cop(arrays, meta, out):
     cops = d[:, _slice(meta, "cops")]
     wrenches = d[:, _slice(meta, "wrenches")]
     rectangles = arrays["cop_rectangles"]
-    positions, rotations = arrays["sole_positions"], arrays["sole_rotations"]
+    # The frames the controller wrote the CoP rows in (logs before cop_rotations: the soles').
+    positions = arrays["sole_positions"]
+    rotations = arrays.get("cop_rotations", arrays["sole_rotations"])
     nearest = _nearest(arrays["state_time"], t)
     names = meta.get("foot_names", [])
     num_feet = len(rectangles)
@@ -164,7 +167,7 @@ def plot_cop(arrays, meta, out):
         cop_W = cops[:, 3 * i:3 * i + 3]
         top.plot(cop_W[loaded, 0], cop_W[loaded, 1], ".", ms=2, color=colors[i],
                  label=f"{name} CoP")
-        # The CoP in its own sole frame, against the rectangle's bounds.
+        # The CoP in the frame of its rows, against the rectangle's bounds.
         p, R = positions[nearest, i], rotations[nearest, i]
         cop_S = np.einsum("nji,nj->ni", R, cop_W - p)
         for j, (axis, low, high) in enumerate((("x", *rectangles[i][:2]),
@@ -174,7 +177,7 @@ def plot_cop(arrays, meta, out):
             ax.plot(t, 1e3 * values, color=colors[i])
             ax.axhline(1e3 * low, ls="--", color="k", lw=0.8)
             ax.axhline(1e3 * high, ls="--", color="k", lw=0.8)
-            ax.set_ylabel(f"{name} {axis}_S [mm]", fontsize=8)
+            ax.set_ylabel(f"{name} CoP {axis} [mm]", fontsize=8)
             if 2 * i + j == 2 * num_feet - 1:
                 ax.set_xlabel("time [s]")
             _shade_pushes(ax, meta)

@@ -18,6 +18,7 @@ import numpy as np
 
 from drake_hid.errors import DrakeHidError
 from drake_hid.model import SOLE_FRAMES
+from drake_hid.tasks.surface import surface_rotation_of
 
 LOG_FORMAT_VERSION = 1
 
@@ -88,10 +89,27 @@ def sole_poses(built, states: np.ndarray):
     return positions, rotations
 
 
+def cop_frame_rotations(controller, sole_rotations: np.ndarray) -> np.ndarray:
+    """Orientations (N, F, 3, 3) of the frames the controller wrote each foot's CoP rows in, at
+    the logged soles' orientations: the ground's surface frame (the surface normal as z, the
+    sole's x projected onto the surface as x) when its CoP task has `frame: ground`, else the
+    sole's own."""
+    ground = getattr(controller, "check_ground_frame", (False, False))
+    nominal = getattr(getattr(controller, "inputs", None), "nominal_sole_rotations", None)
+    if not ground[0] or nominal is None:
+        return sole_rotations.copy()
+    out = np.empty_like(sole_rotations)
+    for i, R_nominal in enumerate(nominal):
+        z = R_nominal[:, 2]
+        for k in range(len(sole_rotations)):
+            out[k, i] = surface_rotation_of(sole_rotations[k, i], z)
+    return out
+
+
 def run_log_arrays(result, scenario=None):
     """The arrays and metadata a run log holds (what `save_run_log` writes and
     `load_run_log` returns), built in memory: `RunResult.logs`, the soles' poses at the logged
-    states, each foot's CoP rectangle, the CoM reference velocity at the diagnostics samples,
+    states and of the frames the CoP rows are written in, each foot's CoP rectangle, the CoM reference velocity at the diagnostics samples,
     and the layout, level names, joint names, mass and pushes. `scenario` defaults to the one
     the result was run from."""
     scenario = scenario if scenario is not None else getattr(result, "scenario", None)
@@ -102,6 +120,7 @@ def run_log_arrays(result, scenario=None):
     positions, rotations = sole_poses(built, result.logs["state"])
     arrays["sole_positions"] = positions
     arrays["sole_rotations"] = rotations
+    arrays["cop_rotations"] = cop_frame_rotations(controller, rotations)
     arrays["cop_rectangles"] = np.array(getattr(controller, "rectangles", []), dtype=float)
     reference_layout = getattr(controller, "reference_layout", None)
     if reference_layout is not None and "diagnostics_time" in arrays:

@@ -170,3 +170,38 @@ def test_nearest_sample_is_the_nearest():
     brute = [int(np.argmin(np.abs(samples - t))) for t in ticks]
     assert list(_nearest(samples, ticks)) == brute
     assert list(_nearest(np.array([0.5]), ticks)) == [0] * len(ticks)
+
+
+def test_cop_figure_expresses_each_cop_in_the_frame_of_its_rows():
+    """push_recovery writes its CoP rows in the ground's frame (`frame: ground`). With the left
+    ankle pitched 0.08 rad (the sole tilted 4.6 deg), the log's CoP frame for that foot is the
+    controller's surface frame: the planned CoP lies in its x-y plane (|z| < 1e-12 m) and inside
+    the rectangle, while in the tilted sole's frame (what the figure used to take) it sits
+    > 0.1 mm off that plane. A scenario with sole-frame rows logs the soles' own rotations."""
+    from drake_hid.builder import build_diagram
+    from drake_hid.model import SOLE_FRAMES
+    from drake_hid.replay import cop_frame_rotations
+
+    built = build_diagram(load_scenario(SCENARIOS, "push_recovery", "{duration_s: 0.1}"))
+    plant, controller = built.plant, built.controller
+    assert controller.check_ground_frame[0]
+    x = built.initial_state.copy()
+    x[plant.GetJointByName("L_AFE", built.robot_instance).position_start()] += 0.08
+    _, diagnostics = controller.compute(x, built.references.evaluate(0.0))
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, x)
+    X_WS = plant.GetFrameByName(SOLE_FRAMES[0], built.robot_instance).CalcPoseInWorld(context)
+    sole = X_WS.rotation().matrix()
+    R_cop = cop_frame_rotations(controller, np.array([[sole, sole]]))[0, 0]
+    cop_W = diagnostics[controller.diagnostics_layout.cops][:3]
+    in_rows = R_cop.T @ (cop_W - X_WS.translation())
+    in_sole = sole.T @ (cop_W - X_WS.translation())
+    x_min, x_max, y_min, y_max = controller.rectangles[0]
+    assert abs(in_rows[2]) < 1e-12
+    assert x_min - 1e-9 <= in_rows[0] <= x_max + 1e-9 and y_min - 1e-9 <= in_rows[1] <= y_max + 1e-9
+    assert abs(in_sole[2]) > 1e-4
+
+    sole_rows = build_diagram(load_scenario(SCENARIOS, "momentum_balance", "{duration_s: 0.1}"))
+    assert not sole_rows.controller.check_ground_frame[0]
+    rotations = np.array([[sole, sole]])
+    np.testing.assert_array_equal(cop_frame_rotations(sole_rows.controller, rotations), rotations)
