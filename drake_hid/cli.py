@@ -3,6 +3,7 @@
     drake-hid run FILE [--scenario_name NAME] [--scenario_text YAML] [--duration S]
                        [--meshcat] [--html OUT.html] [--log OUT.npz] [--summary OUT.json]
                        [--realtime_rate R] [--quiet]
+    drake-hid list FILE
     drake-hid plot OUT.npz --out DIR
     drake-hid diagram FILE [--scenario_name NAME] [--scenario_text YAML] --out diagram.svg
 """
@@ -134,6 +135,32 @@ def command_run(args) -> int:
     return 0
 
 
+def command_list(args) -> int:
+    """One line per scenario of the file: name, duration, actuator and controller, the levels
+    (or the torque bench), the description. Every scenario is loaded: one that does not load
+    is listed on stderr with its error, and the command then exits 2."""
+    from drake_hid.scenario import load_scenario, scenario_names
+
+    bad = 0
+    for name in scenario_names(args.file):
+        try:
+            scenario = load_scenario(args.file, name)
+        except DrakeHidError as error:
+            print(f"{name}: does not load: {error}", file=sys.stderr)
+            bad += 1
+            continue
+        if scenario.torque_bench.enabled:
+            what = f"torque bench on {scenario.torque_bench.joint}"
+        elif scenario.controller == "hierarchical":
+            levels = [level.name for level in scenario.hierarchical_controller.levels]
+            what = f"hierarchical, levels {' | '.join(levels)}"
+        else:
+            what = scenario.controller
+        print(f"{name}: {scenario.duration_s:g} s, {scenario.actuator} actuators, {what}"
+              + (f"\n    {scenario.description}" if scenario.description else ""))
+    return 2 if bad else 0
+
+
 def command_plot(args) -> int:
     from drake_hid.plotting import plot_run_log
 
@@ -175,6 +202,9 @@ def build_parser():
     run.add_argument("--log", default=None,
                      help="save the logged signals here (.npz), for `drake-hid plot`")
     run.set_defaults(func=command_run)
+    listing = commands.add_parser("list", help="list a scenario file's scenarios")
+    listing.add_argument("file", help="scenario YAML file (e.g. diagrams/experiments.yaml)")
+    listing.set_defaults(func=command_list)
     plot = commands.add_parser("plot", help="write PNG plots of a run saved with --log")
     plot.add_argument("log", help="a run log written by `drake-hid run ... --log OUT.npz`")
     plot.add_argument("--out", required=True, help="directory for the PNGs (created)")

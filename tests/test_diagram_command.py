@@ -1,5 +1,5 @@
-"""The command line from a user's point of view: `drake-hid run --log --html`, `drake-hid plot`
-and `drake-hid diagram`, each run as a subprocess of the installed `drake-hid` script."""
+"""The command line from a user's point of view: `drake-hid run --log --html`, `drake-hid plot`,
+`drake-hid diagram` and `drake-hid list`, each run as a subprocess of the installed `drake-hid` script."""
 
 import os
 import pathlib
@@ -126,3 +126,40 @@ def test_meshcat_run_is_recorded_and_exits_without_a_terminal():
     bad = drake_hid("run", SCENARIOS, "--scenario_name", "momentum_balance",
                     "--realtime_rate", "-1")
     assert bad.returncode == 2 and "--realtime_rate must be a finite number >= 0" in bad.stderr
+
+
+@pytest.mark.parametrize("name", ["scenarios.yaml", "experiments.yaml", "slope.yaml"])
+def test_list_names_every_scenario_of_a_file_with_its_levels(name):
+    """`drake-hid list FILE` exits 0 and prints one line per scenario, in the file's order,
+    starting with its name, with its duration and its levels' names as the scenario loads them;
+    each description on the line below."""
+    from drake_hid.scenario import load_scenario, scenario_names
+
+    path = REPO / "diagrams" / name
+    listed = drake_hid("list", path)
+    assert listed.returncode == 0, listed.stderr[-3000:]
+    heads = [line for line in listed.stdout.splitlines() if not line.startswith(" ")]
+    names = scenario_names(path)
+    assert [line.split(":")[0] for line in heads] == names
+    for line, scenario_name in zip(heads, names):
+        scenario = load_scenario(path, scenario_name)
+        assert f": {scenario.duration_s:g} s, {scenario.actuator} actuators" in line
+        if scenario.controller == "hierarchical" and not scenario.torque_bench.enabled:
+            assert line.endswith(" | ".join(level.name for level in
+                                            scenario.hierarchical_controller.levels))
+        if scenario.description:
+            assert f"\n    {scenario.description}\n" in listed.stdout + "\n"
+
+
+def test_list_names_the_scenario_that_does_not_load(tmp_path):
+    """A file with a bad scenario between two good ones: `list` still lists the good ones, names
+    the bad one and its bad key on stderr, and exits 2."""
+    good = "{hierarchical_controller: {levels: [{name: a, tasks: [!NewtonEuler {}]}]}}"
+    path = tmp_path / "bad.yaml"
+    path.write_text(f"first: {good}\nbad: {{duration_s: 1.0, actuatr: ideal}}\nlast: {good}\n")
+    listed = drake_hid("list", path)
+    assert listed.returncode == 2
+    assert [line.split(":")[0] for line in listed.stdout.splitlines()
+            if not line.startswith(" ")] == ["first", "last"], listed.stdout
+    assert listed.stderr.startswith("bad: does not load:") and "actuatr" in listed.stderr, \
+        listed.stderr
