@@ -1,7 +1,7 @@
 """The robot model: where its URDFs live, how to add it to a MultibodyPlant, names and the stance.
 
 The models are in ``<repo>/models/sarcos_lower_body`` (a ROS-style package named
-``sarcos_lower_body``); their provenance is documented in that folder's README.md. Frames:
+``sarcos_lower_body``; a wheel carries them as ``drake_hid/models``); their provenance is documented in that folder's README.md. Frames:
 x forward, y left, z up; the floating base is the link ``pelvis``.
 """
 
@@ -16,12 +16,22 @@ from pydrake.multibody.tree import ModelInstanceIndex, WeldJoint
 
 from drake_hid.errors import ModelError
 
-# The models directory sits next to the package in a source checkout (editable install). A
-# non-editable install does not carry it; DRAKE_HID_MODELS_DIR can point at a copy.
-MODELS_DIR = pathlib.Path(
-    os.environ.get("DRAKE_HID_MODELS_DIR", pathlib.Path(__file__).resolve().parent.parent / "models")
-)
 PACKAGE_NAME = "sarcos_lower_body"
+
+
+def _models_dir() -> pathlib.Path:
+    """DRAKE_HID_MODELS_DIR if set; else the repository's models/ next to the package (a source
+    checkout, an editable install); else the copy a wheel carries as drake_hid/models."""
+    if "DRAKE_HID_MODELS_DIR" in os.environ:
+        return pathlib.Path(os.environ["DRAKE_HID_MODELS_DIR"])
+    package = pathlib.Path(__file__).resolve().parent
+    checkout = package.parent / "models"
+    if (checkout / PACKAGE_NAME).is_dir():
+        return checkout
+    return package / "models"
+
+
+MODELS_DIR = _models_dir()
 
 VARIANT_FILES = {
     "lower_body": "sarcos_lower_body.urdf",
@@ -94,9 +104,9 @@ def model_path(variant="lower_body"):
     path = MODELS_DIR / PACKAGE_NAME / VARIANT_FILES[variant]
     if not path.is_file():
         raise ModelError(
-            f"robot model {path} not found: drake_hid expects the repository's models/ directory next to "
-            "the package (use an editable install, `pip install -e .`), or set DRAKE_HID_MODELS_DIR to a "
-            "copy of it"
+            f"robot model {path} not found: drake_hid reads the repository's models/ next to the "
+            "package (a source checkout or `pip install -e .`) or the copy a wheel installs as "
+            "drake_hid/models; DRAKE_HID_MODELS_DIR can point at another copy"
         )
     return path
 
