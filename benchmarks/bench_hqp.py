@@ -6,7 +6,8 @@ from collections import defaultdict
 
 import numpy as np
 
-from drake_hid.hqp import CascadeOptions, CascadeSolver, Level
+from drake_hid.controller import SolverConfig
+from drake_hid.hqp import CascadeSolver, Level
 
 NUM_VARIABLES = 32
 
@@ -62,10 +63,13 @@ def main():
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     problems = make_problems(args.calls, args.seed)
+    # The controller's settings (SolverConfig: polishing off, so OSQP does not print "Polishing
+    # not needed" for every QP without an active set, and the times are the loop's).
+    config = SolverConfig()
     modes = {
-        "default (defer + closed form)": CascadeOptions(),
-        "no deferral (closed form)": CascadeOptions(defer_inequalities=False),
-        "forced QPs": CascadeOptions(defer_inequalities=False, use_closed_form=False),
+        "default (defer + closed form)": config.cascade_options(),
+        "no deferral (closed form)": config.cascade_options(defer_inequalities=False),
+        "forced QPs": config.cascade_options(defer_inequalities=False, use_closed_form=False),
     }
     medians = {}
     for name, options in modes.items():

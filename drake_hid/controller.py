@@ -54,6 +54,19 @@ class SolverConfig:
     defer_inequalities: bool = True
     defer_equalities: bool = True
 
+    def cascade_options(self, **overrides) -> CascadeOptions:
+        """The CascadeOptions the controller solves with (what benchmarks should time too);
+        `overrides` replace any of its fields."""
+        options = dict(
+            eps_abs=self.eps_abs, eps_rel=self.eps_rel, max_iter=self.max_iter,
+            # An OSQP answer meets its rows to about eps (rows are of unit scale); only a
+            # violation well beyond that means the answer is wrong.
+            violation_tolerance=max(1e-6, 10.0 * self.eps_abs),
+            polishing=self.polishing, defer_inequalities=self.defer_inequalities,
+            defer_equalities=self.defer_equalities)
+        options.update(overrides)
+        return CascadeOptions(**options)
+
 
 @dataclass
 class HierarchicalControllerConfig:
@@ -260,13 +273,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         if not isinstance(solver.max_iter, int) or solver.max_iter <= 0:
             raise ScenarioError(
                 f"solver.max_iter must be a positive integer, got {solver.max_iter!r}")
-        self.solver = CascadeSolver(self.layout.num_variables, CascadeOptions(
-            eps_abs=solver.eps_abs, eps_rel=solver.eps_rel, max_iter=solver.max_iter,
-            # An OSQP answer meets its rows to about eps (rows are of unit scale); only a
-            # violation well beyond that means the answer is wrong.
-            violation_tolerance=max(1e-6, 10.0 * solver.eps_abs),
-            polishing=solver.polishing, defer_inequalities=solver.defer_inequalities,
-            defer_equalities=solver.defer_equalities))
+        self.solver = CascadeSolver(self.layout.num_variables, solver.cascade_options())
         self.diagnostics_layout = DiagnosticsLayout(len(self.hierarchy.levels),
                                                     self.layout.num_feet)
         self.reference_layout = ReferenceLayout(self.layout.num_feet)
