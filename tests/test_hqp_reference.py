@@ -249,10 +249,12 @@ def test_last_equality_level_is_exact_however_conditioned(condition):
 
 
 def test_a_last_level_too_large_for_its_normal_matrix_takes_the_svd():
-    """Rows of 1e160 overflow E'E; the shortcut declines (it used to raise LinAlgError out of
-    eigvalsh) and the SVD path solves the level, matching lstsq to 1e-10 relative."""
+    """Rows of 1e160 overflow E'E (numpy warns of it: that is the case under test); the
+    shortcut declines (it used to raise LinAlgError out of eigvalsh) and the SVD path solves
+    the level, matching lstsq to 1e-10 relative."""
     rng = np.random.default_rng(0)
     B, b = rng.normal(size=(8, 4)) * 1e160, rng.normal(size=8) * 1e160
-    y = solve([Level(B=B, b=b, name="last")], 4).y
+    with pytest.warns(RuntimeWarning, match="overflow"):
+        y = solve([Level(B=B, b=b, name="last")], 4).y
     reference = np.linalg.lstsq(B, -b, rcond=None)[0]
     assert np.linalg.norm(y - reference) <= 1e-10 * np.linalg.norm(reference)
