@@ -6,7 +6,8 @@ damping b, integrated with semi-implicit Euler at the actuator's sub-step (so th
 stiffness against light loads stays resolved). Every routine runs many copies in parallel: the
 core is vectorised, so a frequency sweep of all gain candidates is one simulation.
 
-- `fit_force_gains`: least squares of ``Fdot = k_u u - k_x xdot`` (REFERENCE section 2).
+- `fit_force_gains`: least squares of ``Fdot = k_u u - k_x xdot - k_f F`` (REFERENCE section 2,
+  plus the valve's flow-pressure term k_f).
 - `identify_joint`: an open-loop valve excitation at several joint positions gives k_u, k_x and
   the schedule ``K_vc(q) = k_x / k_u``.
 - `frequency_response` / `torque_bandwidth`: stepped sines; bandwidth is the lowest frequency
@@ -134,8 +135,15 @@ def simulate_joint_load(joints: Sequence[HydraulicJointConfig], loads: Sequence[
         if open_loop_valve is not None:
             core.offset = np.asarray(open_loop_valve(t), float)
         for _ in range(substeps):
-            torque = core.torque(state, q)
+            # Symplectic Euler on the hydraulic spring: the pressures advance with v, then the
+            # load with the torque of the advanced pressures. Taking the torque before the
+            # step made it forward Euler: a damping ratio of -w h / 2 at the hydraulic
+            # resonance w (-0.05 at the knee's 63 Hz), more than the valve's null leakage
+            # damps, so with the force loop open the resonance grew until the chambers hit
+            # tank and supply: a limit cycle, which the identification then fitted (the
+            # knee's, the ankles' and HR's K_vc came out up to 12 % above the analytic one).
             core.step(state, command, q, v, u)
+            torque = core.torque(state, q)
             v += h * (torque - stiffness * (q - q_centre) - damping * v) / inertia
             q += h * v
         if step % record_every == 0 and step // record_every < records:
@@ -256,25 +264,44 @@ def joint_bandwidths(joints: Sequence[HydraulicJointConfig], loads: Sequence[Joi
 
 
 def fit_force_gains(force: np.ndarray, valve_command: np.ndarray,
-                    piston_velocity: np.ndarray, period: float) -> tuple:
-    """Least squares of ``Fdot = k_u u - k_x xdot`` (REFERENCE section 2).
+                    piston_velocity: np.ndarray, period: float,
+                    piston_position: np.ndarray | None = None) -> tuple:
+    """Least squares of ``Fdot = k_u u - k_x xdot - k_f F`` (REFERENCE section 2, plus k_f).
 
-    Fdot is the central difference of the force samples; u and xdot are taken at the same
-    (interior) samples.
+    Fdot is the central difference of the force samples. The k_f F term is the valve's
+    flow-pressure coefficient (the null opening's flow falls as the load pressure rises) and
+    the piston leakage; it is fitted and not returned. Left out, it biased k_u low wherever the
+    force follows the valve, i.e. on the heavy loads: the hips' K_vc came out 12 % (at small
+    amplitude) to 25 % above the analytic value.
+
+    Without `piston_position`, u, xdot and F are taken at the same (interior) samples. With
+    it, each regressor is the mean over the central difference's window, as Fdot is: xdot is
+    the central difference of the piston position (exact), u and F the trapezoid rule. At a
+    1 ms sample the hydraulic resonance (60-120 Hz on the light loads) makes the sampled
+    regressors bias K_vc by about +0.4 %; the windowed ones by about 0.1 %.
 
     Args:
         force: piston force samples [N], shape (T,).
         valve_command: valve command [-], shape (T,).
         piston_velocity: piston velocity [m/s], shape (T,).
         period: sample period [s].
+        piston_position: optional piston position samples [m], shape (T,).
     Returns:
         (k_u [N/s], k_x [N/m], relative residual of the fit).
     """
     fdot = (force[2:] - force[:-2]) / (2 * period)
-    regressors = np.column_stack([valve_command[1:-1], -piston_velocity[1:-1]])
-    (k_u, k_x), *_ = np.linalg.lstsq(regressors, fdot, rcond=None)
-    residual = np.linalg.norm(regressors @ np.array([k_u, k_x]) - fdot) / np.linalg.norm(fdot)
-    return float(k_u), float(k_x), float(residual)
+    if piston_position is None:
+        u, xdot, f = valve_command[1:-1], piston_velocity[1:-1], force[1:-1]
+    else:
+        def window(y):
+            return 0.25 * y[:-2] + 0.5 * y[1:-1] + 0.25 * y[2:]
+
+        u, f = window(valve_command), window(force)
+        xdot = (piston_position[2:] - piston_position[:-2]) / (2 * period)
+    regressors = np.column_stack([u, -xdot, -f])
+    coefficients, *_ = np.linalg.lstsq(regressors, fdot, rcond=None)
+    residual = np.linalg.norm(regressors @ coefficients - fdot) / np.linalg.norm(fdot)
+    return float(coefficients[0]), float(coefficients[1]), float(residual)
 
 
 def _excitation(count: int, seed: int, period: float, amplitude: float, bandwidth_hz: float):
@@ -296,7 +323,7 @@ def _excitation(count: int, seed: int, period: float, amplitude: float, bandwidt
 
 def identify_joint(joint: HydraulicJointConfig, load: JointLoad, positions: np.ndarray,
                    seed: int = 0, duration: float = 2.0, period: float = 1e-3,
-                   valve_amplitude: float = 0.003, excitation_bandwidth: float = 5.0):
+                   valve_amplitude: float = 3e-4, excitation_bandwidth: float = 5.0):
     """Identifies k_u, k_x at each joint position from an open-loop valve excitation.
 
     The valve is driven with band-limited noise around null (force loop off) while the load
@@ -304,7 +331,9 @@ def identify_joint(joint: HydraulicJointConfig, load: JointLoad, positions: np.n
     `period` and fitted with `fit_force_gains`. The excitation is slow next to the spool
     (5 Hz against 150 Hz) because the spool's lag, absent from the fitted model, biases k_u
     low; the small amplitude keeps the joint near its position and the pressures near half
-    supply. Positions should be inside the joint range (the joint-level model has no stops).
+    supply, where the linearisation holds: at 0.003 the heavy loads (hips, torso) swung the
+    chambers by up to 0.4 of supply and the square-root flow law cut k_u by up to 5 %.
+    Positions should be inside the joint range (the joint-level model has no stops).
 
     Returns:
         (k_u (P,), k_x (P,), residual (P,)).
@@ -324,7 +353,8 @@ def identify_joint(joint: HydraulicJointConfig, load: JointLoad, positions: np.n
     residual = np.zeros(p)
     for i in range(p):
         k_u[i], k_x[i], residual[i] = fit_force_gains(
-            force[:, i], valve[:, i], out["piston_velocity"][:, i], period)
+            force[:, i], valve[:, i], out["piston_velocity"][:, i], period,
+            piston_position=joint.piston_position(out["q"][:, i]))
     return k_u, k_x, residual
 
 
@@ -425,10 +455,11 @@ def tune_joint(joint: HydraulicJointConfig, load: JointLoad, q0: float | None = 
 
     The candidate set is a grid of Kp (geometric, around the hand-set value) times
     Kd = ratio * Kp [s] times a scale of the identified K_vc schedule (over-compensation makes
-    the loop unstable while the identification has errors of order 10 %, so smaller scales
-    are tried). A candidate is admissible when its closed-loop resonance peak is below
-    `max_peak_db` (the stated stability margin) and its gain at the lowest swept frequency is
-    within 1 dB of unity (it tracks slow commands).
+    the loop unstable: on the 15 Hz bench the knee's cliff is 2 % above the analytic value,
+    while the identification is within 0.5 % of it; smaller scales are tried). A candidate is
+    admissible when its closed-loop resonance peak is below `max_peak_db` (the stated stability
+    margin) and its gain at the lowest swept frequency is within 1 dB of unity (it tracks slow
+    commands).
 
     Args:
         joint: the joint's configuration (hand-set gains are its current values).

@@ -40,6 +40,36 @@ def test_identification_on_hydraulic_model_is_near_the_linearisation():
     assert abs(k_u[0] / lin_u - 1) < 0.15
 
 
+def test_identified_velocity_compensation_matches_the_analytic_value_on_every_leg_joint():
+    """K_vc = k_x / k_u identified at the tuner's five positions is within 1 % of the analytic
+    value on every leg joint kind (it was 4-24 % above on the hips and up to 17 % on the knee:
+    the joint-level model's resonance grew into a tank-to-supply limit cycle, and the fit
+    lacked the valve's flow-pressure term)."""
+    from drake_hid.hydraulic_actuator import SARCOS_JOINT_KINDS
+    for kind, load in SARCOS_JOINT_LOADS.items():
+        assert kind in SARCOS_JOINT_KINDS
+        joint = sarcos_joint_config(kind)
+        positions = np.linspace(joint.joint_lower_limit, joint.joint_upper_limit, 7)[1:-1]
+        k_u, k_x, _ = identify_joint(joint, load, positions)
+        analytic = np.array([joint.analytic_velocity_compensation(q) for q in positions])
+        np.testing.assert_allclose(k_x / k_u, analytic, rtol=0.01, err_msg=kind)
+
+
+def test_open_loop_joint_model_damps_the_hydraulic_resonance():
+    """The knee's joint-level model with the force loop open, after a 5 ms valve pulse: the
+    force oscillation decays and the chambers stay near half supply (the load taking the torque
+    of the pressures before their step made the coupling forward Euler, and the resonance grew
+    from 0.5 to 16 kN peak to peak with the chambers at tank and supply)."""
+    from drake_hid.actuator_tuning import simulate_joint_load
+    joint, load = sarcos_joint_config("KFE"), SARCOS_JOINT_LOADS["KFE"]
+    out = simulate_joint_load([joint], [load], np.array([1.0]), lambda t: np.zeros(1), 1.0,
+                              open_loop_valve=lambda t: np.array([1e-3 if t < 5e-3 else 0.0]))
+    force = out["torque"][:, 0] / joint.moment_arm(out["q"][:, 0])
+    assert np.ptp(force[-100:]) < 0.5 * np.ptp(force[10:110])
+    pressures = out["pressures"] / joint.supply_pressure
+    assert np.all(np.abs(pressures - 0.5) < 0.05)
+
+
 def test_gains_file_round_trip_and_apply(tmp_path):
     """to_file / from_file keep every field; apply sets the gains on joints of that kind."""
     gains = TunedActuatorGains(joints=[TunedJointGains(
@@ -99,9 +129,9 @@ def test_spool_response_is_the_spool_at_the_end_of_each_period(monkeypatch):
 def test_tuned_knee_gains_do_not_degrade_the_15hz_bench(tmp_path):
     """The knee's tuned gains, written to a gains file and used by the seed's 15 Hz / 5 N m
     bench, track at least as well as the hand-set ones (RMS error within 5 %, amplitude ratio
-    within 0.9-1.1). Judged at q0 only, the tuner once picked the identified K_vc schedule,
-    4-10 % above the analytic value and past the loop's over-compensation cliff at the
-    stance's 0.7 rad: ratio 0.86, RMS 5.2 N m against 1.4."""
+    within 0.9-1.1). Judged at q0 only, the tuner once picked an identified K_vc schedule
+    4-10 % above the analytic value (a biased identification since fixed) and past the loop's
+    over-compensation cliff at the stance's 0.7 rad: ratio 0.86, RMS 5.2 N m against 1.4."""
     from drake_hid.scenario import load_scenario
     from drake_hid.simulation import run_scenario
     from drake_hid.torque_bench import leg_joint_loads
