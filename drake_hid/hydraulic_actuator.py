@@ -19,7 +19,9 @@ loop runs once per sub-step (an onboard loop faster than the 1 kHz whole-body co
 linear spool is stepped with its exact zero-order-hold discretisation and each chamber pressure
 with a linearly implicit Euler step, which is unconditionally stable because ``dQ/dp <= 0``. The
 piston velocity is extrapolated over the sub-steps with the last period's piston acceleration
-(the plant is a 1 ms discrete system, so only the period's start is known). Pressures are then
+(the plant is a 1 ms discrete system: the update sees one joint state per period; with Drake's
+sampled plant ports it is the state the plant's step has just reached, whose velocity is the
+one that step moved with). Pressures are then
 limited to [tank, supply]: physically the supply relief valve and the anti-cavitation check
 valves to tank.
 
