@@ -128,6 +128,7 @@ def run_torque_bench_scenario(scenario: Scenario) -> RunResult:
         joint=bench.joint, initial_position=bench.initial_position,
         frequency=bench.frequency_hz, amplitude=bench.amplitude_nm, duration=duration,
         settle=bench.settle_s, time_step=scenario.plant.time_step,
+        use_sampled_output_ports=scenario.plant.use_sampled_output_ports,
         velocity_compensation=scenario.hydraulic.velocity_compensation,
         substeps=scenario.hydraulic.substeps, gains_file=scenario.hydraulic.gains_file)
     start = time.perf_counter()

@@ -41,8 +41,9 @@ class TorqueBenchConfig:
     # Simulated time and the initial part left out of the fit [s].
     duration: float = 1.0
     settle: float = 0.3
-    # Plant time step [s].
+    # Plant time step [s], and Drake's sampled output ports (`plant.use_sampled_output_ports`).
     time_step: float = 1e-3
+    use_sampled_output_ports: bool = True
     # Actuator of the driven joint; None: the Sarcos defaults for that joint, with `substeps`
     # and, if given, the tuned gains of `gains_file` (examples/tune_actuators.py).
     actuator: Optional[HydraulicActuatorConfig] = None
@@ -145,7 +146,8 @@ def build_torque_bench(config: TorqueBenchConfig):
     """
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=config.time_step), builder)
+        MultibodyPlantConfig(time_step=config.time_step,
+                             use_sampled_output_ports=config.use_sampled_output_ports), builder)
     add_fixed_base_leg(plant, [config.joint])
     plant.Finalize()
     if plant.num_velocities() != 1 or plant.num_actuators() != 1:

@@ -46,3 +46,23 @@ def test_the_bench_uses_the_scenarios_hydraulic_settings(tmp_path):
     assert default["torque_amplitude_ratio"] > 0.9
     assert zero["torque_amplitude_ratio"] < 0.05
     assert fine["torque_rms_error_nm"] != pytest.approx(default["torque_rms_error_nm"], rel=1e-6)
+
+
+@pytest.mark.parametrize("sampled", [True, False])
+def test_the_bench_builds_its_plant_with_the_scenarios_output_port_mode(sampled, monkeypatch):
+    """`plant.use_sampled_output_ports` reaches the bench's MultibodyPlant as it does the
+    balance diagrams' (it used to be dropped: only the time step was passed)."""
+    import drake_hid.torque_bench as torque_bench
+    from drake_hid.torque_bench import build_torque_bench, run_torque_bench
+
+    built = []
+
+    def spy(config):
+        diagram, parts = build_torque_bench(config)
+        built.append(parts["plant"].has_sampled_output_ports())
+        return run_torque_bench(config)
+
+    monkeypatch.setattr(torque_bench, "run_torque_bench", spy)
+    summary = run(f"{{plant: {{use_sampled_output_ports: {str(sampled).lower()}}}}}").summary
+    assert built == [sampled]
+    assert abs(summary["torque_amplitude_ratio"] - 1.0) <= 0.10
