@@ -157,7 +157,7 @@ def command_list(args) -> int:
         else:
             what = scenario.controller
         print(f"{name}: {scenario.duration_s:g} s, {scenario.actuator} actuators, {what}"
-              + (f"\n    {scenario.description}" if scenario.description else ""))
+              + "".join(f"\n    {line}" for line in scenario.description.splitlines()))
     return 2 if bad else 0
 
 

@@ -353,12 +353,26 @@ _YAML_ERRORS = (RuntimeError, ValueError, AssertionError, yaml.YAMLError)
 
 
 def scenario_names(filename) -> list[str]:
-    """Returns the scenario names (top-level keys) of a scenario file."""
+    """Returns the scenario names (top-level keys) of a scenario file.
+
+    Raises:
+        ScenarioError: the file does not exist (or is a directory), is not valid YAML, or does
+            not map names to scenarios.
+    """
     from pydrake.common.yaml import yaml_load
 
-    data = yaml_load(filename=str(filename))
+    path = pathlib.Path(filename)
+    if path.is_dir():
+        raise ScenarioError(f"scenario file {str(path)!r} is a directory; its YAML files: "
+                            f"{sorted(p.name for p in path.glob('*.yaml'))}")
+    if not path.is_file():
+        raise ScenarioError(f"scenario file {str(path)!r} does not exist")
+    try:
+        data = yaml_load(filename=str(path))
+    except _YAML_ERRORS as error:
+        raise ScenarioError(f"{path}: not valid YAML: {error}") from None
     if not isinstance(data, dict):
-        raise ScenarioError(f"{filename}: a scenario file must map scenario names to scenarios")
+        raise ScenarioError(f"{path}: a scenario file must map scenario names to scenarios")
     return list(data.keys())
 
 
@@ -377,12 +391,7 @@ def load_scenario(filename=None, scenario_name=None, scenario_text="{}") -> Scen
     scenario = Scenario()
     if filename is not None:
         path = pathlib.Path(filename)
-        if not path.is_file():
-            raise ScenarioError(f"scenario file {str(path)!r} does not exist")
-        try:
-            names = scenario_names(path)
-        except _YAML_ERRORS as error:
-            raise ScenarioError(f"{path}: not valid YAML: {error}") from None
+        names = scenario_names(path)
         if scenario_name is None:
             if len(names) != 1:
                 raise ScenarioError(

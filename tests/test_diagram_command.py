@@ -163,3 +163,25 @@ def test_list_names_the_scenario_that_does_not_load(tmp_path):
             if not line.startswith(" ")] == ["first", "last"], listed.stdout
     assert listed.stderr.startswith("bad: does not load:") and "actuatr" in listed.stderr, \
         listed.stderr
+
+
+@pytest.mark.parametrize("content, message", [
+    (None, "does not exist"),
+    ("dir", "is a directory; its YAML files: ['a.yaml']"),
+    ("a: {duration_s: [1\n", "not valid YAML"),
+    ("- a\n- b\n", "must map scenario names to scenarios"),
+])
+def test_list_refuses_a_file_it_cannot_read_with_a_clear_error(tmp_path, content, message):
+    """A missing file, a directory, YAML that does not parse, a list: exit 2 with a one-line
+    `drake-hid: error:` naming the path and the problem (they used to raise tracebacks)."""
+    path = tmp_path / "scenarios.yaml"
+    if content == "dir":
+        path = tmp_path / "folder"
+        path.mkdir()
+        (path / "a.yaml").write_text("{}")
+    elif content is not None:
+        path.write_text(content)
+    listed = drake_hid("list", path)
+    assert listed.returncode == 2, listed.stderr
+    assert listed.stderr.startswith("drake-hid: error:") and "Traceback" not in listed.stderr
+    assert str(path) in listed.stderr and message in listed.stderr, listed.stderr
