@@ -367,22 +367,26 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         friction_violation = 0.0
         cop_violation = 0.0
         cops = d[lay.cops]
+        cop_ground, friction_ground = self.check_ground_frame
         for i, foot in enumerate(robot.feet):
             wrench = wrenches[6 * i:6 * i + 6]
-            R_WS = foot.R_WS
-            if inputs.in_contact[i] and any(self.check_ground_frame):
-                R_WS = inputs.surface_rotation(i)
-            R_SW = R_WS.T
-            n_S, f_S = R_SW @ wrench[:3], R_SW @ wrench[3:]
-            if not inputs.in_contact[i] or f_S[2] <= 1e-9:
+            # Each check in the frame its rows were written in (tasks/surface.py).
+            R_cop = R_friction = foot.R_WS
+            if inputs.in_contact[i] and (cop_ground or friction_ground):
+                R_surface = inputs.surface_rotation(i)
+                R_cop = R_surface if cop_ground else R_cop
+                R_friction = R_surface if friction_ground else R_friction
+            n_C, f_C = R_cop.T @ wrench[:3], R_cop.T @ wrench[3:]
+            if not inputs.in_contact[i] or f_C[2] <= 1e-9:
                 cops[3 * i:3 * i + 3] = foot.p_WS
                 continue
+            f_F = f_C if R_friction is R_cop else R_friction.T @ wrench[3:]
             friction_violation = max(friction_violation,
-                                     abs(f_S[0]) - self.check_mu * f_S[2],
-                                     abs(f_S[1]) - self.check_mu * f_S[2])
-            cop_S, violation = center_of_pressure(n_S, f_S, self.rectangles[i])
+                                     abs(f_F[0]) - self.check_mu * f_F[2],
+                                     abs(f_F[1]) - self.check_mu * f_F[2])
+            cop_C, violation = center_of_pressure(n_C, f_C, self.rectangles[i])
             cop_violation = max(cop_violation, violation)
-            cops[3 * i:3 * i + 3] = foot.p_WS + R_WS @ cop_S
+            cops[3 * i:3 * i + 3] = foot.p_WS + R_cop @ cop_C
         self._write_common_diagnostics(friction_violation, cop_violation)
 
     def _write_failed_diagnostics(self):

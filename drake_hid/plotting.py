@@ -139,16 +139,35 @@ def _rectangle_loop(rectangle):
     return np.vstack([corners, corners[:1]])
 
 
+def cops_in_row_frames(arrays, meta):
+    """Each planned CoP in the frame the controller wrote its foot's CoP rows in, at the logged
+    state nearest each tick: (tick times (N,), CoPs (N, F, 3) [m], loaded (N, F): f_z > 1 N).
+    The frames are the log's `cop_rotations` (the soles' in logs written before them)."""
+    t, d = _ticks(arrays)
+    cops = d[:, _slice(meta, "cops")]
+    wrenches = d[:, _slice(meta, "wrenches")]
+    positions = arrays["sole_positions"]
+    rotations = arrays.get("cop_rotations", arrays["sole_rotations"])
+    nearest = _nearest(arrays["state_time"], t)
+    num_feet = positions.shape[1]
+    out = np.zeros((len(t), num_feet, 3))
+    loaded = np.zeros((len(t), num_feet), dtype=bool)
+    for i in range(num_feet):
+        p, R = positions[nearest, i], rotations[nearest, i]
+        out[:, i] = np.einsum("nji,nj->ni", R, cops[:, 3 * i:3 * i + 3] - p)
+        loaded[:, i] = wrenches[:, 6 * i + 5] > 1.0
+    return t, out, loaded
+
+
 def plot_cop(arrays, meta, out):
     plt = pyplot()
     t, d = _ticks(arrays)
     cops = d[:, _slice(meta, "cops")]
-    wrenches = d[:, _slice(meta, "wrenches")]
     rectangles = arrays["cop_rectangles"]
     # The frames the controller wrote the CoP rows in (logs before cop_rotations: the soles').
     positions = arrays["sole_positions"]
     rotations = arrays.get("cop_rotations", arrays["sole_rotations"])
-    nearest = _nearest(arrays["state_time"], t)
+    _, cops_rows, loaded_feet = cops_in_row_frames(arrays, meta)
     names = meta.get("foot_names", [])
     num_feet = len(rectangles)
     colors = ["tab:blue", "tab:red", "tab:green", "tab:purple"]
@@ -163,17 +182,15 @@ def plot_cop(arrays, meta, out):
             loop_W = positions[k, i] + loop @ rotations[k, i].T
             top.plot(loop_W[:, 0], loop_W[:, 1], color=colors[i], alpha=1.0 if k == 0 else 0.4,
                      label=f"{name} CoP region" if k == 0 else None)
-        loaded = wrenches[:, 6 * i + 5] > 1.0
+        loaded = loaded_feet[:, i]
         cop_W = cops[:, 3 * i:3 * i + 3]
         top.plot(cop_W[loaded, 0], cop_W[loaded, 1], ".", ms=2, color=colors[i],
                  label=f"{name} CoP")
         # The CoP in the frame of its rows, against the rectangle's bounds.
-        p, R = positions[nearest, i], rotations[nearest, i]
-        cop_S = np.einsum("nji,nj->ni", R, cop_W - p)
         for j, (axis, low, high) in enumerate((("x", *rectangles[i][:2]),
                                                ("y", *rectangles[i][2:]))):
             ax = side[2 * i + j]
-            values = np.where(loaded, cop_S[:, j], np.nan)
+            values = np.where(loaded, cops_rows[:, i, j], np.nan)
             ax.plot(t, 1e3 * values, color=colors[i])
             ax.axhline(1e3 * low, ls="--", color="k", lw=0.8)
             ax.axhline(1e3 * high, ls="--", color="k", lw=0.8)

@@ -172,19 +172,30 @@ def test_nearest_sample_is_the_nearest():
     assert list(_nearest(np.array([0.5]), ticks)) == [0] * len(ticks)
 
 
-def test_cop_figure_expresses_each_cop_in_the_frame_of_its_rows():
-    """push_recovery writes its CoP rows in the ground's frame (`frame: ground`). With the left
-    ankle pitched 0.08 rad (the sole tilted 4.6 deg), the log's CoP frame for that foot is the
-    controller's surface frame: the planned CoP lies in its x-y plane (|z| < 1e-12 m) and inside
-    the rectangle, while in the tilted sole's frame (what the figure used to take) it sits
-    > 0.1 mm off that plane. A scenario with sole-frame rows logs the soles' own rotations."""
+PUSH_LEVELS = ("{{hierarchical_controller: {{levels: [{{name: constraints, tasks: [!NewtonEuler {{}}, "
+               "!TorqueLimits {{}}, !Contact {{}}, !CenterOfPressure {{frame: {cop}}}, "
+               "!Friction {{coefficient: 0.8, frame: {friction}}}, !JointAccelerationLimits {{}}]}}, "
+               "{{name: motion, tasks: [!Momentum {{}}, !Posture {{weight: 0.1}}, "
+               "!ForceRegularizer {{weight: 0.01}}]}}]}}, duration_s: 0.1}}")
+
+
+@pytest.mark.parametrize("cop, friction", [("ground", "ground"), ("sole", "ground"),
+                                           ("ground", "sole"), ("sole", "sole")])
+def test_the_logged_cop_frame_is_the_frame_of_the_cop_rows(cop, friction):
+    """With the left ankle pitched 0.08 rad (the sole tilted 4.6 deg from the ground), the
+    planned CoP the controller reports lies in the x-y plane of the log's CoP frame for that
+    foot (|z| < 1e-12 m) and inside its rectangle; that frame is the surface frame exactly when
+    the CoP rows say `frame: ground`, whatever the friction rows say (with CoP rows in the sole
+    frame and friction in the ground's, the reported CoP used to be the surface frame's, 0.45
+    mm off the sole's plane). Off the rows' plane in the other frame by > 0.1 mm."""
     from drake_hid.builder import build_diagram
     from drake_hid.model import SOLE_FRAMES
     from drake_hid.replay import cop_frame_rotations
 
-    built = build_diagram(load_scenario(SCENARIOS, "push_recovery", "{duration_s: 0.1}"))
+    text = PUSH_LEVELS.format(cop=cop, friction=friction)
+    built = build_diagram(load_scenario(SCENARIOS, "push_recovery", text))
     plant, controller = built.plant, built.controller
-    assert controller.check_ground_frame[0]
+    assert controller.check_ground_frame == [cop == "ground", friction == "ground"]
     x = built.initial_state.copy()
     x[plant.GetJointByName("L_AFE", built.robot_instance).position_start()] += 0.08
     _, diagnostics = controller.compute(x, built.references.evaluate(0.0))
@@ -193,15 +204,35 @@ def test_cop_figure_expresses_each_cop_in_the_frame_of_its_rows():
     X_WS = plant.GetFrameByName(SOLE_FRAMES[0], built.robot_instance).CalcPoseInWorld(context)
     sole = X_WS.rotation().matrix()
     R_cop = cop_frame_rotations(controller, np.array([[sole, sole]]))[0, 0]
+    R_surface = controller.inputs.surface_rotation(0)
+    np.testing.assert_array_equal(R_cop, R_surface if cop == "ground" else sole)
+    other = sole if cop == "ground" else R_surface
     cop_W = diagnostics[controller.diagnostics_layout.cops][:3]
     in_rows = R_cop.T @ (cop_W - X_WS.translation())
-    in_sole = sole.T @ (cop_W - X_WS.translation())
     x_min, x_max, y_min, y_max = controller.rectangles[0]
     assert abs(in_rows[2]) < 1e-12
     assert x_min - 1e-9 <= in_rows[0] <= x_max + 1e-9 and y_min - 1e-9 <= in_rows[1] <= y_max + 1e-9
-    assert abs(in_sole[2]) > 1e-4
+    assert abs((other.T @ (cop_W - X_WS.translation()))[2]) > 1e-4
 
-    sole_rows = build_diagram(load_scenario(SCENARIOS, "momentum_balance", "{duration_s: 0.1}"))
-    assert not sole_rows.controller.check_ground_frame[0]
-    rotations = np.array([[sole, sole]])
-    np.testing.assert_array_equal(cop_frame_rotations(sole_rows.controller, rotations), rotations)
+
+def test_the_cop_figure_takes_the_logs_cop_frames(run_log):
+    """The run log carries the CoP frames (`cop_rotations`, the surface frames of push_recovery's
+    `frame: ground` rows) and the CoP figure's per-foot traces (`cops_in_row_frames`) use them:
+    at every tick whose state is logged (the diagnostics sample at t holds the tick that read the
+    state logged at t), each loaded foot's CoP lies in its frame's x-y plane (|z| < 1e-12 m);
+    in the soles' own frames, which tilt on the contact's compliance, it does not (> 1e-7 m)."""
+    from drake_hid.plotting import cops_in_row_frames
+    from drake_hid.replay import cop_frame_rotations
+
+    path, result = run_log
+    arrays, meta = load_run_log(path)
+    np.testing.assert_array_equal(arrays["cop_rotations"], cop_frame_rotations(
+        result.built.controller, arrays["sole_rotations"]))
+    t, cops, loaded = cops_in_row_frames(arrays, meta)
+    logged = np.isin(np.round(t, 9), np.round(arrays["state_time"], 9))
+    assert np.count_nonzero(logged) >= 20 and loaded[logged].all()
+    assert np.max(np.abs(cops[logged, :, 2])) < 1e-12
+    old = dict(arrays)
+    old.pop("cop_rotations")
+    _, cops_sole, _ = cops_in_row_frames(old, meta)
+    assert np.max(np.abs(cops_sole[logged, :, 2])) > 1e-7
