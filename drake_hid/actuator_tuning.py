@@ -141,7 +141,7 @@ def simulate_joint_load(joints: Sequence[HydraulicJointConfig], loads: Sequence[
             # resonance w (-0.05 at the knee's 63 Hz), more than the valve's null leakage
             # damps, so with the force loop open the resonance grew until the chambers hit
             # tank and supply: a limit cycle, which the identification then fitted (the
-            # knee's, the ankles' and HR's K_vc came out up to 12 % above the analytic one).
+            # knee's K_vc came out up to 17 % above the analytic one, AAA's 13 % below).
             core.step(state, command, q, v, u)
             torque = core.torque(state, q)
             v += h * (torque - stiffness * (q - q_centre) - damping * v) / inertia
@@ -278,7 +278,8 @@ def fit_force_gains(force: np.ndarray, valve_command: np.ndarray,
     it, each regressor is the mean over the central difference's window, as Fdot is: xdot is
     the central difference of the piston position (exact), u and F the trapezoid rule. At a
     1 ms sample the hydraulic resonance (60-120 Hz on the light loads) makes the sampled
-    regressors bias K_vc by about +0.4 %; the windowed ones by about 0.1 %.
+    regressors bias K_vc by up to 0.5-0.75 % per joint kind; the windowed ones by at most
+    0.22 % (the tuner's positions, seed 0).
 
     Args:
         force: piston force samples [N], shape (T,).

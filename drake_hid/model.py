@@ -1,8 +1,9 @@
 """The robot model: where its URDFs live, how to add it to a MultibodyPlant, names and the stance.
 
 The models are in ``<repo>/models/sarcos_lower_body`` (a ROS-style package named
-``sarcos_lower_body``; a wheel carries them as ``drake_hid/models``); their provenance is documented in that folder's README.md. Frames:
-x forward, y left, z up; the floating base is the link ``pelvis``.
+``sarcos_lower_body``; a wheel carries them as ``drake_hid/models``); their provenance is
+documented in that folder's README.md. Frames: x forward, y left, z up; the floating base is the
+link ``pelvis``.
 """
 
 import functools

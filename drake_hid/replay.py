@@ -109,9 +109,10 @@ def cop_frame_rotations(controller, sole_rotations: np.ndarray) -> np.ndarray:
 def run_log_arrays(result, scenario=None):
     """The arrays and metadata a run log holds (what `save_run_log` writes and
     `load_run_log` returns), built in memory: `RunResult.logs`, the soles' poses at the logged
-    states and of the frames the CoP rows are written in, each foot's CoP rectangle, the CoM reference velocity at the diagnostics samples,
-    and the layout, level names, joint names, mass and pushes. `scenario` defaults to the one
-    the result was run from."""
+    states and the orientations of the frames the CoP rows are written in, each foot's CoP
+    rectangle, the CoM reference velocity at the diagnostics samples, and the layout, level
+    names, joint names, mass and pushes. `scenario` defaults to the one the result was run
+    from."""
     scenario = scenario if scenario is not None else getattr(result, "scenario", None)
     built = result.built
     controller = built.controller

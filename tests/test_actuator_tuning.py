@@ -41,10 +41,11 @@ def test_identification_on_hydraulic_model_is_near_the_linearisation():
 
 
 def test_identified_velocity_compensation_matches_the_analytic_value_on_every_leg_joint():
-    """K_vc = k_x / k_u identified at the tuner's five positions is within 1 % of the analytic
-    value on every leg joint kind (it was 4-24 % above on the hips and up to 17 % on the knee:
-    the joint-level model's resonance grew into a tank-to-supply limit cycle, and the fit
-    lacked the valve's flow-pressure term)."""
+    """K_vc = k_x / k_u identified at the tuner's five positions is within 0.5 % of the analytic
+    value on every leg joint kind (at most 0.22 % measured; the regressors sampled at the
+    central difference's midpoint instead of averaged over its window give 0.5-0.75 %). It was
+    4-24 % above on the hips and up to 17 % on the knee: the joint-level model's resonance grew
+    into a tank-to-supply limit cycle, and the fit lacked the valve's flow-pressure term."""
     from drake_hid.hydraulic_actuator import SARCOS_JOINT_KINDS
     for kind, load in SARCOS_JOINT_LOADS.items():
         assert kind in SARCOS_JOINT_KINDS
@@ -52,7 +53,7 @@ def test_identified_velocity_compensation_matches_the_analytic_value_on_every_le
         positions = np.linspace(joint.joint_lower_limit, joint.joint_upper_limit, 7)[1:-1]
         k_u, k_x, _ = identify_joint(joint, load, positions)
         analytic = np.array([joint.analytic_velocity_compensation(q) for q in positions])
-        np.testing.assert_allclose(k_x / k_u, analytic, rtol=0.01, err_msg=kind)
+        np.testing.assert_allclose(k_x / k_u, analytic, rtol=0.005, err_msg=kind)
 
 
 def test_open_loop_joint_model_damps_the_hydraulic_resonance():

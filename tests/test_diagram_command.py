@@ -1,5 +1,6 @@
 """The command line from a user's point of view: `drake-hid run --log --html`, `drake-hid plot`,
-`drake-hid diagram` and `drake-hid list`, each run as a subprocess of the installed `drake-hid` script."""
+`drake-hid diagram` and `drake-hid list`, each run as a subprocess of the installed `drake-hid`
+script."""
 
 import os
 import pathlib

@@ -1,5 +1,7 @@
 """The cascade against hand-solved problems with known lexicographic optima."""
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -249,12 +251,15 @@ def test_last_equality_level_is_exact_however_conditioned(condition):
 
 
 def test_a_last_level_too_large_for_its_normal_matrix_takes_the_svd():
-    """Rows of 1e160 overflow E'E (numpy warns of it: that is the case under test); the
-    shortcut declines (it used to raise LinAlgError out of eigvalsh) and the SVD path solves
-    the level, matching lstsq to 1e-10 relative."""
+    """Rows of 1e160 overflow E'E (E'E is not finite); the shortcut declines (it used to raise
+    LinAlgError out of eigvalsh) and the SVD path solves the level, matching lstsq to 1e-10
+    relative. numpy may warn of the overflow (whether matmul does depends on its build)."""
     rng = np.random.default_rng(0)
     B, b = rng.normal(size=(8, 4)) * 1e160, rng.normal(size=8) * 1e160
-    with pytest.warns(RuntimeWarning, match="overflow"):
+    with np.errstate(over="ignore", invalid="ignore"):
+        assert not np.all(np.isfinite(B.T @ B))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
         y = solve([Level(B=B, b=b, name="last")], 4).y
     reference = np.linalg.lstsq(B, -b, rcond=None)[0]
     assert np.linalg.norm(y - reference) <= 1e-10 * np.linalg.norm(reference)

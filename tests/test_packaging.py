@@ -3,10 +3,12 @@ and the robot models, and the package imported from it (outside the repository) 
 
 import os
 import pathlib
+import shutil
 import subprocess
 import sys
-import tomllib
 import zipfile
+
+import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -15,6 +17,7 @@ def test_pyproject_lists_every_subpackage():
     """pyproject lists its packages by hand (the models are mapped in from models/): every
     directory of drake_hid with an __init__.py is in that list, and nothing else but the
     models."""
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
     listed = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
     found = sorted(".".join(p.parent.relative_to(ROOT).parts)
                    for p in (ROOT / "drake_hid").rglob("__init__.py"))
@@ -22,13 +25,25 @@ def test_pyproject_lists_every_subpackage():
 
 
 def test_a_wheel_carries_the_models_and_finds_them(tmp_path):
-    """`pip wheel . --no-deps` (setuptools fetched from the package index), unpacked and
-    imported ahead of the editable install, from a directory outside the repository: the
+    """`pip wheel . --no-deps` (setuptools fetched from the package index) on a copy of the
+    tracked sources (a build in the tree would leave build/ behind, and files deleted since an
+    earlier build would ride along from it), unpacked and imported ahead of the editable
+    install, from a directory outside the repository: the
     package comes from the unpacked wheel, its MODELS_DIR is the wheel's drake_hid/models, and
     both model variants parse with the degrees of freedom REFERENCE gives: the lower body's 14
     leg joints (torso held) and the 25-DoF variant's joints, plus the floating base's 6
     (20 and 31 velocities)."""
-    built = subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps",
+    tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    source = tmp_path / "source"
+    if tracked.returncode == 0 and tracked.stdout:
+        for name in tracked.stdout.splitlines():
+            if (ROOT / name).is_file():
+                (source / name).parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy2(ROOT / name, source / name)
+    else:  # not a git checkout: everything but what a build or a run leaves behind
+        shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(
+            ".git", "build", "*.egg-info", "__pycache__", ".pytest_cache", "results"))
+    built = subprocess.run([sys.executable, "-m", "pip", "wheel", str(source), "--no-deps",
                             "-q", "-w", str(tmp_path / "wheel")],
                            capture_output=True, text=True, timeout=600)
     assert built.returncode == 0, built.stderr[-3000:]

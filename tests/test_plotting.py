@@ -172,9 +172,10 @@ def test_nearest_sample_is_the_nearest():
     assert list(_nearest(np.array([0.5]), ticks)) == [0] * len(ticks)
 
 
-PUSH_LEVELS = ("{{hierarchical_controller: {{levels: [{{name: constraints, tasks: [!NewtonEuler {{}}, "
-               "!TorqueLimits {{}}, !Contact {{}}, !CenterOfPressure {{frame: {cop}}}, "
-               "!Friction {{coefficient: 0.8, frame: {friction}}}, !JointAccelerationLimits {{}}]}}, "
+PUSH_LEVELS = ("{{hierarchical_controller: {{levels: [{{name: constraints, tasks: ["
+               "!NewtonEuler {{}}, !TorqueLimits {{}}, !Contact {{}}, "
+               "!CenterOfPressure {{frame: {cop}}}, !Friction {{coefficient: 0.8, "
+               "frame: {friction}}}, !JointAccelerationLimits {{}}]}}, "
                "{{name: motion, tasks: [!Momentum {{}}, !Posture {{weight: 0.1}}, "
                "!ForceRegularizer {{weight: 0.01}}]}}]}}, duration_s: 0.1}}")
 
