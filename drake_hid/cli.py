@@ -49,6 +49,17 @@ def _format_summary(summary) -> str:
         lines.append(f"    {k + 1}. {level['name']:<14} {level['eq_rows']:3d} eq "
                      f"{level['ineq_rows']:3d} ineq   max slack {level['max_slack']:.2e}   "
                      f"QP on {100 * level['qp_fraction']:.1f} % of ticks")
+        # The tasks whose inequality rows took slack beyond the solver's tolerance: what the
+        # level's conflict was between.
+        tolerance = summary.get("slack_tolerance") or 0.0
+        slack = [t for t in level.get("tasks", []) if t["max_slack"] > tolerance]
+        if slack:
+            lines.append("         slack on: " + ", ".join(
+                f"{t['name']} {t['max_slack']:.2e}" for t in slack))
+        residual = [t for t in level.get("tasks", []) if t["max_eq_residual"] > tolerance]
+        if residual:
+            lines.append("         residual: " + ", ".join(
+                f"{t['name']} {t['max_eq_residual']:.2e}" for t in residual))
     for push in summary.get("pushes", []):
         recovery = push["recovery_time_s"]
         lines.append(f"  push on {push['body']} at {push['start_s']:.2f} s "

@@ -138,13 +138,17 @@ class DiagnosticsLayout:
     (World, at the sole), each foot's CoP in World (3), the Newton-Euler residual (inf-norm),
     the largest friction-pyramid violation [N], the largest CoP violation [m], the count of
     failed ticks so far, the CoM (3), the CoM reference (3) and the centroidal momentum (6).
+    Last, per task j (the hierarchy's tasks in scenario order, `task_slacks`): the largest
+    slack of its inequality rows and the largest |weighted residual| of its equality rows, in
+    the units its level's slack and residual have (`task(j, "max_slack")`).
     """
 
     PER_LEVEL = 5
 
-    def __init__(self, num_levels: int, num_feet: int = 2):
+    def __init__(self, num_levels: int, num_feet: int = 2, num_tasks: int = 0):
         self.num_levels = num_levels
         self.num_feet = num_feet
+        self.num_tasks = num_tasks
         n = self.PER_LEVEL * num_levels
         self.levels = slice(0, n)
         self.timing = slice(n, n + 4)
@@ -161,12 +165,17 @@ class DiagnosticsLayout:
         self.com = slice(n, n + 3)
         self.com_reference = slice(n + 3, n + 6)
         self.momentum = slice(n + 6, n + 12)
-        self.size = n + 12
+        n += 12
+        self.task_slacks = slice(n, n + 2 * num_tasks)
+        self.size = n + 2 * num_tasks
 
     def level(self, k: int, field_name: str) -> int:
         offsets = {"max_slack": 0, "max_residual": 1, "solve_time": 2, "status": 3,
                    "iterations": 4}
         return self.PER_LEVEL * k + offsets[field_name]
+
+    def task(self, j: int, field_name: str) -> int:
+        return self.task_slacks.start + 2 * j + {"max_slack": 0, "max_residual": 1}[field_name]
 
 
 class BalanceControllerSystem(LeafSystem):
@@ -275,7 +284,21 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
                 f"solver.max_iter must be a positive integer, got {solver.max_iter!r}")
         self.solver = CascadeSolver(self.layout.num_variables, solver.cascade_options())
         self.diagnostics_layout = DiagnosticsLayout(len(self.hierarchy.levels),
-                                                    self.layout.num_feet)
+                                                    self.layout.num_feet,
+                                                    len(self.hierarchy.tasks))
+        # Per cascade level, where each task's rows start and where its slack and residual go
+        # in `task_slacks`: one np.maximum.reduceat per level and kind of row each tick.
+        # Tasks without rows of a kind are left out, so that the starts tile the level's rows.
+        index = {id(task): j for j, task in enumerate(self.hierarchy.tasks)}
+        self._task_segments = []
+        for tasks in self.hierarchy.cascade_tasks:
+            segments = []
+            for kind, rows, offset in (("ineq", "num_ineq", 0), ("eq", "num_eq", 1)):
+                having = [t for t in tasks if getattr(t, rows) > 0]
+                starts = np.array([getattr(t, f"{kind}_rows").start for t in having], dtype=int)
+                targets = np.array([2 * index[id(t)] + offset for t in having], dtype=int)
+                segments.append((starts, targets))
+            self._task_segments.append(segments)
         self.reference_layout = ReferenceLayout(self.layout.num_feet)
 
         # Checks of the solution use the scenario's own friction and CoP numbers.
@@ -360,6 +383,14 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
             code = LEVEL_STATUS_CODES.get(level.status, 4)
             d[base + 3] = code if code in (1, 4) or d[base + 3] not in (1, 4) else d[base + 3]
             d[base + 4] += level.iterations
+        task_slacks = d[lay.task_slacks]
+        task_slacks[:] = 0.0
+        for level, ((ineq_starts, ineq_targets), (eq_starts, eq_targets)) in zip(
+                solution.levels, self._task_segments):
+            if ineq_starts.size:
+                task_slacks[ineq_targets] = np.maximum.reduceat(level.v, ineq_starts)
+            if eq_starts.size:
+                task_slacks[eq_targets] = np.maximum.reduceat(np.abs(level.w), eq_starts)
         wrenches = y[self.layout.wrenches]
         d[lay.wrenches] = wrenches
         residual = robot.M[:6] @ y[:nv] + robot.h[:6] - inputs.Jc_T[:6] @ wrenches
@@ -395,6 +426,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         soles), and this tick's CoM, reference and momentum."""
         d, lay = self._diagnostics, self.diagnostics_layout
         d[lay.levels] = 0.0
+        d[lay.task_slacks] = 0.0
         for k in range(lay.num_levels):
             d[lay.level(k, "status")] = LEVEL_STATUS_CODES["failed"]
         d[lay.wrenches] = 0.0

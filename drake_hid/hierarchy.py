@@ -76,10 +76,14 @@ class AssembledLevel:
         hard = [t for t in task_list if getattr(t, "hard", False)]
         soft = [t for t in task_list if not getattr(t, "hard", False)]
         self.cascade_levels = []
+        # The tasks whose rows each cascade level holds, in row order.
+        self.cascade_tasks = []
         if hard:
             self.cascade_levels.append(self._allocate(f"{name} (hard rows)", hard, num_variables))
+            self.cascade_tasks.append(hard)
         if soft or not hard:
             self.cascade_levels.append(self._allocate(name, soft, num_variables))
+            self.cascade_tasks.append(soft)
 
     @staticmethod
     def _allocate(name, task_list, num_variables):
@@ -130,12 +134,16 @@ class HierarchyAssembly:
                     raise ScenarioError(
                         f"hierarchical_controller.levels[{k}].tasks[{j}]: {error}") from None
             self.levels.append(AssembledLevel(name, task_list, layout.num_variables))
-        # The cascade's levels, and for each the index of the scenario level it belongs to.
+        # The cascade's levels, for each the index of the scenario level it belongs to and the
+        # tasks whose rows it holds; every task in scenario order.
         self.cascade_levels = []
         self.cascade_owner = []
+        self.cascade_tasks = []
         for k, level in enumerate(self.levels):
             self.cascade_levels += level.cascade_levels
             self.cascade_owner += [k] * len(level.cascade_levels)
+            self.cascade_tasks += level.cascade_tasks
+        self.tasks = [task for level in self.levels for task in level.tasks]
 
     def write(self, inputs) -> None:
         for level in self.levels:

@@ -238,7 +238,18 @@ def summarize(scenario, built, logs, monitor, simulated, wall) -> dict:
                           for t in logs["state_time"]])
     com_error = np.linalg.norm(com - reference, axis=1)
     levels = []
+    hierarchy = getattr(controller, "hierarchy", None)
+    first_task = 0
     for k, (name, eq_rows, ineq_rows) in enumerate(controller.level_row_counts()):
+        # Which of the level's tasks carry its slack and residual (largest over the run).
+        tasks = []
+        for j, task in enumerate(hierarchy.levels[k].tasks if hierarchy else [], first_task):
+            tasks.append({
+                "name": task.name, "kind": task.kind,
+                "max_slack": float(np.max(ticks[:, lay.task(j, "max_slack")])),
+                "max_eq_residual": float(np.max(ticks[:, lay.task(j, "max_residual")])),
+            })
+        first_task += len(tasks)
         levels.append({
             "name": name, "eq_rows": eq_rows, "ineq_rows": ineq_rows,
             "max_slack": float(np.max(ticks[:, lay.level(k, "max_slack")])),
@@ -246,6 +257,7 @@ def summarize(scenario, built, logs, monitor, simulated, wall) -> dict:
             "solve_ms_median": float(1e3 * np.median(ticks[:, lay.level(k, "solve_time")])),
             "solve_ms_max": float(1e3 * np.max(ticks[:, lay.level(k, "solve_time")])),
             "qp_fraction": float(np.mean(ticks[:, lay.level(k, "status")] == 1)),
+            "tasks": tasks,
         })
     timing = 1e3 * ticks[:, lay.timing]
     summary = {
@@ -265,6 +277,9 @@ def summarize(scenario, built, logs, monitor, simulated, wall) -> dict:
             "cascade": float(np.median(timing[:, 2])),
         },
         "levels": levels,
+        # Slacks and residuals up to this are the solver's tolerance, not a conflict.
+        "slack_tolerance": float(controller.solver.options.violation_tolerance)
+        if hierarchy is not None else None,
         "newton_euler_residual_max": float(np.max(ticks[:, lay.newton_euler_residual])),
         "friction_violation_max_n": float(np.max(ticks[:, lay.friction_violation])),
         "cop_violation_max_m": float(np.max(ticks[:, lay.cop_violation])),

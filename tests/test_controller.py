@@ -233,7 +233,7 @@ def test_row_counts_match_the_seed_table(make_controller):
     (Newton-Euler 6, contact 2 x 6) and 72 inequalities (torque 2 x 14, CoP 2 x 4, friction
     2 x 4, joint acceleration 2 x 14); level 2 (motion) 38 equalities (momentum 6, posture
     14 + 6, regulariser 2 x 6). Allocated arrays have these sizes; the diagnostics vector holds
-    5 numbers per level plus the fixed tail."""
+    5 numbers per level, the fixed tail and 2 per task (9 tasks)."""
     controller = make_controller()
     assert controller.level_row_counts((True, True)) == [
         ("constraints", 18, 72), ("motion", 38, 0)]
@@ -254,7 +254,8 @@ def test_row_counts_match_the_seed_table(make_controller):
                 allocated[owner][column] += matrix.shape[0]
     assert allocated == {0: [18, 72], 1: [38, 0]}
     lay = controller.diagnostics_layout
-    assert lay.num_levels == 2 and lay.size == 5 * 2 + 4 + 12 + 6 + 4 + 12
+    assert lay.num_levels == 2 and lay.num_tasks == 9
+    assert lay.size == 5 * 2 + 4 + 12 + 6 + 4 + 12 + 2 * 9
 
 
 @pytest.mark.parametrize("controller", ["hierarchical", "orthogonal"])
@@ -303,3 +304,60 @@ def test_a_minimal_subclass_of_the_controller_base_simulates():
     simulator.AdvanceTo(0.02)
     context = controller.GetMyContextFromRoot(simulator.get_context())
     assert controller.GetOutputPort("actuation").Eval(context)[0] == 1.5
+
+
+STARVED = ("{hierarchical_controller: {levels: [{name: constraints, tasks: [!NewtonEuler {}, "
+           "!TorqueLimits {fraction: 0.01}, !Contact {}, !CenterOfPressure {}, "
+           "!Friction {coefficient: 0.8}, !JointAccelerationLimits {}]}, "
+           "{name: motion, tasks: [!Momentum {}, !Posture {weight: 0.1}, "
+           "!ForceRegularizer {weight: 0.01}]}]}, duration_s: 0.05}")
+
+
+def test_each_tasks_slack_and_residual_are_its_own_rows_at_the_solution():
+    """Standing on 1 % of the torque limits (the knees need 8 %) conflicts with the physics:
+    the torques can only be that small if the joints accelerate beyond their limits, and the
+    constraints level's slack goes to both, the torque-limit and the joint-acceleration rows
+    (> 1e-3 each), never to the hard Newton-Euler and contact rows (< 1e-9). Each task's
+    reported slack (largest max(0, A y + a) of its rows) and residual (largest |B y + b|)
+    equal its own rows evaluated at the tick's solution y (1e-12), and the level's slack is
+    the largest of its tasks'. The summary and the command-line report name both tasks."""
+    from drake_hid.builder import build_diagram
+    from drake_hid.cli import _format_summary
+    from drake_hid.simulation import run_scenario
+
+    built = build_diagram(load_scenario("diagrams/scenarios.yaml", "momentum_balance", STARVED))
+    controller = built.controller
+    solutions, solve = [], controller.solver.solve
+
+    def spy(levels):
+        solutions.append(solve(levels))
+        return solutions[-1]
+
+    controller.solver.solve = spy
+    _, d = controller.compute(built.initial_state, built.references.evaluate(0.0))
+    y, lay = solutions[-1].y, controller.diagnostics_layout
+    reported = {}
+    for j, task in enumerate(controller.hierarchy.tasks):
+        slack = max(0.0, float(np.max(task.A @ y + task.a))) if task.num_ineq else 0.0
+        residual = float(np.max(np.abs(task.B @ y + task.b))) if task.num_eq else 0.0
+        assert d[lay.task(j, "max_slack")] == pytest.approx(slack, abs=1e-12), task.name
+        assert d[lay.task(j, "max_residual")] == pytest.approx(residual, abs=1e-12), task.name
+        reported[task.name] = (slack, residual)
+    assert reported["torque_limits"][0] > 1e-3
+    assert reported["joint_acceleration_limits"][0] > 1e-3
+    constraints = [task.name for task in controller.hierarchy.levels[0].tasks]
+    assert max(reported[name][0] for name in constraints) == pytest.approx(
+        d[lay.level(0, "max_slack")], abs=1e-12)
+    for hard in ("newton_euler", "contact"):
+        assert reported[hard][1] < 1e-9
+
+    summary = run_scenario(load_scenario("diagrams/scenarios.yaml", "momentum_balance",
+                                         STARVED)).summary
+    tasks = {t["name"]: t for t in summary["levels"][0]["tasks"]}
+    assert list(tasks) == constraints
+    assert max(t["max_slack"] for t in tasks.values()) == pytest.approx(
+        summary["levels"][0]["max_slack"], rel=1e-12)
+    report = _format_summary(summary)
+    slack_line = next(line for line in report.splitlines() if "slack on:" in line)
+    assert "torque_limits" in slack_line and "joint_acceleration_limits" in slack_line
+    assert "newton_euler" not in slack_line and "contact" not in slack_line
