@@ -12,7 +12,8 @@ figure; `plot_run_log(path, out_dir)` writes them all and returns their paths:
 - `contact_forces.png`: each foot's planned contact force (World x, y, z);
 - `torques.png`: each joint's commanded torque, the torque the plant applied and, with the
   sensors on, the load cell's reading;
-- `slacks.png`: per-level largest inequality slack and largest equality residual (log scale);
+- `slacks.png`: per-level largest inequality slack and largest equality residual (log scale),
+  and the slack of each task whose slack passed the solver's tolerance (which rows conflicted);
 - `solve_time.png`: per-level histogram of solve time.
 
 Also `render_diagram(diagram, out)`: the Diagram as Graphviz (SVG, PNG or PDF) with Debian's `dot`.
@@ -291,24 +292,47 @@ def _level_names(meta):
     return [names[k] if k < len(names) else f"level {k + 1}" for k in range(count)]
 
 
+def tasks_with_slack(arrays, meta):
+    """The tasks whose inequality slack passed the solver's tolerance at some tick (which rows
+    conflicted): (tolerance, [("<level>. <task>", slack per tick after the first)])."""
+    _, d = _ticks(arrays)
+    tolerance = (meta.get("summary") or {}).get("slack_tolerance") or 0.0
+    lay = meta["diagnostics_layout"]
+    start = lay.get("task_slacks", [lay["size"], lay["size"]])[0]
+    out = []
+    for j, (task, k) in enumerate(zip(meta.get("task_names", []), meta.get("task_levels", []))):
+        slack = d[:, start + 2 * j]
+        if slack.size and np.max(slack) > tolerance:
+            out.append((f"{k + 1}. {task}", slack))
+    return tolerance, out
+
+
 def plot_slacks(arrays, meta, out):
     plt = pyplot()
     t, d = _ticks(arrays)
     names = _level_names(meta)
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(8, 8.5), sharex=True)
     floor = 1e-12
     for k, name in enumerate(names):
         axes[0].semilogy(t, np.maximum(d[:, _level_column(meta, k, "max_slack")], floor),
                          label=f"{k + 1}. {name}")
         axes[1].semilogy(t, np.maximum(d[:, _level_column(meta, k, "max_residual")], floor),
                          label=f"{k + 1}. {name}")
+    tolerance, conflicting = tasks_with_slack(arrays, meta)
+    for label, slack in conflicting:
+        axes[2].semilogy(t, np.maximum(slack, floor), label=label)
+    shown = len(conflicting)
+    if not shown:
+        axes[2].text(0.5, 0.5, f"no task's slack passed the solver's tolerance ({tolerance:g})",
+                     ha="center", va="center", transform=axes[2].transAxes)
     axes[0].set_ylabel("max inequality slack")
     axes[1].set_ylabel("max |equality residual|")
-    axes[1].set_xlabel("time [s]")
-    for ax in axes:
+    axes[2].set_ylabel("slack per task")
+    axes[2].set_xlabel("time [s]")
+    for ax in axes[:2 if not shown else 3]:
         ax.legend(loc="best")
     _shade_pushes(axes, meta)
-    fig.suptitle(_title(meta, f"Per-level slacks (floor {floor:g} on the log scale)"))
+    fig.suptitle(_title(meta, f"Per-level and per-task slacks (floor {floor:g} on the log scale)"))
     return save_figure(fig, out)
 
 

@@ -138,11 +138,16 @@ def run_log_arrays(result, scenario=None):
         pushes = [{"body": p.body, "start_s": p.start_s, "duration_s": p.duration_s,
                    "force_W": list(map(float, p.force_W))} for p in scenario.pushes]
     robot = getattr(controller, "robot", None)
+    hierarchy = getattr(controller, "hierarchy", None)
     meta = {
         "format_version": LOG_FORMAT_VERSION,
         "description": scenario.description if scenario is not None else "",
         "level_names": [name for name, _, _ in controller.level_row_counts()]
         if hasattr(controller, "level_row_counts") else [],
+        # Each task's name and level, in the order of the diagnostics' task_slacks.
+        "task_names": [task.name for task in getattr(hierarchy, "tasks", [])],
+        "task_levels": [k for k, level in enumerate(getattr(hierarchy, "levels", []))
+                        for _ in level.tasks],
         "diagnostics_layout": _layout_indices(controller.diagnostics_layout),
         "foot_names": ["left", "right"],
         "actuator_names": list(getattr(robot, "actuator_names", [])),

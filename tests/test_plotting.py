@@ -237,3 +237,25 @@ def test_the_cop_figure_takes_the_logs_cop_frames(run_log):
     old.pop("cop_rotations")
     _, cops_sole, _ = cops_in_row_frames(old, meta)
     assert np.max(np.abs(cops_sole[logged, :, 2])) > 1e-7
+
+
+def test_the_slack_figure_names_the_tasks_that_conflicted(tmp_path):
+    """Standing on 1 % of the torque limits (tests/test_controller.py): the slack figure's
+    per-task panel shows exactly the constraint level's torque-limit and joint-acceleration
+    rows, whose logged slack passes the solver's tolerance; a standing run without a conflict
+    shows none. Both figures are written."""
+    from drake_hid.plotting import plot_slacks, tasks_with_slack
+    from drake_hid.replay import run_log_arrays
+    from test_controller import STARVED
+
+    starved = run_log_arrays(run_scenario(load_scenario(SCENARIOS, "momentum_balance",
+                                                        STARVED)))
+    tolerance, tasks = tasks_with_slack(*starved)
+    assert tolerance > 0
+    assert [label for label, _ in tasks] == ["1. torque_limits", "1. joint_acceleration_limits"]
+    assert all(np.max(slack) > 100 * tolerance for _, slack in tasks)
+    calm = run_log_arrays(run_scenario(load_scenario(SCENARIOS, "momentum_balance",
+                                                     "{duration_s: 0.05}")))
+    assert tasks_with_slack(*calm)[1] == []
+    for name, (arrays, meta) in (("starved", starved), ("calm", calm)):
+        assert plot_slacks(arrays, meta, tmp_path / f"{name}.png").stat().st_size > 10000
