@@ -371,26 +371,27 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         robot, inputs = self.robot, self.inputs
         d, lay = self._diagnostics, self.diagnostics_layout
         d[lay.levels] = 0.0
+        task_slacks = d[lay.task_slacks]
+        task_slacks[:] = 0.0
         # A scenario level may be several cascade levels (its hard rows first): report the
         # largest slack and residual, the summed time and iterations, and QP if any was one.
-        for level, k in zip(solution.levels, self.hierarchy.cascade_owner):
+        # Each task's largest slack and residual first (its rows tile the level's), the
+        # level's as the largest of its tasks'.
+        for level, k, ((ineq_starts, ineq_targets), (eq_starts, eq_targets)) in zip(
+                solution.levels, self.hierarchy.cascade_owner, self._task_segments):
             base = lay.PER_LEVEL * k
-            if level.v.size:
-                d[base] = max(d[base], float(np.max(level.v)))
-            if level.w.size:
-                d[base + 1] = max(d[base + 1], float(np.max(np.abs(level.w))))
+            if ineq_starts.size:
+                per_task = np.maximum.reduceat(level.v, ineq_starts)
+                task_slacks[ineq_targets] = per_task
+                d[base] = max(d[base], per_task.max())
+            if eq_starts.size:
+                per_task = np.maximum.reduceat(np.abs(level.w), eq_starts)
+                task_slacks[eq_targets] = per_task
+                d[base + 1] = max(d[base + 1], per_task.max())
             d[base + 2] += level.solve_time_s
             code = LEVEL_STATUS_CODES.get(level.status, 4)
             d[base + 3] = code if code in (1, 4) or d[base + 3] not in (1, 4) else d[base + 3]
             d[base + 4] += level.iterations
-        task_slacks = d[lay.task_slacks]
-        task_slacks[:] = 0.0
-        for level, ((ineq_starts, ineq_targets), (eq_starts, eq_targets)) in zip(
-                solution.levels, self._task_segments):
-            if ineq_starts.size:
-                task_slacks[ineq_targets] = np.maximum.reduceat(level.v, ineq_starts)
-            if eq_starts.size:
-                task_slacks[eq_targets] = np.maximum.reduceat(np.abs(level.w), eq_starts)
         wrenches = y[self.layout.wrenches]
         d[lay.wrenches] = wrenches
         residual = robot.M[:6] @ y[:nv] + robot.h[:6] - inputs.Jc_T[:6] @ wrenches

@@ -6,6 +6,7 @@ objects go to the persistent `CascadeSolver`.
 """
 
 
+from collections import Counter
 from dataclasses import dataclass, field
 from typing import List, Union
 
@@ -144,6 +145,14 @@ class HierarchyAssembly:
             self.cascade_owner += [k] * len(level.cascade_levels)
             self.cascade_tasks += level.cascade_tasks
         self.tasks = [task for level in self.levels for task in level.tasks]
+        # Reports name tasks by kind; where a kind occurs more than once, number them
+        # (posture#1, posture#2, in scenario order) so that each line says which one.
+        counts = Counter(task.kind for task in self.tasks)
+        seen = Counter()
+        for task in self.tasks:
+            if counts[task.kind] > 1 and task.name == task.kind:
+                seen[task.kind] += 1
+                task.name = f"{task.kind}#{seen[task.kind]}"
 
     def write(self, inputs) -> None:
         for level in self.levels:

@@ -323,8 +323,9 @@ def plot_slacks(arrays, meta, out):
         axes[2].semilogy(t, np.maximum(slack, floor), label=label)
     shown = len(conflicting)
     if not shown:
-        axes[2].text(0.5, 0.5, f"no task's slack passed the solver's tolerance ({tolerance:g})",
-                     ha="center", va="center", transform=axes[2].transAxes)
+        note = (f"no task's slack passed the solver's tolerance ({tolerance:g})"
+                if meta.get("task_names") else "no per-task slacks in this log")
+        axes[2].text(0.5, 0.5, note, ha="center", va="center", transform=axes[2].transAxes)
     axes[0].set_ylabel("max inequality slack")
     axes[1].set_ylabel("max |equality residual|")
     axes[2].set_ylabel("slack per task")

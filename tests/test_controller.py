@@ -208,11 +208,13 @@ def test_a_failed_tick_reports_itself_and_holds_the_torques(setup, make_controll
     """A tick whose cascade fails (velocities of 1e20 rad/s: OSQP refuses the data) holds the
     last good torques, counts the failure, marks every level "failed" (status 4) and reports
     this tick's CoM, equal to Drake's CalcCenterOfMassPositionInWorld for that state (1e-12),
-    not the previous tick's (it used to keep the previous tick's levels and CoM)."""
+    not the previous tick's (it used to keep the previous tick's levels and CoM), with no
+    task slack or residual (the good tick before it had residuals on the motion level)."""
     plant, _, refs = setup
     controller = make_controller()
     lay = controller.diagnostics_layout
-    good = np.array(controller.compute(np.array(standing_state), refs)[0])
+    good, before = (np.array(a) for a in controller.compute(np.array(standing_state), refs))
+    assert np.max(before[lay.task_slacks]) > 0.0
     state = np.array(standing_state)
     state[4] += 0.3
     state[plant.num_positions():] = 1e20
@@ -226,6 +228,7 @@ def test_a_failed_tick_reports_itself_and_holds_the_torques(setup, make_controll
     np.testing.assert_allclose(diagnostics[lay.com],
                                plant.CalcCenterOfMassPositionInWorld(context), atol=1e-12)
     assert np.all(diagnostics[lay.wrenches] == 0.0)
+    assert np.all(diagnostics[lay.task_slacks] == 0.0)
 
 
 def test_row_counts_match_the_seed_table(make_controller):
@@ -351,13 +354,46 @@ def test_each_tasks_slack_and_residual_are_its_own_rows_at_the_solution():
     for hard in ("newton_euler", "contact"):
         assert reported[hard][1] < 1e-9
 
-    summary = run_scenario(load_scenario("diagrams/scenarios.yaml", "momentum_balance",
-                                         STARVED)).summary
-    tasks = {t["name"]: t for t in summary["levels"][0]["tasks"]}
-    assert list(tasks) == constraints
-    assert max(t["max_slack"] for t in tasks.values()) == pytest.approx(
-        summary["levels"][0]["max_slack"], rel=1e-12)
-    report = _format_summary(summary)
-    slack_line = next(line for line in report.splitlines() if "slack on:" in line)
+    # The summary: every level's tasks in order, each with the largest of its own logged
+    # columns over the run's ticks (the per-tick columns checked above), the level's slack
+    # and residual the largest of its tasks'.
+    result = run_scenario(load_scenario("diagrams/scenarios.yaml", "momentum_balance", STARVED))
+    summary, ticks = result.summary, result.logs["diagnostics"][1:]
+    lay = result.built.controller.diagnostics_layout
+    j = 0
+    for k, level in enumerate(result.built.controller.hierarchy.levels):
+        entries = summary["levels"][k]["tasks"]
+        assert [t["name"] for t in entries] == [task.name for task in level.tasks]
+        for entry in entries:
+            assert entry["max_slack"] == float(np.max(ticks[:, lay.task(j, "max_slack")]))
+            assert entry["max_eq_residual"] == float(
+                np.max(ticks[:, lay.task(j, "max_residual")]))
+            j += 1
+        assert max(t["max_slack"] for t in entries) == summary["levels"][k]["max_slack"]
+        assert max(t["max_eq_residual"] for t in entries) == pytest.approx(
+            summary["levels"][k]["max_eq_residual"], rel=1e-12)
+    report = _format_summary(summary).splitlines()
+    slack_line = next(line for line in report if "slack on:" in line)
     assert "torque_limits" in slack_line and "joint_acceleration_limits" in slack_line
     assert "newton_euler" not in slack_line and "contact" not in slack_line
+    residual_lines = [line for line in report if "residual:" in line]
+    assert len(residual_lines) == 1 and "momentum" in residual_lines[0]
+
+
+def test_two_tasks_of_one_kind_are_numbered_in_the_reports():
+    """Two !Posture tasks in one level: the tasks are posture#1 and posture#2 (scenario order),
+    each with its own entry in the summary; a kind that occurs once keeps its plain name."""
+    from drake_hid.simulation import run_scenario
+
+    text = ("{hierarchical_controller: {levels: [{name: constraints, tasks: [!NewtonEuler {}, "
+            "!TorqueLimits {}, !Contact {}, !CenterOfPressure {}, !Friction {coefficient: 0.8}, "
+            "!JointAccelerationLimits {}]}, {name: motion, tasks: [!Momentum {}, "
+            "!Posture {weight: 0.1}, !Posture {weight: 0.01}, !ForceRegularizer {weight: 0.01}]}]}, "
+            "duration_s: 0.02}")
+    summary = run_scenario(load_scenario("diagrams/scenarios.yaml", "momentum_balance",
+                                         text)).summary
+    motion = [t["name"] for t in summary["levels"][1]["tasks"]]
+    assert motion == ["momentum", "posture#1", "posture#2", "force_regularizer"]
+    residuals = {t["name"]: t["max_eq_residual"] for t in summary["levels"][1]["tasks"]}
+    # The same rows, weighted 0.1 and 0.01: residuals in that ratio (1e-9).
+    assert residuals["posture#2"] == pytest.approx(0.1 * residuals["posture#1"], rel=1e-9)
