@@ -141,7 +141,8 @@ def simulate_joint_load(joints: Sequence[HydraulicJointConfig], loads: Sequence[
             # resonance w (-0.05 at the knee's 63 Hz), more than the valve's null leakage
             # damps, so with the force loop open the resonance grew until the chambers hit
             # tank and supply: a limit cycle, which the identification then fitted (the
-            # knee's K_vc came out up to 17 % above the analytic one, AAA's 13 % below).
+            # knee's K_vc came out 12-17 % above the analytic one at worst, depending on the
+            # positions and the seed, AAA's 13 % below).
             core.step(state, command, q, v, u)
             torque = core.torque(state, q)
             v += h * (torque - stiffness * (q - q_centre) - damping * v) / inertia

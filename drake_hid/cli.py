@@ -45,13 +45,13 @@ def _format_summary(summary) -> str:
              f"  controller tick: median {summary['tick_ms_median']:.3f} ms, "
              f"p99 {summary['tick_ms_p99']:.3f} ms, max {summary['tick_ms_max']:.3f} ms",
              "  levels:"]
+    tolerance = summary.get("slack_tolerance") or 0.0
     for k, level in enumerate(summary["levels"]):
         lines.append(f"    {k + 1}. {level['name']:<14} {level['eq_rows']:3d} eq "
                      f"{level['ineq_rows']:3d} ineq   max slack {level['max_slack']:.2e}   "
                      f"QP on {100 * level['qp_fraction']:.1f} % of ticks")
         # The tasks whose inequality rows took slack beyond the solver's tolerance: what the
         # level's conflict was between.
-        tolerance = summary.get("slack_tolerance") or 0.0
         slack = [t for t in level.get("tasks", []) if t["max_slack"] > tolerance]
         if slack:
             lines.append("         slack on: " + ", ".join(
@@ -147,9 +147,9 @@ def command_run(args) -> int:
 
 
 def command_list(args) -> int:
-    """One line per scenario of the file: name, duration, actuator and controller, the levels
-    (or the torque bench), the description. Every scenario is loaded: one that does not load
-    is listed on stderr with its error, and the command then exits 2."""
+    """A line per scenario of the file (name, duration, actuators and controller, the levels or
+    the torque bench), then its description indented below it. Every scenario is loaded: one
+    that does not load is listed on stderr with its error, and the command then exits 2."""
     from drake_hid.scenario import load_scenario, scenario_names
 
     bad = 0
@@ -163,7 +163,9 @@ def command_list(args) -> int:
         if scenario.torque_bench.enabled:
             what = f"torque bench on {scenario.torque_bench.joint}"
         elif scenario.controller == "hierarchical":
-            levels = [level.name for level in scenario.hierarchical_controller.levels]
+            # Unnamed levels as the hierarchy names them.
+            levels = [level.name or f"level {k + 1}"
+                      for k, level in enumerate(scenario.hierarchical_controller.levels)]
             what = f"hierarchical, levels {' | '.join(levels)}"
         else:
             what = scenario.controller

@@ -175,7 +175,10 @@ class DiagnosticsLayout:
         return self.PER_LEVEL * k + offsets[field_name]
 
     def task(self, j: int, field_name: str) -> int:
-        return self.task_slacks.start + 2 * j + {"max_slack": 0, "max_residual": 1}[field_name]
+        offsets = {"max_slack": 0, "max_residual": 1}
+        if field_name not in offsets:
+            raise KeyError(f"task field {field_name!r}; valid: {list(offsets)}")
+        return self.task_slacks.start + 2 * j + offsets[field_name]
 
 
 class BalanceControllerSystem(LeafSystem):
@@ -314,6 +317,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         nu = plant.num_actuators()
         self.num_actuators = nu
         self._diagnostics = np.zeros(self.diagnostics_layout.size)
+        self._task_slacks = self._diagnostics[self.diagnostics_layout.task_slacks]  # a view
 
         self._declare_controller_ports(robot.nq + robot.nv, self.reference_layout.size, nu,
                                        self.diagnostics_layout.size, config.period_s)
@@ -371,7 +375,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         robot, inputs = self.robot, self.inputs
         d, lay = self._diagnostics, self.diagnostics_layout
         d[lay.levels] = 0.0
-        task_slacks = d[lay.task_slacks]
+        task_slacks = self._task_slacks
         task_slacks[:] = 0.0
         # A scenario level may be several cascade levels (its hard rows first): report the
         # largest slack and residual, the summed time and iterations, and QP if any was one.

@@ -150,7 +150,7 @@ class HierarchyAssembly:
         counts = Counter(task.kind for task in self.tasks)
         seen = Counter()
         for task in self.tasks:
-            if counts[task.kind] > 1 and task.name == task.kind:
+            if counts[task.kind] > 1 and task.name == task.kind:  # (a custom name stays)
                 seen[task.kind] += 1
                 task.name = f"{task.kind}#{seen[task.kind]}"
 

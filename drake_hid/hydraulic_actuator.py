@@ -21,9 +21,8 @@ with a linearly implicit Euler step, which is unconditionally stable because ``d
 piston velocity is extrapolated over the sub-steps with the last period's piston acceleration
 (the plant is a 1 ms discrete system: the update sees one joint state per period; with Drake's
 sampled plant ports it is the state the plant's step has just reached, whose velocity is the
-one that step moved with). Pressures are then
-limited to [tank, supply]: physically the supply relief valve and the anti-cavitation check
-valves to tank.
+one that step moved with). Pressures are then limited to [tank, supply]: physically the supply
+relief valve and the anti-cavitation check valves to tank.
 
 The ``torque`` output is ``r(q) F`` with the pressures held in the discrete state (integrated up
 to the current time in the previous update) and the current joint angle, so the plant gets the

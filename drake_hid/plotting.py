@@ -330,7 +330,7 @@ def plot_slacks(arrays, meta, out):
     axes[1].set_ylabel("max |equality residual|")
     axes[2].set_ylabel("slack per task")
     axes[2].set_xlabel("time [s]")
-    for ax in axes[:2 if not shown else 3]:
+    for ax in axes[:3 if shown else 2]:
         ax.legend(loc="best")
     _shade_pushes(axes, meta)
     fig.suptitle(_title(meta, f"Per-level and per-task slacks (floor {floor:g} on the log scale)"))

@@ -388,8 +388,8 @@ def test_two_tasks_of_one_kind_are_numbered_in_the_reports():
     text = ("{hierarchical_controller: {levels: [{name: constraints, tasks: [!NewtonEuler {}, "
             "!TorqueLimits {}, !Contact {}, !CenterOfPressure {}, !Friction {coefficient: 0.8}, "
             "!JointAccelerationLimits {}]}, {name: motion, tasks: [!Momentum {}, "
-            "!Posture {weight: 0.1}, !Posture {weight: 0.01}, !ForceRegularizer {weight: 0.01}]}]}, "
-            "duration_s: 0.02}")
+            "!Posture {weight: 0.1}, !Posture {weight: 0.01}, "
+            "!ForceRegularizer {weight: 0.01}]}]}, duration_s: 0.02}")
     summary = run_scenario(load_scenario("diagrams/scenarios.yaml", "momentum_balance",
                                          text)).summary
     motion = [t["name"] for t in summary["levels"][1]["tasks"]]

@@ -152,6 +152,16 @@ def test_list_names_every_scenario_of_a_file_with_its_levels(name):
             assert f"\n    {scenario.description}\n" in listed.stdout + "\n"
 
 
+def test_list_names_unnamed_levels_as_the_hierarchy_does(tmp_path):
+    """A level without a name is listed as `level k`, the name the controller gives it."""
+    path = tmp_path / "unnamed.yaml"
+    path.write_text("a: {hierarchical_controller: {levels: [{tasks: [!NewtonEuler {}]}, "
+                    "{name: top, tasks: [!Posture {}]}, {tasks: [!ForceRegularizer {}]}]}}\n")
+    listed = drake_hid("list", path)
+    assert listed.returncode == 0, listed.stderr
+    assert listed.stdout.splitlines()[0].endswith("levels level 1 | top | level 3")
+
+
 def test_list_names_the_scenario_that_does_not_load(tmp_path):
     """A file with a bad scenario between two good ones: `list` still lists the good ones, names
     the bad one and its bad key on stderr, and exits 2."""
