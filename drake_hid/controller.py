@@ -431,7 +431,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         soles), and this tick's CoM, reference and momentum."""
         d, lay = self._diagnostics, self.diagnostics_layout
         d[lay.levels] = 0.0
-        d[lay.task_slacks] = 0.0
+        self._task_slacks[:] = 0.0
         for k in range(lay.num_levels):
             d[lay.level(k, "status")] = LEVEL_STATUS_CODES["failed"]
         d[lay.wrenches] = 0.0

@@ -145,6 +145,7 @@ class HierarchyAssembly:
             self.cascade_owner += [k] * len(level.cascade_levels)
             self.cascade_tasks += level.cascade_tasks
         self.tasks = [task for level in self.levels for task in level.tasks]
+        self.task_levels = [k for k, level in enumerate(self.levels) for _ in level.tasks]
         # Reports name tasks by kind; where a kind occurs more than once, number them
         # (posture#1, posture#2, in scenario order) so that each line says which one.
         counts = Counter(task.kind for task in self.tasks)

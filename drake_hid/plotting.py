@@ -28,6 +28,7 @@ import subprocess
 import numpy as np
 
 from drake_hid.errors import DrakeHidError
+from drake_hid.model import ARM_JOINTS
 from drake_hid.polygons import rectangle_corners
 from drake_hid.replay import load_run_log
 
@@ -263,9 +264,6 @@ def plot_torques(arrays, meta, out):
     return save_figure(fig, out)
 
 
-_ARM_KINDS = ("SFE", "SAA", "HR", "EB")
-
-
 def _limb_columns(names):
     """Actuator indices grouped one limb per column, in the names' order: "R_HFE" ... on a
     leg, "L_SFE" ... on an arm, "B_TR" ... on the torso. Names without a side prefix fall
@@ -276,7 +274,7 @@ def _limb_columns(names):
         if not side:
             groups.setdefault(f"column {i // 7}", []).append(i)
             continue
-        limb = "arm" if kind in _ARM_KINDS else ("torso" if side == "B" else "leg")
+        limb = "arm" if kind in ARM_JOINTS else ("torso" if side == "B" else "leg")
         groups.setdefault((side, limb), []).append(i)
     return list(groups.values())
 

@@ -146,8 +146,7 @@ def run_log_arrays(result, scenario=None):
         if hasattr(controller, "level_row_counts") else [],
         # Each task's name and level, in the order of the diagnostics' task_slacks.
         "task_names": [task.name for task in getattr(hierarchy, "tasks", [])],
-        "task_levels": [k for k, level in enumerate(getattr(hierarchy, "levels", []))
-                        for _ in level.tasks],
+        "task_levels": list(getattr(hierarchy, "task_levels", [])),
         "diagnostics_layout": _layout_indices(controller.diagnostics_layout),
         "foot_names": ["left", "right"],
         "actuator_names": list(getattr(robot, "actuator_names", [])),

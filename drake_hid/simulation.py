@@ -239,17 +239,17 @@ def summarize(scenario, built, logs, monitor, simulated, wall) -> dict:
     com_error = np.linalg.norm(com - reference, axis=1)
     levels = []
     hierarchy = getattr(controller, "hierarchy", None)
-    first_task = 0
-    for k, (name, eq_rows, ineq_rows) in enumerate(controller.level_row_counts()):
-        # Which of the level's tasks carry its slack and residual (largest over the run).
-        tasks = []
-        for j, task in enumerate(hierarchy.levels[k].tasks if hierarchy else [], first_task):
-            tasks.append({
-                "name": task.name, "kind": task.kind,
-                "max_slack": float(np.max(ticks[:, lay.task(j, "max_slack")])),
-                "max_eq_residual": float(np.max(ticks[:, lay.task(j, "max_residual")])),
-            })
-        first_task += len(tasks)
+    # Which of each level's tasks carry its slack and residual (largest over the run).
+    level_tasks = [[] for _ in controller.level_row_counts()]
+    for j, (task, k) in enumerate(zip(hierarchy.tasks, hierarchy.task_levels)
+                                  if hierarchy is not None else []):
+        level_tasks[k].append({
+            "name": task.name, "kind": task.kind,
+            "max_slack": float(np.max(ticks[:, lay.task(j, "max_slack")])),
+            "max_eq_residual": float(np.max(ticks[:, lay.task(j, "max_residual")])),
+        })
+    for k, ((name, eq_rows, ineq_rows), tasks) in enumerate(
+            zip(controller.level_row_counts(), level_tasks)):
         levels.append({
             "name": name, "eq_rows": eq_rows, "ineq_rows": ineq_rows,
             "max_slack": float(np.max(ticks[:, lay.level(k, "max_slack")])),
