@@ -133,12 +133,16 @@ single_support:
 # The force regulariser weighs 1e-2: at 1e-3 (a curvature of 1e-6 per N^2) the motion level spent
 # +-172 N of opposite fore-aft forces and 16 N m yaw moments per foot for a 1e-3 N gain in its
 # momentum rows once the CoP saturated (tests/test_robustness.py).
+# The capture planner (drake_hid/capture.py) replans the CoM x, z every 20 ms on a planar model
+# within the first level's limits; without it the torso-front and torso-back-high 9.5 Ns pushes
+# fall. The momentum task's angular rows weigh 0.1 so as not to damp the momentum its plans use.
 push_recovery:
   description: "momentum-based balance, one 9.5 Ns push on the torso (seed table: max 0.4 ms)"
   duration_s: 4.0
   pushes:
     - { body: torso, start_s: 1.0, duration_s: 0.033, force_W: [287.9, 0.0, 0.0],
         p_BoBq_B: [-0.12, 0.0, 0.1] }
+  capture_planner: { enabled: true }
   hierarchical_controller:
     levels:
       - name: constraints
@@ -151,7 +155,7 @@ push_recovery:
           - !JointAccelerationLimits {}
       - name: motion
         tasks:
-          - !Momentum {}
+          - !Momentum { angular_weight: 0.1 }
           - !Posture { weight: 0.1 }
           - !ForceRegularizer { weight: 0.01 }
 
@@ -164,6 +168,7 @@ push_recovery_lqr:
   pushes:
     - { body: torso, start_s: 1.0, duration_s: 0.033, force_W: [287.9, 0.0, 0.0],
         p_BoBq_B: [-0.12, 0.0, 0.1] }
+  capture_planner: { enabled: true }
   hierarchical_controller:
     levels:
       - name: constraints
@@ -176,7 +181,7 @@ push_recovery_lqr:
           - !JointAccelerationLimits {}
       - name: motion
         tasks:
-          - !Momentum { feedback: lqr }
+          - !Momentum { feedback: lqr, angular_weight: 0.1 }
           - !Posture { weight: 0.1 }
           - !ForceRegularizer { weight: 0.01 }
 

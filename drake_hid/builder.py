@@ -393,7 +393,18 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         "references", ReferenceSource(scenario.references, initial_com))
     pushes = builder.AddNamedSystem("pushes", PushSource(plant, scenario.pushes))
 
-    builder.Connect(references.get_output_port(), controller.GetInputPort("references"))
+    planner = None
+    if scenario.capture_planner.enabled:
+        from drake_hid.capture import CapturePlanner
+
+        planner = builder.AddNamedSystem("capture_planner", CapturePlanner(
+            make_controller_plant(scenario), scenario.capture_planner,
+            scenario.hierarchical_controller, controller.reference_layout, initial_state))
+        builder.Connect(references.get_output_port(), planner.GetInputPort("references"))
+        builder.Connect(planner.GetOutputPort("references"),
+                        controller.GetInputPort("references"))
+    else:
+        builder.Connect(references.get_output_port(), controller.GetInputPort("references"))
     builder.Connect(pushes.get_output_port(), plant.get_applied_spatial_force_input_port())
     actuator, selector = add_actuation(builder, scenario, plant, controller,
                                        robot.actuator_names)
@@ -425,6 +436,10 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
     else:
         builder.Connect(plant.get_state_output_port(),
                         controller.GetInputPort("estimated_state"))
+    if planner is not None:
+        state = (estimator.GetOutputPort("estimated_state") if estimator is not None
+                 else plant.get_state_output_port())
+        builder.Connect(state, planner.GetInputPort("state"))
 
     state_logger = LogVectorOutput(plant.get_state_output_port(), builder, 0.01)
     state_logger.set_name("state_logger")
@@ -444,6 +459,10 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
 
     visualizer = None
     extras = {"actuator": actuator, "sensor_loggers": sensor_loggers, "estimator": estimator}
+    if planner is not None:
+        extras["capture_planner"] = planner
+        extras["capture_planner_logger"] = LogVectorOutput(
+            planner.GetOutputPort("diagnostics"), builder, scenario.capture_planner.period_s)
     if meshcat is not None:
         params = MeshcatVisualizerParams()
         params.role = Role.kIllustration

@@ -14,6 +14,7 @@ from typing import List
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
+from drake_hid.capture import CapturePlannerConfig, validate_capture_planner
 from drake_hid.controller import HierarchicalControllerConfig
 from drake_hid.orthogonal import OrthogonalControllerConfig, validate_orthogonal_config
 from drake_hid.errors import ScenarioError
@@ -175,6 +176,7 @@ class Scenario:
     sensors: SensorsConfig = field(default_factory=SensorsConfig)
     torque_bench: TorqueBench = field(default_factory=TorqueBench)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
+    capture_planner: CapturePlannerConfig = field(default_factory=CapturePlannerConfig)
     # Meshcat overlays, drawn only when the run has a Meshcat (--meshcat, --html).
     visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
 
@@ -272,6 +274,7 @@ def validate(scenario: Scenario) -> Scenario:
                 raise ScenarioError(f"{key}.{name} must be 3 finite numbers, got {values}")
         if not push.body:
             raise ScenarioError(f"{key}.body must name a body of the robot, got {push.body!r}")
+    validate_capture_planner(scenario)
     validate_visualization(scenario.visualization)
     return scenario
 

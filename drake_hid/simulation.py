@@ -241,6 +241,9 @@ def collect_logs(built: BuiltDiagram, root_context) -> dict:
     # The sensors' readings (joint state, load cells, foot F/T wrenches, IMU), when enabled.
     for name, logger in built.extras.get("sensor_loggers", {}).items():
         logs[f"sensor_{name}_time"], logs[f"sensor_{name}"] = log_of(logger)
+    if "capture_planner_logger" in built.extras:
+        logs["capture_planner_time"], logs["capture_planner"] = log_of(
+            built.extras["capture_planner_logger"])
     return logs
 
 
@@ -317,5 +320,20 @@ def summarize(scenario, built, logs, monitor, simulated, wall) -> dict:
         "realtime_factor": float(simulated / wall) if wall > 0 else None,
         "wall_time_s": float(wall),
     }
+    if "capture_planner" in logs:
+        # [solve time s, largest slack, failures so far, plans so far] after each replan
+        planner = logs["capture_planner"][1:]
+        if len(planner):
+            solve_ms = 1e3 * planner[:, 0]
+            summary["capture_planner"] = {
+                "replans": int(planner[-1, 3] + planner[-1, 2]),
+                "failures": int(planner[-1, 2]),
+                "solve_ms_median": float(np.median(solve_ms)),
+                "solve_ms_p99": float(np.percentile(solve_ms, 99)),
+                "solve_ms_max": float(np.max(solve_ms)),
+                # over the replans that succeeded (a failed one logs nan)
+                "max_slack": float(np.nanmax(planner[:, 1]))
+                if np.any(np.isfinite(planner[:, 1])) else None,
+            }
     summary.update(experiment_metrics(scenario, built, logs, com, reference))
     return summary

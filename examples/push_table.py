@@ -78,7 +78,8 @@ def main():
                              "capture_margin_m": push["capture_margin_m"],
                              "capture_margin_with_angular_m": push["capture_margin_with_angular_m"],
                              "tick_ms_median": s["tick_ms_median"],
-                             "tick_ms_max": s["tick_ms_max"]})
+                             "tick_ms_max": s["tick_ms_max"],
+                             "capture_planner": s.get("capture_planner")})
                 print(f"{feedback} {point:18s} {impulse:4.1f} Ns: fell={s['fell']} excursion "
                       f"{1e3 * push['com_excursion_m']:6.1f} mm recovery "
                       f"{push['recovery_time_s']}", flush=True)
@@ -106,6 +107,15 @@ def main():
             "ends with a negative second margin can only be survived by keeping L for a while, "
             "i.e. by swinging the pelvis and torso about the hips (the hip strategy) within the "
             "hips' range.",
+            "",
+            "Both scenarios run the capture planner (`capture_planner`, `drake_hid/capture.py`): "
+            "every 20 ms it replans a 1.2 s motion of a planar sagittal model of the robot from "
+            "the measured state, one QP per replan, within the controller's CoP, friction, "
+            "torque and acceleration-barrier limits, and passes its CoM x, z to the momentum "
+            "task, whose angular rows weigh 0.1. Without it the torso-front and torso-back-high "
+            "9.5 Ns pushes fall (the tick-by-tick hierarchy holds the CoM's height; the planned "
+            "motion crouches and catches the push at the heels, docs/studies/push_capture). "
+            "The planner's solve times per push are in the JSON beside this table.",
             "",
             "The CoP and friction rows are written in the ground's frame (`frame: ground`, "
             "`drake_hid/tasks/surface.py`): in the soles' measured frames, which tilt by about "

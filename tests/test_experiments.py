@@ -123,42 +123,44 @@ def test_single_support_sequence_and_push(impulse_ns):
 # half-widths 0.04 / 0.06 m shrunk by 0.8 about their centre leave 0.010 m; the heel 0.0145 m).
 FOOT_MARGIN_OUTSIDE_COP_REGION_M = 0.010
 
-# Not reached (issue 4): these two 9.5 Ns pushes still fall. At the push's end the capture
-# point is 1.6-1.7 mm inside the reach of the shrunk CoP rectangles, and returning the angular
-# momentum the push gave (3.5 and 5.4 N m s) to zero would move it 29 and 41 mm outside
-# (`capture_margins`, docs/push_table.md): the robot has to keep that momentum by pitching the
-# pelvis about the hips, and backwards the hip extension range (HFE down to -0.49 rad from
-# 0.12) runs out after 0.22 s. With the CoP region unshrunk both are survived. Strict: the mark
-# turns into a failure the day they stop falling.
-KNOWN_FALLS = {("torso front", 9.5), ("torso back, high", 9.5)}
-
 
 def _push_cases():
     from push_table import IMPULSES_NS, POINTS
 
-    cases = []
-    for point in POINTS:
-        for impulse in IMPULSES_NS:
-            marks = []
-            if (point, impulse) in KNOWN_FALLS:
-                marks = [pytest.mark.xfail(strict=True, reason="falls: not reached, see "
-                                           "docs/push_table.md")]
-            cases.append(pytest.param(point, impulse, marks=marks))
-    return cases
+    return [(point, impulse) for point in POINTS for impulse in IMPULSES_NS]
 
 
 @pytest.mark.experiment
 @pytest.mark.parametrize("point,impulse_ns", _push_cases())
 def test_push_table_no_fall(point, impulse_ns):
-    """Push recovery with the momentum PD task: no fall at any of the 28 pushes (7 points x 4
-    strengths up to 9.5 Ns, 288 N peak), and the CoM is back within 1 cm of its reference by
-    the end of the 4 s run."""
+    """Push recovery with the momentum PD task and the capture planner: no fall at any of the 28
+    pushes (7 points x 4 strengths up to 9.5 Ns, 288 N peak), no failed tick, and the CoM is
+    back within 1 cm of its reference by the end of the 4 s run. (Without the planner the
+    torso-front and torso-back-high 9.5 Ns pushes fall: test_push_without_planner_falls.)"""
     from push_table import push_text
 
     summary = run_scenario(load_scenario(EXPERIMENTS, "push_recovery",
                                          push_text(point, impulse_ns))).summary
     assert not summary["fell"], summary["fall_reason"]
+    assert summary["failed_ticks"] == 0
     assert summary["pushes"][0]["recovery_time_s"] is not None
+
+
+@pytest.mark.experiment
+@pytest.mark.parametrize("point", ["torso front", "torso back, high"])
+def test_push_without_planner_falls(point):
+    """The reason for the capture planner: with it off (and the momentum task's angular rows at
+    full weight, as before it), the two hardest 9.5 Ns pushes fall."""
+    from push_table import push_text
+
+    text = push_text(point, 9.5)[:-1] + (
+        ", capture_planner: {enabled: false}}")
+    scenario = load_scenario(EXPERIMENTS, "push_recovery", text)
+    for level in scenario.hierarchical_controller.levels:
+        for task in level.tasks:
+            if hasattr(task, "angular_weight"):
+                task.angular_weight = 1.0
+    assert run_scenario(scenario).summary["fell"]
 
 
 @pytest.mark.experiment

@@ -20,12 +20,12 @@ import time
 
 import numpy as np
 from drake_hid import model as hid_model
+from drake_hid import planar as planar_model
 from pydrake import math as pydrake_math
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
 
 import initial_state
-import planar_model
 
 ACCELERATION_WEIGHT = 1e-6      # regulariser, per s and (rad/s^2)^2
 ACCELERATION_BOUND = 500.0      # |a| [rad/s^2], only to keep the solver in a sane region

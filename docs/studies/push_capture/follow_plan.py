@@ -73,7 +73,7 @@ def main():
     builder.ReferenceSource = PlanReferences
     _, _, pushes = initial_state.load_log(settings["log"])
     push = pushes[0]
-    text = ("{duration_s: %g, pushes: [{body: %s, start_s: %g, duration_s: %g, force_W: [%s], "
+    text = ("{duration_s: %g, capture_planner: {enabled: false}, pushes: [{body: %s, start_s: %g, duration_s: %g, force_W: [%s], "
             "p_BoBq_B: [%s]}]}" % (args.duration, push["body"], push["start_s"],
                                    push["duration_s"], ", ".join(map(str, push["force_W"])),
                                    ", ".join(map(str, settings["push_point"]))))

@@ -11,8 +11,8 @@ import json
 
 import numpy as np
 from drake_hid import model as hid_model
+from drake_hid import planar as planar_model
 
-import planar_model
 
 SAGITTAL_JOINTS = ("AFE", "KFE", "HFE")
 OTHER_JOINTS = tuple(j for j in hid_model.LEG_JOINTS if j not in SAGITTAL_JOINTS)

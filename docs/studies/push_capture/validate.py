@@ -16,12 +16,12 @@ import sys
 
 import numpy as np
 from drake_hid import model as hid_model
+from drake_hid import planar as planar_model
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 
 import initial_state
-import planar_model
 
 TOLERANCES = dict(torque=1e-6, force=1e-6, centroidal=1e-9)
 # Logged states: CoM [m], CoM velocity [m/s], angular momentum [kg m^2/s]. The logged feet tilt

@@ -1,0 +1,361 @@
+"""A capture planner: model-predictive CoM references for the momentum task.
+
+The hierarchy decides tick by tick; after a strong push that is not enough. The push-capture
+study (docs/studies/push_capture) found that the torso-front 9.5 Ns push, which the greedy
+controller falls from, can be captured by a crouch and catch: the knees give, the hips extend to
+their limit and a normal-force peak at the heel returns the angular momentum. This system plans
+such motions online and passes them to the controller as its CoM references.
+
+Every `period_s` it replans a motion of the planar (sagittal) 3-link model of `drake_hid.planar`
+(both legs merged, feet flat; every parameter from the URDF) over `knots` intervals of
+`knot_interval_s`, from the measured state, by sequential quadratic programming: one QP per
+replan (Clarabel through MathematicalProgram), linearised about the previous plan shifted in
+time (real-time iteration). The plan keeps, at every knot, the limits the controller's first
+level keeps: the CoP inside the `CenterOfPressure` task's shrunk heel-toe interval less
+`cop_margin_m`, the `Friction` task's cone, a unilateral normal force, the torque limits, the
+`JointAccelerationLimits` task's barrier, and the URDF's joint ranges (padded as the barrier
+pads them) and speeds. Its cost draws the posture back to the initial stance and the motion to
+rest at the horizon. The CoP, friction and normal-force rows are softened by one slack per knot
+(weight 1e4), so that every QP has a solution; `diagnostics` reports the largest.
+
+The output is the `references` input with the CoM position, velocity and acceleration in x and z
+replaced by the plan's (y is left as it is): the planar CoM plus the offset between the plant's
+CoM and the planar model's at the replan.
+
+The QP (MathematicalProgram, buffers) lives in the system, not in its Context: a diagram with
+this system must not be cloned or simulated twice at once.
+"""
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_hid import model as hid_model
+from drake_hid.errors import ScenarioError
+
+
+@dataclass
+class CapturePlannerConfig:
+    """Scenario entry `capture_planner` (off unless `enabled`).
+
+    Attributes:
+        enabled: Insert the planner between `references` and the controller.
+        period_s: Replanning period [s]; the plan is followed between replans.
+        knots: Intervals of the plan.
+        knot_interval_s: Length of each interval [s]; the horizon is knots x this.
+        cop_margin_m: Margin kept inside the CoP interval at heel and toe [m].
+        posture_weight: Weight of |q - q_stance|^2 integrated over the plan [1/(rad^2 s)].
+        velocity_weight: Weight of |v|^2 integrated over the plan.
+        acceleration_weight: Weight of |a|^2 integrated over the plan.
+        terminal_posture_weight: Weight of |q - q_stance|^2 at the horizon.
+        terminal_velocity_weight: Weight of |v|^2 at the horizon (rest at the end).
+    """
+
+    enabled: bool = False
+    period_s: float = 0.02
+    knots: int = 30
+    knot_interval_s: float = 0.04
+    cop_margin_m: float = 0.006
+    posture_weight: float = 1.0
+    velocity_weight: float = 0.1
+    acceleration_weight: float = 1e-4
+    terminal_posture_weight: float = 1.0
+    terminal_velocity_weight: float = 1000.0
+
+
+POSITIVE_FIELDS = ("period_s", "knot_interval_s")
+NONNEGATIVE_FIELDS = ("cop_margin_m", "posture_weight", "velocity_weight", "acceleration_weight",
+                      "terminal_posture_weight", "terminal_velocity_weight")
+
+
+def validate_capture_planner(scenario) -> None:
+    """Raises ScenarioError naming the key if `scenario.capture_planner` cannot run."""
+    config = scenario.capture_planner
+    if not config.enabled:
+        return
+    for name in POSITIVE_FIELDS + NONNEGATIVE_FIELDS:
+        value = getattr(config, name)
+        if not math.isfinite(value) or value < 0 or (name in POSITIVE_FIELDS and value == 0):
+            bound = "> 0" if name in POSITIVE_FIELDS else ">= 0"
+            raise ScenarioError(f"capture_planner.{name} must be a finite number {bound}, "
+                                f"got {value}")
+    if config.knots < 2:
+        raise ScenarioError(f"capture_planner.knots must be >= 2, got {config.knots}")
+    if config.period_s > config.knots * config.knot_interval_s:
+        raise ScenarioError(
+            f"capture_planner.period_s {config.period_s} is longer than the plan's horizon "
+            f"(knots x knot_interval_s = {config.knots * config.knot_interval_s:g} s)")
+    robot = scenario.robot
+    if robot.variant != "lower_body" or not robot.weld_torso:
+        raise ScenarioError(
+            "capture_planner needs robot {variant: lower_body, weld_torso: true} (its planar "
+            f"model is of that robot), got variant {robot.variant!r}, weld_torso "
+            f"{robot.weld_torso}")
+    if scenario.controller != "hierarchical":
+        raise ScenarioError(f"capture_planner needs controller: hierarchical, got "
+                            f"{scenario.controller!r}")
+    if scenario.plant.ground_slope_rad != 0.0:
+        raise ScenarioError("capture_planner plans on flat ground; plant.ground_slope_rad is "
+                            f"{scenario.plant.ground_slope_rad}")
+
+
+@dataclass
+class PlanLimits:
+    """The first level's limits the plan keeps (from the scenario's tasks, else defaults)."""
+
+    x_heel: float            # CoP interval in x, sole frame [m], margin included
+    x_toe: float
+    mu: float                # friction coefficient
+    gain: float              # acceleration barrier gain [rad/s^2]
+    padding: float           # barrier padding [rad]
+
+    @classmethod
+    def from_hierarchy(cls, hierarchy, margin):
+        from drake_hid.tasks import CenterOfPressure, Friction, JointAccelerationLimits
+
+        found = {}
+        for level in hierarchy.levels:
+            for task in level.tasks:
+                for kind in (CenterOfPressure, Friction, JointAccelerationLimits):
+                    if isinstance(task, kind):
+                        found.setdefault(kind, task)
+        cop = found.get(CenterOfPressure, CenterOfPressure())
+        friction = found.get(Friction, Friction())
+        barrier = found.get(JointAccelerationLimits, JointAccelerationLimits())
+        lo, hi = cop.x_range_m
+        middle, half = (lo + hi) / 2, cop.shrink * (hi - lo) / 2
+        if 2 * margin >= 2 * half:
+            raise ScenarioError(
+                f"capture_planner.cop_margin_m {margin} leaves no CoP interval (its shrunk "
+                f"length is {2 * half:.4f} m)")
+        return cls(middle - half + margin, middle + half - margin, friction.coefficient,
+                   barrier.gain, barrier.padding_rad)
+
+
+class PlanarSqp:
+    """The planner's QP, built once; `solve` relinearises it about a guess and solves it.
+
+    Decision variables: z = (q, v, a) at each of the n = knots + 1 knots (AFE, KFE, HFE of the
+    planar model) and one slack per knot; a is linear in time between knots and q, v are its
+    exact integrals (linear equalities, built once).
+    """
+
+    ROWS = 17     # per knot: 6 torque, normal force, 2 friction, 2 CoP, 6 barrier
+
+    def __init__(self, model, q_stance, config, limits):
+        P = model.params
+        self.model, self.P, self.limits = model, P, limits
+        self.N, self.h = config.knots, config.knot_interval_s
+        N, h = self.N, self.h
+        n = self.n = N + 1
+        self.q_stance = np.asarray(q_stance, float)
+        self.q_lo, self.q_hi = P.q_lower + limits.padding, P.q_upper - limits.padding
+        self.weight = P.mass * P.gravity
+        prog = MathematicalProgram()
+        self.z = prog.NewContinuousVariables(9 * n, "z")
+        self.s = prog.NewContinuousVariables(n, "s")
+        rows = np.zeros((6 * N, 9 * n))
+        for k in range(N):
+            for j in range(3):
+                r = 6 * k + 2 * j
+                # q+ = q + h v + h^2 (2 a + a+) / 6;  v+ = v + h (a + a+) / 2
+                rows[r, [9 * (k + 1) + j, 9 * k + j, 9 * k + 3 + j]] = (1, -1, -h)
+                rows[r, [9 * k + 6 + j, 9 * (k + 1) + 6 + j]] = (-h * h / 3, -h * h / 6)
+                rows[r + 1, [9 * (k + 1) + 3 + j, 9 * k + 3 + j]] = (1, -1)
+                rows[r + 1, [9 * k + 6 + j, 9 * (k + 1) + 6 + j]] = (-h / 2, -h / 2)
+        prog.AddLinearEqualityConstraint(rows, np.zeros(6 * N), self.z)
+        self.box_lo = np.tile(np.r_[self.q_lo, -P.v_max, np.full(3, -500.0)], n)
+        self.box_hi = np.tile(np.r_[self.q_hi, P.v_max, np.full(3, 500.0)], n)
+        self.box = prog.AddBoundingBoxConstraint(self.box_lo, self.box_hi, self.z)
+        prog.AddBoundingBoxConstraint(0.0, np.inf, self.s)
+        m = self.ROWS * n
+        self.A = np.zeros((m, 10 * n))
+        for k in range(n):
+            self.A[self.ROWS * k + 6:self.ROWS * k + 11, 9 * n + k] = 1.0
+        self.lb = np.zeros(m)
+        self.ub = np.full(m, np.inf)
+        self.rows = prog.AddLinearConstraint(self.A, np.full(m, -np.inf), self.ub,
+                                             np.r_[self.z, self.s])
+        diagonal = np.zeros((n, 9))
+        diagonal[:N, :3] = h * config.posture_weight
+        diagonal[:N, 3:6] = h * config.velocity_weight
+        diagonal[:N, 6:] = h * config.acceleration_weight
+        diagonal[N, :3] += config.terminal_posture_weight
+        diagonal[N, 3:6] += config.terminal_velocity_weight
+        self.proximal = 1e-4          # keeps the QP strictly convex and the steps short
+        self.H = np.diag(diagonal.ravel() + self.proximal)
+        self.target = np.tile(np.r_[self.q_stance, np.zeros(6)], n)
+        self.weights = diagonal.ravel()
+        self.cost = prog.AddQuadraticCost(self.H, np.zeros(9 * n), self.z, is_convex=True)
+        slack_weight = 1e4
+        prog.AddQuadraticCost(slack_weight * np.eye(n), slack_weight * np.ones(n), self.s,
+                              is_convex=True)
+        self.prog = prog
+        self.solver = ClarabelSolver()
+        self.options = SolverOptions()
+        self.G = np.zeros((self.ROWS, 9))
+        self.R = np.zeros(self.ROWS)
+
+    def _knot_rows(self, zk):
+        """Rows r(zk) >= 0 (scaled to about 1) and their gradient at one knot."""
+        L, w, tau_max = self.limits, self.weight, self.P.tau_max
+        q, v, a = zk[:3], zk[3:6], zk[6:]
+        y = self.model.outputs(q, v, a)
+        J = self.model.outputs_jacobian(np.r_[zk, 0.0])[:, :9]
+        tau, fx, fz, moment = y[:3], y[3], y[4], y[5]
+        R, G = self.R, self.G
+        G[:] = 0.0
+        R[0:6:2], R[1:6:2] = 1 - tau / tau_max, 1 + tau / tau_max
+        G[0:6:2], G[1:6:2] = -J[:3] / tau_max[:, None], J[:3] / tau_max[:, None]
+        R[6:9] = np.array([fz, L.mu * fz - fx, L.mu * fz + fx]) / w
+        G[6], G[7], G[8] = J[4] / w, (L.mu * J[4] - J[3]) / w, (L.mu * J[4] + J[3]) / w
+        scale = 10.0 / w      # CoP rows: moments about the CoP bounds [N m] / (0.1 m x weight)
+        R[9] = (-moment - L.x_heel * fz) * scale          # CoP = -moment / fz >= x_heel
+        R[10] = (L.x_toe * fz + moment) * scale           # CoP <= x_toe
+        G[9] = (-J[5] - L.x_heel * J[4]) * scale
+        G[10] = (L.x_toe * J[4] + J[5]) * scale
+        t_lo, t_hi = np.tanh(q - self.q_lo), np.tanh(q - self.q_hi)
+        R[11::2] = a / L.gain + t_lo                      # a >= -gain tanh(q - q_lo')
+        R[12::2] = -t_hi - a / L.gain                     # a <= -gain tanh(q - q_hi')
+        for j in range(3):
+            G[11 + 2 * j, 6 + j], G[11 + 2 * j, j] = 1 / L.gain, 1 - t_lo[j] ** 2
+            G[12 + 2 * j, 6 + j], G[12 + 2 * j, j] = -1 / L.gain, -(1 - t_hi[j] ** 2)
+        return R, G
+
+    def solve(self, q0, v0, guess):
+        """One SQP step from the measured (q0, v0) about `guess` ((n, 9) knots).
+
+        Returns (plan (n, 9), largest slack), or (None, nan) if the QP failed
+        (`last_status` says how)."""
+        n, ROWS = self.n, self.ROWS
+        guess = guess.copy()
+        guess[0, :6] = np.r_[q0, v0]
+        for k in range(n):
+            R, G = self._knot_rows(guess[k])
+            self.A[ROWS * k:ROWS * (k + 1), 9 * k:9 * k + 9] = G
+            self.lb[ROWS * k:ROWS * (k + 1)] = G @ guess[k] - R
+        self.rows.evaluator().UpdateCoefficients(self.A, self.lb, self.ub)
+        lo, hi = self.box_lo.copy(), self.box_hi.copy()
+        lo[:6] = hi[:6] = np.r_[q0, v0]
+        self.box.evaluator().set_bounds(lo, hi)
+        flat = guess.ravel()
+        b = -self.weights * self.target - self.proximal * flat
+        self.cost.evaluator().UpdateCoefficients(self.H, b, 0.0, is_convex=True)
+        result = self.solver.Solve(self.prog, np.r_[flat, np.zeros(n)], self.options)
+        self.last_status = result.get_solution_result()
+        if not result.is_success():
+            return None, math.nan
+        return (result.GetSolution(self.z).reshape(n, 9),
+                float(result.GetSolution(self.s).max()))
+
+    def shifted(self, plan, dt):
+        """The plan's knots dt later (the last knot held): the next replan's guess."""
+        t = np.arange(self.n) * self.h
+        ts = np.minimum(t + dt, t[-1])
+        return np.stack([np.interp(ts, t, plan[:, j]) for j in range(9)], axis=1)
+
+    def at(self, plan, tau):
+        """(q, v, a) of the plan tau after its start (a linear between knots, held at the
+        end)."""
+        h = self.h
+        k = min(max(int(tau / h), 0), self.n - 2)
+        t = min(max(tau - k * h, 0.0), h)
+        q0, v0, a0 = plan[k, :3], plan[k, 3:6], plan[k, 6:]
+        a1 = plan[k + 1, 6:]
+        q = q0 + t * v0 + (t * t / 2 - t ** 3 / (6 * h)) * a0 + t ** 3 / (6 * h) * a1
+        v = v0 + (t - t * t / (2 * h)) * a0 + t * t / (2 * h) * a1
+        return q, v, a0 + (a1 - a0) * t / h
+
+
+class CapturePlanner(LeafSystem):
+    """Replans the CoM references every `period_s` (see the module's docstring).
+
+    Input ports: `references` (the scenario's, ReferenceLayout), `state` (the plant's positions
+    and velocities, or the estimate). Output ports: `references` (the input with the CoM x, z
+    entries from the plan), `diagnostics` [last QP's solve time s, its largest slack, QP
+    failures so far, plans made so far].
+
+    Discrete state: [plans made, failures, last solve time, last slack, plan start time, CoM
+    offset x, z, then the plan's knots (knots + 1) x (q, v, a)].
+    """
+
+    def __init__(self, plant, config, hierarchy, layout, initial_state):
+        super().__init__()
+        from drake_hid import planar
+
+        self.config, self.layout, self.plant = config, layout, plant
+        self.context = plant.CreateDefaultContext()
+        self.model = planar.PlanarModel(planar.read_params(planar.make_plant()[0]))
+        self.joints = [[plant.GetJointByName(f"{side}_{j}") for j in planar.JOINTS]
+                       for side in hid_model.SIDES]
+        plant.SetPositionsAndVelocities(self.context, initial_state)
+        q_stance, _ = self._planar_state()
+        limits = PlanLimits.from_hierarchy(hierarchy, config.cop_margin_m)
+        self.sqp = PlanarSqp(self.model, q_stance, config, limits)
+        n = self.sqp.n
+        initial = np.zeros(7 + 9 * n)
+        initial[4] = -1.0                        # no plan yet
+        initial[7:] = np.tile(np.r_[q_stance, np.zeros(6)], n)
+        self.state_index = self.DeclareDiscreteState(initial)
+        nx = plant.num_positions() + plant.num_velocities()
+        self.references_in = self.DeclareVectorInputPort("references", layout.size)
+        self.state_in = self.DeclareVectorInputPort("state", nx)
+        self.DeclarePeriodicDiscreteUpdateEvent(config.period_s, 0.0, self._replan)
+        self.DeclareVectorOutputPort(
+            "references", layout.size, self._calc_references,
+            {self.time_ticket(), self.xd_ticket(), self.references_in.ticket()})
+        self.DeclareVectorOutputPort(
+            "diagnostics", 4, self._calc_diagnostics, {self.xd_ticket()})
+
+    def _planar_state(self):
+        """(q, v) of the planar model: the mean of the two legs' AFE, KFE, HFE."""
+        q = np.mean([[j.get_angle(self.context) for j in leg] for leg in self.joints], axis=0)
+        v = np.mean([[j.get_angular_rate(self.context) for j in leg] for leg in self.joints],
+                    axis=0)
+        return q, v
+
+    def _replan(self, context, discrete_state):
+        x = self.state_in.Eval(context)
+        old = context.get_discrete_state(self.state_index).get_value()
+        new = old.copy()
+        self.plant.SetPositionsAndVelocities(self.context, x)
+        q0, v0 = self._planar_state()
+        t = context.get_time()
+        n = self.sqp.n
+        plan = old[7:].reshape(n, 9)
+        guess = self.sqp.shifted(plan, t - old[4]) if old[4] >= 0 else plan
+        start = time.perf_counter()
+        result, slack = self.sqp.solve(q0, v0, guess)
+        new[2], new[3] = time.perf_counter() - start, slack
+        if result is None:
+            new[1] += 1
+        else:
+            com = self.plant.CalcCenterOfMassPositionInWorld(self.context)
+            new[0] += 1
+            new[4] = t
+            new[5:7] = com[[0, 2]] - self.model.centroidal(q0, v0)[:2]
+            new[7:] = result.ravel()
+        discrete_state.get_mutable_vector(self.state_index).SetFromVector(new)
+
+    def _calc_references(self, context, output: BasicVector):
+        out = self.references_in.Eval(context).copy()
+        xd = context.get_discrete_state(self.state_index).get_value()
+        if xd[4] >= 0:
+            lay, n = self.layout, self.sqp.n
+            q, v, a = self.sqp.at(xd[7:].reshape(n, 9), context.get_time() - xd[4])
+            c = self.model.centroidal(q, v)
+            eps = 1e-4        # CoM acceleration by a forward difference along the plan
+            ahead = self.model.centroidal(q + eps * v, v + eps * a)
+            for j, axis in enumerate((0, 2)):
+                out[lay.com_position.start + axis] = c[j] + xd[5 + j]
+                out[lay.com_velocity.start + axis] = c[2 + j]
+                out[lay.com_acceleration.start + axis] = (ahead[2 + j] - c[2 + j]) / eps
+        output.SetFromVector(out)
+
+    def _calc_diagnostics(self, context, output: BasicVector):
+        xd = context.get_discrete_state(self.state_index).get_value()
+        output.SetFromVector([xd[2], xd[3], xd[1], xd[0]])
