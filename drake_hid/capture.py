@@ -35,7 +35,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_hid import model as hid_model
-from drake_hid.errors import ScenarioError
+from drake_hid.errors import ScenarioError, SignalError
 
 
 @dataclass
@@ -67,6 +67,7 @@ class CapturePlannerConfig:
     terminal_velocity_weight: float = 1000.0
 
 
+MAX_KNOTS = 200
 POSITIVE_FIELDS = ("period_s", "knot_interval_s")
 NONNEGATIVE_FIELDS = ("cop_margin_m", "posture_weight", "velocity_weight", "acceleration_weight",
                       "terminal_posture_weight", "terminal_velocity_weight")
@@ -83,12 +84,19 @@ def validate_capture_planner(scenario) -> None:
             bound = "> 0" if name in POSITIVE_FIELDS else ">= 0"
             raise ScenarioError(f"capture_planner.{name} must be a finite number {bound}, "
                                 f"got {value}")
-    if config.knots < 2:
-        raise ScenarioError(f"capture_planner.knots must be >= 2, got {config.knots}")
+    if (not isinstance(config.knots, int) or isinstance(config.knots, bool)
+            or not 2 <= config.knots <= MAX_KNOTS):
+        raise ScenarioError(f"capture_planner.knots must be an integer from 2 to {MAX_KNOTS} "
+                            f"(the QP's rows grow with its square), got {config.knots!r}")
     if config.period_s > config.knots * config.knot_interval_s:
         raise ScenarioError(
             f"capture_planner.period_s {config.period_s} is longer than the plan's horizon "
             f"(knots x knot_interval_s = {config.knots * config.knot_interval_s:g} s)")
+    tick = scenario.hierarchical_controller.period_s
+    if config.period_s < tick:
+        raise ScenarioError(
+            f"capture_planner.period_s {config.period_s} is shorter than the controller's "
+            f"period {tick} s (hierarchical_controller.period_s)")
     robot = scenario.robot
     if robot.variant != "lower_body" or not robot.weld_torso:
         raise ScenarioError(
@@ -101,6 +109,27 @@ def validate_capture_planner(scenario) -> None:
     if scenario.plant.ground_slope_rad != 0.0:
         raise ScenarioError("capture_planner plans on flat ground; plant.ground_slope_rad is "
                             f"{scenario.plant.ground_slope_rad}")
+    # The plan replaces the CoM's x, z references and keeps both feet flat where they stand.
+    references = scenario.references
+    for k, frame in enumerate(references.keyframes):
+        key = f"references.keyframes[{k}]"
+        if frame.com_offset_m[0] != 0 or frame.com_offset_m[2] != 0:
+            raise ScenarioError(
+                f"{key}.com_offset_m {list(frame.com_offset_m)} moves the CoM in x or z, which "
+                "capture_planner replaces by its plan: keep x and z at 0 or disable the planner")
+        if not all(frame.contact):
+            raise ScenarioError(f"{key}.contact {list(frame.contact)}: capture_planner plans "
+                                "in double support only")
+        for name in ("left_foot_offset_m", "right_foot_offset_m"):
+            if any(getattr(frame, name)):
+                raise ScenarioError(f"{key}.{name} {list(getattr(frame, name))}: "
+                                    "capture_planner keeps the feet where they stand")
+    amplitude = references.com_sine.amplitude_m
+    if references.com_sine.frequency_hz > 0 and (amplitude[0] != 0 or amplitude[2] != 0):
+        raise ScenarioError(
+            f"references.com_sine.amplitude_m {list(amplitude)} moves the CoM in x or z, which "
+            "capture_planner replaces by its plan: keep x and z at 0 or disable the planner")
+    PlanLimits.from_hierarchy(scenario.hierarchical_controller, config.cop_margin_m)
 
 
 @dataclass
@@ -109,31 +138,37 @@ class PlanLimits:
 
     x_heel: float            # CoP interval in x, sole frame [m], margin included
     x_toe: float
-    mu: float                # friction coefficient
+    mu: float                # friction coefficient of the pyramid's sides
     gain: float              # acceleration barrier gain [rad/s^2]
     padding: float           # barrier padding [rad]
+    torque_fraction: float   # share of the effort limits the controller may use
 
     @classmethod
     def from_hierarchy(cls, hierarchy, margin):
-        from drake_hid.tasks import CenterOfPressure, Friction, JointAccelerationLimits
+        """The first instance of each task in the hierarchy; a task's defaults where it has
+        none. Raises ScenarioError if the margin leaves no CoP interval."""
+        from drake_hid.tasks import (CenterOfPressure, Friction, JointAccelerationLimits,
+                                     TorqueLimits)
 
+        kinds = (CenterOfPressure, Friction, JointAccelerationLimits, TorqueLimits)
         found = {}
         for level in hierarchy.levels:
             for task in level.tasks:
-                for kind in (CenterOfPressure, Friction, JointAccelerationLimits):
+                for kind in kinds:
                     if isinstance(task, kind):
                         found.setdefault(kind, task)
-        cop = found.get(CenterOfPressure, CenterOfPressure())
-        friction = found.get(Friction, Friction())
-        barrier = found.get(JointAccelerationLimits, JointAccelerationLimits())
+        cop, friction, barrier, torque = (found.get(kind) or kind() for kind in kinds)
         lo, hi = cop.x_range_m
         middle, half = (lo + hi) / 2, cop.shrink * (hi - lo) / 2
-        if 2 * margin >= 2 * half:
+        if not 0 <= margin < half:
             raise ScenarioError(
-                f"capture_planner.cop_margin_m {margin} leaves no CoP interval (its shrunk "
-                f"length is {2 * half:.4f} m)")
-        return cls(middle - half + margin, middle + half - margin, friction.coefficient,
-                   barrier.gain, barrier.padding_rad)
+                f"capture_planner.cop_margin_m {margin} leaves no CoP interval (the "
+                f"CenterOfPressure task's shrunk interval is {2 * half:.4f} m long; the margin "
+                f"must be >= 0 and below half of that)")
+        # as FrictionTask: `inner` inscribes the pyramid in the cone
+        mu = friction.coefficient / (math.sqrt(2.0) if friction.inner else 1.0)
+        return cls(middle - half + margin, middle + half - margin, mu, barrier.gain,
+                   barrier.padding_rad, torque.fraction)
 
 
 class PlanarSqp:
@@ -154,6 +189,7 @@ class PlanarSqp:
         n = self.n = N + 1
         self.q_stance = np.asarray(q_stance, float)
         self.q_lo, self.q_hi = P.q_lower + limits.padding, P.q_upper - limits.padding
+        self.tau_max = P.tau_max * limits.torque_fraction
         self.weight = P.mass * P.gravity
         prog = MathematicalProgram()
         self.z = prog.NewContinuousVariables(9 * n, "z")
@@ -202,7 +238,7 @@ class PlanarSqp:
 
     def _knot_rows(self, zk):
         """Rows r(zk) >= 0 (scaled to about 1) and their gradient at one knot."""
-        L, w, tau_max = self.limits, self.weight, self.P.tau_max
+        L, w, tau_max = self.limits, self.weight, self.tau_max
         q, v, a = zk[:3], zk[3:6], zk[6:]
         y = self.model.outputs(q, v, a)
         J = self.model.outputs_jacobian(np.r_[zk, 0.0])[:, :9]
@@ -229,8 +265,10 @@ class PlanarSqp:
     def solve(self, q0, v0, guess):
         """One SQP step from the measured (q0, v0) about `guess` ((n, 9) knots).
 
-        Returns (plan (n, 9), largest slack), or (None, nan) if the QP failed
-        (`last_status` says how)."""
+        If the QP is infeasible it is solved again with the position bounds after the first
+        knot widened from the padded range to the URDF's limits (`relaxed` says so). Returns
+        (plan (n, 9), largest slack), or (None, nan) if that failed too (`last_status` says
+        how)."""
         n, ROWS = self.n, self.ROWS
         guess = guess.copy()
         guess[0, :6] = np.r_[q0, v0]
@@ -239,18 +277,28 @@ class PlanarSqp:
             self.A[ROWS * k:ROWS * (k + 1), 9 * k:9 * k + 9] = G
             self.lb[ROWS * k:ROWS * (k + 1)] = G @ guess[k] - R
         self.rows.evaluator().UpdateCoefficients(self.A, self.lb, self.ub)
-        lo, hi = self.box_lo.copy(), self.box_hi.copy()
-        lo[:6] = hi[:6] = np.r_[q0, v0]
-        self.box.evaluator().set_bounds(lo, hi)
         flat = guess.ravel()
         b = -self.weights * self.target - self.proximal * flat
         self.cost.evaluator().UpdateCoefficients(self.H, b, 0.0, is_convex=True)
-        result = self.solver.Solve(self.prog, np.r_[flat, np.zeros(n)], self.options)
-        self.last_status = result.get_solution_result()
-        if not result.is_success():
-            return None, math.nan
-        return (result.GetSolution(self.z).reshape(n, 9),
-                float(result.GetSolution(self.s).max()))
+        self.relaxed = False
+        for relax in (False, True):
+            lo, hi = self.box_lo.copy(), self.box_hi.copy()
+            if relax:
+                # A joint moving fast towards its limit may not be stoppable within the padded
+                # range (decelerating within the barrier and the CoP rows): then the plan may
+                # use the padding, up to the URDF's limits.
+                # (and, should the joint be past a URDF limit already, to where it is)
+                lo[9:].reshape(-1, 9)[:, :3] = np.minimum(self.P.q_lower, q0)
+                hi[9:].reshape(-1, 9)[:, :3] = np.maximum(self.P.q_upper, q0)
+            lo[:6] = hi[:6] = np.r_[q0, v0]
+            self.box.evaluator().set_bounds(lo, hi)
+            result = self.solver.Solve(self.prog, np.r_[flat, np.zeros(n)], self.options)
+            self.last_status = result.get_solution_result()
+            if result.is_success():
+                self.relaxed = relax
+                return (result.GetSolution(self.z).reshape(n, 9),
+                        float(result.GetSolution(self.s).max()))
+        return None, math.nan
 
     def shifted(self, plan, dt):
         """The plan's knots dt later (the last knot held): the next replan's guess."""
@@ -259,9 +307,11 @@ class PlanarSqp:
         return np.stack([np.interp(ts, t, plan[:, j]) for j in range(9)], axis=1)
 
     def at(self, plan, tau):
-        """(q, v, a) of the plan tau after its start (a linear between knots, held at the
-        end)."""
+        """(q, v, a) of the plan tau after its start (a linear between knots); past the
+        horizon, the last knot's q at rest."""
         h = self.h
+        if tau >= self.N * h:
+            return plan[-1, :3].copy(), np.zeros(3), np.zeros(3)
         k = min(max(int(tau / h), 0), self.n - 2)
         t = min(max(tau - k * h, 0.0), h)
         q0, v0, a0 = plan[k, :3], plan[k, 3:6], plan[k, 6:]
@@ -276,12 +326,17 @@ class CapturePlanner(LeafSystem):
 
     Input ports: `references` (the scenario's, ReferenceLayout), `state` (the plant's positions
     and velocities, or the estimate). Output ports: `references` (the input with the CoM x, z
-    entries from the plan), `diagnostics` [last QP's solve time s, its largest slack, QP
-    failures so far, plans made so far].
+    entries from the plan), `diagnostics` [last replan's solve time s, its largest slack,
+    failed replans so far, plans made so far, of those made with the bounds widened].
 
-    Discrete state: [plans made, failures, last solve time, last slack, plan start time, CoM
-    offset x, z, then the plan's knots (knots + 1) x (q, v, a)].
+    Discrete state: [plans made, failed replans, plans made with the bounds widened, last
+    solve time, last slack, plan start time, CoM offset x, z, then the plan's knots
+    (knots + 1) x (q, v, a)]. A failed replan keeps the previous plan.
     """
+
+    # discrete state: counters and the last replan's figures, then the plan
+    PLANS, FAILURES, RELAXED, SOLVE_S, SLACK, START, OFFSET = 0, 1, 2, 3, 4, 5, slice(6, 8)
+    HEADER = 8
 
     def __init__(self, plant, config, hierarchy, layout, initial_state):
         super().__init__()
@@ -289,7 +344,7 @@ class CapturePlanner(LeafSystem):
 
         self.config, self.layout, self.plant = config, layout, plant
         self.context = plant.CreateDefaultContext()
-        self.model = planar.PlanarModel(planar.read_params(planar.make_plant()[0]))
+        self.model = planar.default_model()
         self.joints = [[plant.GetJointByName(f"{side}_{j}") for j in planar.JOINTS]
                        for side in hid_model.SIDES]
         plant.SetPositionsAndVelocities(self.context, initial_state)
@@ -297,9 +352,9 @@ class CapturePlanner(LeafSystem):
         limits = PlanLimits.from_hierarchy(hierarchy, config.cop_margin_m)
         self.sqp = PlanarSqp(self.model, q_stance, config, limits)
         n = self.sqp.n
-        initial = np.zeros(7 + 9 * n)
-        initial[4] = -1.0                        # no plan yet
-        initial[7:] = np.tile(np.r_[q_stance, np.zeros(6)], n)
+        initial = np.zeros(self.HEADER + 9 * n)
+        initial[self.START] = -1.0                # no plan yet
+        initial[self.HEADER:] = np.tile(np.r_[q_stance, np.zeros(6)], n)
         self.state_index = self.DeclareDiscreteState(initial)
         nx = plant.num_positions() + plant.num_velocities()
         self.references_in = self.DeclareVectorInputPort("references", layout.size)
@@ -309,7 +364,7 @@ class CapturePlanner(LeafSystem):
             "references", layout.size, self._calc_references,
             {self.time_ticket(), self.xd_ticket(), self.references_in.ticket()})
         self.DeclareVectorOutputPort(
-            "diagnostics", 4, self._calc_diagnostics, {self.xd_ticket()})
+            "diagnostics", 5, self._calc_diagnostics, {self.xd_ticket()})
 
     def _planar_state(self):
         """(q, v) of the planar model: the mean of the two legs' AFE, KFE, HFE."""
@@ -320,42 +375,49 @@ class CapturePlanner(LeafSystem):
 
     def _replan(self, context, discrete_state):
         x = self.state_in.Eval(context)
+        if not np.all(np.isfinite(x)):
+            raise SignalError(f"capture_planner input state is not finite at t = "
+                              f"{context.get_time()}: {x}")
         old = context.get_discrete_state(self.state_index).get_value()
         new = old.copy()
         self.plant.SetPositionsAndVelocities(self.context, x)
         q0, v0 = self._planar_state()
         t = context.get_time()
         n = self.sqp.n
-        plan = old[7:].reshape(n, 9)
-        guess = self.sqp.shifted(plan, t - old[4]) if old[4] >= 0 else plan
+        plan = old[self.HEADER:].reshape(n, 9)
+        guess = (self.sqp.shifted(plan, t - old[self.START]) if old[self.START] >= 0
+                 else plan)
         start = time.perf_counter()
         result, slack = self.sqp.solve(q0, v0, guess)
-        new[2], new[3] = time.perf_counter() - start, slack
+        new[self.SOLVE_S], new[self.SLACK] = time.perf_counter() - start, slack
         if result is None:
-            new[1] += 1
+            new[self.FAILURES] += 1
         else:
             com = self.plant.CalcCenterOfMassPositionInWorld(self.context)
-            new[0] += 1
-            new[4] = t
-            new[5:7] = com[[0, 2]] - self.model.centroidal(q0, v0)[:2]
-            new[7:] = result.ravel()
+            new[self.PLANS] += 1
+            new[self.RELAXED] += self.sqp.relaxed
+            new[self.START] = t
+            new[self.OFFSET] = com[[0, 2]] - self.model.centroidal(q0, v0)[:2]
+            new[self.HEADER:] = result.ravel()
         discrete_state.get_mutable_vector(self.state_index).SetFromVector(new)
 
     def _calc_references(self, context, output: BasicVector):
         out = self.references_in.Eval(context).copy()
         xd = context.get_discrete_state(self.state_index).get_value()
-        if xd[4] >= 0:
+        if xd[self.START] >= 0:
             lay, n = self.layout, self.sqp.n
-            q, v, a = self.sqp.at(xd[7:].reshape(n, 9), context.get_time() - xd[4])
+            q, v, a = self.sqp.at(xd[self.HEADER:].reshape(n, 9),
+                                  context.get_time() - xd[self.START])
             c = self.model.centroidal(q, v)
             eps = 1e-4        # CoM acceleration by a forward difference along the plan
             ahead = self.model.centroidal(q + eps * v, v + eps * a)
             for j, axis in enumerate((0, 2)):
-                out[lay.com_position.start + axis] = c[j] + xd[5 + j]
+                out[lay.com_position.start + axis] = c[j] + xd[self.OFFSET][j]
                 out[lay.com_velocity.start + axis] = c[2 + j]
                 out[lay.com_acceleration.start + axis] = (ahead[2 + j] - c[2 + j]) / eps
         output.SetFromVector(out)
 
     def _calc_diagnostics(self, context, output: BasicVector):
         xd = context.get_discrete_state(self.state_index).get_value()
-        output.SetFromVector([xd[2], xd[3], xd[1], xd[0]])
+        output.SetFromVector(xd[[self.SOLVE_S, self.SLACK, self.FAILURES, self.PLANS,
+                                 self.RELAXED]])

@@ -18,6 +18,7 @@ ankle links, feet and sole plates (fixed to the ground).
 """
 
 import dataclasses
+import functools
 
 import numpy as np
 import sympy as sp
@@ -240,6 +241,13 @@ class PlanarModel:
     def hip(self, q, v, a):
         """Returns (6,): position, velocity, acceleration (x, z) of the hip axis from O."""
         return np.asarray(self._hip(np.r_[q, v, a]), float).ravel()
+
+
+@functools.lru_cache(maxsize=1)
+def default_model():
+    """The PlanarModel of the package's robot, built once per process (the lambdified
+    expressions take about 2 s to make; the model holds no state, so systems share it)."""
+    return PlanarModel(read_params(make_plant()[0]))
 
 
 def upper_pitch(params, q):

@@ -321,13 +321,15 @@ def summarize(scenario, built, logs, monitor, simulated, wall) -> dict:
         "wall_time_s": float(wall),
     }
     if "capture_planner" in logs:
-        # [solve time s, largest slack, failures so far, plans so far] after each replan
+        # [solve time s, largest slack, failures so far, plans so far, of those made with
+        # the position bounds widened to the URDF's] after each replan
         planner = logs["capture_planner"][1:]
         if len(planner):
             solve_ms = 1e3 * planner[:, 0]
             summary["capture_planner"] = {
                 "replans": int(planner[-1, 3] + planner[-1, 2]),
                 "failures": int(planner[-1, 2]),
+                "relaxed": int(planner[-1, 4]),
                 "solve_ms_median": float(np.median(solve_ms)),
                 "solve_ms_p99": float(np.percentile(solve_ms, 99)),
                 "solve_ms_max": float(np.max(solve_ms)),

@@ -8,6 +8,7 @@ changes only the CoM x, z references and, standing still, leaves them where they
 """
 
 import pathlib
+import re
 import sys
 
 import numpy as np
@@ -18,7 +19,7 @@ from drake_hid import planar
 from drake_hid.capture import CapturePlannerConfig, PlanarSqp, PlanLimits
 from drake_hid.errors import ScenarioError
 from drake_hid.builder import build_diagram
-from drake_hid.scenario import load_scenario
+from drake_hid.scenario import load_scenario, validate
 from drake_hid.simulation import run_scenario
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
@@ -104,6 +105,28 @@ def test_plan_is_the_exact_integral_of_its_accelerations(converged_plan):
             np.testing.assert_allclose(got, want, atol=1e-12)
 
 
+def test_plan_between_knots_is_the_integral_of_its_accelerations(converged_plan):
+    """Between knots `at` gives the integrals of the piecewise linear a: against a
+    trapezoidal integration of a on a 0.1 ms grid (1e-7 rad, 1e-7 rad/s); past the horizon it
+    holds the last knot at rest."""
+    sqp, plan, _, _ = converged_plan
+    h, n = sqp.h, sqp.n
+    t = np.linspace(0.0, (n - 1) * h, (n - 1) * 400 + 1)
+    knots = np.arange(n) * h
+    a = np.stack([np.interp(t, knots, plan[:, 6 + j]) for j in range(3)], axis=1)
+    dt = t[1] - t[0]
+    v = plan[0, 3:6] + np.vstack([np.zeros(3), np.cumsum((a[1:] + a[:-1]) / 2 * dt, axis=0)])
+    q = plan[0, :3] + np.vstack([np.zeros(3), np.cumsum((v[1:] + v[:-1]) / 2 * dt, axis=0)])
+    for i in range(57, len(t), 397):           # off the knots
+        got_q, got_v, got_a = sqp.at(plan, t[i])
+        np.testing.assert_allclose(got_q, q[i], atol=1e-7)
+        np.testing.assert_allclose(got_v, v[i], atol=1e-7)
+        np.testing.assert_allclose(got_a, a[i], atol=1e-12)
+    q_end, v_end, a_end = sqp.at(plan, n * h + 0.5)
+    np.testing.assert_array_equal(q_end, plan[-1, :3])
+    assert not np.any(v_end) and not np.any(a_end)
+
+
 def test_plan_keeps_the_limits(converged_plan, model):
     """At every knot, evaluated with the nonlinear model: the CoP inside the margin-shrunk
     interval (0.1 mm), friction and a positive normal force (0.1 N), torques within limits, the
@@ -132,16 +155,20 @@ def test_plan_keeps_the_limits(converged_plan, model):
 
 
 def test_limits_come_from_the_hierarchy():
-    """The plan's CoP interval, friction and barrier are the scenario's tasks' (exact)."""
+    """The plan's CoP interval, friction pyramid, torque share and barrier are the scenario's
+    tasks' (1e-12)."""
     scenario = load_scenario(EXPERIMENTS, "push_recovery",
                              "{hierarchical_controller: {levels: [{name: c, tasks: ["
                              "!CenterOfPressure {x_range_m: [-0.06, 0.1], shrink: 0.5}, "
-                             "!Friction {coefficient: 0.5}, "
+                             "!Friction {coefficient: 0.5, inner: true}, "
+                             "!TorqueLimits {fraction: 0.25}, "
                              "!JointAccelerationLimits {gain: 30, padding_rad: 0.05}]}]}}")
     limits = PlanLimits.from_hierarchy(scenario.hierarchical_controller, 0.01)
     assert (limits.x_heel, limits.x_toe) == pytest.approx((0.02 - 0.04 + 0.01,
                                                            0.02 + 0.04 - 0.01))
-    assert (limits.mu, limits.gain, limits.padding) == (0.5, 30, 0.05)
+    # the inscribed pyramid's mu, as FrictionTask's
+    assert limits.mu == pytest.approx(0.5 / np.sqrt(2))
+    assert (limits.gain, limits.padding, limits.torque_fraction) == (30, 0.05, 0.25)
 
 
 def test_planner_in_the_diagram_changes_only_the_com_x_z():
@@ -173,6 +200,15 @@ def test_planner_in_the_diagram_changes_only_the_com_x_z():
     np.testing.assert_array_equal(out[~changed], given[~changed])
     position = [lay.com_position.start, lay.com_position.start + 2]
     np.testing.assert_allclose(out[position], given[position], atol=1e-3)
+    # and the x, z entries are the plan's (not the input passed through)
+    xd = own.get_discrete_state(system.state_index).get_value()
+    assert xd[system.START] >= 0
+    plan = xd[system.HEADER:].reshape(system.sqp.n, 9)
+    q, v, _ = system.sqp.at(plan, context.get_time() - xd[system.START])
+    com = system.model.centroidal(q, v)
+    np.testing.assert_allclose(out[position], com[:2] + xd[system.OFFSET], atol=1e-12)
+    np.testing.assert_allclose(out[[lay.com_velocity.start, lay.com_velocity.start + 2]],
+                               com[2:4], atol=1e-12)
 
 
 @pytest.mark.parametrize("text,key", [
@@ -183,8 +219,60 @@ def test_planner_in_the_diagram_changes_only_the_com_x_z():
     ("{robot: {variant: 25dof, weld_torso: false}}", "capture_planner needs robot"),
     ("{controller: orthogonal}", "capture_planner needs controller"),
     ("{plant: {ground_slope_rad: 0.1}}", "plant.ground_slope_rad"),
+    ("{capture_planner: {knots: 500}}", "capture_planner.knots"),
+    ("{capture_planner: {period_s: 0.0005}}", "capture_planner.period_s"),
+    ("{capture_planner: {cop_margin_m: 0.06}}", "capture_planner.cop_margin_m"),
+    ("{references: {keyframes: [{time_s: 1.0, com_offset_m: [0, 0, -0.02]}]}}",
+     r"references.keyframes[0].com_offset_m"),
+    ("{references: {keyframes: [{time_s: 1.0, contact: [true, false], force_share: [1, 0]}]}}",
+     r"references.keyframes[0].contact"),
+    ("{references: {com_sine: {amplitude_m: [0, 0, 0.02], frequency_hz: 0.3}}}",
+     "references.com_sine.amplitude_m"),
 ])
 def test_bad_planner_settings_are_refused(text, key):
     """Settings the planner cannot run with are refused at load, naming the key."""
-    with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
+    with pytest.raises(ScenarioError, match=re.escape(key)):
         load_scenario(EXPERIMENTS, "push_recovery", text)
+
+
+def test_knots_must_be_an_integer():
+    """knots set from Python as a float is refused by name (YAML makes it an int)."""
+    scenario = load_scenario(EXPERIMENTS, "push_recovery")
+    scenario.capture_planner.knots = 30.0
+    with pytest.raises(ScenarioError, match=r"capture_planner\.knots must be an integer"):
+        validate(scenario)
+
+
+def test_non_finite_state_is_refused():
+    """A replan from a non-finite state raises SignalError naming the input, the time and the
+    value, instead of passing NaN references on."""
+    from drake_hid.errors import SignalError
+
+    scenario = load_scenario(EXPERIMENTS, "push_recovery", "{duration_s: 0.05, pushes: []}")
+    built = build_diagram(scenario)
+    system = built.extras["capture_planner"]
+    context = system.CreateDefaultContext()
+    state = np.array(built.initial_state, float)
+    state[3] = np.nan
+    system.GetInputPort("state").FixValue(context, state)
+    system.GetInputPort("references").FixValue(
+        context, np.zeros(built.controller.reference_layout.size))
+    with pytest.raises(SignalError, match=r"capture_planner input state is not finite at t = 0"):
+        system.EvalUniquePeriodicDiscreteUpdate(context)
+
+
+def test_a_joint_that_cannot_stop_in_the_padding_widens_the_bounds(model):
+    """The knee 0.057 rad above its URDF limit and closing at 1.9 rad/s (a state of the
+    torso-back-high 9.5 Ns run): no plan keeps the padded range, so the QP is solved again with
+    the URDF's limits, which every knot keeps (1e-6)."""
+    config = CapturePlannerConfig(enabled=True)
+    scenario = load_scenario(EXPERIMENTS, "push_recovery")
+    limits = PlanLimits.from_hierarchy(scenario.hierarchical_controller, config.cop_margin_m)
+    sqp = PlanarSqp(model, Q_STANCE, config, limits)
+    q0 = np.array([-0.10056383, 0.06657905, 1.29250601])
+    v0 = np.array([-1.05078463, -1.8976182, 2.85626296])
+    plan, slack = sqp.solve(q0, v0, np.tile(np.r_[q0, np.zeros(6)], (sqp.n, 1)))
+    assert plan is not None and sqp.relaxed
+    assert np.all(plan[:, :3] >= model.params.q_lower - 1e-6)
+    assert np.all(plan[:, :3] <= model.params.q_upper + 1e-6)
+    assert plan[:, 1].min() < sqp.q_lo[1]        # it does use the padding
