@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from bench_controller import stats  # the benchmarks' one distribution line
 from drake_hid.builder import build_diagram
 from drake_hid.scenario import load_scenario
 from drake_hid.simulation import run_scenario
@@ -23,12 +24,6 @@ from drake_hid.simulation import run_scenario
 EXPERIMENTS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "experiments.yaml"
 PUSH = ("{pushes: [{body: torso, start_s: 1.0, duration_s: 0.033, force_W: [-287.88, 0, 0], "
         "p_BoBq_B: [0.12, 0, 0.1]}]}")
-
-
-def stats(name, values_ms):
-    v = np.asarray(values_ms)
-    print(f"  {name:<30} median {np.median(v):7.3f}  p99 {np.percentile(v, 99):7.3f}  "
-          f"max {np.max(v):7.3f} ms   (n = {len(v)})")
 
 
 def main():

@@ -397,8 +397,9 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
     if scenario.capture_planner.enabled:
         from drake_hid.capture import CapturePlanner
 
+        # the controller's plant (the planner keeps its own Context of it)
         planner = builder.AddNamedSystem("capture_planner", CapturePlanner(
-            make_controller_plant(scenario), scenario.capture_planner,
+            controller_plant, scenario.capture_planner,
             scenario.hierarchical_controller, controller.reference_layout, initial_state))
         builder.Connect(references.get_output_port(), planner.GetInputPort("references"))
         builder.Connect(planner.GetOutputPort("references"),

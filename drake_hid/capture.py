@@ -149,6 +149,8 @@ class PlanLimits:
         none. Raises ScenarioError if the margin leaves no CoP interval."""
         from drake_hid.tasks import (CenterOfPressure, Friction, JointAccelerationLimits,
                                      TorqueLimits)
+        from drake_hid.tasks.center_of_pressure import support_rectangle
+        from drake_hid.tasks.friction import pyramid_coefficient
 
         kinds = (CenterOfPressure, Friction, JointAccelerationLimits, TorqueLimits)
         found = {}
@@ -158,17 +160,15 @@ class PlanLimits:
                     if isinstance(task, kind):
                         found.setdefault(kind, task)
         cop, friction, barrier, torque = (found.get(kind) or kind() for kind in kinds)
-        lo, hi = cop.x_range_m
-        middle, half = (lo + hi) / 2, cop.shrink * (hi - lo) / 2
-        if not 0 <= margin < half:
+        # the task's own shrunk rectangle; its x interval is the same for either foot
+        x_min, x_max = support_rectangle(cop, True)[:2]
+        if not 0 <= 2 * margin < x_max - x_min:
             raise ScenarioError(
                 f"capture_planner.cop_margin_m {margin} leaves no CoP interval (the "
-                f"CenterOfPressure task's shrunk interval is {2 * half:.4f} m long; the margin "
-                f"must be >= 0 and below half of that)")
-        # as FrictionTask: `inner` inscribes the pyramid in the cone
-        mu = friction.coefficient / (math.sqrt(2.0) if friction.inner else 1.0)
-        return cls(middle - half + margin, middle + half - margin, mu, barrier.gain,
-                   barrier.padding_rad, torque.fraction)
+                f"CenterOfPressure task's shrunk interval is {x_max - x_min:.4f} m long; the "
+                f"margin must be >= 0 and below half of that)")
+        return cls(float(x_min + margin), float(x_max - margin), pyramid_coefficient(friction),
+                   barrier.gain, barrier.padding_rad, torque.fraction)
 
 
 class PlanarSqp:
@@ -223,10 +223,12 @@ class PlanarSqp:
         diagonal[N, :3] += config.terminal_posture_weight
         diagonal[N, 3:6] += config.terminal_velocity_weight
         self.proximal = 1e-4          # keeps the QP strictly convex and the steps short
-        self.H = np.diag(diagonal.ravel() + self.proximal)
+        H = np.diag(diagonal.ravel() + self.proximal)
         self.target = np.tile(np.r_[self.q_stance, np.zeros(6)], n)
         self.weights = diagonal.ravel()
-        self.cost = prog.AddQuadraticCost(self.H, np.zeros(9 * n), self.z, is_convex=True)
+        prog.AddQuadraticCost(H, np.zeros(9 * n), self.z, is_convex=True)
+        # the linear term changes with each replan's guess; H does not
+        self.linear_cost = prog.AddLinearCost(np.zeros(9 * n), 0.0, self.z)
         slack_weight = 1e4
         prog.AddQuadraticCost(slack_weight * np.eye(n), slack_weight * np.ones(n), self.s,
                               is_convex=True)
@@ -279,15 +281,15 @@ class PlanarSqp:
         self.rows.evaluator().UpdateCoefficients(self.A, self.lb, self.ub)
         flat = guess.ravel()
         b = -self.weights * self.target - self.proximal * flat
-        self.cost.evaluator().UpdateCoefficients(self.H, b, 0.0, is_convex=True)
+        self.linear_cost.evaluator().UpdateCoefficients(b, 0.0)
         self.relaxed = False
         for relax in (False, True):
             lo, hi = self.box_lo.copy(), self.box_hi.copy()
             if relax:
                 # A joint moving fast towards its limit may not be stoppable within the padded
                 # range (decelerating within the barrier and the CoP rows): then the plan may
-                # use the padding, up to the URDF's limits.
-                # (and, should the joint be past a URDF limit already, to where it is)
+                # use the padding, up to the URDF's limits, or to where the joint is if it is
+                # past one already.
                 lo[9:].reshape(-1, 9)[:, :3] = np.minimum(self.P.q_lower, q0)
                 hi[9:].reshape(-1, 9)[:, :3] = np.maximum(self.P.q_upper, q0)
             lo[:6] = hi[:6] = np.r_[q0, v0]

@@ -41,6 +41,12 @@ class Friction:
     frame: str = "sole"
 
 
+def pyramid_coefficient(config: Friction) -> float:
+    """The friction coefficient of the pyramid's sides: `coefficient`, divided by sqrt(2) when
+    `inner` inscribes the pyramid in the cone."""
+    return config.coefficient / (np.sqrt(2.0) if config.inner else 1.0)
+
+
 class FrictionTask(Task):
     kind = "friction"
 
@@ -51,7 +57,7 @@ class FrictionTask(Task):
             raise ScenarioError(
                 f"task {self.name!r}: coefficient must be > 0, got {config.coefficient}")
         self._ground = check_frame(self.name, config.frame)
-        self.mu = config.coefficient / (np.sqrt(2.0) if config.inner else 1.0)
+        self.mu = pyramid_coefficient(config)
         lever = config.torsion_lever_m
         if not np.isfinite(lever) or lever < 0:
             raise ScenarioError(
