@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 from typing import List, Sequence
 
 import numpy as np
+import yaml
 
 from drake_hid.errors import ScenarioError
 from drake_hid.hydraulic_actuator import (
@@ -380,6 +381,10 @@ def spool_response(joint: HydraulicJointConfig, command: np.ndarray, period: flo
     return out
 
 
+# A gains file holds a few numbers per joint; anything far larger is not one.
+_GAINS_FILE_MAX_BYTES = 1 << 20
+
+
 @dataclass
 class TunedJointGains:
     """Tuned force-loop gains of one joint, and what they achieved on the joint-level model."""
@@ -413,10 +418,64 @@ class TunedActuatorGains:
 
     @staticmethod
     def from_file(filename: str) -> "TunedActuatorGains":
-        """Loads a YAML gains file (unknown keys are errors)."""
+        """Loads a YAML gains file (unknown keys are errors).
+
+        Raises:
+            ScenarioError: the file cannot be read, is not YAML text, is empty, is not a
+                gains file (e.g. a scenario file), or holds a gain that is not finite and >= 0.
+        """
         from pydrake.common.yaml import yaml_load_typed
-        return yaml_load_typed(schema=TunedActuatorGains, filename=filename,
-                               defaults=TunedActuatorGains())
+
+        what = (f"hydraulic.gains_file {str(filename)!r}")
+        hint = "write one with examples/tune_actuators.py --output FILE"
+        try:
+            with open(filename, "rb") as f:
+                raw = f.read(_GAINS_FILE_MAX_BYTES + 1)
+        except OSError as error:
+            raise ScenarioError(f"{what} cannot be read: {error.strerror}") from None
+        if len(raw) > _GAINS_FILE_MAX_BYTES:
+            raise ScenarioError(f"{what} is larger than {_GAINS_FILE_MAX_BYTES} bytes; "
+                                f"a gains file is a few kB ({hint})")
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError:
+            text = None
+        if text is None or "\x00" in text:
+            raise ScenarioError(f"{what} is not a YAML text file (binary content); {hint}")
+        if not text.strip():
+            raise ScenarioError(f"{what} is empty; {hint}")
+        try:
+            # The node tree only (tags and aliases not constructed): what the file holds.
+            root = yaml.compose(text, Loader=yaml.SafeLoader)
+        except yaml.YAMLError as error:
+            raise ScenarioError(f"{what} is not valid YAML: {error}") from None
+        keys = ([str(key.value) for key, _ in root.value]
+                if isinstance(root, yaml.MappingNode) else None)
+        if keys != ["joints"]:
+            keys = sorted(keys) if keys is not None else "not a mapping"
+            raise ScenarioError(
+                f"{what} is not a gains file: it must hold one key, joints (a list of per-joint "
+                f"gains), got {keys}; {hint}")
+        try:
+            gains = yaml_load_typed(schema=TunedActuatorGains, data=text,
+                                    defaults=TunedActuatorGains())
+        except (RuntimeError, ValueError, TypeError, AssertionError) as error:
+            raise ScenarioError(f"{what}: {error}") from None
+        for k, joint in enumerate(gains.joints):
+            for name in ("proportional_gain", "derivative_gain"):
+                value = getattr(joint, name)
+                if not np.isfinite(value) or value < 0:
+                    raise ScenarioError(f"{what}: joints[{k}] ({joint.name!r}).{name} must be a "
+                                        f"finite number >= 0, got {value}")
+            positions = joint.velocity_compensation_positions
+            values = joint.velocity_compensation_gains
+            if len(positions) != len(values) or not np.all(np.isfinite(positions)) \
+                    or not np.all(np.isfinite(values)) or np.any(np.asarray(values) < 0):
+                raise ScenarioError(
+                    f"{what}: joints[{k}] ({joint.name!r}) velocity_compensation_positions and "
+                    f"_gains must be finite lists of one length, the gains >= 0, got "
+                    f"{positions} and {values}")
+        return gains
 
     def to_file(self, filename: str) -> None:
         from pydrake.common.yaml import yaml_dump_typed
