@@ -155,9 +155,13 @@ push_recovery:
           - !JointAccelerationLimits {}
       - name: motion
         tasks:
-          - !Momentum { angular_weight: 0.1 }
+          - !Momentum { angular_weight: 0.1, position_integral_gain: [10, 10, 40] }
           - !Posture { weight: 0.1 }
           - !ForceRegularizer { weight: 0.01 }
+
+# The momentum task's integral term (I 10, 10, 40 /s^3, within 2 cm of the reference) removes the
+# steady CoM error a model error leaves: 10 % more mass in the plant than in the controller's
+# model sinks the CoM 12.7 mm under the PD alone (tests/test_model_error.py).
 
 # The same with the momentum task's linear gains from an LQR on the CoM double integrator
 # (tasks/momentum.py: Bryson costs 2 cm, 0.2 m/s, 0.73 m/s^2 horizontally) instead of the
@@ -181,7 +185,8 @@ push_recovery_lqr:
           - !JointAccelerationLimits {}
       - name: motion
         tasks:
-          - !Momentum { feedback: lqr, angular_weight: 0.1 }
+          - !Momentum { feedback: lqr, angular_weight: 0.1,
+                        position_integral_gain: [10, 10, 40] }
           - !Posture { weight: 0.1 }
           - !ForceRegularizer { weight: 0.01 }
 

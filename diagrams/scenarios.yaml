@@ -6,7 +6,8 @@
 # The force regulariser weighs 1e-2: at 1e-3 the level priced internal wrenches so low that,
 # once the CoP saturated, it bought 1e-3 N of momentum for 170 N of opposite foot forces
 # (tests/test_robustness.py); with the hydraulic actuators on the estimate the 5 Ns push
-# then fell.
+# then fell. The momentum task's integral term removes the steady CoM error a model error leaves
+# (10 % more mass in the plant sinks the CoM 12.7 mm under the PD alone).
 momentum_balance:
   description: "momentum-based balance, 14 DoF (seed table: max 0.4 ms)"
   duration_s: 10.0
@@ -22,7 +23,7 @@ momentum_balance:
           - !JointAccelerationLimits {}
       - name: motion
         tasks:
-          - !Momentum {}
+          - !Momentum { position_integral_gain: [10, 10, 40] }
           - !Posture { weight: 0.1 }
           - !ForceRegularizer { weight: 0.01 }
 
@@ -45,7 +46,7 @@ push_recovery:
           - !JointAccelerationLimits {}
       - name: motion
         tasks:
-          - !Momentum {}
+          - !Momentum { position_integral_gain: [10, 10, 40] }
           - !Posture { weight: 0.1 }
           - !ForceRegularizer { weight: 0.01 }
 

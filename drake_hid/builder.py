@@ -20,11 +20,14 @@ from pydrake.multibody.plant import (
     AddMultibodyPlant, ContactResults, CoulombFriction, MultibodyPlant, MultibodyPlantConfig)
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer
+from pydrake.systems.primitives import (
+    Gain, LogVectorOutput, MatrixGain, Multiplexer, Saturation)
 
 from drake_hid.controller import HierarchicalInverseDynamicsController, NominalPose
 from drake_hid.model import SOLE_FRAMES, SOLE_PLATE_LINKS, add_robot, set_standing_pose
 from drake_hid.orthogonal import OrthogonalDecompositionController
+from drake_hid.faults import SampleFaults
+from drake_hid.model_error import check_model_error
 from drake_hid.pushes import PushSource
 from drake_hid.references import ReferenceSource
 from drake_hid.robot import RobotQuantities
@@ -249,8 +252,24 @@ def add_actuation(builder, scenario, plant, controller, joint_names):
     """Connects the controller's torques to the plant: directly (`ideal`) or through the
     hydraulic actuators' force loops (`hydraulic`). Returns (actuator or None, joint-state
     selector system or None)."""
+    command = controller.GetOutputPort("actuation")
+    fraction = scenario.faults.torque_limit_fraction
+    if fraction < 1.0:
+        # Injected actuator saturation below the model's limits.
+        limits = fraction * np.array([plant.get_joint_actuator(index).effort_limit()
+                                      for index in plant.GetJointActuatorIndices()])
+        saturation = builder.AddNamedSystem("actuator_saturation", Saturation(-limits, limits))
+        builder.Connect(command, saturation.get_input_port())
+        command = saturation.get_output_port()
+    plant_input = plant.get_actuation_input_port()
+    scale = scenario.model_error.torque_scale
+    if scale != 1.0:
+        gain = builder.AddNamedSystem("torque_gain_error",
+                                      Gain(scale, plant.num_actuated_dofs()))
+        builder.Connect(gain.get_output_port(), plant_input)
+        plant_input = gain.get_input_port()
     if scenario.actuator == "ideal":
-        builder.Connect(controller.GetOutputPort("actuation"), plant.get_actuation_input_port())
+        builder.Connect(command, plant_input)
         return None, None
     from drake_hid.hydraulic_actuator import HydraulicActuator, sarcos_actuator_config
 
@@ -267,8 +286,8 @@ def add_actuation(builder, scenario, plant, controller, joint_names):
         "joint_state_selector", MatrixGain(joint_state_selector(plant, joint_names)))
     builder.Connect(plant.get_state_output_port(), selector.get_input_port())
     builder.Connect(selector.get_output_port(), actuator.GetInputPort("joint_state"))
-    builder.Connect(controller.GetOutputPort("actuation"), actuator.GetInputPort("desired_torque"))
-    builder.Connect(actuator.GetOutputPort("torque"), plant.get_actuation_input_port())
+    builder.Connect(command, actuator.GetInputPort("desired_torque"))
+    builder.Connect(actuator.GetOutputPort("torque"), plant_input)
     return actuator, selector
 
 
@@ -360,6 +379,7 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
     add_ground(plant, scenario)
     plant.Finalize()
     filter_self_collisions(plant, scene_graph, instance)
+    check_model_error(scenario.model_error, plant, instance)
 
     # The initial state: the nominal stance, lifted so the contact spheres just touch the ground.
     plant_context = plant.CreateDefaultContext()
@@ -387,7 +407,7 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
             "hierarchical_controller",
             HierarchicalInverseDynamicsController(
                 controller_plant, scenario.hierarchical_controller, nominal, SOLE_FRAMES,
-                (True, False)))
+                (True, False), faults=scenario.faults))
         period = scenario.hierarchical_controller.period_s
     references = builder.AddNamedSystem(
         "references", ReferenceSource(scenario.references, initial_com))
@@ -432,11 +452,15 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         for i, sensor in enumerate(sensors["force_torque"]):
             builder.Connect(sensor.GetOutputPort("wrench"), wrenches.get_input_port(i))
         builder.Connect(wrenches.get_output_port(), estimator.GetInputPort("foot_wrenches"))
-        builder.Connect(estimator.GetOutputPort("estimated_state"),
-                        controller.GetInputPort("estimated_state"))
+        controller_state = estimator.GetOutputPort("estimated_state")
     else:
-        builder.Connect(plant.get_state_output_port(),
-                        controller.GetInputPort("estimated_state"))
+        controller_state = plant.get_state_output_port()
+    if scenario.faults.any_state_faults():
+        sample_faults = builder.AddNamedSystem("state_faults", SampleFaults(
+            controller_state.size(), scenario.faults, period))
+        builder.Connect(controller_state, sample_faults.get_input_port())
+        controller_state = sample_faults.get_output_port()
+    builder.Connect(controller_state, controller.GetInputPort("estimated_state"))
     if planner is not None:
         state = (estimator.GetOutputPort("estimated_state") if estimator is not None
                  else plant.get_state_output_port())

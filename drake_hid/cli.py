@@ -60,13 +60,25 @@ def _format_summary(summary) -> str:
         if residual:
             lines.append("         residual: " + ", ".join(
                 f"{t['name']} {t['max_eq_residual']:.2e}" for t in residual))
+    if summary.get("failed_ticks"):
+        lines.append(f"  failed ticks: {summary['failed_ticks']} "
+                     f"({100 * summary['failed_tick_fraction']:.2f} % of ticks; the scenario "
+                     f"allows {100 * summary['max_failed_tick_fraction']:.2f} %, "
+                     f"monitor.max_failed_tick_fraction)"
+                     + ("" if summary["healthy"] else ": TOO MANY, the run is not healthy"))
     for push in summary.get("pushes", []):
         recovery = push["recovery_time_s"]
+        status = push.get("recovery", "recovered" if recovery is not None else "not recovered")
+        if status == "recovered":
+            back = f"back within 1 cm after {recovery:.2f} s"
+        elif status == "unknown":
+            back = ("recovery unknown (the run ended before the CoM could be seen to stay "
+                    "within 1 cm)")
+        else:
+            back = "back within 1 cm after never (not by the run's end)"
         lines.append(f"  push on {push['body']} at {push['start_s']:.2f} s "
                      f"({push['impulse_ns']:.1f} Ns): CoM excursion "
-                     f"{1e3 * push['com_excursion_m']:.1f} mm, back within 1 cm after "
-                     + (f"{recovery:.2f} s" if recovery is not None else
-                        "never (not by the run's end)"))
+                     f"{1e3 * push['com_excursion_m']:.1f} mm, {back}")
     for push in summary.get("pushes_not_applied", []):
         lines.append(f"  push on {push['body']} at {push['start_s']:.2f} s: not applied, the run "
                      f"ends at {summary['duration_s']:.2f} s")
@@ -143,6 +155,11 @@ def command_run(args) -> int:
         from drake_hid.replay import keep_meshcat_open
 
         keep_meshcat_open(meshcat)
+    if not result.summary.get("healthy", True):
+        print(f"drake-hid: {result.summary['failed_ticks']} failed ticks, more than "
+              f"monitor.max_failed_tick_fraction ({result.summary['max_failed_tick_fraction']}) "
+              f"allows", file=sys.stderr)
+        return 3
     return 0
 
 

@@ -21,6 +21,7 @@ import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_hid.errors import HqpError, ScenarioError, SignalError
+from drake_hid.faults import FaultsConfig, SolverFaults
 from drake_hid.hierarchy import HierarchyAssembly, LevelConfig
 from drake_hid.hqp import CascadeOptions, CascadeSolver
 from drake_hid.model import HAND_FRAMES
@@ -69,6 +70,26 @@ class SolverConfig:
 
 
 @dataclass
+class SolutionCheckConfig:
+    """What the controller demands of a solution the cascade calls a success before it sends
+    its torques; a solution that fails a check counts as a failed tick (the last good torques
+    are held).
+
+    Attributes:
+        newton_euler_tolerance: Largest |M_b qdd + h_b - J_b^T lambda| of the floating base's six
+            rows [N, N m] (the rows are hard: a correct solution meets them to about 1e-9).
+        contact_tolerance: Largest |J qdd + Jdot v| (with the contact task's damping) of a
+            stance foot [m/s^2, rad/s^2], also hard.
+        torque_tolerance: How far a torque may exceed its limit beyond what the torque-limit
+            rows' slack allows, as a fraction of the limit.
+    """
+
+    newton_euler_tolerance: float = 1e-3
+    contact_tolerance: float = 1e-3
+    torque_tolerance: float = 1e-4
+
+
+@dataclass
 class HierarchicalControllerConfig:
     """The hierarchical controller's settings.
 
@@ -79,12 +100,14 @@ class HierarchicalControllerConfig:
         substitute_torques: Solve over y = [qdd; lambda] with tau = S (M qdd + h - Jc^T lambda)
             substituted out (the seed's speed-up); false keeps tau in y = [qdd; tau; lambda] and
             needs an `!EquationsOfMotion {}` level.
+        solution_check: The checks every solution passes before its torques are sent.
     """
 
     period_s: float = 1e-3
     levels: List[LevelConfig] = field(default_factory=list)
     solver: SolverConfig = field(default_factory=SolverConfig)
     substitute_torques: bool = True
+    solution_check: SolutionCheckConfig = field(default_factory=SolutionCheckConfig)
 
 
 @dataclass
@@ -207,6 +230,7 @@ class BalanceControllerSystem(LeafSystem):
         # the failed ticks so far (reset by the initialization event).
         self._torques = np.zeros(num_actuators)
         self._failures = 0
+        self._tick_time = 0.0
         self._actuation_index = self.DeclareDiscreteState(num_actuators)
         self._diagnostics_index = self.DeclareDiscreteState(diagnostics_size)
         self.DeclareStateOutputPort("actuation", self._actuation_index)
@@ -219,6 +243,8 @@ class BalanceControllerSystem(LeafSystem):
         ticks, no warm starts (they live outside the Context)."""
         self._torques[:] = 0.0
         self._failures = 0
+        if hasattr(self, "rejected_solutions"):
+            self.rejected_solutions = 0
         # A subclass need not have a solver, nor one with warm starts.
         forget = getattr(getattr(self, "solver", None), "forget_warm_starts", None)
         if forget is not None:
@@ -226,6 +252,7 @@ class BalanceControllerSystem(LeafSystem):
         return self._update(context, discrete_state)
 
     def _update(self, context, discrete_state):
+        self._tick_time = context.get_time()
         x = self.state_port.Eval(context)
         refs = self.references_port.Eval(context)
         torques, diagnostics = self.compute(x, refs)
@@ -263,13 +290,21 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         config: `HierarchicalControllerConfig`.
         nominal: The stance the posture tasks return to.
         foot_frames: Sole frame names, left first. foot_is_left: which feet are left feet.
+        faults: Injected solver failures and corrupted solutions (`drake_hid.faults`); none
+            by default.
+
+    Every solution the cascade calls a success is checked before its torques are sent
+    (`SolutionCheckConfig`: finite, Newton-Euler and contact residuals, torque limits); one that
+    fails a check is a failed tick, as is a failed solve: the last good torques are held and
+    `diagnostics` counts it.
 
     The first tick also runs at initialisation, so the plant's first step already gets a
     balancing torque.
     """
 
     def __init__(self, plant, config: HierarchicalControllerConfig, nominal: NominalPose,
-                 foot_frames=("l_sole", "r_sole"), foot_is_left=(True, False)):
+                 foot_frames=("l_sole", "r_sole"), foot_is_left=(True, False),
+                 faults: FaultsConfig | None = None):
         super().__init__()
         if not config.period_s > 0:
             raise ScenarioError(
@@ -323,6 +358,16 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         self.check_ground_frame = [getattr(cop_config, "frame", "sole") == "ground",
                                    bool(friction) and friction[0].config.frame == "ground"]
 
+        # The solution check reads the contact and torque-limit tasks' own rows.
+        self._check = config.solution_check
+        self._contact_tasks = self.hierarchy.find_tasks("contact")
+        # (cascade level, its rows in that level's slack vector, weight) per torque-limit task
+        self._torque_rows = [(k, task.ineq_rows, task.weight)
+                             for k, tasks in enumerate(self.hierarchy.cascade_tasks)
+                             for task in tasks if task.kind == "torque_limits"]
+        self._solver_faults = SolverFaults(faults or FaultsConfig(), config.period_s)
+        self.rejected_solutions = 0
+
         nu = plant.num_actuators()
         self.num_actuators = nu
         self._diagnostics = np.zeros(self.diagnostics_layout.size)
@@ -330,6 +375,25 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
 
         self._declare_controller_ports(robot.nq + robot.nv, self.reference_layout.size, nu,
                                        self.diagnostics_layout.size, config.period_s)
+        # The momentum tasks' CoM error integral lives in the Context (discrete state, [m s]).
+        self._integrating = [t for t in self.hierarchy.find_tasks("momentum") if t.integrates]
+        self._integral_index = self.DeclareDiscreteState(3)
+
+    def _update(self, context, discrete_state):
+        """The tick, and then the CoM error integral for the next one: integrated while the
+        error is within the momentum task's window, clamped to its bound."""
+        integral = context.get_discrete_state(self._integral_index).get_value()
+        self.inputs.com_error_integral[:] = integral
+        status = super()._update(context, discrete_state)
+        if self._integrating:
+            task = self._integrating[0]
+            error = self.references.com_position - self.robot.p_WCcm
+            updated = integral.copy()
+            if np.linalg.norm(error) < task.config.integral_window_m:
+                updated += self.config.period_s * error
+            np.clip(updated, -task.integral_bound, task.integral_bound, out=updated)
+            discrete_state.get_mutable_vector(self._integral_index).SetFromVector(updated)
+        return status
 
     def compute(self, x: np.ndarray, refs: np.ndarray):
         """One control tick: returns (torques, diagnostics) for state x and references refs.
@@ -354,15 +418,15 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
             failed = not solution.success
         except HqpError:
             solution, failed = None, True
+        fault = self._solver_faults.fault(self._tick_time)
+        if fault == "failure":
+            failed = True
         t_solve = time.perf_counter()
         d, lay = self._diagnostics, self.diagnostics_layout
-        if failed:
-            # Hold the last good torques rather than pass on anything unverified.
-            self._failures += 1
-            self._write_failed_diagnostics()
-        else:
+        if not failed:
             y = solution.y
-            nv = robot.nv
+            if fault == "corruption":
+                self._solver_faults.corrupt(self._tick_time, y)
             for i in range(self.layout.num_feet):
                 if not inputs.in_contact[i]:
                     y[self.layout.wrench(i)] = 0.0
@@ -370,15 +434,45 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
                 tau = y[self.layout.torques]
             else:
                 tau = robot.actuated_torques(y, inputs.Jc_T)
-            if np.all(np.isfinite(tau)):
-                np.clip(tau, -robot.torque_limits, robot.torque_limits, out=self._torques)
-            else:
-                self._failures += 1
-            self._write_diagnostics(solution, y, nv)
+            if self._rejects(solution, y, tau):
+                self.rejected_solutions += 1
+                failed = True
+        if failed:
+            # Hold the last good torques rather than pass on anything unverified.
+            self._failures += 1
+            self._write_failed_diagnostics()
+        else:
+            np.clip(tau, -robot.torque_limits, robot.torque_limits, out=self._torques)
+            self._write_diagnostics(solution, y, robot.nv)
         end = time.perf_counter()
         d[lay.timing] = (t_quantities - start, t_assembly - t_quantities, t_solve - t_assembly,
                          end - start)
         return self._torques, d
+
+    def _rejects(self, solution, y, tau) -> bool:
+        """Whether a solution called a success fails the solution check: y or tau not finite,
+        the floating base's Newton-Euler rows or a stance foot's contact rows not met, or a
+        torque beyond its limit by more than the torque-limit rows' slack allows."""
+        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(tau))):
+            return True
+        robot, inputs, check, nv = self.robot, self.inputs, self._check, self.robot.nv
+        wrenches = y[self.layout.wrenches]
+        residual = robot.M[:6] @ y[:nv] + robot.h[:6] - inputs.Jc_T[:6] @ wrenches
+        if np.max(np.abs(residual)) > check.newton_euler_tolerance:
+            return True
+        for task in self._contact_tasks:
+            # Its rows are w (J qdd + Jdot v + d V) for stance feet and zero for the others.
+            if np.max(np.abs(task.B @ y + task.b)) > task.weight * check.contact_tolerance:
+                return True
+        if self._torque_rows:
+            # Rows w (|tau| / (f L) - 1) <= v: |tau| / L may reach f (1 + v / w) <= 1 + v / w,
+            # v the slack the solver reports for them.
+            allowed = max(float(np.max(solution.levels[k].v[rows])) / weight
+                          for k, rows, weight in self._torque_rows)
+            excess = float(np.max(np.abs(tau) / robot.torque_limits)) - 1.0
+            if excess > allowed + check.torque_tolerance:
+                return True
+        return False
 
     def _write_diagnostics(self, solution, y, nv):
         robot, inputs = self.robot, self.inputs

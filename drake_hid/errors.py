@@ -34,3 +34,7 @@ class HqpError(DrakeHidError):
 
 class SignalError(DrakeHidError):
     """A signal entering a system is not finite or has the wrong size."""
+
+
+class SimulationError(DrakeHidError):
+    """A simulation could not go on (the plant's solver failed on what it was given)."""

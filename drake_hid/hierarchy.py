@@ -6,6 +6,8 @@ objects go to the persistent `CascadeSolver`.
 """
 
 
+import dataclasses
+import math
 from collections import Counter
 from dataclasses import dataclass, field
 from typing import List, Union
@@ -15,6 +17,8 @@ import numpy as np
 from drake_hid.errors import ScenarioError
 from drake_hid.hqp import Level
 from drake_hid import tasks as T
+from drake_hid.tasks.momentum import FEEDBACK_LAWS
+from drake_hid.tasks.surface import FRAMES as SURFACE_FRAMES
 
 TaskConfig = Union[
     T.NewtonEuler, T.TorqueLimits, T.Contact, T.CenterOfPressure, T.Friction,
@@ -34,6 +38,54 @@ class LevelConfig:
 
     name: str = ""
     tasks: List[TaskConfig] = field(default_factory=list)
+
+
+# Task fields that may be negative (all others are gains, costs, weights, limits: >= 0).
+_SIGNED_TASK_FIELDS = frozenset({"x_range_m"})
+# Task fields that must be > 0 (a zero would remove the task's rows or every torque).
+_POSITIVE_TASK_FIELDS = frozenset({"weight", "coefficient", "fraction", "shrink"})
+# Task fields with an upper bound of 1 (fractions).
+_FRACTION_TASK_FIELDS = frozenset({"fraction", "shrink"})
+
+
+def check_task_config(config, key: str) -> None:
+    """Checks every number of a task entry (a `TaskConfig` dataclass): finite, and >= 0 except
+    for signed positions (`_SIGNED_TASK_FIELDS`), > 0 for weights, friction coefficients and
+    fractions, fractions <= 1; `feedback` and `frame` among their choices.
+
+    Raises:
+        ScenarioError: naming `key` and the field, the value and what is valid.
+    """
+    if not isinstance(config, TaskConfig.__args__):
+        raise ScenarioError(f"{key} must be a task entry, one of "
+                            f"{[f'!{c.__name__}' for c in TaskConfig.__args__]}, got {config!r}")
+    tag = f"!{type(config).__name__}"
+    for item in dataclasses.fields(config):
+        value = getattr(config, item.name)
+        where = f"{key}.{item.name} ({tag})"
+        if isinstance(value, (bool, str)):
+            continue
+        values = value if isinstance(value, list) else [value]
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+            continue
+        if item.name in _SIGNED_TASK_FIELDS:
+            valid, ok = "finite numbers", lambda v: math.isfinite(v)
+        elif item.name in _FRACTION_TASK_FIELDS:
+            valid, ok = "a finite number in (0, 1]", lambda v: math.isfinite(v) and 0 < v <= 1
+        elif item.name in _POSITIVE_TASK_FIELDS:
+            valid, ok = "a finite number > 0", lambda v: math.isfinite(v) and v > 0
+        else:
+            valid, ok = "finite numbers >= 0", lambda v: math.isfinite(v) and v >= 0
+        if not all(ok(float(v)) for v in values):
+            raise ScenarioError(f"{where} must be {valid}, got {value!r}")
+    feedback = getattr(config, "feedback", None)
+    if feedback is not None and feedback not in FEEDBACK_LAWS:
+        raise ScenarioError(f"{key}.feedback ({tag}) must be one of {list(FEEDBACK_LAWS)}, "
+                            f"got {feedback!r}")
+    frame = getattr(config, "frame", None)
+    if frame is not None and frame not in SURFACE_FRAMES:
+        raise ScenarioError(f"{key}.frame ({tag}) must be one of {list(SURFACE_FRAMES)}, "
+                            f"got {frame!r}")
 
 
 def make_task(config, layout, robot, foot_is_left, gravity):

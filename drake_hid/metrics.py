@@ -57,9 +57,13 @@ def pushes_in_run(scenario, logs):
 
 def push_recovery_metrics(scenario, logs, com, reference, tolerance_m=0.01, built=None):
     """Per push that started within the run (`pushes_in_run`): the largest CoM excursion and the
-    time after the push ends until the CoM stays within `tolerance_m` of its reference (None if
-    it has not settled by the run's end); with `built`, also the capture margins at the push's
-    end (`capture_margins`)."""
+    time after the push ends until the CoM stays within `tolerance_m` of its reference, with
+    `recovery`: 'recovered' when it then stays within for the scenario's
+    `monitor.recovery_hold_s` before the run ends, 'not recovered' when it is outside at the
+    run's end, else 'unknown' (the run ended too soon to tell; the time is then None as for
+    'not recovered'); with `built`, also the capture margins at the push's end
+    (`capture_margins`)."""
+    hold = scenario.monitor.recovery_hold_s
     times = logs["state_time"]
     error = np.linalg.norm(com - reference, axis=1)
     results = []
@@ -70,16 +74,18 @@ def push_recovery_metrics(scenario, logs, com, reference, tolerance_m=0.01, buil
         after = times >= end
         outside = np.nonzero(after & (error > tolerance_m))[0]
         if not np.any(after):
-            recovery = None
-        elif len(outside) == 0:
-            recovery = 0.0
-        elif outside[-1] == len(times) - 1:
-            recovery = None
+            recovery, status = None, "unknown"
+        elif len(outside) and outside[-1] == len(times) - 1:
+            recovery, status = None, "not recovered"
         else:
-            recovery = float(times[outside[-1] + 1] - end)
+            back = end if len(outside) == 0 else times[outside[-1] + 1]
+            recovery, status = float(back - end), "recovered"
+            if times[-1] - back < hold - 1e-9:
+                recovery, status = None, "unknown"
         results.append({"body": push.body, "start_s": push.start_s,
                         "impulse_ns": float(np.linalg.norm(push.force_W) * push.duration_s),
-                        "com_excursion_m": excursion, "recovery_time_s": recovery})
+                        "com_excursion_m": excursion, "recovery_time_s": recovery,
+                        "recovery": status})
         margins = None
         if built is not None and np.linalg.norm(push.force_W[:2]) > 0:
             margins = capture_margins(built, logs, push)

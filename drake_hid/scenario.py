@@ -6,6 +6,7 @@ naming the key, the value and what is valid, before anything is built or simulat
 """
 
 
+import dataclasses
 import math
 import pathlib
 from dataclasses import dataclass, field
@@ -14,12 +15,17 @@ from typing import List
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
+from drake_hid.actuator_tuning import TunedActuatorGains
 from drake_hid.capture import CapturePlannerConfig, validate_capture_planner
 from drake_hid.controller import HierarchicalControllerConfig
 from drake_hid.orthogonal import OrthogonalControllerConfig, validate_orthogonal_config
 from drake_hid.errors import ScenarioError
 from drake_hid.estimator import EstimatorConfig
+from drake_hid.faults import FaultsConfig, MonitorConfig
+from drake_hid.model_error import ModelErrorConfig
+from drake_hid.hierarchy import check_task_config
 from drake_hid.references import ReferenceConfig, validate_references
+from drake_hid.tasks import EquationsOfMotion
 from drake_hid.sensors import (
     ForceTorqueSensorConfig, ImuConfig, JointSensorsConfig, LoadCellConfig)
 from drake_hid.visualization import VisualizationConfig, validate_visualization
@@ -29,6 +35,8 @@ CONTROLLERS = ("hierarchical", "orthogonal")
 VARIANTS = ("lower_body", "25dof")
 CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar", "tamsi")
 CONTACT_MODELS = ("point", "hydroelastic_with_fallback", "hydroelastic")
+# A push above this is no test of balance: the contact solver diverges on a 1e10 N push.
+MAX_PUSH_FORCE_N = 1e6
 
 
 @dataclass
@@ -179,6 +187,14 @@ class Scenario:
     capture_planner: CapturePlannerConfig = field(default_factory=CapturePlannerConfig)
     # Meshcat overlays, drawn only when the run has a Meshcat (--meshcat, --html).
     visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
+    # Injected faults (solver failures, corrupted solutions, dropped or stuck state samples,
+    # actuator saturation), seeded; none by default.
+    faults: FaultsConfig = field(default_factory=FaultsConfig)
+    # What counts as a fall, and how many failed ticks a run may have.
+    monitor: MonitorConfig = field(default_factory=MonitorConfig)
+    # The simulated plant's differences from the controller's model (the controller keeps the
+    # nominal model); none by default.
+    model_error: ModelErrorConfig = field(default_factory=ModelErrorConfig)
 
 
 def _finite(key, value, minimum=None, strict=False):
@@ -194,8 +210,36 @@ def _one_of(key, value, valid):
         raise ScenarioError(f"{key} must be one of {list(valid)}, got {value!r}")
 
 
+def _non_finite(value, key):
+    """(key, value) of the first number in `value` (a dataclass, list, mapping or scalar) that
+    is not finite, else None."""
+    if isinstance(value, float):
+        return None if math.isfinite(value) else (key, value)
+    if dataclasses.is_dataclass(value):
+        for item in dataclasses.fields(value):
+            found = _non_finite(getattr(value, item.name), f"{key}.{item.name}" if key
+                                else item.name)
+            if found:
+                return found
+    elif isinstance(value, (list, tuple)):
+        for k, item in enumerate(value):
+            found = _non_finite(item, f"{key}[{k}]")
+            if found:
+                return found
+    elif isinstance(value, dict):
+        for name, item in value.items():
+            found = _non_finite(item, f"{key}.{name}")
+            if found:
+                return found
+    return None
+
+
 def validate(scenario: Scenario) -> Scenario:
     """Checks every value of a scenario; raises ScenarioError naming the first bad key."""
+    bad = _non_finite(scenario, "")
+    if bad is not None:
+        raise ScenarioError(f"{bad[0]} must be a finite number, got {bad[1]!r} (no value of a "
+                            f"scenario may be nan or inf)")
     _finite("duration_s", scenario.duration_s, 0.0, strict=True)
     _one_of("actuator", scenario.actuator, ACTUATORS)
     _one_of("controller", scenario.controller, CONTROLLERS)
@@ -209,6 +253,11 @@ def validate(scenario: Scenario) -> Scenario:
     _one_of("plant.discrete_contact_approximation", plant.discrete_contact_approximation,
             CONTACT_APPROXIMATIONS)
     _one_of("plant.contact_model", plant.contact_model, CONTACT_MODELS)
+    if plant.contact_model == "hydroelastic":
+        raise ScenarioError(
+            "plant.contact_model 'hydroelastic' needs hydroelastic geometry, and the robot "
+            "models' feet have only point-contact spheres; use 'point' or "
+            "'hydroelastic_with_fallback' (point contact where no hydroelastic geometry is)")
     _finite("plant.friction_coefficient", plant.friction_coefficient, 0.0, strict=True)
     _finite("plant.ground_slope_rad", plant.ground_slope_rad)
     if abs(plant.ground_slope_rad) >= 0.6:
@@ -235,9 +284,21 @@ def validate(scenario: Scenario) -> Scenario:
         if not level.tasks:
             raise ScenarioError(f"hierarchical_controller.levels[{k}].tasks is empty")
         for j, task in enumerate(level.tasks):
-            weight = getattr(task, "weight", 1.0)
-            _finite(f"hierarchical_controller.levels[{k}].tasks[{j}].weight", weight, 0.0,
-                    strict=True)
+            check_task_config(task, f"hierarchical_controller.levels[{k}].tasks[{j}]")
+    tasks = [task for level in controller.levels for task in level.tasks]
+    has_equations = any(isinstance(task, EquationsOfMotion) for task in tasks)
+    if scenario.controller == "hierarchical" and not bench.enabled:
+        if not controller.substitute_torques and not has_equations:
+            raise ScenarioError(
+                "hierarchical_controller.substitute_torques is false but no level has "
+                "!EquationsOfMotion {}: with tau in the decision vector, the equations of "
+                "motion must be a task (put it in the first level), or set "
+                "substitute_torques: true")
+        if controller.substitute_torques and has_equations:
+            raise ScenarioError(
+                "hierarchical_controller.levels has !EquationsOfMotion {} but "
+                "substitute_torques is true: the substituted hierarchy has no tau to constrain; "
+                "set substitute_torques: false or remove the task")
     solver = controller.solver
     _finite("hierarchical_controller.solver.eps_abs", solver.eps_abs, 0.0, strict=True)
     _finite("hierarchical_controller.solver.eps_rel", solver.eps_rel, 0.0)
@@ -246,6 +307,8 @@ def validate(scenario: Scenario) -> Scenario:
             f"hierarchical_controller.solver.max_iter must be a positive integer, "
             f"got {solver.max_iter!r}")
     validate_orthogonal_config(scenario.orthogonal_controller)
+    for j, task in enumerate(scenario.orthogonal_controller.tasks):
+        check_task_config(task, f"orthogonal_controller.tasks[{j}]")
     validate_references(scenario.references)
     hydraulic = scenario.hydraulic
     if not isinstance(hydraulic.substeps, int) or hydraulic.substeps < 1:
@@ -255,6 +318,8 @@ def validate(scenario: Scenario) -> Scenario:
         raise ScenarioError(
             f"hydraulic.gains_file {hydraulic.gains_file!r} does not exist (write one with "
             f"examples/tune_actuators.py, or leave it empty for the hand-set gains)")
+    if hydraulic.gains_file:
+        TunedActuatorGains.from_file(hydraulic.gains_file)  # refuses what is not a gains file
     sensors = scenario.sensors
     sensors.joints.validate("sensors.joints")
     sensors.load_cells.validate("sensors.load_cells")
@@ -272,10 +337,23 @@ def validate(scenario: Scenario) -> Scenario:
             values = getattr(push, name)
             if len(values) != 3 or not all(math.isfinite(float(v)) for v in values):
                 raise ScenarioError(f"{key}.{name} must be 3 finite numbers, got {values}")
+        force = math.sqrt(sum(float(v) ** 2 for v in push.force_W))
+        if force > MAX_PUSH_FORCE_N:
+            raise ScenarioError(
+                f"{key}.force_W must be at most {MAX_PUSH_FORCE_N:g} N in magnitude (the "
+                f"simulation's contact solver diverges beyond it), got {push.force_W} "
+                f"({force:.3g} N)")
         if not push.body:
             raise ScenarioError(f"{key}.body must name a body of the robot, got {push.body!r}")
     validate_capture_planner(scenario)
     validate_visualization(scenario.visualization)
+    scenario.faults.validate("faults")
+    scenario.monitor.validate("monitor")
+    scenario.model_error.validate("model_error")
+    check = controller.solution_check
+    for name in ("newton_euler_tolerance", "contact_tolerance", "torque_tolerance"):
+        _finite(f"hierarchical_controller.solution_check.{name}", getattr(check, name), 0.0,
+                strict=True)
     return scenario
 
 

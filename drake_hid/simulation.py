@@ -13,8 +13,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from drake_hid.builder import BuiltDiagram, build_diagram
-from drake_hid.errors import ModelError, ScenarioError
+from drake_hid.errors import ModelError, ScenarioError, SimulationError
+from drake_hid.faults import MonitorConfig
 from drake_hid.metrics import experiment_metrics
+from drake_hid.model_error import apply_model_error
 from drake_hid.scenario import Scenario, validate
 
 FALL_CHECK_PERIOD_S = 0.01
@@ -31,17 +33,24 @@ class RunResult:
 
 
 class FallMonitor:
-    """Watches the run: a fall is any robot body but the feet touching the ground, or the pelvis
-    below half its initial height. Checked every `FALL_CHECK_PERIOD_S` of simulated time."""
+    """Watches the run for a fall, every `FALL_CHECK_PERIOD_S` of simulated time and once more
+    at its end (`check_final`), by the whole state (`MonitorConfig`): any robot body but the
+    feet touching the ground; the pelvis below a fraction of its initial height, or risen
+    above it (thrown); the pelvis tilted from its initial orientation; the CoM far from the
+    initial support's centre; no foot on the ground for too long."""
 
-    def __init__(self, built: BuiltDiagram, progress=None):
+    def __init__(self, built: BuiltDiagram, progress=None, config: MonitorConfig | None = None):
         self.built = built
+        self.config = config or MonitorConfig()
         plant = built.plant
         self.plant = plant
         self.inspector = built.scene_graph.model_inspector()
         self.foot_body_indices = {b.index() for b in built.foot_bodies}
         self.pelvis = plant.GetBodyByName("pelvis", built.robot_instance)
         self.initial_height = None
+        self.initial_rotation = None
+        self.support_center = None
+        self.last_foot_contact = 0.0
         self.fell = False
         self.fall_time = None
         self.fall_reason = ""
@@ -55,21 +64,59 @@ class FallMonitor:
         self.next_check = t + FALL_CHECK_PERIOD_S
         if self.progress is not None:
             self.progress(t, root_context)
-        plant_context = self.plant.GetMyContextFromRoot(root_context)
-        height = self.pelvis.EvalPoseInWorld(plant_context).translation()[2]
+        reason = self._check(root_context)
+        return self._fall(t, reason) if reason else EventStatus.DidNothing()
+
+    def check_final(self, root_context) -> None:
+        """The last check, on the state the run ended in (between two periodic checks)."""
+        if not self.fell:
+            reason = self._check(root_context)
+            if reason:
+                self._fall(root_context.get_time(), reason)
+
+    def _check(self, root_context) -> str:
+        """The reason the state is a fall, or ''."""
+        t = root_context.get_time()
+        config, plant = self.config, self.plant
+        plant_context = plant.GetMyContextFromRoot(root_context)
+        X_WP = self.pelvis.EvalPoseInWorld(plant_context)
+        height = X_WP.translation()[2]
+        com = plant.CalcCenterOfMassPositionInWorld(plant_context, [self.built.robot_instance])
         if self.initial_height is None:
             self.initial_height = height
-        if height < 0.5 * self.initial_height:
-            return self._fall(t, f"pelvis height {height:.3f} m below half its initial height")
-        contacts = self.plant.get_contact_results_output_port().Eval(plant_context)
+            self.initial_rotation = X_WP.rotation()
+            self.support_center = np.mean([body.EvalPoseInWorld(plant_context).translation()
+                                           for body in self.built.foot_bodies], axis=0)
+        if not np.all(np.isfinite(com)) or not np.isfinite(height):
+            return "the state is not finite"
+        if height < config.min_height_fraction * self.initial_height:
+            return (f"pelvis height {height:.3f} m below {config.min_height_fraction:g} of its "
+                    f"initial height")
+        if height > self.initial_height + config.max_rise_m:
+            return (f"pelvis height {height:.3f} m, {height - self.initial_height:.3f} m above "
+                    f"its initial height (thrown)")
+        tilt = (self.initial_rotation.inverse() @ X_WP.rotation()).ToAngleAxis().angle()
+        if tilt > config.max_tilt_rad:
+            return f"pelvis tilted {tilt:.2f} rad from its initial orientation"
+        distance = float(np.linalg.norm(com[:2] - self.support_center[:2]))
+        if distance > config.max_com_distance_m:
+            return f"CoM {distance:.3f} m (horizontally) from the initial support's centre"
+        contacts = plant.get_contact_results_output_port().Eval(plant_context)
+        foot_contact = False
         for i in range(contacts.num_point_pair_contacts()):
             info = contacts.point_pair_contact_info(i)
             for body_index in (info.bodyA_index(), info.bodyB_index()):
-                body = self.plant.get_body(body_index)
-                if body.model_instance() == self.built.robot_instance and \
-                        body_index not in self.foot_body_indices:
-                    return self._fall(t, f"body {body.name()!r} touched the ground")
-        return EventStatus.DidNothing()
+                body = plant.get_body(body_index)
+                if body.model_instance() != self.built.robot_instance:
+                    continue
+                if body_index not in self.foot_body_indices:
+                    return f"body {body.name()!r} touched the ground"
+                foot_contact = True
+        if foot_contact:
+            self.last_foot_contact = t
+        elif t - self.last_foot_contact > config.max_airborne_s:
+            return f"no foot on the ground for {t - self.last_foot_contact:.3f} s (airborne)"
+        return ""
 
     def _fall(self, t, reason):
         self.fell = True
@@ -203,23 +250,34 @@ def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=Fal
     root_context = simulator.get_mutable_context()
     plant_context = built.plant.GetMyMutableContextFromRoot(root_context)
     built.plant.SetPositionsAndVelocities(plant_context, built.initial_state)
+    apply_model_error(scenario.model_error, built.plant, plant_context, built.robot_instance)
     reporter = Progress(built, duration, progress)
-    monitor = FallMonitor(built, reporter)
+    monitor = FallMonitor(built, reporter, scenario.monitor)
     simulator.set_monitor(monitor)
     if built.meshcat_visualizer is not None and "record" in built.extras:
         built.meshcat_visualizer.StartRecording(set_transforms_while_recording=live_view)
     wall_start = time.perf_counter()
-    simulator.Initialize()
-    status = simulator.AdvanceTo(duration)
+    try:
+        simulator.Initialize()
+        status = simulator.AdvanceTo(duration)
+    except RuntimeError as error:
+        reporter.close()
+        message = str(error).split(". ")[0]
+        raise SimulationError(
+            f"the simulation stopped at t = {root_context.get_time():.4f} s: {message}. The "
+            f"state or the torques had become unusable; check the scenario's pushes and gains"
+        ) from None
     wall = time.perf_counter() - wall_start
     reporter.close()
+    monitor.check_final(root_context)
     if built.meshcat_visualizer is not None and "record" in built.extras:
         built.meshcat_visualizer.StopRecording()
         built.meshcat_visualizer.PublishRecording()
     simulated = root_context.get_time()
     logs = collect_logs(built, root_context)
     summary = summarize(scenario, built, logs, monitor, simulated, wall)
-    summary["termination"] = status.FormatMessage() if monitor.fell else "reached end time"
+    summary["termination"] = (f"fell at {monitor.fall_time:.3f} s: {monitor.fall_reason}"
+                              if monitor.fell else "reached end time")
     return RunResult(summary=summary, built=built, logs=logs, scenario=scenario)
 
 
@@ -293,6 +351,8 @@ def summarize(scenario, built, logs, monitor, simulated, wall) -> dict:
             "tasks": tasks,
         })
     timing = 1e3 * ticks[:, lay.timing]
+    failed_ticks = int(diagnostics[-1, lay.failures]) if len(diagnostics) else 0
+    failed_fraction = failed_ticks / max(len(diagnostics), 1)
     summary = {
         "scenario": scenario.description,
         "fell": bool(monitor.fell),
@@ -316,7 +376,11 @@ def summarize(scenario, built, logs, monitor, simulated, wall) -> dict:
         "newton_euler_residual_max": float(np.max(ticks[:, lay.newton_euler_residual])),
         "friction_violation_max_n": float(np.max(ticks[:, lay.friction_violation])),
         "cop_violation_max_m": float(np.max(ticks[:, lay.cop_violation])),
-        "failed_ticks": int(ticks[-1, lay.failures]) if len(ticks) else 0,
+        "failed_ticks": failed_ticks,
+        "failed_tick_fraction": failed_fraction,
+        "max_failed_tick_fraction": scenario.monitor.max_failed_tick_fraction,
+        # More failed ticks than the scenario allows: `drake-hid run` exits non-zero.
+        "healthy": failed_fraction <= scenario.monitor.max_failed_tick_fraction,
         "realtime_factor": float(simulated / wall) if wall > 0 else None,
         "wall_time_s": float(wall),
     }

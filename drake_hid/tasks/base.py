@@ -94,6 +94,9 @@ class TaskInputs:
             references are offsets from it.
         nominal_hand_positions: Each hand frame's position at the start (left, right), shape
             (2, 3), for models with hands (NaN without); hand references are offsets from it.
+        com_error_integral: The integral of the CoM position error (reference - CoM) the
+            controller keeps in its Context for the momentum task's integral term, shape (3,)
+            [m s].
     """
 
     def __init__(self, robot, layout: VariableLayout, references: References):
@@ -108,6 +111,7 @@ class TaskInputs:
         self.nominal_base_position = np.zeros(3)
         self.nominal_base_rotation = np.eye(3)
         self.nominal_hand_positions = np.full((2, 3), np.nan)
+        self.com_error_integral = np.zeros(3)
         self._surface_rotations = [None] * layout.num_feet
 
     def update_contacts(self) -> None:

@@ -1,8 +1,9 @@
 """Momentum PD (Orin & Goswami 2008): the centroidal momentum follows a PD law.
 
 ``A_G qdd + Adot_G v = mdot_ref`` with, for the linear part,
-``l_dot_ref = P m (x_des - x) + D_l (m xd_des - l) + m xdd_des`` and, for the angular part about
-the CoM, ``k_dot_ref = -D_k k`` (6 rows, angular first as in Drake).
+``l_dot_ref = P m (x_des - x) + D_l (m xd_des - l) + m xdd_des`` (plus, when its gain is set, an
+integral term ``I m int(x_des - x) dt`` whose state the controller keeps in its Context) and, for
+the angular part about the CoM, ``k_dot_ref = -D_k k`` (6 rows, angular first as in Drake).
 
 With ``feedback: lqr`` the linear gains P and D are not taken from the scenario but computed once
 by an LQR (`pydrake.systems.controllers.LinearQuadraticRegulator`) on the double integrator of
@@ -39,6 +40,14 @@ class Momentum:
         angular_weight: Extra factor on the three angular rows (relative to the linear rows):
             below 1 the level gives up angular momentum first when the CoP saturates, so the
             hips may swing to keep the linear momentum (the hip strategy).
+        position_integral_gain: I on the integral of the CoM position error, per axis
+            [1/s^3]: ``l_dot_ref += I m int(x_des - x) dt``, which removes the steady error a
+            model error leaves (a heavier robot sinks under the PD alone). 0 turns it off; for
+            stability with the PD gains, I < P D per axis.
+        integral_window_m: The error is integrated only while its norm is below this [m]:
+            a push's excursion does not wind the integral up.
+        integral_limit_m_s2: The integral term's largest CoM acceleration per axis [m/s^2]
+            (anti-windup: the integral is clamped to this / I).
     """
 
     position_gain: List[float] = field(default_factory=lambda: [20.0, 20.0, 40.0])
@@ -49,6 +58,9 @@ class Momentum:
     lqr_velocity_cost: List[float] = field(default_factory=lambda: [25.0, 25.0, 25.0])
     lqr_input_cost: List[float] = field(default_factory=lambda: [1.9, 1.9, 1.0])
     angular_weight: float = 1.0
+    position_integral_gain: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    integral_window_m: float = 0.02
+    integral_limit_m_s2: float = 2.0
     weight: float = 1.0
 
 
@@ -88,6 +100,17 @@ class MomentumTask(Task):
                     f"task {self.name!r}: lqr_position_cost and lqr_input_cost must be > 0, got "
                     f"{config.lqr_position_cost} and {config.lqr_input_cost}")
             self.kp, self.kd_linear = lqr_gains(position, velocity, effort)
+        self.ki = check_gains(self.name, "position_integral_gain", config.position_integral_gain, 3)
+        if np.any(self.ki >= self.kp * self.kd_linear):
+            raise ScenarioError(
+                f"task {self.name!r}: position_integral_gain {config.position_integral_gain} must "
+                f"be below position gain x linear damping ({list(self.kp * self.kd_linear)}) per "
+                f"axis, or the CoM loop is unstable")
+        # The integral's clamp per axis [m s] (inf where the gain is 0: nothing to clamp).
+        with np.errstate(divide="ignore"):
+            self.integral_bound = np.where(self.ki > 0, config.integral_limit_m_s2 / self.ki,
+                                           np.inf)
+        self.integrates = bool(np.any(self.ki > 0))
         self.mdot_ref = np.zeros(6)
 
     def write(self, inputs):
@@ -97,6 +120,8 @@ class MomentumTask(Task):
         self.mdot_ref[3:] = (self.kp * m * (refs.com_position - robot.p_WCcm)
                              + self.kd_linear * (m * refs.com_velocity - robot.momentum[3:])
                              + m * refs.com_acceleration)
+        if self.integrates:
+            self.mdot_ref[3:] += self.ki * m * inputs.com_error_integral
         self.B[:, :nv] = w * robot.A_G
         self.B[:, nv:] = 0.0
         self.b[:] = w * (robot.Adot_G_v - self.mdot_ref)
