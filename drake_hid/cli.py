@@ -1,8 +1,8 @@
 """The `drake-hid` command line: run a scenario and print or save its summary.
 
     drake-hid run FILE [--scenario_name NAME] [--scenario_text YAML] [--duration S]
-                       [--meshcat] [--html OUT.html] [--log OUT.npz] [--summary OUT.json]
-                       [--realtime_rate R] [--quiet]
+                       [--meshcat] [--meshcat_host HOST] [--html OUT.html] [--log OUT.npz]
+                       [--summary OUT.json] [--realtime_rate R] [--quiet]
     drake-hid list FILE
     drake-hid plot OUT.npz --out DIR
     drake-hid diagram FILE [--scenario_name NAME] [--scenario_text YAML] --out diagram.svg
@@ -106,15 +106,21 @@ def command_run(args) -> int:
         raise DrakeHidError("--log, --html and --meshcat show a balance run; the torque bench "
                             "(torque_bench.enabled) has no robot to show: use --summary, or "
                             "examples/torque_tracking.py for its plot")
+    if args.meshcat_host is not None and not (args.meshcat or args.html):
+        raise DrakeHidError("--meshcat_host is the interface of the Meshcat server that "
+                            "--meshcat or --html starts; give one of them")
     meshcat = None
     if args.meshcat or args.html:
-        from pydrake.geometry import StartMeshcat
-
+        from drake_hid.meshcat_host import DEFAULT_HOST, check_host, start_meshcat
         from drake_hid.replay import set_default_camera
 
-        meshcat = StartMeshcat()
+        host = check_host(args.meshcat_host) if args.meshcat_host is not None else DEFAULT_HOST
+        # Drake's Meshcat cannot record without a server. One that only feeds --html is not for
+        # a browser: an ephemeral port, not one of the 7000s a --meshcat run would take.
+        meshcat = start_meshcat(host, port=None if args.meshcat else 0)
         set_default_camera(meshcat)
-        print(f"Meshcat: open {meshcat.web_url()} in a browser", flush=True)
+        if args.meshcat:
+            print(f"Meshcat: open {meshcat.web_url()} in a browser", flush=True)
     built = None
     if meshcat is not None:
         from drake_hid.builder import build_diagram
@@ -211,13 +217,20 @@ def build_parser():
     run.add_argument("--meshcat", action="store_true",
                      help="show the run in Meshcat, in real time (see --realtime_rate), record "
                           "it for replay and wait for Enter before exiting")
+    run.add_argument("--meshcat_host", default=None, metavar="HOST",
+                     help="interface the Meshcat server of --meshcat (or --html) listens on "
+                          "(default localhost: this machine only). Another, e.g. 0.0.0.0, "
+                          "serves the run to other machines with no authentication: a warning "
+                          "is printed")
     run.add_argument("--realtime_rate", type=float, default=None,
                      help="target real-time rate of the simulation (default 1 with --meshcat, "
                           "else 0: as fast as possible)")
     run.add_argument("--summary", default=None, help="write the summary JSON here")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.add_argument("--html", default=None,
-                     help="record the run and write a self-contained Meshcat replay here")
+                     help="record the run and write a self-contained Meshcat replay here "
+                          "(Drake records only into a Meshcat server: one listens, on localhost or "
+                          "--meshcat_host and an ephemeral port, while the run lasts)")
     run.add_argument("--log", default=None,
                      help="save the logged signals here (.npz), for `drake-hid plot`")
     run.set_defaults(func=command_run)
