@@ -6,10 +6,12 @@ slacks over time, solve-time histograms per level).
 
 from __future__ import annotations
 
+import argparse
 import json
 import pathlib
 
 from drake_hid.errors import ScenarioError
+from drake_hid import meshcat_host
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 EXPERIMENTS_FILE = REPO / "diagrams" / "experiments.yaml"
@@ -77,16 +79,34 @@ def add_variant_argument(parser) -> None:
                              "hydraulic actuators and/or the state estimator")
 
 
-def start_meshcat(no_meshcat: bool):
-    """A Meshcat for an example to draw into (its URL printed), or None with --no-meshcat.
-    Each run is drawn as it goes and recorded; `finish_meshcat` keeps the last recording up."""
+def add_meshcat_arguments(parser, no_meshcat_help: str = "run without Meshcat") -> None:
+    """Adds `--no-meshcat` and `--meshcat_host` (the interface Meshcat listens on, default
+    localhost) to an example's argument parser, for `start_meshcat`."""
+    parser.add_argument("--no-meshcat", action="store_true", help=no_meshcat_help)
+    parser.add_argument("--meshcat_host", default=meshcat_host.DEFAULT_HOST, metavar="HOST",
+                        type=_meshcat_host_argument,
+                        help="interface the Meshcat server listens on (default localhost: this "
+                             "machine only). Another, e.g. 0.0.0.0, serves it to other machines "
+                             "with no authentication: a warning is printed")
+
+
+def _meshcat_host_argument(text: str) -> str:
+    """argparse's `type` for --meshcat_host: a bad host is a usage error, not a traceback."""
+    try:
+        return meshcat_host.check_host(text)
+    except meshcat_host.MeshcatHostError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def start_meshcat(no_meshcat: bool, host: str = meshcat_host.DEFAULT_HOST):
+    """A Meshcat for an example to draw into (its URL printed), or None with --no-meshcat. It
+    listens on `host` (`drake_hid.meshcat_host.start_meshcat`: localhost unless asked). Each run
+    is drawn as it goes and recorded; `finish_meshcat` keeps the last recording up."""
     if no_meshcat:
         return None
-    from pydrake.geometry import StartMeshcat
-
     from drake_hid.replay import set_default_camera
 
-    meshcat = StartMeshcat()
+    meshcat = meshcat_host.start_meshcat(host)
     set_default_camera(meshcat)
     print(f"Meshcat: open {meshcat.web_url()} in a browser", flush=True)
     return meshcat

@@ -14,7 +14,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--scenario_name", default="push_recovery")
     parser.add_argument("--scenario_text", default="{}")
-    parser.add_argument("--no-meshcat", action="store_true", help="run headless")
+    experiments.add_meshcat_arguments(parser, "run headless")
     parser.add_argument("--summary", default="balance_summary.json")
     args = parser.parse_args()
     scenario = load_scenario(SCENARIOS, args.scenario_name, args.scenario_text)
@@ -22,7 +22,7 @@ def main():
         raise SystemExit(f"{args.scenario_name!r} is the torque bench, not a balance run: use "
                          f"drake-hid run diagrams/scenarios.yaml --scenario_name "
                          f"{args.scenario_name}, or examples/torque_tracking.py for its plot")
-    meshcat = experiments.start_meshcat(args.no_meshcat)
+    meshcat = experiments.start_meshcat(args.no_meshcat, args.meshcat_host)
     built = None if meshcat is None else build_diagram(scenario, meshcat=meshcat, record=True)
     # With Meshcat: at real time, drawn as it goes and recorded for replay.
     result = run_scenario(scenario, meshcat=meshcat, progress=True, built=built,

@@ -30,12 +30,12 @@ def main():
     parser.add_argument("--duration", type=float, default=None, help="simulated time [s]")
     parser.add_argument("--out", default="results",
                         help="directory for plots and JSON (docs/results holds the committed ones)")
-    parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
+    experiments.add_meshcat_arguments(parser)
     parser.add_argument("--only", choices=sorted(VARIANTS), default=None,
                         help="run one variant only")
     experiments.add_variant_argument(parser)
     args = parser.parse_args()
-    meshcat = experiments.start_meshcat(args.no_meshcat)
+    meshcat = experiments.start_meshcat(args.no_meshcat, args.meshcat_host)
     text = "{}" if args.duration is None else "{duration_s: %g}" % args.duration
     summaries, report = {}, {}
     for variant in ([args.only] if args.only else list(VARIANTS)):

@@ -56,12 +56,12 @@ def main():
     parser.add_argument("--table", default="results/push_table.md",
                         help="markdown table written here (docs/push_table.md is the committed one)")
     parser.add_argument("--out", default="results", help="directory for the JSON")
-    parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
+    experiments.add_meshcat_arguments(parser)
     parser.add_argument("--cop-shrink", type=float, default=None,
                         help="replace the CoP rectangles' shrink factor (scenario: 0.8 of the "
                              "lengths), for a sensitivity table; write it elsewhere with --table")
     args = parser.parse_args()
-    meshcat = experiments.start_meshcat(args.no_meshcat)
+    meshcat = experiments.start_meshcat(args.no_meshcat, args.meshcat_host)
     scenario = {"pd": "push_recovery", "lqr": "push_recovery_lqr"}
     results = {}
     for feedback in args.feedback:

@@ -18,10 +18,10 @@ def main():
                         help="push impulses at the front of the hip [N s]")
     parser.add_argument("--out", default="results",
                         help="directory for plots and JSON (docs/results holds the committed ones)")
-    parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
+    experiments.add_meshcat_arguments(parser)
     experiments.add_variant_argument(parser)
     args = parser.parse_args()
-    meshcat = experiments.start_meshcat(args.no_meshcat)
+    meshcat = experiments.start_meshcat(args.no_meshcat, args.meshcat_host)
     rows = []
     for impulse in args.impulses:
         result = experiments.run("single_support", push_text(impulse), meshcat=meshcat,

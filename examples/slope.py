@@ -48,9 +48,9 @@ def main():
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS))
     parser.add_argument("--out", default="results",
                         help="directory for plots and JSON (docs/results holds the committed ones)")
-    parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
+    experiments.add_meshcat_arguments(parser)
     args = parser.parse_args()
-    meshcat = experiments.start_meshcat(args.no_meshcat)
+    meshcat = experiments.start_meshcat(args.no_meshcat, args.meshcat_host)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     fig, (ax_slip, ax_ratio) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)

@@ -13,10 +13,10 @@ def main():
     parser.add_argument("--scenarios", nargs="+", default=["squat_high", "squat_low"])
     parser.add_argument("--out", default="results",
                         help="directory for plots and JSON (docs/results holds the committed ones)")
-    parser.add_argument("--no-meshcat", action="store_true", help="run without Meshcat")
+    experiments.add_meshcat_arguments(parser)
     experiments.add_variant_argument(parser)
     args = parser.parse_args()
-    meshcat = experiments.start_meshcat(args.no_meshcat)
+    meshcat = experiments.start_meshcat(args.no_meshcat, args.meshcat_host)
     rows = []
     for name in args.scenarios:
         result = experiments.run(name, meshcat=meshcat, variant=args.variant)
