@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 from matplotlib.colors import rgb_to_hsv
 from matplotlib.image import imread
-from pydrake.geometry import StartMeshcat
 
 from drake_hid.builder import build_diagram
+from drake_hid.meshcat_host import start_meshcat
 from drake_hid.replay import set_default_camera, write_replay_html
 from drake_hid.scenario import load_scenario
 from drake_hid.simulation import run_scenario
@@ -43,8 +43,8 @@ MIN_ROBOT_PIXELS = 1500
 
 @pytest.fixture(scope="module")
 def meshcat():
-    """One Meshcat for the module (localhost, offline)."""
-    return StartMeshcat()
+    """One Meshcat for the module, on localhost (an ephemeral port)."""
+    return start_meshcat(port=0)
 
 
 def chromium_binary():

@@ -11,13 +11,13 @@ import pathlib
 
 import numpy as np
 import pytest
-from pydrake.geometry import StartMeshcat
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 
 from drake_hid.builder import build_diagram
 from drake_hid.errors import ScenarioError
+from drake_hid.meshcat_host import start_meshcat
 from drake_hid.model import SOLE_FRAMES
 from drake_hid.scenario import load_scenario
 from drake_hid.visualization import (
@@ -30,8 +30,8 @@ TOL = 1e-12
 
 @pytest.fixture(scope="module")
 def meshcat():
-    """One Meshcat for the module (localhost, offline)."""
-    return StartMeshcat()
+    """One Meshcat for the module, on localhost (an ephemeral port)."""
+    return start_meshcat(port=0)
 
 
 @pytest.fixture(scope="module")
