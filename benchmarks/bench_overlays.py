@@ -18,9 +18,9 @@ import argparse
 import pathlib
 
 import numpy as np
-from pydrake.geometry import StartMeshcat
 
 from drake_hid.builder import build_diagram
+from drake_hid.meshcat_host import start_meshcat
 from drake_hid.scenario import load_scenario
 from drake_hid.simulation import run_scenario
 from drake_hid.visualization import OVERLAY_ROOT, VisualizationConfig
@@ -39,7 +39,8 @@ def main():
     parser.add_argument("--duration", type=float, default=2.0, help="simulated time [s]")
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    meshcat = StartMeshcat()
+    # No browser connects: localhost, and an ephemeral port.
+    meshcat = start_meshcat(port=0)
     off = ", ".join(f"{name}: false" for name in VisualizationConfig.OVERLAYS)
     scenarios = {
         "headless": (load_scenario(SCENARIOS, "momentum_balance"), None),
