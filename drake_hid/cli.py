@@ -149,13 +149,15 @@ def command_run(args) -> int:
 def command_list(args) -> int:
     """A line per scenario of the file (name, duration, actuators and controller, the levels or
     the torque bench), then its description indented below it. Every scenario is loaded: one
-    that does not load is listed on stderr with its error, and the command then exits 2."""
-    from drake_hid.scenario import load_scenario, scenario_names
+    that does not load is listed on stderr with its error, and the command then exits 2. The
+    file is parsed once, each scenario built from the parsed data."""
+    from drake_hid.scenario import ScenarioFile
 
+    scenarios = ScenarioFile(args.file)
     bad = 0
-    for name in scenario_names(args.file):
+    for name in scenarios.names:
         try:
-            scenario = load_scenario(args.file, name)
+            scenario = scenarios.load(name)
         except DrakeHidError as error:
             print(f"{name}: does not load: {error}", file=sys.stderr)
             bad += 1

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 from typing import List
 
 import yaml
-from pydrake.common.yaml import yaml_load_typed
 
+from drake_hid import yaml_safety
 from drake_hid.capture import CapturePlannerConfig, validate_capture_planner
 from drake_hid.controller import HierarchicalControllerConfig
 from drake_hid.orthogonal import OrthogonalControllerConfig, validate_orthogonal_config
@@ -396,38 +396,96 @@ def _explain(error, data):
 # of the wrong shape, which `_check_shape` reports first with its key).
 _YAML_ERRORS = (RuntimeError, ValueError, AssertionError, TypeError, yaml.YAMLError)
 
+# The longest scenario file (or --scenario_text) read [bytes]: 70 times the project's largest
+# (diagrams/experiments.yaml, 14 KB); parsing it takes about 1.5 s.
+MAX_SCENARIO_BYTES = 1_000_000
 
-def _load_plain(context, **where):
-    """pydrake's plain `yaml_load(**where)`, its errors as ScenarioError prefixed by `context`."""
-    from pydrake.common.yaml import yaml_load
 
+def _load_plain(context, *, text=None, path=None):
+    """The plain YAML data of override `text` or of the file at `path`, as pydrake's
+    `yaml_load` returns it, parsed once and within `yaml_safety`'s bounds (size, aliases,
+    nesting, no duplicate key); its errors as ScenarioError prefixed by `context`."""
     try:
-        return yaml_load(**where)
-    except AttributeError:  # pydrake's loader calls str methods on the top-level keys
-        raise ScenarioError(f"{context}every top-level key must be a name (text)") from None
+        if path is not None:
+            return yaml_safety.read_yaml_file(path, max_bytes=MAX_SCENARIO_BYTES)
+        return yaml_safety.parse_yaml(text, name="scenario_text", max_bytes=MAX_SCENARIO_BYTES)
+    except yaml_safety.RefusedYaml as error:
+        raise ScenarioError(f"{context}{error}") from None
     except _YAML_ERRORS as error:
         hint = (" (a task's tag needs a body, even an empty one: !Posture {})"
                 if "expected a mapping node, but found scalar" in str(error) else "")
         raise ScenarioError(f"{context}not valid YAML: {error}{hint}") from None
 
 
+def _merge(data, defaults: Scenario, context: str) -> Scenario:
+    """`defaults` with one scenario's plain YAML `data` merged on top (pydrake's typed loader
+    on checked data); errors as ScenarioError prefixed by `context`."""
+    _check_shape(data, context)
+    try:
+        return yaml_safety.load_typed(data, defaults)
+    except _YAML_ERRORS as error:
+        raise ScenarioError(f"{context}{_explain(error, data)}") from None
+
+
+def _apply_text(scenario: Scenario, scenario_text) -> Scenario:
+    """`scenario` with the override text applied on top, validated."""
+    if scenario_text and scenario_text.strip() not in ("", "{}"):
+        context = f"scenario_text {scenario_text!r}: "
+        scenario = _merge(_load_plain(context, text=scenario_text), scenario, context)
+    return validate(scenario)
+
+
+class ScenarioFile:
+    """A scenario file, read and parsed once: its scenario names, and each scenario built from
+    the parsed data (so listing N scenarios costs one parse, not N).
+
+    Raises:
+        ScenarioError: the file does not exist (or is a directory), is longer than
+            MAX_SCENARIO_BYTES, is not valid YAML, its aliases expand too far, a mapping gives
+            a key twice, or it does not map names to scenarios.
+    """
+
+    def __init__(self, filename):
+        path = pathlib.Path(filename)
+        if path.is_dir():
+            raise ScenarioError(f"scenario file {str(path)!r} is a directory; its YAML files: "
+                                f"{sorted(p.name for p in path.glob('*.yaml'))}")
+        if not path.is_file():
+            raise ScenarioError(f"scenario file {str(path)!r} does not exist")
+        data = _load_plain(f"{path}: ", path=path)
+        if not isinstance(data, dict):
+            raise ScenarioError(f"{path}: a scenario file must map scenario names to scenarios")
+        self.path = path
+        self._data = data
+
+    @property
+    def names(self) -> list[str]:
+        """The scenario names (top-level keys), in the file's order."""
+        return list(self._data)
+
+    def load(self, scenario_name=None, scenario_text="{}") -> Scenario:
+        """One scenario of the file with `scenario_text` applied on top; see `load_scenario`."""
+        names = self.names
+        if scenario_name is None:
+            if len(names) != 1:
+                raise ScenarioError(f"{self.path} holds scenarios {names}: choose one with "
+                                    f"scenario_name (--scenario_name)")
+            scenario_name = names[0]
+        if scenario_name not in names:
+            raise ScenarioError(
+                f"scenario {scenario_name!r} is not in {self.path}; valid names: {names}")
+        context = f"{self.path}, scenario {scenario_name!r}: "
+        scenario = _merge(self._data[scenario_name], Scenario(), context)
+        return _apply_text(scenario, scenario_text)
+
+
 def scenario_names(filename) -> list[str]:
     """Returns the scenario names (top-level keys) of a scenario file.
 
     Raises:
-        ScenarioError: the file does not exist (or is a directory), is not valid YAML, or does
-            not map names to scenarios.
+        ScenarioError: as ScenarioFile.
     """
-    path = pathlib.Path(filename)
-    if path.is_dir():
-        raise ScenarioError(f"scenario file {str(path)!r} is a directory; its YAML files: "
-                            f"{sorted(p.name for p in path.glob('*.yaml'))}")
-    if not path.is_file():
-        raise ScenarioError(f"scenario file {str(path)!r} does not exist")
-    data = _load_plain(f"{path}: ", filename=str(path))
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{path}: a scenario file must map scenario names to scenarios")
-    return list(data.keys())
+    return ScenarioFile(filename).names
 
 
 def load_scenario(filename=None, scenario_name=None, scenario_text="{}") -> Scenario:
@@ -440,36 +498,9 @@ def load_scenario(filename=None, scenario_name=None, scenario_text="{}") -> Scen
         scenario_text: YAML overrides, e.g. ``"{duration_s: 2, actuator: hydraulic}"``.
 
     Raises:
-        ScenarioError: unknown file, name, key, type or value (nothing half-read is returned).
+        ScenarioError: unknown file, name, key, type or value; a file or text beyond
+            `yaml_safety`'s bounds or with a duplicate key (nothing half-read is returned).
     """
-    from pydrake.common.yaml import yaml_load
-
-    scenario = Scenario()
-    if filename is not None:
-        path = pathlib.Path(filename)
-        names = scenario_names(path)
-        if scenario_name is None:
-            if len(names) != 1:
-                raise ScenarioError(f"{path} holds scenarios {names}: choose one with "
-                                    f"scenario_name (--scenario_name)")
-            scenario_name = names[0]
-        if scenario_name not in names:
-            raise ScenarioError(
-                f"scenario {scenario_name!r} is not in {path}; valid names: {names}")
-        context = f"{path}, scenario {scenario_name!r}: "
-        data = yaml_load(filename=str(path))[scenario_name]  # scenario_names parsed it
-        _check_shape(data, context)
-        try:
-            scenario = yaml_load_typed(schema=Scenario, filename=str(path),
-                                       child_name=scenario_name, defaults=scenario)
-        except _YAML_ERRORS as error:
-            raise ScenarioError(f"{context}{_explain(error, data)}") from None
-    if scenario_text and scenario_text.strip() not in ("", "{}"):
-        context = f"scenario_text {scenario_text!r}: "
-        data = _load_plain(context, data=scenario_text)
-        _check_shape(data, context)
-        try:
-            scenario = yaml_load_typed(schema=Scenario, data=scenario_text, defaults=scenario)
-        except _YAML_ERRORS as error:
-            raise ScenarioError(f"{context}{_explain(error, data)}") from None
-    return validate(scenario)
+    if filename is None:
+        return _apply_text(Scenario(), scenario_text)
+    return ScenarioFile(filename).load(scenario_name, scenario_text)
