@@ -281,6 +281,21 @@ def validate(scenario: Scenario) -> Scenario:
 
 _SCALAR_NAMES = {float: "a number", int: "an integer", bool: "true or false", str: "a string"}
 
+# How much of a value or of pydrake's message an error quotes [characters]: a value can be
+# large (a long list, or what aliases expand to) and the message should stay readable.
+_QUOTED_CHARACTERS = 200
+
+
+def _clipped(text: str) -> str:
+    if len(text) <= _QUOTED_CHARACTERS:
+        return text
+    return f"{text[:_QUOTED_CHARACTERS]}... ({len(text)} characters)"
+
+
+def _shown(value) -> str:
+    """`repr(value)`, clipped."""
+    return _clipped(repr(value))
+
 
 def _bad_scalar(kind, value) -> bool:
     """Whether plain YAML `value` does not fit the scalar type `kind`."""
@@ -347,11 +362,11 @@ def _problems(kind, value, path, label=None, scalars=False):
             hint = f" (an untagged entry is not taken as !{options[0].__name__})"
         else:
             hint = ""
-        return [f"{where} needs a tag, one of {_tag_names(options)}; got {value!r}{hint}"]
+        return [f"{where} needs a tag, one of {_tag_names(options)}; got {_shown(value)}{hint}"]
     if dataclasses.is_dataclass(kind):
         fields = [f.name for f in dataclasses.fields(kind)]
         if not isinstance(value, dict):
-            return [f"{where} must be a mapping with fields {fields}, got {value!r}"]
+            return [f"{where} must be a mapping with fields {fields}, got {_shown(value)}"]
         if "_tag" in value:
             return [f"{where} takes no tag, got {value['_tag']}"]
         problems = []
@@ -365,7 +380,7 @@ def _problems(kind, value, path, label=None, scalars=False):
         return problems
     if typing.get_origin(kind) is list:
         if not isinstance(value, list):
-            return [f"{where} must be a list, got {value!r}"]
+            return [f"{where} must be a list, got {_shown(value)}"]
         item_kind = (typing.get_args(kind) or (None,))[0]
         problems = []
         for i, item in enumerate(value):
@@ -373,7 +388,7 @@ def _problems(kind, value, path, label=None, scalars=False):
         return problems
     if kind in _SCALAR_NAMES and (isinstance(value, (dict, list))
                                   or scalars and _bad_scalar(kind, value)):
-        return [f"{where} must be {_SCALAR_NAMES[kind]}, got {value!r}"]
+        return [f"{where} must be {_SCALAR_NAMES[kind]}, got {_shown(value)}"]
     return []
 
 
@@ -388,7 +403,8 @@ def _check_shape(data, context: str) -> None:
 def _explain(error, data):
     """The error text, with the offending key named when pydrake's message lacks it."""
     problems = _problems(Scenario, data, "", scalars=True)
-    return f"{'; '.join(problems)} ({error})" if problems else str(error)
+    text = _clipped(str(error))
+    return f"{'; '.join(problems)} ({text})" if problems else text
 
 
 # What pydrake's YAML loading raises on bad input: its own errors (RuntimeError, ValueError), the
@@ -430,7 +446,7 @@ def _merge(data, defaults: Scenario, context: str) -> Scenario:
 def _apply_text(scenario: Scenario, scenario_text) -> Scenario:
     """`scenario` with the override text applied on top, validated."""
     if scenario_text and scenario_text.strip() not in ("", "{}"):
-        context = f"scenario_text {scenario_text!r}: "
+        context = f"scenario_text {_shown(scenario_text)}: "
         scenario = _merge(_load_plain(context, text=scenario_text), scenario, context)
     return validate(scenario)
 

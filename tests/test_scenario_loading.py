@@ -97,7 +97,7 @@ def test_recursive_and_deeply_nested_documents_are_refused(tmp_path, document, m
 def test_an_oversize_file_is_refused_naming_the_bound(tmp_path):
     """A file longer than MAX_SCENARIO_BYTES is refused before it is parsed, by `load_scenario`,
     `scenario_names` and `drake-hid list`, naming the path and the bound; an override text
-    likewise."""
+    likewise, with the text quoted clipped so that the message stays short."""
     path = tmp_path / "huge.yaml"
     scenario = "{duration_s: 1.0, description: padding}"
     with open(path, "w") as file:
@@ -114,8 +114,9 @@ def test_an_oversize_file_is_refused_naming_the_bound(tmp_path):
     assert cli.main(["list", str(path)]) == 2
     text = "{description: '" + "x" * MAX_SCENARIO_BYTES + "'}"
     with pytest.raises(ScenarioError, match=f"the document has {len(text)} bytes, beyond the "
-                                            f"limit of {MAX_SCENARIO_BYTES} bytes"):
+                                            f"limit of {MAX_SCENARIO_BYTES} bytes") as error:
         load_scenario(SCENARIOS, "momentum_balance", text)
+    assert len(str(error.value)) <= SHORT_MESSAGE + 100
 
 
 TASKS = "      - name: a\n        tasks: [!NewtonEuler {}, !Posture {weight: 0.1}]\n"
@@ -242,3 +243,12 @@ def test_the_bounded_loader_reads_what_pydrakes_typed_loader_reads(filename, nam
                                defaults=Scenario())
     assert yaml_dump_typed(ours) == yaml_dump_typed(pydrakes)
 
+
+def test_a_large_value_in_an_error_is_quoted_clipped():
+    """A long value where a number belongs (aliases can make one long) is quoted to 200
+    characters, with its length, not whole."""
+    text = "{duration_s: [" + ", ".join(["1.0"] * 5000) + "]}"
+    with pytest.raises(ScenarioError, match=r"duration_s must be a number, got \[1\.0, 1\.0"
+                                            r".*\.\.\. \(25000 characters\)") as error:
+        load_scenario(None, None, text)
+    assert len(str(error.value)) < 700
