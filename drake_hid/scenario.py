@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 from typing import List
 
 import yaml
-from pydrake.common.yaml import yaml_load_typed
 
+from drake_hid import yaml_safety
 from drake_hid.actuator_tuning import TunedActuatorGains
 from drake_hid.capture import CapturePlannerConfig, validate_capture_planner
 from drake_hid.controller import HierarchicalControllerConfig
@@ -359,6 +359,21 @@ def validate(scenario: Scenario) -> Scenario:
 
 _SCALAR_NAMES = {float: "a number", int: "an integer", bool: "true or false", str: "a string"}
 
+# How much of a value or of pydrake's message an error quotes [characters]: a value can be
+# large (a long list, or what aliases expand to) and the message should stay readable.
+_QUOTED_CHARACTERS = 200
+
+
+def _clipped(text: str) -> str:
+    if len(text) <= _QUOTED_CHARACTERS:
+        return text
+    return f"{text[:_QUOTED_CHARACTERS]}... ({len(text)} characters)"
+
+
+def _shown(value) -> str:
+    """`repr(value)`, clipped."""
+    return _clipped(repr(value))
+
 
 def _bad_scalar(kind, value) -> bool:
     """Whether plain YAML `value` does not fit the scalar type `kind`."""
@@ -425,11 +440,11 @@ def _problems(kind, value, path, label=None, scalars=False):
             hint = f" (an untagged entry is not taken as !{options[0].__name__})"
         else:
             hint = ""
-        return [f"{where} needs a tag, one of {_tag_names(options)}; got {value!r}{hint}"]
+        return [f"{where} needs a tag, one of {_tag_names(options)}; got {_shown(value)}{hint}"]
     if dataclasses.is_dataclass(kind):
         fields = [f.name for f in dataclasses.fields(kind)]
         if not isinstance(value, dict):
-            return [f"{where} must be a mapping with fields {fields}, got {value!r}"]
+            return [f"{where} must be a mapping with fields {fields}, got {_shown(value)}"]
         if "_tag" in value:
             return [f"{where} takes no tag, got {value['_tag']}"]
         problems = []
@@ -443,7 +458,7 @@ def _problems(kind, value, path, label=None, scalars=False):
         return problems
     if typing.get_origin(kind) is list:
         if not isinstance(value, list):
-            return [f"{where} must be a list, got {value!r}"]
+            return [f"{where} must be a list, got {_shown(value)}"]
         item_kind = (typing.get_args(kind) or (None,))[0]
         problems = []
         for i, item in enumerate(value):
@@ -451,7 +466,7 @@ def _problems(kind, value, path, label=None, scalars=False):
         return problems
     if kind in _SCALAR_NAMES and (isinstance(value, (dict, list))
                                   or scalars and _bad_scalar(kind, value)):
-        return [f"{where} must be {_SCALAR_NAMES[kind]}, got {value!r}"]
+        return [f"{where} must be {_SCALAR_NAMES[kind]}, got {_shown(value)}"]
     return []
 
 
@@ -466,7 +481,8 @@ def _check_shape(data, context: str) -> None:
 def _explain(error, data):
     """The error text, with the offending key named when pydrake's message lacks it."""
     problems = _problems(Scenario, data, "", scalars=True)
-    return f"{'; '.join(problems)} ({error})" if problems else str(error)
+    text = _clipped(str(error))
+    return f"{'; '.join(problems)} ({text})" if problems else text
 
 
 # What pydrake's YAML loading raises on bad input: its own errors (RuntimeError, ValueError), the
@@ -474,38 +490,96 @@ def _explain(error, data):
 # of the wrong shape, which `_check_shape` reports first with its key).
 _YAML_ERRORS = (RuntimeError, ValueError, AssertionError, TypeError, yaml.YAMLError)
 
+# The longest scenario file (or --scenario_text) read [bytes]: 70 times the project's largest
+# (diagrams/experiments.yaml, 14 KB); parsing it takes about 1.5 s.
+MAX_SCENARIO_BYTES = 1_000_000
 
-def _load_plain(context, **where):
-    """pydrake's plain `yaml_load(**where)`, its errors as ScenarioError prefixed by `context`."""
-    from pydrake.common.yaml import yaml_load
 
+def _load_plain(context, *, text=None, path=None):
+    """The plain YAML data of override `text` or of the file at `path`, as pydrake's
+    `yaml_load` returns it, parsed once and within `yaml_safety`'s bounds (size, aliases,
+    nesting, no duplicate key); its errors as ScenarioError prefixed by `context`."""
     try:
-        return yaml_load(**where)
-    except AttributeError:  # pydrake's loader calls str methods on the top-level keys
-        raise ScenarioError(f"{context}every top-level key must be a name (text)") from None
+        if path is not None:
+            return yaml_safety.read_yaml_file(path, max_bytes=MAX_SCENARIO_BYTES)
+        return yaml_safety.parse_yaml(text, name="scenario_text", max_bytes=MAX_SCENARIO_BYTES)
+    except yaml_safety.RefusedYaml as error:
+        raise ScenarioError(f"{context}{error}") from None
     except _YAML_ERRORS as error:
         hint = (" (a task's tag needs a body, even an empty one: !Posture {})"
                 if "expected a mapping node, but found scalar" in str(error) else "")
         raise ScenarioError(f"{context}not valid YAML: {error}{hint}") from None
 
 
+def _merge(data, defaults: Scenario, context: str) -> Scenario:
+    """`defaults` with one scenario's plain YAML `data` merged on top (pydrake's typed loader
+    on checked data); errors as ScenarioError prefixed by `context`."""
+    _check_shape(data, context)
+    try:
+        return yaml_safety.load_typed(data, defaults)
+    except _YAML_ERRORS as error:
+        raise ScenarioError(f"{context}{_explain(error, data)}") from None
+
+
+def _apply_text(scenario: Scenario, scenario_text) -> Scenario:
+    """`scenario` with the override text applied on top, validated."""
+    if scenario_text and scenario_text.strip() not in ("", "{}"):
+        context = f"scenario_text {_shown(scenario_text)}: "
+        scenario = _merge(_load_plain(context, text=scenario_text), scenario, context)
+    return validate(scenario)
+
+
+class ScenarioFile:
+    """A scenario file, read and parsed once: its scenario names, and each scenario built from
+    the parsed data (so listing N scenarios costs one parse, not N).
+
+    Raises:
+        ScenarioError: the file does not exist (or is a directory), is longer than
+            MAX_SCENARIO_BYTES, is not valid YAML, its aliases expand too far, a mapping gives
+            a key twice, or it does not map names to scenarios.
+    """
+
+    def __init__(self, filename):
+        path = pathlib.Path(filename)
+        if path.is_dir():
+            raise ScenarioError(f"scenario file {str(path)!r} is a directory; its YAML files: "
+                                f"{sorted(p.name for p in path.glob('*.yaml'))}")
+        if not path.is_file():
+            raise ScenarioError(f"scenario file {str(path)!r} does not exist")
+        data = _load_plain(f"{path}: ", path=path)
+        if not isinstance(data, dict):
+            raise ScenarioError(f"{path}: a scenario file must map scenario names to scenarios")
+        self.path = path
+        self._data = data
+
+    @property
+    def names(self) -> list[str]:
+        """The scenario names (top-level keys), in the file's order."""
+        return list(self._data)
+
+    def load(self, scenario_name=None, scenario_text="{}") -> Scenario:
+        """One scenario of the file with `scenario_text` applied on top; see `load_scenario`."""
+        names = self.names
+        if scenario_name is None:
+            if len(names) != 1:
+                raise ScenarioError(f"{self.path} holds scenarios {names}: choose one with "
+                                    f"scenario_name (--scenario_name)")
+            scenario_name = names[0]
+        if scenario_name not in names:
+            raise ScenarioError(
+                f"scenario {scenario_name!r} is not in {self.path}; valid names: {names}")
+        context = f"{self.path}, scenario {scenario_name!r}: "
+        scenario = _merge(self._data[scenario_name], Scenario(), context)
+        return _apply_text(scenario, scenario_text)
+
+
 def scenario_names(filename) -> list[str]:
     """Returns the scenario names (top-level keys) of a scenario file.
 
     Raises:
-        ScenarioError: the file does not exist (or is a directory), is not valid YAML, or does
-            not map names to scenarios.
+        ScenarioError: as ScenarioFile.
     """
-    path = pathlib.Path(filename)
-    if path.is_dir():
-        raise ScenarioError(f"scenario file {str(path)!r} is a directory; its YAML files: "
-                            f"{sorted(p.name for p in path.glob('*.yaml'))}")
-    if not path.is_file():
-        raise ScenarioError(f"scenario file {str(path)!r} does not exist")
-    data = _load_plain(f"{path}: ", filename=str(path))
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{path}: a scenario file must map scenario names to scenarios")
-    return list(data.keys())
+    return ScenarioFile(filename).names
 
 
 def load_scenario(filename=None, scenario_name=None, scenario_text="{}") -> Scenario:
@@ -518,36 +592,9 @@ def load_scenario(filename=None, scenario_name=None, scenario_text="{}") -> Scen
         scenario_text: YAML overrides, e.g. ``"{duration_s: 2, actuator: hydraulic}"``.
 
     Raises:
-        ScenarioError: unknown file, name, key, type or value (nothing half-read is returned).
+        ScenarioError: unknown file, name, key, type or value; a file or text beyond
+            `yaml_safety`'s bounds or with a duplicate key (nothing half-read is returned).
     """
-    from pydrake.common.yaml import yaml_load
-
-    scenario = Scenario()
-    if filename is not None:
-        path = pathlib.Path(filename)
-        names = scenario_names(path)
-        if scenario_name is None:
-            if len(names) != 1:
-                raise ScenarioError(f"{path} holds scenarios {names}: choose one with "
-                                    f"scenario_name (--scenario_name)")
-            scenario_name = names[0]
-        if scenario_name not in names:
-            raise ScenarioError(
-                f"scenario {scenario_name!r} is not in {path}; valid names: {names}")
-        context = f"{path}, scenario {scenario_name!r}: "
-        data = yaml_load(filename=str(path))[scenario_name]  # scenario_names parsed it
-        _check_shape(data, context)
-        try:
-            scenario = yaml_load_typed(schema=Scenario, filename=str(path),
-                                       child_name=scenario_name, defaults=scenario)
-        except _YAML_ERRORS as error:
-            raise ScenarioError(f"{context}{_explain(error, data)}") from None
-    if scenario_text and scenario_text.strip() not in ("", "{}"):
-        context = f"scenario_text {scenario_text!r}: "
-        data = _load_plain(context, data=scenario_text)
-        _check_shape(data, context)
-        try:
-            scenario = yaml_load_typed(schema=Scenario, data=scenario_text, defaults=scenario)
-        except _YAML_ERRORS as error:
-            raise ScenarioError(f"{context}{_explain(error, data)}") from None
-    return validate(scenario)
+    if filename is None:
+        return _apply_text(Scenario(), scenario_text)
+    return ScenarioFile(filename).load(scenario_name, scenario_text)
