@@ -160,8 +160,7 @@ push_recovery:
           - !ForceRegularizer { weight: 0.01 }
 
 # The momentum task's integral term (I 10, 10, 40 /s^3, within 2 cm of the reference) removes the
-# steady CoM error a model error leaves: 10 % more mass in the plant than in the controller's
-# model sinks the CoM 12.7 mm under the PD alone (tests/test_model_error.py).
+# steady CoM error a model error leaves (docs/results/robustness.md, tests/test_hardening.py).
 
 # The same with the momentum task's linear gains from an LQR on the CoM double integrator
 # (tasks/momentum.py: Bryson costs 2 cm, 0.2 m/s, 0.73 m/s^2 horizontally) instead of the

@@ -7,7 +7,7 @@
 # once the CoP saturated, it bought 1e-3 N of momentum for 170 N of opposite foot forces
 # (tests/test_robustness.py); with the hydraulic actuators on the estimate the 5 Ns push
 # then fell. The momentum task's integral term removes the steady CoM error a model error leaves
-# (10 % more mass in the plant sinks the CoM 12.7 mm under the PD alone).
+# (10 % more mass in the plant sank the CoM 12 mm under the PD alone; docs/results/robustness.md).
 momentum_balance:
   description: "momentum-based balance, 14 DoF (seed table: max 0.4 ms)"
   duration_s: 10.0

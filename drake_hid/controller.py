@@ -13,6 +13,7 @@ must not be simulated in two contexts at once (clone the Diagram by building it 
 """
 
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import List
@@ -77,7 +78,8 @@ class SolutionCheckConfig:
 
     Attributes:
         newton_euler_tolerance: Largest |M_b qdd + h_b - J_b^T lambda| of the floating base's six
-            rows [N, N m] (the rows are hard: a correct solution meets them to about 1e-9).
+            rows [N, N m] (all nv equations of motion when tau is in y); the rows are hard, and
+            a correct solution meets them to about 1e-11.
         contact_tolerance: Largest |J qdd + Jdot v| (with the contact task's damping) of a
             stance foot [m/s^2, rad/s^2], also hard.
         torque_tolerance: How far a torque may exceed its limit beyond what the torque-limit
@@ -239,17 +241,18 @@ class BalanceControllerSystem(LeafSystem):
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
 
     def _initialize(self, context, discrete_state):
-        """A new simulation starts from nothing the last one left: no held torques, no failed
-        ticks, no warm starts (they live outside the Context)."""
+        """A new simulation starts from nothing the last one left (`_reset`), then ticks."""
+        self._reset(discrete_state)
+        return self._update(context, discrete_state)
+
+    def _reset(self, discrete_state):
+        """No held torques, no failed ticks, no warm starts (they live outside the Context)."""
         self._torques[:] = 0.0
         self._failures = 0
-        if hasattr(self, "rejected_solutions"):
-            self.rejected_solutions = 0
         # A subclass need not have a solver, nor one with warm starts.
         forget = getattr(getattr(self, "solver", None), "forget_warm_starts", None)
         if forget is not None:
             forget()
-        return self._update(context, discrete_state)
 
     def _update(self, context, discrete_state):
         self._tick_time = context.get_time()
@@ -358,15 +361,26 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         self.check_ground_frame = [getattr(cop_config, "frame", "sole") == "ground",
                                    bool(friction) and friction[0].config.frame == "ground"]
 
-        # The solution check reads the contact and torque-limit tasks' own rows.
+        # The solution check. The physics rows are exact only where they are solved first, in
+        # the first cascade level (the first scenario level's hard rows): checked there only.
         self._check = config.solution_check
-        self._contact_tasks = self.hierarchy.find_tasks("contact")
-        # (cascade level, its rows in that level's slack vector, weight) per torque-limit task
-        self._torque_rows = [(k, task.ineq_rows, task.weight)
+        first = self.hierarchy.cascade_tasks[0] if self.hierarchy.cascade_tasks else []
+        kinds = {task.kind for task in first}
+        self._check_equations = "equations_of_motion" in kinds and num_torques > 0
+        self._check_base = "newton_euler" in kinds or self._check_equations
+        self._contact_tasks = [task for task in first if task.kind == "contact"]
+        # (cascade level, the task's rows in that level's slack vector, weight, f L) per
+        # torque-limit task: the torques are checked against what its rows report.
+        self._torque_rows = [(k, task.ineq_rows, task.weight, task.limits)
                              for k, tasks in enumerate(self.hierarchy.cascade_tasks)
                              for task in tasks if task.kind == "torque_limits"]
+        self._newton_euler_residual = np.zeros(6)
+        self._y = np.zeros(self.layout.num_variables)
         self._solver_faults = SolverFaults(faults or FaultsConfig(), config.period_s)
+        # Solutions refused by check_solution since the simulation started, and the last
+        # refusal's reason ('' when the last solution passed).
         self.rejected_solutions = 0
+        self.last_rejection = ""
 
         nu = plant.num_actuators()
         self.num_actuators = nu
@@ -376,23 +390,38 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         self._declare_controller_ports(robot.nq + robot.nv, self.reference_layout.size, nu,
                                        self.diagnostics_layout.size, config.period_s)
         # The momentum tasks' CoM error integral lives in the Context (discrete state, [m s]).
+        # (One integrating momentum task at most: the scenario's validation refuses more.)
         self._integrating = [t for t in self.hierarchy.find_tasks("momentum") if t.integrates]
         self._integral_index = self.DeclareDiscreteState(3)
+        self._integral = np.zeros(3)
+        self._initializing = True
+
+    def _reset(self, discrete_state):
+        """As the base class, and no rejected solutions and a zero CoM error integral: the
+        initialisation tick runs on a zero integral and integrates nothing (the periodic tick
+        at t = 0 does)."""
+        super()._reset(discrete_state)
+        self.rejected_solutions = 0
+        self._initializing = True
 
     def _update(self, context, discrete_state):
         """The tick, and then the CoM error integral for the next one: integrated while the
         error is within the momentum task's window, clamped to its bound."""
-        integral = context.get_discrete_state(self._integral_index).get_value()
+        integral = self._integral
+        if self._initializing:
+            integral[:] = 0.0
+        else:
+            integral[:] = context.get_discrete_state(self._integral_index).get_value()
         self.inputs.com_error_integral[:] = integral
         status = super()._update(context, discrete_state)
-        if self._integrating:
+        if self._integrating and not self._initializing:
             task = self._integrating[0]
             error = self.references.com_position - self.robot.p_WCcm
-            updated = integral.copy()
             if np.linalg.norm(error) < task.config.integral_window_m:
-                updated += self.config.period_s * error
-            np.clip(updated, -task.integral_bound, task.integral_bound, out=updated)
-            discrete_state.get_mutable_vector(self._integral_index).SetFromVector(updated)
+                integral += self.config.period_s * error
+            np.clip(integral, -task.integral_bound, task.integral_bound, out=integral)
+        discrete_state.get_mutable_vector(self._integral_index).SetFromVector(integral)
+        self._initializing = False
         return status
 
     def compute(self, x: np.ndarray, refs: np.ndarray):
@@ -424,7 +453,9 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         t_solve = time.perf_counter()
         d, lay = self._diagnostics, self.diagnostics_layout
         if not failed:
-            y = solution.y
+            # A copy: solution.y may be the cascade's warm start for the next tick.
+            y = self._y
+            np.copyto(y, solution.y)
             if fault == "corruption":
                 self._solver_faults.corrupt(self._tick_time, y)
             for i in range(self.layout.num_feet):
@@ -434,7 +465,8 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
                 tau = y[self.layout.torques]
             else:
                 tau = robot.actuated_torques(y, inputs.Jc_T)
-            if self._rejects(solution, y, tau):
+            self.last_rejection = self.check_solution(solution, y, tau)
+            if self.last_rejection:
                 self.rejected_solutions += 1
                 failed = True
         if failed:
@@ -449,30 +481,45 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
                          end - start)
         return self._torques, d
 
-    def _rejects(self, solution, y, tau) -> bool:
-        """Whether a solution called a success fails the solution check: y or tau not finite,
-        the floating base's Newton-Euler rows or a stance foot's contact rows not met, or a
-        torque beyond its limit by more than the torque-limit rows' slack allows."""
-        if not (np.all(np.isfinite(y)) and np.all(np.isfinite(tau))):
-            return True
+    def check_solution(self, solution, y, tau) -> str:
+        """Why a solution the cascade calls a success must not be used, or '' when it may.
+
+        Checks, with the `solution_check` tolerances: y and tau finite; where the first
+        cascade level holds them, the floating base's Newton-Euler rows (all nv equations of
+        motion when tau is in y) and the stance feet's contact rows; and each torque against
+        its torque-limit rows: ``w (tau_i / (f L_i) - 1) <= v_i`` (and the lower row with
+        -tau_i), v the slack the solution reports for the row. Also computes the base's
+        Newton-Euler residual that the diagnostics report.
+        """
+        # A sum is non-finite if any entry is (or if they overflow: no usable y either).
+        if not (math.isfinite(y.sum()) and math.isfinite(tau.sum())):
+            return "not finite"
         robot, inputs, check, nv = self.robot, self.inputs, self._check, self.robot.nv
         wrenches = y[self.layout.wrenches]
-        residual = robot.M[:6] @ y[:nv] + robot.h[:6] - inputs.Jc_T[:6] @ wrenches
-        if np.max(np.abs(residual)) > check.newton_euler_tolerance:
-            return True
+        residual = self._newton_euler_residual
+        np.matmul(robot.M[:6], y[:nv], out=residual)
+        residual += robot.h[:6]
+        residual -= inputs.Jc_T[:6] @ wrenches
+        if self._check_base and np.max(np.abs(residual)) > check.newton_euler_tolerance:
+            return "newton_euler"
+        if self._check_equations:
+            full = robot.M @ y[:nv] + robot.h - inputs.Jc_T @ wrenches
+            full[robot.actuated_v] -= tau
+            if np.max(np.abs(full)) > check.newton_euler_tolerance:
+                return "equations_of_motion"
         for task in self._contact_tasks:
             # Its rows are w (J qdd + Jdot v + d V) for stance feet and zero for the others.
             if np.max(np.abs(task.B @ y + task.b)) > task.weight * check.contact_tolerance:
-                return True
-        if self._torque_rows:
-            # Rows w (|tau| / (f L) - 1) <= v: |tau| / L may reach f (1 + v / w) <= 1 + v / w,
-            # v the slack the solver reports for them.
-            allowed = max(float(np.max(solution.levels[k].v[rows])) / weight
-                          for k, rows, weight in self._torque_rows)
-            excess = float(np.max(np.abs(tau) / robot.torque_limits)) - 1.0
-            if excess > allowed + check.torque_tolerance:
-                return True
-        return False
+                return "contact"
+        for k, rows, weight, limits in self._torque_rows:
+            v = solution.levels[k].v[rows]
+            n = len(limits)
+            ratio = tau / limits
+            tolerance = weight * check.torque_tolerance
+            if np.any(weight * (ratio - 1.0) > v[:n] + tolerance) or \
+                    np.any(weight * (-ratio - 1.0) > v[n:] + tolerance):
+                return "torque_limits"
+        return ""
 
     def _write_diagnostics(self, solution, y, nv):
         robot, inputs = self.robot, self.inputs
@@ -501,8 +548,8 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
             d[base + 4] += level.iterations
         wrenches = y[self.layout.wrenches]
         d[lay.wrenches] = wrenches
-        residual = robot.M[:6] @ y[:nv] + robot.h[:6] - inputs.Jc_T[:6] @ wrenches
-        d[lay.newton_euler_residual] = float(np.max(np.abs(residual)))
+        # computed by the solution check (check_solution) at this y
+        d[lay.newton_euler_residual] = float(np.max(np.abs(self._newton_euler_residual)))
         friction_violation = 0.0
         cop_violation = 0.0
         cops = d[lay.cops]

@@ -8,7 +8,11 @@ robot, each seeded so that a run is reproduced exactly and a sweep can vary it:
   controller's solution check must catch every one;
 - the state the controller reads dropped (the previous sample held) on a fraction of ticks, or
   stuck over a time window (`SampleFaults`, between the state source and the controller);
-- the actuators saturating below the model's torque limits (`torque_limit_fraction`).
+- the torque command saturating below the model's torque limits (`torque_limit_fraction`; a
+  Drake `Saturation` after the controller, before the hydraulic force loops if any).
+
+The solver faults apply to the hierarchical controller; the state faults and the saturation to
+any balance controller.
 
 Which ticks fail is a function of the seed and the tick's time only (`FaultSchedule`), not of
 state kept between ticks, so that two Contexts of one Diagram see the same faults.
@@ -38,11 +42,12 @@ class FaultsConfig:
             (every entry of y off by a standard normal draw) still marked as a success [0, 1].
         state_dropout_rate: Fraction of ticks at which the controller's state input is not
             refreshed: it reads the previous tick's sample again [0, 1].
-        state_stuck_start_s: Start of a window in which the state input stays at the sample it
-            had when the window began [s]; with state_stuck_duration_s 0 there is none.
+        state_stuck_start_s: Start of a window in which the state input stays at the sample of
+            the tick before the window [s]; with state_stuck_duration_s 0 there is none.
         state_stuck_duration_s: Length of that window [s].
-        torque_limit_fraction: The actuators saturate at this fraction of the model's torque
-            limits, whatever the controller commands (0, 1].
+        torque_limit_fraction: The torque command saturates at this fraction of the model's
+            torque limits, whatever the controller commands (0, 1]; with hydraulic actuators
+            the saturation is on their desired torque, before the force loops.
     """
 
     seed: int = 0
@@ -86,9 +91,11 @@ class MonitorConfig:
 
     A fall is any robot body but the feet touching the ground, or any of: the pelvis below
     `min_height_fraction` of its initial height or above its initial height by more than
-    `max_rise_m` (thrown), the pelvis tilted beyond `max_tilt_rad` from its initial
-    orientation, the CoM more than `max_com_distance_m` (horizontally) from the centre of the
-    initial support, or no foot touching the ground for longer than `max_airborne_s`.
+    `max_rise_m` (thrown), the pelvis's z axis tilted beyond `max_tilt_rad` from its initial
+    direction, the CoM more than `max_com_distance_m` (horizontally) from the centre of the
+    initial support, or no foot touching the ground for longer than `max_airborne_s`. The
+    tilt bound is wide: the hip strategy pitches the pelvis (with the welded torso) by up to
+    1.66 rad in the push table's torso-back-high 9.5 Ns push, which the robot survives.
 
     Attributes:
         min_height_fraction: (0, 1).
@@ -101,15 +108,19 @@ class MonitorConfig:
         recovery_hold_s: A push counts as recovered only if the CoM then stays within 1 cm of
             its reference for this long before the run ends; otherwise its recovery is unknown
             [s] >= 0.
+        recovery_window_s: A push after which the CoM is still outside 1 cm at the run's end
+            counts as not recovered only if the run went on this long after the push ended;
+            otherwise its recovery is unknown [s] >= 0.
     """
 
     min_height_fraction: float = 0.5
     max_rise_m: float = 0.3
-    max_tilt_rad: float = 1.0
+    max_tilt_rad: float = 2.0
     max_com_distance_m: float = 0.5
     max_airborne_s: float = 0.2
     max_failed_tick_fraction: float = 0.01
     recovery_hold_s: float = 0.2
+    recovery_window_s: float = 2.0
 
     def validate(self, key: str = "monitor") -> None:
         """Raises ScenarioError naming the key, the value and what is valid."""
@@ -121,6 +132,7 @@ class MonitorConfig:
             "max_airborne_s": (lambda v: v > 0, "> 0 [s]"),
             "max_failed_tick_fraction": (lambda v: 0 <= v <= 1, "in [0, 1]"),
             "recovery_hold_s": (lambda v: v >= 0, ">= 0 [s]"),
+            "recovery_window_s": (lambda v: v >= 0, ">= 0 [s]"),
         }
         for name, (ok, valid) in checks.items():
             value = getattr(self, name)
@@ -197,9 +209,10 @@ class SampleFaults(LeafSystem):
 
     Input port `signal`, output port `signal`. At a dropped tick (`state_dropout_rate`) the
     output is the value it had at the previous tick; within the stuck window it stays at the
-    value it had when the window began; otherwise it is the input. The value kept is discrete
-    state, stored at each tick; the output is a direct function of the input, that state and
-    the time, so that a system reading it at initialisation sees the signal itself.
+    value of the tick before the window; otherwise it is the input. The first tick (t = 0, at
+    initialisation too) always passes the input. The value kept is discrete state, stored at
+    each tick; the output is a direct function of the input, that state and the time, so that a
+    system reading it at initialisation sees the signal itself.
     """
 
     def __init__(self, size: int, config: FaultsConfig, period_s: float):
@@ -213,10 +226,13 @@ class SampleFaults(LeafSystem):
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
 
     def holds(self, time_s: float) -> bool:
-        """Whether the tick at `time_s` keeps the previous value (dropped, or stuck)."""
+        """Whether the tick at `time_s` keeps the previous value (dropped, or stuck). The
+        first tick never does: there is no earlier value to keep."""
         config = self.config
         # Compared as tick indices: the Simulator's time is a sum of steps, not k * period.
         tick = self._schedule.tick
+        if tick(time_s) <= 0:
+            return False
         if config.state_stuck_duration_s > 0 and tick(config.state_stuck_start_s) <= \
                 tick(time_s) < tick(config.state_stuck_start_s + config.state_stuck_duration_s):
             return True

@@ -43,7 +43,8 @@ class LevelConfig:
 # Task fields that may be negative (all others are gains, costs, weights, limits: >= 0).
 _SIGNED_TASK_FIELDS = frozenset({"x_range_m"})
 # Task fields that must be > 0 (a zero would remove the task's rows or every torque).
-_POSITIVE_TASK_FIELDS = frozenset({"weight", "coefficient", "fraction", "shrink"})
+_POSITIVE_TASK_FIELDS = frozenset({"weight", "coefficient", "fraction", "shrink",
+                                   "integral_window_m", "integral_limit_m_s2"})
 # Task fields with an upper bound of 1 (fractions).
 _FRACTION_TASK_FIELDS = frozenset({"fraction", "shrink"})
 
@@ -86,6 +87,8 @@ def check_task_config(config, key: str) -> None:
     if frame is not None and frame not in SURFACE_FRAMES:
         raise ScenarioError(f"{key}.frame ({tag}) must be one of {list(SURFACE_FRAMES)}, "
                             f"got {frame!r}")
+    if isinstance(config, T.Momentum) and any(config.position_integral_gain):
+        T.MomentumTask(config, T.VariableLayout(nv=6, num_feet=0), name=key)  # its checks
 
 
 def make_task(config, layout, robot, foot_is_left, gravity):

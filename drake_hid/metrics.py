@@ -60,9 +60,9 @@ def push_recovery_metrics(scenario, logs, com, reference, tolerance_m=0.01, buil
     time after the push ends until the CoM stays within `tolerance_m` of its reference, with
     `recovery`: 'recovered' when it then stays within for the scenario's
     `monitor.recovery_hold_s` before the run ends, 'not recovered' when it is outside at the
-    run's end, else 'unknown' (the run ended too soon to tell; the time is then None as for
-    'not recovered'); with `built`, also the capture margins at the push's end
-    (`capture_margins`)."""
+    run's end `monitor.recovery_window_s` or more after the push, else 'unknown' (the run
+    ended too soon to tell; the time is then None as for 'not recovered'); with `built`, also
+    the capture margins at the push's end (`capture_margins`)."""
     hold = scenario.monitor.recovery_hold_s
     times = logs["state_time"]
     error = np.linalg.norm(com - reference, axis=1)
@@ -76,7 +76,9 @@ def push_recovery_metrics(scenario, logs, com, reference, tolerance_m=0.01, buil
         if not np.any(after):
             recovery, status = None, "unknown"
         elif len(outside) and outside[-1] == len(times) - 1:
-            recovery, status = None, "not recovered"
+            # Still outside at the end: not recovered, if the run went on long enough to say.
+            long_enough = times[-1] - end >= scenario.monitor.recovery_window_s - 1e-9
+            recovery, status = None, "not recovered" if long_enough else "unknown"
         else:
             back = end if len(outside) == 0 else times[outside[-1] + 1]
             recovery, status = float(back - end), "recovered"

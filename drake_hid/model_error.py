@@ -3,7 +3,9 @@
 The controller (and the estimator and the capture planner) keep the nominal model; only the
 simulated MultibodyPlant's parameters change. Masses and centres of mass are parameters of the
 plant's Context (Drake keeps no settable defaults for them once a model is parsed), so
-`apply_model_error` writes them into a Context; `run_scenario` does so before it simulates.
+`apply_model_error` writes them into a Context; `run_scenario` does so before it simulates, and
+so must a user who simulates a `BuiltDiagram` with a Simulator of their own:
+``apply_model_error(scenario.model_error, built.plant, plant_context, built.robot_instance)``.
 """
 
 
@@ -23,12 +25,12 @@ class ModelErrorConfig:
 
     Attributes:
         mass_scale: Every link's mass times this, its rotational inertia with it (a uniformly
-            denser robot) (0.1, 10].
+            denser robot), in [0.1, 10].
         link_mass_scale: Per link name, a further factor on that link's mass and inertia.
         link_com_offset_m: Per link name, an offset of its centre of mass in the link's frame
             [m] (3 numbers); the link's central inertia is kept.
         torque_scale: The torques reaching the joints are the actuators' output times this
-            (an actuator gain error) (0, 10].
+            (an actuator gain error), in [0.1, 10].
     """
 
     mass_scale: float = 1.0
@@ -36,7 +38,8 @@ class ModelErrorConfig:
     link_com_offset_m: Dict[str, List[float]] = field(default_factory=dict)
     torque_scale: float = 1.0
 
-    def any(self) -> bool:
+    def changes_inertia(self) -> bool:
+        """Whether any link's mass or CoM differs (torque_scale is a system, not a parameter)."""
         return (self.mass_scale != 1.0 or bool(self.link_mass_scale)
                 or bool(self.link_com_offset_m))
 
@@ -82,7 +85,7 @@ def apply_model_error(config: ModelErrorConfig, plant, plant_context, instance) 
     m, CoM p), scaled (m s, I_cm s), the CoM moved by the offset, and set back about the link
     frame's origin (`SpatialInertia.MakeFromCentralInertia`).
     """
-    if not config.any():
+    if not config.changes_inertia():
         return
     check_model_error(config, plant, instance)
     for name, body in _links(plant, instance).items():

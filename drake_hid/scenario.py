@@ -25,7 +25,7 @@ from drake_hid.faults import FaultsConfig, MonitorConfig
 from drake_hid.model_error import ModelErrorConfig
 from drake_hid.hierarchy import check_task_config
 from drake_hid.references import ReferenceConfig, validate_references
-from drake_hid.tasks import EquationsOfMotion
+from drake_hid.tasks import EquationsOfMotion, Momentum
 from drake_hid.sensors import (
     ForceTorqueSensorConfig, ImuConfig, JointSensorsConfig, LoadCellConfig)
 from drake_hid.visualization import VisualizationConfig, validate_visualization
@@ -287,6 +287,13 @@ def validate(scenario: Scenario) -> Scenario:
             check_task_config(task, f"hierarchical_controller.levels[{k}].tasks[{j}]")
     tasks = [task for level in controller.levels for task in level.tasks]
     has_equations = any(isinstance(task, EquationsOfMotion) for task in tasks)
+    integrating = [task for task in tasks
+                   if isinstance(task, Momentum) and any(task.position_integral_gain)]
+    if len(integrating) > 1:
+        raise ScenarioError(
+            f"hierarchical_controller.levels has {len(integrating)} !Momentum tasks with a "
+            f"position_integral_gain; the controller keeps one CoM error integral: give the "
+            f"gain to one of them")
     if scenario.controller == "hierarchical" and not bench.enabled:
         if not controller.substitute_torques and not has_equations:
             raise ScenarioError(
@@ -350,6 +357,23 @@ def validate(scenario: Scenario) -> Scenario:
     scenario.faults.validate("faults")
     scenario.monitor.validate("monitor")
     scenario.model_error.validate("model_error")
+    faults, defaults = scenario.faults, FaultsConfig()
+    if scenario.controller != "hierarchical" and (
+            faults.solver_failure_rate or faults.corrupted_solution_rate):
+        raise ScenarioError(
+            f"faults.solver_failure_rate and corrupted_solution_rate act on the hierarchical "
+            f"controller's cascade; controller is {scenario.controller!r} (its state and "
+            f"saturation faults do apply)")
+    for j, task in enumerate(scenario.orthogonal_controller.tasks):
+        if scenario.controller == "orthogonal" and isinstance(task, Momentum) and \
+                any(task.position_integral_gain):
+            raise ScenarioError(
+                f"orthogonal_controller.tasks[{j}].position_integral_gain: the orthogonal "
+                f"controller keeps no CoM error integral; it is the hierarchical controller's")
+    if bench.enabled and (faults != defaults or scenario.model_error != ModelErrorConfig()):
+        raise ScenarioError(
+            "faults and model_error act on a balance run; the torque bench (torque_bench."
+            "enabled) takes neither: leave them at their defaults")
     check = controller.solution_check
     for name in ("newton_euler_tolerance", "contact_tolerance", "torque_tolerance"):
         _finite(f"hierarchical_controller.solution_check.{name}", getattr(check, name), 0.0,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import math
 import sys
 import time
 from dataclasses import dataclass, field
@@ -95,9 +96,12 @@ class FallMonitor:
         if height > self.initial_height + config.max_rise_m:
             return (f"pelvis height {height:.3f} m, {height - self.initial_height:.3f} m above "
                     f"its initial height (thrown)")
-        tilt = (self.initial_rotation.inverse() @ X_WP.rotation()).ToAngleAxis().angle()
+        # The angle between the pelvis's z axis now and at the start (a turn about the
+        # vertical is no tilt).
+        cosine = float(self.initial_rotation.matrix()[:, 2] @ X_WP.rotation().matrix()[:, 2])
+        tilt = math.acos(min(1.0, max(-1.0, cosine)))
         if tilt > config.max_tilt_rad:
-            return f"pelvis tilted {tilt:.2f} rad from its initial orientation"
+            return f"pelvis tilted {tilt:.2f} rad from its initial direction"
         distance = float(np.linalg.norm(com[:2] - self.support_center[:2]))
         if distance > config.max_com_distance_m:
             return f"CoM {distance:.3f} m (horizontally) from the initial support's centre"
@@ -259,14 +263,11 @@ def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=Fal
     wall_start = time.perf_counter()
     try:
         simulator.Initialize()
-        status = simulator.AdvanceTo(duration)
+        simulator.AdvanceTo(duration)
     except RuntimeError as error:
         reporter.close()
-        message = str(error).split(". ")[0]
         raise SimulationError(
-            f"the simulation stopped at t = {root_context.get_time():.4f} s: {message}. The "
-            f"state or the torques had become unusable; check the scenario's pushes and gains"
-        ) from None
+            f"the simulation stopped at t = {root_context.get_time():.4f} s: {error}") from error
     wall = time.perf_counter() - wall_start
     reporter.close()
     monitor.check_final(root_context)
@@ -377,6 +378,8 @@ def summarize(scenario, built, logs, monitor, simulated, wall) -> dict:
         "friction_violation_max_n": float(np.max(ticks[:, lay.friction_violation])),
         "cop_violation_max_m": float(np.max(ticks[:, lay.cop_violation])),
         "failed_ticks": failed_ticks,
+        # of those, solutions the cascade called a success that the solution check refused
+        "rejected_solutions": int(getattr(controller, "rejected_solutions", 0)),
         "failed_tick_fraction": failed_fraction,
         "max_failed_tick_fraction": scenario.monitor.max_failed_tick_fraction,
         # More failed ticks than the scenario allows: `drake-hid run` exits non-zero.

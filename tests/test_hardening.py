@@ -150,36 +150,62 @@ def _torques(controller, y):
 def test_the_solution_check_passes_a_correct_solution(controller_at_stance):
     controller, solution = controller_at_stance
     y = solution.y.copy()
-    assert not controller._rejects(solution, y, _torques(controller, y))
+    assert controller.check_solution(solution, y, _torques(controller, y)) == ""
 
 
-@pytest.mark.parametrize("change", ["nan", "wrench", "acceleration", "torque"])
-def test_the_solution_check_rejects_a_wrong_one(controller_at_stance, change):
-    """Each way a y can be wrong, made by hand and measured independently of the check: the
-    floating base's Newton-Euler residual from M, h and Jc, the foot acceleration from J and
-    Jdot v, the torque from tau = S (M qdd + h - Jc^T lambda)."""
+def _internal_wrench(controller):
+    """A unit foot-wrench change that the floating base does not feel (in the null space of
+    the base rows of Jc^T, from an SVD here): it changes the torques only."""
+    Jc_T_base = controller.inputs.Jc_T[:6]
+    _, _, Vt = np.linalg.svd(Jc_T_base)
+    return Vt[-1]
+
+
+@pytest.mark.parametrize("change, reason", [
+    ("nan", "not finite"),
+    ("wrench", "newton_euler"),
+    ("acceleration", "contact"),
+    ("torque", "torque_limits"),
+])
+def test_the_solution_check_rejects_a_wrong_one(controller_at_stance, change, reason):
+    """Each way a y can be wrong, made by hand so that it breaks that check alone, measured
+    independently of the check: the floating base's Newton-Euler residual from M, h and Jc,
+    the foot acceleration from J and Jdot v, the torque from tau = S (M qdd + h - Jc^T lambda)
+    against the limits."""
     controller, solution = controller_at_stance
-    robot, layout = controller.robot, controller.layout
+    robot, layout, inputs = controller.robot, controller.layout, controller.inputs
+    nv = robot.nv
     y = solution.y.copy()
+    tau0 = _torques(controller, y)
+
+    def base_residual(y):
+        return np.max(np.abs(robot.M[:6] @ y[:nv] + robot.h[:6]
+                             - inputs.Jc_T[:6] @ y[layout.wrenches]))
+
+    def foot_acceleration(y):
+        return max(np.max(np.abs(f.J @ y[:nv] + f.Jdot_v)) for f in robot.feet)
+
     if change == "nan":
         y[3] = np.nan
     elif change == "wrench":
         y[layout.wrench(0)] += np.array([0, 0, 0, 0.5, 0, 0])  # 0.5 N more along x
-        residual = robot.M[:6] @ y[:robot.nv] + robot.h[:6] - \
-            controller.inputs.Jc_T[:6] @ y[layout.wrenches]
-        assert np.max(np.abs(residual)) > 0.4  # the base's force balance is off by ~0.5 N
+        assert base_residual(y) > 0.4
     elif change == "acceleration":
-        # A joint acceleration (with the base's that keeps its Newton-Euler rows) that moves a
-        # stance foot: J qdd + Jdot v no longer 0.
-        y[robot.nv - 1] += 0.5
-        foot = robot.feet[1]
-        assert np.max(np.abs(foot.J @ y[:robot.nv] + foot.Jdot_v)) > 1e-2 or \
-            np.max(np.abs(robot.feet[0].J @ y[:robot.nv] + robot.feet[0].Jdot_v)) > 1e-2
+        # A knee acceleration of 0.5 rad/s^2 with the foot wrenches that keep the base's
+        # Newton-Euler rows: a stance foot now accelerates.
+        knee = robot.plant.GetJointByName("L_KFE").velocity_start()
+        y[knee] += 0.5
+        correction, *_ = np.linalg.lstsq(inputs.Jc_T[:6], robot.M[:6, knee] * 0.5, rcond=None)
+        y[layout.wrenches] += correction
+        assert base_residual(y) < 1e-9 and foot_acceleration(y) > 1e-2
+        assert np.max(np.abs(_torques(controller, y)) / robot.torque_limits) < 1.0
     elif change == "torque":
-        # Scale the whole solution up: every torque grows past its limit.
-        y *= 1e3
-        assert np.max(np.abs(_torques(controller, y)) / robot.torque_limits) > 1.0
-    assert controller._rejects(solution, y, _torques(controller, y))
+        # An internal wrench between the feet, large enough to push a torque past its limit.
+        y[layout.wrenches] += 5e4 * _internal_wrench(controller)
+        assert base_residual(y) < 1e-6 and foot_acceleration(y) < 1e-9
+        assert np.max(np.abs(_torques(controller, y)) / robot.torque_limits) > 1.01
+    assert controller.check_solution(solution, y, _torques(controller, y)) == reason
+    assert np.max(np.abs(tau0) / robot.torque_limits) < 1.0  # the correct one was within
 
 
 def _expected_faulty_ticks(seed, rate, duration_s, period_s=1e-3, lower=0.0):
@@ -246,6 +272,16 @@ def test_recovery_cut_off_by_the_run_is_unknown():
     0.00 s'."""
     scenario = load_scenario(SCENARIOS, "push_recovery", "{duration_s: 1.1}")
     push, = run_scenario(scenario).summary["pushes"]
+    assert push["recovery"] == "unknown" and push["recovery_time_s"] is None
+
+
+def test_a_run_ending_while_the_com_is_still_out_says_unknown_not_never():
+    """A push that moves the CoM past 1 cm (the 9.5 Ns torso push), and a run that ends 0.1 s
+    after it, while it is still out: not 'not recovered' (no run long enough to say)."""
+    scenario = load_scenario("diagrams/experiments.yaml", "push_recovery", "{duration_s: 1.13}")
+    summary = run_scenario(scenario).summary
+    push, = summary["pushes"]
+    assert push["com_excursion_m"] > 0.01
     assert push["recovery"] == "unknown" and push["recovery_time_s"] is None
 
 
@@ -319,12 +355,70 @@ def test_without_the_integral_term_the_mass_error_stays():
     assert error > 1e-2
 
 
-def test_an_unstable_integral_gain_is_refused():
-    text = levels_with("!Posture {weight: 0.1}").replace(
-        "!Momentum {}", "!Momentum {position_integral_gain: [10, 10, 500]}")
-    scenario = load_scenario(SCENARIOS, "momentum_balance", text)
-    with pytest.raises(ScenarioError, match="position_integral_gain"):
-        build_diagram(scenario)
+@pytest.mark.parametrize("momentum, message", [
+    ("!Momentum {position_integral_gain: [10, 10, 500]}", "must be below position gain x linear "
+                                                          "damping"),
+    ("!Momentum {feedback: lqr, position_integral_gain: [10, 10, 600]}", "must be below"),
+    ("!Momentum {position_integral_gain: [10, 10, 40], integral_window_m: 0}",
+     "integral_window_m (!Momentum) must be a finite number > 0"),
+])
+def test_a_bad_integral_term_is_refused_at_load(momentum, message):
+    text = levels_with("!Posture {weight: 0.1}").replace("!Momentum {}", momentum)
+    with pytest.raises(ScenarioError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        load_scenario(SCENARIOS, "momentum_balance", text)
+
+
+def test_two_integrating_momentum_tasks_are_refused():
+    text = levels_with("!Momentum {position_integral_gain: [1, 1, 1]}").replace(
+        "!Momentum {}", "!Momentum {position_integral_gain: [1, 1, 1]}")
+    with pytest.raises(ScenarioError, match="one CoM error integral"):
+        load_scenario(SCENARIOS, "momentum_balance", text)
+
+
+@pytest.mark.parametrize("file, name, text, message", [
+    ("diagrams/slope.yaml", None, "{faults: {corrupted_solution_rate: 0.1}}",
+     "act on the hierarchical controller's cascade"),
+    (SCENARIOS, "torque_tracking_15hz", "{model_error: {mass_scale: 1.1}}",
+     "the torque bench"),
+])
+def test_faults_where_they_do_not_act_are_refused(file, name, text, message):
+    from drake_hid.scenario import scenario_names
+
+    names = [name] if name else [n for n in scenario_names(file)
+                                 if load_scenario(file, n).controller == "orthogonal"][:1]
+    assert names
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(file, names[0], text)
+
+
+def test_the_integral_starts_from_zero_in_each_simulation():
+    """The CoM error integral is the controller's discrete state: a second simulation of the
+    same Context after an Initialize starts it from zero again, and the run is reproduced."""
+    from pydrake.systems.analysis import Simulator
+
+    scenario = load_scenario(SCENARIOS, "momentum_balance",
+                             "{model_error: {mass_scale: 1.1}}")
+    built = build_diagram(scenario)
+    controller = built.controller
+    simulator = Simulator(built.diagram)
+    context = simulator.get_mutable_context()
+    plant_context = built.plant.GetMyMutableContextFromRoot(context)
+    finals = []
+    for _ in range(2):
+        context.SetTime(0.0)
+        built.plant.SetPositionsAndVelocities(plant_context, built.initial_state)
+        apply_model_error(scenario.model_error, built.plant, plant_context,
+                          built.robot_instance)
+        simulator.Initialize()
+        state = controller.GetMyContextFromRoot(context).get_discrete_state(
+            controller._integral_index).get_value()
+        assert np.all(state == 0.0)
+        simulator.AdvanceTo(0.3)
+        finals.append(controller.GetMyContextFromRoot(context).get_discrete_state(
+            controller._integral_index).get_value().copy())
+    # The heavier robot sinks: reference - CoM > 0 integrates up (to about 1e-3 m s in 0.3 s).
+    assert finals[0][2] > 5e-4
+    assert np.array_equal(finals[0], finals[1])
 
 
 # --- fault injection as data ------------------------------------------------------------------
@@ -353,15 +447,40 @@ def test_dropped_and_stuck_samples_reach_a_reader_as_held_values():
             self.DeclareVectorOutputPort("t", 1, lambda c, out: out.SetAtIndex(0, c.get_time()))
 
     class Reader(LeafSystem):
+        """Reads at initialisation (as the controller does) and at every tick."""
+
         def __init__(self):
             super().__init__()
             self.read = []
+            self.initial = None
             self.port = self.DeclareVectorInputPort("u", 1)
             self.DeclarePeriodicDiscreteUpdateEvent(1e-3, 0.0, self._tick)
+            self.DeclareInitializationDiscreteUpdateEvent(self._start)
             self.DeclareDiscreteState(1)
+
+        def _start(self, context, state):
+            self.initial = self.port.Eval(context)[0]
 
         def _tick(self, context, state):
             self.read.append((context.get_time(), self.port.Eval(context)[0]))
+
+    # A stuck window from t = 0: the reader's initialisation and first tick still see the
+    # signal (there is nothing older to hold), then it sticks at that first value.
+    early = FaultsConfig(seed=5, state_stuck_start_s=0.0, state_stuck_duration_s=0.01)
+    builder = DiagramBuilder()
+    clock = builder.AddSystem(Time())
+    faults = builder.AddSystem(SampleFaults(1, early, 1e-3))
+    reader = builder.AddSystem(Reader())
+    builder.Connect(clock.get_output_port(), faults.get_input_port())
+    builder.Connect(faults.get_output_port(), reader.get_input_port())
+    diagram = builder.Build()
+    diagram_context = diagram.CreateDefaultContext()
+    diagram_context.SetTime(0.0)
+    simulator = Simulator(diagram, diagram_context)
+    simulator.AdvanceTo(0.02)
+    assert reader.initial == 0.0
+    read = np.array(reader.read)
+    assert np.all(read[:10, 1] == 0.0) and read[10, 1] == pytest.approx(0.010, abs=1e-12)
 
     config = FaultsConfig(seed=5, state_dropout_rate=0.1, state_stuck_start_s=0.2,
                           state_stuck_duration_s=0.02)

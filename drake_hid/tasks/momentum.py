@@ -104,7 +104,7 @@ class MomentumTask(Task):
         if np.any(self.ki >= self.kp * self.kd_linear):
             raise ScenarioError(
                 f"task {self.name!r}: position_integral_gain {config.position_integral_gain} must "
-                f"be below position gain x linear damping ({list(self.kp * self.kd_linear)}) per "
+                f"be below position gain x linear damping ({[float(g) for g in self.kp * self.kd_linear]}) per "
                 f"axis, or the CoM loop is unstable")
         # The integral's clamp per axis [m s] (inf where the gain is 0: nothing to clamp).
         with np.errstate(divide="ignore"):
