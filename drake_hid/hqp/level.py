@@ -12,8 +12,32 @@ from drake_hid.errors import HqpError
 LEVEL_STATUSES = ("qp", "closed_form", "deferred", "skipped", "failed")
 
 
+def _describe_shape(value):
+    """What a value that numpy could not make an array of looks like: "2 rows of lengths
+    [2, 1]" for the ragged [[1, 2], [3]]."""
+    try:
+        lengths = [len(item) for item in value]
+    except TypeError:
+        return f"{type(value).__name__} {value!r}"
+    return f"{len(lengths)} row(s) of lengths {lengths}"
+
+
+def _as_float_array(value, level_name, array_name, valid_shape):
+    try:
+        return np.asarray(value, dtype=float)
+    except (ValueError, TypeError) as error:
+        # Ragged nested lists, or entries that are not numbers: numpy's message names neither
+        # the level nor the array.
+        raise HqpError(
+            f"level '{level_name}': {array_name} must be a rectangular array of numbers, "
+            f"shape {valid_shape}; got {_describe_shape(value)} (numpy: {error})",
+            level_name=level_name,
+            status="invalid",
+        ) from None
+
+
 def _as_matrix(value, level_name, array_name, rows_name):
-    matrix = np.asarray(value, dtype=float)
+    matrix = _as_float_array(value, level_name, array_name, f"({rows_name}, n)")
     if matrix.ndim != 2:
         raise HqpError(
             f"level '{level_name}': {array_name} must be 2-D, shape ({rows_name}, n), "
@@ -25,7 +49,7 @@ def _as_matrix(value, level_name, array_name, rows_name):
 
 
 def _as_vector(value, level_name, array_name, expected_length):
-    vector = np.asarray(value, dtype=float)
+    vector = _as_float_array(value, level_name, array_name, f"({expected_length},)")
     if vector.ndim == 2 and 1 in vector.shape:
         vector = vector.reshape(-1)
     if vector.shape != (expected_length,):
