@@ -35,11 +35,23 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.solvers import ClarabelSolver, OsqpSolver, SolverOptions
+from pydrake.solvers import ClarabelSolver, OsqpSolver, SolutionResult, SolverOptions
 
 from drake_hid.errors import HqpError
 from drake_hid.hqp.level import HqpSolution, Level, LevelSolution
 from drake_hid.hqp.program import LevelProgram
+
+
+# The OSQP 1.x setting names Drake 1.51's OsqpSolver recognises (it rejects any other name, at
+# the first Solve, with a RuntimeError); integer settings must be Python ints.
+OSQP_OPTION_NAMES = (
+    "adaptive_rho", "adaptive_rho_fraction", "adaptive_rho_interval", "adaptive_rho_tolerance",
+    "allocate_solution", "alpha", "cg_max_iter", "cg_tol_fraction", "cg_tol_reduction",
+    "check_dualgap", "check_termination", "delta", "device", "eps_abs", "eps_dual_inf",
+    "eps_prim_inf", "eps_rel", "max_iter", "polish_refine_iter", "polishing", "profiler_level",
+    "rho", "rho_is_vec", "scaled_termination", "scaling", "sigma", "time_limit", "verbose",
+    "warm_starting",
+)
 
 
 @dataclass
@@ -93,7 +105,7 @@ class CascadeOptions:
     # When OSQP stops without a verdict (iteration limit or "solved inaccurate", typical of thin
     # feasible strips between nearly opposite rows), re-solve that level's program with Clarabel.
     fallback_to_clarabel: bool = True
-    # Extra OSQP options by OSQP 1.x name (ints must be Python ints).
+    # Extra OSQP options by OSQP 1.x name (one of OSQP_OPTION_NAMES; ints must be Python ints).
     osqp_options: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -107,6 +119,17 @@ class CascadeOptions:
         if int(self.max_iter) != self.max_iter or self.max_iter < 1:
             raise HqpError(f"CascadeOptions.max_iter must be a positive integer, "
                            f"got {self.max_iter}", status="invalid")
+        if not isinstance(self.osqp_options, dict):
+            raise HqpError(f"CascadeOptions.osqp_options must be a dict of OSQP settings, got "
+                           f"{type(self.osqp_options).__name__} {self.osqp_options!r}",
+                           status="invalid")
+        unknown = [name for name in self.osqp_options if name not in OSQP_OPTION_NAMES]
+        if unknown:
+            raise HqpError(
+                f"CascadeOptions.osqp_options: unknown OSQP setting(s) "
+                f"{', '.join(repr(name) for name in unknown)}; valid names (OSQP 1.x, as "
+                f"Drake's OsqpSolver takes them): {', '.join(OSQP_OPTION_NAMES)}",
+                status="invalid")
 
 
 @dataclass
@@ -180,6 +203,18 @@ def _max_excess(G, h, y):
 _SOLVERS_WARM = False
 
 
+def _tiny_program():
+    """min |x - (2, 2)|^2 s.t. -1 <= x0 + x1 <= 1: its row is active (so that OSQP's polishing,
+    if on, has an active set and prints nothing)."""
+    from pydrake.solvers import MathematicalProgram
+
+    program = MathematicalProgram()
+    x = program.NewContinuousVariables(2)
+    program.AddQuadraticCost(2.0 * np.eye(2), -4.0 * np.ones(2), x, is_convex=True)
+    program.AddLinearConstraint(np.ones((1, 2)), [-1.0], [1.0], x)
+    return program
+
+
 def _warm_up_solvers() -> None:
     """Builds and solves one tiny program, once per process.
 
@@ -189,16 +224,25 @@ def _warm_up_solvers() -> None:
     global _SOLVERS_WARM
     if _SOLVERS_WARM:
         return
-    from pydrake.solvers import MathematicalProgram
-
-    program = MathematicalProgram()
-    x = program.NewContinuousVariables(2)
-    program.AddQuadraticCost(np.eye(2), np.zeros(2), x, is_convex=True)
-    program.AddLinearConstraint(np.ones((1, 2)), [-1.0], [1.0], x)
     options = SolverOptions()
     options.SetOption(OsqpSolver.id(), "polishing", 0)
-    OsqpSolver().Solve(program, None, options)
+    OsqpSolver().Solve(_tiny_program(), None, options)
     _SOLVERS_WARM = True
+
+
+def _check_osqp_settings(solver_options, settings) -> None:
+    """Solves a tiny program with the cascade's OSQP settings, so that a value OSQP rejects
+    (a float for an integer setting, a time_limit <= 0) raises HqpError at construction instead
+    of a RuntimeError, or an invalid-input status, at the first QP of a control loop."""
+    try:
+        result = OsqpSolver().Solve(_tiny_program(), None, solver_options)
+    except RuntimeError as error:
+        raise HqpError(f"CascadeOptions.osqp_options: OSQP rejected the settings {settings}: "
+                       f"{error}", status="invalid") from None
+    if result.get_solution_result() == SolutionResult.kInvalidInput:
+        raise HqpError(f"CascadeOptions.osqp_options: OSQP rejected the settings {settings} "
+                       f"as invalid input (a value out of its range, e.g. time_limit <= 0)",
+                       status="invalid")
 
 
 class CascadeSolver:
@@ -232,7 +276,14 @@ class CascadeSolver:
         }
         settings.update(self.options.osqp_options)
         for name, value in settings.items():
-            self._solver_options.SetOption(osqp_id, name, value)
+            try:
+                self._solver_options.SetOption(osqp_id, name, value)
+            except TypeError:
+                raise HqpError(f"CascadeOptions.osqp_options[{name!r}] must be an int, float or "
+                               f"str, got {type(value).__name__} {value!r}",
+                               status="invalid") from None
+        if self.options.osqp_options:
+            _check_osqp_settings(self._solver_options, settings)
         self._fallback = ClarabelSolver() if self.options.fallback_to_clarabel else None
         self._programs: dict[tuple, LevelProgram] = {}
         # Number of programs built so far (a rebuild counter for tests and benchmarks).
