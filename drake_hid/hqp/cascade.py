@@ -65,10 +65,22 @@ class CascadeOptions:
             QP at every level with a non-empty null space (for benchmarks and checks).
         precondition: Change a level's QP variables so that its equality rows' Hessian is the
             identity (singular values below 1e-3 of the largest are scaled as that floor).
-        rank_tolerance: A singular value s of W B Z counts as nonzero when
-            s > rank_tolerance * max(1, s_max).
+        row_norm_range: (lower, upper). The tolerances below are absolute, in the units of the
+            (weighted) rows, so they mean something only for rows of ordinary scale. Rows whose
+            2-norm lies in [lower, upper] are used exactly as given. Outside it (a row scaled by
+            1e-12, say, which the tolerances would let through unenforced): a level whose
+            longest row is outside is first multiplied by a power of two that brings that row to
+            a norm in [0.5, 1) (exact, and the level's optimal set is unchanged); a row still
+            outside is then divided by its norm wherever the cascade tests or enforces it (its
+            tolerances, its rank, its inherited bounds, its QP constraint), while the level's
+            objective keeps its weight. Reported slacks and residuals (LevelSolution v, w) are
+            in the units given. Zero rows are left as they are: one with a > 0 keeps the slack
+            a, one with a <= 0 is met. (1, 1) normalises every row.
+        rank_tolerance: A singular value s of W B Z (its rows rescaled as above) counts as
+            nonzero when s > rank_tolerance * max(1, s_max).
         feasibility_tolerance: Added to every inherited bound: later levels keep
-            V_j (A_j y + a_j) <= v_j* + feasibility_tolerance (weighted row units).
+            V_j (A_j y + a_j) <= v_j* + feasibility_tolerance (weighted row units, rows rescaled
+            as above).
         saturation_tolerance: After a QP, an inequality row with slack v_i* above this holds with
             equality on the level's optimal set; it is added to the null-space rows (exact, and
             much better conditioned than an inequality kept at v_i*).
@@ -92,6 +104,7 @@ class CascadeOptions:
     defer_equalities: bool = True
     use_closed_form: bool = True
     precondition: bool = False
+    row_norm_range: tuple = (1e-5, 1e5)
     rank_tolerance: float = 1e-9
     feasibility_tolerance: float = 1e-7
     violation_tolerance: float = 1e-6
@@ -119,6 +132,11 @@ class CascadeOptions:
         if int(self.max_iter) != self.max_iter or self.max_iter < 1:
             raise HqpError(f"CascadeOptions.max_iter must be a positive integer, "
                            f"got {self.max_iter}", status="invalid")
+        lower, upper = self.row_norm_range
+        if not (0.0 < lower <= upper < np.inf):
+            raise HqpError(f"CascadeOptions.row_norm_range must be (lower, upper) with "
+                           f"0 < lower <= upper < inf, got {self.row_norm_range}",
+                           status="invalid")
         if not isinstance(self.osqp_options, dict):
             raise HqpError(f"CascadeOptions.osqp_options must be a dict of OSQP settings, got "
                            f"{type(self.osqp_options).__name__} {self.osqp_options!r}",
@@ -323,8 +341,8 @@ class CascadeSolver:
                     f"level '{level.name}' (index {index}) has {columns} columns, "
                     f"expected num_variables={n}",
                     level_name=level.name, status="invalid")
-        weighted = [(level.weighted_inequalities(n), level.weighted_equalities(n))
-                    for level in levels]
+        # Raises HqpError for a NaN or inf written into a level's arrays since it was built.
+        rows = [level.cascade_rows(n, options.row_norm_range) for level in levels]
         num_levels = len(levels)
         statuses = [""] * num_levels
         times = [0.0] * num_levels
@@ -349,7 +367,11 @@ class CascadeSolver:
                 y, Z, blocks, pending = self._restore(entry_state[k])
             level_start = time.perf_counter()
             entry_state[k] = (y, Z, list(blocks), pending)
-            (Aw, aw), (Bw, bw) = weighted[k]
+            inequalities, equalities = rows[k]
+            # The inequality rows the cascade tests and passes down (rescaled where out of
+            # range); the equality rows of the level's objective (the user's).
+            Aw, aw = inequalities.scaled_matrix, inequalities.scaled_offset
+            Bw, bw = equalities.matrix, equalities.offset
             num_ineq = Aw.shape[0]
             num_eq = Bw.shape[0]
             r = Z.shape[1]
@@ -365,6 +387,7 @@ class CascadeSolver:
             normal = None
             if num_eq:
                 E = Bw @ Z
+                E_rank = E
                 normal = _full_rank_normal_matrix(E) if (
                     k == num_levels - 1 and num_ineq == 0) else None
                 if normal is not None:
@@ -373,12 +396,16 @@ class CascadeSolver:
                     rank = r
                     Z_next = Z[:, :0]
                 else:
-                    U, s, Vt = np.linalg.svd(E, full_matrices=True)
+                    # The rank (which rows are independent, what is left for later levels) is
+                    # found on the rescaled rows.
+                    if equalities.factors is not None:
+                        E_rank = equalities.factors[:, None] * E
+                    U, s, Vt = np.linalg.svd(E_rank, full_matrices=True)
                     rank = int(np.sum(
                         s > options.rank_tolerance * max(1.0, s[0] if s.size else 0.0)))
                     Z_next = Z @ Vt[rank:].T
             else:
-                E = np.zeros((0, r))
+                E = E_rank = np.zeros((0, r))
                 rank = 0
                 Z_next = Z
 
@@ -387,8 +414,14 @@ class CascadeSolver:
                     return y
                 if normal is not None:
                     return y - Z @ np.linalg.solve(normal, E.T @ residual)
-                coefficients = (U[:, :rank].T @ residual) / s[:rank]
-                return y - Z @ (Vt[:rank].T @ coefficients)
+                if equalities.factors is None:
+                    coefficients = (U[:, :rank].T @ residual) / s[:rank]
+                    return y - Z @ (Vt[:rank].T @ coefficients)
+                # Rescaled rows: the step minimises the level's own |E u + e| (the user's
+                # units) over the row space their rank found.
+                basis = Vt[:rank].T
+                coefficients = np.linalg.lstsq(E @ basis, -residual, rcond=None)[0]
+                return y + Z @ (basis @ coefficients)
 
             y_next = None
             status = "qp"
@@ -419,7 +452,8 @@ class CascadeSolver:
 
             if y_next is None:
                 try:
-                    y_next, its = self._solve_qp(k, levels[k], y, Z, E, residual, Aw, aw, G, h)
+                    y_next, its = self._solve_qp(k, y, Z, E, residual, Aw, aw,
+                                                 inequalities.factors, G, h)
                     iterations[k] += its
                 except _Failure as failure:
                     iterations[k] += failure.iterations
@@ -460,7 +494,7 @@ class CascadeSolver:
                         # At the optimum a row with positive slack holds with equality (the
                         # objective is at its minimum only if every row reaches its bound v_i*),
                         # so it joins the null space instead of staying a thin inequality.
-                        Z_next = _null_space(np.vstack([E, Aw[saturated] @ Z]), Z,
+                        Z_next = _null_space(np.vstack([E_rank, Aw[saturated] @ Z]), Z,
                                              options.rank_tolerance)
                         keep = ~saturated
                         Aw_keep, aw_keep, slack_keep = Aw[keep], aw[keep], slack[keep]
@@ -485,11 +519,11 @@ class CascadeSolver:
 
         level_solutions = []
         for index, level in enumerate(levels):
-            (Aw, aw), (Bw, bw) = weighted[index]
+            inequalities, equalities = rows[index]
             level_solutions.append(LevelSolution(
                 name=level.name,
-                v=np.maximum(0.0, Aw @ y + aw),
-                w=Bw @ y + bw,
+                v=np.maximum(0.0, inequalities.user_matrix @ y + inequalities.user_offset),
+                w=equalities.user_matrix @ y + equalities.user_offset,
                 status=statuses[index],
                 solve_time_s=times[index],
                 iterations=iterations[index],
@@ -522,8 +556,13 @@ class CascadeSolver:
             return np.eye(r)
         return Vt.T * (1.0 / np.maximum(scales, 1e-3 * largest))
 
-    def _solve_qp(self, k, level, y, Z, E, residual, Aw, aw, G, h):
-        """Solves level k's QP over y + Z u; returns (y_next, iterations) or raises _Failure."""
+    def _solve_qp(self, k, y, Z, E, residual, Aw, aw, slack_factors, G, h):
+        """Solves level k's QP over y + Z u; returns (y_next, iterations) or raises _Failure.
+
+        Aw, aw are the inequality rows, rescaled where slack_factors (or None) says so; the
+        slacks v stay in the units of the level's objective (CascadeRows.matrix): row i reads
+        Aw_i (y + Z u) + aw_i <= factor_i v_i.
+        """
         options = self.options
         r = Z.shape[1]
         num_ineq = Aw.shape[0]
@@ -551,13 +590,15 @@ class CascadeSolver:
         Gy = G @ y
         known_feasible = G.shape[0] == 0 or np.max(Gy - h) <= options.violation_tolerance
         h_minus_Gy = (np.maximum(h, Gy) if known_feasible else h) - Gy
-        program.update(E @ T, residual, F, f, GZ, h_minus_Gy)
+        program.update(E @ T, residual, F, f, GZ, h_minus_Gy, slack_factors)
         # y + Z 0 meets every inherited row, so u = 0 is a feasible start; the previous call's
         # solution projected onto this call's affine set is usually closer.
         z0 = np.zeros(r)
         if options.warm_start and program.last_y is not None:
             z0 = np.linalg.solve(T, Z.T @ (program.last_y - y))
         v0 = np.maximum(0.0, F @ z0 + f)
+        if slack_factors is not None:
+            v0 /= slack_factors
         x, status, iterations, infeasible = program.solve(
             self._solver, self._solver_options, np.concatenate([z0, v0]), self._fallback)
         if x is None:

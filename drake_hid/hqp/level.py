@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from drake_hid.errors import HqpError
+from drake_hid.hqp.rows import CascadeRows, non_finite_rows_error, rescaled_rows
 
 # Statuses a LevelSolution can carry (see LevelSolution.status).
 LEVEL_STATUSES = ("qp", "closed_form", "deferred", "skipped", "failed")
@@ -84,7 +86,9 @@ class Level:
                     (every earlier level's inequalities at their optimal slacks)
 
     Arrays are converted to float64 (no copy if they already are) and validated here; a missing
-    pair (A, a) or (B, b) means no rows of that kind.
+    pair (A, a) or (B, b) means no rows of that kind. A controller may rewrite their entries in
+    place between solves (not their shapes); every solve checks them finite again
+    (cascade_rows).
 
     Attributes:
         A: Inequality rows, shape (m_i, n).
@@ -105,6 +109,10 @@ class Level:
     weights_eq: np.ndarray | None = None
 
     def __post_init__(self):
+        # Kept between solves (see cascade_rows): arrays of no rows, and the rows as given.
+        self._empty_rows = None
+        self._rows_as_given = None
+        self._row_norm_buffers = [None, None]
         name = self.name
         if (self.A is None) != (self.a is None):
             raise HqpError(
@@ -175,10 +183,22 @@ class Level:
             return self.B.shape[1]
         return None
 
+    def _raise_if_not_finite(self, kind):
+        names = ("A", "a", "weights_ineq") if kind == 0 else ("B", "b", "weights_eq")
+        error = non_finite_rows_error(self, [(name, getattr(self, name)) for name in names])
+        if error is not None:
+            raise error
+        # Finite entries whose squares overflowed: cascade_rows finds them out of range.
+
+    def _no_rows(self, num_variables):
+        if self._empty_rows is None or self._empty_rows[0].shape[1] != num_variables:
+            self._empty_rows = (np.zeros((0, num_variables)), np.zeros(0))
+        return self._empty_rows
+
     def weighted_inequalities(self, num_variables: int) -> tuple[np.ndarray, np.ndarray]:
         """V A, shape (m_i, n), and V a, shape (m_i,)."""
         if self.A is None:
-            return np.zeros((0, num_variables)), np.zeros(0)
+            return self._no_rows(num_variables)
         if self.weights_ineq is None:
             return self.A, self.a
         return self.weights_ineq[:, None] * self.A, self.weights_ineq * self.a
@@ -186,10 +206,67 @@ class Level:
     def weighted_equalities(self, num_variables: int) -> tuple[np.ndarray, np.ndarray]:
         """W B, shape (m_e, n), and W b, shape (m_e,)."""
         if self.B is None:
-            return np.zeros((0, num_variables)), np.zeros(0)
+            return self._no_rows(num_variables)
         if self.weights_eq is None:
             return self.B, self.b
         return self.weights_eq[:, None] * self.B, self.weights_eq * self.b
+
+    def cascade_rows(self, num_variables: int,
+                     row_norm_range: tuple[float, float]) -> tuple[CascadeRows, CascadeRows]:
+        """The weighted inequality and equality rows, checked finite, with the rows whose 2-norm
+        lies outside row_norm_range rescaled (see CascadeOptions.row_norm_range, CascadeRows).
+
+        Called by the cascade on every solve, since a controller rewrites the arrays in place:
+        the check costs one row-norm pass over each matrix and one dot product per offset
+        vector (a NaN or inf makes them non-finite); only then are the entries searched.
+
+        Raises:
+            HqpError: an entry of A, a, B or b (or of the weights) is NaN or infinite; the
+                message names the level, the array and the rows.
+        """
+        A, a = self.weighted_inequalities(num_variables)
+        B, b = self.weighted_equalities(num_variables)
+        lower, upper = row_norm_range
+        # The shortest and longest squared row norm over both kinds of rows; NaN if an entry is
+        # NaN, inf if one is infinite (or a square overflowed).
+        shortest, longest = np.inf, 0.0
+        for kind, matrix, offset in ((0, A, a), (1, B, b)):
+            if matrix.shape[0] == 0:
+                continue
+            kept = self._row_norm_buffers[kind]
+            if kept is None or kept[0].shape != matrix.shape:
+                kept = (np.empty_like(matrix), np.ones(matrix.shape[1]),
+                        np.empty(matrix.shape[0]))
+                self._row_norm_buffers[kind] = kept
+            squares, ones, squared_norms = kept
+            np.multiply(matrix, matrix, out=squares)
+            np.dot(squares, ones, out=squared_norms)
+            # One sort gives both ends (a NaN sorts last); cheaper than min and max.
+            squared_norms.sort()
+            if not (math.isfinite(squared_norms[-1]) and math.isfinite(offset @ offset)):
+                self._raise_if_not_finite(kind)
+            first = 0
+            if squared_norms[0] == 0.0 and (
+                    np.count_nonzero(squares) == np.count_nonzero(matrix)):
+                # Zero rows (a task's rows of a foot out of contact) are left as they are; the
+                # shortest row is the shortest other one. (A square that underflowed to 0 makes
+                # the counts differ: then the rows are measured properly.)
+                first = int(np.searchsorted(squared_norms, 0.0, side="right"))
+            if first < squared_norms.size:
+                shortest = min(shortest, squared_norms[first])
+            longest = max(longest, squared_norms[-1])
+        weighted = ((A, a), (B, b))
+        if (lower * lower <= shortest and longest <= upper * upper
+                or A.shape[0] + B.shape[0] == 0):
+            # Every row of ordinary scale (the controller's case), or no rows: as given. A
+            # controller passes the same arrays every tick, so the answer is kept.
+            kept = self._rows_as_given
+            if (kept is None or kept[0].matrix is not A or kept[0].offset is not a
+                    or kept[1].matrix is not B or kept[1].offset is not b):
+                kept = (CascadeRows(A, a, A, a, A, a, None), CascadeRows(B, b, B, b, B, b, None))
+                self._rows_as_given = kept
+            return kept
+        return rescaled_rows(weighted, row_norm_range)
 
 
 @dataclass
@@ -198,8 +275,9 @@ class LevelSolution:
 
     Attributes:
         name: The level's name.
-        v: Inequality slacks max(0, V (A y + a)), shape (m_i,), >= 0.
-        w: Weighted equality residuals W (B y + b), shape (m_e,).
+        v: Inequality slacks max(0, V (A y + a)), shape (m_i,), >= 0, in the units of the rows
+            as given (whatever rescaling CascadeOptions.row_norm_range made inside).
+        w: Weighted equality residuals W (B y + b), shape (m_e,), likewise.
         status: "qp" (solved by OSQP), "closed_form" (least squares, no QP needed),
             "deferred" (passed down unsolved with zero slacks; verified by the later levels),
             "skipped" (the remaining null space was empty, or an earlier level failed), "failed".

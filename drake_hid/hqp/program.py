@@ -10,10 +10,11 @@ class LevelProgram:
     """The QP of one level for one problem shape, built once and updated in place.
 
     Decision variables x = [u (r); v (m_i)]. With E = W B Z (m_e, r), e = W (B y0 + b),
-    F = V A Z (m_i, r), f = V (A y0 + a), and the inherited rows G y <= h (p rows)::
+    F = D V A Z (m_i, r), f = D V (A y0 + a) (D = diag(slack_factors), the rows' rescaling,
+    identity unless given), and the inherited rows G y <= h (p rows)::
 
         min_x  |v|^2 + |E u + e|^2  =  0.5 x' [[2 E'E, 0], [0, 2 I]] x + [2 E'e; 0]' x + |e|^2
-        s.t.   [[F, -I], [G Z, 0]] x <= [-f; h - G y0]
+        s.t.   [[F, -D], [G Z, 0]] x <= [-f; h - G y0]
 
     Attributes:
         num_null_space: r, the dimension of u.
@@ -36,8 +37,12 @@ class LevelProgram:
             self._hessian, self._gradient, 0.0, self.x, is_convex=True)
         num_rows = num_inequalities + num_inherited
         self._matrix = np.zeros((num_rows, num_x))
+        # Where the slacks' coefficients -D sit in the constraint matrix.
+        self._slack_entries = (np.arange(num_inequalities),
+                               num_null_space + np.arange(num_inequalities))
+        self._slacks_rescaled = False
         if num_inequalities:
-            self._matrix[:num_inequalities, num_null_space:] = -np.eye(num_inequalities)
+            self._matrix[self._slack_entries] = -1.0
         self._lower = np.full(num_rows, -np.inf)
         self._upper = np.zeros(num_rows)
         self.constraint = None
@@ -48,8 +53,9 @@ class LevelProgram:
         # Solves that OSQP left without a verdict and the fallback solver finished.
         self.num_fallbacks = 0
 
-    def update(self, E, e, F, f, GZ, h_minus_Gy0):
-        """Writes this call's coefficients into the program (shapes must match the build)."""
+    def update(self, E, e, F, f, GZ, h_minus_Gy0, slack_factors=None):
+        """Writes this call's coefficients into the program (shapes must match the build);
+        slack_factors (m_i,) is D, None for the identity."""
         r = self.num_null_space
         m_i = self.num_inequalities
         self._hessian[:r, :r] = 2.0 * (E.T @ E)
@@ -60,6 +66,12 @@ class LevelProgram:
             if m_i:
                 self._matrix[:m_i, :r] = F
                 self._upper[:m_i] = -f
+                if slack_factors is not None:
+                    self._matrix[self._slack_entries] = -slack_factors
+                    self._slacks_rescaled = True
+                elif self._slacks_rescaled:
+                    self._matrix[self._slack_entries] = -1.0
+                    self._slacks_rescaled = False
             if self.num_inherited:
                 self._matrix[m_i:, :r] = GZ
                 self._upper[m_i:] = h_minus_Gy0
