@@ -17,11 +17,12 @@ class ModelError(DrakeHidError):
 
 
 class HqpError(DrakeHidError):
-    """A level of the hierarchy could not be solved.
+    """A level of the hierarchy is malformed, holds non-finite numbers, or could not be solved.
 
     Attributes:
         level_name: Name of the level that failed.
-        status: Solver status text.
+        status: "invalid" (a malformed level or option), "non-finite input" (a NaN or inf in a
+            level's arrays), or the solver's status text.
         details: Free-form dictionary with the data needed to investigate (rows, residuals).
     """
 
