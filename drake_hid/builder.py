@@ -441,8 +441,14 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         estimator = builder.AddNamedSystem("state_estimator", StateEstimator(
             estimator_plant, RobotQuantities(estimator_plant, SOLE_FRAMES), scenario.estimator,
             initial_state, controller.reference_layout))
-        builder.Connect(sensors["joints"].GetOutputPort("measured_state"),
-                        estimator.GetInputPort("joint_state"))
+        joint_state = sensors["joints"].GetOutputPort("measured_state")
+        if scenario.faults.any_state_faults():
+            # On the robot's loop the samples that drop or stick are the joint sensors'.
+            sample_faults = builder.AddNamedSystem("state_faults", SampleFaults(
+                joint_state.size(), scenario.faults, period))
+            builder.Connect(joint_state, sample_faults.get_input_port())
+            joint_state = sample_faults.get_output_port()
+        builder.Connect(joint_state, estimator.GetInputPort("joint_state"))
         builder.Connect(sensors["imu"].GetOutputPort("orientation"),
                         estimator.GetInputPort("imu_orientation"))
         builder.Connect(sensors["imu"].GetOutputPort("angular_velocity"),
@@ -455,7 +461,8 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         controller_state = estimator.GetOutputPort("estimated_state")
     else:
         controller_state = plant.get_state_output_port()
-    if scenario.faults.any_state_faults():
+    if scenario.faults.any_state_faults() and estimator is None:
+        # Without sensors and an estimator the controller reads the plant's state: its samples.
         sample_faults = builder.AddNamedSystem("state_faults", SampleFaults(
             controller_state.size(), scenario.faults, period))
         builder.Connect(controller_state, sample_faults.get_input_port())

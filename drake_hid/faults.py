@@ -6,8 +6,9 @@ robot, each seeded so that a run is reproduced exactly and a sweep can vary it:
 - the cascade's solve reported as failed on a fraction of ticks (`solver_failure_rate`);
 - a wrong solution marked as a success on a fraction of ticks (`corrupted_solution_rate`): the
   controller's solution check must catch every one;
-- the state the controller reads dropped (the previous sample held) on a fraction of ticks, or
-  stuck over a time window (`SampleFaults`, between the state source and the controller);
+- samples dropped (the previous one held) on a fraction of ticks, or stuck over a time window
+  (`SampleFaults`): the joint sensors' samples before the state estimator when the scenario has
+  one, else the plant state the controller reads;
 - the torque command saturating below the model's torque limits (`torque_limit_fraction`; a
   Drake `Saturation` after the controller, before the hydraulic force loops if any).
 
@@ -40,8 +41,9 @@ class FaultsConfig:
         solver_failure_rate: Fraction of ticks whose cascade solve is reported failed [0, 1].
         corrupted_solution_rate: Fraction of ticks whose solution is replaced by a wrong one
             (every entry of y off by a standard normal draw) still marked as a success [0, 1].
-        state_dropout_rate: Fraction of ticks at which the controller's state input is not
-            refreshed: it reads the previous tick's sample again [0, 1].
+        state_dropout_rate: Fraction of ticks at which the state samples (the joint sensors'
+            with an estimator, else the controller's state input) are not refreshed: the
+            previous tick's sample is read again [0, 1].
         state_stuck_start_s: Start of a window in which the state input stays at the sample of
             the tick before the window [s]; with state_stuck_duration_s 0 there is none.
         state_stuck_duration_s: Length of that window [s].

@@ -507,13 +507,33 @@ def test_dropped_and_stuck_samples_reach_a_reader_as_held_values():
     assert 10 < np.sum(dropped & ~stuck) < 60  # about 10 % of 280 ticks
 
 
+def test_on_the_robots_loop_the_joint_sensor_samples_drop():
+    scenario = load_scenario(SCENARIOS, "momentum_balance", (
+        "{sensors: {enabled: true}, estimator: {enabled: true}, "
+        "faults: {state_dropout_rate: 0.1}}"))
+    built = build_diagram(scenario)
+    faults = built.diagram.GetSubsystemByName("state_faults")
+    estimator = built.diagram.GetSubsystemByName("state_estimator")
+    sources = {(system.get_name(), built.diagram.GetSubsystemByName(system.get_name())
+                .get_input_port(index).get_name()): source.get_name()
+               for (system, index), (source, _) in built.diagram.connection_map().items()}
+    assert sources[("state_estimator", "joint_state")] == "state_faults"
+    assert sources[("state_faults", "signal")] == "joint_sensors"
+    assert sources[("hierarchical_controller", "estimated_state")] == "state_estimator"
+    assert faults.get_input_port().size() == estimator.GetInputPort("joint_state").size()
+
+
 def test_the_scenario_puts_the_sample_faults_before_the_controller():
     scenario = load_scenario(SCENARIOS, "momentum_balance",
                              "{faults: {state_dropout_rate: 0.1}}")
     built = build_diagram(scenario)
     faults = built.diagram.GetSubsystemByName("state_faults")
     assert faults.config == scenario.faults
-    assert "state_faults" in built.diagram.GetGraphvizString()
+    sources = {(system.get_name(), index): source.get_name()
+               for (system, index), (source, _) in built.diagram.connection_map().items()}
+    controller = built.controller
+    state_port = controller.GetInputPort("estimated_state").get_index()
+    assert sources[("hierarchical_controller", state_port)] == "state_faults"
     assert faults.get_input_port().size() == built.plant.num_multibody_states()
 
 
