@@ -21,6 +21,7 @@ _PUBLIC = {
     "run_scenario": "drake_hid.simulation",
     "DrakeHidError": "drake_hid.errors",
     "ScenarioError": "drake_hid.errors",
+    "SweepError": "drake_hid.errors",
     "ModelError": "drake_hid.errors",
     "HqpError": "drake_hid.errors",
     "SignalError": "drake_hid.errors",

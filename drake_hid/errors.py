@@ -12,6 +12,14 @@ class ScenarioError(DrakeHidError, ValueError):
     """
 
 
+class SweepError(DrakeHidError, ValueError):
+    """A sweep file, key, type or value is not valid, or a results directory holds another
+    sweep's runs.
+
+    The message names the sweep file's key, the value received and what is valid.
+    """
+
+
 class ModelError(DrakeHidError):
     """A robot model is missing, malformed, or lacks a frame or joint the controller needs."""
 

@@ -13,6 +13,7 @@ import pathlib
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex, WeldJoint
 
 from drake_hid.errors import ModelError
@@ -163,6 +164,18 @@ def add_robot(plant, variant="lower_body", weld_torso=True, model_name="sarcos")
             # A revolute joint at angle 0 has coincident parent and child frames.
             plant.AddJoint(WeldJoint(f"{name}_weld", parent_frame, child_frame, RigidTransform()))
     return instance
+
+
+@functools.lru_cache(maxsize=None)
+def link_names(variant="lower_body", massless=False) -> tuple:
+    """The names of the robot's links, sorted: those with mass (what
+    `model_error.link_mass_scale` scales), or with `massless` every body (what a push or a
+    link's CoM offset may name). Welding the torso keeps its links, so the variant alone
+    decides them."""
+    plant = MultibodyPlant(0.0)
+    instance = add_robot(plant, variant, weld_torso=False)
+    bodies = [plant.get_body(index) for index in plant.GetBodyIndices(instance)]
+    return tuple(sorted(body.name() for body in bodies if massless or body.default_mass() > 0))
 
 
 def _robot_instance(plant, model_instance):

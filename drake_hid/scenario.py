@@ -6,6 +6,7 @@ naming the key, the value and what is valid, before anything is built or simulat
 """
 
 
+import copy
 import dataclasses
 import math
 import pathlib
@@ -533,20 +534,29 @@ class ScenarioFile:
     """A scenario file, read and parsed once: its scenario names, and each scenario built from
     the parsed data (so listing N scenarios costs one parse, not N).
 
+    Args:
+        filename: The file's path.
+        text: Its contents, if already read: then `filename` only names it in messages.
+
     Raises:
         ScenarioError: the file does not exist (or is a directory), is longer than
             MAX_SCENARIO_BYTES, is not valid YAML, its aliases expand too far, a mapping gives
             a key twice, or it does not map names to scenarios.
     """
 
-    def __init__(self, filename):
+    def __init__(self, filename, text=None):
         path = pathlib.Path(filename)
-        if path.is_dir():
-            raise ScenarioError(f"scenario file {str(path)!r} is a directory; its YAML files: "
-                                f"{sorted(p.name for p in path.glob('*.yaml'))}")
-        if not path.is_file():
-            raise ScenarioError(f"scenario file {str(path)!r} does not exist")
-        data = _load_plain(f"{path}: ", path=path)
+        if text is not None:
+            # The file's contents as read elsewhere (a sweep's worker gets them with its run,
+            # so that every run reads the file the sweep was checked against).
+            data = _load_plain(f"{path}: ", text=text)
+        else:
+            if path.is_dir():
+                raise ScenarioError(f"scenario file {str(path)!r} is a directory; its YAML "
+                                    f"files: {sorted(p.name for p in path.glob('*.yaml'))}")
+            if not path.is_file():
+                raise ScenarioError(f"scenario file {str(path)!r} does not exist")
+            data = _load_plain(f"{path}: ", path=path)
         if not isinstance(data, dict):
             raise ScenarioError(f"{path}: a scenario file must map scenario names to scenarios")
         self.path = path
@@ -556,6 +566,11 @@ class ScenarioFile:
     def names(self) -> list[str]:
         """The scenario names (top-level keys), in the file's order."""
         return list(self._data)
+
+    def plain(self, scenario_name) -> dict:
+        """Scenario `scenario_name` as the file gives it: plain YAML data (a tag kept as a
+        `_tag` entry), a copy."""
+        return copy.deepcopy(self._data[scenario_name])
 
     def load(self, scenario_name=None, scenario_text="{}") -> Scenario:
         """One scenario of the file with `scenario_text` applied on top; see `load_scenario`."""
