@@ -6,6 +6,11 @@
     drake-hid list FILE
     drake-hid plot OUT.npz --out DIR
     drake-hid diagram FILE [--scenario_name NAME] [--scenario_text YAML] --out diagram.svg
+    drake-hid sweep SWEEP.yaml --out DIR [--scheduler tcp://HOST:8786] [--workers N]
+                    [--serial] [--retry-errors] [--quiet]
+    drake-hid sweep-plot RESULTS.csv --x FIELD --y FIELD [--value fell] [--stat mean]
+                    [--out map.png]
+    drake-hid sweep-compare A.csv B.csv
 """
 
 import argparse
@@ -224,6 +229,53 @@ def command_diagram(args) -> int:
     return 0
 
 
+def command_sweep(args) -> int:
+    from drake_hid.sweep import load_sweep, run_sweep
+
+    if args.workers is not None and args.workers < 1:
+        raise DrakeHidError(f"--workers must be >= 1, got {args.workers}")
+    if args.serial and (args.scheduler or args.workers is not None):
+        raise DrakeHidError("--serial runs in this process: it takes no --scheduler or "
+                            "--workers")
+    if args.scheduler and args.workers is not None:
+        raise DrakeHidError("--workers sizes the embedded LocalCluster; a --scheduler's "
+                            "cluster has the workers `dask worker` started")
+    sweep = load_sweep(args.sweep)
+    try:
+        outcome = run_sweep(sweep, args.out, scheduler=args.scheduler, workers=args.workers,
+                            serial=args.serial, retry_errors=args.retry_errors,
+                            progress=not args.quiet)
+    except KeyboardInterrupt:
+        return 130
+    return 1 if outcome.errors else 0
+
+
+def command_sweep_plot(args) -> int:
+    from drake_hid.sweep.heatmap import write_heat_map
+
+    heat, png, cells = write_heat_map(args.results, args.x, args.y, args.value, args.stat,
+                                      args.out, args.title)
+    print(heat.table())
+    print(f"heat map written to {png} (cells: {cells})")
+    return 0
+
+
+def command_sweep_compare(args) -> int:
+    from drake_hid.sweep.results import compare, read_csv
+
+    a, b = read_csv(args.first), read_csv(args.second)
+    problems = compare(a, b)
+    for problem in problems[:50]:
+        print(problem)
+    if problems:
+        print(f"{len(problems)} differences between {args.first} ({len(a)} rows) and "
+              f"{args.second} ({len(b)} rows)")
+        return 1
+    print(f"{args.first} and {args.second}: the same {len(a)} rows, figure for figure (all "
+          f"columns but wall_time_s, worker and timing.*)")
+    return 0
+
+
 def build_parser():
     parser = argparse.ArgumentParser(
         prog="drake-hid",
@@ -267,6 +319,49 @@ def build_parser():
     diagram.add_argument("--max_depth", type=int, default=1,
                          help="how many levels of nested diagrams to expand (default 1)")
     diagram.set_defaults(func=command_diagram)
+    sweep = commands.add_parser(
+        "sweep", help="run a sweep file's runs on Dask (or --serial), results into --out",
+        description="Runs every run of a sweep file (diagrams/sweeps/) on Dask: an embedded "
+                    "LocalCluster (one single-threaded worker process per core, on 127.0.0.1) "
+                    "or, with --scheduler, the workers of a cluster that `dask scheduler` and "
+                    "`dask worker` started. Results go to OUT/results.csv and "
+                    "OUT/results.json as runs finish; the same command again skips the runs "
+                    "already there. Exits 1 if a run raised (its row has the error), 130 if "
+                    "interrupted.")
+    sweep.add_argument("sweep", help="sweep YAML file (e.g. diagrams/sweeps/push_table.yaml)")
+    sweep.add_argument("--out", required=True, help="results directory (created)")
+    sweep.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                       help="a Dask scheduler's address, e.g. tcp://127.0.0.1:8786 (default: "
+                            "start a LocalCluster)")
+    sweep.add_argument("--workers", type=int, default=None,
+                       help="worker processes of the LocalCluster (default: one per core)")
+    sweep.add_argument("--serial", action="store_true",
+                       help="run in this process, one run after another (no Dask)")
+    sweep.add_argument("--retry-errors", action="store_true",
+                       help="run again the runs whose row in --out has an error")
+    sweep.add_argument("--quiet", action="store_true", help="no progress line")
+    sweep.set_defaults(func=command_sweep)
+    sweep_plot = commands.add_parser(
+        "sweep-plot", help="heat map of a sweep's results over two columns (PNG)")
+    sweep_plot.add_argument("results", help="a sweep's results.csv")
+    sweep_plot.add_argument("--x", required=True, help="column across, e.g. point")
+    sweep_plot.add_argument("--y", required=True,
+                            help="column down, e.g. plant.friction_coefficient")
+    sweep_plot.add_argument("--value", default="fell",
+                            help="fell (drawn as the survival fraction) or a numeric column, "
+                                 "e.g. pushes.0.com_excursion_m")
+    sweep_plot.add_argument("--stat", default="mean", choices=["mean", "median", "min", "max"],
+                            help="over the runs of a cell (default mean)")
+    sweep_plot.add_argument("--out", default=None,
+                            help="PNG to write (default: beside the CSV, map_VALUE_X_Y.png); "
+                                 "the cells go to the same name with .json")
+    sweep_plot.add_argument("--title", default="", help="the plot's title")
+    sweep_plot.set_defaults(func=command_sweep_plot)
+    sweep_compare = commands.add_parser(
+        "sweep-compare", help="compare two sweeps' results figure for figure")
+    sweep_compare.add_argument("first", help="a results.csv")
+    sweep_compare.add_argument("second", help="another results.csv")
+    sweep_compare.set_defaults(func=command_sweep_compare)
     return parser
 
 
