@@ -1,11 +1,17 @@
-"""Push recovery table: 7 push points x 4 strengths up to 9.5 Ns (peak 288 N), PD vs LQR momentum gains."""
+"""Push recovery table: 7 push points x 4 strengths up to 9.5 Ns (peak 288 N), PD vs LQR momentum gains.
+
+The runs are the sweep diagrams/sweeps/push_table.yaml, run on a Dask LocalCluster (as
+`drake-hid sweep` does), with --serial in this process, or taken with --results from a
+`drake-hid sweep` already run.
+"""
 
 import argparse
-import json
 import math
 import pathlib
 
-from drake_hid import experiments
+from drake_hid import experiments, sweep
+
+SWEEP = experiments.REPO / "diagrams" / "sweeps" / "push_table.yaml"
 
 # Seven push points: four on the torso above the hip (front, right, back, left), a higher one
 # on the back of the torso (chest height, more angular momentum), the front of the pelvis and a
@@ -37,15 +43,58 @@ def markdown(rows, title):
              "recovery to 1 cm [s] | capture margin [mm] | with L returned [mm] |",
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
+        if "error" in r:
+            lines.append(f"| {r['point']} | {r['impulse_ns']:.1f} | {r['peak_n']:.0f} | "
+                         f"the run raised: {r['error'][:200]} | | | | |")
+            continue
         recovery = "never" if r["recovery_time_s"] is None else f"{r['recovery_time_s']:.2f}"
         lines.append(f"| {r['point']} | {r['impulse_ns']:.1f} | {r['peak_n']:.0f} | "
                      f"{'**fall**' if r['fell'] else 'no fall'} | "
                      f"{1e3 * r['com_excursion_m']:.1f} | {recovery} | "
                      f"{1e3 * r['capture_margin_m']:.1f} | "
                      f"{1e3 * r['capture_margin_with_angular_m']:.1f} |")
-    falls = sum(r["fell"] for r in rows)
-    lines += ["", f"{falls} falls in {len(rows)} pushes.", ""]
+    falls = sum(r.get("fell", False) for r in rows)
+    errors = sum("error" in r for r in rows)
+    lines += ["", f"{falls} falls in {len(rows)} pushes"
+              + (f" ({errors} runs raised)." if errors else "."), ""]
     return "\n".join(lines)
+
+
+def with_cop_shrink(data, shrink):
+    """Sweep file data with every `!CenterOfPressure` task's shrink set to `shrink`."""
+    if isinstance(data, dict):
+        if data.get("_tag") == "!CenterOfPressure":
+            data["shrink"] = shrink
+        for value in data.values():
+            with_cop_shrink(value, shrink)
+    elif isinstance(data, list):
+        for value in data:
+            with_cop_shrink(value, shrink)
+    return data
+
+
+def shown_path(path):
+    """`path` relative to the repository when it is in it."""
+    path = pathlib.Path(path).resolve()
+    return str(path.relative_to(experiments.REPO)) if path.is_relative_to(experiments.REPO) \
+        else str(path)
+
+
+def table_row(record):
+    """A row of the table from a sweep run's record (its labels and summary)."""
+    labels = record["columns"]
+    impulse = labels["impulse_ns"]
+    row = {"point": labels["point"], "impulse_ns": impulse, "peak_n": impulse / DURATION_S}
+    if record["error"]:
+        return {**row, "error": record["error"]}
+    s = record["summary"]
+    push = s["pushes"][0]
+    return {**row, "fell": s["fell"], "com_excursion_m": push["com_excursion_m"],
+            "recovery_time_s": push["recovery_time_s"],
+            "capture_margin_m": push["capture_margin_m"],
+            "capture_margin_with_angular_m": push["capture_margin_with_angular_m"],
+            "tick_ms_median": s["tick_ms_median"], "tick_ms_max": s["tick_ms_max"],
+            "capture_planner": s.get("capture_planner")}
 
 
 def main():
@@ -56,45 +105,78 @@ def main():
     parser.add_argument("--table", default="results/push_table.md",
                         help="markdown table written here (docs/push_table.md is the committed one)")
     parser.add_argument("--out", default="results", help="directory for the JSON")
-    experiments.add_meshcat_arguments(parser)
+    parser.add_argument("--results", default=None, metavar="DIR",
+                        help="write the table from the results of `drake-hid sweep "
+                             "diagrams/sweeps/push_table.yaml --out DIR` instead of running")
+    parser.add_argument("--serial", action="store_true",
+                        help="run in this process, one run after another (default: on a Dask "
+                             "LocalCluster, one worker per core, as drake-hid sweep does)")
+    parser.add_argument("--sweep-out", default=None, metavar="DIR",
+                        help="where the runs' results go (default results/push_table_runs); "
+                             "runs already there are not run again")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="the LocalCluster's worker processes (default: one per core)")
+    parser.add_argument("--sweep", default=str(SWEEP), help="the sweep file (default %(default)s)")
+    experiments.add_meshcat_arguments(
+        parser, "run without Meshcat (Meshcat draws the runs only with --serial)")
     parser.add_argument("--cop-shrink", type=float, default=None,
                         help="replace the CoP rectangles' shrink factor (scenario: 0.8 of the "
                              "lengths), for a sensitivity table; write it elsewhere with --table")
     args = parser.parse_args()
-    meshcat = experiments.start_meshcat(args.no_meshcat, args.meshcat_host)
-    scenario = {"pd": "push_recovery", "lqr": "push_recovery_lqr"}
+    if args.cop_shrink is not None and not 0.0 < args.cop_shrink <= 1.0:
+        parser.error(f"--cop-shrink must be in (0, 1], got {args.cop_shrink}")
+    name = "push_table" if args.cop_shrink is None else f"push_table_shrink_{args.cop_shrink:g}"
+    meshcat = None
+
+    def wanted(labels):
+        return (labels["feedback"] in args.feedback and labels["point"] in args.points
+                and labels["impulse_ns"] in args.impulses)
+
+    if args.results:
+        records = [r for r in sweep.read_records(args.results) if wanted(r["columns"])]
+    else:
+        data = sweep.spec.read_sweep_data(args.sweep)
+        if args.cop_shrink is not None:
+            with_cop_shrink(data, args.cop_shrink)
+        runs = sweep.sweep_from_data(data, source=args.sweep,
+                                     directory=pathlib.Path(args.sweep).parent)
+        runs = runs.select(lambda run: wanted(run.columns))
+        meshcat = (experiments.start_meshcat(args.no_meshcat, args.meshcat_host)
+                   if args.serial else None)
+        outcome = sweep.run_sweep(runs, args.sweep_out or f"results/{name}_runs",
+                                  serial=args.serial, workers=args.workers, meshcat=meshcat)
+        records = [r for r in outcome.records if wanted(r["columns"])]
+        print(f"push table: {outcome.ran} runs in {outcome.wall_time_s:.1f} s wall time "
+              f"({'serially, in this process' if args.serial else 'on a Dask LocalCluster'})")
     results = {}
-    for feedback in args.feedback:
-        rows = []
-        for point in args.points:
-            for impulse in args.impulses:
-                s = experiments.run(scenario[feedback], push_text(point, impulse),
-                                    meshcat=meshcat, cop_shrink=args.cop_shrink).summary
-                push = s["pushes"][0]
-                rows.append({"point": point, "impulse_ns": impulse,
-                             "peak_n": impulse / DURATION_S, "fell": s["fell"],
-                             "com_excursion_m": push["com_excursion_m"],
-                             "recovery_time_s": push["recovery_time_s"],
-                             "capture_margin_m": push["capture_margin_m"],
-                             "capture_margin_with_angular_m": push["capture_margin_with_angular_m"],
-                             "tick_ms_median": s["tick_ms_median"],
-                             "tick_ms_max": s["tick_ms_max"],
-                             "capture_planner": s.get("capture_planner")})
-                print(f"{feedback} {point:18s} {impulse:4.1f} Ns: fell={s['fell']} excursion "
-                      f"{1e3 * push['com_excursion_m']:6.1f} mm recovery "
-                      f"{push['recovery_time_s']}", flush=True)
-        results[feedback] = rows
+    for record in records:
+        feedback = record["columns"]["feedback"]
+        row = table_row(record)
+        results.setdefault(feedback, []).append(row)
+        if "error" in row:
+            print(f"{feedback} {row['point']:18s} {row['impulse_ns']:4.1f} Ns: the run raised "
+                  f"{row['error']}", flush=True)
+        else:
+            print(f"{feedback} {row['point']:18s} {row['impulse_ns']:4.1f} Ns: fell={row['fell']} "
+                  f"excursion {1e3 * row['com_excursion_m']:6.1f} mm recovery "
+                  f"{row['recovery_time_s']}", flush=True)
+    results = {feedback: results[feedback] for feedback in ("pd", "lqr") if feedback in results}
     text = ["# Push recovery table", "",
             "Momentum-based balance in double support (`diagrams/experiments.yaml`, scenarios "
             "`push_recovery` and `push_recovery_lqr`); one push per run at t = 1 s, a constant "
             f"force for {1e3 * DURATION_S:.0f} ms; CoM excursion is the largest distance of the "
             "CoM from its reference after the push starts; recovery is the time after the push "
             "until the CoM stays within 1 cm of it. Written by "
-            f"`python examples/push_table.py --no-meshcat --feedback {' '.join(args.feedback)}"
+            + (f"`drake-hid sweep {shown_path(args.sweep)} --out {args.results}` and "
+               if args.results else "")
+            + f"`python examples/push_table.py --no-meshcat --feedback {' '.join(args.feedback)}"
+            + (f" --results {args.results}" if args.results else "")
+            + (" --serial" if args.serial and not args.results else "")
             + (f" --cop-shrink {args.cop_shrink:g}" if args.cop_shrink is not None else "")
             + f" --table {args.table} --out {args.out}`"
             + ("" if args.points == list(POINTS) and args.impulses == list(IMPULSES_NS)
-               else " (a subset of the points or strengths)") + "."
+               else " (a subset of the points or strengths)")
+            + f", the runs of `{shown_path(args.sweep)}`."
             + (f" The CoP rectangles are shrunk by {args.cop_shrink:g} of their lengths instead "
                "of the scenario's 0.8." if args.cop_shrink is not None else ""),
             "",
@@ -132,17 +214,21 @@ def main():
                  "LQR excursion [mm] | PD recovery [s] | LQR recovery [s] |",
                  "|---|---|---|---|---|---|"]
         for a, b in zip(results["pd"], results["lqr"]):
+            def excursion(r):
+                return "-" if "error" in r else f"{1e3 * r['com_excursion_m']:.1f}"
+
             def rec(r):
+                if "error" in r:
+                    return "error"
                 return "fall" if r["fell"] else (
                     "never" if r["recovery_time_s"] is None else f"{r['recovery_time_s']:.2f}")
             text.append(f"| {a['point']} | {a['impulse_ns']:.1f} | "
-                        f"{1e3 * a['com_excursion_m']:.1f} | {1e3 * b['com_excursion_m']:.1f} | "
+                        f"{excursion(a)} | {excursion(b)} | "
                         f"{rec(a)} | {rec(b)} |")
         text.append("")
     table = pathlib.Path(args.table)
     table.parent.mkdir(parents=True, exist_ok=True)
     table.write_text("\n".join(text))
-    name = "push_table" if args.cop_shrink is None else f"push_table_shrink_{args.cop_shrink:g}"
     experiments.write_json(f"{args.out}/{name}.json", results)
     print(f"table written to {args.table}")
     experiments.finish_meshcat(meshcat)
