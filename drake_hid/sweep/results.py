@@ -93,7 +93,8 @@ def _union(rows) -> list:
 def write_csv(records, path) -> None:
     """The records (in run order) as a CSV file, written atomically."""
     rows = [csv_row(record) for record in records]
-    physics = _union(p for p, _ in rows)
+    # `error` ends the physics, after the summary entries only some runs have.
+    physics = [name for name in _union(p for p, _ in rows) if name != "error"] + ["error"]
     execution = _union(t for _, t in rows)
     columns = physics + [name for name in execution if name not in physics]
     _write_atomically(path, lambda file: _csv_lines(file, columns, rows))
@@ -139,6 +140,21 @@ def read_csv(path) -> list:
     with open(path, newline="") as file:
         reader = csv.DictReader(file)
         return [{name: _parse(value) for name, value in row.items()} for row in reader]
+
+
+def read_records(path) -> list:
+    """The run records (in run order) of a sweep's results: a results directory or its
+    results.json."""
+    path = pathlib.Path(path)
+    if path.is_dir():
+        path = path / RESULTS_JSON
+    if not path.is_file():
+        raise SweepError(f"no sweep results at {str(path)!r} (a sweep's --out holds "
+                         f"{RESULTS_JSON})")
+    try:
+        return json.loads(path.read_text())["runs"]
+    except (ValueError, KeyError, TypeError) as error:
+        raise SweepError(f"{path} is not a sweep's results ({error})") from None
 
 
 def physics_columns(columns) -> list:
