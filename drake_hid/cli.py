@@ -17,6 +17,7 @@ import argparse
 import json
 import math
 import pathlib
+import signal
 import sys
 
 from drake_hid.errors import DrakeHidError
@@ -240,7 +241,14 @@ def command_sweep(args) -> int:
     if args.scheduler and args.workers is not None:
         raise DrakeHidError("--workers sizes the embedded LocalCluster; a --scheduler's "
                             "cluster has the workers `dask worker` started")
+    print(f"loading {args.sweep} (every run's scenario is checked)", flush=True)
     sweep = load_sweep(args.sweep)
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    # `kill` stops the sweep as Ctrl-C does: finished runs written, the cluster shut down.
+    signal.signal(signal.SIGTERM, stop)
     try:
         outcome = run_sweep(sweep, args.out, scheduler=args.scheduler, workers=args.workers,
                             serial=args.serial, retry_errors=args.retry_errors,

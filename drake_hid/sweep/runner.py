@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 from distributed import Client, KilledWorker, LocalCluster, as_completed
 
+from drake_hid.errors import SweepError
 from drake_hid.sweep.results import RESULTS_CSV, ResultStore
 from drake_hid.sweep.worker import run_one, run_tasks
 
@@ -134,7 +135,12 @@ def start_client(scheduler: str | None, workers: int):
     """(client, cluster): a Client of the scheduler at `scheduler`, or of a LocalCluster of
     `workers` single-threaded worker processes on 127.0.0.1 (cluster None with a scheduler)."""
     if scheduler:
-        return Client(scheduler, timeout="30s"), None
+        try:
+            return Client(scheduler, timeout="30s"), None
+        except (OSError, ValueError, TypeError) as error:
+            raise SweepError(f"--scheduler {scheduler!r}: no Dask scheduler answered there "
+                             f"({error}); start one with `dask scheduler --host 127.0.0.1` and "
+                             f"give its address, e.g. tcp://127.0.0.1:8786") from None
     dashboard = "127.0.0.1:0" if importlib.util.find_spec("bokeh") is not None else None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                            host="127.0.0.1", dashboard_address=dashboard,

@@ -46,6 +46,7 @@ from drake_hid.scenario import Scenario, ScenarioFile, MAX_SCENARIO_BYTES
 
 SWEEP_KEYS = ("description", "scenario", "grid", "runs", "samples")
 MAX_RUNS = 100_000
+MAX_SWEEP_BYTES = MAX_SCENARIO_BYTES
 # Columns every results row has: a label or a field path must not take their names.
 RESERVED_COLUMNS = ("run", "run_key", "seed", "sample", "error", "wall_time_s", "worker",
                     "scenario_text")
@@ -432,8 +433,6 @@ def _check_links(scenario, where: str) -> None:
 
 
 # --- Loading ----------------------------------------------------------------------------------
-
-MAX_SWEEP_BYTES = MAX_SCENARIO_BYTES
 
 
 def read_sweep_data(path) -> dict:
