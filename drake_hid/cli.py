@@ -248,7 +248,10 @@ def command_sweep(args) -> int:
         raise KeyboardInterrupt
 
     # `kill` stops the sweep as Ctrl-C does: finished runs written, the cluster shut down.
+    # SIGINT too, explicitly: a process started in the background by a non-interactive shell
+    # inherits SIGINT ignored, and Python then raises no KeyboardInterrupt for it.
     signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
     try:
         outcome = run_sweep(sweep, args.out, scheduler=args.scheduler, workers=args.workers,
                             serial=args.serial, retry_errors=args.retry_errors,
