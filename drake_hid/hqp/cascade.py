@@ -38,6 +38,7 @@ import numpy as np
 from pydrake.solvers import ClarabelSolver, OsqpSolver, SolutionResult, SolverOptions
 
 from drake_hid.errors import HqpError
+from drake_hid.hqp.factor import NormalEquations, full_row_rank, well_conditioned_normal_equations
 from drake_hid.hqp.level import HqpSolution, Level, LevelSolution
 from drake_hid.hqp.program import LevelProgram
 
@@ -195,8 +196,7 @@ def _full_rank_normal_matrix(E, condition_limit=1e-4):
 
     The singular values come from E'E's eigenvalues (s^2): their rounding errors are about
     eps s_max^2, far below the limit's condition_limit^2 s_max^2, so the decision is reliable.
-    Solving through E'E then costs a relative error of about eps / condition_limit^2 (1e-8);
-    a diagonal test on E'E's Cholesky factor, used before, let cond(E) = 1e7 through.
+    Solving through E'E then costs a relative error of about eps / condition_limit^2 (1e-8).
     """
     if E.shape[0] < E.shape[1] or E.shape[1] == 0:
         return None
@@ -212,10 +212,23 @@ def _full_rank_normal_matrix(E, condition_limit=1e-4):
     return normal
 
 
+def _normal_equations(E, condition_limit=1e-4):
+    """The normal equations of E (their Cholesky factor) where `_full_rank_normal_matrix`
+    accepts E, else None. A conservative bound from the Cholesky factor decides most cases
+    without the eigenvalues (`factor.well_conditioned_normal_equations`)."""
+    certified = well_conditioned_normal_equations(E, condition_limit)
+    if certified is not None:
+        return certified
+    normal = _full_rank_normal_matrix(E, condition_limit)
+    if normal is None:
+        return None
+    return NormalEquations.factor(normal)
+
+
 def _max_excess(G, h, y):
     if G.shape[0] == 0:
         return -np.inf
-    return float(np.max(G @ y - h))
+    return float((G @ y - h).max())
 
 
 _SOLVERS_WARM = False
@@ -384,11 +397,11 @@ class CascadeSolver:
 
             G, h = _stack(blocks, n)
             residual = Bw @ y + bw
-            normal = None
+            normal = row_space = None
             if num_eq:
                 E = Bw @ Z
                 E_rank = E
-                normal = _full_rank_normal_matrix(E) if (
+                normal = _normal_equations(E) if (
                     k == num_levels - 1 and num_ineq == 0) else None
                 if normal is not None:
                     # The last level needs no null space: a well-conditioned E of full column
@@ -397,13 +410,20 @@ class CascadeSolver:
                     Z_next = Z[:, :0]
                 else:
                     # The rank (which rows are independent, what is left for later levels) is
-                    # found on the rescaled rows.
-                    if equalities.factors is not None:
+                    # found on the rescaled rows: by QR where full row rank can be certified,
+                    # else by SVD.
+                    if equalities.factors is None:
+                        row_space = full_row_rank(E, options.rank_tolerance)
+                    else:
                         E_rank = equalities.factors[:, None] * E
-                    U, s, Vt = np.linalg.svd(E_rank, full_matrices=True)
-                    rank = int(np.sum(
-                        s > options.rank_tolerance * max(1.0, s[0] if s.size else 0.0)))
-                    Z_next = Z @ Vt[rank:].T
+                    if row_space is not None:
+                        rank = row_space.rank
+                        Z_next = Z @ row_space.null_space
+                    else:
+                        U, s, Vt = np.linalg.svd(E_rank, full_matrices=True)
+                        rank = int(np.sum(
+                            s > options.rank_tolerance * max(1.0, s[0] if s.size else 0.0)))
+                        Z_next = Z @ Vt[rank:].T
             else:
                 E = E_rank = np.zeros((0, r))
                 rank = 0
@@ -413,7 +433,11 @@ class CascadeSolver:
                 if rank == 0:
                     return y
                 if normal is not None:
-                    return y - Z @ np.linalg.solve(normal, E.T @ residual)
+                    return y - Z @ normal.solve(E.T @ residual)
+                if row_space is not None:
+                    # Full row rank: the least-squares step solves E u = -residual exactly,
+                    # with the least norm (pinv(E) residual).
+                    return y - Z @ row_space.minimum_norm_solution(residual)
                 if equalities.factors is None:
                     coefficients = (U[:, :rank].T @ residual) / s[:rank]
                     return y - Z @ (Vt[:rank].T @ coefficients)

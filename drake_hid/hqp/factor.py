@@ -1,0 +1,113 @@
+"""Cheap factorisations for the cascade's common cases, each with a certificate.
+
+The cascade decides a level's rank by SVD (`CascadeOptions.rank_tolerance`) and the last level's
+shortcut by the eigenvalues of its normal matrix. Both decisions are expensive for what they
+usually find: rows of full rank and well conditioned. The functions here find that case with a
+QR or Cholesky factorisation (LAPACK, through SciPy) and a bound on the smallest singular value
+that is conservative: when they answer, the SVD or eigenvalue test would have decided the same
+way, by a margin of orders of magnitude over rounding; when they cannot certify it they return
+None and the cascade takes its general path.
+
+Bounds used: for a nonsingular triangular factor T of E (E^T = Q T, or E^T E = L L^T),
+``s_min(E) >= 1 / |T^-1|_F`` and ``s_max(E) <= |E|_F``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import lapack
+
+# Certified only when s_min > CONDITION_LIMIT * max(1, s_max): far above any rank tolerance the
+# cascade uses (1e-9 by default; the certificate refuses tolerances above the limit), and
+# well conditioned enough that the factor's rounding errors (about eps / CONDITION_LIMIT
+# relative) cannot move the decision.
+CONDITION_LIMIT = 1e-4
+
+
+def _inverse_frobenius(upper: np.ndarray) -> float:
+    """|T^-1|_F for the upper-triangular T in upper (the entries below its diagonal ignored),
+    inf if T is singular."""
+    inverse, info = lapack.dtrtri(upper, lower=0)
+    if info != 0:
+        return math.inf
+    return float(np.linalg.norm(np.triu(inverse)))
+
+
+class RowSpace:
+    """A wide matrix E (m x r, m <= r) certified of full row rank, factored as E^T = Q [T; 0].
+
+    Attributes:
+        null_space: Orthonormal basis of E's null space, shape (r, r - m).
+    """
+
+    def __init__(self, q: np.ndarray, upper: np.ndarray, rank: int):
+        self._q = q
+        self._upper = upper
+        self.rank = rank
+        self.null_space = q[:, rank:]
+
+    def minimum_norm_solution(self, rhs: np.ndarray) -> np.ndarray:
+        """The u of least norm with E u = rhs."""
+        c, info = lapack.dtrtrs(self._upper, rhs, lower=0, trans=1)
+        return self._q[:, :self.rank] @ c
+
+
+def full_row_rank(E: np.ndarray, rank_tolerance: float) -> RowSpace | None:
+    """E's row space and null space if E (m x r) has full row rank m, certified so that an SVD
+    with `rank_tolerance` (singular value s counts when s > rank_tolerance max(1, s_max)) finds
+    rank m too; else None. E must be finite."""
+    m, r = E.shape
+    if m == 0 or m > r or rank_tolerance > CONDITION_LIMIT:
+        return None
+    qr, tau, _, info = lapack.dgeqrf(E.T)
+    if info != 0:
+        return None
+    upper = qr[:m]
+    bound = _inverse_frobenius(upper)
+    if not bound * CONDITION_LIMIT * max(1.0, float(np.linalg.norm(E))) < 1.0:
+        return None
+    full = np.zeros((r, r), order="F")
+    full[:, :m] = qr
+    q, _, info = lapack.dorgqr(full, tau)
+    if info != 0:
+        return None
+    return RowSpace(q, upper, m)
+
+
+class NormalEquations:
+    """A tall matrix E (m x r, m >= r) certified of full column rank, factored as
+    E^T E = L L^T."""
+
+    def __init__(self, cholesky: np.ndarray):
+        self._cholesky = cholesky
+
+    @classmethod
+    def factor(cls, normal: np.ndarray) -> NormalEquations | None:
+        """From E^T E itself (positive definite), or None if Cholesky finds it is not."""
+        cholesky, info = lapack.dpotrf(normal, lower=1, clean=0)
+        return cls(cholesky) if info == 0 else None
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """(E^T E)^-1 rhs."""
+        x, info = lapack.dpotrs(self._cholesky, rhs, lower=1)
+        return x
+
+
+def well_conditioned_normal_equations(E: np.ndarray, condition_limit: float
+                                      ) -> NormalEquations | None:
+    """E^T E's Cholesky factor if E has full column rank with s_min > condition_limit s_max,
+    certified (conservatively: None can also mean the bound was too weak to tell)."""
+    m, r = E.shape
+    if r == 0 or m < r:
+        return None
+    normal = E.T @ E
+    cholesky, info = lapack.dpotrf(normal, lower=1, clean=0)
+    if info != 0:
+        return None
+    # dpotrf leaves the upper triangle as it found it; L^T is upper triangular with L^T's singular values those of E.
+    bound = _inverse_frobenius(cholesky.T)
+    if not bound * condition_limit * float(np.linalg.norm(E)) < 1.0:
+        return None
+    return NormalEquations(cholesky)
