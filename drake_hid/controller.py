@@ -375,6 +375,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
                              for k, tasks in enumerate(self.hierarchy.cascade_tasks)
                              for task in tasks if task.kind == "torque_limits"]
         self._newton_euler_residual = np.zeros(6)
+        self._negative_torque_limits = -robot.torque_limits
         self._y = np.zeros(self.layout.num_variables)
         self._solver_faults = SolverFaults(faults or FaultsConfig(), config.period_s)
         # Solutions refused by check_solution since the simulation started, and the last
@@ -432,7 +433,9 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         """
         start = time.perf_counter()
         robot, inputs = self.robot, self.inputs
-        if refs.shape != (self.reference_layout.size,) or not np.all(np.isfinite(refs)):
+        # (A sum is finite unless an entry is not, or finite entries overflow it.)
+        if refs.shape != (self.reference_layout.size,) or (
+                not math.isfinite(refs.sum()) and not np.all(np.isfinite(refs))):
             raise SignalError(
                 f"references must be {self.reference_layout.size} finite numbers, got {refs}")
         robot.update(x)
@@ -474,7 +477,8 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
             self._failures += 1
             self._write_failed_diagnostics()
         else:
-            np.clip(tau, -robot.torque_limits, robot.torque_limits, out=self._torques)
+            np.minimum(tau, robot.torque_limits, out=self._torques)
+            np.maximum(self._torques, self._negative_torque_limits, out=self._torques)
             self._write_diagnostics(solution, y, robot.nv)
         end = time.perf_counter()
         d[lay.timing] = (t_quantities - start, t_assembly - t_quantities, t_solve - t_assembly,
@@ -500,24 +504,24 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         np.matmul(robot.M[:6], y[:nv], out=residual)
         residual += robot.h[:6]
         residual -= inputs.Jc_T[:6] @ wrenches
-        if self._check_base and np.max(np.abs(residual)) > check.newton_euler_tolerance:
+        if self._check_base and abs(residual).max() > check.newton_euler_tolerance:
             return "newton_euler"
         if self._check_equations:
             full = robot.M @ y[:nv] + robot.h - inputs.Jc_T @ wrenches
             full[robot.actuated_v] -= tau
-            if np.max(np.abs(full)) > check.newton_euler_tolerance:
+            if abs(full).max() > check.newton_euler_tolerance:
                 return "equations_of_motion"
         for task in self._contact_tasks:
             # Its rows are w (J qdd + Jdot v + d V) for stance feet and zero for the others.
-            if np.max(np.abs(task.B @ y + task.b)) > task.weight * check.contact_tolerance:
+            if abs(task.B @ y + task.b).max() > task.weight * check.contact_tolerance:
                 return "contact"
         for k, rows, weight, limits in self._torque_rows:
             v = solution.levels[k].v[rows]
             n = len(limits)
-            ratio = tau / limits
-            tolerance = weight * check.torque_tolerance
-            if np.any(weight * (ratio - 1.0) > v[:n] + tolerance) or \
-                    np.any(weight * (-ratio - 1.0) > v[n:] + tolerance):
+            scaled = tau * (weight / limits)
+            # Upper rows w (tau / L - 1) - v, lower rows w (-tau / L - 1) - v.
+            if (scaled - v[:n]).max() - weight > weight * check.torque_tolerance or \
+                    (-scaled - v[n:]).max() - weight > weight * check.torque_tolerance:
                 return "torque_limits"
         return ""
 
@@ -549,7 +553,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         wrenches = y[self.layout.wrenches]
         d[lay.wrenches] = wrenches
         # computed by the solution check (check_solution) at this y
-        d[lay.newton_euler_residual] = float(np.max(np.abs(self._newton_euler_residual)))
+        d[lay.newton_euler_residual] = abs(self._newton_euler_residual).max()
         friction_violation = 0.0
         cop_violation = 0.0
         cops = d[lay.cops]

@@ -319,6 +319,9 @@ class CascadeSolver:
         self._programs: dict[tuple, LevelProgram] = {}
         # Number of programs built so far (a rebuild counter for tests and benchmarks).
         self.num_programs_built = 0
+        # The first level's null-space basis; never written (every Z is a new array).
+        self._identity = np.eye(self.num_variables)
+        self._identity.flags.writeable = False
 
     def forget_warm_starts(self) -> None:
         """Drops every level's previous solution, so that the next call starts cold (a new
@@ -365,7 +368,7 @@ class CascadeSolver:
         entry_state = [None] * num_levels
 
         y = np.zeros(n)
-        Z = np.eye(n)
+        Z = self._identity
         blocks: list[_Block] = []
         pending: tuple[int, ...] = ()
         success = True
@@ -449,6 +452,8 @@ class CascadeSolver:
 
             y_next = None
             status = "qp"
+            # Set where y_next was just found to meet every inherited row.
+            meets_inherited = False
             if num_ineq == 0 and num_eq == 0:
                 y_next = y
                 status = "closed_form"
@@ -463,6 +468,7 @@ class CascadeSolver:
                     if own_ok and _max_excess(G, h, candidate) <= 0.0:
                         y_next = candidate
                         status = "closed_form"
+                        meets_inherited = True
                     elif (num_ineq == 0 and options.defer_equalities and Z_next.shape[1] > 0
                           and k + 1 < num_levels):
                         # Its least-squares set may still meet the inherited rows elsewhere.
@@ -530,8 +536,9 @@ class CascadeSolver:
             if status == "deferred":
                 pending = pending + (k,)
             if pending:
-                G_all, h_all = _stack(blocks, n)
-                if _max_excess(G_all, h_all, y_next) <= options.violation_tolerance:
+                # (A level without inequalities adds no rows: then the check just made holds.)
+                if (meets_inherited and not num_ineq) or _max_excess(
+                        *_stack(blocks, n), y_next) <= options.violation_tolerance:
                     # y_next meets every row: each deferred assumption is proven.
                     pending = ()
             y = y_next

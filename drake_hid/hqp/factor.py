@@ -26,13 +26,22 @@ from scipy.linalg import lapack
 CONDITION_LIMIT = 1e-4
 
 
+_UPPER_MASKS: dict[int, np.ndarray] = {}
+
+
 def _inverse_frobenius(upper: np.ndarray) -> float:
     """|T^-1|_F for the upper-triangular T in upper (the entries below its diagonal ignored),
     inf if T is singular."""
     inverse, info = lapack.dtrtri(upper, lower=0)
     if info != 0:
         return math.inf
-    return float(np.linalg.norm(np.triu(inverse)))
+    n = inverse.shape[0]
+    mask = _UPPER_MASKS.get(n)
+    if mask is None:
+        mask = _UPPER_MASKS.setdefault(n, np.triu(np.ones((n, n), dtype=bool)))
+    # dtrtri leaves the strictly lower part as it found it: only the upper part is T^-1.
+    entries = inverse[mask]
+    return math.sqrt(entries @ entries)
 
 
 class RowSpace:
@@ -66,7 +75,8 @@ def full_row_rank(E: np.ndarray, rank_tolerance: float) -> RowSpace | None:
         return None
     upper = qr[:m]
     bound = _inverse_frobenius(upper)
-    if not bound * CONDITION_LIMIT * max(1.0, float(np.linalg.norm(E))) < 1.0:
+    flat = E.ravel()
+    if not bound * CONDITION_LIMIT * max(1.0, math.sqrt(flat @ flat)) < 1.0:
         return None
     full = np.zeros((r, r), order="F")
     full[:, :m] = qr
@@ -108,6 +118,7 @@ def well_conditioned_normal_equations(E: np.ndarray, condition_limit: float
         return None
     # dpotrf leaves the upper triangle as it found it; L^T is upper triangular with L^T's singular values those of E.
     bound = _inverse_frobenius(cholesky.T)
-    if not bound * condition_limit * float(np.linalg.norm(E)) < 1.0:
+    flat = E.ravel()
+    if not bound * condition_limit * math.sqrt(flat @ flat) < 1.0:
         return None
     return NormalEquations(cholesky)

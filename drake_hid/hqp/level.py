@@ -233,28 +233,27 @@ class Level:
         for kind, matrix, offset in ((0, A, a), (1, B, b)):
             if matrix.shape[0] == 0:
                 continue
-            kept = self._row_norm_buffers[kind]
-            if kept is None or kept[0].shape != matrix.shape:
-                kept = (np.empty_like(matrix), np.ones(matrix.shape[1]),
-                        np.empty(matrix.shape[0]))
-                self._row_norm_buffers[kind] = kept
-            squares, ones, squared_norms = kept
-            np.multiply(matrix, matrix, out=squares)
-            np.dot(squares, ones, out=squared_norms)
-            # One sort gives both ends (a NaN sorts last); cheaper than min and max.
-            squared_norms.sort()
-            if not (math.isfinite(squared_norms[-1]) and math.isfinite(offset @ offset)):
+            squared_norms = self._row_norm_buffers[kind]
+            if squared_norms is None or squared_norms.shape[0] != matrix.shape[0]:
+                squared_norms = np.empty(matrix.shape[0])
+                self._row_norm_buffers[kind] = squared_norms
+            np.einsum("ij,ij->i", matrix, matrix, out=squared_norms)
+            # NaN if an entry is NaN (max propagates it), inf if one is infinite.
+            row_max = squared_norms.max()
+            if not (math.isfinite(row_max) and math.isfinite(offset @ offset)):
                 self._raise_if_not_finite(kind)
-            first = 0
-            if squared_norms[0] == 0.0 and (
-                    np.count_nonzero(squares) == np.count_nonzero(matrix)):
+            row_min = squared_norms.min()
+            if row_min == 0.0:
                 # Zero rows (a task's rows of a foot out of contact) are left as they are; the
                 # shortest row is the shortest other one. (A square that underflowed to 0 makes
-                # the counts differ: then the rows are measured properly.)
-                first = int(np.searchsorted(squared_norms, 0.0, side="right"))
-            if first < squared_norms.size:
-                shortest = min(shortest, squared_norms[first])
-            longest = max(longest, squared_norms[-1])
+                # the row look zero: counting the matrix's zero entries row by row tells.)
+                zero = squared_norms == 0.0
+                nonzero_entries = np.count_nonzero(matrix[zero])
+                if nonzero_entries == 0:
+                    others = squared_norms[~zero]
+                    row_min = others.min() if others.size else np.inf
+            shortest = min(shortest, row_min)
+            longest = max(longest, row_max)
         weighted = ((A, a), (B, b))
         if (lower * lower <= shortest and longest <= upper * upper
                 or A.shape[0] + B.shape[0] == 0):
