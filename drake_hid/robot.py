@@ -6,6 +6,8 @@ the same model, sets the estimated state into it each tick and asks it for the q
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 
@@ -112,7 +114,8 @@ class RobotQuantities:
         """Recomputes every quantity at the state x = [q; v] (the plant's layout)."""
         if x.shape != self.x.shape:
             raise SignalError(f"state must have shape {self.x.shape}, got {x.shape}")
-        if not np.all(np.isfinite(x)):
+        # (A sum is finite unless an entry is not, or finite entries overflow it.)
+        if not math.isfinite(x.sum()) and not np.all(np.isfinite(x)):
             raise SignalError(f"state is not finite: {x}")
         self.x[:] = x
         plant, context = self.plant, self.context
@@ -135,7 +138,9 @@ class RobotQuantities:
         self.R_WB = X_WB.rotation().matrix()
         self.p_WB = X_WB.translation()
         self.p_WCcm = plant.CalcCenterOfMassPositionInWorld(context)
-        self._X[0:3, 3:6] = skew(self.p_WB - self.p_WCcm)
+        rx, ry, rz = (self.p_WB - self.p_WCcm).tolist()
+        X = self._X  # its upper-right block is skew(r), r = p_WBo - p_WCcm
+        X[0, 4], X[0, 5], X[1, 3], X[1, 5], X[2, 3], X[2, 4] = -rz, ry, rz, -rx, -ry, rx
         np.matmul(self._X, self.M[:6], out=self.A_G)
         np.matmul(self._X, Cv[:6], out=self.Adot_G_v)
         np.matmul(self.A_G, v, out=self.momentum)
