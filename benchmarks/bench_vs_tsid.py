@@ -1,0 +1,111 @@
+"""drake-hid's control tick beside TSID's on the same URDF, alternated in one run (a benchmark).
+
+Ours: the `momentum_balance` hierarchy (strict cascade, torques substituted out) replayed over
+the ticks of a simulated run with four 5 Ns pelvis pushes, so that every tick's state differs.
+TSID's: its usual biped balance formulation on the same URDF (two 6-D contacts with friction
+pyramids, CoM and posture tasks, actuation and joint-acceleration bounds; one weighted QP per
+tick, eiquadprog-fast), timed by ../shared/tools/tsid_tick.py in TSID's own environment:
+
+    python3 -m venv ~/venv-tsid
+    ~/venv-tsid/bin/pip install --only-binary=:all: tsid==1.7.1 "pin==3.4.0" \\
+        "cmeel-urdfdom<5" "cmeel-tinyxml2<11"
+    python benchmarks/bench_vs_tsid.py [--tsid-python ~/venv-tsid/bin/python] [--rounds 2]
+
+Prints each side's median, p99 and max per round, and the ratios ours / TSID's. Without TSID it
+times our side alone and says so.
+"""
+
+import argparse
+import os
+import pathlib
+import re
+import subprocess
+import sys
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from bench_controller import PUSHES, SCENARIOS  # noqa: E402
+
+from drake_hid.builder import build_diagram  # noqa: E402
+from drake_hid.scenario import load_scenario  # noqa: E402
+from drake_hid.simulation import run_scenario  # noqa: E402
+
+URDF = ROOT / "models" / "sarcos_lower_body" / "sarcos_lower_body.urdf"
+TSID_LINE = re.compile(r"median (\d+) us, p99 (\d+) us, max (\d+) us")
+
+
+def record_ticks(duration_s):
+    scenario = load_scenario(SCENARIOS, "momentum_balance",
+                             f"{{duration_s: {duration_s}, pushes: {PUSHES}}}")
+    built = build_diagram(scenario)
+    recorded = []
+    original = built.controller.compute
+
+    def recording(x, refs):
+        recorded.append((np.array(x), np.array(refs)))
+        return original(x, refs)
+
+    built.controller.compute = recording
+    run_scenario(scenario, built=built)
+    return scenario, recorded
+
+
+def time_ours(controller, recorded):
+    lay = controller.diagnostics_layout
+    ticks = np.empty(len(recorded))
+    for k, (x, refs) in enumerate(recorded):
+        _, d = controller.compute(x, refs)
+        ticks[k] = d[lay.timing][3]
+    return 1e6 * ticks
+
+
+def time_tsid(python, script, ticks):
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    out = subprocess.run([python, str(script), str(URDF), "l_sole", "r_sole", str(ticks)],
+                         capture_output=True, text=True, env=env, check=True).stdout
+    match = TSID_LINE.search(out)
+    if match is None:
+        raise RuntimeError(f"unexpected output from {script}: {out!r}")
+    return tuple(float(v) for v in match.groups())
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tsid-python", default=os.path.expanduser("~/venv-tsid/bin/python"))
+    parser.add_argument("--tsid-script", default=str(ROOT.parent / "shared" / "tools" /
+                                                     "tsid_tick.py"))
+    parser.add_argument("--rounds", type=int, default=2, help="alternations of the two sides")
+    parser.add_argument("--duration", type=float, default=3.0, help="simulated s to replay")
+    args = parser.parse_args()
+    have_tsid = pathlib.Path(args.tsid_python).exists() and pathlib.Path(args.tsid_script).exists()
+    if not have_tsid:
+        print(f"TSID not found ({args.tsid_python}, {args.tsid_script}): timing drake-hid only")
+    scenario, recorded = record_ticks(args.duration)
+    controller = build_diagram(scenario).controller
+    print(f"drake-hid: momentum_balance, {len(recorded)} recorded ticks, "
+          f"{controller.layout.num_variables} variables, "
+          f"{len(controller.hierarchy.cascade_levels)} cascade levels")
+    rows = []
+    for round_ in range(1, args.rounds + 1):
+        ours = time_ours(controller, recorded)
+        ours_stats = (np.median(ours), np.percentile(ours, 99), ours.max())
+        print(f"round {round_} drake-hid  median {ours_stats[0]:6.0f} us  p99 "
+              f"{ours_stats[1]:6.0f} us  max {ours_stats[2]:6.0f} us")
+        if have_tsid:
+            tsid_stats = time_tsid(args.tsid_python, args.tsid_script, len(recorded))
+            print(f"round {round_} TSID       median {tsid_stats[0]:6.0f} us  p99 "
+                  f"{tsid_stats[1]:6.0f} us  max {tsid_stats[2]:6.0f} us")
+            rows.append((ours_stats[0] / tsid_stats[0], ours_stats[1] / tsid_stats[1]))
+            print(f"round {round_} ratio drake-hid / TSID: median {rows[-1][0]:.2f}, "
+                  f"p99 {rows[-1][1]:.2f}")
+    if rows:
+        medians, p99s = zip(*rows)
+        print(f"ratio over {len(rows)} rounds: median {min(medians):.2f}-{max(medians):.2f}, "
+              f"p99 {min(p99s):.2f}-{max(p99s):.2f} (target <= 1.0 and <= 1.5)")
+
+
+if __name__ == "__main__":
+    main()
