@@ -4,9 +4,10 @@ Simulates momentum_balance with the four 5 Ns pelvis pushes, records every tick'
 references, then replays the ticks through a fresh controller in a tight loop and prints the
 distribution (median, p99, max) of: robot quantities, task assembly, each level's solve, the
 whole tick; split by ticks that needed no QP and ticks that did. The seed's maximum for this
-hierarchy is 0.4 ms (C++, i7-2600 at 3.4 GHz).
+hierarchy is 0.4 ms (C++, i7-2600 at 3.4 GHz); `--experiment NAME` replays one of
+diagrams/experiments.yaml instead, against its maximum in the seed's table.
 
-    python benchmarks/bench_controller.py [--repeats 3]
+    python benchmarks/bench_controller.py [--repeats 3] [--experiment squat_high]
 """
 
 import argparse
@@ -16,6 +17,7 @@ import time
 import numpy as np
 
 from drake_hid.builder import build_diagram
+from drake_hid.experiments import SOLVE_TIME_MAXIMA_MS
 from drake_hid.scenario import load_scenario
 from drake_hid.simulation import run_scenario
 
@@ -25,6 +27,7 @@ PUSHES = ("[{body: pelvis, start_s: 0.5, duration_s: 0.1, force_W: [50, 0, 0]},"
           " {body: pelvis, start_s: 5.0, duration_s: 0.1, force_W: [0, -50, 0]}]")
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
+EXPERIMENTS = SCENARIOS.with_name("experiments.yaml")
 
 
 def stats(name, values_ms):
@@ -36,10 +39,22 @@ def stats(name, values_ms):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3, help="replays of the recorded ticks")
-    parser.add_argument("--duration", type=float, default=6.5)
+    parser.add_argument("--duration", type=float, default=None,
+                        help="simulated s (default 6.5 for momentum_balance, else the "
+                             "experiment's own)")
+    parser.add_argument("--experiment", default=None,
+                        help="a scenario of diagrams/experiments.yaml instead of momentum_balance "
+                             "with pushes (e.g. squat_high, single_support, full_stack_25dof)")
     args = parser.parse_args()
-    scenario = load_scenario(SCENARIOS, "momentum_balance",
-                             f"{{duration_s: {args.duration}, pushes: {PUSHES}}}")
+    if args.experiment is None:
+        scenario = load_scenario(SCENARIOS, "momentum_balance",
+                                 f"{{duration_s: {args.duration or 6.5}, pushes: {PUSHES}}}")
+        seed_max_ms = 0.4
+    else:
+        override = f"{{duration_s: {args.duration}}}" if args.duration else "{}"
+        scenario = load_scenario(EXPERIMENTS, args.experiment, override)
+        seed_max_ms = SOLVE_TIME_MAXIMA_MS.get(args.experiment)
+    print(f"{args.experiment or 'momentum_balance'}: {scenario.duration_s} s")
     # Record the states and references the controller saw.
     built = build_diagram(scenario)
     recorded = []
@@ -83,7 +98,9 @@ def main():
         stats("whole tick", timing[qp, 3])
         print(f"ratio of medians, QP / no QP: "
               f"{np.median(timing[qp, 3]) / np.median(timing[~qp, 3]):.2f}")
-    print(f"fraction of ticks under the seed's 0.4 ms: {np.mean(timing[:, 3] < 0.4):.3f}")
+    if seed_max_ms is not None:
+        print(f"fraction of ticks under the seed's {seed_max_ms} ms: "
+              f"{np.mean(timing[:, 3] < seed_max_ms):.3f}")
 
 
 if __name__ == "__main__":
