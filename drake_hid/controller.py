@@ -25,6 +25,8 @@ from drake_hid.errors import HqpError, ScenarioError, SignalError
 from drake_hid.faults import FaultsConfig, SolverFaults
 from drake_hid.hierarchy import HierarchyAssembly, LevelConfig
 from drake_hid.hqp import CascadeOptions, CascadeSolver
+from drake_hid.kernels import (contact_checks, max_abs_affine, newton_euler_residual,
+                               torque_limit_excess)
 from drake_hid.model import HAND_FRAMES
 from drake_hid.references import ReferenceLayout
 from drake_hid.robot import RobotQuantities
@@ -375,6 +377,12 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
                              for k, tasks in enumerate(self.hierarchy.cascade_tasks)
                              for task in tasks if task.kind == "torque_limits"]
         self._newton_euler_residual = np.zeros(6)
+        # Per foot, the frames of the CoP and friction checks and the sole's position, filled
+        # each tick for the compiled check (drake_hid.kernels.contact_checks).
+        num_feet = self.layout.num_feet
+        self._check_frames = (np.zeros((num_feet, 3, 3)), np.zeros((num_feet, 3, 3)),
+                              np.zeros((num_feet, 3)))
+        self._rectangle_array = np.array(self.rectangles, dtype=float).reshape(num_feet, 4)
         self._negative_torque_limits = -robot.torque_limits
         self._y = np.zeros(self.layout.num_variables)
         self._solver_faults = SolverFaults(faults or FaultsConfig(), config.period_s)
@@ -499,29 +507,22 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         if not (math.isfinite(y.sum()) and math.isfinite(tau.sum())):
             return "not finite"
         robot, inputs, check, nv = self.robot, self.inputs, self._check, self.robot.nv
-        wrenches = y[self.layout.wrenches]
-        residual = self._newton_euler_residual
-        np.matmul(robot.M[:6], y[:nv], out=residual)
-        residual += robot.h[:6]
-        residual -= inputs.Jc_T[:6] @ wrenches
-        if self._check_base and abs(residual).max() > check.newton_euler_tolerance:
+        largest = newton_euler_residual(robot.M, robot.h, inputs.Jc_T, y, nv,
+                                        self.layout.wrenches.start, self._newton_euler_residual)
+        if self._check_base and largest > check.newton_euler_tolerance:
             return "newton_euler"
         if self._check_equations:
-            full = robot.M @ y[:nv] + robot.h - inputs.Jc_T @ wrenches
+            full = robot.M @ y[:nv] + robot.h - inputs.Jc_T @ y[self.layout.wrenches]
             full[robot.actuated_v] -= tau
             if abs(full).max() > check.newton_euler_tolerance:
                 return "equations_of_motion"
         for task in self._contact_tasks:
             # Its rows are w (J qdd + Jdot v + d V) for stance feet and zero for the others.
-            if abs(task.B @ y + task.b).max() > task.weight * check.contact_tolerance:
+            if max_abs_affine(task.B, task.b, y) > task.weight * check.contact_tolerance:
                 return "contact"
         for k, rows, weight, limits in self._torque_rows:
             v = solution.levels[k].v[rows]
-            n = len(limits)
-            scaled = tau * (weight / limits)
-            # Upper rows w (tau / L - 1) - v, lower rows w (-tau / L - 1) - v.
-            if (scaled - v[:n]).max() - weight > weight * check.torque_tolerance or \
-                    (-scaled - v[n:]).max() - weight > weight * check.torque_tolerance:
+            if torque_limit_excess(tau, limits, v, weight) > weight * check.torque_tolerance:
                 return "torque_limits"
         return ""
 
@@ -554,33 +555,21 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         d[lay.wrenches] = wrenches
         # computed by the solution check (check_solution) at this y
         d[lay.newton_euler_residual] = abs(self._newton_euler_residual).max()
-        friction_violation = 0.0
-        cop_violation = 0.0
-        cops = d[lay.cops]
         cop_ground, friction_ground = self.check_ground_frame
+        R_cop, R_friction, p_WS = self._check_frames
         for i, foot in enumerate(robot.feet):
-            if not inputs.in_contact[i]:
-                cops[3 * i:3 * i + 3] = foot.p_WS
-                continue
-            wrench = wrenches[6 * i:6 * i + 6]
+            p_WS[i] = foot.p_WS
             # Each check in the frame its rows were written in (tasks/surface.py).
-            R_cop = R_friction = foot.R_WS
-            if cop_ground or friction_ground:
+            R_cop[i] = R_friction[i] = foot.R_WS
+            if (cop_ground or friction_ground) and inputs.in_contact[i]:
                 R_surface = inputs.surface_rotation(i)
-                R_cop = R_surface if cop_ground else R_cop
-                R_friction = R_surface if friction_ground else R_friction
-            n_C, f_C = R_cop.T @ wrench[:3], R_cop.T @ wrench[3:]
-            # The friction rows also bound an unloaded foot's tangential force (f_z = 0).
-            f_F = f_C if R_friction is R_cop else R_friction.T @ wrench[3:]
-            friction_violation = max(friction_violation,
-                                     abs(f_F[0]) - self.check_mu * f_F[2],
-                                     abs(f_F[1]) - self.check_mu * f_F[2])
-            if f_C[2] <= 1e-9:
-                cops[3 * i:3 * i + 3] = foot.p_WS
-                continue
-            cop_C, violation = center_of_pressure(n_C, f_C, self.rectangles[i])
-            cop_violation = max(cop_violation, violation)
-            cops[3 * i:3 * i + 3] = foot.p_WS + R_cop @ cop_C
+                if cop_ground:
+                    R_cop[i] = R_surface
+                if friction_ground:
+                    R_friction[i] = R_surface
+        friction_violation, cop_violation = contact_checks(
+            wrenches, R_cop, R_friction, p_WS, inputs.in_contact, self._rectangle_array,
+            self.check_mu, d[lay.cops])
         self._write_common_diagnostics(friction_violation, cop_violation)
 
     def _write_failed_diagnostics(self):

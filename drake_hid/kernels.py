@@ -1,0 +1,94 @@
+"""Compiled kernels (numba) for the per-tick checks of the controller's solution.
+
+Each replaces a handful of numpy calls on arrays of a few dozen entries, where the calls'
+overhead, not the arithmetic, was the cost. Compiled on first use and cached on disk beside this
+file (`cache=True`), so a later process loads them in milliseconds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def newton_euler_residual(M, h, Jc_T, y, nv, wrench_start, out):
+    """out = M[:6] y[:nv] + h[:6] - Jc_T[:6] y[wrenches] (the floating base's equations of
+    motion at y); returns max |out|."""
+    num_wrench = Jc_T.shape[1]
+    largest = 0.0
+    for r in range(6):
+        total = h[r]
+        for j in range(nv):
+            total += M[r, j] * y[j]
+        for k in range(num_wrench):
+            total -= Jc_T[r, k] * y[wrench_start + k]
+        out[r] = total
+        largest = max(largest, abs(total))
+    return largest
+
+
+@njit(cache=True)
+def max_abs_affine(B, b, y):
+    """max |B y + b| (0 for no rows)."""
+    largest = 0.0
+    for r in range(B.shape[0]):
+        total = b[r]
+        for j in range(B.shape[1]):
+            total += B[r, j] * y[j]
+        largest = max(largest, abs(total))
+    return largest
+
+
+@njit(cache=True)
+def torque_limit_excess(tau, limits, v, weight):
+    """The largest excess of the torque-limit rows w (tau_i / L_i - 1) <= v_i (upper rows
+    first in v) and w (-tau_i / L_i - 1) <= v_{n+i} over their slacks v."""
+    n = tau.shape[0]
+    largest = -math.inf
+    for i in range(n):
+        scaled = weight * tau[i] / limits[i]
+        largest = max(largest, scaled - weight - v[i], -scaled - weight - v[n + i])
+    return largest
+
+
+@njit(cache=True)
+def contact_checks(wrenches, R_cop, R_friction, p_WS, in_contact, rectangles, mu, cops):
+    """Each stance foot's CoP (World, written into cops, the sole's origin where the foot is
+    unloaded or in swing) and the largest friction-pyramid and CoP-rectangle violations.
+
+    wrenches: [n; f] per foot in World at the sole, (6 num_feet,). R_cop, R_friction: per foot
+    the frame its CoP and friction rows are written in, (num_feet, 3, 3). rectangles: per foot
+    [x_min, x_max, y_min, y_max] in the CoP frame. Returns (friction, cop) violations.
+    """
+    friction_violation = 0.0
+    cop_violation = 0.0
+    for i in range(p_WS.shape[0]):
+        if not in_contact[i]:
+            for c in range(3):
+                cops[3 * i + c] = p_WS[i, c]
+            continue
+        n_C = np.zeros(3)
+        f_C = np.zeros(3)
+        f_F = np.zeros(3)
+        for c in range(3):
+            for r in range(3):
+                n_C[c] += R_cop[i, r, c] * wrenches[6 * i + r]
+                f_C[c] += R_cop[i, r, c] * wrenches[6 * i + 3 + r]
+                f_F[c] += R_friction[i, r, c] * wrenches[6 * i + 3 + r]
+        # The friction rows also bound an unloaded foot's tangential force (f_z = 0).
+        friction_violation = max(friction_violation, abs(f_F[0]) - mu * f_F[2],
+                                 abs(f_F[1]) - mu * f_F[2])
+        if f_C[2] <= 1e-9:
+            for c in range(3):
+                cops[3 * i + c] = p_WS[i, c]
+            continue
+        x = -n_C[1] / f_C[2]
+        y = n_C[0] / f_C[2]
+        cop_violation = max(cop_violation, rectangles[i, 0] - x, x - rectangles[i, 1],
+                            rectangles[i, 2] - y, y - rectangles[i, 3])
+        for c in range(3):
+            cops[3 * i + c] = p_WS[i, c] + R_cop[i, c, 0] * x + R_cop[i, c, 1] * y
+    return friction_violation, cop_violation
