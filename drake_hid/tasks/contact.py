@@ -7,6 +7,7 @@ in a foot that should be still. Swing feet formulate no rows (their rows stay ze
 from dataclasses import dataclass
 
 from drake_hid.tasks.base import Task
+from drake_hid.tasks.kernels import contact_rows
 
 
 @dataclass
@@ -36,15 +37,11 @@ class ContactTask(Task):
         self.num_eq = 6 * layout.num_feet
 
     def write(self, inputs):
-        nv, w, d = self.layout.nv, self.weight, self.config.damping
-        self.B[:] = 0.0
-        self.b[:] = 0.0
+        w, d = self.weight, self.config.damping
         for i, foot in enumerate(inputs.robot.feet):
-            if not inputs.in_contact[i]:
-                continue
             rows = slice(6 * i, 6 * i + 6)
-            self.B[rows, :nv] = w * foot.J
-            self.b[rows] = w * (foot.Jdot_v + d * foot.V_WS)
+            contact_rows(foot.J, foot.Jdot_v, foot.V_WS, w, d, bool(inputs.in_contact[i]),
+                         self.B[rows], self.b[rows])
 
     def active_rows(self, in_contact):
         return 6 * int(sum(in_contact)), 0

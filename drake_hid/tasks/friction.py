@@ -18,6 +18,7 @@ import numpy as np
 
 from drake_hid.errors import ScenarioError
 from drake_hid.tasks.base import Task
+from drake_hid.tasks.kernels import rotated_rows
 from drake_hid.tasks.surface import check_frame
 
 
@@ -95,8 +96,8 @@ class FrictionTask(Task):
         # zero from bind.
         for i, (foot, block) in enumerate(zip(inputs.robot.feet, self._blocks)):
             R_WS = inputs.surface_rotation(i) if self._ground else foot.R_WS
-            np.matmul(self._scaled_rows, R_WS.T, out=block)
+            rotated_rows(self._scaled_rows, R_WS, block)
             if self._torsion:
                 torsion = self._torsion_blocks[i]
-                np.matmul(self._scaled_torsion[0], R_WS.T, out=torsion[:, :3])
-                np.matmul(self._scaled_torsion[1], R_WS.T, out=torsion[:, 3:])
+                rotated_rows(self._scaled_torsion[0], R_WS, torsion[:, :3])
+                rotated_rows(self._scaled_torsion[1], R_WS, torsion[:, 3:])

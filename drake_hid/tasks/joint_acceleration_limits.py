@@ -12,6 +12,7 @@ import numpy as np
 
 from drake_hid.errors import ScenarioError
 from drake_hid.tasks.base import Task
+from drake_hid.tasks.kernels import acceleration_limit_offsets
 
 
 @dataclass
@@ -53,8 +54,6 @@ class JointAccelerationLimitsTask(Task):
         A[n + np.arange(n), self.v_index] = -w
 
     def write(self, inputs):
-        q = inputs.robot.q[self.q_index]
-        n, w = self._n, self.weight
         # (qdd - upper_bound) / gain <= 0 and (lower_bound - qdd) / gain <= 0.
-        self.a[:n] = w * np.tanh(q - self.upper)
-        self.a[n:] = -w * np.tanh(q - self.lower)
+        acceleration_limit_offsets(inputs.robot.q, self.q_index, self.upper, self.lower,
+                                   self.weight, self.a)

@@ -18,6 +18,7 @@ import numpy as np
 
 from drake_hid.errors import ScenarioError
 from drake_hid.tasks.base import Task, check_gains
+from drake_hid.tasks.kernels import momentum_rows
 
 FEEDBACK_LAWS = ("pd", "lqr")
 
@@ -114,17 +115,9 @@ class MomentumTask(Task):
         self.mdot_ref = np.zeros(6)
 
     def write(self, inputs):
-        robot, refs, nv, w = inputs.robot, inputs.references, self.layout.nv, self.weight
-        m = robot.mass
-        self.mdot_ref[:3] = -self.kd_angular * robot.momentum[:3]
-        self.mdot_ref[3:] = (self.kp * m * (refs.com_position - robot.p_WCcm)
-                             + self.kd_linear * (m * refs.com_velocity - robot.momentum[3:])
-                             + m * refs.com_acceleration)
-        if self.integrates:
-            self.mdot_ref[3:] += self.ki * m * inputs.com_error_integral
-        self.B[:, :nv] = w * robot.A_G
-        self.B[:, nv:] = 0.0
-        self.b[:] = w * (robot.Adot_G_v - self.mdot_ref)
-        if self.config.angular_weight != 1.0:
-            self.B[:3] *= self.config.angular_weight
-            self.b[:3] *= self.config.angular_weight
+        robot, refs = inputs.robot, inputs.references
+        momentum_rows(robot.A_G, robot.Adot_G_v, robot.momentum, robot.p_WCcm,
+                      refs.com_position, refs.com_velocity, refs.com_acceleration,
+                      inputs.com_error_integral, self.kp, self.kd_linear, self.kd_angular,
+                      self.ki, self.integrates, robot.mass, self.weight,
+                      float(self.config.angular_weight), self.B, self.b, self.mdot_ref)

@@ -9,6 +9,7 @@ actuators act on no base row), written on the qdd and lambda columns of ``[qdd; 
 from dataclasses import dataclass
 
 from drake_hid.tasks.base import Task
+from drake_hid.tasks.kernels import newton_euler_rows
 
 
 @dataclass
@@ -30,12 +31,7 @@ class NewtonEulerTask(Task):
     num_eq = 6
 
     def write(self, inputs):
-        robot, nv = inputs.robot, self.layout.nv
-        w = self.weight
-        self.B[:, :nv] = robot.M[:6]
         # Without the substitution the tau columns stay zero: tau has no base rows.
-        self.B[:, self.layout.wrenches] = -inputs.Jc_T[:6]
-        self.b[:] = robot.h[:6]
-        if w != 1.0:
-            self.B *= w
-            self.b *= w
+        robot = inputs.robot
+        newton_euler_rows(robot.M, robot.h, inputs.Jc_T, self.weight,
+                          self.layout.wrenches.start, self.B, self.b)

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_hid.tasks.base import Task
+from drake_hid.tasks.kernels import base_posture_offsets, posture_offsets
 from drake_hid.tasks.orientation import rotation_error
 
 
@@ -53,12 +54,11 @@ class PostureTask(Task):
 
     def write(self, inputs):
         robot, c, n, w = inputs.robot, self.config, self._n, self.weight
-        q = robot.q[self.q_index]
-        v = robot.v[self.v_index]
-        self.b[:n] = -w * (c.joint_kp * (inputs.nominal_joint_positions - q) - c.joint_kd * v)
+        posture_offsets(robot.q, robot.v, self.q_index, self.v_index,
+                        inputs.nominal_joint_positions, float(c.joint_kp), float(c.joint_kd), w,
+                        self.b)
         if not c.include_base:
             return
         angular = rotation_error(inputs.nominal_base_rotation, robot.R_WB)
-        self.b[n:n + 3] = -w * (c.base_kp * angular - c.base_kd * robot.v[:3])
-        self.b[n + 3:] = -w * (c.base_kp * (inputs.nominal_base_position - robot.p_WB)
-                               - c.base_kd * robot.v[3:6])
+        base_posture_offsets(angular, robot.v, inputs.nominal_base_position, robot.p_WB,
+                             float(c.base_kp), float(c.base_kd), w, self.b[n:])

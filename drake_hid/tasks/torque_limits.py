@@ -13,6 +13,7 @@ import numpy as np
 
 from drake_hid.errors import ScenarioError
 from drake_hid.tasks.base import Task
+from drake_hid.tasks.kernels import torque_limit_rows
 
 
 @dataclass
@@ -52,13 +53,6 @@ class TorqueLimitsTask(Task):
     def write(self, inputs):
         if self.layout.num_torques:
             return
-        robot, nv, n = inputs.robot, self.layout.nv, len(self.rows)
-        upper, lower = self.A[:n], self.A[n:]
-        upper[:, :nv] = robot.M[self.rows]
-        upper[:, self.layout.wrenches] = -inputs.Jc_T[self.rows]
-        upper *= self._scale
-        np.negative(upper, out=lower)
-        scale = self._scale[:, 0]
-        h = robot.h[self.rows] * scale
-        self.a[:n] = h - self.weight
-        self.a[n:] = -h - self.weight
+        robot = inputs.robot
+        torque_limit_rows(robot.M, robot.h, inputs.Jc_T, self.rows, self._scale[:, 0],
+                          self.weight, self.layout.wrenches.start, self.A, self.a)

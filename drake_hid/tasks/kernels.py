@@ -1,0 +1,121 @@
+"""Compiled kernels (numba) that write the tasks' rows each tick.
+
+A task's write is a few copies and products of blocks of a few dozen entries, where numpy's
+per-call overhead, not the arithmetic, was the cost. Each kernel does what the task's docstring
+says its rows are, in place, into the views the task was bound to. Compiled on first use and
+cached on disk beside this file.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True)
+def newton_euler_rows(M, h, Jc_T, weight, wrench_start, B, b):
+    """B[:, :nv] = w M[:6], B[:, wrenches] = -w Jc_T[:6], b = w h[:6]."""
+    nv = M.shape[0]
+    for r in range(6):
+        for j in range(nv):
+            B[r, j] = M[r, j] * weight
+        for k in range(Jc_T.shape[1]):
+            B[r, wrench_start + k] = -Jc_T[r, k] * weight
+        b[r] = h[r] * weight
+
+
+@njit(cache=True)
+def torque_limit_rows(M, h, Jc_T, rows, scale, weight, wrench_start, A, a):
+    """Rows (tau - L) w / L <= 0 and (-tau - L) w / L <= 0 with tau = S (M qdd + h - Jc^T
+    lambda): row i holds s_i [M_r, -Jc_T_r] (r = rows[i], s_i = w / L_i) and its negation."""
+    n = rows.shape[0]
+    nv = M.shape[1]
+    for i in range(n):
+        r = rows[i]
+        s = scale[i]
+        for j in range(nv):
+            value = M[r, j] * s
+            A[i, j] = value
+            A[n + i, j] = -value
+        for k in range(Jc_T.shape[1]):
+            value = -Jc_T[r, k] * s
+            A[i, wrench_start + k] = value
+            A[n + i, wrench_start + k] = -value
+        scaled = h[r] * s
+        a[i] = scaled - weight
+        a[n + i] = -scaled - weight
+
+
+@njit(cache=True)
+def contact_rows(J, Jdot_v, V, weight, damping, active, B, b):
+    """A foot's six rows w (J qdd + Jdot v + d V) = 0 (zero rows when it is not in contact)."""
+    nv = J.shape[1]
+    for r in range(6):
+        for j in range(B.shape[1]):
+            B[r, j] = weight * J[r, j] if (active and j < nv) else 0.0
+        b[r] = weight * (Jdot_v[r] + damping * V[r]) if active else 0.0
+
+
+@njit(cache=True)
+def rotated_rows(coefficients, R, out):
+    """out = coefficients R^T: rows on a sole-frame vector written on the World vector."""
+    for i in range(coefficients.shape[0]):
+        for j in range(3):
+            total = 0.0
+            for k in range(3):
+                total += coefficients[i, k] * R[j, k]
+            out[i, j] = total
+
+
+@njit(cache=True)
+def momentum_rows(A_G, Adot_G_v, momentum, p_WCcm, com_position, com_velocity,
+                  com_acceleration, integral, kp, kd_linear, kd_angular, ki, integrates, mass,
+                  weight, angular_weight, B, b, mdot_ref):
+    """The momentum rows w (A_G qdd + Adot_G v - mdot_ref) (angular rows scaled by
+    angular_weight), mdot_ref the PD (and integral) on the CoM and the angular damping."""
+    nv = A_G.shape[1]
+    for r in range(3):
+        mdot_ref[r] = -kd_angular[r] * momentum[r]
+        linear = (kp[r] * mass * (com_position[r] - p_WCcm[r])
+                  + kd_linear[r] * (mass * com_velocity[r] - momentum[3 + r])
+                  + mass * com_acceleration[r])
+        if integrates:
+            linear += ki[r] * mass * integral[r]
+        mdot_ref[3 + r] = linear
+    for r in range(6):
+        for j in range(nv):
+            B[r, j] = weight * A_G[r, j]
+        for j in range(nv, B.shape[1]):
+            B[r, j] = 0.0
+        b[r] = weight * (Adot_G_v[r] - mdot_ref[r])
+        if r < 3 and angular_weight != 1.0:
+            for j in range(nv):
+                B[r, j] *= angular_weight
+            b[r] *= angular_weight
+
+
+@njit(cache=True)
+def posture_offsets(q, v, q_index, v_index, nominal, joint_kp, joint_kd, weight, b):
+    """b[i] = -w (kp (q_nom_i - q_i) - kd v_i) for the actuated joints."""
+    for i in range(q_index.shape[0]):
+        b[i] = -weight * (joint_kp * (nominal[i] - q[q_index[i]]) - joint_kd * v[v_index[i]])
+
+
+@njit(cache=True)
+def base_posture_offsets(angular, v, nominal_position, p_WB, base_kp, base_kd, weight, b):
+    """The floating base's six offsets: -w (kp e - kd v) on the orientation error and on the
+    pelvis position."""
+    for r in range(3):
+        b[r] = -weight * (base_kp * angular[r] - base_kd * v[r])
+        b[3 + r] = -weight * (base_kp * (nominal_position[r] - p_WB[r]) - base_kd * v[3 + r])
+
+
+@njit(cache=True)
+def acceleration_limit_offsets(q, q_index, upper, lower, weight, a):
+    """a = [w tanh(q - upper); -w tanh(q - lower)]."""
+    n = q_index.shape[0]
+    for i in range(n):
+        position = q[q_index[i]]
+        a[i] = weight * math.tanh(position - upper[i])
+        a[n + i] = -weight * math.tanh(position - lower[i])
