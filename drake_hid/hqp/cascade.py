@@ -39,6 +39,7 @@ from pydrake.solvers import ClarabelSolver, OsqpSolver, SolutionResult, SolverOp
 
 from drake_hid.errors import HqpError
 from drake_hid.hqp.factor import NormalEquations, full_row_rank, well_conditioned_normal_equations
+from drake_hid.hqp.kernels import max_excess
 from drake_hid.hqp.level import HqpSolution, Level, LevelSolution
 from drake_hid.hqp.program import LevelProgram
 
@@ -226,9 +227,7 @@ def _normal_equations(E, condition_limit=1e-4):
 
 
 def _max_excess(G, h, y):
-    if G.shape[0] == 0:
-        return -np.inf
-    return float((G @ y - h).max())
+    return max_excess(G, h, y)
 
 
 _SOLVERS_WARM = False

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drake_hid.errors import HqpError
+from drake_hid.hqp.kernels import squared_row_norm_range
 from drake_hid.hqp.rows import CascadeRows, non_finite_rows_error, rescaled_rows
 
 # Statuses a LevelSolution can carry (see LevelSolution.status).
@@ -112,7 +113,6 @@ class Level:
         # Kept between solves (see cascade_rows): arrays of no rows, and the rows as given.
         self._empty_rows = None
         self._rows_as_given = None
-        self._row_norm_buffers = [None, None]
         name = self.name
         if (self.A is None) != (self.a is None):
             raise HqpError(
@@ -233,25 +233,9 @@ class Level:
         for kind, matrix, offset in ((0, A, a), (1, B, b)):
             if matrix.shape[0] == 0:
                 continue
-            squared_norms = self._row_norm_buffers[kind]
-            if squared_norms is None or squared_norms.shape[0] != matrix.shape[0]:
-                squared_norms = np.empty(matrix.shape[0])
-                self._row_norm_buffers[kind] = squared_norms
-            np.einsum("ij,ij->i", matrix, matrix, out=squared_norms)
-            # NaN if an entry is NaN (max propagates it), inf if one is infinite.
-            row_max = squared_norms.max()
+            row_min, row_max = squared_row_norm_range(matrix)
             if not (math.isfinite(row_max) and math.isfinite(offset @ offset)):
                 self._raise_if_not_finite(kind)
-            row_min = squared_norms.min()
-            if row_min == 0.0:
-                # Zero rows (a task's rows of a foot out of contact) are left as they are; the
-                # shortest row is the shortest other one. (A square that underflowed to 0 makes
-                # the row look zero: counting the matrix's zero entries row by row tells.)
-                zero = squared_norms == 0.0
-                nonzero_entries = np.count_nonzero(matrix[zero])
-                if nonzero_entries == 0:
-                    others = squared_norms[~zero]
-                    row_min = others.min() if others.size else np.inf
             shortest = min(shortest, row_min)
             longest = max(longest, row_max)
         weighted = ((A, a), (B, b))
