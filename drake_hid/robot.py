@@ -130,13 +130,14 @@ class RobotQuantities:
                 context, JacobianWrtVariable.kV, frame, zero, world, world)
             foot.Jdot_v = plant.CalcBiasSpatialAcceleration(
                 context, JacobianWrtVariable.kV, frame, zero, world, world).get_coeffs()
-            X_WS = frame.CalcPoseInWorld(context)
-            foot.R_WS = X_WS.rotation().matrix()
-            foot.p_WS = X_WS.translation()
+            # One call for the pose: R and p as views of its 4 x 4 matrix.
+            X_WS = frame.CalcPoseInWorld(context).GetAsMatrix4()
+            foot.R_WS = X_WS[:3, :3]
+            foot.p_WS = X_WS[:3, 3]
             foot.V_WS = foot.J @ v
-        X_WB = self.base.EvalPoseInWorld(context)
-        self.R_WB = X_WB.rotation().matrix()
-        self.p_WB = X_WB.translation()
+        X_WB = self.base.EvalPoseInWorld(context).GetAsMatrix4()
+        self.R_WB = X_WB[:3, :3]
+        self.p_WB = X_WB[:3, 3]
         self.p_WCcm = plant.CalcCenterOfMassPositionInWorld(context)
         rx, ry, rz = (self.p_WB - self.p_WCcm).tolist()
         X = self._X  # its upper-right block is skew(r), r = p_WBo - p_WCcm
