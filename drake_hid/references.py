@@ -43,6 +43,7 @@ class ReferenceLayout:
         self.size = start + 9 * self.num_hands
 
 
+import bisect
 import math
 from dataclasses import dataclass, field
 from typing import List
@@ -179,45 +180,65 @@ class ReferenceSource(LeafSystem):
             + list(f.right_hand_offset_m) for f in frames])
         self.contacts = np.array([[1.0 if c else 0.0 for c in f.contact] for f in frames])
         self._vector = np.zeros(self.layout.size)
+        self._time_list = self.times.tolist()
+        self._maps = self._index_maps()
+        self._sine_amplitude = np.asarray(config.com_sine.amplitude_m, dtype=float)
         self.DeclareVectorOutputPort("references", self.layout.size, self._calc)
+
+    def _index_maps(self):
+        """Where value, rate and acceleration entries of a keyframe go in the output vector:
+        (output indices, keyframe-value indices) for each of the three, and the CoM's."""
+        lay = self.layout
+
+        def indices(part):
+            return np.arange(part.start, part.stop)
+
+        value_out, rate_out, accel_out, source = [], [], [], []
+        for i in range(lay.num_feet):
+            base = 5 + 3 * i
+            value_out.append(indices(lay.foot_offset[i]))
+            rate_out.append(indices(lay.foot_velocity[i]))
+            accel_out.append(indices(lay.foot_acceleration[i]))
+            source.append(np.arange(base, base + 3))
+        for i in range(lay.num_hands):
+            base = 5 + 3 * lay.num_feet + 3 * i
+            value_out.append(indices(lay.hand_offset[i]))
+            rate_out.append(indices(lay.hand_velocity[i]))
+            accel_out.append(indices(lay.hand_acceleration[i]))
+            source.append(np.arange(base, base + 3))
+        value_out.append(indices(lay.force_share))
+        source_values = np.concatenate(source + [np.arange(3, 5)])
+        source_rates = np.concatenate(source)
+        return (np.concatenate(value_out), source_values, np.concatenate(rate_out),
+                np.concatenate(accel_out), source_rates)
 
     def evaluate(self, t: float) -> np.ndarray:
         """Returns the reference vector at time t."""
         lay, out = self.layout, self._vector
+        value_out, value_source, rate_out, accel_out, rate_source = self._maps
         out[:] = 0.0
-        k = int(np.searchsorted(self.times, t, side="right")) - 1
-        k = max(k, 0)
-        value = self.values[k].copy()
-        rate = np.zeros_like(value)
-        accel = np.zeros_like(value)
-        if k + 1 < len(self.times):
-            duration = self.times[k + 1] - self.times[k]
-            tau = (t - self.times[k]) / duration
+        k = max(bisect.bisect_right(self._time_list, t) - 1, 0)
+        value = self.values[k]
+        out[lay.contact] = self.contacts[k]
+        if k + 1 < len(self._time_list):
+            duration = self._time_list[k + 1] - self._time_list[k]
+            tau = (t - self._time_list[k]) / duration
             s, ds, dds = _quintic(tau)
-            delta = self.values[k + 1] - self.values[k]
-            value += s * delta
+            delta = self.values[k + 1] - value
+            value = value + s * delta
             rate = ds / duration * delta
             accel = dds / duration ** 2 * delta
+            out[lay.com_velocity] = rate[0:3]
+            out[lay.com_acceleration] = accel[0:3]
+            out[rate_out] = rate[rate_source]
+            out[accel_out] = accel[rate_source]
         out[lay.com_position] = self.initial_com + value[0:3]
-        out[lay.com_velocity] = rate[0:3]
-        out[lay.com_acceleration] = accel[0:3]
-        out[lay.contact] = self.contacts[k]
-        out[lay.force_share] = value[3:5]
-        for i in range(self.layout.num_feet):
-            base = 5 + 3 * i
-            out[lay.foot_offset[i]] = value[base:base + 3]
-            out[lay.foot_velocity[i]] = rate[base:base + 3]
-            out[lay.foot_acceleration[i]] = accel[base:base + 3]
-        for i in range(lay.num_hands):
-            base = 5 + 3 * self.layout.num_feet + 3 * i
-            out[lay.hand_offset[i]] = value[base:base + 3]
-            out[lay.hand_velocity[i]] = rate[base:base + 3]
-            out[lay.hand_acceleration[i]] = accel[base:base + 3]
+        out[value_out] = value[value_source]
         sine = self.config.com_sine
         if sine.frequency_hz > 0 and t >= sine.start_s:
             w = 2 * math.pi * sine.frequency_hz
             phase = w * (t - sine.start_s)
-            amplitude = np.asarray(sine.amplitude_m)
+            amplitude = self._sine_amplitude
             out[lay.com_position] += amplitude * (math.cos(phase) - 1.0)
             out[lay.com_velocity] += -amplitude * w * math.sin(phase)
             out[lay.com_acceleration] += -amplitude * w * w * math.cos(phase)
