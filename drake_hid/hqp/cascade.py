@@ -399,9 +399,11 @@ class CascadeSolver:
 
             G, h = _stack(blocks, n)
             residual = Bw @ y + bw
+            identity = Z is self._identity
             normal = row_space = None
             if num_eq:
-                E = Bw @ Z
+                # (Z is the identity at the first level: E is then Bw itself, only read.)
+                E = Bw if identity else Bw @ Z
                 E_rank = E
                 normal = _normal_equations(E) if (
                     k == num_levels - 1 and num_ineq == 0) else None
@@ -420,7 +422,8 @@ class CascadeSolver:
                         E_rank = equalities.factors[:, None] * E
                     if row_space is not None:
                         rank = row_space.rank
-                        Z_next = Z @ row_space.null_space
+                        Z_next = (row_space.null_space if identity
+                                  else Z @ row_space.null_space)
                     else:
                         U, s, Vt = np.linalg.svd(E_rank, full_matrices=True)
                         rank = int(np.sum(
@@ -439,7 +442,8 @@ class CascadeSolver:
                 if row_space is not None:
                     # Full row rank: the least-squares step solves E u = -residual exactly,
                     # with the least norm (pinv(E) residual).
-                    return y - Z @ row_space.minimum_norm_solution(residual)
+                    step = row_space.minimum_norm_solution(residual)
+                    return y - (step if identity else Z @ step)
                 if equalities.factors is None:
                     coefficients = (U[:, :rank].T @ residual) / s[:rank]
                     return y - Z @ (Vt[:rank].T @ coefficients)
