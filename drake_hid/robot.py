@@ -12,6 +12,7 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_hid.errors import ModelError, SignalError
+from drake_hid.kernels import centroidal_momentum
 
 
 def skew(r: np.ndarray) -> np.ndarray:
@@ -107,7 +108,6 @@ class RobotQuantities:
         self.momentum = np.zeros(6)
         self.R_WB = np.eye(3)
         self.p_WB = np.zeros(3)
-        self._X = np.eye(6)
         self._zero3 = np.zeros(3)
 
     def update(self, x: np.ndarray) -> None:
@@ -139,13 +139,8 @@ class RobotQuantities:
         self.R_WB = X_WB[:3, :3]
         self.p_WB = X_WB[:3, 3]
         self.p_WCcm = plant.CalcCenterOfMassPositionInWorld(context)
-        rx, ry, rz = (self.p_WB - self.p_WCcm).tolist()
-        X = self._X  # its upper-right block is skew(r), r = p_WBo - p_WCcm
-        X[0, 4], X[0, 5], X[1, 3], X[1, 5], X[2, 3], X[2, 4] = -rz, ry, rz, -rx, -ry, rx
-        np.matmul(self._X, self.M[:6], out=self.A_G)
-        np.matmul(self._X, Cv[:6], out=self.Adot_G_v)
-        np.matmul(self.A_G, v, out=self.momentum)
-        np.multiply(self.momentum[3:6], 1.0 / self.mass, out=self.v_WCcm)
+        centroidal_momentum(self.M, Cv, v, self.p_WB, self.p_WCcm, self.mass, self.A_G,
+                            self.Adot_G_v, self.momentum, self.v_WCcm)
 
     def actuated_torques(self, y: np.ndarray, lambda_matrix: np.ndarray) -> np.ndarray:
         """Returns tau = S (M qdd + h - Jc^T lambda) for y = [qdd; lambda].
