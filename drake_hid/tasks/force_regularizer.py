@@ -40,23 +40,26 @@ class ForceRegularizerTask(Task):
         self._diagonal = np.diag(self._row_weights)
         self._blocks = [B[6 * i:6 * i + 6, self.layout.wrench(i)]
                         for i in range(self.layout.num_feet)]
-        self._active = np.zeros(self.layout.num_feet, dtype=bool)
+        self._active = [False] * self.layout.num_feet
+        self._row_weights_z = float(self._row_weights[5])
 
     def write(self, inputs):
-        refs = inputs.references
-        in_contact = inputs.in_contact
-        shares = np.where(in_contact, np.maximum(refs.force_share, 0.0), 0.0)
-        total = shares.sum()
+        in_contact = inputs.in_contact.tolist()
+        # Each stance foot's share of the weight (the references' shares, >= 0, normalised
+        # over the stance feet), in Python numbers: a handful per tick.
+        shares = [max(share, 0.0) if active else 0.0
+                  for share, active in zip(inputs.references.force_share.tolist(), in_contact)]
+        total = sum(shares)
         if total > 0:
-            shares = shares / total
+            shares = [share / total for share in shares]
         weight_force = inputs.robot.mass * self.gravity
-        rw5 = self._row_weights[5]
-        for i, block in enumerate(self._blocks):
+        rw5 = self._row_weights_z
+        for i, (block, active) in enumerate(zip(self._blocks, in_contact)):
             # The rows only change when a foot's contact state does.
-            if in_contact[i] != self._active[i]:
-                block[:] = self._diagonal if in_contact[i] else 0.0
-                self._active[i] = in_contact[i]
-            self.b[6 * i + 5] = -rw5 * shares[i] * weight_force if in_contact[i] else 0.0
+            if active != self._active[i]:
+                block[:] = self._diagonal if active else 0.0
+                self._active[i] = active
+            self.b[6 * i + 5] = -rw5 * shares[i] * weight_force if active else 0.0
 
     def active_rows(self, in_contact):
         return 6 * int(sum(in_contact)), 0
