@@ -369,6 +369,8 @@ class CascadeSolver:
         y = np.zeros(n)
         Z = self._identity
         blocks: list[_Block] = []
+        # The blocks' rows stacked: G y <= h.
+        inherited = _stack(blocks, n)
         pending: tuple[int, ...] = ()
         success = True
         k = 0
@@ -379,9 +381,10 @@ class CascadeSolver:
                 # Nothing below the unconfirmed deferred levels proved them: the final y does
                 # not meet their rows, so re-solve the latest one.
                 k = self._backtrack(pending[-1], entry_state, force_qp, statuses)
-                y, Z, blocks, pending = self._restore(entry_state[k])
+                y, Z, blocks, inherited, pending = entry_state[k]
             level_start = time.perf_counter()
-            entry_state[k] = (y, Z, list(blocks), pending)
+            # (blocks is never changed in place: each level that adds rows makes a new list.)
+            entry_state[k] = (y, Z, blocks, inherited, pending)
             inequalities, equalities = rows[k]
             # The inequality rows the cascade tests and passes down (rescaled where out of
             # range); the equality rows of the level's objective (the user's).
@@ -397,7 +400,7 @@ class CascadeSolver:
                 k += 1
                 continue
 
-            G, h = _stack(blocks, n)
+            G, h = inherited
             residual = Bw @ y + bw
             identity = Z is self._identity
             normal = row_space = None
@@ -493,7 +496,7 @@ class CascadeSolver:
                     times[k] += time.perf_counter() - level_start
                     if pending:
                         k = self._backtrack(pending[-1], entry_state, force_qp, statuses)
-                        y, Z, blocks, pending = self._restore(entry_state[k])
+                        y, Z, blocks, inherited, pending = entry_state[k]
                         continue
                     success = False
                     statuses[k] = "failed"
@@ -520,6 +523,7 @@ class CascadeSolver:
                 if status == "deferred":
                     bound = -aw + options.feasibility_tolerance
                     blocks = blocks + [_Block(Aw, bound, k, True)]
+                    inherited = _stack(blocks, n)
                 else:
                     slack = np.maximum(0.0, Aw @ y_next + aw)
                     saturated = slack > options.saturation_tolerance
@@ -536,12 +540,13 @@ class CascadeSolver:
                     if Aw_keep.shape[0]:
                         bound = slack_keep - aw_keep + options.feasibility_tolerance
                         blocks = blocks + [_Block(Aw_keep, bound, k, False)]
+                        inherited = _stack(blocks, n)
             if status == "deferred":
                 pending = pending + (k,)
             if pending:
                 # (A level without inequalities adds no rows: then the check just made holds.)
                 if (meets_inherited and not num_ineq) or _max_excess(
-                        *_stack(blocks, n), y_next) <= options.violation_tolerance:
+                        *inherited, y_next) <= options.violation_tolerance:
                     # y_next meets every row: each deferred assumption is proven.
                     pending = ()
             y = y_next
@@ -565,11 +570,6 @@ class CascadeSolver:
             ))
         return HqpSolution(y=y, levels=level_solutions, success=success,
                            solve_time_s=time.perf_counter() - start)
-
-    @staticmethod
-    def _restore(state):
-        y, Z, blocks, pending = state
-        return y, Z, list(blocks), pending
 
     @staticmethod
     def _backtrack(level_index, entry_state, force_qp, statuses):

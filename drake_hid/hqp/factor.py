@@ -63,21 +63,32 @@ class RowSpace:
         return self._q[:, :self.rank] @ c
 
 
+def _certified_qr(A: np.ndarray, rank_tolerance: float):
+    """A = Q [T; 0] (A tall, k columns) with T certified of singular values above
+    CONDITION_LIMIT max(1, |A|_F): (qr, tau, T) as LAPACK's dgeqrf leaves them, else None."""
+    k = A.shape[1]
+    if k == 0 or A.shape[0] < k or rank_tolerance > CONDITION_LIMIT:
+        return None
+    qr, tau, _, info = lapack.dgeqrf(A)
+    if info != 0:
+        return None
+    upper = qr[:k]
+    bound = _inverse_frobenius(upper)
+    flat = A.ravel()
+    if not bound * CONDITION_LIMIT * max(1.0, math.sqrt(flat @ flat)) < 1.0:
+        return None
+    return qr, tau, upper
+
+
 def full_row_rank(E: np.ndarray, rank_tolerance: float) -> RowSpace | None:
     """E's row space and null space if E (m x r) has full row rank m, certified so that an SVD
     with `rank_tolerance` (singular value s counts when s > rank_tolerance max(1, s_max)) finds
     rank m too; else None. E must be finite."""
     m, r = E.shape
-    if m == 0 or m > r or rank_tolerance > CONDITION_LIMIT:
+    factored = _certified_qr(E.T, rank_tolerance)
+    if factored is None:
         return None
-    qr, tau, _, info = lapack.dgeqrf(E.T)
-    if info != 0:
-        return None
-    upper = qr[:m]
-    bound = _inverse_frobenius(upper)
-    flat = E.ravel()
-    if not bound * CONDITION_LIMIT * max(1.0, math.sqrt(flat @ flat)) < 1.0:
-        return None
+    qr, tau, upper = factored
     full = np.zeros((r, r), order="F")
     full[:, :m] = qr
     q, _, info = lapack.dorgqr(full, tau)
