@@ -9,6 +9,7 @@ from typing import List
 import numpy as np
 
 from drake_hid.tasks.base import Task, check_gains
+from drake_hid.tasks.kernels import center_of_mass_rows
 
 
 @dataclass
@@ -36,11 +37,8 @@ class CenterOfMassTask(Task):
         self.acceleration_ref = np.zeros(3)
 
     def write(self, inputs):
-        robot, refs, nv, w = inputs.robot, inputs.references, self.layout.nv, self.weight
-        inv_m = 1.0 / robot.mass
-        self.acceleration_ref[:] = (refs.com_acceleration
-                                    + self.kp * (refs.com_position - robot.p_WCcm)
-                                    + self.kd * (refs.com_velocity - robot.v_WCcm))
-        self.B[:, :nv] = (w * inv_m) * robot.A_G[3:6]
-        self.B[:, nv:] = 0.0
-        self.b[:] = w * (inv_m * robot.Adot_G_v[3:6] - self.acceleration_ref)
+        robot, refs = inputs.robot, inputs.references
+        center_of_mass_rows(robot.A_G, robot.Adot_G_v, robot.p_WCcm, robot.v_WCcm,
+                            refs.com_position, refs.com_velocity, refs.com_acceleration,
+                            self.kp, self.kd, robot.mass, self.weight, self.B, self.b,
+                            self.acceleration_ref)

@@ -119,3 +119,22 @@ def acceleration_limit_offsets(q, q_index, upper, lower, weight, a):
         position = q[q_index[i]]
         a[i] = weight * math.tanh(position - upper[i])
         a[n + i] = -weight * math.tanh(position - lower[i])
+
+
+@njit(cache=True)
+def center_of_mass_rows(A_G, Adot_G_v, p_WCcm, v_WCcm, com_position, com_velocity,
+                        com_acceleration, kp, kd, mass, weight, B, b, acceleration_ref):
+    """The CoM rows w (J_com qdd + Jdot_com v - a_ref), J_com = A_G's linear rows / m, a_ref
+    the reference acceleration plus a PD on the CoM."""
+    inverse_mass = 1.0 / mass
+    scale = weight * inverse_mass
+    nv = A_G.shape[1]
+    for r in range(3):
+        reference = (com_acceleration[r] + kp[r] * (com_position[r] - p_WCcm[r])
+                     + kd[r] * (com_velocity[r] - v_WCcm[r]))
+        acceleration_ref[r] = reference
+        for j in range(nv):
+            B[r, j] = scale * A_G[3 + r, j]
+        for j in range(nv, B.shape[1]):
+            B[r, j] = 0.0
+        b[r] = weight * (inverse_mass * Adot_G_v[3 + r] - reference)
