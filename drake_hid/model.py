@@ -52,7 +52,6 @@ RIGHT_LEG_JOINTS = tuple(f"R_{name}" for name in LEG_JOINTS)
 
 BASE_LINK = "pelvis"
 TORSO_LINK = "torso"
-FOOT_LINKS = ("l_foot", "r_foot")
 # Ankle axis projected on the sole, axes aligned with the foot (x forward).
 SOLE_FRAMES = ("l_sole", "r_sole")
 # Hand frames at the forearms' tips (25-DoF variant only), left first.
@@ -65,7 +64,6 @@ SOLE_PLATE_LINKS = ("l_sole_plate", "r_sole_plate")
 # Foot outline in the sole frame [m] (REFERENCE section 1, [cfg]).
 FOOT_HEEL_X = -0.065
 FOOT_METATARSAL_X = 0.14
-FOOT_TOE_X = 0.18
 # Half-widths towards the body's midline (inner) and away from it (outer).
 FOOT_INNER_HALF_WIDTH = 0.04
 FOOT_OUTER_HALF_WIDTH = 0.06

@@ -44,14 +44,6 @@ class PushSource(LeafSystem):
             "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc)
 
-    def active_force(self, t: float) -> np.ndarray:
-        """Returns the sum of the forces acting at time t [N]."""
-        total = np.zeros(3)
-        for start, end, applied in self._pushes:
-            if start <= t < end:
-                total += applied.F_Bq_W.translational()
-        return total
-
     def _calc(self, context, output):
         t = context.get_time()
         output.set_value([applied for start, end, applied in self._pushes if start <= t < end])
