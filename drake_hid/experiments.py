@@ -15,11 +15,36 @@ from drake_hid import meshcat_host
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 EXPERIMENTS_FILE = REPO / "diagrams" / "experiments.yaml"
-SOLVE_TIME_MAXIMA_MS = {
-    # The seed's maximum solve times per control tick (REFERENCE section 3), i7-2600, C++.
-    "squat_high": 0.9, "squat_low": 0.9, "single_support": 1.05, "push_recovery": 0.4,
-    "full_stack_25dof": 3.0, "full_stack_25dof_no_substitution": 5.0,
-}
+PAPER_TABLES_FILE = REPO / "diagrams" / "tables" / "paper.yaml"
+
+
+def paper_tables(filename=PAPER_TABLES_FILE) -> dict:
+    """The paper's tables (`diagrams/tables/paper.yaml`): `hierarchies` maps a hierarchy's name
+    to its `solve_time_max_ms` and its rows per level (`double_support`, and `one_foot` where
+    the paper's table has it: a list of [equality rows, inequality rows]); `scenarios` maps each
+    scenario of `diagrams/experiments.yaml` with a table to its hierarchy's name.
+
+    Raises:
+        ScenarioError: a scenario names a hierarchy the file does not hold.
+    """
+    from drake_hid.yaml_safety import read_yaml_file
+
+    data = read_yaml_file(filename, max_bytes=1 << 20)
+    for scenario, hierarchy in data["scenarios"].items():
+        if hierarchy not in data["hierarchies"]:
+            raise ScenarioError(f"{filename}: scenario {scenario!r} names hierarchy "
+                                f"{hierarchy!r}; valid names: {list(data['hierarchies'])}")
+    return data
+
+
+def _solve_time_maxima_ms(tables: dict) -> dict:
+    return {scenario: tables["hierarchies"][hierarchy]["solve_time_max_ms"]
+            for scenario, hierarchy in tables["scenarios"].items()}
+
+
+# The paper's maximum solve time per control tick [ms] for each scenario of
+# diagrams/experiments.yaml with a table there (i7-2600, C++).
+SOLVE_TIME_MAXIMA_MS = _solve_time_maxima_ms(paper_tables())
 
 
 # The plant and loop an experiment runs with: the seed's experiments by default use ideal
@@ -177,11 +202,3 @@ def plot_run(result, out_dir, prefix: str) -> list:
         fig.suptitle(f"Hands: desired vs actual\n{meta['description']}")
         paths.append(save_figure(fig, pathlib.Path(out_dir) / f"{prefix}_hands.png"))
     return paths
-
-
-def require_scenario(name: str, filename=EXPERIMENTS_FILE) -> None:
-    from drake_hid.scenario import scenario_names
-
-    names = scenario_names(filename)
-    if name not in names:
-        raise ScenarioError(f"scenario {name!r} is not in {filename}; valid names: {names}")

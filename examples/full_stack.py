@@ -16,9 +16,11 @@ import argparse
 
 from drake_hid import experiments
 
-VARIANTS = {"substituted": ("full_stack_25dof", 3.0),
-            "unsubstituted": ("full_stack_25dof_unsubstituted", 5.0),
-            "reach": ("full_stack_25dof_reach", 3.0)}
+# Each run's scenario and the paper's table whose solve-time maximum it is set beside (the reach
+# run beside the substituted stack's: the paper has no reaching table).
+VARIANTS = {"substituted": ("full_stack_25dof", "full_stack_25dof"),
+            "unsubstituted": ("full_stack_25dof_unsubstituted", "full_stack_25dof_unsubstituted"),
+            "reach": ("full_stack_25dof_reach", "full_stack_25dof")}
 
 
 def _ratio(a, b):
@@ -39,7 +41,8 @@ def main():
     text = "{}" if args.duration is None else "{duration_s: %g}" % args.duration
     summaries, report = {}, {}
     for variant in ([args.only] if args.only else list(VARIANTS)):
-        name, seed_max = VARIANTS[variant]
+        name, table = VARIANTS[variant]
+        seed_max = experiments.SOLVE_TIME_MAXIMA_MS[table]
         result = experiments.run(name, text, meshcat=meshcat, variant=args.variant)
         s = result.summary
         summaries[variant] = s

@@ -7,15 +7,19 @@ controller on its own plant, OSQP through MathematicalProgram) and checks measur
 import numpy as np
 import pytest
 
+from drake_hid.experiments import paper_tables
 from drake_hid.scenario import load_scenario
 from drake_hid.simulation import run_scenario
 
 SCENARIOS = "diagrams/scenarios.yaml"
 
-# The seed's momentum-based balance table, level by level: (equality rows, inequality rows).
+# The paper's momentum-based balance table, level by level: (equality rows, inequality rows)
+# (diagrams/tables/paper.yaml).
 #   1: Newton-Euler 6 eq, torque limits 2x14, contact 2x6 eq, CoP 2x4, friction 2x4, joint acc 2x14
 #   2: momentum 6 eq, posture 14+6 eq, force regulariser 2x6 eq
-SEED_TABLE_MOMENTUM_BALANCE = [(6 + 12, 28 + 8 + 8 + 28), (6 + 20 + 12, 0)]
+SEED_TABLE_MOMENTUM_BALANCE = [
+    tuple(level)
+    for level in paper_tables()["hierarchies"]["momentum_balance"]["double_support"]]
 
 
 def check_every_tick(result):

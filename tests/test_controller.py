@@ -9,6 +9,7 @@ from drake_hid.builder import make_controller_plant
 from drake_hid.controller import (
     DiagnosticsLayout, HierarchicalInverseDynamicsController, NominalPose)
 from drake_hid.errors import SignalError
+from drake_hid.experiments import paper_tables
 from drake_hid.references import ReferenceSource
 from drake_hid.robot import RobotQuantities
 from drake_hid.scenario import load_scenario
@@ -237,14 +238,17 @@ def test_a_failed_tick_reports_itself_and_holds_the_torques(setup, make_controll
 
 
 def test_row_counts_match_the_seed_table(make_controller):
-    """The momentum_balance hierarchy has the seed's rows: level 1 (constraints) 18 equalities
-    (Newton-Euler 6, contact 2 x 6) and 72 inequalities (torque 2 x 14, CoP 2 x 4, friction
-    2 x 4, joint acceleration 2 x 14); level 2 (motion) 38 equalities (momentum 6, posture
-    14 + 6, regulariser 2 x 6). Allocated arrays have these sizes; the diagnostics vector holds
-    5 numbers per level, the fixed tail and 2 per task (9 tasks)."""
+    """The momentum_balance hierarchy has the paper's rows (diagrams/tables/paper.yaml): level 1
+    (constraints) 18 equalities (Newton-Euler 6, contact 2 x 6) and 72 inequalities (torque
+    2 x 14, CoP 2 x 4, friction 2 x 4, joint acceleration 2 x 14); level 2 (motion) 38
+    equalities (momentum 6, posture 14 + 6, regulariser 2 x 6). Allocated arrays have these
+    sizes; the diagnostics vector holds 5 numbers per level, the fixed tail and 2 per task
+    (9 tasks)."""
     controller = make_controller()
+    table = [tuple(level)
+             for level in paper_tables()["hierarchies"]["momentum_balance"]["double_support"]]
     assert controller.level_row_counts((True, True)) == [
-        ("constraints", 18, 72), ("motion", 38, 0)]
+        (name, *rows) for name, rows in zip(("constraints", "motion"), table)]
     per_task = [[(t.kind, *t.active_rows((True, True))) for t in level.tasks]
                 for level in controller.hierarchy.levels]
     assert per_task == [
@@ -260,7 +264,7 @@ def test_row_counts_match_the_seed_table(make_controller):
             if matrix is not None:
                 assert matrix.shape[1] == 32
                 allocated[owner][column] += matrix.shape[0]
-    assert allocated == {0: [18, 72], 1: [38, 0]}
+    assert allocated == {k: list(rows) for k, rows in enumerate(table)}
     lay = controller.diagnostics_layout
     assert lay.num_levels == 2 and lay.num_tasks == 9
     assert lay.size == 5 * 2 + 4 + 12 + 6 + 4 + 12 + 2 * 9

@@ -10,6 +10,7 @@ import pathlib
 
 import pytest
 
+from drake_hid.experiments import SOLVE_TIME_MAXIMA_MS, paper_tables
 from drake_hid.scenario import load_scenario, scenario_names
 from drake_hid.simulation import run_scenario
 
@@ -17,27 +18,18 @@ REPO = pathlib.Path(__file__).resolve().parent.parent
 EXPERIMENTS = REPO / "diagrams" / "experiments.yaml"
 sys.path.insert(0, str(REPO / "examples"))
 
-# (eq, ineq) rows per level in double support, from the seed's tables with 2 stance feet (c = 2).
-SQUAT = [(6, 28), (12, 8 + 8 + 28), (3, 0), (14 + 6, 0), (12, 0)]
-MOMENTUM_BALANCE = [(6 + 12, 28 + 8 + 8 + 28), (6 + 14 + 6 + 12, 0)]
+# (eq, ineq) rows per level in double support, from the paper's tables with 2 stance feet
+# (c = 2, diagrams/tables/paper.yaml), and for full_stack_25dof_reach, which is not a table of
+# the paper: full_stack_25dof with a reach level (2 hands x 3 rows) under the CoM.
+PAPER_TABLES = paper_tables()
 SEED_TABLES = {
-    "squat_high": SQUAT,
-    "squat_low": SQUAT,
-    # Single support in double support: contact 12, swing foot 0; regulariser 2 x 6.
-    "single_support": [(6, 28), (0, 8 + 8 + 28), (6 + 12 + 0 + 14, 0), (12, 0)],
-    "push_recovery": MOMENTUM_BALANCE,
-    "push_recovery_lqr": MOMENTUM_BALANCE,
-    # 25 DoF with the torque substitution: the seed's level 1 (25 EoM rows) is not formulated.
-    "full_stack_25dof": [(6 + 12, 50 + 8 + 8 + 50), (3 + 0, 0), (25 + 6, 0), (12, 0)],
-    # Without the substitution: level 1 is the 25 + 6 = 31 equations of motion (nv rows).
-    "full_stack_25dof_unsubstituted": [(25 + 6, 0), (6 + 12, 50 + 8 + 8 + 50), (3 + 0, 0),
-                                       (25 + 6, 0), (12, 0)],
-    # Not a seed table: full_stack_25dof with a reach level (2 hands x 3 rows) under the CoM.
-    "full_stack_25dof_reach": [(6 + 12, 50 + 8 + 8 + 50), (3 + 0, 0), (2 * 3, 0), (25 + 6, 0),
-                               (12, 0)],
-}
+    name: [tuple(level) for level in PAPER_TABLES["hierarchies"][hierarchy]["double_support"]]
+    for name, hierarchy in PAPER_TABLES["scenarios"].items()}
+SEED_TABLES["full_stack_25dof_reach"] = [(6 + 12, 50 + 8 + 8 + 50), (3 + 0, 0), (2 * 3, 0),
+                                         (25 + 6, 0), (12, 0)]
 # The single-support table on one foot: contact 6, swing foot 6, regulariser 1 x 6.
-SINGLE_SUPPORT_ONE_FOOT = [(6, 28), (0, 8 + 8 + 28), (6 + 6 + 6 + 14, 0), (6, 0)]
+SINGLE_SUPPORT_ONE_FOOT = [
+    tuple(level) for level in PAPER_TABLES["hierarchies"]["single_support"]["one_foot"]]
 # The largest joint-torque change per 1 ms tick allowed across a contact switch [N m]: the
 # slope of the seed's torque-tracking benchmark (a 5 N m sine at 15 Hz, 2 pi 15 5 = 471 N m/s),
 # i.e. a step the hydraulic torque loop follows within one tick.
@@ -51,6 +43,17 @@ def rows(levels):
 def test_every_scenario_has_a_seed_table():
     """Every scenario of experiments.yaml is checked against a seed table below (exact)."""
     assert sorted(scenario_names(EXPERIMENTS)) == sorted(SEED_TABLES)
+
+
+def test_every_scenario_with_a_paper_table_has_its_solve_time_maximum():
+    """Each scenario of diagrams/tables/paper.yaml is a scenario of experiments.yaml, and
+    experiments.SOLVE_TIME_MAXIMA_MS gives it its hierarchy's maximum (exact): 5 ms for the
+    unsubstituted 25-DoF stack, 3 ms substituted (REFERENCE section 3)."""
+    names = scenario_names(EXPERIMENTS)
+    assert set(PAPER_TABLES["scenarios"]) <= set(names)
+    assert sorted(SOLVE_TIME_MAXIMA_MS) == sorted(PAPER_TABLES["scenarios"])
+    assert SOLVE_TIME_MAXIMA_MS["full_stack_25dof_unsubstituted"] == 5.0
+    assert SOLVE_TIME_MAXIMA_MS["full_stack_25dof"] == 3.0
 
 
 @pytest.fixture(scope="module", params=sorted(SEED_TABLES))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from drake_hid.builder import build_diagram
-from drake_hid.experiments import EXPERIMENTS_FILE
+from drake_hid.experiments import EXPERIMENTS_FILE, paper_tables
 from drake_hid.scenario import load_scenario
 from drake_hid.simulation import run_scenario
 
@@ -131,17 +131,14 @@ def test_same_answer_when_qps_are_solved(recorded, eps, tolerance):
 
 
 def test_level_rows_match_seed_table():
-    """The five levels have the seed's row counts (exact), nv = 25 + 6 EoM rows, in double
-    support (c = 2); on one foot (c = 1) contact, swing foot and regulariser follow c, while the
-    CoP and friction rows stay 2 x 4 (written for both feet, a swing foot's zero wrench meets
-    them; the same count as the seed's single-support table)."""
+    """The five levels have the paper's row counts (exact, diagrams/tables/paper.yaml), nv =
+    25 + 6 EoM rows, in double support (c = 2); on one foot (c = 1) contact, swing foot and
+    regulariser follow c, while the CoP and friction rows stay 2 x 4 (written for both feet, a
+    swing foot's zero wrench meets them; the same count as the paper's single-support table)."""
     c1 = _controller(UNSUBSTITUTED)
-    for c, in_contact in ((2, (True, True)), (1, (True, False))):
-        expected = [(25 + 6, 0),
-                    (6 + 6 * c, 2 * 25 + 4 * 2 + 4 * 2 + 2 * 25),
-                    (3 + (2 - c) * 6, 0),
-                    (25 + 6, 0),
-                    (6 * c, 0)]
+    table = paper_tables()["hierarchies"][UNSUBSTITUTED]
+    for support, in_contact in (("double_support", (True, True)), ("one_foot", (True, False))):
+        expected = [tuple(level) for level in table[support]]
         assert [(e, i) for _, e, i in c1.level_row_counts(in_contact)] == expected
 
 
