@@ -1,7 +1,8 @@
-# The seed's experiments (REFERENCE sections 3 and 4): `drake-hid run diagrams/experiments.yaml
-# --scenario_name NAME`. Each scenario's levels reproduce the seed's table row for row; the row
+# The paper's experiments (REFERENCE sections 3 and 4): `drake-hid run diagrams/experiments.yaml
+# --scenario_name NAME`. Each scenario's levels reproduce the paper's table row for row
+# (diagrams/tables/paper.yaml, which tests/test_experiments.py checks them against); the row
 # counts are printed in the summary (`levels`). Results and the commands behind them:
-# docs/experiments.md.
+# docs/experiments.md and a page per experiment in docs/results/.
 
 # Squatting, 14 DoF (seed table: max 0.9 ms). 1) Newton-Euler 6 eq, torque limits 2x14;
 # 2) contact 2x6 eq, CoP 2x4, friction 2x4, joint acceleration limits 2x14; 3) CoG PD 3 eq;
@@ -235,7 +236,7 @@ full_stack_25dof:
 # References are offsets of each hand from its initial position. Keep targets within reach of
 # arm, torso and hips: an unreachable one makes the strict reach level recruit every joint the
 # CoM leaves free (hip and shank rotations too) until they hit their limits, and the robot
-# falls (docs/experiments.md).
+# falls (docs/results/full_stack.md).
 full_stack_25dof_reach:
   description: "full stack, 25 DoF, with two hands reaching (seed table plus 2 x 3 hand rows)"
   duration_s: 9.0

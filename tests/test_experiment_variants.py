@@ -77,7 +77,7 @@ def test_single_support_in_the_robots_loop_survives_the_touchdown():
     seeds. With the estimator's stance threshold at 30 N, seed 0 fell here at 13.4 s (and 10
     of 24 runs over seeds 0-7 x 4.5 / 5.0 / 5.8 Ns): the put-down foot chatters on the
     hydraulic ankles and its F/T sensor, reading up to 67 N from the sole plate's inertia while
-    the ground carried nothing, let it into the stance set (docs/experiments.md)."""
+    the ground carried nothing, let it into the stance set (docs/results/single_support.md)."""
     falls = []
     for seed in (0, 1, 2, 3):
         summary = robot_loop_run(seed)

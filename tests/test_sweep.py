@@ -232,7 +232,7 @@ def test_push_table_sweep_is_the_push_table():
 
 def test_noise_seed_and_robustness_sweeps_are_the_documented_runs():
     """noise_seeds.yaml: single support in the hydraulic + estimator variant, seeds 0-7 x the
-    three hip pushes of docs/experiments.md (24 runs). robustness_map.yaml: 3 frictions x the
+    three hip pushes of docs/results/single_support.md (24 runs). robustness_map.yaml: 3 frictions x the
     7 push points at 9.5 Ns x 32 samples of per-link masses in [0.9, 1.1] (672 runs)."""
     from pydrake.common.yaml import yaml_dump_typed
 

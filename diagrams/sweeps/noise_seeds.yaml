@@ -1,4 +1,4 @@
-# The noise-seed study of docs/experiments.md: single support (diagrams/experiments.yaml) on the
+# The noise-seed study of docs/results/single_support.md: single support (diagrams/experiments.yaml) on the
 # robot's loop (hydraulic actuators, sensors, state estimator with its 100 N stance threshold),
 # the three hip pushes from the front (4.5, 5.0, 5.8 Ns over 0.1 s at 8.5 s) on each of the
 # sensor noise seeds 0-7: 24 runs of 17 s. The forces are those of the docs' loop
