@@ -7,6 +7,9 @@ and bias term is non-zero. Tests that need Drake's own answers use a fresh plant
 the RobotQuantities' context, so that the comparison is independent.
 """
 
+import os
+import shutil
+
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
@@ -19,6 +22,21 @@ from drake_hid.scenario import Scenario
 from drake_hid.tasks import References, TaskInputs, VariableLayout
 
 SEED = 20240611
+
+
+def require_tool(tool: str, debian_package: str) -> str:
+    """The path of the program `tool` on PATH. When it is absent the test skips, naming the
+    Debian package that has it; under CI (the environment variable CI set, as .ci/run sets it,
+    and not "false" or "0") it fails with the same message instead, so that CI cannot pass
+    without running the test."""
+    path = shutil.which(tool)
+    if path is None:
+        message = (f"`{tool}` is not on PATH: apt-get install -y {debian_package} "
+                   f"(.ci/run installs it)")
+        if os.environ.get("CI", "").strip().lower() not in ("", "0", "false"):
+            pytest.fail(f"{message}; CI is set, so a missing tool fails rather than skips")
+        pytest.skip(message)
+    return path
 
 
 @pytest.fixture(scope="session")

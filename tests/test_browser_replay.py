@@ -12,7 +12,6 @@ The screenshots are kept under $DRAKE_HID_ARTIFACTS (default: pytest's tmp_path)
 
 import os
 import pathlib
-import shutil
 import subprocess
 
 import numpy as np
@@ -25,6 +24,8 @@ from drake_hid.meshcat_host import start_meshcat
 from drake_hid.replay import set_default_camera, write_replay_html
 from drake_hid.scenario import load_scenario
 from drake_hid.simulation import run_scenario
+
+from conftest import require_tool
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
 CHROMIUM_FLAGS = [
@@ -47,17 +48,11 @@ def meshcat():
     return start_meshcat(port=0)
 
 
-def chromium_binary():
-    binary = shutil.which("chromium")
-    if binary is None:
-        pytest.fail("Debian's chromium is not installed: `apt-get update && apt-get install -y "
-                    "chromium` (.ci/run installs it when missing)")
-    return binary
-
-
-def screenshot(html: pathlib.Path, png: pathlib.Path, profile: pathlib.Path) -> np.ndarray:
-    """Renders `html` from file:// in headless Chromium; returns the RGB image (H, W, 3)."""
-    command = [chromium_binary(), *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
+def screenshot(chromium: str, html: pathlib.Path, png: pathlib.Path,
+               profile: pathlib.Path) -> np.ndarray:
+    """Renders `html` from file:// in headless Chromium (the program `chromium`); returns the
+    RGB image (H, W, 3)."""
+    command = [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
                f"--screenshot={png}", html.resolve().as_uri()]
     completed = subprocess.run(command, capture_output=True, timeout=180, check=False)
     assert completed.returncode == 0 and png.is_file(), (
@@ -94,6 +89,7 @@ def test_replay_html_shows_the_robot_in_headless_chromium(meshcat, artifacts, tm
     blank page (its pixel standard deviation > 0.02). The file is self-contained: it loads no
     http(s) script.
     """
+    chromium = require_tool("chromium", "chromium")
     scenario = load_scenario(SCENARIOS, "momentum_balance", "{duration_s: 1.0}")
     meshcat.Delete()
     set_default_camera(meshcat)
@@ -108,8 +104,10 @@ def test_replay_html_shows_the_robot_in_headless_chromium(meshcat, artifacts, tm
     without_robot = write_replay_html(meshcat, tmp_path / "replay_without_robot.html")
     meshcat.SetProperty("/drake/visualizer/sarcos", "visible", True)
 
-    image = screenshot(with_robot, artifacts / "replay_momentum_balance.png", tmp_path / "p1")
-    empty = screenshot(without_robot, artifacts / "replay_without_robot.png", tmp_path / "p2")
+    image = screenshot(chromium, with_robot, artifacts / "replay_momentum_balance.png",
+                       tmp_path / "p1")
+    empty = screenshot(chromium, without_robot, artifacts / "replay_without_robot.png",
+                       tmp_path / "p2")
     counts, empty_counts = robot_pixels(image), robot_pixels(empty)
     print(f"screenshot {artifacts / 'replay_momentum_balance.png'}: robot pixels {counts}, "
           f"robot hidden {empty_counts}")

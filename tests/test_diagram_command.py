@@ -4,11 +4,12 @@ script."""
 
 import os
 import pathlib
-import shutil
 import subprocess
 import sys
 
 import pytest
+
+from conftest import require_tool
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "diagrams" / "scenarios.yaml"
@@ -41,9 +42,8 @@ def test_run_log_html_then_plot(tmp_path):
 
 def test_diagram_svg_names_the_systems(tmp_path):
     """Property: `diagram --out diagram.svg` exits 0 and writes an SVG naming the controller,
-    the plant and the references (Graphviz installed, as .ci/run ensures)."""
-    if shutil.which("dot") is None:
-        pytest.fail("Graphviz is not installed: `apt-get install -y graphviz`")
+    the plant and the references (skips without Graphviz's `dot`, fails under CI)."""
+    require_tool("dot", "graphviz")
     out = tmp_path / "diagram.svg"
     result = drake_hid("diagram", SCENARIOS, "--scenario_name", "momentum_balance",
                        "--out", out)
