@@ -130,7 +130,7 @@ single_support:
 # back of the torso above the hip. examples/push_table.py runs it for 7 points x 4 strengths.
 # The CoP and friction rows are written in the ground's frame (`frame: ground`, tasks/surface.py):
 # in the soles' measured frames, tilted by ~5e-4 rad, free internal forces bought CoP margin once
-# the CoP saturated, twisted the legs to their torque limits and spun the feet (docs/push_table.md).
+# the CoP saturated, twisted the legs to their torque limits and spun the feet (docs/results/push_table.md).
 # The force regulariser weighs 1e-2: at 1e-3 (a curvature of 1e-6 per N^2) the motion level spent
 # +-172 N of opposite fore-aft forces and 16 N m yaw moments per foot for a 1e-3 N gain in its
 # momentum rows once the CoP saturated (tests/test_robustness.py).

@@ -103,7 +103,8 @@ def main():
     parser.add_argument("--points", nargs="+", default=list(POINTS), choices=list(POINTS))
     parser.add_argument("--impulses", type=float, nargs="+", default=list(IMPULSES_NS))
     parser.add_argument("--table", default="results/push_table.md",
-                        help="markdown table written here (docs/push_table.md is the committed one)")
+                        help="markdown table written here (docs/results/push_table.md is the "
+                             "committed one)")
     parser.add_argument("--out", default="results", help="directory for the JSON")
     parser.add_argument("--results", default=None, metavar="DIR",
                         help="write the table from the results of `drake-hid sweep "

@@ -1,4 +1,4 @@
-# The push recovery table (docs/push_table.md): 7 push points x 4 strengths up to the journal's
+# The push recovery table (docs/results/push_table.md): 7 push points x 4 strengths up to the journal's
 # 9.5 Ns, one 33 ms constant force at t = 1 s, with the momentum task's PD gains and with its
 # LQR gains: 56 runs of push_recovery (diagrams/experiments.yaml, 4 s each).
 #
