@@ -1,7 +1,8 @@
-# The seed's experiments (REFERENCE sections 3 and 4): `drake-hid run diagrams/experiments.yaml
-# --scenario_name NAME`. Each scenario's levels reproduce the seed's table row for row; the row
+# The paper's experiments (REFERENCE sections 3 and 4): `drake-hid run diagrams/experiments.yaml
+# --scenario_name NAME`. Each scenario's levels reproduce the paper's table row for row
+# (diagrams/tables/paper.yaml, which tests/test_experiments.py checks them against); the row
 # counts are printed in the summary (`levels`). Results and the commands behind them:
-# docs/experiments.md.
+# docs/experiments.md and a page per experiment in docs/results/.
 
 # Squatting, 14 DoF (seed table: max 0.9 ms). 1) Newton-Euler 6 eq, torque limits 2x14;
 # 2) contact 2x6 eq, CoP 2x4, friction 2x4, joint acceleration limits 2x14; 3) CoG PD 3 eq;
@@ -129,7 +130,7 @@ single_support:
 # back of the torso above the hip. examples/push_table.py runs it for 7 points x 4 strengths.
 # The CoP and friction rows are written in the ground's frame (`frame: ground`, tasks/surface.py):
 # in the soles' measured frames, tilted by ~5e-4 rad, free internal forces bought CoP margin once
-# the CoP saturated, twisted the legs to their torque limits and spun the feet (docs/push_table.md).
+# the CoP saturated, twisted the legs to their torque limits and spun the feet (docs/results/push_table.md).
 # The force regulariser weighs 1e-2: at 1e-3 (a curvature of 1e-6 per N^2) the motion level spent
 # +-172 N of opposite fore-aft forces and 16 N m yaw moments per foot for a 1e-3 N gain in its
 # momentum rows once the CoP saturated (tests/test_robustness.py).
@@ -235,7 +236,7 @@ full_stack_25dof:
 # References are offsets of each hand from its initial position. Keep targets within reach of
 # arm, torso and hips: an unreachable one makes the strict reach level recruit every joint the
 # CoM leaves free (hip and shank rotations too) until they hit their limits, and the robot
-# falls (docs/experiments.md).
+# falls (docs/results/full_stack.md).
 full_stack_25dof_reach:
   description: "full stack, 25 DoF, with two hands reaching (seed table plus 2 x 3 hand rows)"
   duration_s: 9.0
