@@ -1,8 +1,9 @@
-"""Compiled kernels (numba) for the per-tick checks of the controller's solution.
+"""Compiled kernels (numba) of the control tick outside the tasks and the cascade: the robot's
+centroidal quantities and the checks of the controller's solution.
 
 Each replaces a handful of numpy calls on arrays of a few dozen entries, where the calls'
-overhead, not the arithmetic, was the cost. Compiled on first use and cached on disk beside this
-file (`cache=True`), so a later process loads them in milliseconds.
+overhead, not the arithmetic, was the cost. Compiled on first use and cached
+(`drake_hid.compiled`).
 """
 
 from __future__ import annotations
@@ -10,15 +11,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from drake_hid.compiled import kernel
 
 
-@njit(cache=True)
+@kernel
 def newton_euler_residual(M, h, Jc_T, y, nv, wrench_start, out):
     """out = M[:6] y[:nv] + h[:6] - Jc_T[:6] y[wrenches] (the floating base's equations of
     motion at y); returns max |out|."""
     num_wrench = Jc_T.shape[1]
     largest = 0.0
+    finite = True
     for r in range(6):
         total = h[r]
         for j in range(nv):
@@ -26,11 +28,13 @@ def newton_euler_residual(M, h, Jc_T, y, nv, wrench_start, out):
         for k in range(num_wrench):
             total -= Jc_T[r, k] * y[wrench_start + k]
         out[r] = total
+        finite = finite and total == total
         largest = max(largest, abs(total))
-    return largest
+    # (max() drops a NaN: report it.)
+    return largest if finite else math.nan
 
 
-@njit(cache=True)
+@kernel
 def max_abs_affine(B, b, y):
     """max |B y + b| (0 for no rows)."""
     largest = 0.0
@@ -38,11 +42,13 @@ def max_abs_affine(B, b, y):
         total = b[r]
         for j in range(B.shape[1]):
             total += B[r, j] * y[j]
+        if total != total:
+            return total
         largest = max(largest, abs(total))
     return largest
 
 
-@njit(cache=True)
+@kernel
 def torque_limit_excess(tau, limits, v, weight):
     """The largest excess of the torque-limit rows w (tau_i / L_i - 1) <= v_i (upper rows
     first in v) and w (-tau_i / L_i - 1) <= v_{n+i} over their slacks v."""
@@ -50,11 +56,13 @@ def torque_limit_excess(tau, limits, v, weight):
     largest = -math.inf
     for i in range(n):
         scaled = weight * tau[i] / limits[i]
+        if scaled != scaled:
+            return scaled
         largest = max(largest, scaled - weight - v[i], -scaled - weight - v[n + i])
     return largest
 
 
-@njit(cache=True)
+@kernel
 def contact_checks(wrenches, R_cop, R_friction, p_WS, in_contact, rectangles, mu, cops):
     """Each stance foot's CoP (World, written into cops, the sole's origin where the foot is
     unloaded or in swing) and the largest friction-pyramid and CoP-rectangle violations.
@@ -94,7 +102,7 @@ def contact_checks(wrenches, R_cop, R_friction, p_WS, in_contact, rectangles, mu
     return friction_violation, cop_violation
 
 
-@njit(cache=True)
+@kernel
 def centroidal_momentum(M, Cv, v, p_WB, p_WCcm, mass, A_G, Adot_G_v, momentum, v_WCcm):
     """A_G = X M[:6], Adot_G v = X (C v)[:6], the momentum A_G v and the CoM velocity, with
     X = [[I, [r]x], [0, I]], r = p_WBo - p_WCcm (rows angular about the CoM, then linear)."""

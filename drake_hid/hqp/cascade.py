@@ -318,7 +318,7 @@ class CascadeSolver:
         self._programs: dict[tuple, LevelProgram] = {}
         # Number of programs built so far (a rebuild counter for tests and benchmarks).
         self.num_programs_built = 0
-        # The first level's null-space basis; never written (every Z is a new array).
+        # The first level's null-space basis; no Z is ever written in place.
         self._identity = np.eye(self.num_variables)
         self._identity.flags.writeable = False
 

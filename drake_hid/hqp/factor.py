@@ -5,8 +5,10 @@ shortcut by the eigenvalues of its normal matrix. Both decisions are expensive f
 usually find: rows of full rank and well conditioned. The functions here find that case with a
 QR or Cholesky factorisation (LAPACK, through SciPy) and a bound on the smallest singular value
 that is conservative: when they answer, the SVD or eigenvalue test would have decided the same
-way, by a margin of orders of magnitude over rounding; when they cannot certify it they return
-None and the cascade takes its general path.
+way (the QR certificate by a margin of orders of magnitude over rounding; the Cholesky one by a
+factor of at least the column count, which at two columns is as close as the eigenvalues'
+own rounding, and where the two could differ both solve to about 1e-8); when they cannot
+certify it they return None and the cascade takes its general path.
 
 Bounds used: for a nonsingular triangular factor T of E (E^T = Q T, or E^T E = L L^T),
 ``s_min(E) >= 1 / |T^-1|_F`` and ``s_max(E) <= |E|_F``.
@@ -20,7 +22,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 # Certified only when s_min > CONDITION_LIMIT * max(1, s_max): far above any rank tolerance the
-# cascade uses (1e-9 by default; the certificate refuses tolerances above the limit), and
+# cascade uses (1e-9 by default; the certificate refuses tolerances not below the limit), and
 # well conditioned enough that the factor's rounding errors (about eps / CONDITION_LIMIT
 # relative) cannot move the decision.
 CONDITION_LIMIT = 1e-4
@@ -67,15 +69,18 @@ def _certified_qr(A: np.ndarray, rank_tolerance: float):
     """A = Q [T; 0] (A tall, k columns) with T certified of singular values above
     CONDITION_LIMIT max(1, |A|_F): (qr, tau, T) as LAPACK's dgeqrf leaves them, else None."""
     k = A.shape[1]
-    if k == 0 or A.shape[0] < k or rank_tolerance > CONDITION_LIMIT:
+    if k == 0 or A.shape[0] < k or not rank_tolerance < CONDITION_LIMIT:
         return None
     qr, tau, _, info = lapack.dgeqrf(A)
     if info != 0:
         return None
     upper = qr[:k]
     bound = _inverse_frobenius(upper)
-    flat = A.ravel()
-    if not bound * CONDITION_LIMIT * max(1.0, math.sqrt(flat @ flat)) < 1.0:
+    flat = A.ravel(order="K")  # (in memory order: a view for E.T too)
+    squared_norm = float(flat @ flat)
+    # (max(1.0, NaN) is 1.0: a non-finite A is refused here, whatever LAPACK made of it.)
+    if not (math.isfinite(squared_norm)
+            and bound * CONDITION_LIMIT * max(1.0, math.sqrt(squared_norm)) < 1.0):
         return None
     return qr, tau, upper
 

@@ -1,17 +1,17 @@
 """Compiled kernels (numba) for the cascade's per-level row tests.
 
 Each replaces several numpy calls on a matrix of a few dozen rows, where the calls' overhead was
-the cost. Compiled on first use and cached on disk beside this file.
+the cost. Compiled on first use and cached (`drake_hid.compiled`).
 """
 
 from __future__ import annotations
 
 import math
 
-from numba import njit
+from drake_hid.compiled import kernel
 
 
-@njit(cache=True)
+@kernel
 def squared_row_norm_range(matrix):
     """(shortest, longest) squared 2-norm over the rows of matrix that are not zero rows.
 
@@ -37,13 +37,15 @@ def squared_row_norm_range(matrix):
     return shortest, longest
 
 
-@njit(cache=True)
+@kernel
 def max_excess(G, h, y):
-    """max_i (G y - h)_i, -inf for no rows."""
+    """max_i (G y - h)_i, -inf for no rows, NaN if a row's is."""
     largest = -math.inf
     for i in range(G.shape[0]):
         total = -h[i]
         for j in range(G.shape[1]):
             total += G[i, j] * y[j]
+        if total != total:
+            return total  # NaN: no comparison with it holds
         largest = max(largest, total)
     return largest

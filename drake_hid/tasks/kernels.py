@@ -3,17 +3,17 @@
 A task's write is a few copies and products of blocks of a few dozen entries, where numpy's
 per-call overhead, not the arithmetic, was the cost. Each kernel does what the task's docstring
 says its rows are, in place, into the views the task was bound to. Compiled on first use and
-cached on disk beside this file.
+cached (`drake_hid.compiled`).
 """
 
 from __future__ import annotations
 
 import math
 
-from numba import njit
+from drake_hid.compiled import kernel
 
 
-@njit(cache=True)
+@kernel
 def newton_euler_rows(M, h, Jc_T, weight, wrench_start, B, b):
     """B[:, :nv] = w M[:6], B[:, wrenches] = -w Jc_T[:6], b = w h[:6]."""
     nv = M.shape[0]
@@ -25,7 +25,7 @@ def newton_euler_rows(M, h, Jc_T, weight, wrench_start, B, b):
         b[r] = h[r] * weight
 
 
-@njit(cache=True)
+@kernel
 def torque_limit_rows(M, h, Jc_T, rows, scale, weight, wrench_start, A, a):
     """Rows (tau - L) w / L <= 0 and (-tau - L) w / L <= 0 with tau = S (M qdd + h - Jc^T
     lambda): row i holds s_i [M_r, -Jc_T_r] (r = rows[i], s_i = w / L_i) and its negation."""
@@ -47,7 +47,7 @@ def torque_limit_rows(M, h, Jc_T, rows, scale, weight, wrench_start, A, a):
         a[n + i] = -scaled - weight
 
 
-@njit(cache=True)
+@kernel
 def contact_rows(J, Jdot_v, V, weight, damping, active, B, b):
     """A foot's six rows w (J qdd + Jdot v + d V) = 0 (zero rows when it is not in contact)."""
     nv = J.shape[1]
@@ -57,7 +57,7 @@ def contact_rows(J, Jdot_v, V, weight, damping, active, B, b):
         b[r] = weight * (Jdot_v[r] + damping * V[r]) if active else 0.0
 
 
-@njit(cache=True)
+@kernel
 def rotated_rows(coefficients, R, out):
     """out = coefficients R^T: rows on a sole-frame vector written on the World vector."""
     for i in range(coefficients.shape[0]):
@@ -68,7 +68,7 @@ def rotated_rows(coefficients, R, out):
             out[i, j] = total
 
 
-@njit(cache=True)
+@kernel
 def momentum_rows(A_G, Adot_G_v, momentum, p_WCcm, com_position, com_velocity,
                   com_acceleration, integral, kp, kd_linear, kd_angular, ki, integrates, mass,
                   weight, angular_weight, B, b, mdot_ref):
@@ -95,14 +95,14 @@ def momentum_rows(A_G, Adot_G_v, momentum, p_WCcm, com_position, com_velocity,
             b[r] *= angular_weight
 
 
-@njit(cache=True)
+@kernel
 def posture_offsets(q, v, q_index, v_index, nominal, joint_kp, joint_kd, weight, b):
     """b[i] = -w (kp (q_nom_i - q_i) - kd v_i) for the actuated joints."""
     for i in range(q_index.shape[0]):
         b[i] = -weight * (joint_kp * (nominal[i] - q[q_index[i]]) - joint_kd * v[v_index[i]])
 
 
-@njit(cache=True)
+@kernel
 def base_posture_offsets(angular, v, nominal_position, p_WB, base_kp, base_kd, weight, b):
     """The floating base's six offsets: -w (kp e - kd v) on the orientation error and on the
     pelvis position."""
@@ -111,7 +111,7 @@ def base_posture_offsets(angular, v, nominal_position, p_WB, base_kp, base_kd, w
         b[3 + r] = -weight * (base_kp * (nominal_position[r] - p_WB[r]) - base_kd * v[3 + r])
 
 
-@njit(cache=True)
+@kernel
 def acceleration_limit_offsets(q, q_index, upper, lower, weight, a):
     """a = [w tanh(q - upper); -w tanh(q - lower)]."""
     n = q_index.shape[0]
@@ -121,7 +121,7 @@ def acceleration_limit_offsets(q, q_index, upper, lower, weight, a):
         a[n + i] = -weight * math.tanh(position - lower[i])
 
 
-@njit(cache=True)
+@kernel
 def center_of_mass_rows(A_G, Adot_G_v, p_WCcm, v_WCcm, com_position, com_velocity,
                         com_acceleration, kp, kd, mass, weight, B, b, acceleration_ref):
     """The CoM rows w (J_com qdd + Jdot_com v - a_ref), J_com = A_G's linear rows / m, a_ref

@@ -1,0 +1,159 @@
+"""The compiled kernels (drake_hid.kernels, drake_hid.tasks.kernels, drake_hid.hqp.kernels)
+against the numpy expressions of what their docstrings say they compute, on random inputs, to
+1e-12 relative (their summation order differs from BLAS's); and NaN reported, not dropped."""
+
+import math
+
+import numpy as np
+import pytest
+
+from drake_hid.hqp.kernels import max_excess, squared_row_norm_range
+from drake_hid.kernels import (centroidal_momentum, contact_checks, max_abs_affine,
+                               newton_euler_residual, torque_limit_excess)
+from drake_hid.robot import skew
+from drake_hid.tasks.kernels import (center_of_mass_rows, contact_rows, momentum_rows,
+                                     rotated_rows, torque_limit_rows)
+
+RNG = np.random.default_rng(7)
+NV, NW = 20, 12
+
+
+def close(a, b):
+    return np.allclose(a, b, rtol=1e-12, atol=1e-12 * (1.0 + np.max(np.abs(b))))
+
+
+def test_centroidal_momentum_is_X_times_the_base_rows():
+    M, Cv, v = RNG.normal(size=(NV, NV)), RNG.normal(size=NV), RNG.normal(size=NV)
+    p_WB, p_WCcm, mass = RNG.normal(size=3), RNG.normal(size=3), 70.0
+    A_G, Adot, momentum, v_com = np.zeros((6, NV)), np.zeros(6), np.zeros(6), np.zeros(3)
+    centroidal_momentum(M, Cv, v, p_WB, p_WCcm, mass, A_G, Adot, momentum, v_com)
+    X = np.eye(6)
+    X[:3, 3:] = skew(p_WB - p_WCcm)
+    assert close(A_G, X @ M[:6]) and close(Adot, X @ Cv[:6])
+    assert close(momentum, X @ M[:6] @ v) and close(v_com, (X @ M[:6] @ v)[3:] / mass)
+
+
+@pytest.mark.parametrize("angular_weight", [1.0, 0.3])
+@pytest.mark.parametrize("integrates", [False, True])
+def test_momentum_rows(angular_weight, integrates):
+    A_G, Adot, momentum = RNG.normal(size=(6, NV)), RNG.normal(size=6), RNG.normal(size=6)
+    p, ref_p, ref_v, ref_a, integral = (RNG.normal(size=3) for _ in range(5))
+    kp, kd, kda, ki = (RNG.uniform(1, 20, 3) for _ in range(4))
+    m, w = 70.0, 0.7
+    B, b, mdot = np.full((6, NV + NW), np.nan), np.zeros(6), np.zeros(6)
+    momentum_rows(A_G, Adot, momentum, p, ref_p, ref_v, ref_a, integral, kp, kd, kda, ki,
+                  integrates, m, w, angular_weight, B, b, mdot)
+    expected = np.concatenate([-kda * momentum[:3],
+                               kp * m * (ref_p - p) + kd * (m * ref_v - momentum[3:]) + m * ref_a
+                               + (ki * m * integral if integrates else 0.0)])
+    rows = np.array([angular_weight] * 3 + [1.0] * 3)[:, None]
+    assert close(mdot, expected)
+    assert close(B, rows * np.hstack([w * A_G, np.zeros((6, NW))]))
+    assert close(b, rows[:, 0] * w * (Adot - expected))
+
+
+def test_center_of_mass_rows():
+    A_G, Adot = RNG.normal(size=(6, NV)), RNG.normal(size=6)
+    p, v, ref_p, ref_v, ref_a = (RNG.normal(size=3) for _ in range(5))
+    kp, kd, m, w = RNG.uniform(1, 20, 3), RNG.uniform(1, 20, 3), 70.0, 2.0
+    B, b, acc = np.full((3, NV + NW), np.nan), np.zeros(3), np.zeros(3)
+    center_of_mass_rows(A_G, Adot, p, v, ref_p, ref_v, ref_a, kp, kd, m, w, B, b, acc)
+    expected = ref_a + kp * (ref_p - p) + kd * (ref_v - v)
+    assert close(acc, expected)
+    assert close(B, np.hstack([w / m * A_G[3:], np.zeros((3, NW))]))
+    assert close(b, w * (Adot[3:] / m - expected))
+
+
+@pytest.mark.parametrize("active", [True, False])
+def test_contact_rows(active):
+    J, Jdot_v, V = RNG.normal(size=(6, NV)), RNG.normal(size=6), RNG.normal(size=6)
+    B, b = np.full((6, NV + NW), np.nan), np.full(6, np.nan)
+    contact_rows(J, Jdot_v, V, 3.0, 0.5, active, B, b)
+    if active:
+        assert close(B, np.hstack([3.0 * J, np.zeros((6, NW))]))
+        assert close(b, 3.0 * (Jdot_v + 0.5 * V))
+    else:
+        assert not B.any() and not b.any()
+
+
+def test_torque_limit_rows_and_their_check():
+    M, h, Jc_T = RNG.normal(size=(NV, NV)), RNG.normal(size=NV), RNG.normal(size=(NV, NW))
+    rows, limits, w = np.arange(6, NV), RNG.uniform(50, 200, NV - 6), 1.5
+    A, a = np.full((2 * len(rows), NV + NW), np.nan), np.zeros(2 * len(rows))
+    torque_limit_rows(M, h, Jc_T, rows, w / limits, w, NV, A, a)
+    upper = (w / limits)[:, None] * np.hstack([M[rows], -Jc_T[rows]])
+    assert close(A, np.vstack([upper, -upper]))
+    assert close(a, np.concatenate([w / limits * h[rows] - w, -w / limits * h[rows] - w]))
+    # The check: the largest excess of A y + a over the slacks v is what the rows say.
+    y, v = RNG.normal(size=NV + NW), RNG.uniform(0, 0.1, 2 * len(rows))
+    tau = (M @ y[:NV] + h - Jc_T @ y[NV:])[rows]
+    assert math.isclose(torque_limit_excess(tau, limits, v, w), np.max(A @ y + a - v),
+                        rel_tol=1e-9, abs_tol=1e-12)
+
+
+def test_rotated_rows_and_residuals():
+    coefficients, R = RNG.normal(size=(4, 3)), np.linalg.qr(RNG.normal(size=(3, 3)))[0]
+    out = np.zeros((4, 3))
+    rotated_rows(coefficients, R, out)
+    assert close(out, coefficients @ R.T)
+    M, h, Jc_T, y = (RNG.normal(size=(NV, NV)), RNG.normal(size=NV), RNG.normal(size=(NV, NW)),
+                     RNG.normal(size=NV + NW))
+    residual = np.zeros(6)
+    largest = newton_euler_residual(M, h, Jc_T, y, NV, NV, residual)
+    expected = M[:6] @ y[:NV] + h[:6] - Jc_T[:6] @ y[NV:]
+    assert close(residual, expected) and math.isclose(largest, np.max(np.abs(expected)))
+    B, b = RNG.normal(size=(12, NV + NW)), RNG.normal(size=12)
+    assert math.isclose(max_abs_affine(B, b, y), np.max(np.abs(B @ y + b)))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_contact_checks_against_the_wrench_in_the_frames(seed):
+    rng = np.random.default_rng(seed)
+    wrenches = rng.normal(size=12)
+    wrenches[5] = 600.0
+    R = np.array([np.linalg.qr(rng.normal(size=(3, 3)))[0] for _ in range(2)])
+    R_friction = np.array([np.eye(3), R[1]])  # the left foot's friction rows in another frame
+    p_WS, rectangles = rng.normal(size=(2, 3)), np.array([[-0.05, 0.15, -0.04, 0.05]] * 2)
+    in_contact = np.array([True, seed % 2 == 0])
+    cops = np.zeros(6)
+    friction, cop = contact_checks(wrenches, R, R_friction, p_WS, in_contact, rectangles,
+                                   0.8, cops)
+    expected_friction, expected_cop = 0.0, 0.0
+    for i in range(2):
+        if not in_contact[i]:
+            assert np.array_equal(cops[3 * i:3 * i + 3], p_WS[i])
+            continue
+        n, f = R[i].T @ wrenches[6 * i:6 * i + 3], R[i].T @ wrenches[6 * i + 3:6 * i + 6]
+        f_F = R_friction[i].T @ wrenches[6 * i + 3:6 * i + 6]
+        expected_friction = max(expected_friction, abs(f_F[0]) - 0.8 * f_F[2],
+                                abs(f_F[1]) - 0.8 * f_F[2])
+        if f[2] <= 1e-9:
+            assert np.array_equal(cops[3 * i:3 * i + 3], p_WS[i])
+            continue
+        x, y = -n[1] / f[2], n[0] / f[2]
+        expected_cop = max(expected_cop, -0.05 - x, x - 0.15, -0.04 - y, y - 0.05)
+        assert close(cops[3 * i:3 * i + 3], p_WS[i] + R[i] @ np.array([x, y, 0.0]))
+    assert math.isclose(friction, expected_friction, rel_tol=1e-12, abs_tol=1e-12)
+    assert math.isclose(cop, expected_cop, rel_tol=1e-12, abs_tol=1e-12)
+
+
+def test_row_norms_and_excess_report_nan_and_skip_zero_rows():
+    A = RNG.normal(size=(5, 4))
+    A[2] = 0.0
+    norms = np.sum(A * A, axis=1)
+    assert squared_row_norm_range(A) == (np.min(norms[norms > 0]), np.max(norms))
+    assert squared_row_norm_range(np.zeros((3, 4))) == (math.inf, 0.0)
+    tiny = np.zeros((2, 4))
+    tiny[0, 0] = 1e-200  # a nonzero row whose square underflows: shortest 0
+    assert squared_row_norm_range(tiny)[0] == 0.0
+    A[1, 1] = np.nan
+    assert all(math.isnan(value) for value in squared_row_norm_range(A))
+    G, h, y = RNG.normal(size=(6, 4)), RNG.normal(size=6), RNG.normal(size=4)
+    assert math.isclose(max_excess(G, h, y), np.max(G @ y - h))
+    assert max_excess(np.zeros((0, 4)), np.zeros(0), y) == -math.inf
+    G[3, 0] = np.nan
+    assert math.isnan(max_excess(G, h, y))
+    residual = np.zeros(6)
+    assert math.isnan(newton_euler_residual(np.full((NV, NV), np.nan), np.zeros(NV),
+                                            np.zeros((NV, NW)), np.ones(NV + NW), NV, NV,
+                                            residual))
