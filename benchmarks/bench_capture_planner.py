@@ -56,8 +56,7 @@ def main():
         for q0, v0 in recorded:
             guess = sqp.shifted(plan, period)
             start = time.perf_counter()
-            for k in range(n):
-                knot_rows(guess[k])
+            knot_rows(guess)
             middle = time.perf_counter()
             new, _ = sqp.solve(q0, v0, guess)
             end = time.perf_counter()

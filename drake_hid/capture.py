@@ -235,33 +235,44 @@ class PlanarSqp:
         self.prog = prog
         self.solver = ClarabelSolver()
         self.options = SolverOptions()
-        self.G = np.zeros((self.ROWS, 9))
-        self.R = np.zeros(self.ROWS)
+        # A's knot blocks A[ROWS k:ROWS (k + 1), 9 k:9 k + 9] as one (n, ROWS, 9) view.
+        row_stride, column_stride = self.A.strides
+        self._A_blocks = np.lib.stride_tricks.as_strided(
+            self.A, shape=(n, self.ROWS, 9),
+            strides=(self.ROWS * row_stride + 9 * column_stride, row_stride, column_stride))
+        # the model's inputs (q, v, a, f_push_x) of every knot, by rows (f_push_x = 0)
+        self._z_rows = np.zeros((10, n))
 
-    def _knot_rows(self, zk):
-        """Rows r(zk) >= 0 (scaled to about 1) and their gradient at one knot."""
+    def _knot_rows(self, knots):
+        """Rows r(z) >= 0 (scaled to about 1) and their gradients at every knot of `knots`
+        ((K, 9)): R (K, 17) and G (K, 17, 9), all knots at once."""
         L, w, tau_max = self.limits, self.weight, self.tau_max
-        q, v, a = zk[:3], zk[3:6], zk[6:]
-        y = self.model.outputs(q, v, a)
-        J = self.model.outputs_jacobian(np.r_[zk, 0.0])[:, :9]
-        tau, fx, fz, moment = y[:3], y[3], y[4], y[5]
-        R, G = self.R, self.G
-        G[:] = 0.0
-        R[0:6:2], R[1:6:2] = 1 - tau / tau_max, 1 + tau / tau_max
-        G[0:6:2], G[1:6:2] = -J[:3] / tau_max[:, None], J[:3] / tau_max[:, None]
-        R[6:9] = np.array([fz, L.mu * fz - fx, L.mu * fz + fx]) / w
-        G[6], G[7], G[8] = J[4] / w, (L.mu * J[4] - J[3]) / w, (L.mu * J[4] + J[3]) / w
+        count = len(knots)
+        z = self._z_rows[:, :count]
+        z[:9] = knots.T
+        y, jacobian = self.model.outputs_batch(z)
+        J = jacobian[:, :9].transpose(2, 0, 1)          # (K, 6, 9)
+        q, a = knots[:, :3], knots[:, 6:]
+        tau, fx, fz, moment = y[:3].T, y[3], y[4], y[5]
+        R = np.empty((count, self.ROWS))
+        G = np.zeros((count, self.ROWS, 9))
+        R[:, 0:6:2], R[:, 1:6:2] = 1 - tau / tau_max, 1 + tau / tau_max
+        G[:, 0:6:2], G[:, 1:6:2] = -J[:, :3] / tau_max[:, None], J[:, :3] / tau_max[:, None]
+        R[:, 6], R[:, 7], R[:, 8] = fz / w, (L.mu * fz - fx) / w, (L.mu * fz + fx) / w
+        G[:, 6] = J[:, 4] / w
+        G[:, 7] = (L.mu * J[:, 4] - J[:, 3]) / w
+        G[:, 8] = (L.mu * J[:, 4] + J[:, 3]) / w
         scale = 10.0 / w      # CoP rows: moments about the CoP bounds [N m] / (0.1 m x weight)
-        R[9] = (-moment - L.x_heel * fz) * scale          # CoP = -moment / fz >= x_heel
-        R[10] = (L.x_toe * fz + moment) * scale           # CoP <= x_toe
-        G[9] = (-J[5] - L.x_heel * J[4]) * scale
-        G[10] = (L.x_toe * J[4] + J[5]) * scale
+        R[:, 9] = (-moment - L.x_heel * fz) * scale       # CoP = -moment / fz >= x_heel
+        R[:, 10] = (L.x_toe * fz + moment) * scale        # CoP <= x_toe
+        G[:, 9] = (-J[:, 5] - L.x_heel * J[:, 4]) * scale
+        G[:, 10] = (L.x_toe * J[:, 4] + J[:, 5]) * scale
         t_lo, t_hi = np.tanh(q - self.q_lo), np.tanh(q - self.q_hi)
-        R[11::2] = a / L.gain + t_lo                      # a >= -gain tanh(q - q_lo')
-        R[12::2] = -t_hi - a / L.gain                     # a <= -gain tanh(q - q_hi')
+        R[:, 11::2] = a / L.gain + t_lo                   # a >= -gain tanh(q - q_lo')
+        R[:, 12::2] = -t_hi - a / L.gain                  # a <= -gain tanh(q - q_hi')
         for j in range(3):
-            G[11 + 2 * j, 6 + j], G[11 + 2 * j, j] = 1 / L.gain, 1 - t_lo[j] ** 2
-            G[12 + 2 * j, 6 + j], G[12 + 2 * j, j] = -1 / L.gain, -(1 - t_hi[j] ** 2)
+            G[:, 11 + 2 * j, 6 + j], G[:, 11 + 2 * j, j] = 1 / L.gain, 1 - t_lo[:, j] ** 2
+            G[:, 12 + 2 * j, 6 + j], G[:, 12 + 2 * j, j] = -1 / L.gain, -(1 - t_hi[:, j] ** 2)
         return R, G
 
     def solve(self, q0, v0, guess):
@@ -274,10 +285,11 @@ class PlanarSqp:
         n, ROWS = self.n, self.ROWS
         guess = guess.copy()
         guess[0, :6] = np.r_[q0, v0]
+        R, G = self._knot_rows(guess)
+        self._A_blocks[:] = G
+        lb = self.lb.reshape(n, ROWS)
         for k in range(n):
-            R, G = self._knot_rows(guess[k])
-            self.A[ROWS * k:ROWS * (k + 1), 9 * k:9 * k + 9] = G
-            self.lb[ROWS * k:ROWS * (k + 1)] = G @ guess[k] - R
+            np.subtract(G[k] @ guess[k], R[k], out=lb[k])
         self.rows.evaluator().UpdateCoefficients(self.A, self.lb, self.ub)
         flat = guess.ravel()
         b = -self.weights * self.target - self.proximal * flat

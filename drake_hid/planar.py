@@ -215,8 +215,12 @@ class PlanarModel:
         z = list(q) + list(v) + list(a) + [f_push_x]
         kin = sp.Matrix(list(c) + list(c_dot) + [momentum])
         hip_kin = sp.Matrix(list(hip) + list(velocity(hip)) + list(acceleration(hip)))
-        self._outputs = sp.lambdify([z], outputs, "numpy", cse=True)
-        self._jacobian = sp.lambdify([z], outputs.jacobian(sp.Matrix(z)), "numpy", cse=True)
+        # Flat lists of entries, so that each argument may also be a row of many knots'
+        # values (`outputs_batch`); constant entries come back as scalars.
+        jacobian = outputs.jacobian(sp.Matrix(z))
+        self._jacobian_shape = jacobian.shape
+        self._outputs = sp.lambdify([z], list(outputs), "numpy", cse=True)
+        self._jacobian = sp.lambdify([z], list(jacobian), "numpy", cse=True)
         self._kin = sp.lambdify([z[:6]], kin, "numpy", cse=True)
         self._hip = sp.lambdify([z[:9]], hip_kin, "numpy", cse=True)
 
@@ -227,11 +231,25 @@ class PlanarModel:
         included), ground force on the feet Fx, Fz [N] and its moment about O, tau_y [N m]
         (world frame); the CoP is at x = -tau_y / Fz. f_push_x [N] acts at the push point.
         """
-        return np.asarray(self._outputs(np.r_[q, v, a, f_push_x]), float).ravel()
+        return np.asarray(self._outputs(np.r_[q, v, a, f_push_x]), float)
 
     def outputs_jacobian(self, z):
         """d outputs / d z for z = (q, v, a, f_push_x): (6, 10)."""
-        return np.asarray(self._jacobian(z), float)
+        return np.asarray(self._jacobian(z), float).reshape(self._jacobian_shape)
+
+    def outputs_batch(self, z):
+        """`outputs` and `outputs_jacobian` of many points at once: z (10, K), columns
+        (q, v, a, f_push_x); returns ((6, K), (6, 10, K)). The same expressions, evaluated
+        elementwise on rows."""
+        count = z.shape[1]
+        y = np.empty((6, count))
+        for i, entry in enumerate(self._outputs(z)):
+            y[i] = entry
+        rows, columns = self._jacobian_shape
+        jacobian = np.empty((rows * columns, count))
+        for i, entry in enumerate(self._jacobian(z)):
+            jacobian[i] = entry
+        return y, jacobian.reshape(rows, columns, count)
 
     def centroidal(self, q, v):
         """Returns (5,): CoM x, z [m] in the model frame (from O), CoM velocity x, z [m/s] and
