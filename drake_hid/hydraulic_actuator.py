@@ -31,15 +31,138 @@ pistons' torque without an extra tick of delay.
 
 
 import copy
+import math
 from dataclasses import dataclass, field
 from typing import List
 
+import numba
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_hid.errors import ScenarioError, SignalError
 
 _LITRE_PER_MINUTE = 1e-3 / 60.0
+
+
+# Rows of `HydraulicCore`'s per-joint table, the compiled step's constants (and the torque
+# command, set per step).
+_JOINT_ROWS = (
+    "q_lower", "q_upper", "c0", "c1", "c2", "c1_half", "c2_third", "x_lower", "stroke",
+    "area_a", "area_b", "dead_volume", "beta_h", "leak", "kp", "kd", "keep", "rate", "lead",
+    "offset", "null", "kv", "supply", "tank", "laminar_sq", "period", "desired")
+(
+    _Q_LOWER, _Q_UPPER, _C0, _C1, _C2, _C1_HALF, _C2_THIRD, _X_LOWER, _STROKE, _AREA_A, _AREA_B,
+    _DEAD_VOLUME, _BETA_H, _LEAK, _KP, _KD, _KEEP, _RATE, _LEAD, _OFFSET, _NULL, _KV, _SUPPLY,
+    _TANK, _LAMINAR_SQ, _PERIOD, _DESIRED) = range(len(_JOINT_ROWS))
+
+
+@numba.njit("void(float64[:], float64[:], float64[:], float64[:], float64[:, :], "
+            "float64[:, :], float64[:, :], float64[:])", cache=True)
+def _step(state, q, v, kvc, joint, spool, substep_times, u_out):  # pragma: no cover (compiled)
+    """`HydraulicCore.step`, compiled: per joint the piston's motion over the period, then per
+    sub-step and joint the force loop, the spool's ZOH step and the chambers' linearly implicit
+    Euler step. `state` (7N) is updated in place; `joint` holds the per-joint constants by
+    rows (`HydraulicCore._JOINT_ROWS`), `spool` the ZOH rows [A0; A1; B] of (xv, xv')."""
+    n = q.shape[0]
+    substeps = substep_times.shape[0]
+    period = joint[_PERIOD, 0]
+    for i in range(n):
+        q_lower = joint[_Q_LOWER, i]
+        q_upper = joint[_Q_UPPER, i]
+        c0 = joint[_C0, i]
+        c1 = joint[_C1, i]
+        c2 = joint[_C2, i]
+        c1_half = joint[_C1_HALF, i]
+        c2_third = joint[_C2_THIRD, i]
+        x_lower = joint[_X_LOWER, i]
+        stroke = joint[_STROKE, i]
+        area_a = joint[_AREA_A, i]
+        area_b = joint[_AREA_B, i]
+        dead_volume = joint[_DEAD_VOLUME, i]
+        beta_h = joint[_BETA_H, i]
+        leak = joint[_LEAK, i]
+        kp = joint[_KP, i]
+        kd = joint[_KD, i]
+        keep = joint[_KEEP, i]
+        rate = joint[_RATE, i]
+        lead = joint[_LEAD, i]
+        offset = joint[_OFFSET, i]
+        null = joint[_NULL, i]
+        kv = joint[_KV, i]
+        supply = joint[_SUPPLY, i]
+        tank = joint[_TANK, i]
+        laminar_sq = joint[_LAMINAR_SQ, i]
+        qc = min(max(q[i], q_lower), q_upper)
+        r = c0 + qc * (c1 + qc * c2)
+        x = qc * (c0 + qc * (c1_half + qc * c2_third)) - x_lower
+        xdot = r * v[i]
+        # Piston acceleration over the last period; the velocity is extrapolated with it over
+        # the sub-steps, and the compensation leads by `lead`.
+        xddot = (xdot - state[6 * n + i]) * (1.0 / period)
+        state[6 * n + i] = xdot
+        # Load cell r(q) F = (r Aa) pa + (r (-Ab)) pb.
+        r_area_a = r * area_a
+        r_area_b = r * -area_b
+        u = 0.0
+        for k in range(substeps):
+            t = substep_times[k, 0]
+            t_half = substep_times[k, 1]
+            xdot_k = xdot + xddot * t
+            x_k = min(max(x + (xdot + xddot * t_half) * t, 0.0), stroke)
+            # Linearly implicit Euler per chamber, p+ = p + h beta/V f / (1 - h beta/V df/dp),
+            # written p+ = p + f / (V / (h beta) - df/dp); the leak's part of -df/dp is leak.
+            denominator_a = (dead_volume + area_a * x_k) / beta_h + leak
+            denominator_b = ((dead_volume + area_b * stroke) + -area_b * x_k) / beta_h + leak
+            pa = state[2 * n + i]
+            pb = state[3 * n + i]
+            # Force loop on the load cell.
+            error = joint[_DESIRED, i] - (r_area_a * pa + r_area_b * pb)
+            de = state[5 * n + i] * keep + (error - state[4 * n + i]) * rate
+            state[5 * n + i] = de
+            state[4 * n + i] = error
+            u = kp * error + kd * de + (kvc[i] * (xdot_k + lead * xddot) + offset)
+            u = min(max(u, -1.0), 1.0)
+            # Spool, exact ZOH step, limited to its travel.
+            x0 = state[i]
+            x1 = state[n + i]
+            state[n + i] = spool[1, i] * x0 + spool[3, i] * x1 + spool[5, i] * u
+            xv = min(max(spool[0, i] * x0 + spool[2, i] * x1 + spool[4, i] * u, -1.0), 1.0)
+            state[i] = xv
+            # Metering edges: xv > 0 opens supply->a and b->tank, xv < 0 supply->b and a->tank;
+            # plus the null opening.
+            open_positive = max(xv, 0.0) + null
+            open_negative = max(-xv, 0.0) + null
+            # Orifice law, regularised: g = dp / (dp^2 + dl^2)^(1/4) and
+            # dg/d(dp) = (dp^2 / 2 + dl^2) / (dp^2 + dl^2)^(5/4), per edge.
+            dp = supply - pa
+            s = dp * dp + laminar_sq
+            root4 = math.sqrt(math.sqrt(s))
+            g_sa = dp / root4 * open_positive
+            dg_sa = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_positive
+            dp = supply - pb
+            s = dp * dp + laminar_sq
+            root4 = math.sqrt(math.sqrt(s))
+            g_sb = dp / root4 * open_negative
+            dg_sb = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_negative
+            dp = pa - tank
+            s = dp * dp + laminar_sq
+            root4 = math.sqrt(math.sqrt(s))
+            g_at = dp / root4 * open_negative
+            dg_at = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_negative
+            dp = pb - tank
+            s = dp * dp + laminar_sq
+            root4 = math.sqrt(math.sqrt(s))
+            g_bt = dp / root4 * open_positive
+            dg_bt = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_positive
+            # Chamber flows [a; b] over -d(flow)/dp (plus the volume's stiffness term).
+            leak_flow = leak * (pb - pa)
+            flow_a = (g_sa - g_at) * kv + xdot_k * -area_a + leak_flow
+            flow_b = (g_sb - g_bt) * kv + xdot_k * area_b - leak_flow
+            slope_a = (dg_sa + dg_at) * kv + denominator_a
+            slope_b = (dg_sb + dg_bt) * kv + denominator_b
+            state[2 * n + i] = min(max(pa + flow_a / slope_a, tank), supply)
+            state[3 * n + i] = min(max(pb + flow_b / slope_b, tank), supply)
+        u_out[i] = u
 
 
 @dataclass
@@ -423,67 +546,33 @@ class HydraulicCore:
         self._schedule_q_flat = self._schedule_q.ravel()
         self._schedule_k_flat = gains_table.ravel()
         self._schedule_slope_flat = slopes.ravel()
-        # Stacked [a; b] constants and preallocated work arrays of `step`.
-        self._supply2 = np.concatenate([self.supply, self.supply])
-        self._tank2 = np.concatenate([self.tank, self.tank])
-        self._null2 = np.concatenate([self.null_opening, self.null_opening])
-        self._kv2 = np.concatenate([self.kv, self.kv])
-        self._leak2 = np.concatenate([self.leak, self.leak])
-        self._beta_h2 = np.concatenate([self.beta, self.beta]) * h
-        self._laminar4_sq = np.tile(self.laminar, 4) ** 2
-        # Spool ZOH step on the stacked [xv; xv'] (2, N): new = A0 xv + A1 xv' + B u.
-        self._spool_a0 = np.stack([self.spool_a[:, 0, 0], self.spool_a[:, 1, 0]])
-        self._spool_a1 = np.stack([self.spool_a[:, 0, 1], self.spool_a[:, 1, 1]])
-        self._spool_b2 = np.stack([self.spool_b[:, 0], self.spool_b[:, 1]])
-        # Moment-arm polynomial and its primitive, per joint.
+        # Moment-arm polynomial, per joint.
         self._c0 = self.coefficients[:, 0].copy()
         self._c1 = self.coefficients[:, 1].copy()
         self._c2 = self.coefficients[:, 2].copy()
-        self._c1_half = self._c1 / 2
-        self._c2_third = self._c2 / 3
-        # Index maps: [a; b] from a per-joint array, and the four metering edges
-        # [supply->a, supply->b, a->tank, b->tank] from the spool position (sign: the edge opens
-        # for xv > 0 (+1) or xv < 0 (-1)).
-        joints_index = np.arange(n)
-        self._pair = np.concatenate([joints_index, joints_index])
-        self._edge_index = np.tile(joints_index, 4)
-        self._edge_sign = np.concatenate([np.ones(n), -np.ones(n), -np.ones(n), np.ones(n)])
-        self._null4 = np.tile(self.null_opening, 4)
-        # Flow taken by the moving piston, [a; b] per unit piston velocity; chamber volumes
-        # [Va; Vb] = const + slope * x.
-        self._motion_coefficients = np.concatenate([-self.area_a, self.area_b])
-        self._volume_constant = np.concatenate(
-            [self.dead_volume, self.dead_volume + self.area_b * self.stroke])
-        self._volume_slope = np.concatenate([self.area_a, -self.area_b])
-        self._signed_area2 = np.concatenate([self.area_a, -self.area_b])
-        # For small N (the robot), the sub-step's maps that are linear in the pressures are one
-        # dense product, lin = M p + c: rows [error (N); dp = [ps - p; p - pt] (4N); leakage
-        # flow [a; b] (2N)]; the error rows [-r Aa, r Ab] and c[:N] = tau_des are set per step.
-        # Likewise the spool's ZOH step is one block-diagonal (2N, 2N) product. Larger N (the
-        # tuning's many parallel copies) takes the elementwise path.
-        self._dense = n <= 32
-        if self._dense:
-            leak = np.diag(self.leak)
-            eye2 = np.eye(2 * n)
-            self._linear_matrix = np.vstack([
-                np.zeros((n, 2 * n)), -eye2, eye2, np.block([[-leak, leak], [leak, -leak]])])
-            self._linear_offset = np.concatenate(
-                [np.zeros(n), self._supply2, -self._tank2, np.zeros(2 * n)])
-            self._error_rows = np.concatenate([joints_index, joints_index])
-            self._error_columns = np.arange(2 * n)
-            self._spool_matrix = np.block([[np.diag(self._spool_a0[0]), np.diag(self._spool_a1[0])],
-                                           [np.diag(self._spool_a0[1]), np.diag(self._spool_a1[1])]])
-        # Error-derivative filter: de <- keep de + rate (e - e_prev).
-        self._derivative_keep = 1.0 - self.derivative_alpha
-        self._derivative_rate = self.derivative_alpha / h
-        # Per sub-step times k h and 0.5 k h, shape (substeps, 1).
-        self._substep_times = np.array([[k * h] for k in range(self.substeps)])
-        self._substep_half_times = np.array([[0.5 * k * h] for k in range(self.substeps)])
-        self._work = {name: np.zeros(size * n) for name, size in [
-            ("load2", 2), ("load", 1), ("error", 1), ("diff", 1), ("u", 1), ("spool", 2),
-            ("open", 4), ("dp", 4), ("sq", 4), ("s4", 4), ("root4", 4), ("g", 4), ("dg", 4),
-            ("flow", 2), ("slope", 2), ("leak", 2), ("linear", 7), ("spool_flat", 2)]}
-        self._work["spool"] = self._work["spool"].reshape(2, n)
+        # The compiled step's per-joint constants, one row each (`_JOINT_ROWS`); the row
+        # `desired` receives each step's torque command.
+        values = {
+            "q_lower": self.q_lower, "q_upper": self.q_upper, "c0": self._c0, "c1": self._c1,
+            "c2": self._c2, "c1_half": self._c1 / 2, "c2_third": self._c2 / 3,
+            "x_lower": self.x_lower, "stroke": self.stroke, "area_a": self.area_a,
+            "area_b": self.area_b, "dead_volume": self.dead_volume, "beta_h": self.beta * h,
+            "leak": self.leak, "kp": self.kp, "kd": self.kd,
+            # error-derivative filter: de <- keep de + rate (e - e_prev)
+            "keep": 1.0 - self.derivative_alpha, "rate": self.derivative_alpha / h,
+            "lead": self.lead, "offset": self.offset, "null": self.null_opening, "kv": self.kv,
+            "supply": self.supply, "tank": self.tank, "laminar_sq": self.laminar ** 2,
+            "period": np.full(n, self.period), "desired": np.zeros(n)}
+        self._joint_table = np.array([values[row] for row in _JOINT_ROWS], dtype=float)
+        # Spool ZOH step: [xv; xv'] <- [A00; A10] xv + [A01; A11] xv' + [B0; B1] u, as rows
+        # [A00, A10, A01, A11, B0, B1].
+        self._spool_table = np.array([self.spool_a[:, 0, 0], self.spool_a[:, 1, 0],
+                                      self.spool_a[:, 0, 1], self.spool_a[:, 1, 1],
+                                      self.spool_b[:, 0], self.spool_b[:, 1]])
+        # Per sub-step k: [k h, 0.5 k h].
+        self._substep_times = np.array([[k * h, 0.5 * k * h] for k in range(self.substeps)])
+        # The last sub-step's valve command.
+        self._valve_command = np.zeros(n)
 
     # --- geometry -------------------------------------------------------------------------
     def _primitive(self, q):
@@ -565,138 +654,18 @@ class HydraulicCore:
                 the last period.
             valve_command_out: optional array (N,) receiving the last valve command.
 
-        Cost: the update runs every control tick, so it is written for few numpy calls on
-        tiny arrays: everything that does not depend on the sub-step's pressures or spool
-        (piston motion, chamber volumes, velocity compensation) is computed for all sub-steps
-        at once before the loop, and the loop works in place on preallocated arrays (clipping
-        with np.maximum/np.minimum: np.clip is a Python wrapper costing several ufunc calls).
+        Cost: the update runs every control tick, so all of it but the velocity
+        compensation's gain schedule runs in the compiled `_step` (numba): scalar loops over
+        the joints and sub-steps, on the constants of `_joint_table`.
         """
-        n = self.num_joints
-        n2 = 2 * n
-        spool = state[0:n2].reshape(2, n)
-        xv = state[0:n]
-        xvd = state[n:n2]
-        pressures = state[n2:4 * n]
-        e_prev = state[4 * n:5 * n]
-        de = state[5 * n:6 * n]
-        xdot_prev = state[6 * n:7 * n]
-        w = self._work
-        qc = np.minimum(np.maximum(q, self.q_lower), self.q_upper)
-        r = self._c0 + qc * (self._c1 + qc * self._c2)
-        x = qc * (self._c0 + qc * (self._c1_half + qc * self._c2_third)) - self.x_lower
-        xdot = r * v
-        # Piston acceleration over the last period; the velocity is extrapolated with it over
-        # the sub-steps, and the compensation leads by `lead`.
-        xddot = (xdot - xdot_prev) * (1.0 / self.period)
-        xdot_prev[:] = xdot
-        kvc = self.velocity_compensation_gain(q)
-        # Every sub-step's piston velocity, compensation, position, motion flow [a; b] and
-        # chamber volumes [a; b], shape (substeps, .).
-        times = self._substep_times
-        xdot_all = xdot + xddot * times
-        vc_all = kvc * (xdot_all + self.lead * xddot) + self.offset
-        xk_all = np.minimum(np.maximum(
-            x + (xdot + xddot * self._substep_half_times) * times, 0.0), self.stroke)
-        motion_all = xdot_all[:, self._pair] * self._motion_coefficients
-        volume_all = self._volume_constant + self._volume_slope * xk_all[:, self._pair]
-        # Linearly implicit Euler per chamber, p+ = p + h beta/V f / (1 - h beta/V df/dp),
-        # written p+ = p + f / (V / (h beta) - df/dp); the leak's part of -df/dp is constant.
-        denominator_all = volume_all / self._beta_h2 + self._leak2
-        # Load cell r(q) F = [r Aa; -r Ab] . [pa; pb].
-        r_area2 = r[self._pair] * self._signed_area2
-        kp, kd = self.kp, self.kd
-        use_kd = bool(np.any(kd))
-        keep, rate = self._derivative_keep, self._derivative_rate
-        a0, a1, b2 = self._spool_a0, self._spool_a1, self._spool_b2
-        load2, load, error, diff, u = w["load2"], w["load"], w["error"], w["diff"], w["u"]
-        spool_new, opening, dp, sq, s4 = w["spool"], w["open"], w["dp"], w["sq"], w["s4"]
-        root4, g, dg, flow, slope = w["root4"], w["g"], w["dg"], w["flow"], w["slope"]
-        dp_supply, dp_tank = dp[:n2], dp[n2:]
-        laminar_sq = self._laminar4_sq
-        dense = self._dense
-        if dense:
-            linear_matrix, linear_offset = self._linear_matrix, self._linear_offset
-            linear_matrix[self._error_rows, self._error_columns] = -r_area2
-            linear_offset[:n] = desired_torque
-            linear = w["linear"]
-            error = linear[:n]
-            dp = linear[n:5 * n]
-            leak_flow = linear[5 * n:]
-            spool_matrix = self._spool_matrix
-            spool_flat = state[0:n2]
-            spool_flat_new = w["spool_flat"]
-            spool_new = spool_flat_new.reshape(2, n)
-        for k in range(self.substeps):
-            # Force loop on the load cell (r(q) F).
-            if dense:
-                np.dot(linear_matrix, pressures, out=linear)
-                linear += linear_offset
-            else:
-                np.multiply(r_area2, pressures, out=load2)
-                np.add(load2[:n], load2[n:], out=load)
-                np.subtract(desired_torque, load, out=error)
-            np.subtract(error, e_prev, out=diff)
-            de *= keep
-            diff *= rate
-            de += diff
-            e_prev[:] = error
-            np.multiply(kp, error, out=u)
-            if use_kd:
-                u += kd * de
-            u += vc_all[k]
-            np.maximum(u, -1.0, out=u)
-            np.minimum(u, 1.0, out=u)
-            # Spool, exact ZOH step, limited to its travel.
-            if dense:
-                np.dot(spool_matrix, spool_flat, out=spool_flat_new)
-                spool_new += b2 * u
-                spool_flat[:] = spool_flat_new
-            else:
-                np.multiply(a0, xv, out=spool_new)
-                spool_new += a1 * xvd
-                spool_new += b2 * u
-                spool[:] = spool_new
-            np.maximum(xv, -1.0, out=xv)
-            np.minimum(xv, 1.0, out=xv)
-            # Metering edges [supply->a, supply->b, a->tank, b->tank]: xv > 0 opens the first
-            # and the last, xv < 0 the middle two; plus the null opening.
-            np.take(xv, self._edge_index, out=opening)
-            opening *= self._edge_sign
-            np.maximum(opening, 0.0, out=opening)
-            opening += self._null4
-            # Orifice law, regularised: g = dp / (dp^2 + dl^2)^(1/4), dp = [ps - p; p - pt],
-            # and dg/d(dp) = (dp^2 / 2 + dl^2) / (dp^2 + dl^2)^(5/4).
-            if not dense:
-                np.subtract(self._supply2, pressures, out=dp_supply)
-                np.subtract(pressures, self._tank2, out=dp_tank)
-            np.multiply(dp, dp, out=sq)
-            np.add(sq, laminar_sq, out=s4)
-            np.sqrt(s4, out=root4)
-            np.sqrt(root4, out=root4)
-            np.divide(dp, root4, out=g)
-            sq *= 0.5
-            sq += laminar_sq
-            root4 *= s4
-            np.divide(sq, root4, out=dg)
-            g *= opening
-            dg *= opening
-            # Chamber flows [a; b] and -d(flow)/dp.
-            np.subtract(g[:n2], g[n2:], out=flow)
-            flow *= self._kv2
-            flow += motion_all[k]
-            if dense:
-                flow += leak_flow
-            else:
-                leak = self.leak * (pressures[:n] - pressures[n:])
-                flow[:n] -= leak
-                flow[n:] += leak
-            np.add(dg[:n2], dg[n2:], out=slope)
-            slope *= self._kv2
-            slope += denominator_all[k]
-            flow /= slope
-            pressures += flow
-            np.maximum(pressures, self._tank2, out=pressures)
-            np.minimum(pressures, self._supply2, out=pressures)
+        table = self._joint_table
+        table[_DESIRED] = desired_torque
+        # the valve offset read afresh: the tuning's open-loop runs set `offset` per step
+        table[_OFFSET] = self.offset
+        u = self._valve_command
+        _step(state, np.asarray(q, float), np.asarray(v, float),
+              np.asarray(self.velocity_compensation_gain(q), float), table,
+              self._spool_table, self._substep_times, u)
         if valve_command_out is not None:
             valve_command_out[:] = u
         return state
