@@ -254,7 +254,7 @@ class PlanarModel:
     def centroidal(self, q, v):
         """Returns (5,): CoM x, z [m] in the model frame (from O), CoM velocity x, z [m/s] and
         the angular momentum about the CoM, y component [kg m^2/s]."""
-        return np.asarray(self._kin(np.r_[q, v]), float).ravel()
+        return np.asarray(self._kin(np.concatenate((q, v))), float).ravel()
 
     def hip(self, q, v, a):
         """Returns (6,): position, velocity, acceleration (x, z) of the hip axis from O."""
