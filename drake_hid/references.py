@@ -179,14 +179,23 @@ class ReferenceSource(LeafSystem):
             + list(f.right_hand_offset_m) for f in frames])
         self.contacts = np.array([[1.0 if c else 0.0 for c in f.contact] for f in frames])
         self._vector = np.zeros(self.layout.size)
-        self.DeclareVectorOutputPort("references", self.layout.size, self._calc)
+        # The vector after the last keyframe while no sine runs (it does not change then),
+        # once computed.
+        self._held = None
+        self.DeclareVectorOutputPort("references", self.layout.size, self._calc,
+                                     prerequisites_of_calc={self.time_ticket()})
 
     def evaluate(self, t: float) -> np.ndarray:
         """Returns the reference vector at time t."""
         lay, out = self.layout, self._vector
-        out[:] = 0.0
         k = int(np.searchsorted(self.times, t, side="right")) - 1
         k = max(k, 0)
+        sine = self.config.com_sine
+        held = k + 1 >= len(self.times) and not (sine.frequency_hz > 0 and t >= sine.start_s)
+        if held and self._held is not None:
+            out[:] = self._held
+            return out
+        out[:] = 0.0
         value = self.values[k].copy()
         rate = np.zeros_like(value)
         accel = np.zeros_like(value)
@@ -213,7 +222,6 @@ class ReferenceSource(LeafSystem):
             out[lay.hand_offset[i]] = value[base:base + 3]
             out[lay.hand_velocity[i]] = rate[base:base + 3]
             out[lay.hand_acceleration[i]] = accel[base:base + 3]
-        sine = self.config.com_sine
         if sine.frequency_hz > 0 and t >= sine.start_s:
             w = 2 * math.pi * sine.frequency_hz
             phase = w * (t - sine.start_s)
@@ -221,6 +229,8 @@ class ReferenceSource(LeafSystem):
             out[lay.com_position] += amplitude * (math.cos(phase) - 1.0)
             out[lay.com_velocity] += -amplitude * w * math.sin(phase)
             out[lay.com_acceleration] += -amplitude * w * w * math.cos(phase)
+        if held:
+            self._held = out.copy()
         return out
 
     def _calc(self, context, output: BasicVector):
