@@ -7,6 +7,7 @@ leg kinematics: stance feet are assumed not to move, so the pelvis sits where th
 anchored positions put it, and its velocity makes the stance soles' velocities zero.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -208,7 +209,8 @@ class StateEstimator(LeafSystem):
 
     def _filter_orientation(self, previous, measured, omega_B):
         """Complementary filter: gyro integration, pulled towards the measured quaternion."""
-        measured = measured / np.linalg.norm(measured)
+        # |x| as np.linalg.norm computes it for a vector, sqrt(x . x), without its wrapper
+        measured = measured / math.sqrt(measured.dot(measured))
         tau = self.config.orientation_time_constant_s
         if tau <= 0 or previous is None:
             return measured.copy()
@@ -223,17 +225,21 @@ class StateEstimator(LeafSystem):
             measured = -measured
         alpha = min(1.0, dt / tau)
         blended = (1.0 - alpha) * predicted + alpha * measured
-        return blended / np.linalg.norm(blended)
+        return blended / math.sqrt(blended.dot(blended))
 
     def step(self, t, joints, quaternion, gyro, contact, memory):
         """One estimation step: returns ([q; v], the memory after this step); pure."""
-        for name, value in (("joint_state", joints), ("imu_orientation", quaternion),
-                            ("imu_angular_velocity", gyro)):
-            if not np.all(np.isfinite(value)):
-                raise SignalError(f"state estimator input {name} is not finite at t = {t}: "
-                                  f"{value}")
+        joints, quaternion, gyro = (np.asarray(value, dtype=float)
+                                    for value in (joints, quaternion, gyro))
+        if not math.isfinite(joints.sum() + quaternion.sum() + gyro.sum()):
+            # (a finite sum is all finite entries; an infinite one may be an overflow)
+            for name, value in (("joint_state", joints), ("imu_orientation", quaternion),
+                                ("imu_angular_velocity", gyro)):
+                if not np.all(np.isfinite(value)):
+                    raise SignalError(f"state estimator input {name} is not finite at t = "
+                                      f"{t}: {value}")
         memory = np.array(memory, dtype=float)
-        if not np.any(quaternion):
+        if not quaternion.any():
             # The sensors' outputs before their initialization events ran (another system's
             # initialization may evaluate the direct output then): report the initial state.
             return self._initial_state.copy(), memory
