@@ -1,0 +1,130 @@
+"""What a simulation step costs outside the controller's tick (a benchmark, not a test).
+
+Two parts (docs/performance.md, "Simulation step"):
+
+1. The real-time factor (the run summary's `realtime_factor`: simulated time over the wall time
+   of Initialize + AdvanceTo, headless) of the four loops of issue 16: momentum_balance with
+   ideal actuators, and diagrams/experiments.yaml push_recovery (capture planner on) with ideal
+   actuators, hydraulic actuators, and hydraulic actuators + sensors + estimator. The variants
+   alternate, `--repeats` times, so that a change of machine load hits all alike; median and
+   max over the repeats, and the controller tick's median for reference.
+2. Per-call times of the parts of a step that are not the controller's `compute`, on a
+   full-loop push_recovery state (hydraulic, sensors, estimator, planner) simulated to
+   `--at` s: the hydraulic update, FootContactForces, ReferenceSource, the estimator's step,
+   the IMU's and one F/T sensor's true readings, the capture planner's output and its
+   relinearisation of all knots. Each is called `--calls` times; median, p99, max.
+
+    python benchmarks/bench_simulation_step.py [--repeats 2] [--duration 4] [--calls 2000]
+        [--skip-runs]
+"""
+
+import argparse
+import pathlib
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import BasicVector
+
+from bench_controller import stats  # the benchmarks' one distribution line
+from drake_hid.builder import build_diagram
+from drake_hid.scenario import load_scenario
+from drake_hid.simulation import run_scenario
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+FULL = "{actuator: hydraulic, sensors: {enabled: true}, estimator: {enabled: true}}"
+LOOPS = {
+    "momentum_balance ideal": ("scenarios.yaml", "momentum_balance", "{}"),
+    "push_recovery ideal": ("experiments.yaml", "push_recovery", "{}"),
+    "push_recovery hydraulic": ("experiments.yaml", "push_recovery", "{actuator: hydraulic}"),
+    "push_recovery hydraulic+sensors+estimator": ("experiments.yaml", "push_recovery", FULL),
+}
+
+
+def realtime_factors(repeats, duration):
+    results = {name: [] for name in LOOPS}
+    ticks = {name: [] for name in LOOPS}
+    for _ in range(repeats):
+        for name, (file, scenario_name, text) in LOOPS.items():
+            scenario = load_scenario(ROOT / "diagrams" / file, scenario_name, text)
+            summary = run_scenario(scenario, duration_s=duration).summary
+            results[name].append(summary["realtime_factor"])
+            ticks[name].append(summary["tick_ms_median"])
+    print(f"real-time factor, {duration:g} s runs, {repeats} repeats (median / max):")
+    for name in LOOPS:
+        print(f"  {name:<44} {np.median(results[name]):5.3f} / {np.max(results[name]):5.3f}"
+              f"   (controller tick median {np.median(ticks[name]):.3f} ms)")
+
+
+def timed(function, calls):
+    times = []
+    for _ in range(calls):
+        start = time.perf_counter()
+        function()
+        times.append(1e3 * (time.perf_counter() - start))
+    return times
+
+
+def component_times(at, calls):
+    scenario = load_scenario(ROOT / "diagrams" / "experiments.yaml", "push_recovery", FULL)
+    built = build_diagram(scenario)
+    simulator = Simulator(built.diagram)
+    root = simulator.get_mutable_context()
+    built.plant.SetPositionsAndVelocities(built.plant.GetMyMutableContextFromRoot(root),
+                                          built.initial_state)
+    simulator.Initialize()
+    simulator.AdvanceTo(at)
+    diagram = built.diagram
+
+    def system(name):
+        sub = diagram.GetSubsystemByName(name)
+        return sub, sub.GetMyContextFromRoot(root)
+
+    print(f"per call, on the full-loop push_recovery state at t = {at:g} s ({calls} calls):")
+    actuator, actuator_context = system("hydraulic_actuators")
+    state = actuator_context.get_discrete_state(0).value().copy()
+    tau, xq = actuator._inputs(actuator_context)
+    n = actuator.num_joints
+    u = np.zeros(n)
+    stats("hydraulic update (core.step)",
+          timed(lambda: actuator.core.step(state, tau, xq[:n], xq[n:], u), calls))
+    feet, feet_context = system("foot_contact_forces")
+    out = BasicVector(feet.get_output_port().size())
+    stats("FootContactForces", timed(lambda: feet._calc(feet_context, out), calls))
+    references = built.references
+    stats("ReferenceSource.evaluate", timed(lambda: references.evaluate(root.get_time()), calls))
+    estimator, estimator_context = system("state_estimator")
+    inputs = [np.array(value) for value in estimator._inputs(estimator_context)]
+    memory = estimator_context.get_discrete_state(estimator._memory_index).value().copy()
+    t = root.get_time()
+    stats("StateEstimator.step", timed(lambda: estimator.step(t, *inputs, memory), calls))
+    imu, imu_context = system("imu")
+    stats("Imu true readings", timed(lambda: imu._true_readings(imu_context), calls))
+    force_torque, force_torque_context = system("l_ft_sensor_sensor")
+    stats("ForceTorqueSensor true wrench",
+          timed(lambda: force_torque._true(force_torque_context), calls))
+    planner, planner_context = system("capture_planner")
+    out = BasicVector(planner.GetOutputPort("references").size())
+    stats("CapturePlanner references",
+          timed(lambda: planner._calc_references(planner_context, out), calls))
+    sqp = planner.sqp
+    xd = planner_context.get_discrete_state(planner.state_index).get_value()
+    plan = xd[planner.HEADER:].reshape(sqp.n, 9).copy()
+    stats("planner relinearisation", timed(lambda: sqp._knot_rows(plan), max(calls // 10, 10)))
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--duration", type=float, default=4.0)
+    parser.add_argument("--calls", type=int, default=2000)
+    parser.add_argument("--at", type=float, default=0.5, help="state of the per-call timings [s]")
+    parser.add_argument("--skip-runs", action="store_true", help="only the per-call timings")
+    args = parser.parse_args()
+    component_times(args.at, args.calls)
+    if not args.skip_runs:
+        realtime_factors(args.repeats, args.duration)
+
+
+if __name__ == "__main__":
+    main()
