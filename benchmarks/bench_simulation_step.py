@@ -14,11 +14,16 @@ Two parts (docs/performance.md, "Simulation step"):
    the IMU's and one F/T sensor's true readings, the capture planner's output and its
    relinearisation of all knots. Each is called `--calls` times; median, p99, max.
 
+3. With `--memory DURATION`: the process's RSS at every simulated second of one full-loop
+   push_recovery run of DURATION s, its growth after the first second (issue 16: <= 10 MB over
+   60 s) and the size of the logs the run returns.
+
     python benchmarks/bench_simulation_step.py [--repeats 2] [--duration 4] [--calls 2000]
-        [--skip-runs]
+        [--skip-runs] [--memory 60]
 """
 
 import argparse
+import os
 import pathlib
 import time
 
@@ -113,6 +118,37 @@ def component_times(at, calls):
     stats("planner relinearisation", timed(lambda: sqp._knot_rows(plan), max(calls // 10, 10)))
 
 
+def memory_growth(duration):
+    from drake_hid import simulation
+
+    page = os.sysconf("SC_PAGE_SIZE")
+
+    def rss_mb():
+        with open("/proc/self/statm") as statm:
+            return int(statm.read().split()[1]) * page / 2**20
+
+    samples = {}
+
+    def record(progress, t, root_context=None):   # the fall monitor calls it every 10 ms
+        samples.setdefault(int(t + 1e-9), rss_mb())
+
+    scenario = load_scenario(ROOT / "diagrams" / "experiments.yaml", "push_recovery", FULL)
+    original = simulation.Progress.__call__
+    simulation.Progress.__call__ = record
+    try:
+        result = run_scenario(scenario, duration_s=duration)
+    finally:
+        simulation.Progress.__call__ = original
+    last = max(samples)
+    logs = sum(value.nbytes for value in result.logs.values()) / 2**20
+    print(f"memory, full-loop push_recovery {duration:g} s (realtime_factor "
+          f"{result.summary['realtime_factor']:.3f}): RSS {samples[1]:.1f} MB at 1 s, "
+          f"{samples[last]:.1f} MB at {last} s: growth {samples[last] - samples[1]:.1f} MB; "
+          f"the run's logs {logs:.1f} MB")
+    print("  RSS every 10 s: " + ", ".join(f"{t} s {mb:.1f}" for t, mb in samples.items()
+                                           if t % 10 == 0))
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=2)
@@ -120,10 +156,14 @@ def main():
     parser.add_argument("--calls", type=int, default=2000)
     parser.add_argument("--at", type=float, default=0.5, help="state of the per-call timings [s]")
     parser.add_argument("--skip-runs", action="store_true", help="only the per-call timings")
+    parser.add_argument("--memory", type=float, default=0.0, metavar="DURATION",
+                        help="also the RSS growth of a full-loop run this long [s]")
     args = parser.parse_args()
     component_times(args.at, args.calls)
     if not args.skip_runs:
         realtime_factors(args.repeats, args.duration)
+    if args.memory > 0:
+        memory_growth(args.memory)
 
 
 if __name__ == "__main__":
