@@ -208,14 +208,18 @@ class PlanarSqp:
         self.box_hi = np.tile(np.r_[self.q_hi, P.v_max, np.full(3, 500.0)], n)
         self.box = prog.AddBoundingBoxConstraint(self.box_lo, self.box_hi, self.z)
         prog.AddBoundingBoxConstraint(0.0, np.inf, self.s)
-        m = self.ROWS * n
-        self.A = np.zeros((m, 10 * n))
-        for k in range(n):
-            self.A[self.ROWS * k + 6:self.ROWS * k + 11, 9 * n + k] = 1.0
-        self.lb = np.zeros(m)
-        self.ub = np.full(m, np.inf)
-        self.rows = prog.AddLinearConstraint(self.A, np.full(m, -np.inf), self.ub,
-                                             np.r_[self.z, self.s])
+        # One constraint per knot k on (z_k, s_k): lb_k <= [G_k, slack column] (z_k, s_k), the
+        # knot's rows linearised (ROWS x 10 blocks; the slack softens rows 6-10). Per-knot
+        # blocks rather than one (ROWS n) x (10 n) matrix: updating a block costs microseconds,
+        # the whole dense matrix's conversion to sparse about half a millisecond.
+        ROWS = self.ROWS
+        self.A = np.zeros((n, ROWS, 10))
+        self.A[:, 6:11, 9] = 1.0
+        self.lb = np.zeros((n, ROWS))
+        self.ub = np.full(ROWS, np.inf)
+        self.rows = [prog.AddLinearConstraint(self.A[k], np.full(ROWS, -np.inf), self.ub,
+                                              np.r_[self.z[9 * k:9 * k + 9], self.s[k:k + 1]])
+                     for k in range(n)]
         diagonal = np.zeros((n, 9))
         diagonal[:N, :3] = h * config.posture_weight
         diagonal[:N, 3:6] = h * config.velocity_weight
@@ -235,11 +239,6 @@ class PlanarSqp:
         self.prog = prog
         self.solver = ClarabelSolver()
         self.options = SolverOptions()
-        # A's knot blocks A[ROWS k:ROWS (k + 1), 9 k:9 k + 9] as one (n, ROWS, 9) view.
-        row_stride, column_stride = self.A.strides
-        self._A_blocks = np.lib.stride_tricks.as_strided(
-            self.A, shape=(n, self.ROWS, 9),
-            strides=(self.ROWS * row_stride + 9 * column_stride, row_stride, column_stride))
         # the model's inputs (q, v, a, f_push_x) of every knot, by rows (f_push_x = 0)
         self._z_rows = np.zeros((10, n))
 
@@ -282,15 +281,15 @@ class PlanarSqp:
         knot widened from the padded range to the URDF's limits (`relaxed` says so). Returns
         (plan (n, 9), largest slack), or (None, nan) if that failed too (`last_status` says
         how)."""
-        n, ROWS = self.n, self.ROWS
+        n = self.n
         guess = guess.copy()
         guess[0, :6] = np.r_[q0, v0]
         R, G = self._knot_rows(guess)
-        self._A_blocks[:] = G
-        lb = self.lb.reshape(n, ROWS)
+        A, lb = self.A, self.lb
+        A[:, :, :9] = G
         for k in range(n):
             np.subtract(G[k] @ guess[k], R[k], out=lb[k])
-        self.rows.evaluator().UpdateCoefficients(self.A, self.lb, self.ub)
+            self.rows[k].evaluator().UpdateCoefficients(A[k], lb[k], self.ub)
         flat = guess.ravel()
         b = -self.weights * self.target - self.proximal * flat
         self.linear_cost.evaluator().UpdateCoefficients(b, 0.0)
