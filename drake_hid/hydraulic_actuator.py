@@ -62,7 +62,10 @@ def _step(state, q, v, kvc, joint, spool, substep_times, u_out):  # pragma: no c
     """`HydraulicCore.step`, compiled: per joint the piston's motion over the period, then per
     sub-step and joint the force loop, the spool's ZOH step and the chambers' linearly implicit
     Euler step. `state` (7N) is updated in place; `joint` holds the per-joint constants by
-    rows (`HydraulicCore._JOINT_ROWS`), `spool` the ZOH rows [A0; A1; B] of (xv, xv')."""
+    rows (`HydraulicCore._JOINT_ROWS`), `spool` the spool's ZOH coefficients by rows
+    [A00, A10, A01, A11, B0, B1] ((xv, xv') <- A (xv, xv') + B u), `substep_times` the rows
+    [k h, k h / 2] of the sub-steps. Non-finite values propagate as in numpy (min/max keep a
+    NaN first argument)."""
     n = q.shape[0]
     substeps = substep_times.shape[0]
     period = joint[_PERIOD, 0]
