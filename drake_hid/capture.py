@@ -208,14 +208,18 @@ class PlanarSqp:
         self.box_hi = np.tile(np.r_[self.q_hi, P.v_max, np.full(3, 500.0)], n)
         self.box = prog.AddBoundingBoxConstraint(self.box_lo, self.box_hi, self.z)
         prog.AddBoundingBoxConstraint(0.0, np.inf, self.s)
-        m = self.ROWS * n
-        self.A = np.zeros((m, 10 * n))
-        for k in range(n):
-            self.A[self.ROWS * k + 6:self.ROWS * k + 11, 9 * n + k] = 1.0
-        self.lb = np.zeros(m)
-        self.ub = np.full(m, np.inf)
-        self.rows = prog.AddLinearConstraint(self.A, np.full(m, -np.inf), self.ub,
-                                             np.r_[self.z, self.s])
+        # One constraint per knot k on (z_k, s_k): lb_k <= [G_k, slack column] (z_k, s_k), the
+        # knot's rows linearised (ROWS x 10 blocks; the slack softens rows 6-10). Per-knot
+        # blocks rather than one (ROWS n) x (10 n) matrix: updating a block costs microseconds,
+        # the whole dense matrix's conversion to sparse about half a millisecond.
+        ROWS = self.ROWS
+        self.A = np.zeros((n, ROWS, 10))
+        self.A[:, 6:11, 9] = 1.0
+        self.lb = np.zeros((n, ROWS))
+        self.ub = np.full(ROWS, np.inf)
+        self.rows = [prog.AddLinearConstraint(self.A[k], np.full(ROWS, -np.inf), self.ub,
+                                              np.r_[self.z[9 * k:9 * k + 9], self.s[k:k + 1]])
+                     for k in range(n)]
         diagonal = np.zeros((n, 9))
         diagonal[:N, :3] = h * config.posture_weight
         diagonal[:N, 3:6] = h * config.velocity_weight
@@ -235,33 +239,39 @@ class PlanarSqp:
         self.prog = prog
         self.solver = ClarabelSolver()
         self.options = SolverOptions()
-        self.G = np.zeros((self.ROWS, 9))
-        self.R = np.zeros(self.ROWS)
+        # the model's inputs (q, v, a, f_push_x) of every knot, by rows (f_push_x = 0)
+        self._z_rows = np.zeros((10, n))
 
-    def _knot_rows(self, zk):
-        """Rows r(zk) >= 0 (scaled to about 1) and their gradient at one knot."""
+    def _knot_rows(self, knots):
+        """Rows r(z) >= 0 (scaled to about 1) and their gradients at every knot of `knots`
+        ((K, 9)): R (K, 17) and G (K, 17, 9), all knots at once."""
         L, w, tau_max = self.limits, self.weight, self.tau_max
-        q, v, a = zk[:3], zk[3:6], zk[6:]
-        y = self.model.outputs(q, v, a)
-        J = self.model.outputs_jacobian(np.r_[zk, 0.0])[:, :9]
-        tau, fx, fz, moment = y[:3], y[3], y[4], y[5]
-        R, G = self.R, self.G
-        G[:] = 0.0
-        R[0:6:2], R[1:6:2] = 1 - tau / tau_max, 1 + tau / tau_max
-        G[0:6:2], G[1:6:2] = -J[:3] / tau_max[:, None], J[:3] / tau_max[:, None]
-        R[6:9] = np.array([fz, L.mu * fz - fx, L.mu * fz + fx]) / w
-        G[6], G[7], G[8] = J[4] / w, (L.mu * J[4] - J[3]) / w, (L.mu * J[4] + J[3]) / w
+        count = len(knots)
+        z = self._z_rows[:, :count]
+        z[:9] = knots.T
+        y, jacobian = self.model.outputs_batch(z)
+        J = jacobian[:, :9].transpose(2, 0, 1)          # (K, 6, 9)
+        q, a = knots[:, :3], knots[:, 6:]
+        tau, fx, fz, moment = y[:3].T, y[3], y[4], y[5]
+        R = np.empty((count, self.ROWS))
+        G = np.zeros((count, self.ROWS, 9))
+        R[:, 0:6:2], R[:, 1:6:2] = 1 - tau / tau_max, 1 + tau / tau_max
+        G[:, 0:6:2], G[:, 1:6:2] = -J[:, :3] / tau_max[:, None], J[:, :3] / tau_max[:, None]
+        R[:, 6], R[:, 7], R[:, 8] = fz / w, (L.mu * fz - fx) / w, (L.mu * fz + fx) / w
+        G[:, 6] = J[:, 4] / w
+        G[:, 7] = (L.mu * J[:, 4] - J[:, 3]) / w
+        G[:, 8] = (L.mu * J[:, 4] + J[:, 3]) / w
         scale = 10.0 / w      # CoP rows: moments about the CoP bounds [N m] / (0.1 m x weight)
-        R[9] = (-moment - L.x_heel * fz) * scale          # CoP = -moment / fz >= x_heel
-        R[10] = (L.x_toe * fz + moment) * scale           # CoP <= x_toe
-        G[9] = (-J[5] - L.x_heel * J[4]) * scale
-        G[10] = (L.x_toe * J[4] + J[5]) * scale
+        R[:, 9] = (-moment - L.x_heel * fz) * scale       # CoP = -moment / fz >= x_heel
+        R[:, 10] = (L.x_toe * fz + moment) * scale        # CoP <= x_toe
+        G[:, 9] = (-J[:, 5] - L.x_heel * J[:, 4]) * scale
+        G[:, 10] = (L.x_toe * J[:, 4] + J[:, 5]) * scale
         t_lo, t_hi = np.tanh(q - self.q_lo), np.tanh(q - self.q_hi)
-        R[11::2] = a / L.gain + t_lo                      # a >= -gain tanh(q - q_lo')
-        R[12::2] = -t_hi - a / L.gain                     # a <= -gain tanh(q - q_hi')
+        R[:, 11::2] = a / L.gain + t_lo                   # a >= -gain tanh(q - q_lo')
+        R[:, 12::2] = -t_hi - a / L.gain                  # a <= -gain tanh(q - q_hi')
         for j in range(3):
-            G[11 + 2 * j, 6 + j], G[11 + 2 * j, j] = 1 / L.gain, 1 - t_lo[j] ** 2
-            G[12 + 2 * j, 6 + j], G[12 + 2 * j, j] = -1 / L.gain, -(1 - t_hi[j] ** 2)
+            G[:, 11 + 2 * j, 6 + j], G[:, 11 + 2 * j, j] = 1 / L.gain, 1 - t_lo[:, j] ** 2
+            G[:, 12 + 2 * j, 6 + j], G[:, 12 + 2 * j, j] = -1 / L.gain, -(1 - t_hi[:, j] ** 2)
         return R, G
 
     def solve(self, q0, v0, guess):
@@ -271,14 +281,15 @@ class PlanarSqp:
         knot widened from the padded range to the URDF's limits (`relaxed` says so). Returns
         (plan (n, 9), largest slack), or (None, nan) if that failed too (`last_status` says
         how)."""
-        n, ROWS = self.n, self.ROWS
+        n = self.n
         guess = guess.copy()
         guess[0, :6] = np.r_[q0, v0]
+        R, G = self._knot_rows(guess)
+        A, lb = self.A, self.lb
+        A[:, :, :9] = G
         for k in range(n):
-            R, G = self._knot_rows(guess[k])
-            self.A[ROWS * k:ROWS * (k + 1), 9 * k:9 * k + 9] = G
-            self.lb[ROWS * k:ROWS * (k + 1)] = G @ guess[k] - R
-        self.rows.evaluator().UpdateCoefficients(self.A, self.lb, self.ub)
+            np.subtract(G[k] @ guess[k], R[k], out=lb[k])
+            self.rows[k].evaluator().UpdateCoefficients(A[k], lb[k], self.ub)
         flat = guess.ravel()
         b = -self.weights * self.target - self.proximal * flat
         self.linear_cost.evaluator().UpdateCoefficients(b, 0.0)

@@ -1,17 +1,27 @@
 """The project's decorator for compiled kernels (numba).
 
-A kernel is compiled on its first call and cached on disk (numba's cache: `__pycache__` beside
-its module, else the user's cache directory, or NUMBA_CACHE_DIR), so that a later process loads
-it in milliseconds. Where no cache location can be written (a read-only install run without a
-writable home), it is compiled in each process instead of failing at import.
+A kernel is compiled on its first call (or, given a signature, when its module is imported) and
+cached on disk (numba's cache: `__pycache__` beside its module, else the user's cache directory,
+or NUMBA_CACHE_DIR), so that a later process loads it in milliseconds. Where no cache location
+can be written (a read-only install run without a writable home), it is compiled in each
+process instead of failing at import.
 """
 
 from numba import njit
 
 
-def kernel(function):
-    """`numba.njit(cache=True)`, or `numba.njit` where numba finds nowhere to cache."""
+def kernel(function_or_signature):
+    """`numba.njit(cache=True)`, or `numba.njit` where numba finds nowhere to cache.
+
+    Use as `@kernel`, or `@kernel("void(float64[:], ...)")` to compile eagerly for one
+    signature."""
+    if callable(function_or_signature):
+        return _compile(function_or_signature, ())
+    return lambda function: _compile(function, (function_or_signature,))
+
+
+def _compile(function, signature):
     try:
-        return njit(cache=True)(function)
+        return njit(*signature, cache=True)(function)
     except RuntimeError:
-        return njit(function)
+        return njit(*signature)(function)

@@ -183,7 +183,11 @@ class ReferenceSource(LeafSystem):
         self._time_list = self.times.tolist()
         self._maps = self._index_maps()
         self._sine_amplitude = np.asarray(config.com_sine.amplitude_m, dtype=float)
-        self.DeclareVectorOutputPort("references", self.layout.size, self._calc)
+        # The vector after the last keyframe while no sine runs (it does not change then),
+        # once computed.
+        self._held = None
+        self.DeclareVectorOutputPort("references", self.layout.size, self._calc,
+                                     prerequisites_of_calc={self.time_ticket()})
 
     def _index_maps(self):
         """Where value, rate and acceleration entries of a keyframe go in the output vector:
@@ -216,8 +220,14 @@ class ReferenceSource(LeafSystem):
         """Returns the reference vector at time t."""
         lay, out = self.layout, self._vector
         value_out, value_source, rate_out, accel_out, rate_source = self._maps
-        out[:] = 0.0
         k = max(bisect.bisect_right(self._time_list, t) - 1, 0)
+        sine = self.config.com_sine
+        held = (k + 1 >= len(self._time_list)
+                and not (sine.frequency_hz > 0 and t >= sine.start_s))
+        if held and self._held is not None:
+            out[:] = self._held
+            return out
+        out[:] = 0.0
         value = self.values[k]
         out[lay.contact] = self.contacts[k]
         if k + 1 < len(self._time_list):
@@ -234,7 +244,6 @@ class ReferenceSource(LeafSystem):
             out[accel_out] = accel[rate_source]
         out[lay.com_position] = self.initial_com + value[0:3]
         out[value_out] = value[value_source]
-        sine = self.config.com_sine
         if sine.frequency_hz > 0 and t >= sine.start_s:
             w = 2 * math.pi * sine.frequency_hz
             phase = w * (t - sine.start_s)
@@ -242,6 +251,8 @@ class ReferenceSource(LeafSystem):
             out[lay.com_position] += amplitude * (math.cos(phase) - 1.0)
             out[lay.com_velocity] += -amplitude * w * math.sin(phase)
             out[lay.com_acceleration] += -amplitude * w * w * math.cos(phase)
+        if held:
+            self._held = out.copy()
         return out
 
     def _calc(self, context, output: BasicVector):
