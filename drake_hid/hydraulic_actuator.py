@@ -601,9 +601,6 @@ class HydraulicCore:
         return self._schedule_k_flat.take(knot) + self._schedule_slope_flat.take(knot) * (
             q - self._schedule_q_flat.take(knot))
 
-    def set_velocity_compensation(self, enabled: bool) -> None:
-        self.velocity_compensation_enabled = bool(enabled)
-
     # --- state ----------------------------------------------------------------------------
     def initial_state(self, torque: np.ndarray | None = None,
                       q: np.ndarray | None = None) -> np.ndarray:
@@ -637,14 +634,6 @@ class HydraulicCore:
         return self.moment_arm(q) * self.piston_force(state)
 
     # --- dynamics -------------------------------------------------------------------------
-    def _orifice(self, dp):
-        """Regularised sign(dp) sqrt(|dp|) and its derivative, laminar below `laminar`."""
-        s = dp * dp + self.laminar * self.laminar
-        root4 = np.sqrt(np.sqrt(s))
-        g = dp / root4
-        dg = (0.5 * dp * dp + self.laminar * self.laminar) / (s * root4)
-        return g, dg
-
     def step(self, state: np.ndarray, desired_torque: np.ndarray, q: np.ndarray,
              v: np.ndarray, valve_command_out: np.ndarray | None = None) -> np.ndarray:
         """Advances `state` (shape (7N,)) by one period in place and returns it.

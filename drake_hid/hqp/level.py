@@ -11,10 +11,6 @@ from drake_hid.errors import HqpError
 from drake_hid.hqp.kernels import squared_row_norm_range
 from drake_hid.hqp.rows import CascadeRows, non_finite_rows_error, rescaled_rows
 
-# Statuses a LevelSolution can carry (see LevelSolution.status).
-LEVEL_STATUSES = ("qp", "closed_form", "deferred", "skipped", "failed")
-
-
 def _describe_shape(value):
     """What a value that numpy could not make an array of looks like: "2 rows of lengths
     [2, 1]" for the ragged [[1, 2], [3]]."""
