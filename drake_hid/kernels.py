@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from drake_hid.compiled import kernel
 
 
@@ -78,23 +77,27 @@ def contact_checks(wrenches, R_cop, R_friction, p_WS, in_contact, rectangles, mu
             for c in range(3):
                 cops[3 * i + c] = p_WS[i, c]
             continue
-        n_C = np.zeros(3)
-        f_C = np.zeros(3)
-        f_F = np.zeros(3)
-        for c in range(3):
-            for r in range(3):
-                n_C[c] += R_cop[i, r, c] * wrenches[6 * i + r]
-                f_C[c] += R_cop[i, r, c] * wrenches[6 * i + 3 + r]
-                f_F[c] += R_friction[i, r, c] * wrenches[6 * i + 3 + r]
+        # The wrench in the CoP frame (n_C, f_C) and the force in the friction frame (f_F).
+        n0 = n1 = f0 = f1 = f2 = g0 = g1 = g2 = 0.0
+        for r in range(3):
+            n = wrenches[6 * i + r]
+            f = wrenches[6 * i + 3 + r]
+            n0 += R_cop[i, r, 0] * n
+            n1 += R_cop[i, r, 1] * n
+            f0 += R_cop[i, r, 0] * f
+            f1 += R_cop[i, r, 1] * f
+            f2 += R_cop[i, r, 2] * f
+            g0 += R_friction[i, r, 0] * f
+            g1 += R_friction[i, r, 1] * f
+            g2 += R_friction[i, r, 2] * f
         # The friction rows also bound an unloaded foot's tangential force (f_z = 0).
-        friction_violation = max(friction_violation, abs(f_F[0]) - mu * f_F[2],
-                                 abs(f_F[1]) - mu * f_F[2])
-        if f_C[2] <= 1e-9:
+        friction_violation = max(friction_violation, abs(g0) - mu * g2, abs(g1) - mu * g2)
+        if f2 <= 1e-9:
             for c in range(3):
                 cops[3 * i + c] = p_WS[i, c]
             continue
-        x = -n_C[1] / f_C[2]
-        y = n_C[0] / f_C[2]
+        x = -n1 / f2
+        y = n0 / f2
         cop_violation = max(cop_violation, rectangles[i, 0] - x, x - rectangles[i, 1],
                             rectangles[i, 2] - y, y - rectangles[i, 3])
         for c in range(3):
