@@ -60,9 +60,9 @@ class EstimatorConfig:
     # and its F/T sensor reads up to 67 N from the sole plate's own inertia at ticks where the
     # ground carries nothing (single support in the robot's loop, seed 0); at 30 N such a foot
     # joined the stance set and 10 of 24 seeded runs fell after the touch-down (seeds 0-7 x
-    # 4.5 / 5.0 / 5.8 Ns), at 100 N none (docs/experiments.md). 100 N is 23 % of the 14-DoF
-    # robot's weight (44.9 kg), 19 % of the 25-DoF model's. When no flagged foot reads it,
-    # the flags alone decide.
+    # 4.5 / 5.0 / 5.8 Ns), at 100 N none (docs/results/single_support.md). 100 N is 23 % of the
+    # 14-DoF robot's weight (44.9 kg), 19 % of the 25-DoF model's. When no flagged foot reads
+    # it, the flags alone decide.
     stance_force_threshold_n: float = 100.0
 
     def validate(self, where: str = "estimator") -> None:
