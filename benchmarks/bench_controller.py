@@ -12,7 +12,6 @@ diagrams/experiments.yaml instead, against its maximum in the seed's table.
 
 import argparse
 import pathlib
-import time
 
 import numpy as np
 
@@ -36,6 +35,20 @@ def stats(name, values_ms):
           f"max {np.max(v):7.3f} ms   (n = {len(v)})")
 
 
+def record_ticks(scenario):
+    """Simulates the scenario; returns ([(x, refs)] every tick the controller saw, the run)."""
+    built = build_diagram(scenario)
+    recorded = []
+    original = built.controller.compute
+
+    def recording(x, refs):
+        recorded.append((np.array(x), np.array(refs)))
+        return original(x, refs)
+
+    built.controller.compute = recording
+    return recorded, run_scenario(scenario, built=built)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3, help="replays of the recorded ticks")
@@ -55,17 +68,7 @@ def main():
         scenario = load_scenario(EXPERIMENTS, args.experiment, override)
         seed_max_ms = SOLVE_TIME_MAXIMA_MS.get(args.experiment)
     print(f"{args.experiment or 'momentum_balance'}: {scenario.duration_s} s")
-    # Record the states and references the controller saw.
-    built = build_diagram(scenario)
-    recorded = []
-    original = built.controller.compute
-
-    def recording(x, refs):
-        recorded.append((np.array(x), np.array(refs)))
-        return original(x, refs)
-
-    built.controller.compute = recording
-    result = run_scenario(scenario, built=built)
+    recorded, result = record_ticks(scenario)
     print(f"simulated {result.summary['duration_s']:.1f} s, fell: {result.summary['fell']}, "
           f"{len(recorded)} ticks recorded")
 

@@ -19,11 +19,10 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
-from bench_controller import PUSHES, SCENARIOS  # noqa: E402
+from bench_controller import PUSHES, SCENARIOS, record_ticks  # noqa: E402
 
 from drake_hid.builder import build_diagram  # noqa: E402
 from drake_hid.scenario import load_scenario  # noqa: E402
-from drake_hid.simulation import run_scenario  # noqa: E402
 
 EQUALITIES = "[!NewtonEuler {}, !Contact {}]"
 INEQUALITIES = ("[!TorqueLimits {}, !CenterOfPressure {}, !Friction { coefficient: 0.8 }, "
@@ -54,16 +53,7 @@ def scenario(duration, variant="lower_body", levels=2):
 
 
 def record(chosen):
-    built = build_diagram(chosen)
-    recorded = []
-    original = built.controller.compute
-
-    def recording(x, refs):
-        recorded.append((np.array(x), np.array(refs)))
-        return original(x, refs)
-
-    built.controller.compute = recording
-    result = run_scenario(chosen, built=built)
+    recorded, result = record_ticks(chosen)
     return recorded, result.summary["fell"]
 
 

@@ -27,30 +27,19 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from bench_controller import PUSHES, SCENARIOS  # noqa: E402
+from bench_controller import PUSHES, SCENARIOS, record_ticks  # noqa: E402
 
 from drake_hid.builder import build_diagram  # noqa: E402
 from drake_hid.scenario import load_scenario  # noqa: E402
-from drake_hid.simulation import run_scenario  # noqa: E402
 
 URDF = ROOT / "models" / "sarcos_lower_body" / "sarcos_lower_body.urdf"
 TSID_LINE = re.compile(r"median (\d+) us, p99 (\d+) us, max (\d+) us")
 
 
-def record_ticks(duration_s):
+def record_momentum_balance(duration_s):
     scenario = load_scenario(SCENARIOS, "momentum_balance",
                              f"{{duration_s: {duration_s}, pushes: {PUSHES}}}")
-    built = build_diagram(scenario)
-    recorded = []
-    original = built.controller.compute
-
-    def recording(x, refs):
-        recorded.append((np.array(x), np.array(refs)))
-        return original(x, refs)
-
-    built.controller.compute = recording
-    run_scenario(scenario, built=built)
-    return scenario, recorded
+    return scenario, record_ticks(scenario)[0]
 
 
 def time_ours(controller, recorded):
@@ -83,7 +72,7 @@ def main():
     have_tsid = pathlib.Path(args.tsid_python).exists() and pathlib.Path(args.tsid_script).exists()
     if not have_tsid:
         print(f"TSID not found ({args.tsid_python}, {args.tsid_script}): timing drake-hid only")
-    scenario, recorded = record_ticks(args.duration)
+    scenario, recorded = record_momentum_balance(args.duration)
     controller = build_diagram(scenario).controller
     print(f"drake-hid: momentum_balance, {len(recorded)} recorded ticks, "
           f"{controller.layout.num_variables} variables, "
