@@ -21,6 +21,7 @@ Gains file (`TunedActuatorGains.to_file` / `from_file`), YAML::
     - name: l_KFE                 # joint name (or kind) the gains belong to
       proportional_gain: 0.0004   # [1/(N m)]
       derivative_gain: 1.0e-07    # [s/(N m)]
+      integral_corner_hz: 2.0     # [Hz] integral_gain = proportional_gain 2 pi corner
       velocity_compensation_positions: [0.01, 0.53, ...]   # [rad]
       velocity_compensation_gains: [1.1, 1.2, ...]         # [s/m]
       k_u: [...]                  # identified [N/s] at those positions
@@ -42,7 +43,8 @@ import yaml
 
 from drake_hid.errors import ScenarioError
 from drake_hid.hydraulic_actuator import (
-    HydraulicActuatorConfig, HydraulicCore, HydraulicJointConfig, sarcos_joint_kind)
+    INTEGRAL_CORNER_HZ, HydraulicActuatorConfig, HydraulicCore, HydraulicJointConfig,
+    sarcos_joint_kind)
 
 
 @dataclass
@@ -99,7 +101,7 @@ def simulate_joint_load(joints: Sequence[HydraulicJointConfig], loads: Sequence[
         period, substeps: the actuator's update period and sub-steps; the force loop and the
             load run at period / substeps.
         open_loop_valve: optional f(t) -> valve command (M,) that replaces the force loop
-            (gains set to zero, offset = command) for identification.
+            (gains, the integral's too, set to zero, offset = command) for identification.
     Returns:
         dict of arrays: t (T,), command, torque (load cell), q, v, piston_velocity,
         valve_command (T, M), pressures (T, 2M).
@@ -113,6 +115,7 @@ def simulate_joint_load(joints: Sequence[HydraulicJointConfig], loads: Sequence[
         for j in config.joints:
             j.proportional_gain = 0.0
             j.derivative_gain = 0.0
+            j.integral_gain = 0.0
         config.velocity_compensation = False
     core = HydraulicCore(config)
     inertia = np.array([ld.inertia for ld in loads])
@@ -395,6 +398,8 @@ class TunedJointGains:
     proportional_gain: float = 0.0
     # [s/(N m)]
     derivative_gain: float = 0.0
+    # Corner of the integral term [Hz]: integral_gain = proportional_gain 2 pi corner.
+    integral_corner_hz: float = INTEGRAL_CORNER_HZ
     # Velocity compensation schedule: positions [rad] and gains [s/m].
     velocity_compensation_positions: List[float] = field(default_factory=list)
     velocity_compensation_gains: List[float] = field(default_factory=list)
@@ -462,7 +467,7 @@ class TunedActuatorGains:
         except (RuntimeError, ValueError, TypeError, AssertionError) as error:
             raise ScenarioError(f"{what}: {error}") from None
         for k, joint in enumerate(gains.joints):
-            for name in ("proportional_gain", "derivative_gain"):
+            for name in ("proportional_gain", "derivative_gain", "integral_corner_hz"):
                 value = getattr(joint, name)
                 if not np.isfinite(value) or value < 0:
                     raise ScenarioError(f"{what}: joints[{k}] ({joint.name!r}).{name} must be a "
@@ -500,6 +505,7 @@ class TunedActuatorGains:
                 continue
             joint.proportional_gain = gains.proportional_gain
             joint.derivative_gain = gains.derivative_gain
+            joint.integral_gain = gains.proportional_gain * 2 * np.pi * gains.integral_corner_hz
             joint.velocity_compensation_positions = list(gains.velocity_compensation_positions)
             joint.velocity_compensation_gains = list(gains.velocity_compensation_gains)
         return result
@@ -537,6 +543,9 @@ def tune_joint(joint: HydraulicJointConfig, load: JointLoad, q0: float | None = 
     scheduled.velocity_compensation_gains = [float(g) for g in k_x / k_u]
     if proportional_gains is None:
         proportional_gains = joint.proportional_gain * np.geomspace(0.7, 5.0, 6)
+    # The integral keeps the joint's corner (Ki / Kp) on every candidate.
+    corner = (joint.integral_gain / (2 * np.pi * joint.proportional_gain)
+              if joint.proportional_gain > 0 else 0.0)
     candidates = []
     for kp in proportional_gains:
         for ratio in derivative_ratios:
@@ -544,6 +553,7 @@ def tune_joint(joint: HydraulicJointConfig, load: JointLoad, q0: float | None = 
                 c = copy.deepcopy(scheduled)
                 c.proportional_gain = float(kp)
                 c.derivative_gain = float(kp * ratio)
+                c.integral_gain = float(kp * 2 * np.pi * corner)
                 c.velocity_compensation_gains = [float(g * scale) for g in k_x / k_u]
                 candidates.append(c)
     # Every candidate is swept at q0 and at each schedule position, and judged by its worst
@@ -570,7 +580,7 @@ def tune_joint(joint: HydraulicJointConfig, load: JointLoad, q0: float | None = 
         best_joint, best_bw, best_peak = candidates[best], bandwidth[best], peak[best]
     return TunedJointGains(
         name=joint.name, proportional_gain=best_joint.proportional_gain,
-        derivative_gain=best_joint.derivative_gain,
+        derivative_gain=best_joint.derivative_gain, integral_corner_hz=float(corner),
         velocity_compensation_positions=list(best_joint.velocity_compensation_positions),
         velocity_compensation_gains=list(best_joint.velocity_compensation_gains),
         k_u=[float(v) for v in k_u], k_x=[float(v) for v in k_x],

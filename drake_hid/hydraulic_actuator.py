@@ -8,7 +8,9 @@ a constant moment arm) driven by a four-way servo valve between supply and tank.
     chambers:   pa' = beta / Va(x) (Qa - Aa x' - C_leak (pa - pb))
                 pb' = beta / Vb(x) (Qb + Ab x' + C_leak (pa - pb))
     force:      F = Aa pa - Ab pb,  torque = r(q) F,  x' = r(q) q'
-    controller: u = Kp (tau_des - tau_meas) + Kd d/dt(error) + K_vc(q) x' + c, clipped to [-1, 1]
+    controller: u = Kp e + Kd de/dt + I + K_vc(q) x' + c, clipped to [-1, 1], e = tau_des - tau_meas
+                I' = Ki e, I held to [-I_max, I_max] and frozen while u, or the chambers'
+                force, saturate in e's direction
 
 The linkage is a position-dependent moment arm ``r(q) = c0 + c1 q + c2 q^2``; the piston position
 is its integral, so ``x' = r(q) q'`` and ``torque = r(q) F`` are consistent by virtual work.
@@ -23,6 +25,12 @@ piston velocity is extrapolated over the sub-steps with the last period's piston
 sampled plant ports it is the state the plant's step has just reached, whose velocity is the
 one that step moved with). Pressures are then limited to [tank, supply]: physically the supply
 relief valve and the anti-cavitation check valves to tank.
+
+The integral term I is the seed's PID force loop's: with P + D alone a joint that holds a torque
+needs a standing valve opening against the null leakage and the piston leakage, which only a
+standing error gives (every joint delivered 1-5 % less than commanded). I is kept in valve units,
+so its limit I_max (anti-windup) reads as the share of the valve's travel it may hold; while the
+valve saturates in the direction the error pushes it, I stops growing (conditional integration).
 
 The ``torque`` output is ``r(q) F`` with the pressures held in the discrete state (integrated up
 to the current time in the previous update) and the current joint angle, so the plant gets the
@@ -49,11 +57,12 @@ _LITRE_PER_MINUTE = 1e-3 / 60.0
 _JOINT_ROWS = (
     "q_lower", "q_upper", "c0", "c1", "c2", "c1_half", "c2_third", "x_lower", "stroke",
     "area_a", "area_b", "dead_volume", "beta_h", "leak", "kp", "kd", "keep", "rate", "lead",
-    "offset", "null", "kv", "supply", "tank", "laminar_sq", "period", "desired")
+    "offset", "null", "kv", "supply", "tank", "laminar_sq", "period", "ki_h", "integral_limit",
+    "force_high", "force_low", "desired")
 (
     _Q_LOWER, _Q_UPPER, _C0, _C1, _C2, _C1_HALF, _C2_THIRD, _X_LOWER, _STROKE, _AREA_A, _AREA_B,
     _DEAD_VOLUME, _BETA_H, _LEAK, _KP, _KD, _KEEP, _RATE, _LEAD, _OFFSET, _NULL, _KV, _SUPPLY,
-    _TANK, _LAMINAR_SQ, _PERIOD, _DESIRED) = range(len(_JOINT_ROWS))
+    _TANK, _LAMINAR_SQ, _PERIOD, _KI_H, _INTEGRAL_LIMIT, _FORCE_HIGH, _FORCE_LOW, _DESIRED) = range(len(_JOINT_ROWS))
 
 
 @kernel("void(float64[:], float64[:], float64[:], float64[:], float64[:, :], "
@@ -61,7 +70,7 @@ _JOINT_ROWS = (
 def _step(state, q, v, kvc, joint, spool, substep_times, u_out):  # pragma: no cover (compiled)
     """`HydraulicCore.step`, compiled: per joint the piston's motion over the period, then per
     sub-step and joint the force loop, the spool's ZOH step and the chambers' linearly implicit
-    Euler step. `state` (7N) is updated in place; `joint` holds the per-joint constants by
+    Euler step. `state` (8N) is updated in place; `joint` holds the per-joint constants by
     rows (`HydraulicCore._JOINT_ROWS`), `spool` the spool's ZOH coefficients by rows
     [A00, A10, A01, A11, B0, B1] ((xv, xv') <- A (xv, xv') + B u), `substep_times` the rows
     [k h, k h / 2] of the sub-steps. Non-finite values propagate as in numpy (min/max keep a
@@ -95,6 +104,10 @@ def _step(state, q, v, kvc, joint, spool, substep_times, u_out):  # pragma: no c
         supply = joint[_SUPPLY, i]
         tank = joint[_TANK, i]
         laminar_sq = joint[_LAMINAR_SQ, i]
+        ki_h = joint[_KI_H, i]
+        integral_limit = joint[_INTEGRAL_LIMIT, i]
+        force_high = joint[_FORCE_HIGH, i]
+        force_low = joint[_FORCE_LOW, i]
         qc = min(max(q[i], q_lower), q_upper)
         r = c0 + qc * (c1 + qc * c2)
         x = qc * (c0 + qc * (c1_half + qc * c2_third)) - x_lower
@@ -123,7 +136,22 @@ def _step(state, q, v, kvc, joint, spool, substep_times, u_out):  # pragma: no c
             de = state[5 * n + i] * keep + (error - state[4 * n + i]) * rate
             state[5 * n + i] = de
             state[4 * n + i] = error
-            u = kp * error + kd * de + (kvc[i] * (xdot_k + lead * xddot) + offset)
+            # Integral, held to its limit; frozen while the valve, or the chambers, saturate
+            # the way the error pushes (conditional integration: no wind-up against the
+            # valve's stop or against a force the supply cannot give).
+            integral = state[7 * n + i]
+            grown = min(max(integral + ki_h * error, -integral_limit), integral_limit)
+            rest = kp * error + kd * de + (kvc[i] * (xdot_k + lead * xddot) + offset)
+            u = rest + grown
+            force = area_a * pa - area_b * pb
+            if error > 0.0:
+                frozen = u > 1.0 or force > force_high
+            else:
+                frozen = u < -1.0 or force < force_low
+            if frozen:
+                grown = min(max(integral, -integral_limit), integral_limit)
+                u = rest + grown
+            state[7 * n + i] = grown
             u = min(max(u, -1.0), 1.0)
             # Spool, exact ZOH step, limited to its travel.
             x0 = state[i]
@@ -216,6 +244,12 @@ class HydraulicJointConfig:
     proportional_gain: float = 2.5e-4
     # Derivative gain on the torque error [s/(N m)] [est, hand-set].
     derivative_gain: float = 0.0
+    # Integral gain on the torque error [1/(N m s)] [seed: the force loop is a PID; value est].
+    integral_gain: float = 0.0
+    # Most the integral term may command, as a share of the valve's travel [-] (anti-windup)
+    # [est: the standing opening it holds against the leakages is at most about 0.01, at a
+    # joint's whole torque (4 % short x Kp x torque)].
+    integral_limit: float = 0.05
     # Cut-off of the first-order filter on the error derivative [Hz] [est].
     derivative_filter_frequency: float = 300.0
     # Velocity compensation schedule K_vc(q) [s/m], piecewise linear over joint position [rad];
@@ -294,7 +328,8 @@ class HydraulicJointConfig:
             if not (np.isfinite(value) and value > 0):
                 raise ScenarioError(
                     f"{key} must be > 0, got {value} (scenario key {where}.{key})")
-        for key in ["null_opening", "piston_leakage", "proportional_gain", "derivative_gain"]:
+        for key in ["null_opening", "piston_leakage", "proportional_gain", "derivative_gain",
+                    "integral_gain", "integral_limit"]:
             value = getattr(self, key)
             if not (np.isfinite(value) and value >= 0):
                 raise ScenarioError(
@@ -355,6 +390,13 @@ _SARCOS_JOINTS = {
 
 SARCOS_JOINT_KINDS = tuple(_SARCOS_JOINTS)
 
+# Corner frequency of every joint's integral term, Ki = Kp 2 pi f [Hz] [est]. The integral
+# raises the knee's 15 Hz / 5 N m bench response (amplitude ratio 0.98 without it, 1.04 at 2 Hz,
+# 1.06 at 3 Hz, 1.11 at 5 Hz, 1.20 at 10 Hz: the seed's test wants 0.9-1.1), and on a joint held
+# by a 5000 N m/rad load it brings 30 % of the torque limit within 0.5 % after 70-230 ms at 2 Hz
+# (and never without it: 1.2-4.8 % short). examples/torque_tracking.py, tests/test_hydraulic_actuator.py.
+INTEGRAL_CORNER_HZ = 2.0
+
 
 def sarcos_joint_kind(joint_name: str) -> str:
     """The joint kind (a leg's "HAA", ..., "AAA", the torso's "TR", "TAA", "TFE", an arm's "SFE",
@@ -398,7 +440,8 @@ def sarcos_joint_config(joint_name: str, lower: float | None = None,
     return HydraulicJointConfig(
         name=joint_name, piston_area_a=area, piston_area_b=area,
         moment_arm_coefficients=coefficients, joint_lower_limit=lower,
-        joint_upper_limit=upper, proportional_gain=kp)
+        joint_upper_limit=upper, proportional_gain=kp,
+        integral_gain=kp * 2 * math.pi * INTEGRAL_CORNER_HZ)
 
 
 def sarcos_actuator_config(plant, joint_names, **kwargs) -> "HydraulicActuatorConfig":
@@ -466,13 +509,15 @@ class HydraulicCore:
     """The numeric actuator model, vectorised over N joints; no Drake dependency.
 
     State arrays (each shape (N,)): spool position and velocity, chamber pressures, previous
-    torque error, filtered error derivative. `step` advances them by one period in place.
+    torque error, filtered error derivative, previous piston velocity, the force loop's
+    integral (in valve units). `step` advances them by one period in place.
     The LeafSystem wraps this class; the tuning tools run it directly with many parallel copies.
     """
 
     STATE_FIELDS = ("spool_position", "spool_velocity", "pressure_a", "pressure_b",
-                    "previous_error", "error_derivative", "previous_piston_velocity")
-    STATE_SIZE_PER_JOINT = 7
+                    "previous_error", "error_derivative", "previous_piston_velocity",
+                    "error_integral")
+    STATE_SIZE_PER_JOINT = 8
 
     def __init__(self, config: HydraulicActuatorConfig):
         config.validate()
@@ -565,7 +610,14 @@ class HydraulicCore:
             "keep": 1.0 - self.derivative_alpha, "rate": self.derivative_alpha / h,
             "lead": self.lead, "offset": self.offset, "null": self.null_opening, "kv": self.kv,
             "supply": self.supply, "tank": self.tank, "laminar_sq": self.laminar ** 2,
-            "period": np.full(n, self.period), "desired": np.zeros(n)}
+            "period": np.full(n, self.period), "ki_h": col("integral_gain") * h,
+            "integral_limit": col("integral_limit"),
+            # the chambers' force span, less 2 % at each end: beyond, the integral stops
+            "force_high": self.area_a * self.supply - self.area_b * self.tank
+            - 0.02 * (self.area_a + self.area_b) * (self.supply - self.tank),
+            "force_low": self.area_a * self.tank - self.area_b * self.supply
+            + 0.02 * (self.area_a + self.area_b) * (self.supply - self.tank),
+            "desired": np.zeros(n)}
         self._joint_table = np.array([values[row] for row in _JOINT_ROWS], dtype=float)
         # Spool ZOH step: [xv; xv'] <- [A00; A10] xv + [A01; A11] xv' + [B0; B1] u, as rows
         # [A00, A10, A01, A11, B0, B1].
@@ -604,13 +656,13 @@ class HydraulicCore:
     # --- state ----------------------------------------------------------------------------
     def initial_state(self, torque: np.ndarray | None = None,
                       q: np.ndarray | None = None) -> np.ndarray:
-        """State vector, shape (7N,), holding `torque` [N m] at angle q (default zero torque).
+        """State vector, shape (8N,), holding `torque` [N m] at angle q (default zero torque).
 
         Chamber pressures are placed symmetrically about half supply so that
         ``r(q) (Aa pa - Ab pb) = torque`` (clipped to what the supply can give).
         """
         n = self.num_joints
-        state = np.zeros(7 * n)
+        state = np.zeros(8 * n)
         mid = 0.5 * (self.supply + self.tank)
         pa = mid.copy()
         pb = mid.copy()
@@ -636,7 +688,7 @@ class HydraulicCore:
     # --- dynamics -------------------------------------------------------------------------
     def step(self, state: np.ndarray, desired_torque: np.ndarray, q: np.ndarray,
              v: np.ndarray, valve_command_out: np.ndarray | None = None) -> np.ndarray:
-        """Advances `state` (shape (7N,)) by one period in place and returns it.
+        """Advances `state` (shape (8N,)) by one period in place and returns it.
 
         Args:
             state: actuator state, modified in place.
@@ -675,8 +727,8 @@ class HydraulicActuator(LeafSystem):
         pressures: chamber pressures [pa; pb] [Pa], size 2N.
         valve_command: last valve command u of the force loop [-], size N.
 
-    Discrete state (one group, 7N): spool position, spool velocity, pa, pb, previous error,
-    filtered error derivative, previous piston velocity; updated periodically every `config.update_period`.
+    Discrete state (one group, 8N): spool position, spool velocity, pa, pb, previous error,
+    filtered error derivative, previous piston velocity, the force loop's integral; updated periodically every `config.update_period`.
     """
 
     def __init__(self, config: HydraulicActuatorConfig):

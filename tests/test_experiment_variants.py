@@ -106,8 +106,11 @@ def test_hydraulics_drive_the_25dof_models_torso_and_arms():
     and the arms' included (parameters [est], sized from their torque limits): a 1.5 s run of
     full_stack_25dof stands with the CoM within 1 cm of its reference, and every joint whose
     mean command after 0.5 s exceeds 0.5 N m (torso flexion, shoulders, elbows, the legs) gets
-    between 90 and 100 % of it from its piston (the P + D force loops settle short, as the
-    legs' do: measured 96-97 % on the torso and arms over 8 s)."""
+    its mean command from its piston within 3 %. The force loops' integral brings a held command
+    within 0.5 % (tests/test_hydraulic_actuator.py; measured here over 0.5-3 s: 0.9998-1.0002 on
+    every such joint), but over this short window the ankles' commands still drift (L_AAA from
+    -5.2 to -6.7 N m) and the pistons' mean lags them: L_AAA 0.976 at worst. Before the
+    integral every joint fell 3-4 % short."""
     import numpy as np
 
     result = experiments.run("full_stack_25dof", "{duration_s: 1.5}", variant="hydraulic")
@@ -123,7 +126,8 @@ def test_hydraulics_drive_the_25dof_models_torso_and_arms():
     driven = np.abs(command) > 0.5
     assert {"B_TFE", "L_SFE", "R_SFE", "L_EB", "R_EB"} <= {n for n, d in zip(names, driven) if d}
     ratio = applied[driven] / command[driven]
-    assert np.all((ratio > 0.9) & (ratio < 1.0)), dict(zip(np.array(names)[driven], ratio))
+    print("\ndelivered / commanded", dict(zip(np.array(names)[driven], ratio.round(4))))
+    assert np.all(np.abs(ratio - 1.0) < 0.03), dict(zip(np.array(names)[driven], ratio))
 
 
 def test_a_joint_without_a_hydraulic_model_is_refused_by_name():

@@ -7,7 +7,8 @@ from pydrake.systems.analysis import Simulator
 from drake_hid.actuator_tuning import JointLoad, simulate_joint_load
 from drake_hid.errors import ScenarioError, SignalError
 from drake_hid.hydraulic_actuator import (
-    HydraulicActuator, HydraulicActuatorConfig, HydraulicJointConfig, sarcos_joint_config)
+    SARCOS_JOINT_KINDS, HydraulicActuator, HydraulicActuatorConfig, HydraulicCore,
+    HydraulicJointConfig, sarcos_joint_config)
 from drake_hid.torque_bench import TorqueBenchConfig, run_torque_bench
 
 LEG = ["R_HAA", "R_HFE", "R_HFR", "R_KFE", "R_AR", "R_AFE", "R_AAA"]
@@ -81,6 +82,67 @@ def test_invalid_config_names_the_key():
     """A negative bulk modulus is a ScenarioError naming the key."""
     with pytest.raises(ScenarioError, match="bulk_modulus"):
         HydraulicActuator(HydraulicActuatorConfig(joints=[HydraulicJointConfig(bulk_modulus=-1)]))
+
+
+def held_joints(integral: bool):
+    """Every Sarcos joint kind on a joint held by a 5000 N m/rad spring (critically damped),
+    commanded 30 % of the most its piston gives at mid-range; returns (delivered / command over
+    the last 0.1 s of 1 s, the run)."""
+    joints = [sarcos_joint_config(kind) for kind in SARCOS_JOINT_KINDS]
+    if not integral:
+        for joint in joints:
+            joint.integral_gain = 0.0
+    q0 = np.array([0.5 * (j.joint_lower_limit + j.joint_upper_limit) for j in joints])
+    stiffness, inertia = 5000.0, 0.05
+    load = JointLoad(inertia=inertia, spring_frequency=np.sqrt(stiffness / inertia) / (2 * np.pi),
+                     damping=2 * np.sqrt(stiffness * inertia))
+    most = np.array([j.moment_arm(q) * j.piston_area_a * j.supply_pressure
+                     for j, q in zip(joints, q0)])
+    command = 0.3 * most
+    out = simulate_joint_load(joints, [load] * len(joints), q0,
+                              lambda t: command * (t >= 0.05), 1.0)
+    return out["torque"][-100:].mean(axis=0) / command, out
+
+
+def test_force_loops_deliver_the_commanded_torque_in_steady_state():
+    """Issue 17 item 2: with the integral term every joint kind delivers its command within
+    0.5 % in steady state (the load cell's mean over the last 0.1 s of a 1 s hold); without it
+    (P + D only, as before) each falls short by more than 1 %: the check tells the two apart."""
+    with_integral, _ = held_joints(integral=True)
+    without, _ = held_joints(integral=False)
+    print("\ndelivered / command per kind", dict(zip(SARCOS_JOINT_KINDS, with_integral.round(5))),
+          "\nwithout the integral", dict(zip(SARCOS_JOINT_KINDS, without.round(4))))
+    np.testing.assert_allclose(with_integral, 1.0, atol=5e-3)
+    assert np.all(without < 0.99)
+
+
+def test_force_loop_integral_does_not_wind_up_against_the_supply():
+    """A command the supply cannot give (3x the most the piston gives) for 0.3 s, then one it
+    can: the integral stays within its limit (0.05 of the valve's travel) throughout, and 0.5 s
+    after the command returns the knee delivers it within 0.5 %. The limit sets that time: the
+    excess integral decays with the corner's time constant, 1 / (2 pi 2 Hz) = 80 ms, from 0.05
+    to the 3.7e-4 that 0.5 % of the command is worth (Kp 0.5 % 148 N m): 4.9 of them, 0.39 s."""
+    joint = sarcos_joint_config("KFE")
+    q0 = np.array([0.7])
+    most = joint.moment_arm(0.7) * joint.piston_area_a * joint.supply_pressure
+    load = JointLoad(inertia=0.05, spring_frequency=np.sqrt(5000.0 / 0.05) / (2 * np.pi),
+                     damping=2 * np.sqrt(5000.0 * 0.05))
+    config = HydraulicActuatorConfig(joints=[joint], update_period=2.5e-4, substeps=1)
+    core = HydraulicCore(config)
+    state = core.initial_state(np.zeros(1), q0)
+    q, v, integrals, torques = q0.copy(), np.zeros(1), [], []
+    for k in range(int(0.9 / 2.5e-4)):
+        t = k * 2.5e-4
+        command = np.array([3.0 * most if t < 0.3 else 0.3 * most])
+        core.step(state, command, q, v)
+        torque = core.torque(state, q)
+        v += 2.5e-4 * (torque - 5000.0 * (q - q0) - load.damping * v) / load.inertia
+        q += 2.5e-4 * v
+        integrals.append(state[7])
+        torques.append((t, torque[0]))
+    assert np.max(np.abs(integrals)) <= joint.integral_limit + 1e-12
+    late = np.array([tau for t, tau in torques if t >= 0.8])
+    np.testing.assert_allclose(late, 0.3 * most, rtol=5e-3)
 
 
 def test_knee_bench_15hz_with_and_without_velocity_compensation():

@@ -54,6 +54,22 @@ def test_hydraulic_momentum_balance_stands_10_s(standing):
     assert summary["com_error_max_m"] < 5e-3
 
 
+def test_hydraulic_standing_delivers_the_commanded_torques(standing):
+    """Issue 17 item 2 on the robot: standing, every joint commanded more than 1 N m gets it from
+    its piston within 0.5 % (the plant's applied actuation against the controller's command,
+    means over the last 5 s). Measured 2026-12-23: within 1e-5 on every such joint; before the
+    force loops' integral term, 1.6-4.1 % short."""
+    logs = standing.logs
+    late = logs["actuation_time"] > 5.0
+    command = logs["actuation"][late].mean(axis=0)
+    applied = logs["applied_torque"][late].mean(axis=0)
+    held = np.abs(command) > 1.0
+    assert held.sum() >= 4
+    ratio = applied[held] / command[held]
+    print(f"\nstanding: delivered / commanded {ratio.round(5)}")
+    np.testing.assert_allclose(ratio, 1.0, atol=5e-3)
+
+
 def test_hydraulic_momentum_balance_every_tick_consistent(standing):
     """The controller's own plan stays consistent (its Newton-Euler rows, friction, CoP) while
     the plant receives the pistons' torques instead of the plan's."""
@@ -94,10 +110,8 @@ def test_hydraulic_run_logs_applied_torques_and_sensor_readings(standing):
     """The run's logs carry the torques the plant applied and the sensors' readings.
 
     Independent check: the load cells (noise 0.3 N m, filtered at 50 Hz) read, on average over
-    the last 9 s, the plant's net actuation to within 0.05 N m per joint. And the force loops,
-    P + D on the torque error without an integral (the robot's configuration), deliver less
-    than commanded in steady state: the knees' mean torque stays within 10 % of the command but
-    short of it, which is why the CoM settles a few mm under its reference with hydraulics.
+    the last 9 s, the plant's net actuation to within 0.05 N m per joint. (What the pistons
+    deliver against the command: test_hydraulic_standing_delivers_the_commanded_torques.)
     """
     logs = standing.logs
     for key in ("applied_torque", "sensor_load_cells", "sensor_joint_state",
@@ -105,15 +119,6 @@ def test_hydraulic_run_logs_applied_torques_and_sensor_readings(standing):
         assert key in logs and len(logs[key]) == len(logs[key + "_time"]) > 0, key
     late = logs["applied_torque_time"] > 1.0
     applied = logs["applied_torque"][late].mean(axis=0)
-    command = logs["actuation"][logs["actuation_time"] > 1.0].mean(axis=0)
     cells = logs["sensor_load_cells"][logs["sensor_load_cells_time"] > 1.0].mean(axis=0)
     print(f"\nload cells - applied, mean per joint: max {abs(cells - applied).max():.4f} N m")
     assert np.all(np.abs(cells - applied) <= 0.05)
-    plant = standing.built.plant
-    names = [plant.get_joint_actuator(index).joint().name()
-             for index in plant.GetJointActuatorIndices()]
-    knees = [i for i, name in enumerate(names) if name.endswith("KFE")]
-    assert len(knees) == 2
-    ratio = applied[knees] / command[knees]
-    print(f"knees: applied / commanded {ratio.round(4)}")
-    assert np.all((ratio > 0.9) & (ratio < 1.0))
