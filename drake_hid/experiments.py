@@ -48,10 +48,13 @@ SOLVE_TIME_MAXIMA_MS = _solve_time_maxima_ms(paper_tables())
 
 
 # The plant and loop an experiment runs with: the seed's experiments by default use ideal
-# actuators on the true state; the others put in the hydraulic actuators (with their joint and
-# foot sensors) and/or the state estimator, which reads the sensors.
+# actuators on the true state; `seed` is the seed's robot loop (`loop: seed`: hydraulic
+# actuators, sensors, the estimator and the one-tick delay); the others put in the hydraulic
+# actuators (with their joint and foot sensors) and/or the state estimator, which reads the
+# sensors, with the plant's sampled output ports (no delay).
 VARIANTS = {
     "ideal": "",
+    "seed": "loop: seed",
     "hydraulic": "actuator: hydraulic, sensors: {enabled: true}",
     "estimator": "sensors: {enabled: true}, estimator: {enabled: true}",
     "hydraulic+estimator": ("actuator: hydraulic, sensors: {enabled: true}, "
@@ -100,8 +103,9 @@ def run(name: str, scenario_text: str = "{}", meshcat=None, filename=EXPERIMENTS
 def add_variant_argument(parser) -> None:
     """Adds `--variant` (one of VARIANTS, default `ideal`) to an example's argument parser."""
     parser.add_argument("--variant", choices=list(VARIANTS), default="ideal",
-                        help="ideal actuators on the true state (the seed's runs), or with the "
-                             "hydraulic actuators and/or the state estimator")
+                        help="ideal actuators on the true state, the seed's robot loop "
+                             "(seed), or with the hydraulic actuators and/or the state "
+                             "estimator")
 
 
 def add_meshcat_arguments(parser, no_meshcat_help: str = "run without Meshcat") -> None:

@@ -32,6 +32,18 @@ from drake_hid.sensors import (
 from drake_hid.visualization import VisualizationConfig, validate_visualization
 
 ACTUATORS = ("ideal", "hydraulic")
+# `loop: seed`, the seed's robot: the scenario keys it stands for, taken below the scenario's own
+# keys and its overrides (so one part can be swapped back: `{loop: seed, actuator: ideal}`).
+# Hydraulic force loops with the hand-set P + D, velocity compensation and integral gains of
+# `drake_hid.hydraulic_actuator`; the sensors at their default rates and noise (sources in
+# models/sarcos_lower_body/README.md and drake_hid/sensors); the state estimator on them; and
+# the plant stepped beside the controller, so its torques reach the plant one tick later, as on
+# the robot (`plant.use_sampled_output_ports: false`).
+LOOPS = {
+    "ideal": {},
+    "seed": {"actuator": "hydraulic", "sensors": {"enabled": True},
+             "estimator": {"enabled": True}, "plant": {"use_sampled_output_ports": False}},
+}
 CONTROLLERS = ("hierarchical", "orthogonal")
 VARIANTS = ("lower_body", "25dof")
 CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar", "tamsi")
@@ -165,6 +177,9 @@ class Scenario:
         controller: `hierarchical` or `orthogonal`.
         random_seed: Seed of every noise source in the diagram: combined with each sensor's own
             seed (`builder.noise_config`); 0 keeps the sensors' own seeds.
+        loop: `ideal` (the keys below as given) or `seed`: the seed's robot loop, hydraulic
+            actuators, sensors, the state estimator and the one-tick delay (`LOOPS`), beneath
+            the scenario's own keys, which may swap any part back.
     """
 
     description: str = ""
@@ -172,6 +187,7 @@ class Scenario:
     actuator: str = "ideal"
     controller: str = "hierarchical"
     random_seed: int = 0
+    loop: str = "ideal"
     robot: RobotConfig = field(default_factory=RobotConfig)
     plant: PlantConfig = field(default_factory=PlantConfig)
     hierarchical_controller: HierarchicalControllerConfig = field(
@@ -242,6 +258,7 @@ def validate(scenario: Scenario) -> Scenario:
         raise ScenarioError(f"{bad[0]} must be a finite number, got {bad[1]!r} (no value of a "
                             f"scenario may be nan or inf)")
     _finite("duration_s", scenario.duration_s, 0.0, strict=True)
+    _one_of("loop", scenario.loop, LOOPS)
     _one_of("actuator", scenario.actuator, ACTUATORS)
     _one_of("controller", scenario.controller, CONTROLLERS)
     if not isinstance(scenario.random_seed, int) or scenario.random_seed < 0:
@@ -546,11 +563,37 @@ def _merge(data, defaults: Scenario, context: str) -> Scenario:
         raise ScenarioError(f"{context}{_explain(error, data)}") from None
 
 
-def _apply_text(scenario: Scenario, scenario_text) -> Scenario:
-    """`scenario` with the override text applied on top, validated."""
+def _override_data(scenario_text):
+    """(plain YAML data of the override text or None, its message context)."""
     if scenario_text and scenario_text.strip() not in ("", "{}"):
         context = f"scenario_text {_shown(scenario_text)}: "
-        scenario = _merge(_load_plain(context, text=scenario_text), scenario, context)
+        return _load_plain(context, text=scenario_text), context
+    return None, ""
+
+
+def _loop_of(*layers) -> str:
+    """The `loop` the last layer giving one names ("ideal" when none does)."""
+    loop = "ideal"
+    for data in layers:
+        if isinstance(data, dict) and "loop" in data:
+            loop = data["loop"]
+    if not isinstance(loop, str) or loop not in LOOPS:
+        raise ScenarioError(f"loop must be one of {list(LOOPS)}, got {loop!r}")
+    return loop
+
+
+def _compose(data, scenario_text, context: str) -> Scenario:
+    """The scenario of one plain-data layer (None: the defaults) with the override text on top,
+    and beneath both the keys of the loop they name; validated."""
+    overrides, override_context = _override_data(scenario_text)
+    loop = _loop_of(data, overrides)
+    scenario = Scenario()
+    if LOOPS[loop]:
+        scenario = _merge(copy.deepcopy(LOOPS[loop]), scenario, f"loop {loop!r}: ")
+    if data is not None:
+        scenario = _merge(data, scenario, context)
+    if overrides is not None:
+        scenario = _merge(overrides, scenario, override_context)
     return validate(scenario)
 
 
@@ -608,8 +651,7 @@ class ScenarioFile:
             raise ScenarioError(
                 f"scenario {scenario_name!r} is not in {self.path}; valid names: {names}")
         context = f"{self.path}, scenario {scenario_name!r}: "
-        scenario = _merge(self._data[scenario_name], Scenario(), context)
-        return _apply_text(scenario, scenario_text)
+        return _compose(self._data[scenario_name], scenario_text, context)
 
 
 def scenario_names(filename) -> list[str]:
@@ -635,5 +677,5 @@ def load_scenario(filename=None, scenario_name=None, scenario_text="{}") -> Scen
             `yaml_safety`'s bounds or with a duplicate key (nothing half-read is returned).
     """
     if filename is None:
-        return _apply_text(Scenario(), scenario_text)
+        return _compose(None, scenario_text, "")
     return ScenarioFile(filename).load(scenario_name, scenario_text)

@@ -294,3 +294,41 @@ def test_a_tag_without_a_body_says_so(tmp_path):
     with pytest.raises(ScenarioError,
                        match=re.escape("a task's tag needs a body, even an empty one")):
         load_scenario(path, "only")
+
+
+def test_the_seed_loop_is_one_key_beneath_the_scenarios_own():
+    """`loop: seed` stands for the seed's robot loop (scenario.LOOPS): hydraulic actuators,
+    sensors, the estimator and the plant stepped beside the controller (one tick of delay); a
+    key the scenario or its overrides give wins over it, so one part can be swapped back."""
+    seed = load_scenario(SCENARIOS, "momentum_balance", "{loop: seed}")
+    assert (seed.actuator, seed.sensors.enabled, seed.estimator.enabled,
+            seed.plant.use_sampled_output_ports) == ("hydraulic", True, True, False)
+    swapped = load_scenario(SCENARIOS, "momentum_balance",
+                            "{loop: seed, actuator: ideal, plant: {use_sampled_output_ports: true}}")
+    assert (swapped.actuator, swapped.sensors.enabled, swapped.estimator.enabled,
+            swapped.plant.use_sampled_output_ports) == ("ideal", True, True, True)
+    # The scenario's own keys outside the loop's are kept.
+    plain = load_scenario(SCENARIOS, "momentum_balance")
+    assert seed.pushes == plain.pushes and seed.duration_s == plain.duration_s
+    assert plain.loop == "ideal" and plain.actuator == "ideal" and not plain.estimator.enabled
+
+
+def test_the_seed_loop_in_a_file_and_overridden_by_the_text(tmp_path):
+    """A file's `loop: seed` is beneath the file's other keys and the override text; the text's
+    `loop: ideal` drops the loop's keys (the file's own keys stay)."""
+    path = tmp_path / "loop.yaml"
+    text = pathlib.Path(SCENARIOS).read_text()
+    path.write_text(text.replace("momentum_balance:\n", "momentum_balance:\n  loop: seed\n"
+                                 "  sensors: {enabled: false}\n  estimator: {enabled: false}\n",
+                                 1))
+    from_file = load_scenario(path, "momentum_balance")
+    assert (from_file.actuator, from_file.sensors.enabled,
+            from_file.plant.use_sampled_output_ports) == ("hydraulic", False, False)
+    ideal = load_scenario(path, "momentum_balance", "{loop: ideal}")
+    assert (ideal.actuator, ideal.plant.use_sampled_output_ports) == ("ideal", True)
+
+
+@pytest.mark.parametrize("value", ["robot", 3, "Seed"])
+def test_an_unknown_loop_names_the_key_and_the_valid_ones(value):
+    with pytest.raises(ScenarioError, match=r"loop must be one of \['ideal', 'seed'\], got "):
+        load_scenario(SCENARIOS, "momentum_balance", f"{{loop: {value}}}")
