@@ -120,6 +120,7 @@ def main():
     parser.add_argument("--sweep", default=str(SWEEP), help="the sweep file (default %(default)s)")
     experiments.add_meshcat_arguments(
         parser, "run without Meshcat (Meshcat draws the runs only with --serial)")
+    experiments.add_variant_argument(parser)
     parser.add_argument("--cop-shrink", type=float, default=None,
                         help="replace the CoP rectangles' shrink factor (scenario: 0.8 of the "
                              "lengths), for a sensitivity table; write it elsewhere with --table")
@@ -127,6 +128,7 @@ def main():
     if args.cop_shrink is not None and not 0.0 < args.cop_shrink <= 1.0:
         parser.error(f"--cop-shrink must be in (0, 1], got {args.cop_shrink}")
     name = "push_table" if args.cop_shrink is None else f"push_table_shrink_{args.cop_shrink:g}"
+    name = experiments.output_name(name, args.variant)
     meshcat = None
 
     def wanted(labels):
@@ -139,6 +141,10 @@ def main():
         data = sweep.spec.read_sweep_data(args.sweep)
         if args.cop_shrink is not None:
             with_cop_shrink(data, args.cop_shrink)
+        if args.variant != "ideal":
+            # the variant's keys beneath the sweep's base overrides and each run's
+            data["scenario"]["scenario_text"] = experiments.with_variant(
+                data["scenario"].get("scenario_text", "{}"), args.variant)
         runs = sweep.sweep_from_data(data, source=args.sweep,
                                      directory=pathlib.Path(args.sweep).parent)
         runs = runs.select(lambda run: wanted(run.columns))
@@ -174,12 +180,15 @@ def main():
             + (f" --results {args.results}" if args.results else "")
             + (" --serial" if args.serial and not args.results else "")
             + (f" --cop-shrink {args.cop_shrink:g}" if args.cop_shrink is not None else "")
+            + (f" --variant {args.variant}" if args.variant != "ideal" else "")
             + f" --table {args.table} --out {args.out}`"
             + ("" if args.points == list(POINTS) and args.impulses == list(IMPULSES_NS)
                else " (a subset of the points or strengths)")
             + f", the runs of `{shown_path(args.sweep)}`."
             + (f" The CoP rectangles are shrunk by {args.cop_shrink:g} of their lengths instead "
-               "of the scenario's 0.8." if args.cop_shrink is not None else ""),
+               "of the scenario's 0.8." if args.cop_shrink is not None else "")
+            + (f" Loop: `{experiments.VARIANTS[args.variant]}` (`--variant {args.variant}`)."
+               if args.variant != "ideal" else ""),
             "",
             "Capture margins, at the push's end (`drake_hid/metrics.py`, `capture_margins`): "
             "the signed distance of the capture point c + v / omega (omega = sqrt(g / z)) from "

@@ -49,6 +49,7 @@ def main():
     parser.add_argument("--out", default="results",
                         help="directory for plots and JSON (docs/results holds the committed ones)")
     experiments.add_meshcat_arguments(parser)
+    experiments.add_variant_argument(parser)
     args = parser.parse_args()
     meshcat = experiments.start_meshcat(args.no_meshcat, args.meshcat_host)
     out = pathlib.Path(args.out)
@@ -58,7 +59,7 @@ def main():
     print(f"{'scenario':<20} {'slip L [mm]':>11} {'slip R [mm]':>11} {'ratio L':>8} "
           f"{'ratio R':>8} {'mu':>5} {'fell':>6} {'tick med/max [ms]':>18}")
     for name in args.scenarios:
-        scenario = load_scenario(args.file, name)
+        scenario = load_scenario(args.file, name, experiments.with_variant("{}", args.variant))
         built = None if meshcat is None else build_diagram(scenario, meshcat=meshcat, record=True)
         result = run_scenario(scenario, meshcat=meshcat, built=built, live_view=True)
         s = result.summary
@@ -68,7 +69,7 @@ def main():
         print(f"{name:<20} {1e3 * slip_l:11.2f} {1e3 * slip_r:11.2f} {ratio_l:8.3f} "
               f"{ratio_r:8.3f} {mu:5.2f} {str(s['fell']):>6} "
               f"{s['tick_ms_median']:8.3f}/{s['tick_ms_max']:.3f}", flush=True)
-        rows.append({"scenario": name, "fell": s["fell"], "fall_time_s": s["fall_time_s"],
+        rows.append({"scenario": name, "variant": args.variant, "fell": s["fell"], "fall_time_s": s["fall_time_s"],
                      "foot_slip_m": s["foot_slip_m"], "max_foot_slip_m": s["max_foot_slip_m"],
                      "force_ratio_max": s["force_ratio_max"],
                      "max_force_ratio": s["max_force_ratio"], "friction_coefficient": mu,
@@ -93,10 +94,10 @@ def main():
     ax_ratio.legend(fontsize=7)
     fig.suptitle("0.25 rad slope, mu 0.4, CoM swayed 4 cm up and down the slope")
     fig.tight_layout()
-    plot = out / "slope.png"
+    plot = out / f"{experiments.output_name('slope', args.variant)}.png"
     fig.savefig(plot, dpi=120)
     print(f"plot: {plot}")
-    path = out / "slope.json"
+    path = out / f"{experiments.output_name('slope', args.variant)}.json"
     path.write_text(json.dumps(rows, indent=2))
     print(f"results written to {path}")
     experiments.finish_meshcat(meshcat)
