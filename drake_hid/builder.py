@@ -443,10 +443,13 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
                                               actuator, selector)
     estimator = None
     if scenario.estimator.enabled:
-        from drake_hid.estimator import StateEstimator
+        if scenario.estimator.kind == "ekf":
+            from drake_hid.ekf_estimator import InvariantEkfEstimator as Estimator
+        else:
+            from drake_hid.estimator import StateEstimator as Estimator
 
         estimator_plant = make_controller_plant(scenario)
-        estimator = builder.AddNamedSystem("state_estimator", StateEstimator(
+        estimator = builder.AddNamedSystem("state_estimator", Estimator(
             estimator_plant, RobotQuantities(estimator_plant, SOLE_FRAMES), scenario.estimator,
             initial_state, controller.reference_layout))
         joint_state = sensors["joints"].GetOutputPort("measured_state")
@@ -461,6 +464,9 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
                         estimator.GetInputPort("imu_orientation"))
         builder.Connect(sensors["imu"].GetOutputPort("angular_velocity"),
                         estimator.GetInputPort("imu_angular_velocity"))
+        if estimator.HasInputPort("imu_linear_acceleration"):
+            builder.Connect(sensors["imu"].GetOutputPort("linear_acceleration"),
+                            estimator.GetInputPort("imu_linear_acceleration"))
         builder.Connect(references.get_output_port(), estimator.GetInputPort("references"))
         wrenches = builder.AddNamedSystem("foot_wrenches", Multiplexer([6] * len(SOLE_FRAMES)))
         for i, sensor in enumerate(sensors["force_torque"]):

@@ -8,7 +8,7 @@ anchored positions put it, and its velocity makes the stance soles' velocities z
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
@@ -19,6 +19,60 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 from drake_hid.errors import ScenarioError, SignalError
 
 
+ESTIMATOR_KINDS = ("complementary", "ekf")
+
+
+@dataclass
+class EkfConfig:
+    """Noise model of the invariant EKF (`estimator.kind: ekf`, drake_hid/ekf_estimator.py).
+
+    The IMU figures are per-sample standard deviations at the estimator's period, as
+    `sensors.imu` states them (its defaults are the same numbers): the filter turns them into
+    continuous densities (sigma^2 dt). [cfg] = the simulated sensor's configuration, [est] = an
+    engineering estimate of this project.
+    """
+
+    # Gyro white noise per sample [rad/s] [cfg: sensors.imu.gyro_noise_std].
+    gyro_noise_std: float = 0.003
+    # Accelerometer white noise per sample [m/s^2] [cfg: sensors.imu.accelerometer_noise_std].
+    accelerometer_noise_std: float = 0.02
+    # Error of the IMU's own orientation reading, per axis [rad]
+    # [cfg: sensors.imu.orientation_noise_std].
+    orientation_noise_std: float = 0.002
+    # Fuse the IMU's orientation reading (a Microstrain-class IMU reports one). Without it the
+    # yaw and the gyro's yaw bias are unobservable (Hartley 2020, section VI) and drift.
+    fuse_orientation: bool = True
+    # Random walk of the gyro bias [rad/s/sqrt(s)] [est: the simulated bias is constant by
+    # default; a small walk keeps the bias estimate from freezing].
+    gyro_bias_random_walk: float = 1e-4
+    # Random walk of the accelerometer bias [m/s^2/sqrt(s)] [est].
+    accelerometer_bias_random_walk: float = 1e-3
+    # Prior standard deviation of the gyro bias [rad/s] [est: the simulated IMU's default bias
+    # is 2e-3 rad/s per axis at most].
+    initial_gyro_bias_std: float = 0.005
+    # Prior standard deviation of the accelerometer bias [m/s^2] [est].
+    initial_accelerometer_bias_std: float = 0.05
+    # Prior standard deviation of the pelvis orientation [rad], velocity [m/s] and position [m]
+    # at the start [est: the run starts from the known standing state].
+    initial_orientation_std: float = 0.01
+    initial_velocity_std: float = 0.01
+    initial_position_std: float = 0.001
+    # Standard deviation of a sole's position in the pelvis frame from the leg kinematics [m]
+    # [est: 2e-4 rad encoder noise over a 0.9 m leg of 6 joints is 4.4e-4 m; the rest covers
+    # the sole rolling about its edges and the contact spheres' penetration].
+    kinematics_noise_m: float = 0.002
+    # Velocity noise of a stance sole [m/s/sqrt(Hz)]: how far the filter lets a standing foot
+    # drift (micro-slip, penetration changes) [est].
+    foot_velocity_noise: float = 0.01
+
+    def validate(self, where: str = "estimator.ekf") -> None:
+        for name, value in vars(self).items():
+            if name == "fuse_orientation":
+                continue
+            if not (math.isfinite(value) and value > 0):
+                raise ScenarioError(f"{where}.{name} must be a finite number > 0, got {value}")
+
+
 @dataclass
 class EstimatorConfig:
     """The state estimator.
@@ -26,12 +80,20 @@ class EstimatorConfig:
     Attributes:
         enabled: Feed the controller the estimate instead of the true state (needs
             `sensors.enabled`).
+        kind: Which estimator: `complementary` (`StateEstimator`: complementary filter on the
+            IMU's orientation, pelvis position and velocity from the stance legs' kinematics)
+            or `ekf` (`InvariantEkfEstimator`: an invariant EKF on the IMU and the stance
+            soles' positions; its noise model is `ekf`). `update_period`, `output` and
+            `stance_force_threshold_n` apply to both; `base_velocity`,
+            `orientation_time_constant_s` and `gyro_bias_calibration_s` to `complementary` only.
         update_period: Estimation period [s] (the 1 kHz loop).
         gyro_bias_calibration_s: Time at the start over which the gyro's mean is taken as its
             bias (the robot stands still) [s]; 0 = no calibration.
     """
 
     enabled: bool = False
+    kind: str = "complementary"
+    ekf: EkfConfig = field(default_factory=EkfConfig)
     update_period: float = 1e-3
     # Off by default: the robot sways while it settles at the start, and a mean taken then
     # biases the orientation more (4.6e-3 rad) than the gyro's own bias does through the
@@ -66,6 +128,11 @@ class EstimatorConfig:
     stance_force_threshold_n: float = 100.0
 
     def validate(self, where: str = "estimator") -> None:
+        if self.kind not in ESTIMATOR_KINDS:
+            raise ScenarioError(f"{where}.kind must be one of "
+                                f"{', '.join(repr(k) for k in ESTIMATOR_KINDS)}, got "
+                                f"{self.kind!r}")
+        self.ekf.validate(f"{where}.ekf")
         if not self.update_period > 0:
             raise ScenarioError(f"{where}.update_period must be > 0, got {self.update_period}")
         if not self.orientation_time_constant_s >= 0:
@@ -84,6 +151,32 @@ class EstimatorConfig:
         if not self.gyro_bias_calibration_s >= 0:
             raise ScenarioError(f"{where}.gyro_bias_calibration_s must be >= 0, got "
                                 f"{self.gyro_bias_calibration_s}")
+
+
+def stance_flags(estimator, context, contact):
+    """Fills `contact` (one entry per foot) with 1 for the feet that stand, 0 otherwise; returns
+    it.
+
+    A foot stands when the `references` input flags it in contact and, with the
+    `foot_wrenches` input connected and `config.stance_force_threshold_n` > 0, its F/T sensor
+    reads at least that normal force (the reading's f_z). When no flagged foot reads it (a
+    stance foot's reading dipping), the flags alone decide, not every foot.
+
+    Args:
+        estimator: A system with `references_port`, `foot_wrenches_port`, `contact_slice`
+            (the flags' slice of the references) and `config` (an `EstimatorConfig`).
+        context: Its Context.
+        contact: Output, shape (number of feet,).
+    """
+    contact[:] = estimator.references_port.Eval(context)[estimator.contact_slice]
+    threshold = estimator.config.stance_force_threshold_n
+    if threshold > 0 and estimator.foot_wrenches_port.HasValue(context):
+        below = estimator.foot_wrenches_port.Eval(context)[5::6] < threshold
+        if below.any():
+            kept = np.where(below, 0.0, contact)
+            if kept.max() > 0.5:
+                contact[:] = kept
+    return contact
 
 
 class StateEstimator(LeafSystem):
@@ -172,18 +265,7 @@ class StateEstimator(LeafSystem):
         joints = self.joint_port.Eval(context)
         quaternion = self.orientation_port.Eval(context)
         gyro = self.gyro_port.Eval(context)
-        refs = self.references_port.Eval(context)
-        contact = self._contact
-        contact[:] = refs[self.contact_slice]
-        threshold = self.config.stance_force_threshold_n
-        if threshold > 0 and self.foot_wrenches_port.HasValue(context):
-            below = self.foot_wrenches_port.Eval(context)[5::6] < threshold
-            if below.any():
-                kept = np.where(below, 0.0, contact)
-                # When no flagged foot reads the threshold (a stance foot's reading dipping),
-                # the flags alone say which feet stand, not every foot.
-                if kept.max() > 0.5:
-                    contact[:] = kept
+        contact = stance_flags(self, context, self._contact)
         return joints, quaternion, gyro, contact
 
     def _evaluate(self, context):
