@@ -23,7 +23,7 @@ xi_d1.., zeta_gyro, zeta_accel], covariance P (15 + 3 K square).
       the kinematics' noise (Hartley's contact augmentation), every tick it swings, so that at
       touch-down it starts where the leg put it.
 
-The math of one tick is one compiled kernel (`ekf_step`) on preallocated arrays; Drake gives
+The math of one tick is one compiled kernel (`ekf_tick`) on preallocated arrays; Drake gives
 the soles' positions in the pelvis frame from the joint encoders.
 """
 
@@ -267,8 +267,7 @@ def ekf_correct(mean, P, h, stance, R_measured, params, num_feet, H, work):
     """The measurement update (in place) with the stance soles' positions `h` (K, 3) in the
     pelvis frame and, if params says so, the IMU's orientation R_measured (3, 3).
 
-    Joseph form, P symmetrised. H, work: scratch, (3 K + 3, N) and (N, N). Returns the number
-    of measurement rows used."""
+    H: scratch, (3 K + 3, N); work is unused. Returns the number of measurement rows used."""
     n = P.shape[0]
     R = mean[0:9].reshape(3, 3).copy()
     p = mean[12:15]
@@ -303,13 +302,9 @@ def ekf_correct(mean, P, h, stance, R_measured, params, num_feet, H, work):
     # K = P H^T S^-1 (S symmetric)
     K = np.linalg.solve(S, PHt.T).T
     delta = K @ z[:rows]
-    # Joseph form: (I - K H) P (I - K H)^T + K N K^T
-    IKH = work
-    IKH[:, :] = -K @ Hm
-    for i in range(n):
-        IKH[i, i] += 1.0
-    KN = K * noise[:rows]
-    P[:, :] = IKH @ P @ IKH.T + KN @ K.T
+    # P - K S K^T = P - K (P H^T)^T, symmetrised (S is at least the measurement noise, so
+    # well conditioned; the Joseph form cost twice as much for the same figures)
+    P[:, :] -= K @ PHt.T
     for i in range(n):
         for j in range(i + 1, n):
             s = 0.5 * (P[i, j] + P[j, i])
@@ -327,6 +322,48 @@ def ekf_correct(mean, P, h, stance, R_measured, params, num_feet, H, work):
     bias = 15 + 3 * num_feet
     mean[bias:bias + 6] += delta[9 + 3 * num_feet:15 + 3 * num_feet]
     return rows
+
+
+@kernel
+def ekf_tick(mean, P, flags, omega, accel, h, stance, quaternion, dt, gravity, params,
+             num_feet, scratch, H, R_measured, out_quaternion, out_omega_W):
+    """One tick of the filter, in place on mean, P and flags: propagate with the IMU (unless
+    this is the first tick), reset the soles not in stance, correct with the stance soles and
+    the orientation reading; then out_quaternion = the pelvis's [w, x, y, z] and out_omega_W =
+    R (omega - b_g). scratch: (3, N, N); H: (3 K + 3, N); R_measured: (3, 3).
+
+    Returns 0 after the tick; 1, changing nothing, if an input is not finite; 2, changing
+    nothing, if the orientation reading is all zeros (the IMU's output before its first
+    sample)."""
+    total = 0.0
+    nonzero = False
+    for i in range(4):
+        total += quaternion[i]
+        nonzero = nonzero or quaternion[i] != 0.0
+    for i in range(3):
+        total += omega[i] + accel[i]
+    for k in range(num_feet):
+        total += h[k, 0] + h[k, 1] + h[k, 2]
+    if not math.isfinite(total):
+        return 1
+    if not nonzero:
+        return 2
+    if flags[0] > 0.5:
+        ekf_propagate(mean, P, omega, accel, dt, gravity, params, num_feet, scratch[0],
+                      scratch[1], scratch[2])
+    flags[0] = 1.0
+    for k in range(num_feet):
+        if stance[k] < 0.5:
+            ekf_reset_foot(mean, P, k, h[k], params[5])
+    quaternion_to_rotation(quaternion, R_measured)
+    ekf_correct(mean, P, h, stance, R_measured, params, num_feet, H, scratch[2])
+    for k in range(num_feet):
+        flags[1 + k] = 1.0 if stance[k] > 0.5 else 0.0
+    R = mean[0:9].reshape(3, 3)
+    rotation_to_quaternion(R, out_quaternion)
+    bias = 15 + 3 * num_feet
+    out_omega_W[:] = R @ (omega - mean[bias:bias + 3])
+    return 0
 
 
 class InvariantEkfEstimator(LeafSystem):
@@ -419,9 +456,8 @@ class InvariantEkfEstimator(LeafSystem):
         self._mean = np.empty_like(mean)
         self._covariance = np.empty((ne, ne))
         self._flags = np.empty_like(flags)
-        self._Phi = np.empty((ne, ne))
-        self._Q = np.empty((ne, ne))
-        self._work = np.empty((ne, ne))
+        self._scratch = np.empty((3, ne, ne))
+        self._omega_W = np.empty(3)
         self._H = np.empty((3 * nf + 3, ne))
         self._h = np.empty((nf, 3))
         self._R_measured = np.empty((3, 3))
@@ -510,43 +546,36 @@ class InvariantEkfEstimator(LeafSystem):
     def step(self, t, joints, quaternion, gyro, accel, contact, mean, covariance, flags):
         """One filter step: returns ([q; v], mean, covariance (flat), flags) after it, in
         arrays the system owns (copy to keep); pure in its arguments."""
-        if not math.isfinite(joints.sum() + quaternion.sum() + gyro.sum() + accel.sum()):
-            self._check_finite(t, (("joint_state", joints), ("imu_orientation", quaternion),
-                                   ("imu_angular_velocity", gyro),
-                                   ("imu_linear_acceleration", accel)))
         m, P, f = self._mean, self._covariance, self._flags
         m[:] = mean
         P.ravel()[:] = covariance
         f[:] = flags
         x = self._initial_state.copy()
-        if not quaternion.any():
-            # The sensors' outputs before their initialization events ran: the prior.
-            return x, m, P.ravel(), f
-        nf, params = self._num_feet, self._params
-        if f[0] > 0.5:
-            ekf_propagate(m, P, gyro, accel, self._dt, self._gravity, params, nf, self._Phi,
-                          self._Q, self._work)
-        f[0] = 1.0
         n = len(self._q_index)
         q_kin = self._q_kinematics
         q_kin[self._q_index] = joints[:n]
-        self.plant.SetPositions(self.context, q_kin)
         h = self._h
-        for k, frame in enumerate(self.soles):
-            h[k] = frame.CalcPoseInWorld(self.context).translation()
-        for k in range(nf):
-            if contact[k] < 0.5:
-                ekf_reset_foot(m, P, k, h[k], params[_KIN_VAR])
-        quaternion_to_rotation(quaternion, self._R_measured)
-        ekf_correct(m, P, h, contact, self._R_measured, params, nf, self._H, self._work)
-        f[1:] = contact > 0.5
+        if math.isfinite(joints.sum()):
+            self.plant.SetPositions(self.context, q_kin)
+            for k, frame in enumerate(self.soles):
+                h[k] = frame.CalcPoseInWorld(self.context).translation()
+        else:
+            h[:] = np.nan
+        status = ekf_tick(m, P, f, gyro, accel, h, contact, quaternion, self._dt,
+                          self._gravity, self._params, self._num_feet, self._scratch, self._H,
+                          self._R_measured, self._quaternion, self._omega_W)
+        if status == 1:
+            self._check_finite(t, (("joint_state", joints), ("imu_orientation", quaternion),
+                                   ("imu_angular_velocity", gyro),
+                                   ("imu_linear_acceleration", accel)))
+        if status == 2:
+            # The sensors' outputs before their initialization events ran: the prior.
+            return x, m, P.ravel(), f
         nq = self.nq
-        rotation_to_quaternion(m[_R:_R + 9].reshape(3, 3), self._quaternion)
         x[0:4] = self._quaternion
         x[4:7] = m[_P:_P + 3]
         x[self._q_index] = joints[:n]
-        bias = _D + 3 * nf
-        x[nq:nq + 3] = m[_R:_R + 9].reshape(3, 3) @ (gyro - m[bias:bias + 3])
+        x[nq:nq + 3] = self._omega_W
         x[nq + 3:nq + 6] = m[_V:_V + 3]
         x[nq + self._v_index] = joints[n:]
         return x, m, P.ravel(), f
