@@ -14,6 +14,7 @@ _PUBLIC = {
     "OrthogonalDecompositionController": "drake_hid.orthogonal",
     "HydraulicActuator": "drake_hid.hydraulic_actuator",
     "StateEstimator": "drake_hid.estimator",
+    "InvariantEkfEstimator": "drake_hid.ekf_estimator",
     "RobotQuantities": "drake_hid.robot",
     "Scenario": "drake_hid.scenario",
     "load_scenario": "drake_hid.scenario",

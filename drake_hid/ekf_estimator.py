@@ -154,7 +154,8 @@ def quaternion_to_rotation(q, out):
 
 @kernel
 def ekf_propagate(mean, P, omega, accel, dt, gravity, params, num_feet, Phi, Q, work):
-    """One IMU step of the mean (in place) and P <- Phi (P + Q dt) Phi^T (in place).
+    """One IMU step of the mean (in place) and P <- Phi (P + Q) Phi^T (in place), with
+    Phi = I + A dt and Q = G Q_c G^T dt (the noise densities Q_c from params).
 
     Args:
         mean: (21 + 3 K,) as `mean_size` lays it out; P: (N, N), N = 15 + 3 K.
@@ -162,9 +163,10 @@ def ekf_propagate(mean, P, omega, accel, dt, gravity, params, num_feet, Phi, Q, 
         dt: step [s]; gravity: g in World (3,); params: the noise parameters.
         Phi, Q, work: scratch, (N, N) each.
     """
-    n = 15 + 3 * num_feet
-    bg = 15 + 3 * num_feet
+    n = 15 + 3 * num_feet  # error size
+    bg = 15 + 3 * num_feet  # the gyro bias's place in the mean
     ba = bg + 3
+    ib = 9 + 3 * num_feet  # the gyro bias's place in the error
     R = mean[0:9].reshape(3, 3).copy()
     w = omega - mean[bg:bg + 3]
     a = accel - mean[ba:ba + 3]
@@ -175,7 +177,6 @@ def ekf_propagate(mean, P, omega, accel, dt, gravity, params, num_feet, Phi, Q, 
             Q[i, j] = 0.0
     S = np.empty((3, 3))
     SR = np.empty((3, 3))
-    ib = 9 + 3 * num_feet
     _skew(gravity, S)
     Phi[3:6, 0:3] = S
     Phi[6:9, 3:6] = np.eye(3)
@@ -263,11 +264,11 @@ def ekf_reset_foot(mean, P, k, h_k, kinematics_var):
 
 
 @kernel
-def ekf_correct(mean, P, h, stance, R_measured, params, num_feet, H, work):
+def ekf_correct(mean, P, h, stance, R_measured, params, num_feet, H):
     """The measurement update (in place) with the stance soles' positions `h` (K, 3) in the
     pelvis frame and, if params says so, the IMU's orientation R_measured (3, 3).
 
-    H: scratch, (3 K + 3, N); work is unused. Returns the number of measurement rows used."""
+    H: scratch, (3 K + 3, N). Returns the number of measurement rows used."""
     n = P.shape[0]
     R = mean[0:9].reshape(3, 3).copy()
     p = mean[12:15]
@@ -356,7 +357,7 @@ def ekf_tick(mean, P, flags, omega, accel, h, stance, quaternion, dt, gravity, p
         if stance[k] < 0.5:
             ekf_reset_foot(mean, P, k, h[k], params[5])
     quaternion_to_rotation(quaternion, R_measured)
-    ekf_correct(mean, P, h, stance, R_measured, params, num_feet, H, scratch[2])
+    ekf_correct(mean, P, h, stance, R_measured, params, num_feet, H)
     for k in range(num_feet):
         flags[1 + k] = 1.0 if stance[k] > 0.5 else 0.0
     R = mean[0:9].reshape(3, 3)
