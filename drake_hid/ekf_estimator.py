@@ -1,15 +1,16 @@
 """Floating-base state estimation by an invariant extended Kalman filter (IMU + leg kinematics).
 
 The right-invariant EKF of Hartley, Ghaffari, Eustice and Grizzle, "Contact-aided invariant
-extended Kalman filtering for robot state estimation" (IJRR 2020), with the IMU biases as the
-"imperfect" extra states (their section VI), and the IMU's orientation reading fused as a
-measurement. Chosen over the quaternion EKF of Bloesch et al. (RSS 2012 / 2013), which fuses the
-same signals, because on the group SE_{2+K}(3) the error dynamics of the pelvis and feet do not
-depend on the estimate and the leg-kinematics and orientation measurement Jacobians are
-constant: the filter's linearisation cannot be wrong where the estimate is wrong, so it stays
-consistent (Hartley's figures 5-7: the quaternion EKF's covariance turns overconfident about
-the unobservable yaw and position; the invariant one's does not), and the constant Jacobians
-mean less to build per tick.
+extended Kalman filtering for robot state estimation" (IJRR 2020), with the IMU biases as extra
+states beside the group (their "imperfect" InEKF), and the IMU's orientation reading fused as a
+measurement. Chosen over the quaternion EKF of Bloesch et al., "State estimation for legged
+robots: consistent fusion of leg kinematics and IMU" (RSS 2012), which fuses the same signals,
+because on the group SE_{2+K}(3) the error dynamics of the pelvis and the feet do not depend on
+the estimate (only the bias columns do) and the leg-kinematics and orientation measurement
+Jacobians are constant: the linearisation is not taken at a wrong estimate, which is what
+Hartley et al. show keeps the invariant filter consistent and convergent from large initial
+errors where the quaternion EKF's covariance turns overconfident; and constant Jacobians are
+less to build per tick.
 
 State: X = (R_WB, v_WB, p_WB, d_1..d_K) with d_k the World position of sole k, plus the gyro
 and accelerometer biases. Error: X = exp(xi) X_hat (right-invariant), xi = [xi_R, xi_v, xi_p,

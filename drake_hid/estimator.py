@@ -40,7 +40,8 @@ class EkfConfig:
     # [cfg: sensors.imu.orientation_noise_std].
     orientation_noise_std: float = 0.002
     # Fuse the IMU's orientation reading (a Microstrain-class IMU reports one). Without it the
-    # yaw and the gyro's yaw bias are unobservable (Hartley 2020, section VI) and drift.
+    # yaw and the gyro's yaw bias are unobservable (leg kinematics and gravity fix roll and
+    # pitch only) and drift.
     fuse_orientation: bool = True
     # Random walk of the gyro bias [rad/s/sqrt(s)] [est: the simulated bias is constant by
     # default; a small walk keeps the bias estimate from freezing].

@@ -214,7 +214,7 @@ def test_covariance_stays_symmetric_positive_definite(push_run):
     np.testing.assert_allclose(gyro_bias, [0.002, -0.001, 0.0015], atol=5e-4)
 
 
-def standalone(contact=(1.0, 1.0)):
+def standalone(contact=(1.0, 1.0), output="direct"):
     """An EKF estimator on the standing pose with fixed inputs (the robot at rest)."""
     plant = make_controller_plant(Scenario())
     plant_context = plant.CreateDefaultContext()
@@ -222,8 +222,8 @@ def standalone(contact=(1.0, 1.0)):
     x0 = plant.GetPositionsAndVelocities(plant_context)
     robot = RobotQuantities(plant, SOLE_FRAMES)
     layout = ReferenceLayout(NUM_FEET)
-    estimator = InvariantEkfEstimator(plant, robot, EstimatorConfig(enabled=True, kind="ekf"),
-                                      x0, layout)
+    estimator = InvariantEkfEstimator(
+        plant, robot, EstimatorConfig(enabled=True, kind="ekf", output=output), x0, layout)
     context = estimator.CreateDefaultContext()
     nq = plant.num_positions()
     joints = np.concatenate([x0[:nq][robot.actuated_q], np.zeros(len(robot.actuated_v))])
@@ -276,6 +276,21 @@ def test_the_filter_lives_in_the_context():
     np.testing.assert_array_equal(estimator.covariance(clone), estimator.covariance(context))
     # the fresh context's discrete state is untouched: its held estimate is the initial state
     np.testing.assert_allclose(fresh.get_discrete_state(0).value(), x0, atol=1e-12)
+
+
+def test_held_output_is_the_last_updates_estimate():
+    """With `output: held` the output between ticks is what the direct output computed at the
+    last tick (bitwise, 5 ticks, the gyro turning at 0.1 rad/s about x): one tick later."""
+    direct, direct_context, _, _ = standalone()
+    held, held_context, _, _ = standalone(output="held")
+    for estimator, context in ((direct, direct_context), (held, held_context)):
+        estimator.GetInputPort("imu_angular_velocity").FixValue(context, [0.1, 0.0, 0.0])
+    for _ in range(5):
+        direct_context.SetTime(direct_context.get_time() + 1e-3)
+        at_tick = np.array(direct.get_output_port().Eval(direct_context))
+        direct_context.SetDiscreteState(direct.EvalUniquePeriodicDiscreteUpdate(direct_context))
+        advance(held, held_context, 1)
+        np.testing.assert_array_equal(held.get_output_port().Eval(held_context), at_tick)
 
 
 def test_a_non_finite_accelerometer_reading_names_the_port():
