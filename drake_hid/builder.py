@@ -481,10 +481,20 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
             controller_state.size(), scenario.faults, period))
         builder.Connect(controller_state, sample_faults.get_input_port())
         controller_state = sample_faults.get_output_port()
+    if scenario.delay_ticks > 0:
+        from drake_hid.delay import SampleDelay
+
+        delay = builder.AddNamedSystem("loop_delay", SampleDelay(
+            initial_state, scenario.delay_ticks, period))
+        builder.Connect(controller_state, delay.get_input_port())
+        controller_state = delay.get_output_port()
     builder.Connect(controller_state, controller.GetInputPort("estimated_state"))
     if planner is not None:
-        state = (estimator.GetOutputPort("estimated_state") if estimator is not None
-                 else plant.get_state_output_port())
+        if scenario.delay_ticks > 0:
+            state = controller_state
+        else:
+            state = (estimator.GetOutputPort("estimated_state") if estimator is not None
+                     else plant.get_state_output_port())
         builder.Connect(state, planner.GetInputPort("state"))
 
     state_logger = LogVectorOutput(plant.get_state_output_port(), builder, 0.01)

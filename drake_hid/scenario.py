@@ -37,12 +37,11 @@ ACTUATORS = ("ideal", "hydraulic")
 # Hydraulic force loops with the hand-set P + D, velocity compensation and integral gains of
 # `drake_hid.hydraulic_actuator`; the sensors at their default rates and noise (sources in
 # models/sarcos_lower_body/README.md and drake_hid/sensors); the state estimator on them; and
-# the plant stepped beside the controller, so its torques reach the plant one tick later, as on
-# the robot (`plant.use_sampled_output_ports: false`).
+# the robot's one tick between a state and the torques made from it (`delay_ticks: 1`).
 LOOPS = {
     "ideal": {},
     "seed": {"actuator": "hydraulic", "sensors": {"enabled": True},
-             "estimator": {"enabled": True}, "plant": {"use_sampled_output_ports": False}},
+             "estimator": {"enabled": True}, "delay_ticks": 1},
 }
 CONTROLLERS = ("hierarchical", "orthogonal")
 VARIANTS = ("lower_body", "25dof")
@@ -180,6 +179,11 @@ class Scenario:
         loop: `ideal` (the keys below as given) or `seed`: the seed's robot loop, hydraulic
             actuators, sensors, the state estimator and the one-tick delay (`LOOPS`), beneath
             the scenario's own keys, which may swap any part back.
+        delay_ticks: Controller ticks between the state (the plant's, or the estimate) and the
+            controller reading it (`drake_hid.delay.SampleDelay`): the robot's loop has 1, so
+            that a tick's torques answer the state of the tick before. Unlike
+            `plant.use_sampled_output_ports: false` it leaves the plant's coupling with the
+            hydraulic actuators as it is.
     """
 
     description: str = ""
@@ -188,6 +192,7 @@ class Scenario:
     controller: str = "hierarchical"
     random_seed: int = 0
     loop: str = "ideal"
+    delay_ticks: int = 0
     robot: RobotConfig = field(default_factory=RobotConfig)
     plant: PlantConfig = field(default_factory=PlantConfig)
     hierarchical_controller: HierarchicalControllerConfig = field(
@@ -259,6 +264,9 @@ def validate(scenario: Scenario) -> Scenario:
                             f"scenario may be nan or inf)")
     _finite("duration_s", scenario.duration_s, 0.0, strict=True)
     _one_of("loop", scenario.loop, LOOPS)
+    if not isinstance(scenario.delay_ticks, int) or not 0 <= scenario.delay_ticks <= 100:
+        raise ScenarioError(f"delay_ticks must be an integer from 0 to 100 (controller ticks), "
+                            f"got {scenario.delay_ticks!r}")
     _one_of("actuator", scenario.actuator, ACTUATORS)
     _one_of("controller", scenario.controller, CONTROLLERS)
     if not isinstance(scenario.random_seed, int) or scenario.random_seed < 0:

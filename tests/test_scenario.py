@@ -298,15 +298,15 @@ def test_a_tag_without_a_body_says_so(tmp_path):
 
 def test_the_seed_loop_is_one_key_beneath_the_scenarios_own():
     """`loop: seed` stands for the seed's robot loop (scenario.LOOPS): hydraulic actuators,
-    sensors, the estimator and the plant stepped beside the controller (one tick of delay); a
+    sensors, the estimator and one tick of delay on the controller's state input; a
     key the scenario or its overrides give wins over it, so one part can be swapped back."""
     seed = load_scenario(SCENARIOS, "momentum_balance", "{loop: seed}")
     assert (seed.actuator, seed.sensors.enabled, seed.estimator.enabled,
-            seed.plant.use_sampled_output_ports) == ("hydraulic", True, True, False)
+            seed.delay_ticks) == ("hydraulic", True, True, 1)
     swapped = load_scenario(SCENARIOS, "momentum_balance",
-                            "{loop: seed, actuator: ideal, plant: {use_sampled_output_ports: true}}")
+                            "{loop: seed, actuator: ideal, delay_ticks: 0}")
     assert (swapped.actuator, swapped.sensors.enabled, swapped.estimator.enabled,
-            swapped.plant.use_sampled_output_ports) == ("ideal", True, True, True)
+            swapped.delay_ticks) == ("ideal", True, True, 0)
     # The scenario's own keys outside the loop's are kept.
     plain = load_scenario(SCENARIOS, "momentum_balance")
     assert seed.pushes == plain.pushes and seed.duration_s == plain.duration_s
@@ -323,9 +323,9 @@ def test_the_seed_loop_in_a_file_and_overridden_by_the_text(tmp_path):
                                  1))
     from_file = load_scenario(path, "momentum_balance")
     assert (from_file.actuator, from_file.sensors.enabled,
-            from_file.plant.use_sampled_output_ports) == ("hydraulic", False, False)
+            from_file.delay_ticks) == ("hydraulic", False, 1)
     ideal = load_scenario(path, "momentum_balance", "{loop: ideal}")
-    assert (ideal.actuator, ideal.plant.use_sampled_output_ports) == ("ideal", True)
+    assert (ideal.actuator, ideal.delay_ticks) == ("ideal", 0)
 
 
 @pytest.mark.parametrize("value", ["robot", 3, "Seed"])
