@@ -167,8 +167,19 @@ def contact_switch_times(scenario) -> list:
 
 def torque_jump_metrics(scenario, logs, half_window_s=0.02) -> dict:
     """The largest change of any joint torque between consecutive ticks within +-half_window_s of
-    each contact switch (from the logged actuation), and the largest elsewhere for scale."""
-    times, tau = logs["actuation_time"], logs["actuation"]
+    each contact switch, and the largest elsewhere for scale: of the commanded torques (the
+    logged actuation: `max_torque_jump_nm`, `torque_jumps`, `max_torque_step_elsewhere_nm`) and,
+    beside them, of the torques the plant received (the pistons' with hydraulic actuators:
+    the same keys with `delivered_` in front)."""
+    out = _torque_jumps(scenario, logs["actuation_time"], logs["actuation"], half_window_s)
+    if out and "applied_torque" in logs:
+        delivered = _torque_jumps(scenario, logs["applied_torque_time"], logs["applied_torque"],
+                                  half_window_s)
+        out.update({f"delivered_{key}": value for key, value in delivered.items()})
+    return out
+
+
+def _torque_jumps(scenario, times, tau, half_window_s) -> dict:
     if len(times) < 3:
         return {}
     # Tick k -> k + 1, dated at the later tick; the first sample is the initialisation tick.

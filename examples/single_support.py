@@ -36,6 +36,8 @@ def main():
                "max_torque_jump_nm": s.get("max_torque_jump_nm"),
                "torque_jumps": s.get("torque_jumps"),
                "max_torque_step_elsewhere_nm": s.get("max_torque_step_elsewhere_nm"),
+               "max_delivered_torque_jump_nm": s.get("delivered_max_torque_jump_nm"),
+               "delivered_torque_jumps": s.get("delivered_torque_jumps"),
                "cop_violation_max_m": s["cop_violation_max_m"],
                "levels_double_support": s["levels"],
                "levels_single_support": s.get("levels_single_support"),
@@ -44,7 +46,8 @@ def main():
         print(f"push {impulse:.1f} Ns: fell={s['fell']} excursion "
               f"{1e3 * push.get('com_excursion_m', float('nan')):.1f} mm, max torque jump across switches "
               f"{s.get('max_torque_jump_nm', float('nan')):.3f} N m (largest step elsewhere "
-              f"{s.get('max_torque_step_elsewhere_nm', float('nan')):.3f} N m), tick median "
+              f"{s.get('max_torque_step_elsewhere_nm', float('nan')):.3f} N m; delivered "
+              f"{s.get('delivered_max_torque_jump_nm', float('nan')):.3f} N m), tick median "
               f"{s['tick_ms_median']:.3f} ms max {s['tick_ms_max']:.3f} ms", flush=True)
         if impulse == max(args.impulses):
             for path in experiments.plot_run(

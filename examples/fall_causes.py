@@ -1,0 +1,129 @@
+"""Which part of the seed's loop makes a push fall: each push run on the seed's loop with its parts
+swapped to the ideal side one at a time (actuators, state, delay, sensor noise).
+
+For every push given (by default the falls of a push table's PD runs on the seed's loop), the
+runs are the seed's loop (`loop: seed`) and, one part changed each:
+
+    actuator ideal      actuator: ideal (torques straight to the plant)
+    state true          estimator: {enabled: false} (the controller reads the plant's state)
+    delay 0             delay_ticks: 0 (the controller reads the state of its own tick)
+    noise off           every sensor's noise and bias 0 (encoder quantisation kept)
+    ideal loop          loop: ideal (all four at once)
+
+They run as one sweep (Dask LocalCluster, one worker per core; `--serial` in this process):
+
+    python examples/fall_causes.py --no-meshcat [--table docs/results/push_table_seed.json]
+        [--pushes "torso front=9.5" ...] --out docs/results
+
+Writes `fall_causes.json` and prints the table (markdown): fell, and CoM excursion, per swap.
+"""
+
+import argparse
+import json
+import pathlib
+import sys
+
+from drake_hid import experiments, sweep, yaml_safety
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from push_table import POINTS, push_text  # noqa: E402
+
+NOISE_OFF = {"sensors": {
+    "joints": {"position_noise_std": 0.0},
+    "load_cells": {"noise_std": 0.0, "bias": []},
+    "force_torque": {"force_noise_std": 0.0, "torque_noise_std": 0.0, "bias": []},
+    "imu": {"orientation_noise_std": 0.0, "gyro_noise_std": 0.0, "gyro_bias": [],
+            "gyro_bias_random_walk": 0.0, "accelerometer_noise_std": 0.0,
+            "accelerometer_bias": []}}}
+SWAPS = {
+    "seed loop": {},
+    "actuator ideal": {"actuator": "ideal"},
+    "state true": {"estimator": {"enabled": False}},
+    "delay 0": {"delay_ticks": 0},
+    "noise off": NOISE_OFF,
+    "ideal loop": {"loop": "ideal"},
+}
+
+
+def falls_of(table_path):
+    """[(point, impulse)] of the PD rows that fell in a push table's JSON."""
+    data = json.loads(pathlib.Path(table_path).read_text())
+    return [(row["point"], row["impulse_ns"]) for row in data["pd"] if row.get("fell")]
+
+
+def parse_push(text):
+    point, _, impulse = text.rpartition("=")
+    if point not in POINTS:
+        raise SystemExit(f"--pushes: {point!r} is not a push point; valid: {list(POINTS)}")
+    return point, float(impulse)
+
+
+def sweep_data(pushes):
+    runs = []
+    for point, impulse in pushes:
+        # push_text's flow mapping, as the plain data a sweep run's overrides are
+        runs.append({"labels": {"point": point, "impulse_ns": impulse},
+                     "overrides": yaml_safety.parse_yaml(push_text(point, impulse),
+                                                         name="push", max_bytes=1 << 16)})
+    return {"description": "fall causes: the seed's loop with one part swapped at a time",
+            "scenario": {"file": "experiments.yaml", "name": "push_recovery",
+                         "scenario_text": "{loop: seed}"},
+            "grid": {"swap": SWAPS}, "runs": runs}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--table", default="docs/results/push_table_seed.json",
+                        help="a push table's JSON whose PD falls are the pushes")
+    parser.add_argument("--pushes", nargs="+", default=None, metavar="POINT=NS",
+                        help='pushes instead of the table\'s falls, e.g. "torso front=9.5"')
+    parser.add_argument("--out", default="results", help="directory for the JSON")
+    parser.add_argument("--sweep-out", default="results/fall_causes_runs",
+                        help="where the runs' results go; runs already there are not run again")
+    parser.add_argument("--serial", action="store_true", help="run in this process")
+    parser.add_argument("--workers", type=int, default=None)
+    args = parser.parse_args()
+    pushes = ([parse_push(p) for p in args.pushes] if args.pushes else falls_of(args.table))
+    if not pushes:
+        print("no pushes: the table has no falls")
+        return
+    runs = sweep.sweep_from_data(sweep_data(pushes), source="fall_causes",
+                                 directory=experiments.REPO / "diagrams")
+    outcome = sweep.run_sweep(runs, args.sweep_out, serial=args.serial, workers=args.workers)
+    print(f"fall causes: {outcome.ran} runs in {outcome.wall_time_s:.1f} s wall time")
+    table = {}
+    for record in outcome.records:
+        labels = record["columns"]
+        key = (labels["point"], labels["impulse_ns"])
+        if record["error"]:
+            cell = {"error": record["error"]}
+        else:
+            s = record["summary"]
+            push = (s.get("pushes") or [{}])[0]
+            cell = {"fell": s["fell"], "fall_time_s": s["fall_time_s"],
+                    "com_excursion_m": push.get("com_excursion_m")}
+        table.setdefault(key, {})[labels["swap"]] = cell
+    header = "| push | " + " | ".join(SWAPS) + " |"
+    lines = [header, "|---|" + "---|" * len(SWAPS)]
+    for (point, impulse), cells in table.items():
+        shown = []
+        for swap in SWAPS:
+            cell = cells.get(swap)
+            if cell is None:
+                shown.append("not run")
+            elif "error" in cell:
+                shown.append("raised")
+            elif cell["fell"]:
+                shown.append(f"**fall** {cell['fall_time_s']:.2f} s")
+            else:
+                shown.append(f"stands, {1e3 * cell['com_excursion_m']:.0f} mm")
+        lines.append(f"| {point} {impulse:g} Ns | " + " | ".join(shown) + " |")
+    print("\n".join(lines))
+    path = f"{args.out}/fall_causes.json"
+    experiments.write_json(path, [{"point": p, "impulse_ns": i, "swaps": cells}
+                                  for (p, i), cells in table.items()])
+    print(f"results written to {path}")
+
+
+if __name__ == "__main__":
+    main()
