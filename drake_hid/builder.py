@@ -24,14 +24,16 @@ from pydrake.systems.primitives import (
     Gain, LogVectorOutput, MatrixGain, Multiplexer, Saturation)
 
 from drake_hid.controller import HierarchicalInverseDynamicsController, NominalPose
-from drake_hid.model import SOLE_FRAMES, SOLE_PLATE_LINKS, add_robot, set_standing_pose
+from drake_hid.model import robot_description
 from drake_hid.orthogonal import OrthogonalDecompositionController
 from drake_hid.faults import SampleFaults
 from drake_hid.model_error import check_model_error
 from drake_hid.pushes import PushSource
 from drake_hid.references import ReferenceSource
 from drake_hid.robot import RobotQuantities
+from drake_hid.robot_description import add_described_robot, contact_bodies
 from drake_hid.scenario import Scenario, validate
+from drake_hid.stance import set_stance
 
 
 @dataclass
@@ -51,6 +53,8 @@ class BuiltDiagram:
     actuation_logger: object
     foot_bodies: list
     robot_instance: object
+    # The robot's description (sole frames, base, sensors, stance).
+    description: object = None
     meshcat_visualizer: object = None
     extras: dict = field(default_factory=dict)
     # Each foot's summed contact force in World (`FootContactForces`), logged at 1 kHz.
@@ -89,7 +93,8 @@ def add_ground(plant, scenario: Scenario) -> None:
                                  np.array([0.55, 0.6, 0.55, 1.0]))
 
 
-def place_on_slope(plant, context, instance, slope_rad, margin_rad=0.03, tolerance=1e-12):
+def place_on_slope(plant, context, instance, slope_rad, sole_frames, margin_rad=0.03,
+                   tolerance=1e-12):
     """Moves a flat-ground stance onto the ground tilted by `slope_rad` about World x.
 
     Each sole gets the flat stance's sole pose rotated about World x by the slope (flat on the
@@ -99,6 +104,7 @@ def place_on_slope(plant, context, instance, slope_rad, margin_rad=0.03, toleran
     the pelvis position and joint angles from the flat stance, with every joint at least
     `margin_rad` inside its range (the ankle roll alone would need the full slope, at its limit).
     Solved by sequential QPs (Clarabel) on the linearised constraints. Velocities are untouched.
+    `sole_frames`: the soles' frame names, left first.
 
     Raises:
         ModelError: no such pose within the joint ranges (the QP fails or does not converge).
@@ -110,7 +116,7 @@ def place_on_slope(plant, context, instance, slope_rad, margin_rad=0.03, toleran
     from drake_hid.tasks.orientation import rotation_error
 
     world = plant.world_frame()
-    soles = [plant.GetFrameByName(name, instance) for name in SOLE_FRAMES]
+    soles = [plant.GetFrameByName(name, instance) for name in sole_frames]
     R_WG = RotationMatrix.MakeXRotation(slope_rad)
     targets = []
     for frame in soles:
@@ -208,7 +214,8 @@ class FootContactForces(LeafSystem):
 def make_controller_plant(scenario: Scenario) -> MultibodyPlant:
     """The controller's own continuous MultibodyPlant of the robot (no geometry, no ground)."""
     plant = MultibodyPlant(0.0)
-    add_robot(plant, scenario.robot.variant, weld_torso=scenario.robot.weld_torso)
+    add_described_robot(plant, robot_description(scenario.robot),
+                        weld_torso=scenario.robot.weld_torso)
     plant.Finalize()
     return plant
 
@@ -234,7 +241,7 @@ def add_overlays(builder, scenario, meshcat, plant, instance, controller, refere
         return None
     overlay = builder.AddNamedSystem("overlays", BalanceOverlay(
         meshcat, config, layout, controller.reference_layout,
-        [plant.GetFrameByName(name, instance) for name in SOLE_FRAMES],
+        [plant.GetFrameByName(name, instance) for name in controller.robot.foot_names],
         controller.rectangles, controller.check_mu, scenario.plant.ground_slope_rad,
         surface_normals=[R[:, 2] for R in controller.inputs.nominal_sole_rotations],
         ground_frame=getattr(controller, "check_ground_frame", (False, False))))
@@ -309,11 +316,11 @@ def noise_config(config, random_seed: int, stream: int = 0):
     return dataclasses.replace(config, seed=int(seed.generate_state(1)[0]))
 
 
-def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
-    """Adds the robot's sensors (joints, load cells, foot F/T, pelvis IMU) and their loggers;
-    returns ({name: logger}, {"joints": JointSensors, "imu": Imu,
-    "force_torque": [ForceTorqueSensor per foot, in SOLE_FRAMES order]})."""
-    from drake_hid.model import FT_SENSOR_FRAMES, FT_SENSOR_JOINTS
+def add_sensors(builder, scenario, plant, joint_names, actuator, selector, description):
+    """Adds the robot's sensors (joints, load cells, foot F/T, the IMU on the description's
+    `imu_body`) and their loggers; returns ({name: logger}, {"joints": JointSensors, "imu": Imu,
+    "force_torque": [ForceTorqueSensor per foot, left first]})."""
+    from drake_hid.errors import ModelError
     from drake_hid.sensors import ForceTorqueSensor, Imu, JointSensors, LoadCell
 
     config = scenario.sensors
@@ -339,7 +346,11 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
     loggers["load_cells"] = LogVectorOutput(load_cells.get_output_port(), builder,
                                             config.load_cells.update_period)
     systems["force_torque"] = []
-    for k, (joint_name, frame_name) in enumerate(zip(FT_SENSOR_JOINTS, FT_SENSOR_FRAMES)):
+    if not description.has_force_torque_sensors():
+        raise ModelError(f"sensors.enabled needs an F/T sensor at each foot, and "
+                         f"{description.where()} names none (feet[].force_torque_joint)")
+    for k, foot in enumerate(description.feet):
+        joint_name, frame_name = foot.force_torque_joint, foot.force_torque_frame
         # One noise stream per foot: the feet share a config, not their noise.
         sensor = builder.AddNamedSystem(
             f"{frame_name}_sensor",
@@ -350,7 +361,7 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
         loggers[frame_name] = LogVectorOutput(sensor.GetOutputPort("wrench"), builder,
                                               config.force_torque.update_period)
         systems["force_torque"].append(sensor)
-    imu = builder.AddNamedSystem("imu", Imu(plant, "pelvis",
+    imu = builder.AddNamedSystem("imu", Imu(plant, description.imu,
                                             config=noise_config(config.imu, seed)))
     systems["imu"] = imu
     builder.Connect(plant.get_body_poses_output_port(), imu.GetInputPort("body_poses"))
@@ -383,7 +394,8 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         penetration_allowance=scenario.plant.penetration_allowance,
         use_sampled_output_ports=scenario.plant.use_sampled_output_ports)
     plant, scene_graph = AddMultibodyPlant(config, builder)
-    instance = add_robot(plant, scenario.robot.variant, weld_torso=scenario.robot.weld_torso)
+    description = robot_description(scenario.robot)
+    instance = add_described_robot(plant, description, weld_torso=scenario.robot.weld_torso)
     add_ground(plant, scenario)
     plant.Finalize()
     filter_self_collisions(plant, scene_graph, instance)
@@ -391,15 +403,18 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
 
     # The initial state: the nominal stance, lifted so the contact spheres just touch the ground.
     plant_context = plant.CreateDefaultContext()
-    set_standing_pose(plant, plant_context, instance)
+    set_stance(plant, plant_context, instance, description)
     if scenario.plant.ground_slope_rad != 0.0:
-        place_on_slope(plant, plant_context, instance, scenario.plant.ground_slope_rad)
+        place_on_slope(plant, plant_context, instance, scenario.plant.ground_slope_rad,
+                       description.sole_frames)
     initial_state = plant.GetPositionsAndVelocities(plant_context).copy()
 
     controller_plant = make_controller_plant(scenario)
     if controller_plant.num_positions() != plant.num_positions():
         raise AssertionError("controller and simulated plants disagree on the state layout")
-    robot = RobotQuantities(controller_plant, SOLE_FRAMES)
+    soles = description.sole_frames
+    robot = RobotQuantities(controller_plant, soles, description.base_link,
+                            description.hand_frames)
     nominal = NominalPose.from_robot(robot, initial_state)
     initial_com = robot.p_WCcm.copy()
 
@@ -407,19 +422,20 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         controller = builder.AddNamedSystem(
             "orthogonal_controller",
             OrthogonalDecompositionController(
-                controller_plant, scenario.orthogonal_controller, nominal, SOLE_FRAMES,
-                (True, False)))
+                controller_plant, scenario.orthogonal_controller, nominal, soles,
+                (True, False), base_body=description.base_link))
         period = scenario.orthogonal_controller.period_s
     else:
         controller = builder.AddNamedSystem(
             "hierarchical_controller",
             HierarchicalInverseDynamicsController(
-                controller_plant, scenario.hierarchical_controller, nominal, SOLE_FRAMES,
-                (True, False), faults=scenario.faults))
+                controller_plant, scenario.hierarchical_controller, nominal, soles,
+                (True, False), faults=scenario.faults, base_body=description.base_link,
+                hand_frames=description.hand_frames))
         period = scenario.hierarchical_controller.period_s
     references = builder.AddNamedSystem(
         "references", ReferenceSource(scenario.references, initial_com))
-    pushes = builder.AddNamedSystem("pushes", PushSource(plant, scenario.pushes))
+    pushes = builder.AddNamedSystem("pushes", PushSource(plant, scenario.pushes, instance))
 
     planner = None
     if scenario.capture_planner.enabled:
@@ -440,14 +456,15 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
     sensor_loggers, sensors = {}, {}
     if scenario.sensors.enabled:
         sensor_loggers, sensors = add_sensors(builder, scenario, plant, robot.actuator_names,
-                                              actuator, selector)
+                                              actuator, selector, description)
     estimator = None
     if scenario.estimator.enabled:
         from drake_hid.estimator import StateEstimator
 
         estimator_plant = make_controller_plant(scenario)
         estimator = builder.AddNamedSystem("state_estimator", StateEstimator(
-            estimator_plant, RobotQuantities(estimator_plant, SOLE_FRAMES), scenario.estimator,
+            estimator_plant, RobotQuantities(estimator_plant, soles, description.base_link),
+            scenario.estimator,
             initial_state, controller.reference_layout))
         joint_state = sensors["joints"].GetOutputPort("measured_state")
         if scenario.faults.any_state_faults():
@@ -462,7 +479,7 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         builder.Connect(sensors["imu"].GetOutputPort("angular_velocity"),
                         estimator.GetInputPort("imu_angular_velocity"))
         builder.Connect(references.get_output_port(), estimator.GetInputPort("references"))
-        wrenches = builder.AddNamedSystem("foot_wrenches", Multiplexer([6] * len(SOLE_FRAMES)))
+        wrenches = builder.AddNamedSystem("foot_wrenches", Multiplexer([6] * len(soles)))
         for i, sensor in enumerate(sensors["force_torque"]):
             builder.Connect(sensor.GetOutputPort("wrench"), wrenches.get_input_port(i))
         builder.Connect(wrenches.get_output_port(), estimator.GetInputPort("foot_wrenches"))
@@ -489,7 +506,7 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
     actuation_logger.set_name("actuation_logger")
     applied_torque_logger = LogVectorOutput(plant.get_net_actuation_output_port(), builder, period)
     applied_torque_logger.set_name("applied_torque_logger")
-    foot_bodies = [plant.GetBodyByName(name, instance) for name in SOLE_PLATE_LINKS]
+    foot_bodies = contact_bodies(plant, instance, description)
     foot_forces = builder.AddNamedSystem("foot_contact_forces",
                                          FootContactForces(plant, foot_bodies))
     builder.Connect(plant.get_contact_results_output_port(),
@@ -520,5 +537,6 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         references=references, pushes=pushes, initial_state=initial_state,
         initial_com=initial_com, state_logger=state_logger,
         diagnostics_logger=diagnostics_logger, actuation_logger=actuation_logger,
-        foot_bodies=foot_bodies, robot_instance=instance, meshcat_visualizer=visualizer,
+        foot_bodies=foot_bodies, robot_instance=instance, description=description,
+        meshcat_visualizer=visualizer,
         extras=extras)

@@ -98,11 +98,11 @@ def validate_capture_planner(scenario) -> None:
             f"capture_planner.period_s {config.period_s} is shorter than the controller's "
             f"period {tick} s (hierarchical_controller.period_s)")
     robot = scenario.robot
-    if robot.variant != "lower_body" or not robot.weld_torso:
+    if robot.variant != "lower_body" or not robot.weld_torso or robot.description:
         raise ScenarioError(
             "capture_planner needs robot {variant: lower_body, weld_torso: true} (its planar "
             f"model is of that robot), got variant {robot.variant!r}, weld_torso "
-            f"{robot.weld_torso}")
+            f"{robot.weld_torso}, description {robot.description!r}")
     if scenario.controller != "hierarchical":
         raise ScenarioError(f"capture_planner needs controller: hierarchical, got "
                             f"{scenario.controller!r}")

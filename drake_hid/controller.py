@@ -27,7 +27,6 @@ from drake_hid.hierarchy import HierarchyAssembly, LevelConfig
 from drake_hid.hqp import CascadeOptions, CascadeSolver
 from drake_hid.kernels import (contact_checks, max_abs_affine, newton_euler_residual,
                                torque_limit_excess)
-from drake_hid.model import HAND_FRAMES
 from drake_hid.references import ReferenceLayout
 from drake_hid.robot import RobotQuantities
 from drake_hid.tasks import References, TaskInputs, VariableLayout, support_rectangle
@@ -124,7 +123,7 @@ class NominalPose:
         sole_positions: Each sole's position in World, (num_feet, 3) [m].
         sole_rotations: Each sole's orientation, list of (3, 3).
         hand_positions: Each hand frame's position in World (left, right), (2, 3) [m]; NaN for a
-            model without hands.
+            model without hands (`RobotQuantities.hand_names` empty).
     """
 
     joint_positions: np.ndarray
@@ -143,9 +142,9 @@ class NominalPose:
             sole_positions=np.array([f.p_WS for f in robot.feet]),
             sole_rotations=[f.R_WS.copy() for f in robot.feet],
             hand_positions=np.array([
-                robot.plant.GetFrameByName(name).CalcPoseInWorld(robot.context).translation()
-                if robot.plant.HasFrameNamed(name) else np.full(3, np.nan)
-                for name in HAND_FRAMES]))
+                robot.plant.GetFrameByName(robot.hand_names[i]).CalcPoseInWorld(
+                    robot.context).translation()
+                if i < len(robot.hand_names) else np.full(3, np.nan) for i in range(2)]))
 
 
 def center_of_pressure(n_S, f_S, rectangle):
@@ -295,6 +294,8 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         config: `HierarchicalControllerConfig`.
         nominal: The stance the posture tasks return to.
         foot_frames: Sole frame names, left first. foot_is_left: which feet are left feet.
+        base_body: The floating base body (None: the plant's one floating body).
+        hand_frames: Hand frame names, left first (empty: no hand tasks).
         faults: Injected solver failures and corrupted solutions (`drake_hid.faults`); none
             by default.
 
@@ -308,15 +309,15 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
     """
 
     def __init__(self, plant, config: HierarchicalControllerConfig, nominal: NominalPose,
-                 foot_frames=("l_sole", "r_sole"), foot_is_left=(True, False),
-                 faults: FaultsConfig | None = None):
+                 foot_frames, foot_is_left=(True, False),
+                 faults: FaultsConfig | None = None, base_body=None, hand_frames=()):
         super().__init__()
         if not config.period_s > 0:
             raise ScenarioError(
                 f"controller period_s must be > 0, got {config.period_s} "
                 f"(scenario key hierarchical_controller.period_s)")
         self.config = config
-        self.robot = RobotQuantities(plant, foot_frames)
+        self.robot = RobotQuantities(plant, foot_frames, base_body, hand_frames)
         robot = self.robot
         num_torques = 0 if config.substitute_torques else plant.num_actuators()
         self.layout = VariableLayout(robot.nv, len(foot_frames), num_torques)

@@ -205,11 +205,11 @@ def ground_normal(slope_rad: float) -> np.ndarray:
 def foot_slip_metrics(scenario, built, logs) -> dict:
     """Each sole frame's largest displacement from its initial position along the ground plane
     (the horizontal displacement on flat ground), from the logged plant states at 100 Hz."""
-    from drake_hid.model import SOLE_FRAMES
 
     plant = built.plant
     context = plant.CreateDefaultContext()
-    frames = [plant.GetFrameByName(name, built.robot_instance) for name in SOLE_FRAMES]
+    frames = [plant.GetFrameByName(name, built.robot_instance)
+              for name in built.description.sole_frames]
     normal = ground_normal(scenario.plant.ground_slope_rad)
     states = logs["state"]
     positions = np.zeros((len(states), len(frames), 3))
@@ -272,12 +272,12 @@ def hand_tracks(built, logs):
     """Each hand frame's position and its reference (initial position + the references' hand
     offset) at the logged plant states (100 Hz), from the simulated plant's kinematics (not the
     controller's). Returns (times (N,), positions (N, 2, 3), targets (N, 2, 3)), left first."""
-    from drake_hid.model import HAND_FRAMES
 
     states, times = logs["state"], logs["state_time"]
     plant = built.plant
     context = plant.CreateDefaultContext()
-    frames = [plant.GetFrameByName(name, built.robot_instance) for name in HAND_FRAMES]
+    frames = [plant.GetFrameByName(name, built.robot_instance)
+              for name in built.description.hand_frames]
     plant.SetPositionsAndVelocities(context, built.initial_state)
     nominal = np.array([frame.CalcPoseInWorld(context).translation() for frame in frames])
     layout = built.references.layout

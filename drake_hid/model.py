@@ -12,11 +12,11 @@ import pathlib
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex, WeldJoint
+from pydrake.multibody.tree import ModelInstanceIndex
 
 from drake_hid.errors import ModelError
+from drake_hid.robot_description import RobotDescription, add_described_robot, load_description
 
 PACKAGE_NAME = "sarcos_lower_body"
 
@@ -38,6 +38,11 @@ MODELS_DIR = _models_dir()
 VARIANT_FILES = {
     "lower_body": "sarcos_lower_body.urdf",
     "25dof": "sarcos_25dof.urdf",
+}
+# Each variant's robot description, beside its URDF.
+VARIANT_DESCRIPTIONS = {
+    "lower_body": "lower_body.yaml",
+    "25dof": "25dof.yaml",
 }
 
 # Joint names without the side prefix, pelvis to foot.
@@ -123,8 +128,29 @@ def joint_names(variant="lower_body", weld_torso=False):
     return tuple(names)
 
 
+def variant_description(variant="lower_body"):
+    """The `RobotDescription` of a Sarcos variant (models/sarcos_lower_body/<variant>.yaml)."""
+    model_path(variant)  # a clear error for an unknown variant or a missing models directory
+    return load_description(MODELS_DIR / PACKAGE_NAME / VARIANT_DESCRIPTIONS[variant])
+
+
+def robot_description(robot_config):
+    """The `RobotDescription` a scenario's `robot` names: its `description` file (a path
+    relative to the working directory or to the repository's root), else its Sarcos `variant`."""
+    if not robot_config.description:
+        return variant_description(robot_config.variant)
+    path = pathlib.Path(robot_config.description)
+    if not path.is_absolute() and not path.is_file() and (MODELS_DIR.parent / path).is_file():
+        path = MODELS_DIR.parent / path
+    if not path.is_file():
+        raise ModelError(f"robot description {robot_config.description!r} not found (scenario "
+                         "key robot.description; a path relative to the working directory or to "
+                         "the repository's root)")
+    return load_description(path)
+
+
 def add_robot(plant, variant="lower_body", weld_torso=True, model_name="sarcos"):
-    """Parses the robot into a plant that is not finalized yet.
+    """Parses a Sarcos variant into a plant that is not finalized yet.
 
     With ``weld_torso`` the three torso joints and their actuators are replaced by welds at their
     nominal angle 0, as in the paper's 14-DoF experiments (the lower body then has nv = 6 + 14 and
@@ -132,36 +158,18 @@ def add_robot(plant, variant="lower_body", weld_torso=True, model_name="sarcos")
 
     Args:
         plant: MultibodyPlant, not finalized; its SceneGraph (if registered) receives geometry.
-        variant: "lower_body" or "25dof".
+        variant: "lower_body" or "25dof", or a `RobotDescription` of another robot.
         weld_torso: Weld the torso joints at 0.
-        model_name: Name given to the model instance.
+        model_name: Name given to the model instance (a Sarcos variant's only).
 
     Returns:
         The ModelInstanceIndex of the robot.
     """
-    path = model_path(variant)
-    if plant.is_finalized():
-        raise ModelError("add_robot needs a plant that is not finalized yet")
-    parser = Parser(plant)
-    package_map = parser.package_map()
-    if not package_map.Contains(PACKAGE_NAME):
-        package_map.AddPackageXml(str(path.parent / "package.xml"))
-    (instance,) = parser.AddModels(str(path))
-    if model_name:
-        plant.RenameModelInstance(instance, model_name)
-    if weld_torso:
-        for name in TORSO_JOINTS:
-            joint = plant.GetJointByName(name, instance)
-            # (The per-instance overload of GetJointActuatorIndices is empty before Finalize.)
-            for index in plant.GetJointActuatorIndices():
-                actuator = plant.get_joint_actuator(index)
-                if actuator.joint().index() == joint.index():
-                    plant.RemoveJointActuator(actuator)
-            parent_frame, child_frame = joint.frame_on_parent(), joint.frame_on_child()
-            plant.RemoveJoint(joint)
-            # A revolute joint at angle 0 has coincident parent and child frames.
-            plant.AddJoint(WeldJoint(f"{name}_weld", parent_frame, child_frame, RigidTransform()))
-    return instance
+    if isinstance(variant, RobotDescription):
+        return add_described_robot(plant, variant, weld_torso)
+    description = variant_description(variant)
+    description.model_name = model_name
+    return add_described_robot(plant, description, weld_torso)
 
 
 @functools.lru_cache(maxsize=None)

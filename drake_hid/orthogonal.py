@@ -188,15 +188,16 @@ class OrthogonalDecompositionController(BalanceControllerSystem):
         config: `OrthogonalControllerConfig`.
         nominal: The stance the posture task returns to.
         foot_frames: Sole frame names, left first. foot_is_left: which feet are left feet.
+        base_body: The floating base body (None: the plant's one floating body).
     """
 
     def __init__(self, plant, config: OrthogonalControllerConfig, nominal: NominalPose,
-                 foot_frames=("l_sole", "r_sole"), foot_is_left=(True, False)):
+                 foot_frames, foot_is_left=(True, False), base_body=None):
         super().__init__()
         validate_orthogonal_config(config)
         self.config = config
         self.optimal = config.distribution == "optimal"
-        self.robot = RobotQuantities(plant, foot_frames)
+        self.robot = RobotQuantities(plant, foot_frames, base_body)
         robot = self.robot
         nv, nu = robot.nv, plant.num_actuators()
         self.nv, self.num_actuators = nv, nu

@@ -20,12 +20,12 @@ class PushSource(LeafSystem):
     Args:
         plant: The simulated plant (finalized), to resolve body names.
         pushes: The scenario's `Push` list.
+        robot: The robot's model instance (its bodies are the ones a push may name).
     """
 
-    def __init__(self, plant, pushes):
+    def __init__(self, plant, pushes, robot):
         super().__init__()
         self._pushes = []
-        robot = plant.GetModelInstanceByName("sarcos")
         for k, push in enumerate(pushes):
             # Only the robot's bodies: "world" (or a body of another model) exists in the
             # plant but a push on it would do nothing.

@@ -18,7 +18,6 @@ import zipfile
 import numpy as np
 
 from drake_hid.errors import DrakeHidError
-from drake_hid.model import SOLE_FRAMES
 from drake_hid.tasks.surface import surface_rotation_of
 
 LOG_FORMAT_VERSION = 1
@@ -78,7 +77,8 @@ def sole_poses(built, states: np.ndarray):
     """Positions (N, F, 3) and rotations (N, F, 3, 3) of the soles at the logged states."""
     plant = built.plant
     context = plant.CreateDefaultContext()
-    frames = [plant.GetFrameByName(name, built.robot_instance) for name in SOLE_FRAMES]
+    frames = [plant.GetFrameByName(name, built.robot_instance)
+              for name in built.description.sole_frames]
     positions = np.zeros((len(states), len(frames), 3))
     rotations = np.zeros((len(states), len(frames), 3, 3))
     for k, x in enumerate(states):

@@ -51,10 +51,11 @@ class RobotQuantities:
     Args:
         plant: A finalized MultibodyPlant (the controller's own copy), with one floating base.
         foot_frames: Names of the sole frames, one per foot (left first).
-        base_body: Name of the floating base body.
+        base_body: Name of the floating base body (None: the plant's one floating body).
+        hand_frames: Names of the hand frames (left first), for hand tasks; may be empty.
     """
 
-    def __init__(self, plant, foot_frames=("l_sole", "r_sole"), base_body="pelvis"):
+    def __init__(self, plant, foot_frames, base_body=None, hand_frames=()):
         if not plant.is_finalized():
             raise ModelError("RobotQuantities needs a finalized MultibodyPlant")
         self.plant = plant
@@ -62,6 +63,12 @@ class RobotQuantities:
         self.nq = plant.num_positions()
         self.nv = plant.num_velocities()
         self.mass = plant.CalcTotalMass(self.context)
+        if base_body is None:
+            floating = [plant.get_body(index) for index in plant.GetFloatingBaseBodies()]
+            if len(floating) != 1:
+                raise ModelError(f"RobotQuantities: the plant has {len(floating)} floating "
+                                 "bodies; name the base body")
+            base_body = floating[0].name()
         try:
             self.base = plant.GetBodyByName(base_body)
         except RuntimeError as error:
@@ -75,6 +82,10 @@ class RobotQuantities:
             if not plant.HasFrameNamed(name):
                 raise ModelError(f"the model has no frame named {name!r} (a sole frame)")
             self.foot_frames.append(plant.GetFrameByName(name))
+        self.hand_names = tuple(hand_frames)
+        for name in self.hand_names:
+            if not plant.HasFrameNamed(name):
+                raise ModelError(f"the model has no frame named {name!r} (a hand frame)")
         self._world = plant.world_frame()
 
         # Actuated joints, in actuator order: their indices in q and v, and torque limits.

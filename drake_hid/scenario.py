@@ -75,11 +75,17 @@ class RobotConfig:
     """Which model to simulate.
 
     Attributes:
-        variant: `lower_body` (17 DoF) or `25dof` (with arms).
-        weld_torso: Weld the torso joints (the seed's 14-DoF experiments).
+        variant: The Sarcos model: `lower_body` (17 DoF) or `25dof` (with arms), the robot
+            descriptions models/sarcos_lower_body/lower_body.yaml and 25dof.yaml.
+        description: Another robot: the path of its robot description file
+            (`drake_hid.robot_description`), relative to the working directory or to the
+            repository's root; when given, `variant` is not used.
+        weld_torso: Weld the torso joints (the seed's 14-DoF experiments; the description's
+            `torso_joints`).
     """
 
     variant: str = "lower_body"
+    description: str = ""
     weld_torso: bool = True
 
 
@@ -264,6 +270,9 @@ def validate(scenario: Scenario) -> Scenario:
     if not isinstance(scenario.random_seed, int) or scenario.random_seed < 0:
         raise ScenarioError(f"random_seed must be an integer >= 0, got {scenario.random_seed!r}")
     _one_of("robot.variant", scenario.robot.variant, VARIANTS)
+    if scenario.robot.description and not isinstance(scenario.robot.description, str):
+        raise ScenarioError(f"robot.description must be a file name, got "
+                            f"{scenario.robot.description!r}")
     plant = scenario.plant
     _finite("plant.time_step", plant.time_step, 0.0, strict=True)
     if plant.time_step > 1e-3 + 1e-12:

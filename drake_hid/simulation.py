@@ -47,7 +47,8 @@ class FallMonitor:
         self.plant = plant
         self.inspector = built.scene_graph.model_inspector()
         self.foot_body_indices = {b.index() for b in built.foot_bodies}
-        self.pelvis = plant.GetBodyByName("pelvis", built.robot_instance)
+        self.pelvis = plant.GetBodyByName(built.description.base_link,
+                                          built.robot_instance)
         self.initial_height = None
         self.initial_rotation = None
         self.support_center = None

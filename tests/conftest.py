@@ -88,7 +88,7 @@ def make_robot(plant):
     """Factory: a RobotQuantities of the controller plant, updated to the state given."""
 
     def make(state):
-        robot = RobotQuantities(plant)
+        robot = RobotQuantities(plant, ("l_sole", "r_sole"))
         robot.update(np.array(state))
         return robot
 

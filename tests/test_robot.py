@@ -233,7 +233,7 @@ def test_bad_states_and_models_raise(plant, standing_state):
     sole frame or base body raises ModelError."""
     from pydrake.multibody.plant import MultibodyPlant
 
-    robot = RobotQuantities(plant)
+    robot = RobotQuantities(plant, ("l_sole", "r_sole"))
     bad = np.array(standing_state)
     bad[8] = np.nan
     with pytest.raises(SignalError):
@@ -241,11 +241,11 @@ def test_bad_states_and_models_raise(plant, standing_state):
     with pytest.raises(SignalError):
         robot.update(np.zeros(plant.num_positions()))
     with pytest.raises(ModelError):
-        RobotQuantities(MultibodyPlant(0.0))
+        RobotQuantities(MultibodyPlant(0.0), ("l_sole", "r_sole"))
     with pytest.raises(ModelError, match="no_such_sole"):
         RobotQuantities(plant, foot_frames=("l_sole", "no_such_sole"))
     with pytest.raises(ModelError, match="l_foot"):
-        RobotQuantities(plant, base_body="l_foot")
+        RobotQuantities(plant, ("l_sole", "r_sole"), base_body="l_foot")
 
 
 def test_skew_is_the_cross_product():

@@ -117,11 +117,11 @@ def test_bad_push_body_is_caught_at_build_time_naming_valid_bodies():
     scenario = load_scenario(SCENARIOS, "push_recovery",
                              "{pushes: [{body: torsoo, force_W: [50, 0, 0]}]}")
     plant = MultibodyPlant(1e-3)
-    add_robot(plant, scenario.robot.variant, weld_torso=scenario.robot.weld_torso)
+    robot = add_robot(plant, scenario.robot.variant, weld_torso=scenario.robot.weld_torso)
     plant.Finalize()
     with pytest.raises(ScenarioError, match=r"pushes\[0\].body.*torsoo.*pelvis"):
-        PushSource(plant, scenario.pushes)
-    PushSource(plant, [Push(body="pelvis", force_W=[50.0, 0.0, 0.0])])
+        PushSource(plant, scenario.pushes, robot)
+    PushSource(plant, [Push(body="pelvis", force_W=[50.0, 0.0, 0.0])], robot)
 
 
 @pytest.mark.parametrize("text, key", [
@@ -162,10 +162,10 @@ def test_a_push_on_the_world_is_refused():
     """`world` is a body of the plant but not of the robot: a push on it would do nothing, so
     PushSource refuses it like any other body the robot does not have."""
     plant = MultibodyPlant(1e-3)
-    add_robot(plant)
+    robot = add_robot(plant)
     plant.Finalize()
     with pytest.raises(ScenarioError, match=r"pushes\[0\].body.*'world'"):
-        PushSource(plant, [Push(body="world", force_W=[50.0, 0.0, 0.0])])
+        PushSource(plant, [Push(body="world", force_W=[50.0, 0.0, 0.0])], robot)
 
 
 def test_every_bad_value_is_named():

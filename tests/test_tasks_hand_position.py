@@ -9,6 +9,9 @@ from drake_hid.hierarchy import make_task
 from drake_hid.model import set_standing_pose
 from drake_hid.references import ReferenceLayout
 from drake_hid.robot import RobotQuantities
+
+SOLES = ("l_sole", "r_sole")
+HANDS = ("l_hand", "r_hand")
 from drake_hid.scenario import RobotConfig, Scenario
 from drake_hid.tasks import HandPosition, VariableLayout
 
@@ -46,7 +49,7 @@ def test_rows_are_hand_acceleration_minus_the_pd_law(arms_plant, arms_standing, 
     from Drake's frame pose and velocity; to 1e-5. The lambda columns are zero."""
     plant = arms_plant
     state = perturb(plant, arms_standing, seed=7)
-    robot = RobotQuantities(plant)
+    robot = RobotQuantities(plant, SOLES, hand_frames=HANDS)
     robot.update(state)
     lay = ReferenceLayout(2)
     refs = np.zeros(lay.size)
@@ -86,7 +89,7 @@ def test_rows_are_hand_acceleration_minus_the_pd_law(arms_plant, arms_standing, 
 def test_one_hand_only_writes_three_rows(arms_plant, arms_standing, make_inputs, bind):
     """`hands: [right]` gives 3 rows, which at the nominal pose, at rest, with zero references
     ask for J qdd = -Jdot v = 0 (b = 0 to 1e-12)."""
-    robot = RobotQuantities(arms_plant)
+    robot = RobotQuantities(arms_plant, SOLES, hand_frames=HANDS)
     robot.update(arms_standing)
     inputs = make_inputs(robot)
     inputs.nominal_hand_positions[1] = hand_position(arms_plant, arms_standing, "r_hand")
@@ -102,9 +105,9 @@ def test_a_model_without_hands_and_bad_entries_are_refused_by_name(plant, arms_p
     """On the lower body (no arms) the task names the missing frame and the variant to use; a
     hand name outside left/right and a negative gain are refused naming the key."""
     layout = VariableLayout(plant.num_velocities(), 2)
-    with pytest.raises(ScenarioError, match="no hand frame 'l_hand'.*variant: 25dof"):
-        make_task(HandPosition(), layout, RobotQuantities(plant), (True, False), 9.81)
-    arms = RobotQuantities(arms_plant)
+    with pytest.raises(ScenarioError, match="no left hand frame.*variant: 25dof"):
+        make_task(HandPosition(), layout, RobotQuantities(plant, SOLES), (True, False), 9.81)
+    arms = RobotQuantities(arms_plant, SOLES, hand_frames=HANDS)
     layout = VariableLayout(arms.nv, 2)
     with pytest.raises(ScenarioError, match="hands must be distinct entries.*'middle'"):
         make_task(HandPosition(hands=["middle"]), layout, arms, (True, False), 9.81)

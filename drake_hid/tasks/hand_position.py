@@ -15,7 +15,6 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_hid.errors import ScenarioError
-from drake_hid.model import HAND_FRAMES
 from drake_hid.tasks.base import Task
 
 HAND_NAMES = ("left", "right")
@@ -55,11 +54,12 @@ class HandPositionTask(Task):
         self._index = [HAND_NAMES.index(h) for h in hands]
         self._frames = []
         for i in self._index:
-            if not plant.HasFrameNamed(HAND_FRAMES[i]):
+            if i >= len(robot.hand_names):
                 raise ScenarioError(
-                    f"task {self.name!r}: the model has no hand frame {HAND_FRAMES[i]!r}; "
-                    f"hand tasks need a model with arms (robot: {{variant: 25dof}})")
-            self._frames.append(plant.GetFrameByName(HAND_FRAMES[i]))
+                    f"task {self.name!r}: the robot has no {HAND_NAMES[i]} hand frame (its "
+                    f"description lists hand_frames {list(robot.hand_names)}); hand tasks need "
+                    f"a model with arms (robot: {{variant: 25dof}})")
+            self._frames.append(plant.GetFrameByName(robot.hand_names[i]))
         self.num_eq = 3 * len(hands)
         self._world = plant.world_frame()
         self._zero = np.zeros(3)

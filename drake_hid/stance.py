@@ -1,0 +1,133 @@
+"""The nominal standing pose of a described robot.
+
+`set_stance` puts a robot into the stance its description asks for: the Sarcos lower body's
+1-D pelvis-pitch search (`drake_hid.model.set_standing_pose`), or, for any other humanoid, the
+pose `find_stance` optimises:
+
+    min_q  |q_j - q_nominal|^2 + |R_WB - I|^2-ish (a unit-quaternion distance)
+    s.t.   each sole flat on z = 0 (orientation = World's), the soles at (0, +-d/2, 0),
+           the CoM's x, y over the middle of the two contact rectangles,
+           every joint `margin_rad` inside its range,
+
+an inverse-kinematics program (`pydrake.multibody.inverse_kinematics.InverseKinematics`) solved
+by Drake's default nonlinear solver, from the nominal joint angles.
+"""
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseKinematics
+from pydrake.solvers import Solve
+
+from drake_hid.errors import ModelError
+from drake_hid.model import set_standing_pose
+from drake_hid.robot_description import RobotDescription
+
+# How closely the found stance must meet its constraints [m or rad].
+STANCE_TOLERANCE = 1e-6
+
+
+def nominal_joint_values(plant, instance, description: RobotDescription) -> dict:
+    """Each 1-DoF joint's nominal angle: the description's, else 0, else the middle of its range
+    when 0 is outside it (a stance starting guess)."""
+    values = {}
+    for index in plant.GetJointIndices(instance):
+        joint = plant.get_joint(index)
+        if joint.num_positions() != 1:
+            continue
+        low, high = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
+        value = description.stance.joint_positions.get(joint.name(), 0.0)
+        if joint.name() not in description.stance.joint_positions and not low <= 0.0 <= high:
+            value = 0.5 * (low + high)
+        values[joint.name()] = value
+    for name in description.stance.joint_positions:
+        if not plant.HasJointNamed(name, instance):
+            raise ModelError(f"{description.where()}: stance.joint_positions names {name!r}, "
+                             "which is not a joint of the model (or was welded)")
+    return values
+
+
+def _set_joints(plant, context, instance, values):
+    for name, value in values.items():
+        plant.GetJointByName(name, instance).set_angle(context, value)
+
+
+def find_stance(plant, context, instance, description: RobotDescription) -> np.ndarray:
+    """Optimises the standing pose (module docstring); returns q, and leaves it in `context`.
+
+    Raises:
+        ModelError: no pose meets the constraints (naming what the solver reported).
+    """
+    where = description.where()
+    base = plant.GetBodyByName(description.base_link, instance)
+    soles = [plant.GetFrameByName(name, instance) for name in description.sole_frames]
+    world = plant.world_frame()
+    nominal = nominal_joint_values(plant, instance, description)
+
+    # The starting guess: nominal joints, upright base, the soles' mean at the origin.
+    _set_joints(plant, context, instance, nominal)
+    plant.SetFreeBodyPose(context, base, RigidTransform())
+    p_soles = np.array([frame.CalcPoseInWorld(context).translation() for frame in soles])
+    plant.SetFreeBodyPose(context, base, RigidTransform(-p_soles.mean(axis=0)))
+    separation = description.stance.foot_separation_m or float(abs(p_soles[0, 1] - p_soles[1, 1]))
+    q_guess = plant.GetPositions(context).copy()
+
+    ik = InverseKinematics(plant, context, with_joint_limits=False)
+    q = ik.q()
+    prog = ik.get_mutable_prog()
+    margin = description.stance.margin_rad
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    weights = np.zeros(plant.num_positions())
+    q_nominal = q_guess.copy()
+    for name in nominal:
+        joint = plant.GetJointByName(name, instance)
+        k = joint.position_start()
+        low, high = lower[k] + margin, upper[k] - margin
+        if not low <= high:
+            raise ModelError(f"{where}: joint {name!r}'s range [{lower[k]}, {upper[k]}] is "
+                             f"narrower than twice stance.margin_rad ({margin})")
+        prog.AddBoundingBoxConstraint(low, high, q[k])
+        weights[k] = 1.0
+    # The base's quaternion near upright; its position free.
+    quaternion = slice(base.floating_positions_start(), base.floating_positions_start() + 4)
+    weights[quaternion] = 1.0
+    q_nominal[quaternion] = [1.0, 0.0, 0.0, 0.0]
+    prog.AddQuadraticErrorCost(np.diag(weights), q_nominal, q)
+    for side, frame in zip((1.0, -1.0), soles):
+        ik.AddOrientationConstraint(world, RotationMatrix(), frame, RotationMatrix(), 0.0)
+        p = np.array([0.0, side * separation / 2, 0.0])
+        ik.AddPositionConstraint(frame, np.zeros(3), world, p, p)
+    # The middle of the two contact rectangles, in World (the soles are World-aligned).
+    centres = [np.array([0.5 * (f.contact_x_m[0] + f.contact_x_m[1]),
+                         side * separation / 2 + 0.5 * (f.contact_y_m[0] + f.contact_y_m[1])])
+               for side, f in zip((1.0, -1.0), description.feet)]
+    support_centre = np.mean(centres, axis=0)
+    com = prog.NewContinuousVariables(3, "com")
+    prog.AddConstraint(ComPositionConstraint(plant, None, world, ik.context()),
+                       np.concatenate([q, com]))
+    prog.AddBoundingBoxConstraint(support_centre, support_centre, com[:2])
+    prog.AddBoundingBoxConstraint(0.0, np.inf, com[2])
+    prog.SetInitialGuess(q, q_guess)
+    plant.SetPositions(context, q_guess)
+    prog.SetInitialGuess(com, plant.CalcCenterOfMassPositionInWorld(context, [instance]))
+    result = Solve(prog)
+    if not result.is_success():
+        raise ModelError(
+            f"{where}: no standing pose found ({result.get_solver_id().name()}: "
+            f"{result.get_solution_result()}): both soles flat on the ground "
+            f"{separation:.3f} m apart, the CoM over ({support_centre[0]:.3f}, "
+            f"{support_centre[1]:.3f}) m, joints {margin} rad inside their ranges. Check "
+            "stance.joint_positions (a bent-knee pose near the answer), the feet's contact "
+            "rectangles and stance.foot_separation_m")
+    q_stance = result.GetSolution(q)
+    q_stance[quaternion] /= np.linalg.norm(q_stance[quaternion])
+    plant.SetPositions(context, q_stance)
+    return q_stance
+
+
+def set_stance(plant, context, instance, description: RobotDescription) -> None:
+    """Sets the described robot's nominal stance and zero velocity into `context`."""
+    if description.stance.method == "sarcos_pitch_search":
+        set_standing_pose(plant, context, instance)
+        return
+    find_stance(plant, context, instance, description)
+    plant.SetVelocities(context, instance, np.zeros(plant.num_velocities(instance)))
