@@ -32,6 +32,7 @@ from drake_hid.pushes import PushSource
 from drake_hid.references import ReferenceSource
 from drake_hid.robot import RobotQuantities
 from drake_hid.robot_description import add_described_robot, contact_bodies
+from drake_hid.errors import ScenarioError
 from drake_hid.scenario import Scenario, validate
 from drake_hid.stance import set_stance
 
@@ -263,7 +264,7 @@ def joint_state_selector(plant, joint_names) -> np.ndarray:
     return selector
 
 
-def add_actuation(builder, scenario, plant, controller, joint_names):
+def add_actuation(builder, scenario, plant, controller, joint_names, robot_name="robot"):
     """Connects the controller's torques to the plant: directly (`ideal`) or through the
     hydraulic actuators' force loops (`hydraulic`). Returns (actuator or None, joint-state
     selector system or None)."""
@@ -288,10 +289,16 @@ def add_actuation(builder, scenario, plant, controller, joint_names):
         return None, None
     from drake_hid.hydraulic_actuator import HydraulicActuator, sarcos_actuator_config
 
-    config = sarcos_actuator_config(
-        plant, joint_names, update_period=scenario.hierarchical_controller.period_s,
-        substeps=scenario.hydraulic.substeps,
-        velocity_compensation=scenario.hydraulic.velocity_compensation)
+    try:
+        config = sarcos_actuator_config(
+            plant, joint_names, update_period=scenario.hierarchical_controller.period_s,
+            substeps=scenario.hydraulic.substeps,
+            velocity_compensation=scenario.hydraulic.velocity_compensation)
+    except ScenarioError as error:
+        raise ScenarioError(
+            f"actuator: hydraulic is a model of the Sarcos robot's pistons, and "
+            f"{robot_name!r} has a joint that is not a Sarcos joint kind ({error}); use "
+            f"actuator: ideal") from None
     if scenario.hydraulic.gains_file:
         from drake_hid.actuator_tuning import TunedActuatorGains
 
@@ -452,7 +459,7 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         builder.Connect(references.get_output_port(), controller.GetInputPort("references"))
     builder.Connect(pushes.get_output_port(), plant.get_applied_spatial_force_input_port())
     actuator, selector = add_actuation(builder, scenario, plant, controller,
-                                       robot.actuator_names)
+                                       robot.actuator_names, description.name)
     sensor_loggers, sensors = {}, {}
     if scenario.sensors.enabled:
         sensor_loggers, sensors = add_sensors(builder, scenario, plant, robot.actuator_names,

@@ -12,8 +12,6 @@ geometry may be replaced by spheres at the soles' corners); the file on disk is 
 """
 
 
-import dataclasses
-import functools
 import importlib.metadata
 import math
 import pathlib
@@ -222,7 +220,6 @@ def _check(description: RobotDescription) -> None:
             raise ModelError(f"{where}: torque_limits[{name!r}] must be > 0, got {limit}")
 
 
-@functools.lru_cache(maxsize=None)
 def _load(path: str) -> RobotDescription:
     try:
         description = yaml_load_typed(schema=RobotDescription, filename=path,
@@ -235,11 +232,11 @@ def _load(path: str) -> RobotDescription:
 
 
 def load_description(path) -> RobotDescription:
-    """Reads and checks a robot description file (cached by path; returns a copy)."""
+    """Reads and checks a robot description file."""
     path = pathlib.Path(path)
     if not path.is_file():
         raise ModelError(f"robot description {str(path)!r} not found")
-    return dataclasses.replace(_load(str(path.resolve())))
+    return _load(str(path.resolve()))
 
 
 def package_directories(description: RobotDescription) -> Dict[str, pathlib.Path]:
@@ -434,8 +431,8 @@ def _add_sole_frames_and_spheres(plant, instance, description) -> None:
         elif not plant.HasFrameNamed(foot.sole_frame, instance):
             raise ModelError(
                 f"{description.where()}: sole frame {foot.sole_frame!r} (feet[{k}].sole_frame) "
-                "is not a frame of the model; name an existing frame or link, or give "
-                "feet[{k}].parent and its pose to add it".replace("{k}", str(k)))
+                f"is not a frame of the model; name an existing frame or link, or give "
+                f"feet[{k}].parent and its pose to add it")
         if description.contact.replace_collision_geometry and plant.geometry_source_is_registered():
             frame = plant.GetFrameByName(foot.sole_frame, instance)
             body = frame.body()

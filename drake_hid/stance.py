@@ -15,15 +15,18 @@ by Drake's default nonlinear solver, from the nominal joint angles.
 
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseKinematics
-from pydrake.solvers import Solve
+from pydrake.solvers import IpoptSolver, SnoptSolver, Solve, SolverOptions
 
 from drake_hid.errors import ModelError
 from drake_hid.model import set_standing_pose
 from drake_hid.robot_description import RobotDescription
+from drake_hid.tasks.orientation import rotation_error
 
-# How closely the found stance must meet its constraints [m or rad].
-STANCE_TOLERANCE = 1e-6
+# The nonlinear solver's feasibility tolerance: how closely the stance meets its constraints
+# [m or rad].
+FEASIBILITY_TOLERANCE = 1e-10
 
 
 def nominal_joint_values(plant, instance, description: RobotDescription) -> dict:
@@ -109,7 +112,11 @@ def find_stance(plant, context, instance, description: RobotDescription) -> np.n
     prog.SetInitialGuess(q, q_guess)
     plant.SetPositions(context, q_guess)
     prog.SetInitialGuess(com, plant.CalcCenterOfMassPositionInWorld(context, [instance]))
-    result = Solve(prog)
+    options = SolverOptions()
+    options.SetOption(SnoptSolver.id(), "Major feasibility tolerance", FEASIBILITY_TOLERANCE)
+    options.SetOption(SnoptSolver.id(), "Major optimality tolerance", 1e-8)
+    options.SetOption(IpoptSolver.id(), "tol", FEASIBILITY_TOLERANCE)
+    result = Solve(prog, solver_options=options)
     if not result.is_success():
         raise ModelError(
             f"{where}: no standing pose found ({result.get_solver_id().name()}: "
@@ -121,7 +128,33 @@ def find_stance(plant, context, instance, description: RobotDescription) -> np.n
     q_stance = result.GetSolution(q)
     q_stance[quaternion] /= np.linalg.norm(q_stance[quaternion])
     plant.SetPositions(context, q_stance)
-    return q_stance
+    targets = [np.array([0.0, side * separation / 2, 0.0]) for side in (1.0, -1.0)]
+    _polish(plant, context, instance, soles, targets, support_centre)
+    return plant.GetPositions(context).copy()
+
+
+def _polish(plant, context, instance, soles, targets, support_centre, iterations=20):
+    """Gauss-Newton steps (least-norm) on the stance's equality constraints: the solver's
+    orientation constraint is met only to about the square root of its tolerance (it bounds
+    1 - cos of the angle), these steps meet them to 1e-12."""
+    world, zero = plant.world_frame(), np.zeros(3)
+    for _ in range(iterations):
+        errors, rows = [], []
+        for frame, p_target in zip(soles, targets):
+            X_WS = frame.CalcPoseInWorld(context)
+            errors += [rotation_error(np.eye(3), X_WS.rotation().matrix()),
+                       p_target - X_WS.translation()]
+            rows.append(plant.CalcJacobianSpatialVelocity(
+                context, JacobianWrtVariable.kV, frame, zero, world, world))
+        errors.append(support_centre - plant.CalcCenterOfMassPositionInWorld(context)[:2])
+        rows.append(plant.CalcJacobianCenterOfMassTranslationalVelocity(
+            context, JacobianWrtVariable.kV, world, world)[:2])
+        e = np.concatenate(errors)
+        if np.max(np.abs(e)) < 1e-12:
+            return
+        step = np.linalg.lstsq(np.vstack(rows), e, rcond=None)[0]
+        plant.SetPositions(context, plant.GetPositions(context)
+                           + plant.MapVelocityToQDot(context, step))
 
 
 def set_stance(plant, context, instance, description: RobotDescription) -> None:
