@@ -4,7 +4,7 @@
 1-D pelvis-pitch search (`drake_hid.model.set_standing_pose`), or, for any other humanoid, the
 pose `find_stance` optimises:
 
-    min_q  |q_j - q_nominal|^2 + |R_WB - I|^2-ish (a unit-quaternion distance)
+    min_q  |q_j - q_nominal|^2 + |quat_WB - quat_guess|^2
     s.t.   each sole flat on z = 0 (orientation = World's), the soles at (0, +-d/2, 0),
            the CoM's x, y over the middle of the two contact rectangles,
            every joint `margin_rad` inside its range,
@@ -24,9 +24,9 @@ from drake_hid.model import set_standing_pose
 from drake_hid.robot_description import RobotDescription
 from drake_hid.tasks.orientation import rotation_error
 
-# The nonlinear solver's feasibility tolerance: how closely the stance meets its constraints
-# [m or rad].
-FEASIBILITY_TOLERANCE = 1e-10
+# The nonlinear solver's feasibility tolerance [m or rad] (`_polish` then meets the
+# equality constraints to 1e-12).
+FEASIBILITY_TOLERANCE = 1e-8
 
 
 def nominal_joint_values(plant, instance, description: RobotDescription) -> dict:
@@ -66,11 +66,15 @@ def find_stance(plant, context, instance, description: RobotDescription) -> np.n
     world = plant.world_frame()
     nominal = nominal_joint_values(plant, instance, description)
 
-    # The starting guess: nominal joints, upright base, the soles' mean at the origin.
+    # The starting guess: nominal joints, the base turned so that the left sole is aligned with
+    # World (a URDF's base frame need not be: iCub's x points backwards), the soles' mean at
+    # the origin.
     _set_joints(plant, context, instance, nominal)
     plant.SetFreeBodyPose(context, base, RigidTransform())
+    R_BW = soles[0].CalcPoseInWorld(context).rotation().inverse()
+    plant.SetFreeBodyPose(context, base, RigidTransform(R_BW, np.zeros(3)))
     p_soles = np.array([frame.CalcPoseInWorld(context).translation() for frame in soles])
-    plant.SetFreeBodyPose(context, base, RigidTransform(-p_soles.mean(axis=0)))
+    plant.SetFreeBodyPose(context, base, RigidTransform(R_BW, -p_soles.mean(axis=0)))
     separation = description.stance.foot_separation_m or float(abs(p_soles[0, 1] - p_soles[1, 1]))
     q_guess = plant.GetPositions(context).copy()
 
@@ -90,10 +94,9 @@ def find_stance(plant, context, instance, description: RobotDescription) -> np.n
                              f"narrower than twice stance.margin_rad ({margin})")
         prog.AddBoundingBoxConstraint(low, high, q[k])
         weights[k] = 1.0
-    # The base's quaternion near upright; its position free.
+    # The base's quaternion near the guess's; its position free.
     quaternion = slice(base.floating_positions_start(), base.floating_positions_start() + 4)
     weights[quaternion] = 1.0
-    q_nominal[quaternion] = [1.0, 0.0, 0.0, 0.0]
     prog.AddQuadraticErrorCost(np.diag(weights), q_nominal, q)
     for side, frame in zip((1.0, -1.0), soles):
         ik.AddOrientationConstraint(world, RotationMatrix(), frame, RotationMatrix(), 0.0)

@@ -235,3 +235,57 @@ def test_talos_scenarios_load_and_build():
         built = build_diagram(load_scenario(ROBOTS, name))
         assert built.controller.robot.foot_names == ("left_sole_link", "right_sole_link")
         assert len(built.controller.robot.actuator_names) == 12
+
+
+@needs_talos
+def test_talos_stands_briefly():
+    """talos_standing for 0.5 s: no fall, no failed tick, the CoM within 1 mm of its
+    reference."""
+    from drake_hid.simulation import run_scenario
+
+    summary = run_scenario(load_scenario(ROBOTS, "talos_standing", "{duration_s: 0.5}")).summary
+    assert not summary["fell"] and summary["failed_ticks"] == 0
+    assert summary["com_error_max_m"] < 1e-3
+
+
+@needs_talos
+@pytest.mark.experiment
+def test_talos_balances_the_sine_and_the_push():
+    """Issue 21's acceptance runs in full: talos_com_sine (10 s) tracks the 2 cm, 0.3 Hz sine
+    with an amplitude ratio within 0.95-1.05 and a lag under 5 degrees; talos_push (4 s) does
+    not fall and its CoM is back within 1 cm of the reference."""
+    from drake_hid.simulation import run_scenario
+
+    sine = run_scenario(load_scenario(ROBOTS, "talos_com_sine")).summary
+    assert not sine["fell"]
+    assert 0.95 < sine["com_amplitude_ratio"] < 1.05 and abs(sine["com_phase_lag_deg"]) < 5.0
+    push = run_scenario(load_scenario(ROBOTS, "talos_push")).summary
+    assert not push["fell"] and push["pushes"][0]["recovery"] == "recovered"
+    assert push["com_error_final_m"] < 0.01
+
+
+def has_icub_models():
+    try:
+        importlib.metadata.distribution("icub-models")
+        return True
+    except importlib.metadata.PackageNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not has_icub_models(),
+                    reason="icub-models is not installed (pip install -e '.[robots]')")
+def test_icub_stands_briefly_from_its_optimised_stance():
+    """iCub (icub-models, no transmissions: its listed 12 leg actuators with the torso
+    welded): icub_standing for 0.5 s does not fall, its CoM within 1 mm of the reference; the
+    stance turned the base (whose x points backwards) so that the soles face World x (the
+    sole's x axis along World x to 1e-9)."""
+    from drake_hid.simulation import run_scenario
+
+    result = run_scenario(load_scenario(ROBOTS, "icub_standing", "{duration_s: 0.5}"))
+    assert not result.summary["fell"] and result.summary["com_error_max_m"] < 1e-3
+    built = result.built
+    assert len(built.controller.robot.actuator_names) == 12
+    context = built.plant.CreateDefaultContext()
+    built.plant.SetPositionsAndVelocities(context, built.initial_state)
+    R_WS = built.plant.GetFrameByName("l_sole").CalcPoseInWorld(context).rotation().matrix()
+    np.testing.assert_allclose(R_WS[:, 0], [1.0, 0.0, 0.0], atol=1e-9)
