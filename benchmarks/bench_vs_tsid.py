@@ -10,6 +10,11 @@ tick, eiquadprog-fast), timed by ../shared/tools/tsid_tick.py in TSID's own envi
     ~/venv-tsid/bin/pip install --only-binary=:all: tsid==1.7.1 "pin==3.4.0" \\
         "cmeel-urdfdom<5" "cmeel-tinyxml2<11"
     python benchmarks/bench_vs_tsid.py [--tsid-python ~/venv-tsid/bin/python] [--rounds 2]
+    python benchmarks/bench_vs_tsid.py --robot talos   # Talos (pip install -e '.[robots]')
+
+With `--robot talos`, ours replays `talos_push` of diagrams/robots.yaml with the same four
+pushes at base_link, and TSID gets the URDF text drake-hid parses (arms, head and grippers
+welded: `drake_hid.robot_description.urdf_text`), written to a temporary file.
 
 Prints each side's median, p99 and max per round, and the ratios ours / TSID's. Without TSID it
 times our side alone and says so.
@@ -21,6 +26,7 @@ import pathlib
 import re
 import subprocess
 import sys
+import tempfile
 
 import numpy as np
 
@@ -30,16 +36,37 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from bench_controller import PUSHES, SCENARIOS, record_ticks  # noqa: E402
 
 from drake_hid.builder import build_diagram  # noqa: E402
+from drake_hid.robot_description import load_description, urdf_text  # noqa: E402
 from drake_hid.scenario import load_scenario  # noqa: E402
 
 URDF = ROOT / "models" / "sarcos_lower_body" / "sarcos_lower_body.urdf"
 TSID_LINE = re.compile(r"median (\d+) us, p99 (\d+) us, max (\d+) us")
 
 
-def record_momentum_balance(duration_s):
-    scenario = load_scenario(SCENARIOS, "momentum_balance",
-                             f"{{duration_s: {duration_s}, pushes: {PUSHES}}}")
+ROBOTS = ROOT / "diagrams" / "robots.yaml"
+TALOS = ROOT / "models" / "talos" / "talos.yaml"
+
+
+def record_momentum_balance(duration_s, robot="sarcos"):
+    if robot == "talos":
+        scenario = load_scenario(ROBOTS, "talos_push", f"{{duration_s: {duration_s}, pushes: "
+                                 f"{PUSHES.replace('pelvis', 'base_link')}}}")
+    else:
+        scenario = load_scenario(SCENARIOS, "momentum_balance",
+                                 f"{{duration_s: {duration_s}, pushes: {PUSHES}}}")
     return scenario, record_ticks(scenario)[0]
+
+
+def tsid_model(robot):
+    """(URDF path, left sole, right sole) for TSID's side."""
+    if robot != "talos":
+        return URDF, "l_sole", "r_sole"
+    description = load_description(TALOS)
+    _, text = urdf_text(description)
+    handle = tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False)
+    handle.write(text)
+    handle.close()
+    return pathlib.Path(handle.name), *description.sole_frames
 
 
 def time_ours(controller, recorded):
@@ -51,9 +78,10 @@ def time_ours(controller, recorded):
     return 1e6 * ticks
 
 
-def time_tsid(python, script, ticks):
+def time_tsid(python, script, ticks, model=(URDF, "l_sole", "r_sole")):
     env = dict(os.environ, OMP_NUM_THREADS="1")
-    out = subprocess.run([python, str(script), str(URDF), "l_sole", "r_sole", str(ticks)],
+    urdf, left, right = model
+    out = subprocess.run([python, str(script), str(urdf), left, right, str(ticks)],
                          capture_output=True, text=True, env=env, check=True).stdout
     match = TSID_LINE.search(out)
     if match is None:
@@ -68,13 +96,15 @@ def main():
                                                      "tsid_tick.py"))
     parser.add_argument("--rounds", type=int, default=2, help="alternations of the two sides")
     parser.add_argument("--duration", type=float, default=3.0, help="simulated s to replay")
+    parser.add_argument("--robot", choices=["sarcos", "talos"], default="sarcos")
     args = parser.parse_args()
     have_tsid = pathlib.Path(args.tsid_python).exists() and pathlib.Path(args.tsid_script).exists()
     if not have_tsid:
         print(f"TSID not found ({args.tsid_python}, {args.tsid_script}): timing drake-hid only")
-    scenario, recorded = record_momentum_balance(args.duration)
+    scenario, recorded = record_momentum_balance(args.duration, args.robot)
+    model = tsid_model(args.robot)
     controller = build_diagram(scenario).controller
-    print(f"drake-hid: momentum_balance, {len(recorded)} recorded ticks, "
+    print(f"drake-hid: {scenario.description}, {len(recorded)} recorded ticks, "
           f"{controller.layout.num_variables} variables, "
           f"{len(controller.hierarchy.cascade_levels)} cascade levels")
     rows = []
@@ -84,7 +114,7 @@ def main():
         print(f"round {round_} drake-hid  median {ours_stats[0]:6.0f} us  p99 "
               f"{ours_stats[1]:6.0f} us  max {ours_stats[2]:6.0f} us")
         if have_tsid:
-            tsid_stats = time_tsid(args.tsid_python, args.tsid_script, len(recorded))
+            tsid_stats = time_tsid(args.tsid_python, args.tsid_script, len(recorded), model)
             print(f"round {round_} TSID       median {tsid_stats[0]:6.0f} us  p99 "
                   f"{tsid_stats[1]:6.0f} us  max {tsid_stats[2]:6.0f} us")
             rows.append((ours_stats[0] / tsid_stats[0], ours_stats[1] / tsid_stats[1]))
