@@ -24,14 +24,17 @@ from pydrake.systems.primitives import (
     Gain, LogVectorOutput, MatrixGain, Multiplexer, Saturation)
 
 from drake_hid.controller import HierarchicalInverseDynamicsController, NominalPose
-from drake_hid.model import SOLE_FRAMES, SOLE_PLATE_LINKS, add_robot, set_standing_pose
+from drake_hid.model import robot_description
 from drake_hid.orthogonal import OrthogonalDecompositionController
 from drake_hid.faults import SampleFaults
 from drake_hid.model_error import check_model_error
 from drake_hid.pushes import PushSource
 from drake_hid.references import ReferenceSource
 from drake_hid.robot import RobotQuantities
+from drake_hid.robot_description import add_described_robot, contact_bodies
+from drake_hid.errors import ScenarioError
 from drake_hid.scenario import Scenario, validate
+from drake_hid.stance import set_stance
 
 
 @dataclass
@@ -51,6 +54,8 @@ class BuiltDiagram:
     actuation_logger: object
     foot_bodies: list
     robot_instance: object
+    # The robot's description (sole frames, base, sensors, stance).
+    description: object = None
     meshcat_visualizer: object = None
     extras: dict = field(default_factory=dict)
     # Each foot's summed contact force in World (`FootContactForces`), logged at 1 kHz.
@@ -89,7 +94,8 @@ def add_ground(plant, scenario: Scenario) -> None:
                                  np.array([0.55, 0.6, 0.55, 1.0]))
 
 
-def place_on_slope(plant, context, instance, slope_rad, margin_rad=0.03, tolerance=1e-12):
+def place_on_slope(plant, context, instance, slope_rad, sole_frames, margin_rad=0.03,
+                   tolerance=1e-12):
     """Moves a flat-ground stance onto the ground tilted by `slope_rad` about World x.
 
     Each sole gets the flat stance's sole pose rotated about World x by the slope (flat on the
@@ -99,6 +105,7 @@ def place_on_slope(plant, context, instance, slope_rad, margin_rad=0.03, toleran
     the pelvis position and joint angles from the flat stance, with every joint at least
     `margin_rad` inside its range (the ankle roll alone would need the full slope, at its limit).
     Solved by sequential QPs (Clarabel) on the linearised constraints. Velocities are untouched.
+    `sole_frames`: the soles' frame names, left first.
 
     Raises:
         ModelError: no such pose within the joint ranges (the QP fails or does not converge).
@@ -110,7 +117,7 @@ def place_on_slope(plant, context, instance, slope_rad, margin_rad=0.03, toleran
     from drake_hid.tasks.orientation import rotation_error
 
     world = plant.world_frame()
-    soles = [plant.GetFrameByName(name, instance) for name in SOLE_FRAMES]
+    soles = [plant.GetFrameByName(name, instance) for name in sole_frames]
     R_WG = RotationMatrix.MakeXRotation(slope_rad)
     targets = []
     for frame in soles:
@@ -208,7 +215,8 @@ class FootContactForces(LeafSystem):
 def make_controller_plant(scenario: Scenario) -> MultibodyPlant:
     """The controller's own continuous MultibodyPlant of the robot (no geometry, no ground)."""
     plant = MultibodyPlant(0.0)
-    add_robot(plant, scenario.robot.variant, weld_torso=scenario.robot.weld_torso)
+    add_described_robot(plant, robot_description(scenario.robot),
+                        weld_torso=scenario.robot.weld_torso)
     plant.Finalize()
     return plant
 
@@ -234,7 +242,7 @@ def add_overlays(builder, scenario, meshcat, plant, instance, controller, refere
         return None
     overlay = builder.AddNamedSystem("overlays", BalanceOverlay(
         meshcat, config, layout, controller.reference_layout,
-        [plant.GetFrameByName(name, instance) for name in SOLE_FRAMES],
+        [plant.GetFrameByName(name, instance) for name in controller.robot.foot_names],
         controller.rectangles, controller.check_mu, scenario.plant.ground_slope_rad,
         surface_normals=[R[:, 2] for R in controller.inputs.nominal_sole_rotations],
         ground_frame=getattr(controller, "check_ground_frame", (False, False))))
@@ -256,7 +264,7 @@ def joint_state_selector(plant, joint_names) -> np.ndarray:
     return selector
 
 
-def add_actuation(builder, scenario, plant, controller, joint_names):
+def add_actuation(builder, scenario, plant, controller, joint_names, robot_name="robot"):
     """Connects the controller's torques to the plant: directly (`ideal`) or through the
     hydraulic actuators' force loops (`hydraulic`). Returns (actuator or None, joint-state
     selector system or None)."""
@@ -281,10 +289,16 @@ def add_actuation(builder, scenario, plant, controller, joint_names):
         return None, None
     from drake_hid.hydraulic_actuator import HydraulicActuator, sarcos_actuator_config
 
-    config = sarcos_actuator_config(
-        plant, joint_names, update_period=scenario.hierarchical_controller.period_s,
-        substeps=scenario.hydraulic.substeps,
-        velocity_compensation=scenario.hydraulic.velocity_compensation)
+    try:
+        config = sarcos_actuator_config(
+            plant, joint_names, update_period=scenario.hierarchical_controller.period_s,
+            substeps=scenario.hydraulic.substeps,
+            velocity_compensation=scenario.hydraulic.velocity_compensation)
+    except ScenarioError as error:
+        raise ScenarioError(
+            f"actuator: hydraulic is a model of the Sarcos robot's pistons, and "
+            f"{robot_name!r} has a joint that is not a Sarcos joint kind ({error}); use "
+            f"actuator: ideal") from None
     if scenario.hydraulic.gains_file:
         from drake_hid.actuator_tuning import TunedActuatorGains
 
@@ -309,11 +323,11 @@ def noise_config(config, random_seed: int, stream: int = 0):
     return dataclasses.replace(config, seed=int(seed.generate_state(1)[0]))
 
 
-def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
-    """Adds the robot's sensors (joints, load cells, foot F/T, pelvis IMU) and their loggers;
-    returns ({name: logger}, {"joints": JointSensors, "imu": Imu,
-    "force_torque": [ForceTorqueSensor per foot, in SOLE_FRAMES order]})."""
-    from drake_hid.model import FT_SENSOR_FRAMES, FT_SENSOR_JOINTS
+def add_sensors(builder, scenario, plant, joint_names, actuator, selector, description):
+    """Adds the robot's sensors (joints, load cells, foot F/T, the IMU on the description's
+    `imu_body`) and their loggers; returns ({name: logger}, {"joints": JointSensors, "imu": Imu,
+    "force_torque": [ForceTorqueSensor per foot, left first]})."""
+    from drake_hid.errors import ModelError
     from drake_hid.sensors import ForceTorqueSensor, Imu, JointSensors, LoadCell
 
     config = scenario.sensors
@@ -339,7 +353,11 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
     loggers["load_cells"] = LogVectorOutput(load_cells.get_output_port(), builder,
                                             config.load_cells.update_period)
     systems["force_torque"] = []
-    for k, (joint_name, frame_name) in enumerate(zip(FT_SENSOR_JOINTS, FT_SENSOR_FRAMES)):
+    if not description.has_force_torque_sensors():
+        raise ModelError(f"sensors.enabled needs an F/T sensor at each foot, and "
+                         f"{description.where()} names none (feet[].force_torque_joint)")
+    for k, foot in enumerate(description.feet):
+        joint_name, frame_name = foot.force_torque_joint, foot.force_torque_frame
         # One noise stream per foot: the feet share a config, not their noise.
         sensor = builder.AddNamedSystem(
             f"{frame_name}_sensor",
@@ -350,7 +368,7 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector):
         loggers[frame_name] = LogVectorOutput(sensor.GetOutputPort("wrench"), builder,
                                               config.force_torque.update_period)
         systems["force_torque"].append(sensor)
-    imu = builder.AddNamedSystem("imu", Imu(plant, "pelvis",
+    imu = builder.AddNamedSystem("imu", Imu(plant, description.imu,
                                             config=noise_config(config.imu, seed)))
     systems["imu"] = imu
     builder.Connect(plant.get_body_poses_output_port(), imu.GetInputPort("body_poses"))
@@ -383,7 +401,8 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         penetration_allowance=scenario.plant.penetration_allowance,
         use_sampled_output_ports=scenario.plant.use_sampled_output_ports)
     plant, scene_graph = AddMultibodyPlant(config, builder)
-    instance = add_robot(plant, scenario.robot.variant, weld_torso=scenario.robot.weld_torso)
+    description = robot_description(scenario.robot)
+    instance = add_described_robot(plant, description, weld_torso=scenario.robot.weld_torso)
     add_ground(plant, scenario)
     plant.Finalize()
     filter_self_collisions(plant, scene_graph, instance)
@@ -391,15 +410,18 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
 
     # The initial state: the nominal stance, lifted so the contact spheres just touch the ground.
     plant_context = plant.CreateDefaultContext()
-    set_standing_pose(plant, plant_context, instance)
+    set_stance(plant, plant_context, instance, description)
     if scenario.plant.ground_slope_rad != 0.0:
-        place_on_slope(plant, plant_context, instance, scenario.plant.ground_slope_rad)
+        place_on_slope(plant, plant_context, instance, scenario.plant.ground_slope_rad,
+                       description.sole_frames)
     initial_state = plant.GetPositionsAndVelocities(plant_context).copy()
 
     controller_plant = make_controller_plant(scenario)
     if controller_plant.num_positions() != plant.num_positions():
         raise AssertionError("controller and simulated plants disagree on the state layout")
-    robot = RobotQuantities(controller_plant, SOLE_FRAMES)
+    soles = description.sole_frames
+    robot = RobotQuantities(controller_plant, soles, description.base_link,
+                            description.hand_frames)
     nominal = NominalPose.from_robot(robot, initial_state)
     initial_com = robot.p_WCcm.copy()
 
@@ -407,19 +429,20 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         controller = builder.AddNamedSystem(
             "orthogonal_controller",
             OrthogonalDecompositionController(
-                controller_plant, scenario.orthogonal_controller, nominal, SOLE_FRAMES,
-                (True, False)))
+                controller_plant, scenario.orthogonal_controller, nominal, soles,
+                (True, False), base_body=description.base_link))
         period = scenario.orthogonal_controller.period_s
     else:
         controller = builder.AddNamedSystem(
             "hierarchical_controller",
             HierarchicalInverseDynamicsController(
-                controller_plant, scenario.hierarchical_controller, nominal, SOLE_FRAMES,
-                (True, False), faults=scenario.faults))
+                controller_plant, scenario.hierarchical_controller, nominal, soles,
+                (True, False), faults=scenario.faults, base_body=description.base_link,
+                hand_frames=description.hand_frames))
         period = scenario.hierarchical_controller.period_s
     references = builder.AddNamedSystem(
         "references", ReferenceSource(scenario.references, initial_com))
-    pushes = builder.AddNamedSystem("pushes", PushSource(plant, scenario.pushes))
+    pushes = builder.AddNamedSystem("pushes", PushSource(plant, scenario.pushes, instance))
 
     planner = None
     if scenario.capture_planner.enabled:
@@ -436,11 +459,11 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         builder.Connect(references.get_output_port(), controller.GetInputPort("references"))
     builder.Connect(pushes.get_output_port(), plant.get_applied_spatial_force_input_port())
     actuator, selector = add_actuation(builder, scenario, plant, controller,
-                                       robot.actuator_names)
+                                       robot.actuator_names, description.name)
     sensor_loggers, sensors = {}, {}
     if scenario.sensors.enabled:
         sensor_loggers, sensors = add_sensors(builder, scenario, plant, robot.actuator_names,
-                                              actuator, selector)
+                                              actuator, selector, description)
     estimator = None
     if scenario.estimator.enabled:
         if scenario.estimator.kind == "ekf":
@@ -450,7 +473,8 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
 
         estimator_plant = make_controller_plant(scenario)
         estimator = builder.AddNamedSystem("state_estimator", Estimator(
-            estimator_plant, RobotQuantities(estimator_plant, SOLE_FRAMES), scenario.estimator,
+            estimator_plant, RobotQuantities(estimator_plant, soles, description.base_link),
+            scenario.estimator,
             initial_state, controller.reference_layout))
         joint_state = sensors["joints"].GetOutputPort("measured_state")
         if scenario.faults.any_state_faults():
@@ -468,7 +492,7 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
             builder.Connect(sensors["imu"].GetOutputPort("linear_acceleration"),
                             estimator.GetInputPort("imu_linear_acceleration"))
         builder.Connect(references.get_output_port(), estimator.GetInputPort("references"))
-        wrenches = builder.AddNamedSystem("foot_wrenches", Multiplexer([6] * len(SOLE_FRAMES)))
+        wrenches = builder.AddNamedSystem("foot_wrenches", Multiplexer([6] * len(soles)))
         for i, sensor in enumerate(sensors["force_torque"]):
             builder.Connect(sensor.GetOutputPort("wrench"), wrenches.get_input_port(i))
         builder.Connect(wrenches.get_output_port(), estimator.GetInputPort("foot_wrenches"))
@@ -505,7 +529,7 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
     actuation_logger.set_name("actuation_logger")
     applied_torque_logger = LogVectorOutput(plant.get_net_actuation_output_port(), builder, period)
     applied_torque_logger.set_name("applied_torque_logger")
-    foot_bodies = [plant.GetBodyByName(name, instance) for name in SOLE_PLATE_LINKS]
+    foot_bodies = contact_bodies(plant, instance, description)
     foot_forces = builder.AddNamedSystem("foot_contact_forces",
                                          FootContactForces(plant, foot_bodies))
     builder.Connect(plant.get_contact_results_output_port(),
@@ -536,5 +560,6 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         references=references, pushes=pushes, initial_state=initial_state,
         initial_com=initial_com, state_logger=state_logger,
         diagnostics_logger=diagnostics_logger, actuation_logger=actuation_logger,
-        foot_bodies=foot_bodies, robot_instance=instance, meshcat_visualizer=visualizer,
+        foot_bodies=foot_bodies, robot_instance=instance, description=description,
+        meshcat_visualizer=visualizer,
         extras=extras)
