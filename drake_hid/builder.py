@@ -293,7 +293,8 @@ def add_actuation(builder, scenario, plant, controller, joint_names, robot_name=
         config = sarcos_actuator_config(
             plant, joint_names, update_period=scenario.hierarchical_controller.period_s,
             substeps=scenario.hydraulic.substeps,
-            velocity_compensation=scenario.hydraulic.velocity_compensation)
+            velocity_compensation=scenario.hydraulic.velocity_compensation,
+            pressure_scaled_compensation=scenario.hydraulic.pressure_scaled_compensation)
     except ScenarioError as error:
         raise ScenarioError(
             f"actuator: hydraulic is a model of the Sarcos robot's pistons, and "

@@ -8,9 +8,11 @@ a constant moment arm) driven by a four-way servo valve between supply and tank.
     chambers:   pa' = beta / Va(x) (Qa - Aa x' - C_leak (pa - pb))
                 pb' = beta / Vb(x) (Qb + Ab x' + C_leak (pa - pb))
     force:      F = Aa pa - Ab pb,  torque = r(q) F,  x' = r(q) q'
-    controller: u = Kp e + Kd de/dt + I + K_vc(q) x' + c, clipped to [-1, 1], e = tau_des - tau_meas
+    controller: u = Kp e + Kd de/dt + I + s(p) K_vc(q) x' + c, clipped to [-1, 1], e = tau_des - tau_meas
                 I' = Ki e, I held to [-I_max, I_max] and frozen while u, or the chambers'
-                force, saturate in e's direction
+                force, saturate in e's direction; s(p) = 1, or with
+                `pressure_scaled_compensation` the valve's flow gain at half supply over
+                its flow gain at the chambers' pressures p
 
 The linkage is a position-dependent moment arm ``r(q) = c0 + c1 q + c2 q^2``; the piston position
 is its integral, so ``x' = r(q) q'`` and ``torque = r(q) F`` are consistent by virtual work.
@@ -58,11 +60,11 @@ _JOINT_ROWS = (
     "q_lower", "q_upper", "c0", "c1", "c2", "c1_half", "c2_third", "x_lower", "stroke",
     "area_a", "area_b", "dead_volume", "beta_h", "leak", "kp", "kd", "keep", "rate", "lead",
     "offset", "null", "kv", "supply", "tank", "laminar_sq", "period", "ki_h", "integral_limit",
-    "force_high", "force_low", "desired")
+    "force_high", "force_low", "pressure_scaled", "desired")
 (
     _Q_LOWER, _Q_UPPER, _C0, _C1, _C2, _C1_HALF, _C2_THIRD, _X_LOWER, _STROKE, _AREA_A, _AREA_B,
     _DEAD_VOLUME, _BETA_H, _LEAK, _KP, _KD, _KEEP, _RATE, _LEAD, _OFFSET, _NULL, _KV, _SUPPLY,
-    _TANK, _LAMINAR_SQ, _PERIOD, _KI_H, _INTEGRAL_LIMIT, _FORCE_HIGH, _FORCE_LOW, _DESIRED) = range(len(_JOINT_ROWS))
+    _TANK, _LAMINAR_SQ, _PERIOD, _KI_H, _INTEGRAL_LIMIT, _FORCE_HIGH, _FORCE_LOW, _PRESSURE_SCALED, _DESIRED) = range(len(_JOINT_ROWS))
 
 
 @kernel("void(float64[:], float64[:], float64[:], float64[:], float64[:, :], "
@@ -108,6 +110,8 @@ def _step(state, q, v, kvc, joint, spool, substep_times, u_out):  # pragma: no c
         integral_limit = joint[_INTEGRAL_LIMIT, i]
         force_high = joint[_FORCE_HIGH, i]
         force_low = joint[_FORCE_LOW, i]
+        pressure_scaled = joint[_PRESSURE_SCALED, i] > 0.5
+        root_half = math.sqrt(0.5 * (supply - tank))
         qc = min(max(q[i], q_lower), q_upper)
         r = c0 + qc * (c1 + qc * c2)
         x = qc * (c0 + qc * (c1_half + qc * c2_third)) - x_lower
@@ -141,7 +145,22 @@ def _step(state, q, v, kvc, joint, spool, substep_times, u_out):  # pragma: no c
             # valve's stop or against a force the supply cannot give).
             integral = state[7 * n + i]
             grown = min(max(integral + ki_h * error, -integral_limit), integral_limit)
-            rest = kp * error + kd * de + (kvc[i] * (xdot_k + lead * xddot) + offset)
+            compensation = kvc[i] * (xdot_k + lead * xddot)
+            if pressure_scaled:
+                # K_vc(q) is k_x / k_u at half-supply pressures; the valve's flow gain k_u at
+                # the chambers' pressures (the edges the motion opens) scales it.
+                volume_a = dead_volume + area_a * x_k
+                volume_b = dead_volume + area_b * (stroke - x_k)
+                if compensation >= 0.0:
+                    root_a = math.sqrt(max(supply - pa, 0.0))
+                    root_b = math.sqrt(max(pb - tank, 0.0))
+                else:
+                    root_a = math.sqrt(max(pa - tank, 0.0))
+                    root_b = math.sqrt(max(supply - pb, 0.0))
+                nominal = root_half * (area_a / volume_a + area_b / volume_b)
+                actual = area_a * root_a / volume_a + area_b * root_b / volume_b
+                compensation *= nominal / max(actual, 0.25 * nominal)
+            rest = kp * error + kd * de + (compensation + offset)
             u = rest + grown
             force = area_a * pa - area_b * pb
             if error > 0.0:
@@ -473,6 +492,14 @@ class HydraulicActuatorConfig:
     substeps: int = 4
     # Velocity compensation K_vc(q) x' in the valve command on/off (bench comparison).
     velocity_compensation: bool = True
+    # Scale K_vc(q) x' by the valve's flow gain at half supply (where K_vc = k_x / k_u is
+    # identified) over its flow gain at the chambers' pressures, on the edges the motion opens
+    # (at most 4x): a chamber near supply needs a wider opening for the same flow. Without it a
+    # joint that holds a large torque while it moves gets too little compensation, and the
+    # piston brakes the motion: on the 9.5 Ns torso-front push (hydraulic actuators, true
+    # state) the knees lagged their command by 37-65 N m at 3-3.6 rad/s and the robot fell;
+    # with it, it stands (CoM excursion 147 mm, ideal actuators 143 mm). [est]
+    pressure_scaled_compensation: bool = False
 
     def validate(self) -> None:
         """Raises ScenarioError for an invalid value, naming the key."""
@@ -617,6 +644,7 @@ class HydraulicCore:
             - 0.02 * (self.area_a + self.area_b) * (self.supply - self.tank),
             "force_low": self.area_a * self.tank - self.area_b * self.supply
             + 0.02 * (self.area_a + self.area_b) * (self.supply - self.tank),
+            "pressure_scaled": np.full(n, float(config.pressure_scaled_compensation)),
             "desired": np.zeros(n)}
         self._joint_table = np.array([values[row] for row in _JOINT_ROWS], dtype=float)
         # Spool ZOH step: [xv; xv'] <- [A00; A10] xv + [A01; A11] xv' + [B0; B1] u, as rows

@@ -25,6 +25,7 @@ from drake_hid.estimator import EstimatorConfig
 from drake_hid.faults import FaultsConfig, MonitorConfig
 from drake_hid.model_error import ModelErrorConfig
 from drake_hid.hierarchy import check_task_config
+from drake_hid.model import MODELS_DIR, PACKAGE_NAME
 from drake_hid.references import ReferenceConfig, validate_references
 from drake_hid.tasks import EquationsOfMotion, Momentum
 from drake_hid.sensors import (
@@ -34,14 +35,23 @@ from drake_hid.visualization import VisualizationConfig, validate_visualization
 ACTUATORS = ("ideal", "hydraulic")
 # `loop: seed`, the seed's robot: the scenario keys it stands for, taken below the scenario's own
 # keys and its overrides (so one part can be swapped back: `{loop: seed, actuator: ideal}`).
-# Hydraulic force loops with the hand-set P + D, velocity compensation and integral gains of
-# `drake_hid.hydraulic_actuator`; the sensors at their default rates and noise (sources in
-# models/sarcos_lower_body/README.md and drake_hid/sensors); the state estimator on them; and
-# the robot's one tick between a state and the torques made from it (`delay_ticks: 1`).
+# Hydraulic force loops with the legs' tuned gains (models/sarcos_lower_body/tuned_gains.yaml,
+# written by `python examples/tune_actuators.py --output models/sarcos_lower_body/tuned_gains.yaml`;
+# the 25-DoF model's torso and arms keep the hand-set ones), their integral terms, and the
+# velocity compensation scaled with the chambers' pressures; the sensors at their default rates
+# and noise (sources in models/sarcos_lower_body/README.md and drake_hid/sensors); the invariant
+# EKF on them; and the robot's one tick between a state and the torques made from it
+# (`delay_ticks: 1`). Each choice is the one under which the seed's loop stood the push table's
+# falls (docs/results/seed_loop.md: with the complementary filter the torso right and left
+# 9.5 Ns pushes fell, without the pressure scaling or the tuned gains torso front and back high).
+TUNED_GAINS_FILE = MODELS_DIR / PACKAGE_NAME / "tuned_gains.yaml"
 LOOPS = {
     "ideal": {},
-    "seed": {"actuator": "hydraulic", "sensors": {"enabled": True},
-             "estimator": {"enabled": True}, "delay_ticks": 1},
+    "seed": {"actuator": "hydraulic",
+             "hydraulic": {"gains_file": str(TUNED_GAINS_FILE),
+                           "pressure_scaled_compensation": True},
+             "sensors": {"enabled": True},
+             "estimator": {"enabled": True, "kind": "ekf"}, "delay_ticks": 1},
 }
 CONTROLLERS = ("hierarchical", "orthogonal")
 VARIANTS = ("lower_body", "25dof")
@@ -127,11 +137,14 @@ class HydraulicSettings:
         substeps: Sub-steps of the hydraulics per 1 ms update.
         gains_file: Tuned force-loop gains written by `examples/tune_actuators.py` ("" = the
             hand-set gains of `drake_hid.hydraulic_actuator`).
+        pressure_scaled_compensation: Scale the velocity compensation with the valve's flow
+            gain at the chambers' pressures (`HydraulicActuatorConfig`).
     """
 
     velocity_compensation: bool = True
     substeps: int = 4
     gains_file: str = ""
+    pressure_scaled_compensation: bool = False
 
 
 @dataclass

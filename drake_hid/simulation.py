@@ -183,7 +183,8 @@ def torque_bench_config(scenario: Scenario):
         settle=bench.settle_s, time_step=scenario.plant.time_step,
         use_sampled_output_ports=scenario.plant.use_sampled_output_ports,
         velocity_compensation=scenario.hydraulic.velocity_compensation,
-        substeps=scenario.hydraulic.substeps, gains_file=scenario.hydraulic.gains_file)
+        substeps=scenario.hydraulic.substeps, gains_file=scenario.hydraulic.gains_file,
+        pressure_scaled_compensation=scenario.hydraulic.pressure_scaled_compensation)
 
 
 @contextlib.contextmanager

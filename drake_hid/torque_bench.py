@@ -51,6 +51,8 @@ class TorqueBenchConfig:
     gains_file: str = ""
     # Velocity compensation on/off (overrides actuator.velocity_compensation).
     velocity_compensation: bool = True
+    # Its pressure scaling (overrides actuator.pressure_scaled_compensation).
+    pressure_scaled_compensation: bool = False
 
 
 @dataclass
@@ -172,6 +174,7 @@ def build_torque_bench(config: TorqueBenchConfig):
     else:
         actuator_config = copy.deepcopy(config.actuator)
     actuator_config.velocity_compensation = config.velocity_compensation
+    actuator_config.pressure_scaled_compensation = config.pressure_scaled_compensation
     actuator = builder.AddSystem(HydraulicActuator(actuator_config))
     actuator.set_name("hydraulic_actuator")
 

@@ -6,7 +6,7 @@ every limit at the torso-front point, so 10.5 Ns is the row issue 17 asks for. E
 `push_recovery` (diagrams/experiments.yaml, the PD momentum gains and the capture planner) with
 one 33 ms push at t = 1 s, as in examples/push_table.py, on the loop `--variant` names:
 
-    python examples/push_limit.py --no-meshcat [--variant seed] [--points ...] --out docs/results
+    python examples/push_limit.py [--variant seed] [--points ...] --out docs/results
 
 Writes `push_limit[_seed].json` and prints the table (markdown).
 """

@@ -191,7 +191,68 @@ def page(results: pathlib.Path, out: str) -> str:
         lines += ["", "Commands: " + "; ".join(f"`{command(stem, loop, out)}`"
                                                for loop in LOOPS), ""]
     lines += [f"Criteria met on the seed's loop: {met} of {met + failed}.", ""]
+    lines += limit_section(results, out) + causes_section(results, out)
     return "\n".join(lines)
+
+
+def limit_section(results, out):
+    """Item 4: the 10.5 Ns row per point on both loops (examples/push_limit.py)."""
+    data = {loop: load(results, "push_limit", loop) for loop in LOOPS}
+    lines = ["## Up to the physical limit: 10.5 Ns per push point", ""]
+    if all(d is None for d in data.values()):
+        return lines + ["Not run (`python examples/push_limit.py [--variant seed] "
+                        f"--out {out}`).", ""]
+    lines += ["| push point | ideal loop | seed's loop |", "|---|---|---|"]
+    points = []
+    for rows in data.values():
+        for row in rows or []:
+            if row["point"] not in points:
+                points.append(row["point"])
+
+    def cell(rows, point):
+        found = [r for r in rows or [] if r["point"] == point]
+        if not found:
+            return "not run"
+        r = found[0]
+        if not r["fell"]:
+            return (f"no fall, excursion {mm(r['com_excursion_m'])} mm"
+                    + ("" if r["recovery_time_s"] is None
+                       else f", recovery {r['recovery_time_s']:.2f} s"))
+        return (f"**fall**; largest survived {r['largest_survived_ns']:g} Ns "
+                f"(to {r['resolution_ns']:g} Ns)")
+    for point in points:
+        lines.append(f"| {point} | {cell(data['ideal'], point)} | {cell(data['seed'], point)} |")
+    lines += ["", "Commands: " + "; ".join(
+        f"`python examples/push_limit.py{' --variant seed' if loop == 'seed' else ''}"
+        f" --out {out}`" for loop in LOOPS), ""]
+    return lines
+
+
+def causes_section(results, out):
+    """Item 5: the falls with the loop's parts swapped back one at a time
+    (examples/fall_causes.py)."""
+    path = results / "fall_causes.json"
+    lines = ["## Which part fails: each fall with one part of the seed's loop swapped back", ""]
+    if not path.is_file():
+        return lines + [f"Not run (`python examples/fall_causes.py --out {out}`).",
+                        ""]
+    data = json.loads(path.read_text())
+    swaps = list(data[0]["swaps"]) if data else []
+    lines += ["| push | " + " | ".join(swaps) + " |", "|---|" + "---|" * len(swaps)]
+    for row in data:
+        cells = []
+        for swap in swaps:
+            c = row["swaps"].get(swap, {})
+            if "error" in c:
+                cells.append("raised")
+            elif c.get("fell"):
+                cells.append(f"**fall** {c['fall_time_s']:.2f} s")
+            else:
+                cells.append(f"stands, {mm(c.get('com_excursion_m'))} mm")
+        lines.append(f"| {row['point']} {row['impulse_ns']:g} Ns | " + " | ".join(cells) + " |")
+    lines += ["", f"Command: `python examples/fall_causes.py --table {out}/push_table_seed.json "
+              f"--out {out}`", ""]
+    return lines
 
 
 def main():

@@ -196,3 +196,33 @@ def test_scheduled_velocity_compensation_is_np_interp_per_joint():
             [rng.uniform(-0.5, 2.0, 3) for _ in range(50)]:
         expected = [np.interp(qi, p, g) for qi, (p, g) in zip(q, schedules)]
         np.testing.assert_allclose(core.velocity_compensation_gain(q), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["KFE", "HFE", "AAA"])
+@pytest.mark.parametrize("pressures", [(0.5, 0.5), (0.85, 0.2), (0.3, 0.75)])
+def test_pressure_scaled_compensation_is_k_x_over_k_u_at_the_chambers_pressures(kind, pressures):
+    """With `pressure_scaled_compensation` and the force loop's gains at zero, the valve command
+    of a joint moving at constant velocity (0.4 rad/s, mid-range) is K_vc x' with K_vc = k_x / k_u
+    at the chambers' pressures, k_u from `HydraulicJointConfig.linearised_force_gains` (the
+    small-signal model written apart from the compiled step), to 1e-9 relative; at half-supply
+    pressures that is the unscaled K_vc (the schedule's analytic value)."""
+    joint = sarcos_joint_config(kind)
+    joint.proportional_gain = joint.derivative_gain = joint.integral_gain = 0.0
+    joint.velocity_compensation_lead = 0.0
+    q = 0.5 * (joint.joint_lower_limit + joint.joint_upper_limit)
+    velocity = 0.4
+    pa, pb = (share * joint.supply_pressure for share in pressures)
+    config = HydraulicActuatorConfig(joints=[joint], substeps=1,
+                                     pressure_scaled_compensation=True)
+    core = HydraulicCore(config)
+    state = core.initial_state()
+    state[2], state[3] = pa, pb
+    piston_velocity = float(joint.moment_arm(q)) * velocity
+    state[6] = piston_velocity  # no acceleration since the last period
+    u = np.zeros(1)
+    core.step(state, np.zeros(1), np.array([q]), np.array([velocity]), u)
+    k_u, k_x = joint.linearised_force_gains(q, pa, pb)
+    np.testing.assert_allclose(u[0], k_x / k_u * piston_velocity, rtol=1e-9)
+    if pressures == (0.5, 0.5):
+        np.testing.assert_allclose(u[0], joint.analytic_velocity_compensation(q)
+                                   * piston_velocity, rtol=1e-12)
