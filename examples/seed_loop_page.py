@@ -125,7 +125,7 @@ def push_rows(data):
         worst = max(done, key=lambda p: p["com_excursion_m"], default=None)
         recoveries = [p["recovery_time_s"] for p in done if not p["fell"]
                       and p["recovery_time_s"] is not None]
-        text = f"{len(falls)} falls in {len(pushes)}"
+        text = f"{len(falls)} {'fall' if len(falls) == 1 else 'falls'} in {len(pushes)}"
         if len(done) < len(pushes):
             text += f" ({len(pushes) - len(done)} runs raised)"
         if falls:
@@ -154,11 +154,11 @@ def page(results: pathlib.Path, out: str) -> str:
     lines = [
         "# The seed's loop beside the ideal loop", "",
         "Every experiment on the ideal loop (ideal actuators on the true state, no delay) and on "
-        "the seed's robot loop (`loop: seed`, `--variant seed`: the hydraulic force loops with "
-        "their P + D, velocity compensation and integral terms, the sensors at their rates and "
-        "noise, the state estimator on them, and the plant stepped beside the controller so its "
-        "torques arrive one tick later). The criteria are issue 17's for the seed's loop; the "
-        "ideal loop's figures are beside them for reference. Written by `python "
+        "the seed's robot loop (`loop: seed`, `--variant seed`, `scenario.LOOPS`: the hydraulic "
+        "force loops with the legs' tuned gains, their integral terms and the pressure-scaled "
+        "velocity compensation; the sensors at their rates and noise; the invariant EKF on them; "
+        "and one tick between a state and the torques made from it). The criteria are issue "
+        "17's for the seed's loop; the ideal loop's figures are beside them. Written by `python "
         f"examples/seed_loop_page.py --results {out}` from the examples' JSON (commands below "
         "each table).", ""]
     met = failed = 0
