@@ -312,9 +312,41 @@ def _weld_in_text(joint, angle: float) -> None:
     joint.set("type", "fixed")
 
 
+def _mesh_file(filename: str, urdf: pathlib.Path, packages) -> pathlib.Path | None:
+    """The file a URDF mesh's `filename` names (package://, file:// or relative to the URDF),
+    or None when it cannot be told."""
+    match = re.fullmatch(r"package://([^/]+)/(.*)", filename)
+    if match:
+        directory = packages.get(match.group(1))
+        return None if directory is None else directory / match.group(2)
+    if filename.startswith("file://"):
+        return pathlib.Path(filename[len("file://"):])
+    return urdf.parent / filename
+
+
+def _visual_stl_as_obj(root, urdf: pathlib.Path, packages) -> bool:
+    """Points every visual `.stl` mesh at its OBJ (`meshes.obj_of_stl`: Drake's Meshcat does not
+    draw STL); returns whether any was."""
+    from drake_hid.meshes import obj_of_stl
+
+    changed = False
+    for mesh in root.iterfind("link/visual/geometry/mesh"):
+        filename = mesh.get("filename", "")
+        if not filename.lower().endswith(".stl"):
+            continue
+        path = _mesh_file(filename, urdf, packages)
+        if path is None or not path.is_file():
+            continue
+        # a file:// URI: Drake refuses a bare path in a URDF parsed from a string
+        mesh.set("filename", obj_of_stl(path).as_uri())
+        changed = True
+    return changed
+
+
 def urdf_text(description: RobotDescription):
     """The URDF of a description as Drake parses it: welded and mimic joints made fixed, their
-    transmissions dropped, collision geometry dropped when the feet get spheres instead.
+    transmissions dropped, collision geometry dropped when the feet get spheres instead, and
+    visual STL meshes drawn from OBJ copies (`drake_hid.meshes`).
 
     Returns:
         (path, text): the URDF file, and the edited text, or None when nothing is edited (then
@@ -352,7 +384,8 @@ def urdf_text(description: RobotDescription):
         for link in root.findall("link"):
             for collision in link.findall("collision"):
                 link.remove(collision)
-    if not welds and not description.contact.replace_collision_geometry:
+    converted = _visual_stl_as_obj(root, path, package_directories(description))
+    if not welds and not description.contact.replace_collision_geometry and not converted:
         return path, None
     return path, ElementTree.tostring(root, encoding="unicode")
 
