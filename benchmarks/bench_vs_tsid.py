@@ -18,6 +18,14 @@ welded: `drake_hid.robot_description.urdf_text`), written to a temporary file.
 
 Prints each side's median, p99 and max per round, and the ratios ours / TSID's. Without TSID it
 times our side alone and says so.
+
+`--tracking` (Talos) compares CoM tracking instead, on `talos_com_sine` of diagrams/robots.yaml:
+ours simulated in Drake's MultibodyPlant with contact, TSID's standard biped formulation
+(benchmarks/tsid_com_sine.py) integrated on its own model from the same stance with the same
+reference, as TSID's exercises run it; both report the CoM's amplitude ratio, phase lag and RMS
+error on the sine's axis after its first period, and their tick times.
+
+    python benchmarks/bench_vs_tsid.py --robot talos --tracking
 """
 
 import argparse
@@ -89,6 +97,51 @@ def time_tsid(python, script, ticks, model=(URDF, "l_sole", "r_sole")):
     return tuple(float(v) for v in match.groups())
 
 
+def tracking(python):
+    """Both sides' CoM tracking of talos_com_sine (see the module docstring); prints a table."""
+    import json
+
+    from drake_hid.simulation import run_scenario
+
+    scenario = load_scenario(ROBOTS, "talos_com_sine")
+    result = run_scenario(scenario)
+    ours = result.summary
+    plant, x0 = result.built.plant, result.built.initial_state
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, x0)
+    base = plant.GetFreeBodyPose(context, plant.GetBodyByName(
+        load_description(TALOS).base_link))
+    joints = {}
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.num_positions() == 1:
+            joints[joint.name()] = float(joint.GetOnePosition(context))
+    quaternion = base.rotation().ToQuaternion()
+    stance = {"base": [*base.translation(), quaternion.w(), quaternion.x(), quaternion.y(),
+                       quaternion.z()], "joints": joints}
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as handle:
+        json.dump(stance, handle)
+    urdf, left, right = tsid_model("talos")
+    sine = scenario.references.com_sine
+    axis = int(np.argmax(np.abs(sine.amplitude_m)))
+    out = subprocess.run(
+        [python, str(ROOT / "benchmarks" / "tsid_com_sine.py"), str(urdf), left, right,
+         handle.name, "xyz"[axis], str(sine.amplitude_m[axis]), str(sine.frequency_hz),
+         str(sine.start_s), str(scenario.duration_s)],
+        capture_output=True, text=True, env=dict(os.environ, OMP_NUM_THREADS="1"), check=True)
+    theirs = json.loads(out.stdout.strip().splitlines()[-1])
+    print(f"CoM sine {1e3 * sine.amplitude_m[axis]:g} mm at {sine.frequency_hz:g} Hz along "
+          f"{'xyz'[axis]}, {scenario.duration_s:g} s")
+    print("| | amplitude ratio | phase lag [deg] | RMS error [mm] | tick median / p99 [us] |")
+    print("|---|---|---|---|---|")
+    print(f"| drake-hid (MultibodyPlant, contact) | {ours['com_amplitude_ratio']:.4f} | "
+          f"{ours['com_phase_lag_deg']:.3f} | {1e3 * ours['com_rms_error']:.3f} | "
+          f"{1e3 * ours['tick_ms_median']:.0f} / {1e3 * ours['tick_ms_p99']:.0f} |")
+    print(f"| TSID (its own model, integrated) | {theirs['com_amplitude_ratio']:.4f} | "
+          f"{theirs['com_phase_lag_deg']:.3f} | {1e3 * theirs['com_rms_error_m']:.3f} | "
+          f"{theirs['tick_us_median']:.0f} / {theirs['tick_us_p99']:.0f} |")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tsid-python", default=os.path.expanduser("~/venv-tsid/bin/python"))
@@ -97,7 +150,14 @@ def main():
     parser.add_argument("--rounds", type=int, default=2, help="alternations of the two sides")
     parser.add_argument("--duration", type=float, default=3.0, help="simulated s to replay")
     parser.add_argument("--robot", choices=["sarcos", "talos"], default="sarcos")
+    parser.add_argument("--tracking", action="store_true",
+                        help="CoM tracking of talos_com_sine, both sides (with --robot talos)")
     args = parser.parse_args()
+    if args.tracking:
+        if args.robot != "talos":
+            parser.error("--tracking compares on Talos: add --robot talos")
+        tracking(args.tsid_python)
+        return
     have_tsid = pathlib.Path(args.tsid_python).exists() and pathlib.Path(args.tsid_script).exists()
     if not have_tsid:
         print(f"TSID not found ({args.tsid_python}, {args.tsid_script}): timing drake-hid only")
