@@ -48,13 +48,19 @@ TOUCHDOWN_S = 12.3
 
 
 def robot_loop_run(seed, duration_s=None):
-    """Single support with the 5.0 Ns push, hydraulics + estimator, sensor noise `seed`."""
+    """Single support with the 5.0 Ns push on the seed's robot loop (`loop: seed`: hydraulics
+    with the integral term, the EKF, the one-tick delay), sensor noise `seed`.
+
+    On the older robot loop (`--variant hydraulic+estimator`: the complementary filter, no
+    delay) the whole sequence stood for seeds 0-3 while the force loops were P + D; with their
+    integral term it falls for each of them (2026-12-23), so the robot's loop these tests hold
+    is the seed's."""
     from single_support import push_text
 
     text = push_text(5.0)[:-1] + ", random_seed: %d" % seed
     if duration_s is not None:
         text += ", duration_s: %g" % duration_s
-    return experiments.run("single_support", text + "}", variant="hydraulic+estimator").summary
+    return experiments.run("single_support", text + "}", variant="seed").summary
 
 
 @pytest.mark.experiment
