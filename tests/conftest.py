@@ -7,6 +7,7 @@ and bias term is non-zero. Tests that need Drake's own answers use a fresh plant
 the RobotQuantities' context, so that the comparison is independent.
 """
 
+import importlib.metadata
 import os
 import shutil
 
@@ -218,3 +219,15 @@ def inverse_dynamics(plant, state, qdd, wrenches=(), sole_frames=("l_sole", "r_s
 def inverse_dynamics_fixture():
     """The `inverse_dynamics` helper, as a fixture."""
     return inverse_dynamics
+
+
+def needs_distribution(name: str):
+    """A skip mark for tests that need the Python distribution `name` (the robots extra's
+    example-robot-data, icub-models), with the one-line reason and the install command."""
+    try:
+        importlib.metadata.distribution(name)
+        installed = True
+    except importlib.metadata.PackageNotFoundError:
+        installed = False
+    return pytest.mark.skipif(not installed, reason=f"{name} is not installed "
+                              f"(pip install -e '.[robots]')")

@@ -7,6 +7,7 @@ import pytest
 from pydrake.geometry import Mesh
 from pydrake.multibody.tree import CalcSpatialInertia
 
+from conftest import needs_distribution
 from drake_hid.meshes import obj_of_stl, read_stl
 
 # A right tetrahedron, corners 0, x, y, z, faces wound outwards: volume 1/6.
@@ -57,17 +58,7 @@ def test_a_file_that_is_no_stl_is_refused_naming_it(tmp_path, monkeypatch):
         obj_of_stl(bad)
 
 
-def has_example_robot_data():
-    import importlib.metadata
-    try:
-        importlib.metadata.distribution("example-robot-data")
-        return True
-    except importlib.metadata.PackageNotFoundError:
-        return False
-
-
-@pytest.mark.skipif(not has_example_robot_data(),
-                    reason="example-robot-data is not installed (pip install -e '.[robots]')")
+@needs_distribution("example-robot-data")
 def test_talos_visual_meshes_are_drawn_from_obj():
     """Talos's URDF gives its visual meshes as STL, which Drake's Meshcat does not draw: the
     text Drake parses names an OBJ for every one (docs/images/talos_replay.png is the HTML

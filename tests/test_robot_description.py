@@ -2,7 +2,6 @@
 optimised stance, Talos from example-robot-data, and `drake-hid run`'s refusal of a
 description that cannot work, one test per refusal, each naming what is missing."""
 
-import importlib.metadata
 import pathlib
 
 import numpy as np
@@ -10,6 +9,7 @@ import pytest
 import yaml
 from pydrake.multibody.plant import MultibodyPlant
 
+from conftest import needs_distribution
 from drake_hid import cli
 from drake_hid.builder import build_diagram
 from drake_hid.errors import ModelError, ScenarioError
@@ -40,17 +40,7 @@ MIMIC_URDF = """<?xml version="1.0"?>
 """
 
 
-def has_example_robot_data():
-    try:
-        importlib.metadata.distribution("example-robot-data")
-        return True
-    except importlib.metadata.PackageNotFoundError:
-        return False
-
-
-needs_talos = pytest.mark.skipif(
-    not has_example_robot_data(),
-    reason="example-robot-data is not installed (pip install -e '.[robots]')")
+needs_talos = needs_distribution("example-robot-data")
 
 
 def sarcos_description_file(tmp_path, urdf=None, **changes):
@@ -264,16 +254,7 @@ def test_talos_balances_the_sine_and_the_push():
     assert push["com_error_final_m"] < 0.01
 
 
-def has_icub_models():
-    try:
-        importlib.metadata.distribution("icub-models")
-        return True
-    except importlib.metadata.PackageNotFoundError:
-        return False
-
-
-@pytest.mark.skipif(not has_icub_models(),
-                    reason="icub-models is not installed (pip install -e '.[robots]')")
+@needs_distribution("icub-models")
 def test_icub_stands_briefly_from_its_optimised_stance():
     """iCub (icub-models, no transmissions: its listed 12 leg actuators with the torso
     welded): icub_standing for 0.5 s does not fall, its CoM within 1 mm of the reference; the
