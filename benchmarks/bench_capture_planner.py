@@ -17,9 +17,9 @@ import time
 import numpy as np
 
 from bench_controller import stats  # the benchmarks' one distribution line
-from drake_hid.builder import build_diagram
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
 
 EXPERIMENTS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "experiments.yaml"
 PUSH = ("{pushes: [{body: torso, start_s: 1.0, duration_s: 0.033, force_W: [-287.88, 0, 0], "

@@ -15,10 +15,10 @@ import pathlib
 
 import numpy as np
 
-from drake_hid.builder import build_diagram
-from drake_hid.experiments import SOLVE_TIME_MAXIMA_MS
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.experiments import SOLVE_TIME_MAXIMA_MS
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
 
 PUSHES = ("[{body: pelvis, start_s: 0.5, duration_s: 0.1, force_W: [50, 0, 0]},"
           " {body: pelvis, start_s: 2.0, duration_s: 0.1, force_W: [-50, 0, 0]},"

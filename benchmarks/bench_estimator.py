@@ -18,9 +18,9 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from drake_hid.builder import build_diagram
-from drake_hid.estimator import EstimatorConfig
-from drake_hid.scenario import load_scenario
+from drake_hid.sensors.estimator import EstimatorConfig
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.scenario import load_scenario
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
 

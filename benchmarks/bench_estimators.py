@@ -31,13 +31,13 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from drake_hid.builder import build_diagram, make_controller_plant
-from drake_hid.ekf_estimator import InvariantEkfEstimator
-from drake_hid.estimator import ESTIMATOR_KINDS, StateEstimator
-from drake_hid.model import SOLE_FRAMES
-from drake_hid.robot import RobotQuantities
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import FallMonitor
+from drake_hid.robot.model import SOLE_FRAMES
+from drake_hid.robot.quantities import RobotQuantities
+from drake_hid.sensors.ekf_estimator import InvariantEkfEstimator
+from drake_hid.sensors.estimator import ESTIMATOR_KINDS, StateEstimator
+from drake_hid.sim.builder import build_diagram, make_controller_plant
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import FallMonitor
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 # case -> (file, scenario name); push_recovery is scenarios.yaml's momentum_balance + 5 Ns push

@@ -6,7 +6,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from drake_hid.controller import SolverConfig
+from drake_hid.control.controller import SolverConfig
 from drake_hid.hqp import CascadeSolver, Level
 
 NUM_VARIABLES = 32

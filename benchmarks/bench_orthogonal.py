@@ -13,9 +13,9 @@ import time
 
 import numpy as np
 
-from drake_hid.builder import build_diagram
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
 
 ORTHOGONAL = ("{{controller: orthogonal, orthogonal_controller: {{distribution: {distribution}, "
               "tasks: [!Momentum {{}}, !Posture {{weight: 0.1}}], "

@@ -19,11 +19,11 @@ import pathlib
 
 import numpy as np
 
-from drake_hid.builder import build_diagram
-from drake_hid.meshcat_host import start_meshcat
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
-from drake_hid.visualization import OVERLAY_ROOT, VisualizationConfig
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
+from drake_hid.viz.meshcat_host import start_meshcat
+from drake_hid.viz.overlays import OVERLAY_ROOT, VisualizationConfig
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
 

@@ -21,8 +21,8 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 from bench_controller import PUSHES, SCENARIOS, record_ticks  # noqa: E402
 
-from drake_hid.builder import build_diagram  # noqa: E402
-from drake_hid.scenario import load_scenario  # noqa: E402
+from drake_hid.sim.builder import build_diagram  # noqa: E402
+from drake_hid.sim.scenario import load_scenario  # noqa: E402
 
 EQUALITIES = "[!NewtonEuler {}, !Contact {}]"
 INEQUALITIES = ("[!TorqueLimits {}, !CenterOfPressure {}, !Friction { coefficient: 0.8 }, "

@@ -32,9 +32,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector
 
 from bench_controller import stats  # the benchmarks' one distribution line
-from drake_hid.builder import build_diagram
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 FULL = "{actuator: hydraulic, sensors: {enabled: true}, estimator: {enabled: true}}"
@@ -119,7 +119,7 @@ def component_times(at, calls):
 
 
 def memory_growth(duration):
-    from drake_hid import simulation
+    from drake_hid.sim import simulation
 
     page = os.sysconf("SC_PAGE_SIZE")
 

@@ -14,7 +14,7 @@ tick, eiquadprog-fast), timed by ../shared/tools/tsid_tick.py in TSID's own envi
 
 With `--robot talos`, ours replays `talos_push` of diagrams/robots.yaml with the same four
 pushes at base_link, and TSID gets the URDF text drake-hid parses (arms, head and grippers
-welded: `drake_hid.robot_description.urdf_text`), written to a temporary file.
+welded: `drake_hid.robot.description.urdf_text`), written to a temporary file.
 
 Prints each side's median, p99 and max per round, and the ratios ours / TSID's. Without TSID it
 times our side alone and says so.
@@ -43,9 +43,9 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_controller import PUSHES, SCENARIOS, record_ticks  # noqa: E402
 
-from drake_hid.builder import build_diagram  # noqa: E402
-from drake_hid.robot_description import load_description, urdf_text  # noqa: E402
-from drake_hid.scenario import load_scenario  # noqa: E402
+from drake_hid.robot.description import load_description, urdf_text  # noqa: E402
+from drake_hid.sim.builder import build_diagram  # noqa: E402
+from drake_hid.sim.scenario import load_scenario  # noqa: E402
 
 URDF = ROOT / "models" / "sarcos_lower_body" / "sarcos_lower_body.urdf"
 TSID_LINE = re.compile(r"median (\d+) us, p99 (\d+) us, max (\d+) us")
@@ -101,7 +101,7 @@ def tracking(python):
     """Both sides' CoM tracking of talos_com_sine (see the module docstring); prints a table."""
     import json
 
-    from drake_hid.simulation import run_scenario
+    from drake_hid.sim.simulation import run_scenario
 
     scenario = load_scenario(ROBOTS, "talos_com_sine")
     result = run_scenario(scenario)

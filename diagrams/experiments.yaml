@@ -134,7 +134,7 @@ single_support:
 # The force regulariser weighs 1e-2: at 1e-3 (a curvature of 1e-6 per N^2) the motion level spent
 # +-172 N of opposite fore-aft forces and 16 N m yaw moments per foot for a 1e-3 N gain in its
 # momentum rows once the CoP saturated (tests/test_robustness.py).
-# The capture planner (drake_hid/capture.py) replans the CoM x, z every 20 ms on a planar model
+# The capture planner (drake_hid/control/capture.py) replans the CoM x, z every 20 ms on a planar model
 # within the first level's limits; without it the torso-front and torso-back-high 9.5 Ns pushes
 # fall. The momentum task's angular rows weigh 0.1 so as not to damp the momentum its plans use.
 push_recovery:

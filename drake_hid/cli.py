@@ -103,8 +103,8 @@ def _check_output_path(flag, path):
 
 
 def command_run(args) -> int:
-    from drake_hid.scenario import load_scenario, validate
-    from drake_hid.simulation import run_scenario
+    from drake_hid.sim.scenario import load_scenario, validate
+    from drake_hid.sim.simulation import run_scenario
 
     scenario = load_scenario(args.file, args.scenario_name, args.scenario_text)
     if args.realtime_rate is not None and not (math.isfinite(args.realtime_rate) and
@@ -129,8 +129,8 @@ def command_run(args) -> int:
                             "--meshcat or --html starts; give one of them")
     meshcat = None
     if args.meshcat or args.html:
-        from drake_hid.meshcat_host import DEFAULT_HOST, check_host, start_meshcat
-        from drake_hid.replay import set_default_camera
+        from drake_hid.viz.meshcat_host import DEFAULT_HOST, check_host, start_meshcat
+        from drake_hid.viz.replay import set_default_camera
 
         host = check_host(args.meshcat_host) if args.meshcat_host is not None else DEFAULT_HOST
         # Drake's Meshcat cannot record without a server. One that only feeds --html is not for
@@ -141,7 +141,7 @@ def command_run(args) -> int:
             print(f"Meshcat: open {meshcat.web_url()} in a browser", flush=True)
     built = None
     if meshcat is not None:
-        from drake_hid.builder import build_diagram
+        from drake_hid.sim.builder import build_diagram
 
         # Recorded either way: --html writes the recording, --meshcat leaves it to replay.
         built = build_diagram(scenario, meshcat=meshcat, record=True)
@@ -152,11 +152,11 @@ def command_run(args) -> int:
                           realtime_rate=realtime_rate, live_view=args.meshcat)
     print(_format_summary(result.summary))
     if args.html:
-        from drake_hid.replay import write_replay_html
+        from drake_hid.viz.replay import write_replay_html
 
         print(f"replay written to {write_replay_html(meshcat, args.html)}")
     if args.log:
-        from drake_hid.replay import save_run_log
+        from drake_hid.viz.replay import save_run_log
 
         print(f"log written to {save_run_log(result, args.log, scenario)}")
     if args.summary:
@@ -164,7 +164,7 @@ def command_run(args) -> int:
             json.dump(result.summary, f, indent=2)
         print(f"summary written to {args.summary}")
     if args.meshcat:
-        from drake_hid.replay import keep_meshcat_open
+        from drake_hid.viz.replay import keep_meshcat_open
 
         keep_meshcat_open(meshcat)
     if not result.summary.get("healthy", True):
@@ -180,7 +180,7 @@ def command_list(args) -> int:
     the torque bench), then its description indented below it. Every scenario is loaded: one
     that does not load is listed on stderr with its error, and the command then exits 2. The
     file is parsed once, each scenario built from the parsed data."""
-    from drake_hid.scenario import ScenarioFile
+    from drake_hid.sim.scenario import ScenarioFile
 
     scenarios = ScenarioFile(args.file)
     bad = 0
@@ -206,7 +206,7 @@ def command_list(args) -> int:
 
 
 def command_plot(args) -> int:
-    from drake_hid.plotting import plot_run_log
+    from drake_hid.viz.plotting import plot_run_log
 
     for path in plot_run_log(args.log, args.out):
         print(f"plot written to {path}")
@@ -214,14 +214,14 @@ def command_plot(args) -> int:
 
 
 def command_diagram(args) -> int:
-    from drake_hid.builder import build_diagram
-    from drake_hid.plotting import render_diagram
-    from drake_hid.scenario import load_scenario
+    from drake_hid.sim.builder import build_diagram
+    from drake_hid.viz.plotting import render_diagram
+    from drake_hid.sim.scenario import load_scenario
 
     scenario = load_scenario(args.file, args.scenario_name, args.scenario_text)
     _check_output_path("--out", args.out)
     if scenario.torque_bench.enabled:
-        from drake_hid.simulation import build_torque_bench_scenario
+        from drake_hid.sim.simulation import build_torque_bench_scenario
 
         diagram = build_torque_bench_scenario(scenario)[0]
     else:

@@ -4,8 +4,9 @@ import argparse
 import json
 import pathlib
 
-from drake_hid import experiments, load_scenario, run_scenario
-from drake_hid.builder import build_diagram
+from drake_hid import load_scenario, run_scenario
+from drake_hid.sim import experiments
+from drake_hid.sim.builder import build_diagram
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
 

@@ -23,7 +23,8 @@ import json
 import pathlib
 import sys
 
-from drake_hid import experiments, sweep, yaml_safety
+from drake_hid import sweep, yaml_safety
+from drake_hid.sim import experiments
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from push_table import POINTS, push_text  # noqa: E402
@@ -88,7 +89,7 @@ def main():
         print("no pushes: the table has no falls")
         return
     runs = sweep.sweep_from_data(sweep_data(pushes), source="fall_causes",
-                                 directory=experiments.REPO / "diagrams")
+                                 directory=experiments.DIAGRAMS_DIR)
     outcome = sweep.run_sweep(runs, args.sweep_out, serial=args.serial, workers=args.workers)
     print(f"fall causes: {outcome.ran} runs in {outcome.wall_time_s:.1f} s wall time")
     table = {}

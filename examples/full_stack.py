@@ -14,7 +14,7 @@ the state estimator).
 
 import argparse
 
-from drake_hid import experiments
+from drake_hid.sim import experiments
 
 # Each run's scenario and the paper's table whose solve-time maximum it is set beside (the reach
 # run beside the substituted stack's: the paper has no reaching table).

@@ -15,7 +15,7 @@ import argparse
 import pathlib
 import sys
 
-from drake_hid import experiments
+from drake_hid.sim import experiments
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from push_table import POINTS, push_text  # noqa: E402

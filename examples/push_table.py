@@ -9,9 +9,12 @@ import argparse
 import math
 import pathlib
 
-from drake_hid import experiments, sweep
+from drake_hid import sweep
+from drake_hid.sim import experiments
 
-SWEEP = experiments.REPO / "diagrams" / "sweeps" / "push_table.yaml"
+REPO = pathlib.Path(__file__).resolve().parent.parent
+
+SWEEP = experiments.DIAGRAMS_DIR / "sweeps" / "push_table.yaml"
 
 # Seven push points: four on the torso above the hip (front, right, back, left), a higher one
 # on the back of the torso (chest height, more angular momentum), the front of the pelvis and a
@@ -76,7 +79,7 @@ def with_cop_shrink(data, shrink):
 def shown_path(path):
     """`path` relative to the repository when it is in it."""
     path = pathlib.Path(path).resolve()
-    return str(path.relative_to(experiments.REPO)) if path.is_relative_to(experiments.REPO) \
+    return str(path.relative_to(REPO)) if path.is_relative_to(REPO) \
         else str(path)
 
 
@@ -190,7 +193,7 @@ def main():
             + (f" Loop: `{experiments.VARIANTS[args.variant]}` (`--variant {args.variant}`)."
                if args.variant != "ideal" else ""),
             "",
-            "Capture margins, at the push's end (`drake_hid/metrics.py`, `capture_margins`): "
+            "Capture margins, at the push's end (`drake_hid/sim/metrics.py`, `capture_margins`): "
             "the signed distance of the capture point c + v / omega (omega = sqrt(g / z)) from "
             "the edges of the support polygon (the convex hull of the feet's shrunk CoP "
             "rectangles); negative means the linear inverted pendulum cannot stop the CoM with "
@@ -200,7 +203,7 @@ def main():
             "i.e. by swinging the pelvis and torso about the hips (the hip strategy) within the "
             "hips' range.",
             "",
-            "Both scenarios run the capture planner (`capture_planner`, `drake_hid/capture.py`): "
+            "Both scenarios run the capture planner (`capture_planner`, `drake_hid/control/capture.py`): "
             "every 20 ms it replans a 1.2 s motion of a planar sagittal model of the robot from "
             "the measured state, one QP per replan, within the controller's CoP, friction, "
             "torque and acceleration-barrier limits, and passes its CoM x, z to the momentum "
@@ -210,7 +213,7 @@ def main():
             "The planner's solve times per push are in the JSON beside this table.",
             "",
             "The CoP and friction rows are written in the ground's frame (`frame: ground`, "
-            "`drake_hid/tasks/surface.py`): in the soles' measured frames, which tilt by about "
+            "`drake_hid/geometry/surface.py`): in the soles' measured frames, which tilt by about "
             "5e-4 rad on the contact's compliance, internal forces bought CoP margin once the CoP "
             "saturated and 13 of the 28 pushes fell. The force regulariser weighs 1e-2: at 1e-3 "
             "the motion level traded a 1e-3 N gain in its momentum rows for +-172 N opposite "

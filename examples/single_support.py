@@ -3,7 +3,7 @@
 import argparse
 import json
 
-from drake_hid import experiments
+from drake_hid.sim import experiments
 
 
 def push_text(impulse_ns, duration_s=0.1):

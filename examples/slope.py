@@ -10,12 +10,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from drake_hid import experiments  # noqa: E402
-from drake_hid.builder import build_diagram  # noqa: E402
-from drake_hid.metrics import ground_normal  # noqa: E402
-from drake_hid.model import SOLE_FRAMES  # noqa: E402
-from drake_hid.scenario import load_scenario  # noqa: E402
-from drake_hid.simulation import run_scenario  # noqa: E402
+from drake_hid.robot.model import SOLE_FRAMES  # noqa: E402
+from drake_hid.sim import experiments  # noqa: E402
+from drake_hid.sim.builder import build_diagram  # noqa: E402
+from drake_hid.sim.metrics import ground_normal  # noqa: E402
+from drake_hid.sim.scenario import load_scenario  # noqa: E402
+from drake_hid.sim.simulation import run_scenario  # noqa: E402
 
 SCENARIOS = ("slope_optimal", "slope_min_torque", "slope_hierarchical")
 

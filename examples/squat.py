@@ -2,7 +2,7 @@
 
 import argparse
 
-from drake_hid import experiments
+from drake_hid.sim import experiments
 
 KEYS = ("com_amplitude_ratio", "com_phase_lag_deg", "com_rms_error",
         "com_velocity_amplitude_ratio", "com_velocity_phase_lag_deg", "com_velocity_rms_error")

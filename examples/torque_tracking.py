@@ -8,10 +8,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from drake_hid.actuator_tuning import TunedActuatorGains  # noqa: E402
-from drake_hid.hydraulic_actuator import (  # noqa: E402
+from drake_hid.actuators.hydraulic import (  # noqa: E402
     HydraulicActuatorConfig, sarcos_joint_config)
-from drake_hid.torque_bench import TorqueBenchConfig, run_torque_bench  # noqa: E402
+from drake_hid.actuators.torque_bench import TorqueBenchConfig, run_torque_bench  # noqa: E402
+from drake_hid.actuators.tuning import TunedActuatorGains  # noqa: E402
 
 
 def main():
@@ -25,7 +25,7 @@ def main():
     actuator = None
     if args.gains:
         from pydrake.multibody.plant import MultibodyPlant
-        from drake_hid.model import add_robot
+        from drake_hid.robot.model import add_robot
         plant = MultibodyPlant(0.0)
         add_robot(plant)
         plant.Finalize()

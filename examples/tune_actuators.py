@@ -6,9 +6,9 @@ import pathlib
 
 import numpy as np
 
-from drake_hid.actuator_tuning import TunedActuatorGains, tune_joint
-from drake_hid.hydraulic_actuator import sarcos_joint_config
-from drake_hid.torque_bench import leg_joint_loads
+from drake_hid.actuators.hydraulic import sarcos_joint_config
+from drake_hid.actuators.torque_bench import leg_joint_loads
+from drake_hid.actuators.tuning import TunedActuatorGains, tune_joint
 
 LEG = ("HAA", "HFE", "HFR", "KFE", "AR", "AFE", "AAA")
 
@@ -39,7 +39,7 @@ def main():
     parser.add_argument("--output", default="tuned_actuator_gains.yaml")
     args = parser.parse_args()
     from pydrake.multibody.plant import MultibodyPlant
-    from drake_hid.model import add_robot
+    from drake_hid.robot.model import add_robot
     plant = MultibodyPlant(0.0)
     add_robot(plant)
     plant.Finalize()

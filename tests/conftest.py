@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from drake_hid.builder import make_controller_plant
-from drake_hid.model import set_standing_pose
-from drake_hid.references import ReferenceLayout
-from drake_hid.robot import RobotQuantities
-from drake_hid.scenario import Scenario
+from drake_hid.robot.model import set_standing_pose
+from drake_hid.robot.quantities import RobotQuantities
+from drake_hid.sim.builder import make_controller_plant
+from drake_hid.sim.scenario import Scenario
 from drake_hid.tasks import References, TaskInputs, VariableLayout
+from drake_hid.tasks.base import ReferenceLayout
 
 SEED = 20240611
 

@@ -2,10 +2,10 @@
 
 import numpy as np
 
-from drake_hid.actuator_tuning import (
+from drake_hid.actuators.hydraulic import HydraulicActuatorConfig, sarcos_joint_config
+from drake_hid.actuators.tuning import (
     SARCOS_JOINT_LOADS, TunedActuatorGains, TunedJointGains, fit_force_gains, identify_joint,
     torque_bandwidth, tune_joint)
-from drake_hid.hydraulic_actuator import HydraulicActuatorConfig, sarcos_joint_config
 
 
 def test_fit_recovers_known_gains_from_simulated_excitation():
@@ -46,7 +46,7 @@ def test_identified_velocity_compensation_matches_the_analytic_value_on_every_le
     central difference's midpoint instead of averaged over its window give 0.5-0.75 %). It was
     4-24 % above on the hips and up to 17 % on the knee: the joint-level model's resonance grew
     into a tank-to-supply limit cycle, and the fit lacked the valve's flow-pressure term."""
-    from drake_hid.hydraulic_actuator import SARCOS_JOINT_KINDS
+    from drake_hid.actuators.hydraulic import SARCOS_JOINT_KINDS
     for kind, load in SARCOS_JOINT_LOADS.items():
         assert kind in SARCOS_JOINT_KINDS
         joint = sarcos_joint_config(kind)
@@ -61,7 +61,7 @@ def test_open_loop_joint_model_damps_the_hydraulic_resonance():
     force oscillation decays and the chambers stay near half supply (the load taking the torque
     of the pressures before their step made the coupling forward Euler, and the resonance grew
     from 0.5 to 16 kN peak to peak with the chambers at tank and supply)."""
-    from drake_hid.actuator_tuning import simulate_joint_load
+    from drake_hid.actuators.tuning import simulate_joint_load
     joint, load = sarcos_joint_config("KFE"), SARCOS_JOINT_LOADS["KFE"]
     out = simulate_joint_load([joint], [load], np.array([1.0]), lambda t: np.zeros(1), 1.0,
                               open_loop_valve=lambda t: np.array([1e-3 if t < 5e-3 else 0.0]))
@@ -102,8 +102,8 @@ def test_spool_response_is_the_spool_at_the_end_of_each_period(monkeypatch):
     velocity samples it is regressed with are taken: recorded from the hydraulic core's own
     state while `simulate_joint_load` runs the open-loop excitation (1e-15 m; it was one period
     late, off by up to half the spool's RMS, which biased K_vc by up to 3.5 %)."""
-    from drake_hid import actuator_tuning
-    from drake_hid.hydraulic_actuator import HydraulicCore
+    from drake_hid.actuators import tuning as actuator_tuning
+    from drake_hid.actuators.hydraulic import HydraulicCore
 
     joint, load = sarcos_joint_config("R_AFE"), SARCOS_JOINT_LOADS["AFE"]
     substeps = 4
@@ -133,9 +133,9 @@ def test_tuned_knee_gains_do_not_degrade_the_15hz_bench(tmp_path):
     within 0.9-1.1). Judged at q0 only, the tuner once picked an identified K_vc schedule
     4-10 % above the analytic value (a biased identification since fixed) and past the loop's
     over-compensation cliff at the stance's 0.7 rad: ratio 0.86, RMS 5.2 N m against 1.4."""
-    from drake_hid.scenario import load_scenario
-    from drake_hid.simulation import run_scenario
-    from drake_hid.torque_bench import leg_joint_loads
+    from drake_hid.sim.scenario import load_scenario
+    from drake_hid.sim.simulation import run_scenario
+    from drake_hid.actuators.torque_bench import leg_joint_loads
 
     joint = sarcos_joint_config("L_KFE")
     tuned = tune_joint(joint, leg_joint_loads(["L_KFE"])["L_KFE"])

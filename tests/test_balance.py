@@ -7,9 +7,9 @@ controller on its own plant, OSQP through MathematicalProgram) and checks measur
 import numpy as np
 import pytest
 
-from drake_hid.experiments import paper_tables
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+from drake_hid.sim.experiments import paper_tables
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
 
 SCENARIOS = "diagrams/scenarios.yaml"
 

@@ -19,11 +19,11 @@ import pytest
 from matplotlib.colors import rgb_to_hsv
 from matplotlib.image import imread
 
-from drake_hid.builder import build_diagram
-from drake_hid.meshcat_host import start_meshcat
-from drake_hid.replay import set_default_camera, write_replay_html
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
+from drake_hid.viz.meshcat_host import start_meshcat
+from drake_hid.viz.replay import set_default_camera, write_replay_html
 
 from conftest import require_tool
 

@@ -1,4 +1,4 @@
-"""The capture planner (`drake_hid.capture`) and its planar model (`drake_hid.planar`).
+"""The capture planner (`drake_hid.control.capture`) and its planar model (`drake_hid.robot.planar`).
 
 The planar model is checked against MultibodyPlant.CalcInverseDynamics on the full plant (the
 push-capture study's independent check, `docs/studies/push_capture/validate.py`). A plan made
@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_hid import planar
-from drake_hid.capture import CapturePlannerConfig, PlanarSqp, PlanLimits
+from drake_hid.control.capture import CapturePlannerConfig, PlanarSqp, PlanLimits
 from drake_hid.errors import ScenarioError
-from drake_hid.builder import build_diagram
-from drake_hid.scenario import load_scenario, validate
-from drake_hid.simulation import run_scenario
+from drake_hid.robot import planar
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.scenario import load_scenario, validate
+from drake_hid.sim.simulation import run_scenario
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 EXPERIMENTS = REPO / "diagrams" / "experiments.yaml"

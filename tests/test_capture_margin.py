@@ -1,12 +1,12 @@
-"""The push table's capture margins (`drake_hid.metrics.capture_margins`) against the same
+"""The push table's capture margins (`drake_hid.sim.metrics.capture_margins`) against the same
 quantities computed directly from the MultibodyPlant at the push's end."""
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
-from drake_hid.model import SOLE_FRAMES
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+from drake_hid.robot.model import SOLE_FRAMES
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
 from drake_hid.tasks import CenterOfPressure, support_rectangle
 
 EXPERIMENTS = "diagrams/experiments.yaml"
@@ -59,7 +59,7 @@ def test_capture_margins_match_the_plant():
 def test_polygon_margin_of_a_unit_square():
     """The hull of a square's corners and inner points is the square; the margin of its centre
     is 0.5, of a point 0.2 outside its right edge -0.2."""
-    from drake_hid.polygons import convex_hull_2d, polygon_margin
+    from drake_hid.geometry.polygons import convex_hull_2d, polygon_margin
 
     points = [(0, 0), (1, 0), (1, 1), (0, 1), (0.5, 0.5), (0.2, 0.7)]
     hull = convex_hull_2d(points)

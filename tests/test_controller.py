@@ -5,14 +5,14 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_hid.builder import make_controller_plant
-from drake_hid.controller import (
+from drake_hid.control.controller import (
     DiagnosticsLayout, HierarchicalInverseDynamicsController, NominalPose)
+from drake_hid.control.references import ReferenceSource
 from drake_hid.errors import SignalError
-from drake_hid.experiments import paper_tables
-from drake_hid.references import ReferenceSource
-from drake_hid.robot import RobotQuantities
-from drake_hid.scenario import load_scenario
+from drake_hid.robot.quantities import RobotQuantities
+from drake_hid.sim.builder import make_controller_plant
+from drake_hid.sim.experiments import paper_tables
+from drake_hid.sim.scenario import load_scenario
 from drake_hid.tasks import support_rectangle
 
 from conftest import perturb
@@ -275,8 +275,8 @@ def test_a_second_simulation_of_one_diagram_repeats_the_first(controller):
     """State the controller keeps outside Drake's Context (held torques, failed-tick count,
     warm starts) is reset by its initialization event: simulating one built diagram twice
     gives the same logged states and torques bit for bit."""
-    from drake_hid.builder import build_diagram
-    from drake_hid.simulation import run_scenario
+    from drake_hid.sim.builder import build_diagram
+    from drake_hid.sim.simulation import run_scenario
 
     scenario = load_scenario("diagrams/scenarios.yaml", "push_recovery",
                              f"{{duration_s: 0.3, controller: {controller}, pushes: "
@@ -333,9 +333,9 @@ def test_each_tasks_slack_and_residual_are_its_own_rows_at_the_solution():
     reported slack (largest max(0, A y + a) of its rows) and residual (largest |B y + b|)
     equal its own rows evaluated at the tick's solution y (1e-12), and the level's slack is
     the largest of its tasks'. The summary and the command-line report name both tasks."""
-    from drake_hid.builder import build_diagram
+    from drake_hid.sim.builder import build_diagram
     from drake_hid.cli import _format_summary
-    from drake_hid.simulation import run_scenario
+    from drake_hid.sim.simulation import run_scenario
 
     built = build_diagram(load_scenario("diagrams/scenarios.yaml", "momentum_balance", STARVED))
     controller = built.controller
@@ -392,7 +392,7 @@ def test_each_tasks_slack_and_residual_are_its_own_rows_at_the_solution():
 def test_two_tasks_of_one_kind_are_numbered_in_the_reports():
     """Two !Posture tasks in one level: the tasks are posture#1 and posture#2 (scenario order),
     each with its own entry in the summary; a kind that occurs once keeps its plain name."""
-    from drake_hid.simulation import run_scenario
+    from drake_hid.sim.simulation import run_scenario
 
     text = ("{hierarchical_controller: {levels: [{name: constraints, tasks: [!NewtonEuler {}, "
             "!TorqueLimits {}, !Contact {}, !CenterOfPressure {}, !Friction {coefficient: 0.8}, "

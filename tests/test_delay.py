@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_hid.delay import SampleDelay
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+from drake_hid.sim.delay import SampleDelay
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
 
 
 @pytest.mark.parametrize("ticks", [1, 3])

@@ -136,7 +136,7 @@ def test_list_names_every_scenario_of_a_file_with_its_levels(name):
     """`drake-hid list FILE` exits 0 and prints one line per scenario, in the file's order,
     starting with its name, with its duration and its levels' names as the scenario loads them;
     each description on the line below."""
-    from drake_hid.scenario import load_scenario, scenario_names
+    from drake_hid.sim.scenario import load_scenario, scenario_names
 
     path = REPO / "diagrams" / name
     listed = drake_hid("list", path)

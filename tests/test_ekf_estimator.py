@@ -1,4 +1,4 @@
-"""The invariant EKF estimator (drake_hid/ekf_estimator.py): its math, the system, the loop."""
+"""The invariant EKF estimator (drake_hid/sensors/ekf_estimator.py): its math, the system, the loop."""
 
 import math
 
@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_hid.builder import build_diagram, make_controller_plant
-from drake_hid.ekf_estimator import (
-    InvariantEkfEstimator, ekf_propagate, error_size, mean_size, so3_exp, so3_log)
 from drake_hid.errors import ScenarioError, SignalError
-from drake_hid.estimator import EstimatorConfig
-from drake_hid.model import SOLE_FRAMES, set_standing_pose
-from drake_hid.references import ReferenceLayout
-from drake_hid.robot import RobotQuantities
-from drake_hid.scenario import Scenario, load_scenario
+from drake_hid.robot.model import SOLE_FRAMES, set_standing_pose
+from drake_hid.robot.quantities import RobotQuantities
+from drake_hid.sensors.ekf_estimator import (
+    InvariantEkfEstimator, ekf_propagate, error_size, mean_size, so3_exp, so3_log)
+from drake_hid.sensors.estimator import EstimatorConfig
+from drake_hid.sim.builder import build_diagram, make_controller_plant
+from drake_hid.sim.scenario import Scenario, load_scenario
+from drake_hid.tasks.base import ReferenceLayout
 
 IDEAL_SENSORS = ("joints: {position_noise_std: 0.0, position_resolution: 0.0, "
                  "velocity_filter_frequency: 0.0}, imu: {orientation_noise_std: 0.0, "

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_hid.builder import build_diagram
 from drake_hid.errors import ScenarioError
-from drake_hid.scenario import load_scenario
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.scenario import load_scenario
 
 IDEAL_SENSORS = ("joints: {position_noise_std: 0.0, position_resolution: 0.0, "
                  "velocity_filter_frequency: 0.0}, imu: {orientation_noise_std: 0.0, "
@@ -76,11 +76,11 @@ def _moving_right_foot_estimate(threshold_n, right_normal_force_n, left_normal_f
     rest and the right leg's HFE and KFE turning at 0.5 rad/s (so the right sole moves), the
     feet flagged in contact as `flags` says (left, right), the left F/T sensor reading
     `left_normal_force_n` and the right one `right_normal_force_n`."""
-    from drake_hid.builder import make_controller_plant
-    from drake_hid.estimator import EstimatorConfig, StateEstimator
-    from drake_hid.model import SOLE_FRAMES, set_standing_pose
-    from drake_hid.references import ReferenceLayout
-    from drake_hid.robot import RobotQuantities
+    from drake_hid.sim.builder import make_controller_plant
+    from drake_hid.sensors.estimator import EstimatorConfig, StateEstimator
+    from drake_hid.robot.model import SOLE_FRAMES, set_standing_pose
+    from drake_hid.tasks.base import ReferenceLayout
+    from drake_hid.robot.quantities import RobotQuantities
 
     scenario = load_scenario("diagrams/scenarios.yaml", "momentum_balance")
     plant = make_controller_plant(scenario)

@@ -10,8 +10,8 @@ takes all six pelvis velocities from the stance legs' kinematics, consistently l
 
 import pytest
 
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
 
 ESTIMATED = "sensors: {enabled: true}, estimator: {enabled: true}"
 

@@ -8,8 +8,8 @@ import sys
 
 import pytest
 
-from drake_hid import experiments
 from drake_hid.errors import ScenarioError
+from drake_hid.sim import experiments
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "examples"))
@@ -140,7 +140,7 @@ def test_a_joint_without_a_hydraulic_model_is_refused_by_name():
     """A joint name that is none of the Sarcos joint kinds gets no piston: sarcos_joint_kind
     raises ScenarioError naming the joint and the valid kinds (the builder asks it for every
     actuated joint before the Diagram is built)."""
-    from drake_hid.hydraulic_actuator import sarcos_joint_kind
+    from drake_hid.actuators.hydraulic import sarcos_joint_kind
 
     with pytest.raises(ScenarioError, match=r"'L_WRIST'.*HFE.*EB"):
         sarcos_joint_kind("L_WRIST")

@@ -10,9 +10,9 @@ import pathlib
 
 import pytest
 
-from drake_hid.experiments import SOLVE_TIME_MAXIMA_MS, paper_tables
-from drake_hid.scenario import load_scenario, scenario_names
-from drake_hid.simulation import run_scenario
+from drake_hid.sim.experiments import SOLVE_TIME_MAXIMA_MS, paper_tables
+from drake_hid.sim.scenario import load_scenario, scenario_names
+from drake_hid.sim.simulation import run_scenario
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 EXPERIMENTS = REPO / "diagrams" / "experiments.yaml"

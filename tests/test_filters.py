@@ -5,10 +5,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Sine, Multiplexer, ConstantVectorSource
 
-from drake_hid.actuator_tuning import sine_fit
-from drake_hid.filters import (
-    ButterworthFilter, butterworth_frequency_response, butterworth_lowpass_coefficients)
+from drake_hid.actuators.tuning import sine_fit
 from drake_hid.sensors import JointSensors, JointSensorsConfig
+from drake_hid.sensors.filters import (
+    ButterworthFilter, butterworth_frequency_response, butterworth_lowpass_coefficients)
 
 PERIOD = 1e-3
 CUTOFF = 50.0

@@ -12,15 +12,15 @@ import sys
 import numpy as np
 import pytest
 
-from drake_hid.builder import build_diagram, make_controller_plant
-from drake_hid.controller import HierarchicalInverseDynamicsController, NominalPose
+from drake_hid.control.controller import HierarchicalInverseDynamicsController, NominalPose
+from drake_hid.control.faults import FaultSchedule, FaultsConfig
+from drake_hid.control.references import ReferenceSource
 from drake_hid.errors import ScenarioError
-from drake_hid.faults import FaultSchedule, FaultsConfig
-from drake_hid.model_error import ModelErrorConfig, apply_model_error
-from drake_hid.references import ReferenceSource
-from drake_hid.robot import RobotQuantities
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario, true_com
+from drake_hid.robot.quantities import RobotQuantities
+from drake_hid.sim.builder import build_diagram, make_controller_plant
+from drake_hid.sim.model_error import ModelErrorConfig, apply_model_error
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario, true_com
 
 from conftest import perturb
 
@@ -210,7 +210,7 @@ def test_the_solution_check_rejects_a_wrong_one(controller_at_stance, change, re
 
 def _expected_faulty_ticks(seed, rate, duration_s, period_s=1e-3, lower=0.0):
     """The ticks of a run whose fault draw falls in [lower, lower + rate): the draws as
-    `drake_hid.faults` documents them (uniform, seeded by (seed, stream 1, block of 4096)),
+    `drake_hid.control.faults` documents them (uniform, seeded by (seed, stream 1, block of 4096)),
     counted here from numpy directly. Tick 0 runs twice (initialisation and the first
     periodic update); the update at the run's end time is not run (Drake's Simulator does a
     time's discrete updates at the start of the next step)."""
@@ -382,7 +382,7 @@ def test_two_integrating_momentum_tasks_are_refused():
      "the torque bench"),
 ])
 def test_faults_where_they_do_not_act_are_refused(file, name, text, message):
-    from drake_hid.scenario import scenario_names
+    from drake_hid.sim.scenario import scenario_names
 
     names = [name] if name else [n for n in scenario_names(file)
                                  if load_scenario(file, n).controller == "orthogonal"][:1]
@@ -439,7 +439,7 @@ def test_dropped_and_stuck_samples_reach_a_reader_as_held_values():
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
-    from drake_hid.faults import SampleFaults
+    from drake_hid.control.faults import SampleFaults
 
     class Time(LeafSystem):
         def __init__(self):

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_hid.actuator_tuning import JointLoad, simulate_joint_load
-from drake_hid.errors import ScenarioError, SignalError
-from drake_hid.hydraulic_actuator import (
+from drake_hid.actuators.hydraulic import (
     SARCOS_JOINT_KINDS, HydraulicActuator, HydraulicActuatorConfig, HydraulicCore,
     HydraulicJointConfig, sarcos_joint_config)
-from drake_hid.torque_bench import TorqueBenchConfig, run_torque_bench
+from drake_hid.actuators.torque_bench import TorqueBenchConfig, run_torque_bench
+from drake_hid.actuators.tuning import JointLoad, simulate_joint_load
+from drake_hid.errors import ScenarioError, SignalError
 
 LEG = ["R_HAA", "R_HFE", "R_HFR", "R_KFE", "R_AR", "R_AFE", "R_AAA"]
 
@@ -164,8 +164,8 @@ def test_left_leg_linkages_mirror_the_right_ones():
     about 20 % of its moment arm at the range's ends.) Every other joint keeps the same one."""
     from pydrake.multibody.plant import MultibodyPlant
 
-    from drake_hid.hydraulic_actuator import sarcos_actuator_config
-    from drake_hid.model import add_robot
+    from drake_hid.actuators.hydraulic import sarcos_actuator_config
+    from drake_hid.robot.model import add_robot
 
     plant = MultibodyPlant(0.0)
     add_robot(plant, "lower_body")
@@ -183,7 +183,7 @@ def test_left_leg_linkages_mirror_the_right_ones():
 def test_scheduled_velocity_compensation_is_np_interp_per_joint():
     """K_vc(q) from a position schedule (a tuned gains file's) equals np.interp joint by joint
     (1e-12), for schedules of different lengths and angles below, inside and above them."""
-    from drake_hid.hydraulic_actuator import HydraulicActuatorConfig, HydraulicCore
+    from drake_hid.actuators.hydraulic import HydraulicActuatorConfig, HydraulicCore
 
     joints = [sarcos_joint_config(name) for name in ("R_HFE", "R_KFE", "R_AFE")]
     schedules = [([0.0, 0.5, 1.0], [1.0, 2.0, 1.5]), ([0.2, 1.4], [0.7, 0.9]), ([0.1], [1.3])]

@@ -15,8 +15,8 @@ The module takes about 48 s of wall time (RTF about 0.55), so it stays in the de
 import numpy as np
 import pytest
 
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
 
 SCENARIOS = "diagrams/scenarios.yaml"
 HYDRAULIC = "actuator: hydraulic, sensors: {enabled: true}"

@@ -1,4 +1,5 @@
-"""The compiled kernels (drake_hid.kernels, drake_hid.tasks.kernels, drake_hid.hqp.kernels)
+"""The compiled kernels (drake_hid.control.kernels, drake_hid.robot.kernels, drake_hid.tasks.kernels,
+drake_hid.hqp.kernels)
 against the numpy expressions of what their docstrings say they compute, on random inputs, to
 1e-12 relative (their summation order differs from BLAS's); and NaN reported, not dropped."""
 
@@ -7,10 +8,11 @@ import math
 import numpy as np
 import pytest
 
+from drake_hid.control.kernels import (contact_checks, max_abs_affine, newton_euler_residual,
+                                       torque_limit_excess)
 from drake_hid.hqp.kernels import max_excess, squared_row_norm_range
-from drake_hid.kernels import (centroidal_momentum, contact_checks, max_abs_affine,
-                               newton_euler_residual, torque_limit_excess)
-from drake_hid.robot import skew
+from drake_hid.robot.kernels import centroidal_momentum
+from drake_hid.robot.quantities import skew
 from drake_hid.tasks.kernels import (center_of_mass_rows, contact_rows, momentum_rows,
                                      rotated_rows, torque_limit_rows)
 

@@ -35,7 +35,7 @@ import time
 
 import pytest
 
-from drake_hid.meshcat_host import MeshcatHostError, check_host, is_loopback_host
+from drake_hid.viz.meshcat_host import MeshcatHostError, check_host, is_loopback_host
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 SCENARIOS = REPO / "diagrams" / "scenarios.yaml"

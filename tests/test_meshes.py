@@ -1,4 +1,4 @@
-"""STL meshes as OBJ for Meshcat (drake_hid/meshes.py)."""
+"""STL meshes as OBJ for Meshcat (drake_hid/robot/meshes.py)."""
 
 import struct
 
@@ -8,7 +8,7 @@ from pydrake.geometry import Mesh
 from pydrake.multibody.tree import CalcSpatialInertia
 
 from conftest import needs_distribution
-from drake_hid.meshes import obj_of_stl, read_stl
+from drake_hid.robot.meshes import obj_of_stl, read_stl
 
 # A right tetrahedron, corners 0, x, y, z, faces wound outwards: volume 1/6.
 CORNERS = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
@@ -65,10 +65,10 @@ def test_talos_visual_meshes_are_drawn_from_obj():
     replay drawn by chromium)."""
     from xml.etree import ElementTree
 
-    from drake_hid.robot_description import load_description, urdf_text
-    from drake_hid.experiments import REPO
+    from drake_hid.robot.description import load_description, urdf_text
+    from drake_hid.robot.model import MODELS_DIR
 
-    _, text = urdf_text(load_description(REPO / "models" / "talos" / "talos.yaml"))
+    _, text = urdf_text(load_description(MODELS_DIR / "talos" / "talos.yaml"))
     files = [m.get("filename") for m in
              ElementTree.fromstring(text).iterfind("link/visual/geometry/mesh")]
     assert len(files) > 20

@@ -1,4 +1,4 @@
-"""Tests of the robot model files and drake_hid.model."""
+"""Tests of the robot model files and drake_hid.robot.model."""
 
 import numpy as np
 import pinocchio as pin
@@ -8,8 +8,8 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.common.eigen_geometry import Quaternion
 
-from drake_hid import model
 from drake_hid.errors import ModelError
+from drake_hid.robot import model
 
 LOWER_BODY_MASS = 44.9
 RIGHT_LEG_LIMITS = {  # effort [N m], lower, upper [rad] (REFERENCE section 1).

@@ -1,4 +1,4 @@
-"""Tests of the orthogonal-decomposition controller (drake_hid.orthogonal), the slope stance and
+"""Tests of the orthogonal-decomposition controller (drake_hid.control.orthogonal), the slope stance and
 the slope metrics."""
 
 import numpy as np
@@ -7,11 +7,11 @@ from pydrake.math import RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 from pydrake.systems.analysis import Simulator
 
-from drake_hid.builder import build_diagram, make_controller_plant
 from drake_hid.errors import ScenarioError
-from drake_hid.model import SOLE_FRAMES
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import collect_logs, run_scenario
+from drake_hid.robot.model import SOLE_FRAMES
+from drake_hid.sim.builder import build_diagram, make_controller_plant
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import collect_logs, run_scenario
 
 FLAT = "{controller: orthogonal, duration_s: 1.0}"
 

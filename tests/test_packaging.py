@@ -14,17 +14,17 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def test_pyproject_lists_every_subpackage():
-    """pyproject lists its packages by hand (the models are mapped in from models/): every
-    directory of drake_hid with an __init__.py is in that list, and nothing else but the
-    models."""
+    """pyproject lists its packages by hand (the models and the scenario files are mapped in from
+    models/ and diagrams/): every directory of drake_hid with an __init__.py is in that list, and
+    nothing else but those two."""
     tomllib = pytest.importorskip("tomllib")  # Python 3.11+
     listed = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
     found = sorted(".".join(p.parent.relative_to(ROOT).parts)
                    for p in (ROOT / "drake_hid").rglob("__init__.py"))
-    assert sorted(set(listed) - {"drake_hid.models"}) == found
+    assert sorted(set(listed) - {"drake_hid.models", "drake_hid.diagrams"}) == found
 
 
-def test_a_wheel_carries_the_models_and_finds_them(tmp_path):
+def test_a_wheel_carries_the_models_and_scenarios_and_finds_them(tmp_path):
     """`pip wheel . --no-deps` (setuptools fetched from the package index) on a copy of the
     tracked sources (a build in the tree would leave build/ behind, and files deleted since an
     earlier build would ride along from it), unpacked and imported ahead of the editable
@@ -32,7 +32,8 @@ def test_a_wheel_carries_the_models_and_finds_them(tmp_path):
     package comes from the unpacked wheel, its MODELS_DIR is the wheel's drake_hid/models, and
     both model variants parse with the degrees of freedom REFERENCE gives: the lower body's 14
     leg joints (torso held) and the 25-DoF variant's joints, plus the floating base's 6
-    (20 and 31 velocities)."""
+    (20 and 31 velocities). Its DIAGRAMS_DIR is the wheel's drake_hid/diagrams, with the
+    experiments' scenario file and the paper's tables."""
     tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
     source = tmp_path / "source"
     if tracked.returncode == 0 and tracked.stdout:
@@ -53,10 +54,14 @@ def test_a_wheel_carries_the_models_and_finds_them(tmp_path):
         archive.extractall(tmp_path / "site")
     for model in ("package.xml", "sarcos_lower_body.urdf", "sarcos_25dof.urdf"):
         assert f"drake_hid/models/sarcos_lower_body/{model}" in names
+    for scenarios in ("experiments.yaml", "sweeps/push_table.yaml", "tables/paper.yaml"):
+        assert f"drake_hid/diagrams/{scenarios}" in names
     script = (
-        "import drake_hid, drake_hid.model as m\n"
+        "import drake_hid, drake_hid.robot.model as m\n"
         "from pydrake.multibody.plant import MultibodyPlant\n"
-        "print(drake_hid.__file__)\nprint(m.MODELS_DIR)\n"
+        "import drake_hid.sim.experiments as e\n"
+        "print(drake_hid.__file__)\nprint(m.MODELS_DIR)\nprint(e.DIAGRAMS_DIR)\n"
+        "print(len(e.paper_tables()['hierarchies']) > 0)\n"
         "for variant, weld in (('lower_body', True), ('25dof', False)):\n"
         "    plant = MultibodyPlant(0.001)\n"
         "    m.add_robot(plant, variant, weld_torso=weld)\n"
@@ -67,7 +72,9 @@ def test_a_wheel_carries_the_models_and_finds_them(tmp_path):
     run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          cwd=tmp_path, env=env, timeout=300)
     assert run.returncode == 0, run.stderr[-3000:]
-    package, models, *velocities = run.stdout.split()
+    package, models, diagrams, tables_read, *velocities = run.stdout.split()
     assert pathlib.Path(package).is_relative_to(tmp_path / "site")
     assert pathlib.Path(models) == tmp_path / "site" / "drake_hid" / "models"
     assert velocities == ["20", "31"]
+    assert pathlib.Path(diagrams) == tmp_path / "site" / "drake_hid" / "diagrams"
+    assert tables_read == "True"

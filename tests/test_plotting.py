@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from drake_hid.plotting import PLOT_NAMES, plot_run_log
-from drake_hid.replay import LogFileError, load_run_log, save_run_log
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
+from drake_hid.viz.plotting import PLOT_NAMES, plot_run_log
+from drake_hid.viz.replay import LogFileError, load_run_log, save_run_log
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
 
@@ -102,8 +102,8 @@ def test_experiment_figures_are_the_log_figures_under_the_examples_prefix(run_lo
     saved log holds (run_log_arrays, bit-identical) and writes the figures of plot_run_log, one
     per PLOT_NAMES entry, named <prefix>_<name>.png, each at least 300 x 300 pixels and not
     blank (pixel std > 0.01)."""
-    from drake_hid.experiments import plot_run
-    from drake_hid.replay import run_log_arrays
+    from drake_hid.sim.experiments import plot_run
+    from drake_hid.viz.replay import run_log_arrays
 
     path, result = run_log
     saved, saved_meta = load_run_log(path)
@@ -126,8 +126,8 @@ def test_logged_com_reference_velocity_is_the_derivative_of_the_logged_reference
     controller logged, to 2e-5 m/s (peak velocity 0.047 m/s; a one-tick misalignment would
     show as the acceleration times 1 ms, up to 8.9e-5 m/s; the difference's own error at 1 ms,
     A w^3 h^2 / 6, is 2.8e-8 m/s)."""
-    from drake_hid.experiments import EXPERIMENTS_FILE
-    from drake_hid.replay import run_log_arrays
+    from drake_hid.sim.experiments import EXPERIMENTS_FILE
+    from drake_hid.viz.replay import run_log_arrays
 
     scenario = load_scenario(EXPERIMENTS_FILE, "squat_low", "{duration_s: 1.2}")
     result = run_scenario(scenario)
@@ -147,7 +147,7 @@ def test_torque_figure_puts_one_limb_per_column():
     from pydrake.multibody.parsing import Parser
     from pydrake.multibody.plant import MultibodyPlant
 
-    from drake_hid.plotting import _limb_columns
+    from drake_hid.viz.plotting import _limb_columns
 
     urdf = SCENARIOS.parents[1] / "models" / "sarcos_lower_body" / "sarcos_25dof.urdf"
     plant = MultibodyPlant(0.0)
@@ -169,7 +169,7 @@ def test_torque_figure_puts_one_limb_per_column():
 def test_nearest_sample_is_the_nearest():
     """The CoP figure takes each tick's sole pose from the state sample nearest in time (it
     took the first one at or after the tick, up to a whole state period away)."""
-    from drake_hid.plotting import _nearest
+    from drake_hid.viz.plotting import _nearest
 
     samples = np.array([0.0, 0.01, 0.02])
     ticks = np.array([-0.003, 0.001, 0.004, 0.005, 0.006, 0.009, 0.011, 0.03])
@@ -195,9 +195,9 @@ def test_the_logged_cop_frame_is_the_frame_of_the_cop_rows(cop, friction):
     the CoP rows say `frame: ground`, whatever the friction rows say (with CoP rows in the sole
     frame and friction in the ground's, the reported CoP used to be the surface frame's, 0.45
     mm off the sole's plane). Off the rows' plane in the other frame by > 0.1 mm."""
-    from drake_hid.builder import build_diagram
-    from drake_hid.model import SOLE_FRAMES
-    from drake_hid.replay import cop_frame_rotations
+    from drake_hid.sim.builder import build_diagram
+    from drake_hid.robot.model import SOLE_FRAMES
+    from drake_hid.viz.replay import cop_frame_rotations
 
     text = PUSH_LEVELS.format(cop=cop, friction=friction)
     built = build_diagram(load_scenario(SCENARIOS, "push_recovery", text))
@@ -228,8 +228,8 @@ def test_the_cop_figure_takes_the_logs_cop_frames(run_log):
     at every tick whose state is logged (the diagnostics sample at t holds the tick that read the
     state logged at t), each loaded foot's CoP lies in its frame's x-y plane (|z| < 1e-12 m);
     in the soles' own frames, which tilt on the contact's compliance, it does not (> 1e-7 m)."""
-    from drake_hid.plotting import cops_in_row_frames
-    from drake_hid.replay import cop_frame_rotations
+    from drake_hid.viz.plotting import cops_in_row_frames
+    from drake_hid.viz.replay import cop_frame_rotations
 
     path, result = run_log
     arrays, meta = load_run_log(path)
@@ -250,8 +250,8 @@ def test_the_slack_figure_names_the_tasks_that_conflicted(tmp_path):
     per-task panel shows exactly the constraint level's torque-limit and joint-acceleration
     rows, whose logged slack passes the solver's tolerance; a standing run without a conflict
     shows none. Both figures are written."""
-    from drake_hid.plotting import plot_slacks, tasks_with_slack
-    from drake_hid.replay import run_log_arrays
+    from drake_hid.viz.plotting import plot_slacks, tasks_with_slack
+    from drake_hid.viz.replay import run_log_arrays
     from test_controller import STARVED
 
     starved = run_log_arrays(run_scenario(load_scenario(SCENARIOS, "momentum_balance",

@@ -1,12 +1,12 @@
-"""Tier 1/2: the reference vector and its source (drake_hid.references)."""
+"""Tier 1/2: the reference vector and its source (drake_hid.control.references)."""
 
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from drake_hid.errors import ScenarioError
-from drake_hid.references import (
+from drake_hid.control.references import (
     ComSine, Keyframe, ReferenceConfig, ReferenceLayout, ReferenceSource)
+from drake_hid.errors import ScenarioError
 
 INITIAL_COM = np.array([0.01, 0.0, 0.85])
 KEYFRAMES = [

@@ -1,4 +1,4 @@
-"""Tier 1: drake_hid.robot.RobotQuantities against Drake's own calls and finite differences."""
+"""Tier 1: drake_hid.robot.quantities.RobotQuantities against Drake's own calls and finite differences."""
 
 import numpy as np
 import pytest
@@ -6,7 +6,7 @@ from pydrake.math import RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 
 from drake_hid.errors import ModelError, SignalError
-from drake_hid.robot import RobotQuantities, skew
+from drake_hid.robot.quantities import RobotQuantities, skew
 
 STATES = ["standing_state", "perturbed_state"]
 
@@ -172,7 +172,7 @@ def test_centroidal_momentum_matches_pinocchio(plant, make_robot, perturbed_stat
     """Pinocchio's computeCentroidalMap (URDF with the torso joints locked at 0), applied to the
     same motion, gives Drake's A_G v to 1e-9: an independent rigid-body library on the same URDF."""
     pin = pytest.importorskip("pinocchio")
-    from drake_hid import model
+    from drake_hid.robot import model
 
     full = pin.buildModelFromUrdf(str(model.model_path("lower_body")), pin.JointModelFreeFlyer())
     locked = [full.getJointId(name) for name in model.TORSO_JOINTS]

@@ -1,4 +1,4 @@
-"""Robot descriptions (drake_hid.robot_description): the Sarcos variants as descriptions, the
+"""Robot descriptions (drake_hid.robot.description): the Sarcos variants as descriptions, the
 optimised stance, Talos from example-robot-data, and `drake-hid run`'s refusal of a
 description that cannot work, one test per refusal, each naming what is missing."""
 
@@ -11,12 +11,12 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from conftest import needs_distribution
 from drake_hid import cli
-from drake_hid.builder import build_diagram
 from drake_hid.errors import ModelError, ScenarioError
-from drake_hid.model import MODELS_DIR, variant_description
-from drake_hid.robot_description import add_described_robot, load_description
-from drake_hid.scenario import load_scenario
-from drake_hid.stance import find_stance
+from drake_hid.robot.description import add_described_robot, load_description
+from drake_hid.robot.model import MODELS_DIR, variant_description
+from drake_hid.robot.stance import find_stance
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.scenario import load_scenario
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SARCOS = MODELS_DIR / "sarcos_lower_body"
@@ -155,7 +155,7 @@ def test_listed_joints_without_transmissions_get_actuators(tmp_path):
     actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices()]
     assert [a.joint().name() for a in actuators] == joints
     reference = MultibodyPlant(0.0)
-    from drake_hid.model import add_robot
+    from drake_hid.robot.model import add_robot
 
     add_robot(reference, "lower_body")
     reference.Finalize()
@@ -231,7 +231,7 @@ def test_talos_scenarios_load_and_build():
 def test_talos_stands_briefly():
     """talos_standing for 0.5 s: no fall, no failed tick, the CoM within 1 mm of its
     reference."""
-    from drake_hid.simulation import run_scenario
+    from drake_hid.sim.simulation import run_scenario
 
     summary = run_scenario(load_scenario(ROBOTS, "talos_standing", "{duration_s: 0.5}")).summary
     assert not summary["fell"] and summary["failed_ticks"] == 0
@@ -244,7 +244,7 @@ def test_talos_balances_the_sine_and_the_push():
     """Issue 21's acceptance runs in full: talos_com_sine (10 s) tracks the 2 cm, 0.3 Hz sine
     with an amplitude ratio within 0.95-1.05 and a lag under 5 degrees; talos_push (4 s) does
     not fall and its CoM is back within 1 cm of the reference."""
-    from drake_hid.simulation import run_scenario
+    from drake_hid.sim.simulation import run_scenario
 
     sine = run_scenario(load_scenario(ROBOTS, "talos_com_sine")).summary
     assert not sine["fell"]
@@ -260,7 +260,7 @@ def test_icub_stands_briefly_from_its_optimised_stance():
     welded): icub_standing for 0.5 s does not fall, its CoM within 1 mm of the reference; the
     stance turned the base (whose x points backwards) so that the soles face World x (the
     sole's x axis along World x to 1e-9)."""
-    from drake_hid.simulation import run_scenario
+    from drake_hid.sim.simulation import run_scenario
 
     result = run_scenario(load_scenario(ROBOTS, "icub_standing", "{duration_s: 0.5}"))
     assert not result.summary["fell"] and result.summary["com_error_max_m"] < 1e-3

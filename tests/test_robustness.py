@@ -7,11 +7,11 @@ import sys
 import numpy as np
 import pytest
 
-from drake_hid.builder import make_controller_plant
-from drake_hid.controller import HierarchicalInverseDynamicsController, NominalPose
-from drake_hid.robot import RobotQuantities
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+from drake_hid.control.controller import HierarchicalInverseDynamicsController, NominalPose
+from drake_hid.robot.quantities import RobotQuantities
+from drake_hid.sim.builder import make_controller_plant
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
 
 EXPERIMENTS = "diagrams/experiments.yaml"
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "examples"))

@@ -1,4 +1,4 @@
-"""Tier 1: scenario schema and validation (drake_hid.scenario), push bodies (drake_hid.pushes)."""
+"""Tier 1: scenario schema and validation (drake_hid.sim.scenario), push bodies (drake_hid.sim.pushes)."""
 
 import pathlib
 import re
@@ -7,9 +7,9 @@ import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_hid.errors import ScenarioError
-from drake_hid.model import add_robot
-from drake_hid.pushes import PushSource
-from drake_hid.scenario import Push, load_scenario, scenario_names
+from drake_hid.robot.model import add_robot
+from drake_hid.sim.pushes import PushSource
+from drake_hid.sim.scenario import Push, load_scenario, scenario_names
 
 DIAGRAMS = pathlib.Path(__file__).resolve().parent.parent / "diagrams"
 SCENARIOS = DIAGRAMS / "scenarios.yaml"

@@ -1,5 +1,5 @@
 """Tier 1: reading scenario YAML within bounds (drake_hid.yaml_safety, the loading path of
-drake_hid.scenario and `drake-hid list`): YAML bombs and oversize input refused with a short
+drake_hid.sim.scenario and `drake-hid list`): YAML bombs and oversize input refused with a short
 message, duplicate keys refused with both lines, a file parsed once however many scenarios it
 holds."""
 
@@ -14,7 +14,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from drake_hid import cli, yaml_safety
 from drake_hid.errors import ScenarioError
-from drake_hid.scenario import (
+from drake_hid.sim.scenario import (
     MAX_SCENARIO_BYTES, Scenario, ScenarioFile, load_scenario, scenario_names)
 
 DIAGRAMS = pathlib.Path(__file__).resolve().parent.parent / "diagrams"

@@ -11,7 +11,7 @@ import sys
 
 import pytest
 
-from drake_hid import experiments
+from drake_hid.sim import experiments
 
 REPO = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO / "examples"))

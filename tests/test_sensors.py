@@ -11,7 +11,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from drake_hid.model import add_robot, set_standing_pose
+from drake_hid.robot.model import add_robot, set_standing_pose
 from drake_hid.sensors import (
     ForceTorqueSensor, ForceTorqueSensorConfig, Imu, ImuConfig, JointSensors,
     JointSensorsConfig, LoadCell, LoadCellConfig)
@@ -186,10 +186,10 @@ def test_random_seed_reseeds_every_sensor_and_each_foot_has_its_own_noise():
     the two F/T sensors, which share one config, draw different noise (the standing pose is
     mirror-symmetric, so left minus mirrored right is noise only: its spread must be that of
     two independent streams, not zero)."""
-    from drake_hid.builder import noise_config
-    from drake_hid.scenario import load_scenario
+    from drake_hid.sim.builder import noise_config
+    from drake_hid.sim.scenario import load_scenario
     from drake_hid.sensors import ForceTorqueSensorConfig
-    from drake_hid.simulation import run_scenario
+    from drake_hid.sim.simulation import run_scenario
 
     config = ForceTorqueSensorConfig()
     assert noise_config(config, 0) is config

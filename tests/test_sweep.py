@@ -18,9 +18,9 @@ import pytest
 
 from drake_hid import yaml_safety
 from drake_hid.errors import SweepError
-from drake_hid.experiments import EXPERIMENTS_FILE, with_variant
-from drake_hid.model import link_names
-from drake_hid.scenario import load_scenario
+from drake_hid.robot.model import link_names
+from drake_hid.sim.experiments import EXPERIMENTS_FILE, with_variant
+from drake_hid.sim.scenario import load_scenario
 from drake_hid.sweep import compare, load_sweep, read_csv, read_records, run_sweep
 from drake_hid.sweep.heatmap import heat_map, write_heat_map
 from drake_hid.sweep.results import is_timing, physics_columns

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
+from drake_hid.control.hierarchy import make_task
 from drake_hid.errors import ScenarioError
-from drake_hid.hierarchy import make_task
-from drake_hid.references import ReferenceLayout
 from drake_hid.tasks import CenterOfMass, VariableLayout
+from drake_hid.tasks.base import ReferenceLayout
 
 
 def test_rows_are_com_acceleration_minus_the_pd_law(plant, make_robot, make_inputs, bind, fd,

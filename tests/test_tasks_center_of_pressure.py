@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
+from drake_hid.control.hierarchy import make_task
 from drake_hid.errors import ScenarioError
-from drake_hid.hierarchy import make_task
 from drake_hid.tasks import CenterOfPressure, VariableLayout, support_rectangle
 
 # The default rectangle shrunk by 0.8 about its centre, by hand: x in [-0.065, 0.08] has centre

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from drake_hid.hierarchy import HierarchyAssembly, LevelConfig, make_task
+from drake_hid.control.hierarchy import HierarchyAssembly, LevelConfig, make_task
 from drake_hid.tasks import Contact, SwingFoot, VariableLayout
 
 SOLES = ("l_sole", "r_sole")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from drake_hid.hierarchy import make_task
+from drake_hid.control.hierarchy import make_task
 from drake_hid.tasks import ForceRegularizer, VariableLayout
 
 G = 9.81

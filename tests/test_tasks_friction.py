@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
+from drake_hid.control.hierarchy import make_task
 from drake_hid.errors import ScenarioError
-from drake_hid.hierarchy import make_task
 from drake_hid.tasks import Friction, VariableLayout
 
 

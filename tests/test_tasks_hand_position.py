@@ -3,16 +3,16 @@
 import numpy as np
 import pytest
 
-from drake_hid.builder import make_controller_plant
+from drake_hid.sim.builder import make_controller_plant
 from drake_hid.errors import ScenarioError
-from drake_hid.hierarchy import make_task
-from drake_hid.model import set_standing_pose
-from drake_hid.references import ReferenceLayout
-from drake_hid.robot import RobotQuantities
+from drake_hid.control.hierarchy import make_task
+from drake_hid.robot.model import set_standing_pose
+from drake_hid.tasks.base import ReferenceLayout
+from drake_hid.robot.quantities import RobotQuantities
 
 SOLES = ("l_sole", "r_sole")
 HANDS = ("l_hand", "r_hand")
-from drake_hid.scenario import RobotConfig, Scenario
+from drake_hid.sim.scenario import RobotConfig, Scenario
 from drake_hid.tasks import HandPosition, VariableLayout
 
 from conftest import central_difference, perturb

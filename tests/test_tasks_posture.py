@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
-from drake_hid.hierarchy import make_task
+from drake_hid.control.hierarchy import make_task
 from drake_hid.tasks import Posture, VariableLayout
 
 CONFIG = Posture(joint_kp=50.0, joint_kd=14.0, base_kp=40.0, base_kd=10.0)

@@ -3,9 +3,9 @@
 import numpy as np
 from pydrake.math import RotationMatrix
 
-from drake_hid.hierarchy import make_task
-from drake_hid.references import ReferenceLayout
+from drake_hid.control.hierarchy import make_task
 from drake_hid.tasks import SwingFoot, VariableLayout
+from drake_hid.tasks.base import ReferenceLayout
 
 SOLES = ("l_sole", "r_sole")
 

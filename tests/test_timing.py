@@ -6,8 +6,8 @@ import pytest
 from pydrake.systems.analysis import InitializeParams, Simulator
 from pydrake.systems.framework import EventStatus
 
-from drake_hid.builder import build_diagram
-from drake_hid.scenario import load_scenario
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.scenario import load_scenario
 
 
 def ticks_and_states(sampled: bool, duration=0.006):

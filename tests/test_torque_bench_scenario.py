@@ -2,8 +2,8 @@
 
 import pytest
 
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
 
 
 def run(text="{}"):
@@ -52,8 +52,8 @@ def test_the_bench_uses_the_scenarios_hydraulic_settings(tmp_path):
 def test_the_bench_builds_its_plant_with_the_scenarios_output_port_mode(sampled, monkeypatch):
     """`plant.use_sampled_output_ports` reaches the bench's MultibodyPlant as it does the
     balance diagrams' (it used to be dropped: only the time step was passed)."""
-    import drake_hid.torque_bench as torque_bench
-    from drake_hid.torque_bench import build_torque_bench, run_torque_bench
+    from drake_hid.actuators.torque_bench import build_torque_bench, run_torque_bench
+    from drake_hid.sim import simulation
 
     built = []
 
@@ -62,7 +62,7 @@ def test_the_bench_builds_its_plant_with_the_scenarios_output_port_mode(sampled,
         built.append(parts["plant"].has_sampled_output_ports())
         return run_torque_bench(config)
 
-    monkeypatch.setattr(torque_bench, "run_torque_bench", spy)
+    monkeypatch.setattr(simulation, "run_torque_bench", spy)
     summary = run(f"{{plant: {{use_sampled_output_ports: {str(sampled).lower()}}}}}").summary
     assert built == [sampled]
     assert abs(summary["torque_amplitude_ratio"] - 1.0) <= 0.10

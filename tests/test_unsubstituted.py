@@ -9,10 +9,10 @@ and the torque limits on tau are the torque limits on the substituted expression
 import numpy as np
 import pytest
 
-from drake_hid.builder import build_diagram
-from drake_hid.experiments import EXPERIMENTS_FILE, paper_tables
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.experiments import EXPERIMENTS_FILE, paper_tables
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
 
 SUBSTITUTED = "full_stack_25dof"
 UNSUBSTITUTED = "full_stack_25dof_unsubstituted"

@@ -15,12 +15,12 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 
-from drake_hid.builder import build_diagram
 from drake_hid.errors import ScenarioError
-from drake_hid.meshcat_host import start_meshcat
-from drake_hid.model import SOLE_FRAMES
-from drake_hid.scenario import load_scenario
-from drake_hid.visualization import (
+from drake_hid.robot.model import SOLE_FRAMES
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.viz.meshcat_host import start_meshcat
+from drake_hid.viz.overlays import (
     OVERLAY_ROOT, BalanceOverlay, VisualizationConfig, convex_hull_2d, friction_pyramid_mesh,
     ground_projection, validate_visualization)
 
@@ -214,7 +214,7 @@ def test_a_recorded_run_draws_live_only_when_asked(meshcat, live_view):
     """A run recorded for replay draws the robot into Meshcat as it goes only with `live_view`
     (what `drake-hid run --meshcat` asks for): the pelvis then has a transform in the scene
     tree; without it (`--html` alone) only the recording does."""
-    from drake_hid.simulation import run_scenario
+    from drake_hid.sim.simulation import run_scenario
 
     clear(meshcat)
     scenario = load_scenario(pathlib.Path(__file__).resolve().parents[1] / "diagrams" /

@@ -1,7 +1,7 @@
 # The paper's tables (Herzog et al., IROS 2014; REFERENCE section 3) as data: for each of its
 # hierarchies, the rows per level and the largest controller solve time per tick it reports.
 # In a folder of its own, not beside the scenario files (every diagrams/*.yaml is one). Read by
-# drake_hid/experiments.py (`paper_tables`, `SOLVE_TIME_MAXIMA_MS`: the examples' timing
+# drake_hid/sim/experiments.py (`paper_tables`, `SOLVE_TIME_MAXIMA_MS`: the examples' timing
 # rows and benchmarks/bench_controller.py) and by the tests of the hierarchies' row counts
 # (tests/test_experiments.py, test_balance.py, test_controller.py, test_unsubstituted.py).
 #

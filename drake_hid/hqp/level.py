@@ -77,7 +77,6 @@ class Level:
 
     The rows are inequalities ``A y + a <= 0`` and equalities ``B y + b = 0``. With per-row weights
     V = diag(weights_ineq), W = diag(weights_eq) the level's problem in the cascade is::
-
         min_{u, v}  |v|^2 + |W (B y + b)|^2
         s.t.        V (A y + a) <= v,   y = y*_{k-1} + Z_{k-1} u,
                     (every earlier level's inequalities at their optimal slacks)

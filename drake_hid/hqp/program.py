@@ -12,7 +12,6 @@ class LevelProgram:
     Decision variables x = [u (r); v (m_i)]. With E = W B Z (m_e, r), e = W (B y0 + b),
     F = D V A Z (m_i, r), f = D V (A y0 + a) (D = diag(slack_factors), the rows' rescaling,
     identity unless given), and the inherited rows G y <= h (p rows)::
-
         min_x  |v|^2 + |E u + e|^2  =  0.5 x' [[2 E'E, 0], [0, 2 I]] x + [2 E'e; 0]' x + |e|^2
         s.t.   [[F, -D], [G Z, 0]] x <= [-f; h - G y0]
 

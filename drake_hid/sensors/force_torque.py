@@ -10,10 +10,10 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.systems.framework import LeafSystem
 
 from drake_hid.errors import ModelError
-from drake_hid.filters import (
-    butterworth_lowpass_coefficients, butterworth_steady_state, butterworth_step_matrix)
 from drake_hid.sensors._common import (
     SeededNoise, as_vector, check_finite, check_nonnegative, check_period)
+from drake_hid.sensors.filters import (
+    butterworth_lowpass_coefficients, butterworth_steady_state, butterworth_step_matrix)
 
 
 @dataclass

@@ -7,10 +7,10 @@ from typing import List
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from drake_hid.filters import (
-    butterworth_lowpass_coefficients, butterworth_steady_state, butterworth_step_matrix)
 from drake_hid.sensors._common import (
     SeededNoise, as_vector, check_finite, check_nonnegative, check_period)
+from drake_hid.sensors.filters import (
+    butterworth_lowpass_coefficients, butterworth_steady_state, butterworth_step_matrix)
 
 
 @dataclass

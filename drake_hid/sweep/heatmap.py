@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drake_hid.errors import SweepError
-from drake_hid.plotting import pyplot, save_figure
 from drake_hid.sweep.results import EXECUTION_COLUMNS, read_csv
+from drake_hid.viz.plotting import pyplot, save_figure
 
 STATISTICS = {"mean": statistics.fmean, "median": statistics.median, "min": min, "max": max}
 

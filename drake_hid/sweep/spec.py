@@ -41,8 +41,8 @@ import numpy as np
 
 from drake_hid import yaml_safety
 from drake_hid.errors import ScenarioError, SweepError
-from drake_hid.model import link_names
-from drake_hid.scenario import Scenario, ScenarioFile, MAX_SCENARIO_BYTES
+from drake_hid.robot.model import link_names
+from drake_hid.sim.scenario import Scenario, ScenarioFile, MAX_SCENARIO_BYTES
 
 SWEEP_KEYS = ("description", "scenario", "grid", "runs", "samples")
 MAX_RUNS = 100_000

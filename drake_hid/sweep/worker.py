@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_hid.builder import build_diagram
-from drake_hid.scenario import ScenarioFile
-from drake_hid.simulation import run_scenario
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.scenario import ScenarioFile
+from drake_hid.sim.simulation import run_scenario
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ def _plain(value):
 
 
 def run_one(task: RunTask, meshcat=None) -> dict:
-    """Loads the run's scenario and simulates it (`drake_hid.simulation.run_scenario`).
+    """Loads the run's scenario and simulates it (`drake_hid.sim.simulation.run_scenario`).
 
     Returns:
         The run's record: `run` (its index), `run_key`, `summary` (the run's summary, or None

@@ -1,6 +1,6 @@
 """The task library: each scenario entry (a dataclass) and the task that writes its rows."""
 
-from drake_hid.tasks.base import References, Task, TaskInputs, VariableLayout
+from drake_hid.tasks.base import ReferenceLayout, References, Task, TaskInputs, VariableLayout
 from drake_hid.tasks.center_of_mass import CenterOfMass, CenterOfMassTask
 from drake_hid.tasks.center_of_pressure import (
     CenterOfPressure, CenterOfPressureTask, support_rectangle)
@@ -22,7 +22,7 @@ __all__ = [
     "ContactTask", "EquationsOfMotion", "EquationsOfMotionTask", "ForceRegularizer",
     "ForceRegularizerTask", "Friction", "FrictionTask", "HandPosition", "HandPositionTask",
     "JointAccelerationLimits", "JointAccelerationLimitsTask", "Momentum", "MomentumTask",
-    "NewtonEuler", "NewtonEulerTask", "Posture", "PostureTask", "References", "SwingFoot",
+    "NewtonEuler", "NewtonEulerTask", "Posture", "PostureTask", "ReferenceLayout", "References", "SwingFoot",
     "SwingFootTask", "Task", "TaskInputs", "TorqueLimits", "TorqueLimitsTask", "VariableLayout",
     "support_rectangle",
 ]

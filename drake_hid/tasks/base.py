@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_hid.errors import ScenarioError
+from drake_hid.geometry.surface import surface_rotation
 
 
 @dataclass(frozen=True)
@@ -47,18 +48,57 @@ class VariableLayout:
         return slice(start, start + 6 * self.num_feet)
 
 
+class ReferenceLayout:
+    """Index layout of the controller's `references` input vector.
+
+    [com_position (3), com_velocity (3), com_acceleration (3),
+     contact (num_feet), force_share (num_feet),
+     then per foot: foot_offset (3), foot_velocity (3), foot_acceleration (3),
+     then per hand (left, right): hand_offset (3), hand_velocity (3), hand_acceleration (3)]
+
+    The hands' entries are there for every model; only a `HandPosition` task reads them.
+    """
+
+    num_hands = 2
+
+    def __init__(self, num_feet: int = 2):
+        self.num_feet = num_feet
+        self.com_position = slice(0, 3)
+        self.com_velocity = slice(3, 6)
+        self.com_acceleration = slice(6, 9)
+        self.contact = slice(9, 9 + num_feet)
+        self.force_share = slice(9 + num_feet, 9 + 2 * num_feet)
+        start = 9 + 2 * num_feet
+        self.foot_offset = []
+        self.foot_velocity = []
+        self.foot_acceleration = []
+        for i in range(num_feet):
+            base = start + 9 * i
+            self.foot_offset.append(slice(base, base + 3))
+            self.foot_velocity.append(slice(base + 3, base + 6))
+            self.foot_acceleration.append(slice(base + 6, base + 9))
+        start += 9 * num_feet
+        self.hand_offset = []
+        self.hand_velocity = []
+        self.hand_acceleration = []
+        for i in range(self.num_hands):
+            base = start + 9 * i
+            self.hand_offset.append(slice(base, base + 3))
+            self.hand_velocity.append(slice(base + 3, base + 6))
+            self.hand_acceleration.append(slice(base + 6, base + 9))
+        self.size = start + 9 * self.num_hands
+
+
 class References:
     """The task references of one tick, as views into the reference vector.
 
-    Layout of the vector (see `drake_hid.references.ReferenceLayout`):
+    Layout of the vector (see `ReferenceLayout`):
     CoM position, velocity, acceleration (3 each), then per foot: contact flag (1),
     share of the weight it should carry (1), sole position offset from its nominal pose (3),
     its velocity (3) and acceleration (3); then the same three for each hand (left, right).
     """
 
     def __init__(self, num_feet: int):
-        from drake_hid.references import ReferenceLayout
-
         self.layout = ReferenceLayout(num_feet)
         lay = self.layout
         # One buffer for the life of the controller, its views made once: `set` copies into it.
@@ -128,11 +168,9 @@ class TaskInputs:
         self._surface_rotations = [None] * len(robot.feet)
 
     def surface_rotation(self, foot: int) -> np.ndarray:
-        """The contact-surface frame of foot `foot` this tick (tasks/surface.py), computed once
+        """The contact-surface frame of foot `foot` this tick (geometry/surface.py), computed once
         per tick however many tasks and checks ask for it."""
         if self._surface_rotations[foot] is None:
-            from drake_hid.tasks.surface import surface_rotation
-
             self._surface_rotations[foot] = surface_rotation(self, foot)
         return self._surface_rotations[foot]
 

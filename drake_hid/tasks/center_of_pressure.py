@@ -13,9 +13,9 @@ from typing import List
 import numpy as np
 
 from drake_hid.errors import ScenarioError
+from drake_hid.geometry.surface import check_frame
 from drake_hid.tasks.base import Task
 from drake_hid.tasks.kernels import rotated_rows
-from drake_hid.tasks.surface import check_frame
 
 
 @dataclass
@@ -36,7 +36,7 @@ class CenterOfPressure:
     shrink: float = 0.8
     weight: float = 1.0
     # `sole`: rows in the measured sole frame; `ground`: in the contact-surface frame (the
-    # nominal sole normal, the measured heading; tasks/surface.py).
+    # nominal sole normal, the measured heading; geometry/surface.py).
     frame: str = "sole"
 
 

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_hid.errors import ScenarioError
+from drake_hid.geometry.surface import check_frame
 from drake_hid.tasks.base import Task
 from drake_hid.tasks.kernels import rotated_rows
-from drake_hid.tasks.surface import check_frame
 
 
 @dataclass
@@ -38,7 +38,7 @@ class Friction:
     # seed's 4 rows per foot).
     torsion_lever_m: float = 0.0
     # `sole`: rows in the measured sole frame; `ground`: in the contact-surface frame (the
-    # nominal sole normal, the measured heading; tasks/surface.py).
+    # nominal sole normal, the measured heading; geometry/surface.py).
     frame: str = "sole"
 
 

@@ -9,9 +9,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drake_hid.geometry.orientation import rotation_error
 from drake_hid.tasks.base import Task
 from drake_hid.tasks.kernels import base_posture_offsets, posture_offsets
-from drake_hid.tasks.orientation import rotation_error
 
 
 @dataclass

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from drake_hid.geometry.orientation import rotation_error
 from drake_hid.tasks.base import Task
-from drake_hid.tasks.orientation import rotation_error
 
 
 @dataclass

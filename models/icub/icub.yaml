@@ -1,6 +1,6 @@
 # IIT's iCub (iCubGazeboV2_7/model.urdf of the icub-models distribution, which
 # `pip install -e '.[robots]'` installs): drake-hid's robot description
-# (drake_hid/robot_description.py). Every number's source is in README.md beside this file.
+# (drake_hid/robot/description.py). Every number's source is in README.md beside this file.
 name: iCub
 urdf: package://iCub/robots/iCubGazeboV2_7/model.urdf
 packages:

@@ -1,5 +1,5 @@
 # The Sarcos lower body with two 4-DoF arms, 25 DoF (22 with the torso welded): drake-hid's
-# robot description (drake_hid/robot_description.py).
+# robot description (drake_hid/robot/description.py).
 name: Sarcos 25 DoF
 urdf: sarcos_25dof.urdf
 

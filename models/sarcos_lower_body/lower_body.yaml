@@ -1,5 +1,5 @@
 # The Sarcos hydraulic lower body, 17 DoF (14 with the torso welded): drake-hid's robot
-# description (drake_hid/robot_description.py).
+# description (drake_hid/robot/description.py).
 name: Sarcos lower body
 urdf: sarcos_lower_body.urdf
 

@@ -1,6 +1,6 @@
 # PAL Robotics' Talos (talos_reduced.urdf of the example-robot-data distribution, which
 # `pip install -e '.[robots]'` installs): drake-hid's robot description
-# (drake_hid/robot_description.py). Every number's source is in README.md beside this file.
+# (drake_hid/robot/description.py). Every number's source is in README.md beside this file.
 name: Talos
 urdf: package://example-robot-data/robots/talos_data/robots/talos_reduced.urdf
 packages:

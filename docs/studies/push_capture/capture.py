@@ -19,8 +19,8 @@ import pathlib
 import time
 
 import numpy as np
-from drake_hid import model as hid_model
-from drake_hid import planar as planar_model
+from drake_hid.robot import model as hid_model
+from drake_hid.robot import planar as planar_model
 from pydrake import math as pydrake_math
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.solvers import IpoptSolver, MathematicalProgram, SnoptSolver, SolverOptions
@@ -34,7 +34,7 @@ CONSTRAINT_ROWS = 11
 
 def default_cop_interval():
     """The controller's CoP interval in x in the sole frame [m]: the region from the heel of
-    length COP_REGION_LENGTH, shrunk by COP_SHRINK_FACTOR about its middle (drake_hid.model)."""
+    length COP_REGION_LENGTH, shrunk by COP_SHRINK_FACTOR about its middle (drake_hid.robot.model)."""
     middle = hid_model.FOOT_HEEL_X + hid_model.COP_REGION_LENGTH / 2
     half = hid_model.COP_SHRINK_FACTOR * hid_model.COP_REGION_LENGTH / 2
     return middle - half, middle + half

@@ -20,11 +20,11 @@ import pathlib
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
-import drake_hid.builder as builder
-from drake_hid import model as hid_model
-from drake_hid.references import ReferenceSource
-from drake_hid.scenario import load_scenario
-from drake_hid.simulation import run_scenario
+import drake_hid.sim.builder as builder
+from drake_hid.control.references import ReferenceSource
+from drake_hid.robot import model as hid_model
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
 from drake_hid.tasks import Momentum, Posture
 
 import initial_state

@@ -10,8 +10,8 @@ import argparse
 import json
 
 import numpy as np
-from drake_hid import model as hid_model
-from drake_hid import planar as planar_model
+from drake_hid.robot import model as hid_model
+from drake_hid.robot import planar as planar_model
 
 
 SAGITTAL_JOINTS = ("AFE", "KFE", "HFE")

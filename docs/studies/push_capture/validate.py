@@ -15,8 +15,8 @@ import argparse
 import sys
 
 import numpy as np
-from drake_hid import model as hid_model
-from drake_hid import planar as planar_model
+from drake_hid.robot import model as hid_model
+from drake_hid.robot import planar as planar_model
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces

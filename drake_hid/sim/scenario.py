@@ -16,21 +16,21 @@ from typing import List
 import yaml
 
 from drake_hid import yaml_safety
-from drake_hid.actuator_tuning import TunedActuatorGains
-from drake_hid.capture import CapturePlannerConfig, validate_capture_planner
-from drake_hid.controller import HierarchicalControllerConfig
-from drake_hid.orthogonal import OrthogonalControllerConfig, validate_orthogonal_config
+from drake_hid.actuators.tuning import TunedActuatorGains
+from drake_hid.control.capture import CapturePlannerConfig, validate_capture_planner
+from drake_hid.control.controller import HierarchicalControllerConfig
+from drake_hid.control.faults import FaultsConfig, MonitorConfig
+from drake_hid.control.hierarchy import check_task_config
+from drake_hid.control.orthogonal import OrthogonalControllerConfig, validate_orthogonal_config
+from drake_hid.control.references import ReferenceConfig, validate_references
 from drake_hid.errors import ScenarioError
-from drake_hid.estimator import EstimatorConfig
-from drake_hid.faults import FaultsConfig, MonitorConfig
-from drake_hid.model_error import ModelErrorConfig
-from drake_hid.hierarchy import check_task_config
-from drake_hid.model import MODELS_DIR, PACKAGE_NAME
-from drake_hid.references import ReferenceConfig, validate_references
-from drake_hid.tasks import EquationsOfMotion, Momentum
+from drake_hid.robot.model import MODELS_DIR, PACKAGE_NAME
 from drake_hid.sensors import (
     ForceTorqueSensorConfig, ImuConfig, JointSensorsConfig, LoadCellConfig)
-from drake_hid.visualization import VisualizationConfig, validate_visualization
+from drake_hid.sensors.estimator import EstimatorConfig
+from drake_hid.sim.model_error import ModelErrorConfig
+from drake_hid.tasks import EquationsOfMotion, Momentum
+from drake_hid.viz.overlays import VisualizationConfig, validate_visualization
 
 ACTUATORS = ("ideal", "hydraulic")
 # `loop: seed`, the seed's robot: the scenario keys it stands for, taken below the scenario's own
@@ -87,7 +87,7 @@ class RobotConfig:
         variant: The Sarcos model: `lower_body` (17 DoF) or `25dof` (with arms), the robot
             descriptions models/sarcos_lower_body/lower_body.yaml and 25dof.yaml.
         description: Another robot: the path of its robot description file
-            (`drake_hid.robot_description`), relative to the working directory or to the
+            (`drake_hid.robot.description`), relative to the working directory or to the
             repository's root; when given, `variant` is not used.
         weld_torso: Weld the torso joints (the seed's 14-DoF experiments; the description's
             `torso_joints`).
@@ -136,7 +136,7 @@ class HydraulicSettings:
         velocity_compensation: Velocity compensation K_vc(q) x' in the force loops.
         substeps: Sub-steps of the hydraulics per 1 ms update.
         gains_file: Tuned force-loop gains written by `examples/tune_actuators.py` ("" = the
-            hand-set gains of `drake_hid.hydraulic_actuator`).
+            hand-set gains of `drake_hid.actuators.hydraulic`).
         pressure_scaled_compensation: Scale the velocity compensation with the valve's flow
             gain at the chambers' pressures (`HydraulicActuatorConfig`).
     """
@@ -199,7 +199,7 @@ class Scenario:
             actuators, sensors, the state estimator and the one-tick delay (`LOOPS`), beneath
             the scenario's own keys, which may swap any part back.
         delay_ticks: Controller ticks between the state (the plant's, or the estimate) and the
-            controller reading it (`drake_hid.delay.SampleDelay`): the robot's loop has 1, so
+            controller reading it (`drake_hid.sim.delay.SampleDelay`): the robot's loop has 1, so
             that a tick's torques answer the state of the tick before. Unlike
             `plant.use_sampled_output_ports: false` it leaves the plant's coupling with the
             hydraulic actuators as it is.

@@ -13,12 +13,13 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
-from drake_hid.builder import BuiltDiagram, build_diagram
+from drake_hid.actuators.torque_bench import build_torque_bench, run_torque_bench, TorqueBenchConfig
+from drake_hid.control.faults import MonitorConfig
 from drake_hid.errors import ModelError, ScenarioError, SimulationError
-from drake_hid.faults import MonitorConfig
-from drake_hid.metrics import experiment_metrics
-from drake_hid.model_error import apply_model_error
-from drake_hid.scenario import Scenario, validate
+from drake_hid.sim.builder import BuiltDiagram, build_diagram
+from drake_hid.sim.metrics import experiment_metrics
+from drake_hid.sim.model_error import apply_model_error
+from drake_hid.sim.scenario import Scenario, validate
 
 FALL_CHECK_PERIOD_S = 0.01
 
@@ -174,7 +175,6 @@ class Progress:
 def torque_bench_config(scenario: Scenario):
     """The `TorqueBenchConfig` of a scenario's `torque_bench` (with its plant and hydraulic
     settings)."""
-    from drake_hid.torque_bench import TorqueBenchConfig
 
     bench = scenario.torque_bench
     return TorqueBenchConfig(
@@ -205,7 +205,6 @@ def build_torque_bench_scenario(scenario: Scenario):
     Raises:
         ScenarioError: the bench's joint or position does not fit the robot.
     """
-    from drake_hid.torque_bench import build_torque_bench
 
     with _bench_model_errors(scenario):
         return build_torque_bench(torque_bench_config(scenario))
@@ -213,7 +212,6 @@ def build_torque_bench_scenario(scenario: Scenario):
 
 def run_torque_bench_scenario(scenario: Scenario) -> RunResult:
     """Runs a scenario's `torque_bench`; the summary carries the tracking figures."""
-    from drake_hid.torque_bench import run_torque_bench
 
     bench = scenario.torque_bench
     duration = scenario.duration_s

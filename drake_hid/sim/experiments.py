@@ -11,11 +11,31 @@ import json
 import pathlib
 
 from drake_hid.errors import ScenarioError
-from drake_hid import meshcat_host
+from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.metrics import hand_tracks
+from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
+from drake_hid.tasks import CenterOfPressure
+from drake_hid.viz import meshcat_host
+from drake_hid.viz.plotting import plot_log_arrays, pyplot, save_figure
+from drake_hid.viz.replay import keep_meshcat_open, run_log_arrays, set_default_camera
+from drake_hid.yaml_safety import read_yaml_file
 
-REPO = pathlib.Path(__file__).resolve().parent.parent
-EXPERIMENTS_FILE = REPO / "diagrams" / "experiments.yaml"
-PAPER_TABLES_FILE = REPO / "diagrams" / "tables" / "paper.yaml"
+
+
+def _diagrams_dir() -> pathlib.Path:
+    """The repository's diagrams/ next to the package (a source checkout, an editable install);
+    else the copy a wheel carries as drake_hid/diagrams."""
+    package = pathlib.Path(__file__).resolve().parent.parent
+    checkout = package.parent / "diagrams"
+    if (checkout / "experiments.yaml").is_file():
+        return checkout
+    return package / "diagrams"
+
+
+DIAGRAMS_DIR = _diagrams_dir()
+EXPERIMENTS_FILE = DIAGRAMS_DIR / "experiments.yaml"
+PAPER_TABLES_FILE = DIAGRAMS_DIR / "tables" / "paper.yaml"
 
 
 def paper_tables(filename=PAPER_TABLES_FILE) -> dict:
@@ -27,7 +47,6 @@ def paper_tables(filename=PAPER_TABLES_FILE) -> dict:
     Raises:
         ScenarioError: a scenario names a hierarchy the file does not hold.
     """
-    from drake_hid.yaml_safety import read_yaml_file
 
     data = read_yaml_file(filename, max_bytes=1 << 20)
     for scenario, hierarchy in data["scenarios"].items():
@@ -80,9 +99,6 @@ def run(name: str, scenario_text: str = "{}", meshcat=None, filename=EXPERIMENTS
     """Loads scenario `name` (with overrides, in the given VARIANTS entry) and simulates it;
     returns the RunResult. `cop_shrink`, if given, replaces the `shrink` of every
     `!CenterOfPressure` task of the hierarchy (a sensitivity study of the CoP region)."""
-    from drake_hid.scenario import load_scenario
-    from drake_hid.simulation import run_scenario
-    from drake_hid.tasks import CenterOfPressure
 
     scenario = load_scenario(filename, name, with_variant(scenario_text, variant))
     if cop_shrink is not None:
@@ -94,8 +110,6 @@ def run(name: str, scenario_text: str = "{}", meshcat=None, filename=EXPERIMENTS
                     task.shrink = cop_shrink
     built = None
     if meshcat is not None:
-        from drake_hid.builder import build_diagram
-
         built = build_diagram(scenario, meshcat=meshcat, record=True)
     return run_scenario(scenario, meshcat=meshcat, built=built, live_view=True)
 
@@ -129,11 +143,10 @@ def _meshcat_host_argument(text: str) -> str:
 
 def start_meshcat(no_meshcat: bool, host: str = meshcat_host.DEFAULT_HOST):
     """A Meshcat for an example to draw into (its URL printed), or None with --no-meshcat. It
-    listens on `host` (`drake_hid.meshcat_host.start_meshcat`: localhost unless asked). Each run
+    listens on `host` (`drake_hid.viz.meshcat_host.start_meshcat`: localhost unless asked). Each run
     is drawn as it goes and recorded; `finish_meshcat` keeps the last recording up."""
     if no_meshcat:
         return None
-    from drake_hid.replay import set_default_camera
 
     meshcat = meshcat_host.start_meshcat(host)
     set_default_camera(meshcat)
@@ -145,8 +158,6 @@ def finish_meshcat(meshcat) -> None:
     """At an example's end: with a Meshcat, wait (on a terminal) so that the last run can be
     replayed before the server goes away."""
     if meshcat is not None:
-        from drake_hid.replay import keep_meshcat_open
-
         keep_meshcat_open(meshcat)
 
 
@@ -185,14 +196,10 @@ def plot_run(result, out_dir, prefix: str) -> list:
     """Writes the run's PNG figures into out_dir as `<prefix>_<name>.png`: the figures of
     `drake-hid plot` (plotting.PLOT_NAMES, from the same arrays a run log holds) and, when a
     HandPosition task reached, the hands desired vs actual. Returns their paths."""
-    from drake_hid.plotting import plot_log_arrays, pyplot, save_figure
-    from drake_hid.replay import run_log_arrays
 
     arrays, meta = run_log_arrays(result)
     paths = plot_log_arrays(arrays, meta, out_dir, f"{prefix}_")
     if "hand_error_max_m" in result.summary:
-        from drake_hid.metrics import hand_tracks
-
         plt = pyplot()
         times, positions, targets = hand_tracks(result.built, result.logs)
         fig, axes = plt.subplots(3, 2, figsize=(11, 7), sharex=True)

@@ -21,10 +21,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOutput, Sine
 
-from drake_hid.actuator_tuning import JointLoad, TunedActuatorGains, sine_fit
-from drake_hid.errors import ModelError
-from drake_hid.hydraulic_actuator import (
+from drake_hid.actuators.hydraulic import (
     HydraulicActuator, HydraulicActuatorConfig, sarcos_joint_config)
+from drake_hid.actuators.tuning import JointLoad, TunedActuatorGains, sine_fit
+from drake_hid.errors import ModelError
+from drake_hid.robot.model import add_robot, BASE_LINK, nominal_joint_positions
 
 
 @dataclass
@@ -81,7 +82,6 @@ def add_fixed_base_leg(plant, driven_joints):
     Returns:
         The robot's ModelInstanceIndex.
     """
-    from drake_hid.model import add_robot, BASE_LINK
     instance = add_robot(plant, weld_torso=True)
     driven = set(driven_joints)
     for index in list(plant.GetJointIndices(instance)):
@@ -119,7 +119,6 @@ def leg_joint_loads(joint_names, positions=None) -> dict:
         {joint name: JointLoad}.
     """
     from pydrake.multibody.plant import MultibodyPlant
-    from drake_hid.model import add_robot, BASE_LINK, nominal_joint_positions
     plant = MultibodyPlant(time_step=0.0)
     instance = add_robot(plant, weld_torso=True)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(BASE_LINK, instance))

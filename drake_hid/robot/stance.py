@@ -1,7 +1,7 @@
 """The nominal standing pose of a described robot.
 
 `set_stance` puts a robot into the stance its description asks for: the Sarcos lower body's
-1-D pelvis-pitch search (`drake_hid.model.set_standing_pose`), or, for any other humanoid, the
+1-D pelvis-pitch search (`drake_hid.robot.model.set_standing_pose`), or, for any other humanoid, the
 pose `find_stance` optimises:
 
     min_q  |q_j - q_nominal|^2 + |quat_WB - quat_guess|^2
@@ -20,9 +20,9 @@ from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseK
 from pydrake.solvers import IpoptSolver, SnoptSolver, Solve, SolverOptions
 
 from drake_hid.errors import ModelError
-from drake_hid.model import set_standing_pose
-from drake_hid.robot_description import RobotDescription
-from drake_hid.tasks.orientation import rotation_error
+from drake_hid.geometry.orientation import rotation_error
+from drake_hid.robot.description import RobotDescription
+from drake_hid.robot.model import set_standing_pose
 
 # The nonlinear solver's feasibility tolerance [m or rad] (`_polish` then meets the
 # equality constraints to 1e-12).

@@ -4,7 +4,7 @@ Every tick it sets the estimated state into its own MultibodyPlant, computes the
 lets each task write its rows, solves the cascade of QPs over ``y = [qdd; lambda]`` and holds the
 substituted torques ``tau = S (M qdd + h - Jc^T lambda)`` in discrete state, fed forward to the
 actuators. When the plant sees them depends on the plant's `use_sampled_output_ports`
-(`drake_hid.scenario.PlantConfig`): with Drake's default the tick at t reads the state the plant
+(`drake_hid.sim.scenario.PlantConfig`): with Drake's default the tick at t reads the state the plant
 reaches at t + 1 ms and its torques drive the step from there (no delay); without sampled ports
 they reach the plant one tick later, as on hardware.
 
@@ -21,16 +21,16 @@ from typing import List
 import numpy as np
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from drake_hid.errors import HqpError, ScenarioError, SignalError
-from drake_hid.faults import FaultsConfig, SolverFaults
-from drake_hid.hierarchy import HierarchyAssembly, LevelConfig
-from drake_hid.hqp import CascadeOptions, CascadeSolver
-from drake_hid.kernels import (contact_checks, max_abs_affine, newton_euler_residual,
+from drake_hid.control.faults import FaultsConfig, SolverFaults
+from drake_hid.control.hierarchy import HierarchyAssembly, LevelConfig
+from drake_hid.control.kernels import (contact_checks, max_abs_affine, newton_euler_residual,
                                torque_limit_excess)
-from drake_hid.references import ReferenceLayout
-from drake_hid.robot import RobotQuantities
-from drake_hid.tasks import References, TaskInputs, VariableLayout, support_rectangle
+from drake_hid.errors import HqpError, ScenarioError, SignalError
+from drake_hid.hqp import CascadeOptions, CascadeSolver
+from drake_hid.robot.quantities import RobotQuantities
 from drake_hid.tasks import CenterOfPressure, Friction
+from drake_hid.tasks import References, TaskInputs, VariableLayout, support_rectangle
+from drake_hid.tasks.base import ReferenceLayout
 
 LEVEL_STATUS_CODES = {"closed_form": 0, "qp": 1, "deferred": 2, "skipped": 3, "failed": 4}
 
@@ -296,7 +296,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         foot_frames: Sole frame names, left first. foot_is_left: which feet are left feet.
         base_body: The floating base body (None: the plant's one floating body).
         hand_frames: Hand frame names, left first (empty: no hand tasks).
-        faults: Injected solver failures and corrupted solutions (`drake_hid.faults`); none
+        faults: Injected solver failures and corrupted solutions (`drake_hid.control.faults`); none
             by default.
 
     Every solution the cascade calls a success is checked before its torques are sent
@@ -360,7 +360,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         cop = self.hierarchy.find_tasks("center_of_pressure")
         cop_config = cop[0].config if cop else CenterOfPressure()
         self.rectangles = [support_rectangle(cop_config, left) for left in foot_is_left]
-        # The frame the rows are written in (tasks/surface.py): the check uses the same one.
+        # The frame the rows are written in (geometry/surface.py): the check uses the same one.
         self.check_ground_frame = [getattr(cop_config, "frame", "sole") == "ground",
                                    bool(friction) and friction[0].config.frame == "ground"]
 
@@ -379,7 +379,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
                              for task in tasks if task.kind == "torque_limits"]
         self._newton_euler_residual = np.zeros(6)
         # Per foot, the frames of the CoP and friction checks and the sole's position, filled
-        # each tick for the compiled check (drake_hid.kernels.contact_checks).
+        # each tick for the compiled check (drake_hid.control.kernels.contact_checks).
         num_feet = self.layout.num_feet
         self._check_frames = (np.zeros((num_feet, 3, 3)), np.zeros((num_feet, 3, 3)),
                               np.zeros((num_feet, 3)))
@@ -560,7 +560,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         R_cop, R_friction, p_WS = self._check_frames
         for i, foot in enumerate(robot.feet):
             p_WS[i] = foot.p_WS
-            # Each check in the frame its rows were written in (tasks/surface.py).
+            # Each check in the frame its rows were written in (geometry/surface.py).
             R_cop[i] = R_friction[i] = foot.R_WS
             if (cop_ground or friction_ground) and inputs.in_contact[i]:
                 R_surface = inputs.surface_rotation(i)

@@ -35,7 +35,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_hid.compiled import kernel
 from drake_hid.errors import SignalError
-from drake_hid.estimator import EstimatorConfig, stance_flags
+from drake_hid.sensors.estimator import EstimatorConfig, stance_flags
 
 # Positions in the mean vector: R_WB row-major (9), v (3), p (3), then the soles (3 each), the
 # gyro bias (3), the accelerometer bias (3).
@@ -373,7 +373,6 @@ class InvariantEkfEstimator(LeafSystem):
     accelerometer, orientation reading) and the stance soles' positions from leg kinematics.
 
     The ports are `StateEstimator`'s plus the accelerometer:
-
     Input ports:
         joint_state: measured [q_j; v_j] of the actuated joints, actuator order (2 n).
         imu_orientation: quaternion [w, x, y, z] of the pelvis in World (4).
@@ -393,7 +392,7 @@ class InvariantEkfEstimator(LeafSystem):
     The filter's mean and covariance and which feet stood are discrete state; the periodic
     update advances them with the step the direct output computes (memoised per tick on the
     inputs and the state), so a copied or reset Context carries the filter with it. The IMU is
-    taken at the pelvis origin with the pelvis's axes (as `drake_hid.builder` mounts it). With
+    taken at the pelvis origin with the pelvis's axes (as `drake_hid.sim.builder` mounts it). With
     no foot in stance the filter runs on the IMU alone.
 
     Args:

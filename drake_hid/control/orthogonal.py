@@ -17,7 +17,6 @@ Each tick the controller
    ``z`` is the least-squares solution of the stacked task rows;
 2. solves one QP over tau only (nu variables whatever the number of contacts), built once and
    updated in place::
-
        min_tau  1/2 tau^T W_tau tau + 1/2 lambda(tau)^T W_lambda lambda(tau)     (optimal)
        s.t.     Qu^T S^T tau = Qu^T (M qdd_d + h)
                 -tau_max <= tau <= tau_max
@@ -42,14 +41,14 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
 
 from drake_hid import tasks as T
-from drake_hid.controller import (
+from drake_hid.control.controller import (
     LEVEL_STATUS_CODES, BalanceControllerSystem, DiagnosticsLayout, NominalPose,
     center_of_pressure)
+from drake_hid.control.hierarchy import make_task
 from drake_hid.errors import ScenarioError, SignalError
-from drake_hid.hierarchy import make_task
-from drake_hid.references import ReferenceLayout
-from drake_hid.robot import RobotQuantities
+from drake_hid.robot.quantities import RobotQuantities
 from drake_hid.tasks import References, TaskInputs, VariableLayout, support_rectangle
+from drake_hid.tasks.base import ReferenceLayout
 
 DISTRIBUTIONS = ("optimal", "min_torque")
 MotionTaskConfig = Union[T.CenterOfMass, T.Momentum, T.Posture]

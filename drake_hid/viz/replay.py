@@ -3,7 +3,7 @@
 `write_replay_html(meshcat, path)` writes `meshcat.StaticHtml()`: one file with the scene and the
 recorded animation inlined, that plays from `file://` with no server and no network.
 
-`save_run_log(result, path)` writes `RunResult.logs` plus what `drake_hid.plotting` needs to read
+`save_run_log(result, path)` writes `RunResult.logs` plus what `drake_hid.viz.plotting` needs to read
 them without building the Diagram again: the diagnostics layout's indices, the level names, each
 foot's allowed CoP rectangle, the soles' poses at the logged states, the CoM reference velocity,
 the mass and the pushes. `run_log_arrays(result)` builds the same arrays in memory.
@@ -18,7 +18,7 @@ import zipfile
 import numpy as np
 
 from drake_hid.errors import DrakeHidError
-from drake_hid.tasks.surface import surface_rotation_of
+from drake_hid.geometry.surface import surface_rotation_of
 
 LOG_FORMAT_VERSION = 1
 

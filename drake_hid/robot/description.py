@@ -27,6 +27,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.tree import FixedOffsetFrame, WeldJoint
 
 from drake_hid.errors import ModelError
+from drake_hid.robot.meshes import obj_of_stl
 
 STANCE_METHODS = ("optimize", "sarcos_pitch_search")
 
@@ -103,11 +104,11 @@ class ContactGeometry:
 class StanceDescription:
     """How the nominal standing pose is found.
 
-    `optimize`: an inverse-kinematics program (`drake_hid.stance.find_stance`): both soles flat
+    `optimize`: an inverse-kinematics program (`drake_hid.robot.stance.find_stance`): both soles flat
     on the ground, `foot_separation_m` apart along World y (their nominal separation when 0), the
     CoM over the middle of the two contact rectangles, joints as near `joint_positions` as that
     allows and `margin_rad` inside their ranges. `sarcos_pitch_search`: the Sarcos lower body's
-    1-D search over the pelvis pitch (`drake_hid.model.set_standing_pose`).
+    1-D search over the pelvis pitch (`drake_hid.robot.model.set_standing_pose`).
 
     Attributes:
         method: One of STANCE_METHODS.
@@ -327,7 +328,6 @@ def _mesh_file(filename: str, urdf: pathlib.Path, packages) -> pathlib.Path | No
 def _visual_stl_as_obj(root, urdf: pathlib.Path, packages) -> bool:
     """Points every visual `.stl` mesh at its OBJ (`meshes.obj_of_stl`: Drake's Meshcat does not
     draw STL); returns whether any was."""
-    from drake_hid.meshes import obj_of_stl
 
     changed = False
     for mesh in root.iterfind("link/visual/geometry/mesh"):
@@ -346,7 +346,7 @@ def _visual_stl_as_obj(root, urdf: pathlib.Path, packages) -> bool:
 def urdf_text(description: RobotDescription):
     """The URDF of a description as Drake parses it: welded and mimic joints made fixed, their
     transmissions dropped, collision geometry dropped when the feet get spheres instead, and
-    visual STL meshes drawn from OBJ copies (`drake_hid.meshes`).
+    visual STL meshes drawn from OBJ copies (`drake_hid.robot.meshes`).
 
     Returns:
         (path, text): the URDF file, and the edited text, or None when nothing is edited (then

@@ -1,6 +1,6 @@
 """Planar (sagittal) 3-link model of the Sarcos lower body: both legs merged, feet fixed flat.
 
-Every number comes from the robot's URDF through Drake (`drake_hid.model.add_robot`, torso
+Every number comes from the robot's URDF through Drake (`drake_hid.robot.model.add_robot`, torso
 welded, as in the package's 14-DoF experiments): link masses, CoMs and pitch inertias, joint
 frame offsets, joint axes, position / velocity / effort limits and reflected rotor inertias.
 
@@ -22,7 +22,7 @@ import functools
 
 import numpy as np
 import sympy as sp
-from drake_hid import model as hid_model
+from drake_hid.robot import model as hid_model
 from pydrake.multibody.plant import MultibodyPlant
 
 JOINTS = ("AFE", "KFE", "HFE")

@@ -16,7 +16,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
 
 from drake_hid.errors import ModelError
-from drake_hid.robot_description import RobotDescription, add_described_robot, load_description
+from drake_hid.robot.description import RobotDescription, add_described_robot, load_description
 
 PACKAGE_NAME = "sarcos_lower_body"
 
@@ -26,7 +26,7 @@ def _models_dir() -> pathlib.Path:
     checkout, an editable install); else the copy a wheel carries as drake_hid/models."""
     if "DRAKE_HID_MODELS_DIR" in os.environ:
         return pathlib.Path(os.environ["DRAKE_HID_MODELS_DIR"])
-    package = pathlib.Path(__file__).resolve().parent
+    package = pathlib.Path(__file__).resolve().parent.parent
     checkout = package.parent / "models"
     if (checkout / PACKAGE_NAME).is_dir():
         return checkout

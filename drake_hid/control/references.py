@@ -1,47 +1,5 @@
-"""The reference vector the controller reads, and the system that produces it from a scenario."""
-
-
-
-class ReferenceLayout:
-    """Index layout of the controller's `references` input vector.
-
-    [com_position (3), com_velocity (3), com_acceleration (3),
-     contact (num_feet), force_share (num_feet),
-     then per foot: foot_offset (3), foot_velocity (3), foot_acceleration (3),
-     then per hand (left, right): hand_offset (3), hand_velocity (3), hand_acceleration (3)]
-
-    The hands' entries are there for every model; only a `HandPosition` task reads them.
-    """
-
-    num_hands = 2
-
-    def __init__(self, num_feet: int = 2):
-        self.num_feet = num_feet
-        self.com_position = slice(0, 3)
-        self.com_velocity = slice(3, 6)
-        self.com_acceleration = slice(6, 9)
-        self.contact = slice(9, 9 + num_feet)
-        self.force_share = slice(9 + num_feet, 9 + 2 * num_feet)
-        start = 9 + 2 * num_feet
-        self.foot_offset = []
-        self.foot_velocity = []
-        self.foot_acceleration = []
-        for i in range(num_feet):
-            base = start + 9 * i
-            self.foot_offset.append(slice(base, base + 3))
-            self.foot_velocity.append(slice(base + 3, base + 6))
-            self.foot_acceleration.append(slice(base + 6, base + 9))
-        start += 9 * num_feet
-        self.hand_offset = []
-        self.hand_velocity = []
-        self.hand_acceleration = []
-        for i in range(self.num_hands):
-            base = start + 9 * i
-            self.hand_offset.append(slice(base, base + 3))
-            self.hand_velocity.append(slice(base + 3, base + 6))
-            self.hand_acceleration.append(slice(base + 6, base + 9))
-        self.size = start + 9 * self.num_hands
-
+"""The system that produces the controller's reference vector (`drake_hid.tasks.base.ReferenceLayout`)
+from a scenario."""
 
 import bisect
 import math
@@ -52,6 +10,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_hid.errors import ScenarioError
+from drake_hid.tasks.base import ReferenceLayout
 
 
 @dataclass

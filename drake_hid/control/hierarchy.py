@@ -14,11 +14,11 @@ from typing import List, Union
 
 import numpy as np
 
-from drake_hid.errors import ScenarioError
-from drake_hid.hqp import Level
 from drake_hid import tasks as T
+from drake_hid.errors import ScenarioError
+from drake_hid.geometry.surface import FRAMES as SURFACE_FRAMES
+from drake_hid.hqp import Level
 from drake_hid.tasks.momentum import FEEDBACK_LAWS
-from drake_hid.tasks.surface import FRAMES as SURFACE_FRAMES
 
 TaskConfig = Union[
     T.NewtonEuler, T.TorqueLimits, T.Contact, T.CenterOfPressure, T.Friction,

@@ -6,7 +6,8 @@ the common summary (push recovery, squat tracking, ...). Each helper reads only 
 
 import numpy as np
 
-from drake_hid.polygons import convex_hull_2d, polygon_margin, rectangle_corners
+from drake_hid.geometry.polygons import convex_hull_2d, polygon_margin, rectangle_corners
+from drake_hid.tasks import HandPosition
 
 
 def capture_margins(built, logs, push):
@@ -304,7 +305,6 @@ def hand_tracks(built, logs):
 
 
 def has_hand_task(scenario) -> bool:
-    from drake_hid.tasks import HandPosition
 
     levels = getattr(scenario.hierarchical_controller, "levels", [])
     return any(isinstance(task, HandPosition) for level in levels for task in level.tasks)

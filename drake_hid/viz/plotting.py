@@ -1,6 +1,6 @@
 """PNG plots of a saved run (`drake-hid run ... --log OUT.npz`, then `drake-hid plot OUT.npz`).
 
-Each function takes the arrays and metadata of `drake_hid.replay.load_run_log` and writes one
+Each function takes the arrays and metadata of `drake_hid.viz.replay.load_run_log` and writes one
 figure; `plot_run_log(path, out_dir)` writes them all and returns their paths:
 
 - `com.png`: CoM desired (the controller's reference) vs actual, per axis, and the error; the
@@ -28,9 +28,9 @@ import subprocess
 import numpy as np
 
 from drake_hid.errors import DrakeHidError
-from drake_hid.model import ARM_JOINTS
-from drake_hid.polygons import rectangle_corners
-from drake_hid.replay import load_run_log
+from drake_hid.geometry.polygons import rectangle_corners
+from drake_hid.robot.model import ARM_JOINTS
+from drake_hid.viz.replay import load_run_log
 
 PLOT_NAMES = ("com", "momentum", "cop", "contact_forces", "torques", "slacks", "solve_time")
 DIAGRAM_FORMATS = ("svg", "png", "pdf", "dot")

@@ -23,18 +23,27 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import (
     Gain, LogVectorOutput, MatrixGain, Multiplexer, Saturation)
 
-from drake_hid.controller import HierarchicalInverseDynamicsController, NominalPose
-from drake_hid.model import robot_description
-from drake_hid.orthogonal import OrthogonalDecompositionController
-from drake_hid.faults import SampleFaults
-from drake_hid.model_error import check_model_error
-from drake_hid.pushes import PushSource
-from drake_hid.references import ReferenceSource
-from drake_hid.robot import RobotQuantities
-from drake_hid.robot_description import add_described_robot, contact_bodies
-from drake_hid.errors import ScenarioError
-from drake_hid.scenario import Scenario, validate
-from drake_hid.stance import set_stance
+from drake_hid.actuators.hydraulic import HydraulicActuator, sarcos_actuator_config
+from drake_hid.actuators.tuning import TunedActuatorGains
+from drake_hid.control.capture import CapturePlanner
+from drake_hid.control.controller import HierarchicalInverseDynamicsController, NominalPose
+from drake_hid.control.faults import SampleFaults
+from drake_hid.control.orthogonal import OrthogonalDecompositionController
+from drake_hid.control.references import ReferenceSource
+from drake_hid.errors import ModelError, ScenarioError
+from drake_hid.geometry.orientation import rotation_error
+from drake_hid.robot.description import add_described_robot, contact_bodies
+from drake_hid.robot.model import robot_description
+from drake_hid.robot.quantities import RobotQuantities
+from drake_hid.robot.stance import set_stance
+from drake_hid.sensors import ForceTorqueSensor, Imu, JointSensors, LoadCell
+from drake_hid.sensors.ekf_estimator import InvariantEkfEstimator
+from drake_hid.sensors.estimator import StateEstimator
+from drake_hid.sim.delay import SampleDelay
+from drake_hid.sim.model_error import check_model_error
+from drake_hid.sim.pushes import PushSource
+from drake_hid.sim.scenario import Scenario, validate
+from drake_hid.viz.overlays import BalanceOverlay
 
 
 @dataclass
@@ -112,9 +121,6 @@ def place_on_slope(plant, context, instance, slope_rad, sole_frames, margin_rad=
     """
     from pydrake.multibody.tree import JacobianWrtVariable
     from pydrake.solvers import ClarabelSolver, MathematicalProgram
-
-    from drake_hid.errors import ModelError
-    from drake_hid.tasks.orientation import rotation_error
 
     world = plant.world_frame()
     soles = [plant.GetFrameByName(name, instance) for name in sole_frames]
@@ -234,7 +240,6 @@ def add_overlays(builder, scenario, meshcat, plant, instance, controller, refere
     """Adds the `BalanceOverlay` (CoM, CoPs, support polygons, forces) fed by the controller's
     diagnostics; returns it, or None when every overlay is off or the controller has no
     diagnostics layout."""
-    from drake_hid.visualization import BalanceOverlay
 
     config = scenario.visualization
     layout = getattr(controller, "diagnostics_layout", None)
@@ -287,7 +292,6 @@ def add_actuation(builder, scenario, plant, controller, joint_names, robot_name=
     if scenario.actuator == "ideal":
         builder.Connect(command, plant_input)
         return None, None
-    from drake_hid.hydraulic_actuator import HydraulicActuator, sarcos_actuator_config
 
     try:
         config = sarcos_actuator_config(
@@ -301,8 +305,6 @@ def add_actuation(builder, scenario, plant, controller, joint_names, robot_name=
             f"{robot_name!r} has a joint that is not a Sarcos joint kind ({error}); use "
             f"actuator: ideal") from None
     if scenario.hydraulic.gains_file:
-        from drake_hid.actuator_tuning import TunedActuatorGains
-
         config = TunedActuatorGains.from_file(scenario.hydraulic.gains_file).apply(config)
     actuator = builder.AddNamedSystem("hydraulic_actuators", HydraulicActuator(config))
     selector = builder.AddNamedSystem(
@@ -328,8 +330,6 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector, descr
     """Adds the robot's sensors (joints, load cells, foot F/T, the IMU on the description's
     `imu_body`) and their loggers; returns ({name: logger}, {"joints": JointSensors, "imu": Imu,
     "force_torque": [ForceTorqueSensor per foot, left first]})."""
-    from drake_hid.errors import ModelError
-    from drake_hid.sensors import ForceTorqueSensor, Imu, JointSensors, LoadCell
 
     config = scenario.sensors
     loggers = {}
@@ -447,8 +447,6 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
 
     planner = None
     if scenario.capture_planner.enabled:
-        from drake_hid.capture import CapturePlanner
-
         # the controller's plant (the planner keeps its own Context of it)
         planner = builder.AddNamedSystem("capture_planner", CapturePlanner(
             controller_plant, scenario.capture_planner,
@@ -467,10 +465,7 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
                                               actuator, selector, description)
     estimator = None
     if scenario.estimator.enabled:
-        if scenario.estimator.kind == "ekf":
-            from drake_hid.ekf_estimator import InvariantEkfEstimator as Estimator
-        else:
-            from drake_hid.estimator import StateEstimator as Estimator
+        Estimator = InvariantEkfEstimator if scenario.estimator.kind == "ekf" else StateEstimator
 
         estimator_plant = make_controller_plant(scenario)
         estimator = builder.AddNamedSystem("state_estimator", Estimator(
@@ -507,8 +502,6 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         builder.Connect(controller_state, sample_faults.get_input_port())
         controller_state = sample_faults.get_output_port()
     if scenario.delay_ticks > 0:
-        from drake_hid.delay import SampleDelay
-
         delay = builder.AddNamedSystem("loop_delay", SampleDelay(
             initial_state, scenario.delay_ticks, period))
         builder.Connect(controller_state, delay.get_input_port())

@@ -24,7 +24,7 @@ ESTIMATOR_KINDS = ("complementary", "ekf")
 
 @dataclass
 class EkfConfig:
-    """Noise model of the invariant EKF (`estimator.kind: ekf`, drake_hid/ekf_estimator.py).
+    """Noise model of the invariant EKF (`estimator.kind: ekf`, drake_hid/sensors/ekf_estimator.py).
 
     The IMU figures are per-sample standard deviations at the estimator's period, as
     `sensors.imu` states them (its defaults are the same numbers): the filter turns them into

@@ -32,8 +32,8 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
 from drake_hid.errors import ScenarioError
-from drake_hid.polygons import convex_hull_2d, rectangle_corners
-from drake_hid.tasks.surface import surface_rotation_of
+from drake_hid.geometry.polygons import convex_hull_2d, rectangle_corners
+from drake_hid.geometry.surface import surface_rotation_of
 
 OVERLAY_ROOT = "/drake_hid_overlays"
 
@@ -183,7 +183,7 @@ class BalanceOverlay(LeafSystem):
         ground_slope_rad: The ground's tilt about World x [rad].
         surface_normals: Per foot, the unit normal (World) of the surface the controller
             writes its CoP and friction rows in when their `frame` is `ground`
-            (tasks/surface.py); None: draw both in the measured sole frame.
+            (geometry/surface.py); None: draw both in the measured sole frame.
         ground_frame: (CoP rows, friction rows) written in the surface frame.
     """
 

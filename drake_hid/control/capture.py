@@ -6,7 +6,7 @@ controller falls from, can be captured by a crouch and catch: the knees give, th
 their limit and a normal-force peak at the heel returns the angular momentum. This system plans
 such motions online and passes them to the controller as its CoM references.
 
-Every `period_s` it replans a motion of the planar (sagittal) 3-link model of `drake_hid.planar`
+Every `period_s` it replans a motion of the planar (sagittal) 3-link model of `drake_hid.robot.planar`
 (both legs merged, feet flat; every parameter from the URDF) over `knots` intervals of
 `knot_interval_s`, from the measured state, by sequential quadratic programming: one QP per
 replan (Clarabel through MathematicalProgram), linearised about the previous plan shifted in
@@ -34,8 +34,12 @@ import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from drake_hid import model as hid_model
 from drake_hid.errors import ScenarioError, SignalError
+from drake_hid.robot import model as hid_model
+from drake_hid.tasks import (CenterOfPressure, Friction, JointAccelerationLimits,
+                             TorqueLimits)
+from drake_hid.tasks.center_of_pressure import support_rectangle
+from drake_hid.tasks.friction import pyramid_coefficient
 
 
 @dataclass
@@ -147,10 +151,6 @@ class PlanLimits:
     def from_hierarchy(cls, hierarchy, margin):
         """The first instance of each task in the hierarchy; a task's defaults where it has
         none. Raises ScenarioError if the margin leaves no CoP interval."""
-        from drake_hid.tasks import (CenterOfPressure, Friction, JointAccelerationLimits,
-                                     TorqueLimits)
-        from drake_hid.tasks.center_of_pressure import support_rectangle
-        from drake_hid.tasks.friction import pyramid_coefficient
 
         kinds = (CenterOfPressure, Friction, JointAccelerationLimits, TorqueLimits)
         found = {}
@@ -353,7 +353,8 @@ class CapturePlanner(LeafSystem):
 
     def __init__(self, plant, config, hierarchy, layout, initial_state):
         super().__init__()
-        from drake_hid import planar
+        # The planar model's symbolic dynamics import sympy (0.4 s): only when a planner is built.
+        from drake_hid.robot import planar
 
         self.config, self.layout, self.plant = config, layout, plant
         self.context = plant.CreateDefaultContext()

@@ -41,10 +41,10 @@ from typing import List, Sequence
 import numpy as np
 import yaml
 
-from drake_hid.errors import ScenarioError
-from drake_hid.hydraulic_actuator import (
+from drake_hid.actuators.hydraulic import (
     INTEGRAL_CORNER_HZ, HydraulicActuatorConfig, HydraulicCore, HydraulicJointConfig,
     sarcos_joint_kind)
+from drake_hid.errors import ScenarioError
 
 
 @dataclass

@@ -12,7 +12,7 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_hid.errors import ModelError, SignalError
-from drake_hid.kernels import centroidal_momentum
+from drake_hid.robot.kernels import centroidal_momentum
 
 
 def skew(r: np.ndarray) -> np.ndarray:

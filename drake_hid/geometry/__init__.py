@@ -1,0 +1,1 @@
+"""Geometry below every layer: contact-surface frames, orientations, support polygons."""

@@ -1,0 +1,1 @@
+"""Meshcat overlays and hosting, recorded replays, and plots."""
