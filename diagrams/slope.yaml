@@ -1,7 +1,7 @@
 # The seed's optimal contact-force distribution experiment (Righetti 2013; REFERENCE sections 3, 4):
 # the ground tilted by 0.25 rad about World x (the fall line runs along World y, uphill +y), static
 # friction 0.4. The robot stands across the fall line (left foot uphill), feet flat on the slope,
-# pelvis upright (builder.place_on_slope), and sways its CoM up and down the slope.
+# pelvis upright (robot/stance.py place_on_slope), and sways its CoM up and down the slope.
 # `drake-hid run diagrams/slope.yaml --scenario_name slope_optimal`; examples/slope.py runs all three.
 
 slope_optimal:

@@ -29,7 +29,7 @@ def run_block(code):
 
 
 def test_the_readme_has_the_python_blocks_this_file_checks():
-    assert len(BLOCKS) == 2
+    assert len(BLOCKS) == 3
 
 
 def test_the_diagram_block_prints_the_seed_tables_rows_and_a_standing_robot():
@@ -54,10 +54,23 @@ def test_the_diagram_block_prints_the_seed_tables_rows_and_a_standing_robot():
     assert text.count("slack 0.0e+00") == 2
 
 
+def test_the_extension_block_logs_the_feet_carrying_the_robots_weight():
+    """The block's own logger, on `built.ports` in its own builder, from the default Context:
+    after 1 s of standing the feet's vertical contact forces sum to the robot's weight (total
+    mass from the plant times 9.81, 1 %), which it prints."""
+    namespace, text = run_block(BLOCKS[1])
+    plant = namespace["built"].plant
+    weight = plant.CalcTotalMass(plant.CreateDefaultContext()) * 9.81
+    forces = namespace["forces"]
+    assert forces[2] + forces[5] == pytest.approx(weight, rel=0.01)
+    assert f"the feet carry {forces[2] + forces[5]:.0f} N" in text
+    assert namespace["built"].diagram is None
+
+
 def test_the_cascade_block_prints_the_lexicographic_optimum():
     """By hand: level 1 minimises (y0 - 0.2)^2 + (0.5 - y0)^2 on y0 + y1 = 1, so y0 = 0.35
     with both slacks 0.15 and y1 = 0.65; level 2 can only move y2, to 1 (1e-4, OSQP)."""
-    namespace, text = run_block(BLOCKS[1])
+    namespace, text = run_block(BLOCKS[2])
     solution = namespace["solution"]
     np.testing.assert_allclose(solution.y, [0.35, 0.65, 1.0], atol=1e-4)
     np.testing.assert_allclose(solution.levels[0].v, [0.15, 0.15], atol=1e-4)

@@ -17,7 +17,8 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseKinematics
-from pydrake.solvers import IpoptSolver, SnoptSolver, Solve, SolverOptions
+from pydrake.solvers import (
+    ClarabelSolver, IpoptSolver, MathematicalProgram, SnoptSolver, Solve, SolverOptions)
 
 from drake_hid.errors import ModelError
 from drake_hid.geometry.orientation import rotation_error
@@ -167,3 +168,80 @@ def set_stance(plant, context, instance, description: RobotDescription) -> None:
         return
     find_stance(plant, context, instance, description)
     plant.SetVelocities(context, instance, np.zeros(plant.num_velocities(instance)))
+
+
+def place_on_slope(plant, context, instance, slope_rad, sole_frames, margin_rad=0.03,
+                   tolerance=1e-12):
+    """Moves a flat-ground stance onto the ground tilted by `slope_rad` about World x.
+
+    Each sole gets the flat stance's sole pose rotated about World x by the slope (flat on the
+    inclined plane through the origin, same place along the plane); the pelvis keeps its
+    orientation (upright, as on flat ground) and the whole-body CoM keeps its horizontal position
+    (over the feet). The remaining freedom (pelvis height, leg yaw) goes to the least change of
+    the pelvis position and joint angles from the flat stance, with every joint at least
+    `margin_rad` inside its range (the ankle roll alone would need the full slope, at its limit).
+    Solved by sequential QPs (Clarabel) on the linearised constraints. Velocities are untouched.
+    `sole_frames`: the soles' frame names, left first.
+
+    Raises:
+        ModelError: no such pose within the joint ranges (the QP fails or does not converge).
+    """
+    world = plant.world_frame()
+    soles = [plant.GetFrameByName(name, instance) for name in sole_frames]
+    R_WG = RotationMatrix.MakeXRotation(slope_rad)
+    targets = []
+    for frame in soles:
+        X_WS = frame.CalcPoseInWorld(context)
+        targets.append((R_WG @ X_WS.rotation(), R_WG @ X_WS.translation()))
+    com_target = plant.CalcCenterOfMassPositionInWorld(context, [instance])[:2].copy()
+    q_flat = plant.GetPositions(context).copy()
+    lower = plant.GetPositionLowerLimits() + margin_rad
+    upper = plant.GetPositionUpperLimits() - margin_rad
+    nv = plant.num_velocities()
+    # The pelvis rotation (v[0:3]) stays fixed: the free velocities are its translation and joints.
+    free = np.arange(3, nv)
+    joint_q = {}
+    for index in plant.GetJointIndices(instance):
+        joint = plant.get_joint(index)
+        if joint.num_positions() == 1:
+            joint_q[joint.velocity_start()] = joint.position_start()
+    zero = np.zeros(3)
+    error = np.inf
+    for _ in range(100):
+        errors, rows = [], []
+        for frame, (R_target, p_target) in zip(soles, targets):
+            X_WS = frame.CalcPoseInWorld(context)
+            errors.append(rotation_error(R_target.matrix(), X_WS.rotation().matrix()))
+            errors.append(p_target - X_WS.translation())
+            rows.append(plant.CalcJacobianSpatialVelocity(
+                context, JacobianWrtVariable.kV, frame, zero, world, world))
+        errors.append(com_target - plant.CalcCenterOfMassPositionInWorld(context, [instance])[:2])
+        rows.append(plant.CalcJacobianCenterOfMassTranslationalVelocity(
+            context, [instance], JacobianWrtVariable.kV, world, world)[:2])
+        e = np.concatenate(errors)
+        error = float(np.max(np.abs(e)))
+        if error < tolerance:
+            return
+        q = plant.GetPositions(context)
+        offset = plant.MapQDotToVelocity(context, q - q_flat)[free]
+        prog = MathematicalProgram()
+        dv = prog.NewContinuousVariables(len(free), "dv")
+        # min 1/2 |offset + dv|^2  s.t.  J dv = e, joint limits.
+        prog.AddQuadraticCost(np.eye(len(free)), offset, dv, is_convex=True)
+        prog.AddLinearEqualityConstraint(np.vstack(rows)[:, free], e, dv)
+        for column, v_index in enumerate(free):
+            if v_index in joint_q:
+                k = joint_q[v_index]
+                prog.AddBoundingBoxConstraint(min(lower[k] - q[k], 0.0),
+                                              max(upper[k] - q[k], 0.0), dv[column])
+        result = ClarabelSolver().Solve(prog)
+        if not result.is_success():
+            raise ModelError(
+                f"place_on_slope: no stance on a {slope_rad} rad slope within the joint ranges "
+                f"(margin {margin_rad} rad): {result.get_solution_result()} "
+                f"(scenario key plant.ground_slope_rad)")
+        step = np.zeros(nv)
+        step[free] = result.GetSolution(dv)
+        plant.SetPositions(context, q + plant.MapVelocityToQDot(context, step))
+    raise ModelError(f"place_on_slope: did not converge on a {slope_rad} rad slope "
+                     f"(residual {error:.2e}; scenario key plant.ground_slope_rad)")

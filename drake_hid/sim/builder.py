@@ -14,14 +14,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.geometry import (
     Box, CollisionFilterDeclaration, GeometrySet, HalfSpace, MeshcatVisualizer,
-    MeshcatVisualizerParams, Role)
+    MeshcatVisualizerParams, Role, SceneGraph)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (
-    AddMultibodyPlant, ContactResults, CoulombFriction, MultibodyPlant, MultibodyPlantConfig)
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+    AddMultibodyPlant, CoulombFriction, MultibodyPlant, MultibodyPlantConfig)
+from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import (
-    Gain, LogVectorOutput, MatrixGain, Multiplexer, Saturation)
+    Gain, LogVectorOutput, MatrixGain, Multiplexer, Saturation, VectorLogSink)
 
 from drake_hid.actuators.hydraulic import HydraulicActuator, sarcos_actuator_config
 from drake_hid.actuators.tuning import TunedActuatorGains
@@ -31,14 +31,14 @@ from drake_hid.control.faults import SampleFaults
 from drake_hid.control.orthogonal import OrthogonalDecompositionController
 from drake_hid.control.references import ReferenceSource
 from drake_hid.errors import ModelError, ScenarioError
-from drake_hid.geometry.orientation import rotation_error
-from drake_hid.robot.description import add_described_robot, contact_bodies
+from drake_hid.robot.description import RobotDescription, add_described_robot, contact_bodies
 from drake_hid.robot.model import robot_description
 from drake_hid.robot.quantities import RobotQuantities
-from drake_hid.robot.stance import set_stance
+from drake_hid.robot.stance import place_on_slope, set_stance
 from drake_hid.sensors import ForceTorqueSensor, Imu, JointSensors, LoadCell
 from drake_hid.sensors.ekf_estimator import InvariantEkfEstimator
 from drake_hid.sensors.estimator import StateEstimator
+from drake_hid.sim.contact_forces import FootContactForces
 from drake_hid.sim.delay import SampleDelay
 from drake_hid.sim.model_error import check_model_error
 from drake_hid.sim.pushes import PushSource
@@ -48,31 +48,55 @@ from drake_hid.viz.overlays import BalanceOverlay
 
 @dataclass
 class BuiltDiagram:
-    """The Diagram and handles on the parts a run needs to read."""
+    """The Diagram of a scenario and handles on its parts.
 
-    diagram: object
-    plant: object
-    scene_graph: object
-    controller: object
-    references: object
-    pushes: object
+    `diagram` is None when `build_diagram` added the systems to a caller's builder: the caller
+    builds it. The handles (systems, ports, loggers) are valid in the built Diagram either way,
+    read through the root Context (`plant.GetMyContextFromRoot(root_context)`).
+    """
+
+    diagram: Diagram | None
+    builder: DiagramBuilder
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    controller: LeafSystem
+    references: LeafSystem
+    pushes: LeafSystem
+    # [q; v] of the stance the plant's default Context starts in.
     initial_state: np.ndarray
     initial_com: np.ndarray
-    state_logger: object
-    diagnostics_logger: object
-    actuation_logger: object
+    state_logger: VectorLogSink
+    diagnostics_logger: VectorLogSink
+    actuation_logger: VectorLogSink
     foot_bodies: list
-    robot_instance: object
+    robot_instance: ModelInstanceIndex
     # The robot's description (sole frames, base, sensors, stance).
-    description: object = None
-    meshcat_visualizer: object = None
-    extras: dict = field(default_factory=dict)
+    description: RobotDescription
     # Each foot's summed contact force in World (`FootContactForces`), logged at 1 kHz.
-    contact_force_logger: object = None
+    contact_force_logger: VectorLogSink
     # The torques the plant applies (its net actuation): the controller's command with ideal
     # actuators, the pistons' torques with hydraulic ones. Logged at the controller's period; the
     # sample at t is the actuation of the plant's discrete step that ended at t.
-    applied_torque_logger: object = None
+    applied_torque_logger: VectorLogSink
+    # The signals a user's systems connect to, by name (`PORT_NAMES`); a Diagram that
+    # `build_diagram` builds exports each under that name.
+    ports: dict[str, OutputPort] = field(default_factory=dict)
+    meshcat_visualizer: MeshcatVisualizer | None = None
+    # Optional parts: "actuator", "sensor_loggers", "estimator", "capture_planner",
+    # "capture_planner_logger", "overlays", "record".
+    extras: dict = field(default_factory=dict)
+
+
+# The output ports a scenario's Diagram exports, and what each carries.
+PORT_NAMES = {
+    "true_state": "the simulated plant's state [q; v]",
+    "estimated_state": "the state the controller reads (the estimator's, delayed, or the plant's)",
+    "actuation": "the controller's commanded joint torques [N m]",
+    "applied_actuation": "the torques the plant applies (the actuators' output) [N m]",
+    "foot_contact_forces": "each foot's summed contact force in World [N], left then right",
+    "contact_results": "the plant's ContactResults (abstract)",
+    "diagnostics": "the controller's diagnostics vector (per-level slacks, status, timings)",
+}
 
 
 def ground_pose(slope_rad: float) -> RigidTransform:
@@ -101,121 +125,6 @@ def add_ground(plant, scenario: Scenario) -> None:
     X_WV = X_WG @ RigidTransform([0.0, 0.0, -0.01])
     plant.RegisterVisualGeometry(plant.world_body(), X_WV, Box(4.0, 4.0, 0.02), "ground_visual",
                                  np.array([0.55, 0.6, 0.55, 1.0]))
-
-
-def place_on_slope(plant, context, instance, slope_rad, sole_frames, margin_rad=0.03,
-                   tolerance=1e-12):
-    """Moves a flat-ground stance onto the ground tilted by `slope_rad` about World x.
-
-    Each sole gets the flat stance's sole pose rotated about World x by the slope (flat on the
-    inclined plane through the origin, same place along the plane); the pelvis keeps its
-    orientation (upright, as on flat ground) and the whole-body CoM keeps its horizontal position
-    (over the feet). The remaining freedom (pelvis height, leg yaw) goes to the least change of
-    the pelvis position and joint angles from the flat stance, with every joint at least
-    `margin_rad` inside its range (the ankle roll alone would need the full slope, at its limit).
-    Solved by sequential QPs (Clarabel) on the linearised constraints. Velocities are untouched.
-    `sole_frames`: the soles' frame names, left first.
-
-    Raises:
-        ModelError: no such pose within the joint ranges (the QP fails or does not converge).
-    """
-    from pydrake.multibody.tree import JacobianWrtVariable
-    from pydrake.solvers import ClarabelSolver, MathematicalProgram
-
-    world = plant.world_frame()
-    soles = [plant.GetFrameByName(name, instance) for name in sole_frames]
-    R_WG = RotationMatrix.MakeXRotation(slope_rad)
-    targets = []
-    for frame in soles:
-        X_WS = frame.CalcPoseInWorld(context)
-        targets.append((R_WG @ X_WS.rotation(), R_WG @ X_WS.translation()))
-    com_target = plant.CalcCenterOfMassPositionInWorld(context, [instance])[:2].copy()
-    q_flat = plant.GetPositions(context).copy()
-    lower = plant.GetPositionLowerLimits() + margin_rad
-    upper = plant.GetPositionUpperLimits() - margin_rad
-    nv = plant.num_velocities()
-    # The pelvis rotation (v[0:3]) stays fixed: the free velocities are its translation and joints.
-    free = np.arange(3, nv)
-    joint_q = {}
-    for index in plant.GetJointIndices(instance):
-        joint = plant.get_joint(index)
-        if joint.num_positions() == 1:
-            joint_q[joint.velocity_start()] = joint.position_start()
-    zero = np.zeros(3)
-    error = np.inf
-    for _ in range(100):
-        errors, rows = [], []
-        for frame, (R_target, p_target) in zip(soles, targets):
-            X_WS = frame.CalcPoseInWorld(context)
-            errors.append(rotation_error(R_target.matrix(), X_WS.rotation().matrix()))
-            errors.append(p_target - X_WS.translation())
-            rows.append(plant.CalcJacobianSpatialVelocity(
-                context, JacobianWrtVariable.kV, frame, zero, world, world))
-        errors.append(com_target - plant.CalcCenterOfMassPositionInWorld(context, [instance])[:2])
-        rows.append(plant.CalcJacobianCenterOfMassTranslationalVelocity(
-            context, [instance], JacobianWrtVariable.kV, world, world)[:2])
-        e = np.concatenate(errors)
-        error = float(np.max(np.abs(e)))
-        if error < tolerance:
-            return
-        q = plant.GetPositions(context)
-        offset = plant.MapQDotToVelocity(context, q - q_flat)[free]
-        prog = MathematicalProgram()
-        dv = prog.NewContinuousVariables(len(free), "dv")
-        # min 1/2 |offset + dv|^2  s.t.  J dv = e, joint limits.
-        prog.AddQuadraticCost(np.eye(len(free)), offset, dv, is_convex=True)
-        prog.AddLinearEqualityConstraint(np.vstack(rows)[:, free], e, dv)
-        for column, v_index in enumerate(free):
-            if v_index in joint_q:
-                k = joint_q[v_index]
-                prog.AddBoundingBoxConstraint(min(lower[k] - q[k], 0.0),
-                                              max(upper[k] - q[k], 0.0), dv[column])
-        result = ClarabelSolver().Solve(prog)
-        if not result.is_success():
-            raise ModelError(
-                f"place_on_slope: no stance on a {slope_rad} rad slope within the joint ranges "
-                f"(margin {margin_rad} rad): {result.get_solution_result()} "
-                f"(scenario key plant.ground_slope_rad)")
-        step = np.zeros(nv)
-        step[free] = result.GetSolution(dv)
-        plant.SetPositions(context, q + plant.MapVelocityToQDot(context, step))
-    raise ModelError(f"place_on_slope: did not converge on a {slope_rad} rad slope "
-                     f"(residual {error:.2e}; scenario key plant.ground_slope_rad)")
-
-
-class FootContactForces(LeafSystem):
-    """Each foot's summed contact force in World, from the plant's contact results.
-
-    Input port `contact_results` (the plant's); output port `foot_forces`: [f_left (3);
-    f_right (3)], the force of the ground on each foot [N] (point contact pairs only).
-    """
-
-    def __init__(self, plant, foot_bodies):
-        super().__init__()
-        self._feet = [body.index() for body in foot_bodies]
-        # body index (int) -> the foot's slice of the output
-        self._slot = {int(index): slice(3 * k, 3 * k + 3) for k, index in enumerate(self._feet)}
-        self._input = self.DeclareAbstractInputPort(
-            "contact_results", AbstractValue.Make(ContactResults()))
-        self.DeclareVectorOutputPort("foot_forces", 3 * len(self._feet), self._calc,
-                                     prerequisites_of_calc={self._input.ticket()})
-
-    def _calc(self, context, output):
-        results = self._input.Eval(context)
-        forces = np.zeros(3 * len(self._feet))
-        slot = self._slot
-        for i in range(results.num_point_pair_contacts()):
-            info = results.point_pair_contact_info(i)
-            # contact_force() acts on body B; body A receives its opposite.
-            foot_b, foot_a = slot.get(int(info.bodyB_index())), slot.get(int(info.bodyA_index()))
-            if foot_b is None and foot_a is None:
-                continue
-            force = info.contact_force()
-            if foot_b is not None:
-                forces[foot_b] += force
-            if foot_a is not None:
-                forces[foot_a] += -force
-        output.SetFromVector(forces)
 
 
 def make_controller_plant(scenario: Scenario) -> MultibodyPlant:
@@ -383,8 +292,15 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector, descr
     return loggers, systems
 
 
-def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagram:
-    """Builds the Diagram of a (validated) scenario.
+def build_diagram(scenario: Scenario, meshcat=None, record=False, *,
+                  builder: DiagramBuilder | None = None) -> BuiltDiagram:
+    """Builds the Diagram of a (validated) scenario, or adds its systems to `builder`.
+
+    The plant's default Context is the scenario's stance (on the slope where it has one), so
+    `Simulator(built.diagram)` simulates the robot standing from the default Context. Model
+    error (`model_error`) is the exception: Drake keeps the bodies' masses as Context
+    parameters, so `drake_hid.sim.model_error.apply_model_error` sets them on a Context
+    (`run_scenario` does).
 
     Args:
         scenario: The scenario; validated again here.
@@ -392,9 +308,15 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
             With a Meshcat, the overlays of `scenario.visualization` are drawn too.
         record: With a Meshcat, `run_scenario` records the run into a Meshcat animation
             (for `meshcat.StaticHtml()`).
+        builder: A `DiagramBuilder` to add the scenario's systems to; the caller adds its own
+            systems (connected to `built.ports`) and builds it, and `built.diagram` is None.
+            Without one, a builder is made, the `PORT_NAMES` ports are exported and the
+            Diagram is built.
     """
     validate(scenario)
-    builder = DiagramBuilder()
+    owns_builder = builder is None
+    if owns_builder:
+        builder = DiagramBuilder()
     config = MultibodyPlantConfig(
         time_step=scenario.plant.time_step,
         discrete_contact_approximation=scenario.plant.discrete_contact_approximation,
@@ -416,6 +338,7 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         place_on_slope(plant, plant_context, instance, scenario.plant.ground_slope_rad,
                        description.sole_frames)
     initial_state = plant.GetPositionsAndVelocities(plant_context).copy()
+    plant.SetDefaultPositions(plant.GetPositions(plant_context))
 
     controller_plant = make_controller_plant(scenario)
     if controller_plant.num_positions() != plant.num_positions():
@@ -546,14 +469,26 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False) -> BuiltDiagra
         if record:
             extras["record"] = True
 
-    diagram = builder.Build()
-    diagram.set_name(f"drake_hid: {scenario.description or 'scenario'}")
+    ports = {
+        "true_state": plant.get_state_output_port(),
+        "estimated_state": controller_state,
+        "actuation": controller.GetOutputPort("actuation"),
+        "applied_actuation": plant.get_net_actuation_output_port(),
+        "foot_contact_forces": foot_forces.get_output_port(),
+        "contact_results": plant.get_contact_results_output_port(),
+        "diagnostics": controller.GetOutputPort("diagnostics"),
+    }
+    diagram = None
+    if owns_builder:
+        for name, port in ports.items():
+            builder.ExportOutput(port, name)
+        diagram = builder.Build()
+        diagram.set_name(f"drake_hid: {scenario.description or 'scenario'}")
     return BuiltDiagram(
-        contact_force_logger=contact_force_logger, applied_torque_logger=applied_torque_logger,
-        diagram=diagram, plant=plant, scene_graph=scene_graph, controller=controller,
-        references=references, pushes=pushes, initial_state=initial_state,
-        initial_com=initial_com, state_logger=state_logger,
+        diagram=diagram, builder=builder, plant=plant, scene_graph=scene_graph,
+        controller=controller, references=references, pushes=pushes,
+        initial_state=initial_state, initial_com=initial_com, state_logger=state_logger,
         diagnostics_logger=diagnostics_logger, actuation_logger=actuation_logger,
         foot_bodies=foot_bodies, robot_instance=instance, description=description,
-        meshcat_visualizer=visualizer,
-        extras=extras)
+        contact_force_logger=contact_force_logger, applied_torque_logger=applied_torque_logger,
+        ports=ports, meshcat_visualizer=visualizer, extras=extras)
