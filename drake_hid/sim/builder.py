@@ -292,6 +292,168 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector, descr
     return loggers, systems
 
 
+def add_plant(builder, scenario: Scenario):
+    """Adds the simulated MultibodyPlant (the robot and the ground) and its SceneGraph; sets the
+    plant's default positions to the stance (on the slope where there is one). Returns (plant,
+    scene_graph, the robot's model instance, its description, the stance [q; v])."""
+    config = MultibodyPlantConfig(
+        time_step=scenario.plant.time_step,
+        discrete_contact_approximation=scenario.plant.discrete_contact_approximation,
+        contact_model=scenario.plant.contact_model,
+        penetration_allowance=scenario.plant.penetration_allowance,
+        use_sampled_output_ports=scenario.plant.use_sampled_output_ports)
+    plant, scene_graph = AddMultibodyPlant(config, builder)
+    description = robot_description(scenario.robot)
+    instance = add_described_robot(plant, description, weld_torso=scenario.robot.weld_torso)
+    add_ground(plant, scenario)
+    plant.Finalize()
+    filter_self_collisions(plant, scene_graph, instance)
+    check_model_error(scenario.model_error, plant, instance)
+
+    # The initial state: the nominal stance, lifted so the contact spheres just touch the ground.
+    plant_context = plant.CreateDefaultContext()
+    set_stance(plant, plant_context, instance, description)
+    if scenario.plant.ground_slope_rad != 0.0:
+        place_on_slope(plant, plant_context, instance, scenario.plant.ground_slope_rad,
+                       description.sole_frames)
+    initial_state = plant.GetPositionsAndVelocities(plant_context).copy()
+    plant.SetDefaultPositions(plant.GetPositions(plant_context))
+    return plant, scene_graph, instance, description, initial_state
+
+
+def add_controller(builder, scenario: Scenario, plant, description, initial_state):
+    """Adds the scenario's controller on its own plant of the robot. Returns (controller, its
+    period [s], its RobotQuantities (`robot.plant` the controller's plant), the stance's CoM)."""
+    controller_plant = make_controller_plant(scenario)
+    if controller_plant.num_positions() != plant.num_positions():
+        raise AssertionError("controller and simulated plants disagree on the state layout")
+    soles = description.sole_frames
+    robot = RobotQuantities(controller_plant, soles, description.base_link,
+                            description.hand_frames)
+    nominal = NominalPose.from_robot(robot, initial_state)
+    initial_com = robot.p_WCcm.copy()
+    if scenario.controller == "orthogonal":
+        controller = builder.AddNamedSystem(
+            "orthogonal_controller",
+            OrthogonalDecompositionController(
+                controller_plant, scenario.orthogonal_controller, nominal, soles,
+                (True, False), base_body=description.base_link))
+        return controller, scenario.orthogonal_controller.period_s, robot, initial_com
+    controller = builder.AddNamedSystem(
+        "hierarchical_controller",
+        HierarchicalInverseDynamicsController(
+            controller_plant, scenario.hierarchical_controller, nominal, soles,
+            (True, False), faults=scenario.faults, base_body=description.base_link,
+            hand_frames=description.hand_frames))
+    return controller, scenario.hierarchical_controller.period_s, robot, initial_com
+
+
+def add_sources(builder, scenario: Scenario, plant, instance, controller, controller_plant,
+                initial_state, initial_com):
+    """Adds the references (through the capture planner when enabled) into the controller and
+    the pushes onto the plant. Returns (references, pushes, planner or None)."""
+    references = builder.AddNamedSystem(
+        "references", ReferenceSource(scenario.references, initial_com))
+    pushes = builder.AddNamedSystem("pushes", PushSource(plant, scenario.pushes, instance))
+    planner = None
+    if scenario.capture_planner.enabled:
+        # the controller's plant (the planner keeps its own Context of it)
+        planner = builder.AddNamedSystem("capture_planner", CapturePlanner(
+            controller_plant, scenario.capture_planner,
+            scenario.hierarchical_controller, controller.reference_layout, initial_state))
+        builder.Connect(references.get_output_port(), planner.GetInputPort("references"))
+        builder.Connect(planner.GetOutputPort("references"),
+                        controller.GetInputPort("references"))
+    else:
+        builder.Connect(references.get_output_port(), controller.GetInputPort("references"))
+    builder.Connect(pushes.get_output_port(), plant.get_applied_spatial_force_input_port())
+    return references, pushes, planner
+
+
+def add_estimator(builder, scenario: Scenario, sensors, references, controller, description,
+                  initial_state, period):
+    """Adds the state estimator on the sensors' signals (the joint samples through the state
+    faults when there are any). Returns the estimator."""
+    Estimator = InvariantEkfEstimator if scenario.estimator.kind == "ekf" else StateEstimator
+    estimator_plant = make_controller_plant(scenario)
+    soles = description.sole_frames
+    estimator = builder.AddNamedSystem("state_estimator", Estimator(
+        estimator_plant, RobotQuantities(estimator_plant, soles, description.base_link),
+        scenario.estimator, initial_state, controller.reference_layout))
+    joint_state = sensors["joints"].GetOutputPort("measured_state")
+    if scenario.faults.any_state_faults():
+        # On the robot's loop the samples that drop or stick are the joint sensors'.
+        sample_faults = builder.AddNamedSystem("state_faults", SampleFaults(
+            joint_state.size(), scenario.faults, period))
+        builder.Connect(joint_state, sample_faults.get_input_port())
+        joint_state = sample_faults.get_output_port()
+    builder.Connect(joint_state, estimator.GetInputPort("joint_state"))
+    imu = sensors["imu"]
+    builder.Connect(imu.GetOutputPort("orientation"), estimator.GetInputPort("imu_orientation"))
+    builder.Connect(imu.GetOutputPort("angular_velocity"),
+                    estimator.GetInputPort("imu_angular_velocity"))
+    if estimator.HasInputPort("imu_linear_acceleration"):
+        builder.Connect(imu.GetOutputPort("linear_acceleration"),
+                        estimator.GetInputPort("imu_linear_acceleration"))
+    builder.Connect(references.get_output_port(), estimator.GetInputPort("references"))
+    wrenches = builder.AddNamedSystem("foot_wrenches", Multiplexer([6] * len(soles)))
+    for i, sensor in enumerate(sensors["force_torque"]):
+        builder.Connect(sensor.GetOutputPort("wrench"), wrenches.get_input_port(i))
+    builder.Connect(wrenches.get_output_port(), estimator.GetInputPort("foot_wrenches"))
+    return estimator
+
+
+def connect_controller_state(builder, scenario: Scenario, plant, controller, estimator,
+                             planner, initial_state, period):
+    """Connects the state the controller reads: the estimator's (or the plant's), through the
+    state faults without an estimator, through the loop's delay; the capture planner reads the
+    same delayed state, or the undelayed one. Returns that state's output port."""
+    if estimator is not None:
+        controller_state = estimator.GetOutputPort("estimated_state")
+    else:
+        controller_state = plant.get_state_output_port()
+    if scenario.faults.any_state_faults() and estimator is None:
+        # Without sensors and an estimator the controller reads the plant's state: its samples.
+        sample_faults = builder.AddNamedSystem("state_faults", SampleFaults(
+            controller_state.size(), scenario.faults, period))
+        builder.Connect(controller_state, sample_faults.get_input_port())
+        controller_state = sample_faults.get_output_port()
+    if scenario.delay_ticks > 0:
+        delay = builder.AddNamedSystem("loop_delay", SampleDelay(
+            initial_state, scenario.delay_ticks, period))
+        builder.Connect(controller_state, delay.get_input_port())
+        controller_state = delay.get_output_port()
+    builder.Connect(controller_state, controller.GetInputPort("estimated_state"))
+    if planner is not None:
+        if scenario.delay_ticks > 0:
+            state = controller_state
+        else:
+            state = (estimator.GetOutputPort("estimated_state") if estimator is not None
+                     else plant.get_state_output_port())
+        builder.Connect(state, planner.GetInputPort("state"))
+    return controller_state
+
+
+def add_loggers(builder, plant, controller, period, foot_bodies):
+    """Adds the loggers a run's summary reads and the feet's contact forces they log. Returns
+    ({field of BuiltDiagram: logger}, the FootContactForces system)."""
+    loggers = {}
+    for name, port, rate in (
+            ("state_logger", plant.get_state_output_port(), 0.01),
+            ("diagnostics_logger", controller.GetOutputPort("diagnostics"), period),
+            ("actuation_logger", controller.GetOutputPort("actuation"), period),
+            ("applied_torque_logger", plant.get_net_actuation_output_port(), period)):
+        loggers[name] = LogVectorOutput(port, builder, rate)
+        loggers[name].set_name(name)
+    foot_forces = builder.AddNamedSystem("foot_contact_forces",
+                                         FootContactForces(plant, foot_bodies))
+    builder.Connect(plant.get_contact_results_output_port(),
+                    foot_forces.GetInputPort("contact_results"))
+    loggers["contact_force_logger"] = LogVectorOutput(foot_forces.get_output_port(), builder, 1e-3)
+    loggers["contact_force_logger"].set_name("contact_force_logger")
+    return loggers, foot_forces
+
+
 def build_diagram(scenario: Scenario, meshcat=None, record=False, *,
                   builder: DiagramBuilder | None = None) -> BuiltDiagram:
     """Builds the Diagram of a (validated) scenario, or adds its systems to `builder`.
@@ -317,69 +479,11 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False, *,
     owns_builder = builder is None
     if owns_builder:
         builder = DiagramBuilder()
-    config = MultibodyPlantConfig(
-        time_step=scenario.plant.time_step,
-        discrete_contact_approximation=scenario.plant.discrete_contact_approximation,
-        contact_model=scenario.plant.contact_model,
-        penetration_allowance=scenario.plant.penetration_allowance,
-        use_sampled_output_ports=scenario.plant.use_sampled_output_ports)
-    plant, scene_graph = AddMultibodyPlant(config, builder)
-    description = robot_description(scenario.robot)
-    instance = add_described_robot(plant, description, weld_torso=scenario.robot.weld_torso)
-    add_ground(plant, scenario)
-    plant.Finalize()
-    filter_self_collisions(plant, scene_graph, instance)
-    check_model_error(scenario.model_error, plant, instance)
-
-    # The initial state: the nominal stance, lifted so the contact spheres just touch the ground.
-    plant_context = plant.CreateDefaultContext()
-    set_stance(plant, plant_context, instance, description)
-    if scenario.plant.ground_slope_rad != 0.0:
-        place_on_slope(plant, plant_context, instance, scenario.plant.ground_slope_rad,
-                       description.sole_frames)
-    initial_state = plant.GetPositionsAndVelocities(plant_context).copy()
-    plant.SetDefaultPositions(plant.GetPositions(plant_context))
-
-    controller_plant = make_controller_plant(scenario)
-    if controller_plant.num_positions() != plant.num_positions():
-        raise AssertionError("controller and simulated plants disagree on the state layout")
-    soles = description.sole_frames
-    robot = RobotQuantities(controller_plant, soles, description.base_link,
-                            description.hand_frames)
-    nominal = NominalPose.from_robot(robot, initial_state)
-    initial_com = robot.p_WCcm.copy()
-
-    if scenario.controller == "orthogonal":
-        controller = builder.AddNamedSystem(
-            "orthogonal_controller",
-            OrthogonalDecompositionController(
-                controller_plant, scenario.orthogonal_controller, nominal, soles,
-                (True, False), base_body=description.base_link))
-        period = scenario.orthogonal_controller.period_s
-    else:
-        controller = builder.AddNamedSystem(
-            "hierarchical_controller",
-            HierarchicalInverseDynamicsController(
-                controller_plant, scenario.hierarchical_controller, nominal, soles,
-                (True, False), faults=scenario.faults, base_body=description.base_link,
-                hand_frames=description.hand_frames))
-        period = scenario.hierarchical_controller.period_s
-    references = builder.AddNamedSystem(
-        "references", ReferenceSource(scenario.references, initial_com))
-    pushes = builder.AddNamedSystem("pushes", PushSource(plant, scenario.pushes, instance))
-
-    planner = None
-    if scenario.capture_planner.enabled:
-        # the controller's plant (the planner keeps its own Context of it)
-        planner = builder.AddNamedSystem("capture_planner", CapturePlanner(
-            controller_plant, scenario.capture_planner,
-            scenario.hierarchical_controller, controller.reference_layout, initial_state))
-        builder.Connect(references.get_output_port(), planner.GetInputPort("references"))
-        builder.Connect(planner.GetOutputPort("references"),
-                        controller.GetInputPort("references"))
-    else:
-        builder.Connect(references.get_output_port(), controller.GetInputPort("references"))
-    builder.Connect(pushes.get_output_port(), plant.get_applied_spatial_force_input_port())
+    plant, scene_graph, instance, description, initial_state = add_plant(builder, scenario)
+    controller, period, robot, initial_com = add_controller(
+        builder, scenario, plant, description, initial_state)
+    references, pushes, planner = add_sources(
+        builder, scenario, plant, instance, controller, robot.plant, initial_state, initial_com)
     actuator, selector = add_actuation(builder, scenario, plant, controller,
                                        robot.actuator_names, description.name)
     sensor_loggers, sensors = {}, {}
@@ -388,71 +492,12 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False, *,
                                               actuator, selector, description)
     estimator = None
     if scenario.estimator.enabled:
-        Estimator = InvariantEkfEstimator if scenario.estimator.kind == "ekf" else StateEstimator
-
-        estimator_plant = make_controller_plant(scenario)
-        estimator = builder.AddNamedSystem("state_estimator", Estimator(
-            estimator_plant, RobotQuantities(estimator_plant, soles, description.base_link),
-            scenario.estimator,
-            initial_state, controller.reference_layout))
-        joint_state = sensors["joints"].GetOutputPort("measured_state")
-        if scenario.faults.any_state_faults():
-            # On the robot's loop the samples that drop or stick are the joint sensors'.
-            sample_faults = builder.AddNamedSystem("state_faults", SampleFaults(
-                joint_state.size(), scenario.faults, period))
-            builder.Connect(joint_state, sample_faults.get_input_port())
-            joint_state = sample_faults.get_output_port()
-        builder.Connect(joint_state, estimator.GetInputPort("joint_state"))
-        builder.Connect(sensors["imu"].GetOutputPort("orientation"),
-                        estimator.GetInputPort("imu_orientation"))
-        builder.Connect(sensors["imu"].GetOutputPort("angular_velocity"),
-                        estimator.GetInputPort("imu_angular_velocity"))
-        if estimator.HasInputPort("imu_linear_acceleration"):
-            builder.Connect(sensors["imu"].GetOutputPort("linear_acceleration"),
-                            estimator.GetInputPort("imu_linear_acceleration"))
-        builder.Connect(references.get_output_port(), estimator.GetInputPort("references"))
-        wrenches = builder.AddNamedSystem("foot_wrenches", Multiplexer([6] * len(soles)))
-        for i, sensor in enumerate(sensors["force_torque"]):
-            builder.Connect(sensor.GetOutputPort("wrench"), wrenches.get_input_port(i))
-        builder.Connect(wrenches.get_output_port(), estimator.GetInputPort("foot_wrenches"))
-        controller_state = estimator.GetOutputPort("estimated_state")
-    else:
-        controller_state = plant.get_state_output_port()
-    if scenario.faults.any_state_faults() and estimator is None:
-        # Without sensors and an estimator the controller reads the plant's state: its samples.
-        sample_faults = builder.AddNamedSystem("state_faults", SampleFaults(
-            controller_state.size(), scenario.faults, period))
-        builder.Connect(controller_state, sample_faults.get_input_port())
-        controller_state = sample_faults.get_output_port()
-    if scenario.delay_ticks > 0:
-        delay = builder.AddNamedSystem("loop_delay", SampleDelay(
-            initial_state, scenario.delay_ticks, period))
-        builder.Connect(controller_state, delay.get_input_port())
-        controller_state = delay.get_output_port()
-    builder.Connect(controller_state, controller.GetInputPort("estimated_state"))
-    if planner is not None:
-        if scenario.delay_ticks > 0:
-            state = controller_state
-        else:
-            state = (estimator.GetOutputPort("estimated_state") if estimator is not None
-                     else plant.get_state_output_port())
-        builder.Connect(state, planner.GetInputPort("state"))
-
-    state_logger = LogVectorOutput(plant.get_state_output_port(), builder, 0.01)
-    state_logger.set_name("state_logger")
-    diagnostics_logger = LogVectorOutput(controller.GetOutputPort("diagnostics"), builder, period)
-    diagnostics_logger.set_name("diagnostics_logger")
-    actuation_logger = LogVectorOutput(controller.GetOutputPort("actuation"), builder, period)
-    actuation_logger.set_name("actuation_logger")
-    applied_torque_logger = LogVectorOutput(plant.get_net_actuation_output_port(), builder, period)
-    applied_torque_logger.set_name("applied_torque_logger")
+        estimator = add_estimator(builder, scenario, sensors, references, controller,
+                                  description, initial_state, period)
+    controller_state = connect_controller_state(
+        builder, scenario, plant, controller, estimator, planner, initial_state, period)
     foot_bodies = contact_bodies(plant, instance, description)
-    foot_forces = builder.AddNamedSystem("foot_contact_forces",
-                                         FootContactForces(plant, foot_bodies))
-    builder.Connect(plant.get_contact_results_output_port(),
-                    foot_forces.GetInputPort("contact_results"))
-    contact_force_logger = LogVectorOutput(foot_forces.get_output_port(), builder, 1e-3)
-    contact_force_logger.set_name("contact_force_logger")
+    loggers, foot_forces = add_loggers(builder, plant, controller, period, foot_bodies)
 
     visualizer = None
     extras = {"actuator": actuator, "sensor_loggers": sensor_loggers, "estimator": estimator}
@@ -487,8 +532,6 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False, *,
     return BuiltDiagram(
         diagram=diagram, builder=builder, plant=plant, scene_graph=scene_graph,
         controller=controller, references=references, pushes=pushes,
-        initial_state=initial_state, initial_com=initial_com, state_logger=state_logger,
-        diagnostics_logger=diagnostics_logger, actuation_logger=actuation_logger,
-        foot_bodies=foot_bodies, robot_instance=instance, description=description,
-        contact_force_logger=contact_force_logger, applied_torque_logger=applied_torque_logger,
-        ports=ports, meshcat_visualizer=visualizer, extras=extras)
+        initial_state=initial_state, initial_com=initial_com, foot_bodies=foot_bodies,
+        robot_instance=instance, description=description, ports=ports,
+        meshcat_visualizer=visualizer, extras=extras, **loggers)
