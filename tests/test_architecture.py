@@ -10,7 +10,7 @@ import pytest
 PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "drake_hid"
 
 # Bottom to top; the modules at the package's root below every folder.
-LAYERS = ["errors", "compiled", "yaml_safety", "geometry", "hqp", "robot", "tasks", "control",
+LAYERS = ["errors", "compiled", "yaml_safety", "validation", "geometry", "hqp", "robot", "tasks", "control",
           "actuators", "sensors", "viz", "sim", "sweep", "cli"]
 
 # Imports deferred on purpose (import cost, not a cycle): module -> modules it may defer.

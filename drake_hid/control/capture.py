@@ -40,6 +40,7 @@ from drake_hid.tasks import (CenterOfPressure, Friction, JointAccelerationLimits
                              TorqueLimits)
 from drake_hid.tasks.center_of_pressure import support_rectangle
 from drake_hid.tasks.friction import pyramid_coefficient
+from drake_hid.validation import check_number
 
 
 @dataclass
@@ -83,11 +84,8 @@ def validate_capture_planner(scenario) -> None:
     if not config.enabled:
         return
     for name in POSITIVE_FIELDS + NONNEGATIVE_FIELDS:
-        value = getattr(config, name)
-        if not math.isfinite(value) or value < 0 or (name in POSITIVE_FIELDS and value == 0):
-            bound = "> 0" if name in POSITIVE_FIELDS else ">= 0"
-            raise ScenarioError(f"capture_planner.{name} must be a finite number {bound}, "
-                                f"got {value}")
+        check_number(f"capture_planner.{name}", getattr(config, name), 0.0,
+                     strict=name in POSITIVE_FIELDS)
     if (not isinstance(config.knots, int) or isinstance(config.knots, bool)
             or not 2 <= config.knots <= MAX_KNOTS):
         raise ScenarioError(f"capture_planner.knots must be an integer from 2 to {MAX_KNOTS} "

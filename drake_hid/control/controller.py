@@ -25,12 +25,13 @@ from drake_hid.control.faults import FaultsConfig, SolverFaults
 from drake_hid.control.hierarchy import HierarchyAssembly, LevelConfig
 from drake_hid.control.kernels import (contact_checks, max_abs_affine, newton_euler_residual,
                                torque_limit_excess)
-from drake_hid.errors import HqpError, ScenarioError, SignalError
+from drake_hid.errors import HqpError, SignalError
 from drake_hid.hqp import CascadeOptions, CascadeSolver
 from drake_hid.robot.quantities import RobotQuantities
 from drake_hid.tasks import CenterOfPressure, Friction
 from drake_hid.tasks import References, TaskInputs, VariableLayout, support_rectangle
 from drake_hid.tasks.base import ReferenceLayout
+from drake_hid.validation import check_integer, check_number
 
 LEVEL_STATUS_CODES = {"closed_form": 0, "qp": 1, "deferred": 2, "skipped": 3, "failed": 4}
 
@@ -111,6 +112,14 @@ class HierarchicalControllerConfig:
     solver: SolverConfig = field(default_factory=SolverConfig)
     substitute_torques: bool = True
     solution_check: SolutionCheckConfig = field(default_factory=SolutionCheckConfig)
+
+    def validate(self, key: str = "hierarchical_controller") -> None:
+        """Raises ScenarioError naming the key, the value and what is valid for a bad period or
+        solver setting (the one check of these, for scenarios and direct construction alike)."""
+        check_number(f"{key}.period_s", self.period_s, 0.0, strict=True)
+        check_number(f"{key}.solver.eps_abs", self.solver.eps_abs, 0.0, strict=True)
+        check_number(f"{key}.solver.eps_rel", self.solver.eps_rel, 0.0)
+        check_integer(f"{key}.solver.max_iter", self.solver.max_iter)
 
 
 @dataclass
@@ -312,10 +321,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
                  foot_frames, foot_is_left=(True, False),
                  faults: FaultsConfig | None = None, base_body=None, hand_frames=()):
         super().__init__()
-        if not config.period_s > 0:
-            raise ScenarioError(
-                f"controller period_s must be > 0, got {config.period_s} "
-                f"(scenario key hierarchical_controller.period_s)")
+        config.validate()
         self.config = config
         self.robot = RobotQuantities(plant, foot_frames, base_body, hand_frames)
         robot = self.robot
@@ -331,11 +337,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         self.inputs.nominal_hand_positions[:] = nominal.hand_positions
         self.hierarchy = HierarchyAssembly(config.levels, self.layout, robot, foot_is_left,
                                            gravity=-plant.gravity_field().gravity_vector()[2])
-        solver = config.solver
-        if not isinstance(solver.max_iter, int) or solver.max_iter <= 0:
-            raise ScenarioError(
-                f"solver.max_iter must be a positive integer, got {solver.max_iter!r}")
-        self.solver = CascadeSolver(self.layout.num_variables, solver.cascade_options())
+        self.solver = CascadeSolver(self.layout.num_variables, config.solver.cascade_options())
         self.diagnostics_layout = DiagnosticsLayout(len(self.hierarchy.levels),
                                                     self.layout.num_feet,
                                                     len(self.hierarchy.tasks))

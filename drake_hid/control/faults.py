@@ -30,6 +30,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_hid.errors import ScenarioError
+from drake_hid.validation import check_integer, check_number
 
 
 @dataclass
@@ -65,8 +66,7 @@ class FaultsConfig:
 
     def validate(self, key: str = "faults") -> None:
         """Raises ScenarioError naming the key, the value and what is valid."""
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ScenarioError(f"{key}.seed must be an integer >= 0, got {self.seed!r}")
+        check_integer(f"{key}.seed", self.seed, minimum=0)
         for name in ("solver_failure_rate", "corrupted_solution_rate", "state_dropout_rate"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and 0 <= value <= 1):
@@ -77,9 +77,7 @@ class FaultsConfig:
                 f"one fault at most), got {self.solver_failure_rate} + "
                 f"{self.corrupted_solution_rate}")
         for name in ("state_stuck_start_s", "state_stuck_duration_s"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ScenarioError(f"{key}.{name} must be a finite time >= 0 [s], got {value!r}")
+            check_number(f"{key}.{name}", getattr(self, name), 0.0)
         fraction = self.torque_limit_fraction
         if not (isinstance(fraction, (int, float)) and math.isfinite(fraction)
                 and 0 < fraction <= 1):

@@ -49,6 +49,7 @@ from drake_hid.errors import ScenarioError, SignalError
 from drake_hid.robot.quantities import RobotQuantities
 from drake_hid.tasks import References, TaskInputs, VariableLayout, support_rectangle
 from drake_hid.tasks.base import ReferenceLayout
+from drake_hid.validation import check_integer, check_number
 
 DISTRIBUTIONS = ("optimal", "min_torque")
 MotionTaskConfig = Union[T.CenterOfMass, T.Momentum, T.Posture]
@@ -95,18 +96,10 @@ class OrthogonalControllerConfig:
     polishing: bool = False
 
 
-def _check_number(key, value, minimum=None, strict=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise ScenarioError(f"{key} must be a finite number, got {value!r}")
-    if minimum is not None and (value < minimum or (strict and value == minimum)):
-        relation = ">" if strict else ">="
-        raise ScenarioError(f"{key} must be {relation} {minimum}, got {value}")
-
-
 def validate_orthogonal_config(config: OrthogonalControllerConfig,
                                key: str = "orthogonal_controller") -> None:
     """Raises ScenarioError naming the key, the value and what is valid for a bad setting."""
-    _check_number(f"{key}.period_s", config.period_s, 0.0, strict=True)
+    check_number(f"{key}.period_s", config.period_s, 0.0, strict=True)
     if config.distribution not in DISTRIBUTIONS:
         raise ScenarioError(f"{key}.distribution must be one of {list(DISTRIBUTIONS)}, "
                             f"got {config.distribution!r}")
@@ -117,33 +110,31 @@ def validate_orthogonal_config(config: OrthogonalControllerConfig,
         if not isinstance(task, (T.CenterOfMass, T.Momentum, T.Posture)):
             raise ScenarioError(f"{key}.tasks[{j}] must be !CenterOfMass, !Momentum or !Posture, "
                                 f"got {task!r}")
-        _check_number(f"{key}.tasks[{j}].weight", task.weight, 0.0, strict=True)
+        check_number(f"{key}.tasks[{j}].weight", task.weight, 0.0, strict=True)
     if not any(isinstance(task, T.Posture) for task in config.tasks):
         # Without a task on every DoF the least squares for qdd_d is not unique.
         raise ScenarioError(f"{key}.tasks must include a !Posture entry, got {config.tasks}")
-    _check_number(f"{key}.torque_weight", config.torque_weight, 0.0, strict=True)
+    check_number(f"{key}.torque_weight", config.torque_weight, 0.0, strict=True)
     weights = list(config.wrench_weight)
     if len(weights) != 6:
         raise ScenarioError(f"{key}.wrench_weight must be 6 numbers >= 0 "
                             f"[moment x, y, z, force x, y, z], got {weights}")
     for j, w in enumerate(weights):
-        _check_number(f"{key}.wrench_weight[{j}]", w, 0.0)
-    _check_number(f"{key}.friction.coefficient", config.friction.coefficient, 0.0, strict=True)
+        check_number(f"{key}.wrench_weight[{j}]", w, 0.0)
+    check_number(f"{key}.friction.coefficient", config.friction.coefficient, 0.0, strict=True)
     cop = config.center_of_pressure
     if len(cop.x_range_m) != 2 or not cop.x_range_m[0] < cop.x_range_m[1]:
         raise ScenarioError(f"{key}.center_of_pressure.x_range_m must be [min, max] with "
                             f"min < max, got {cop.x_range_m}")
-    _check_number(f"{key}.center_of_pressure.inner_half_width_m", cop.inner_half_width_m, 0.0)
-    _check_number(f"{key}.center_of_pressure.outer_half_width_m", cop.outer_half_width_m, 0.0)
-    _check_number(f"{key}.center_of_pressure.shrink", cop.shrink, 0.0, strict=True)
+    check_number(f"{key}.center_of_pressure.inner_half_width_m", cop.inner_half_width_m, 0.0)
+    check_number(f"{key}.center_of_pressure.outer_half_width_m", cop.outer_half_width_m, 0.0)
+    check_number(f"{key}.center_of_pressure.shrink", cop.shrink, 0.0, strict=True)
     if cop.shrink > 1:
         raise ScenarioError(f"{key}.center_of_pressure.shrink must be in (0, 1], got {cop.shrink}")
-    _check_number(f"{key}.min_normal_force_n", config.min_normal_force_n, 0.0)
-    _check_number(f"{key}.eps_abs", config.eps_abs, 0.0, strict=True)
-    _check_number(f"{key}.eps_rel", config.eps_rel, 0.0)
-    if isinstance(config.max_iter, bool) or not isinstance(config.max_iter, int) \
-            or config.max_iter <= 0:
-        raise ScenarioError(f"{key}.max_iter must be a positive integer, got {config.max_iter!r}")
+    check_number(f"{key}.min_normal_force_n", config.min_normal_force_n, 0.0)
+    check_number(f"{key}.eps_abs", config.eps_abs, 0.0, strict=True)
+    check_number(f"{key}.eps_rel", config.eps_rel, 0.0)
+    check_integer(f"{key}.max_iter", config.max_iter)
 
 
 @dataclass

@@ -4,6 +4,7 @@
 import numpy as np
 
 from drake_hid.errors import ScenarioError, SignalError
+from drake_hid.validation import check_number
 
 
 def as_vector(values, size: int, key: str) -> np.ndarray:
@@ -19,16 +20,14 @@ def as_vector(values, size: int, key: str) -> np.ndarray:
 
 
 def check_nonnegative(config, keys, where: str) -> None:
+    """Each of `keys` of the sensor's `config` is a finite number >= 0."""
     for key in keys:
-        value = getattr(config, key)
-        if not (np.isfinite(value) and value >= 0):
-            raise ScenarioError(f"{key} must be >= 0, got {value} (scenario key {where}.{key})")
+        check_number(f"{where}.{key}", getattr(config, key), 0.0)
 
 
 def check_period(config, where: str) -> None:
-    if not (config.update_period > 0):
-        raise ScenarioError(f"update_period must be > 0, got {config.update_period} "
-                            f"(scenario key {where}.update_period)")
+    """The sensor's `update_period` is a finite number > 0 [s]."""
+    check_number(f"{where}.update_period", config.update_period, 0.0, strict=True)
 
 
 def check_finite(name: str, value: np.ndarray, time: float) -> None:

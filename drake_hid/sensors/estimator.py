@@ -17,6 +17,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_hid.errors import ScenarioError, SignalError
+from drake_hid.validation import check_number
 
 
 ESTIMATOR_KINDS = ("complementary", "ekf")
@@ -70,8 +71,7 @@ class EkfConfig:
         for name, value in vars(self).items():
             if name == "fuse_orientation":
                 continue
-            if not (math.isfinite(value) and value > 0):
-                raise ScenarioError(f"{where}.{name} must be a finite number > 0, got {value}")
+            check_number(f"{where}.{name}", value, 0.0, strict=True)
 
 
 @dataclass

@@ -30,6 +30,7 @@ from drake_hid.sensors import (
 from drake_hid.sensors.estimator import EstimatorConfig
 from drake_hid.sim.model_error import ModelErrorConfig
 from drake_hid.tasks import EquationsOfMotion, Momentum
+from drake_hid.validation import check_integer, check_number, check_one_of
 from drake_hid.viz.overlays import VisualizationConfig, validate_visualization
 
 ACTUATORS = ("ideal", "hydraulic")
@@ -238,19 +239,6 @@ class Scenario:
     model_error: ModelErrorConfig = field(default_factory=ModelErrorConfig)
 
 
-def _finite(key, value, minimum=None, strict=False):
-    if not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ScenarioError(f"{key} must be a finite number, got {value!r}")
-    if minimum is not None and (value < minimum or (strict and value == minimum)):
-        relation = ">" if strict else ">="
-        raise ScenarioError(f"{key} must be {relation} {minimum}, got {value}")
-
-
-def _one_of(key, value, valid):
-    if value not in valid:
-        raise ScenarioError(f"{key} must be one of {list(valid)}, got {value!r}")
-
-
 def _non_finite(value, key):
     """(key, value) of the first number in `value` (a dataclass, list, mapping or scalar) that
     is not finite, else None."""
@@ -281,45 +269,45 @@ def validate(scenario: Scenario) -> Scenario:
     if bad is not None:
         raise ScenarioError(f"{bad[0]} must be a finite number, got {bad[1]!r} (no value of a "
                             f"scenario may be nan or inf)")
-    _finite("duration_s", scenario.duration_s, 0.0, strict=True)
-    _one_of("loop", scenario.loop, LOOPS)
+    check_number("duration_s", scenario.duration_s, 0.0, strict=True)
+    check_one_of("loop", scenario.loop, LOOPS)
     if not isinstance(scenario.delay_ticks, int) or not 0 <= scenario.delay_ticks <= 100:
         raise ScenarioError(f"delay_ticks must be an integer from 0 to 100 (controller ticks), "
                             f"got {scenario.delay_ticks!r}")
-    _one_of("actuator", scenario.actuator, ACTUATORS)
-    _one_of("controller", scenario.controller, CONTROLLERS)
+    check_one_of("actuator", scenario.actuator, ACTUATORS)
+    check_one_of("controller", scenario.controller, CONTROLLERS)
     if not isinstance(scenario.random_seed, int) or scenario.random_seed < 0:
         raise ScenarioError(f"random_seed must be an integer >= 0, got {scenario.random_seed!r}")
-    _one_of("robot.variant", scenario.robot.variant, VARIANTS)
+    check_one_of("robot.variant", scenario.robot.variant, VARIANTS)
     if scenario.robot.description and not isinstance(scenario.robot.description, str):
         raise ScenarioError(f"robot.description must be a file name, got "
                             f"{scenario.robot.description!r}")
     plant = scenario.plant
-    _finite("plant.time_step", plant.time_step, 0.0, strict=True)
+    check_number("plant.time_step", plant.time_step, 0.0, strict=True)
     if plant.time_step > 1e-3 + 1e-12:
         raise ScenarioError(f"plant.time_step must be <= 0.001 s, got {plant.time_step}")
-    _one_of("plant.discrete_contact_approximation", plant.discrete_contact_approximation,
+    check_one_of("plant.discrete_contact_approximation", plant.discrete_contact_approximation,
             CONTACT_APPROXIMATIONS)
-    _one_of("plant.contact_model", plant.contact_model, CONTACT_MODELS)
+    check_one_of("plant.contact_model", plant.contact_model, CONTACT_MODELS)
     if plant.contact_model == "hydroelastic":
         raise ScenarioError(
             "plant.contact_model 'hydroelastic' needs hydroelastic geometry, and the robot "
             "models' feet have only point-contact spheres; use 'point' or "
             "'hydroelastic_with_fallback' (point contact where no hydroelastic geometry is)")
-    _finite("plant.friction_coefficient", plant.friction_coefficient, 0.0, strict=True)
-    _finite("plant.ground_slope_rad", plant.ground_slope_rad)
+    check_number("plant.friction_coefficient", plant.friction_coefficient, 0.0, strict=True)
+    check_number("plant.ground_slope_rad", plant.ground_slope_rad)
     if abs(plant.ground_slope_rad) >= 0.6:
         raise ScenarioError(
             f"plant.ground_slope_rad must be within (-0.6, 0.6), got {plant.ground_slope_rad}")
-    _finite("plant.penetration_allowance", plant.penetration_allowance, 0.0, strict=True)
+    check_number("plant.penetration_allowance", plant.penetration_allowance, 0.0, strict=True)
     controller = scenario.hierarchical_controller
-    _finite("hierarchical_controller.period_s", controller.period_s, 0.0, strict=True)
+    controller.validate("hierarchical_controller")
     bench = scenario.torque_bench
     if bench.enabled:
-        _finite("torque_bench.frequency_hz", bench.frequency_hz, 0.0, strict=True)
-        _finite("torque_bench.amplitude_nm", bench.amplitude_nm, 0.0, strict=True)
-        _finite("torque_bench.settle_s", bench.settle_s, 0.0)
-        _finite("torque_bench.initial_position", bench.initial_position)
+        check_number("torque_bench.frequency_hz", bench.frequency_hz, 0.0, strict=True)
+        check_number("torque_bench.amplitude_nm", bench.amplitude_nm, 0.0, strict=True)
+        check_number("torque_bench.settle_s", bench.settle_s, 0.0)
+        check_number("torque_bench.initial_position", bench.initial_position)
         if bench.settle_s >= scenario.duration_s:
             raise ScenarioError(
                 f"torque_bench.settle_s ({bench.settle_s}) must be shorter than duration_s "
@@ -354,21 +342,12 @@ def validate(scenario: Scenario) -> Scenario:
                 "hierarchical_controller.levels has !EquationsOfMotion {} but "
                 "substitute_torques is true: the substituted hierarchy has no tau to constrain; "
                 "set substitute_torques: false or remove the task")
-    solver = controller.solver
-    _finite("hierarchical_controller.solver.eps_abs", solver.eps_abs, 0.0, strict=True)
-    _finite("hierarchical_controller.solver.eps_rel", solver.eps_rel, 0.0)
-    if not isinstance(solver.max_iter, int) or solver.max_iter <= 0:
-        raise ScenarioError(
-            f"hierarchical_controller.solver.max_iter must be a positive integer, "
-            f"got {solver.max_iter!r}")
     validate_orthogonal_config(scenario.orthogonal_controller)
     for j, task in enumerate(scenario.orthogonal_controller.tasks):
         check_task_config(task, f"orthogonal_controller.tasks[{j}]")
     validate_references(scenario.references)
     hydraulic = scenario.hydraulic
-    if not isinstance(hydraulic.substeps, int) or hydraulic.substeps < 1:
-        raise ScenarioError(
-            f"hydraulic.substeps must be an integer >= 1, got {hydraulic.substeps!r}")
+    check_integer("hydraulic.substeps", hydraulic.substeps)
     if hydraulic.gains_file and not pathlib.Path(hydraulic.gains_file).is_file():
         raise ScenarioError(
             f"hydraulic.gains_file {hydraulic.gains_file!r} does not exist (write one with "
@@ -386,8 +365,8 @@ def validate(scenario: Scenario) -> Scenario:
                             "the joint sensors and the IMU)")
     for k, push in enumerate(scenario.pushes):
         key = f"pushes[{k}]"
-        _finite(f"{key}.start_s", push.start_s, 0.0)
-        _finite(f"{key}.duration_s", push.duration_s, 0.0, strict=True)
+        check_number(f"{key}.start_s", push.start_s, 0.0)
+        check_number(f"{key}.duration_s", push.duration_s, 0.0, strict=True)
         for name in ("force_W", "p_BoBq_B"):
             values = getattr(push, name)
             if len(values) != 3 or not all(math.isfinite(float(v)) for v in values):
@@ -424,7 +403,7 @@ def validate(scenario: Scenario) -> Scenario:
             "enabled) takes neither: leave them at their defaults")
     check = controller.solution_check
     for name in ("newton_euler_tolerance", "contact_tolerance", "torque_tolerance"):
-        _finite(f"hierarchical_controller.solution_check.{name}", getattr(check, name), 0.0,
+        check_number(f"hierarchical_controller.solution_check.{name}", getattr(check, name), 0.0,
                 strict=True)
     return scenario
 

@@ -34,6 +34,7 @@ from pydrake.systems.framework import LeafSystem
 from drake_hid.errors import ScenarioError
 from drake_hid.geometry.polygons import convex_hull_2d, rectangle_corners
 from drake_hid.geometry.surface import surface_rotation_of
+from drake_hid.validation import check_number
 
 OVERLAY_ROOT = "/drake_hid_overlays"
 
@@ -107,9 +108,7 @@ def validate_visualization(config: VisualizationConfig, key: str = "visualizatio
         raise ScenarioError(
             f"{key}.publish_period_s must be within [1/240, 1] s, got {period!r}")
     for name in ("force_scale_m_per_n", "push_scale_m_per_n"):
-        scale = getattr(config, name)
-        if not isinstance(scale, (int, float)) or not math.isfinite(scale) or not scale > 0:
-            raise ScenarioError(f"{key}.{name} must be > 0, got {scale!r}")
+        check_number(f"{key}.{name}", getattr(config, name), 0.0, strict=True)
 
 
 def friction_pyramid_mesh(mu: float, height: float):
