@@ -173,6 +173,44 @@ class _Failure(Exception):
         self.max_violation = max_violation
 
 
+class _LevelRecord:
+    """One level's part of a solve: what the cascade found for it and the factorisation of its
+    rows on the current null space. The solver keeps one per level and resets it each call.
+
+    Attributes:
+        status: "", "closed_form", "deferred", "qp", "skipped" or "failed" (LevelSolution).
+        time_s: Wall time spent on the level [s], summed over the passes a backtrack makes.
+        iterations: OSQP iterations, summed likewise.
+        null_space_dim: Dimension of the null space the level leaves.
+        force_qp: A later level proved the level's deferral wrong: solve its QP.
+        entry: (y, Z, blocks, inherited, pending) as the level found them, where a backtrack
+            resumes.
+        inequalities: The level's inequality CascadeRows of this call.
+        equalities: Its equality CascadeRows.
+        residual: Bw y + bw at the entry y, shape (m_e,).
+        E: Bw Z, shape (m_e, r) (Bw itself when Z is the identity).
+        E_rank: E with its rows rescaled where the rank is found on rescaled rows, else E.
+        rank: The rank of E_rank.
+        Z_next: The null space left for later levels, before any saturated rows join it.
+        normal: NormalEquations of E (the last level's shortcut), or None.
+        row_space: factor.RowSpace of E (certified full row rank), or None.
+        svd: (U, s, Vt) of E_rank where neither shortcut applies, else None.
+    """
+
+    __slots__ = ("status", "time_s", "iterations", "null_space_dim", "force_qp", "entry",
+                 "inequalities", "equalities", "residual", "E", "E_rank", "rank", "Z_next",
+                 "normal", "row_space", "svd")
+
+    def reset(self, rows):
+        self.status = ""
+        self.time_s = 0.0
+        self.iterations = 0
+        self.null_space_dim = 0
+        self.force_qp = False
+        self.entry = None
+        self.inequalities, self.equalities = rows
+
+
 def _stack(blocks, num_variables):
     if not blocks:
         return np.zeros((0, num_variables)), np.zeros(0)
@@ -226,8 +264,29 @@ def _normal_equations(E, condition_limit=1e-4):
     return NormalEquations.factor(normal)
 
 
-def _max_excess(G, h, y):
-    return max_excess(G, h, y)
+def _backtrack(records, level_index):
+    """Returns to level_index: its QP is forced, its status and those below it cleared."""
+    records[level_index].force_qp = True
+    for record in records[level_index:]:
+        record.status = ""
+    return level_index
+
+
+def _level_solutions(levels, records, y):
+    """Each level's LevelSolution at the final y, in the units its rows were given in."""
+    solutions = []
+    for level, record in zip(levels, records):
+        inequalities, equalities = record.inequalities, record.equalities
+        solutions.append(LevelSolution(
+            name=level.name,
+            v=np.maximum(0.0, inequalities.user_matrix @ y + inequalities.user_offset),
+            w=equalities.user_matrix @ y + equalities.user_offset,
+            status=record.status,
+            solve_time_s=record.time_s,
+            iterations=record.iterations,
+            null_space_dim=record.null_space_dim,
+        ))
+    return solutions
 
 
 _SOLVERS_WARM = False
@@ -321,6 +380,11 @@ class CascadeSolver:
         # The first level's null-space basis; no Z is ever written in place.
         self._identity = np.eye(self.num_variables)
         self._identity.flags.writeable = False
+        # Where every solve starts: (y, Z, blocks, inherited, pending), y replaced by zeros each
+        # call (it becomes the solution's y); nothing in it is written in place.
+        self._top = (None, self._identity, [], _stack([], self.num_variables), ())
+        # One _LevelRecord per level, kept from call to call.
+        self._records: list[_LevelRecord] = []
 
     def forget_warm_starts(self) -> None:
         """Drops every level's previous solution, so that the next call starts cold (a new
@@ -347,31 +411,11 @@ class CascadeSolver:
                 (unless options.raise_on_failure is False).
         """
         start = time.perf_counter()
-        n = self.num_variables
-        options = self.options
-        for index, level in enumerate(levels):
-            columns = level.num_columns
-            if columns is not None and columns != n:
-                raise HqpError(
-                    f"level '{level.name}' (index {index}) has {columns} columns, "
-                    f"expected num_variables={n}",
-                    level_name=level.name, status="invalid")
-        # Raises HqpError for a NaN or inf written into a level's arrays since it was built.
-        rows = [level.cascade_rows(n, options.row_norm_range) for level in levels]
-        num_levels = len(levels)
-        statuses = [""] * num_levels
-        times = [0.0] * num_levels
-        iterations = [0] * num_levels
-        null_dims = [0] * num_levels
-        force_qp = [False] * num_levels
-        entry_state = [None] * num_levels
-
-        y = np.zeros(n)
-        Z = self._identity
-        blocks: list[_Block] = []
-        # The blocks' rows stacked: G y <= h.
-        inherited = _stack(blocks, n)
-        pending: tuple[int, ...] = ()
+        records = self._start(levels)
+        num_levels = len(records)
+        tolerance = self.options.violation_tolerance
+        _, Z, blocks, inherited, pending = self._top
+        y = np.zeros(self.num_variables)
         success = True
         k = 0
         while True:
@@ -380,203 +424,218 @@ class CascadeSolver:
                     break
                 # Nothing below the unconfirmed deferred levels proved them: the final y does
                 # not meet their rows, so re-solve the latest one.
-                k = self._backtrack(pending[-1], entry_state, force_qp, statuses)
-                y, Z, blocks, inherited, pending = entry_state[k]
+                k = _backtrack(records, pending[-1])
+                y, Z, blocks, inherited, pending = records[k].entry
+            record = records[k]
             level_start = time.perf_counter()
             # (blocks is never changed in place: each level that adds rows makes a new list.)
-            entry_state[k] = (y, Z, blocks, inherited, pending)
-            inequalities, equalities = rows[k]
-            # The inequality rows the cascade tests and passes down (rescaled where out of
-            # range); the equality rows of the level's objective (the user's).
-            Aw, aw = inequalities.scaled_matrix, inequalities.scaled_offset
-            Bw, bw = equalities.matrix, equalities.offset
-            num_ineq = Aw.shape[0]
-            num_eq = Bw.shape[0]
-            r = Z.shape[1]
-            if r == 0:
-                statuses[k] = "skipped"
-                null_dims[k] = 0
-                times[k] += time.perf_counter() - level_start
+            record.entry = (y, Z, blocks, inherited, pending)
+            if Z.shape[1] == 0:
+                record.status = "skipped"
+                record.null_space_dim = 0
+                record.time_s += time.perf_counter() - level_start
                 k += 1
                 continue
-
-            G, h = inherited
-            residual = Bw @ y + bw
-            identity = Z is self._identity
-            normal = row_space = None
-            if num_eq:
-                # (Z is the identity at the first level: E is then Bw itself, only read.)
-                E = Bw if identity else Bw @ Z
-                E_rank = E
-                normal = _normal_equations(E) if (
-                    k == num_levels - 1 and num_ineq == 0) else None
-                if normal is not None:
-                    # The last level needs no null space: a well-conditioned E of full column
-                    # rank leaves none, and its least-squares step is the normal equations'.
-                    rank = r
-                    Z_next = Z[:, :0]
-                else:
-                    # The rank (which rows are independent, what is left for later levels) is
-                    # found on the rescaled rows: by QR where full row rank can be certified,
-                    # else by SVD.
-                    if equalities.factors is None:
-                        row_space = full_row_rank(E, options.rank_tolerance)
-                    else:
-                        E_rank = equalities.factors[:, None] * E
-                    if row_space is not None:
-                        rank = row_space.rank
-                        Z_next = (row_space.null_space if identity
-                                  else Z @ row_space.null_space)
-                    else:
-                        U, s, Vt = np.linalg.svd(E_rank, full_matrices=True)
-                        rank = int(np.sum(
-                            s > options.rank_tolerance * max(1.0, s[0] if s.size else 0.0)))
-                        Z_next = Z @ Vt[rank:].T
-            else:
-                E = E_rank = np.zeros((0, r))
-                rank = 0
-                Z_next = Z
-
-            def least_squares_y():
-                if rank == 0:
-                    return y
-                if normal is not None:
-                    return y - Z @ normal.solve(E.T @ residual)
-                if row_space is not None:
-                    # Full row rank: the least-squares step solves E u = -residual exactly,
-                    # with the least norm (pinv(E) residual).
-                    step = row_space.minimum_norm_solution(residual)
-                    return y - (step if identity else Z @ step)
-                if equalities.factors is None:
-                    coefficients = (U[:, :rank].T @ residual) / s[:rank]
-                    return y - Z @ (Vt[:rank].T @ coefficients)
-                # Rescaled rows: the step minimises the level's own |E u + e| (the user's
-                # units) over the row space their rank found.
-                basis = Vt[:rank].T
-                coefficients = np.linalg.lstsq(E @ basis, -residual, rcond=None)[0]
-                return y + Z @ (basis @ coefficients)
-
-            y_next = None
-            status = "qp"
-            # Set where y_next was just found to meet every inherited row.
-            meets_inherited = False
-            if num_ineq == 0 and num_eq == 0:
-                y_next = y
-                status = "closed_form"
-            elif options.use_closed_form and not force_qp[k]:
-                if num_ineq and options.defer_inequalities:
-                    y_next = least_squares_y()
-                    status = "deferred"
-                else:
-                    candidate = least_squares_y()
-                    own_ok = num_ineq == 0 or np.max(Aw @ candidate + aw) <= \
-                        options.feasibility_tolerance
-                    if own_ok and _max_excess(G, h, candidate) <= 0.0:
-                        y_next = candidate
-                        status = "closed_form"
-                        meets_inherited = True
-                    elif (num_ineq == 0 and options.defer_equalities and Z_next.shape[1] > 0
-                          and k + 1 < num_levels):
-                        # Its least-squares set may still meet the inherited rows elsewhere.
-                        y_next = candidate
-                        status = "deferred"
-            elif num_ineq and options.defer_inequalities and not force_qp[k]:
-                # Deferral without closed forms: the equalities are still taken in closed form,
-                # since deferral is defined by it.
-                y_next = least_squares_y()
-                status = "deferred"
-
+            self._factor(record, y, Z, k == num_levels - 1)
+            y_next, status, meets_inherited = self._closed_form(
+                record, y, Z, inherited, k + 1 < num_levels)
             if y_next is None:
                 try:
-                    y_next, its = self._solve_qp(k, y, Z, E, residual, Aw, aw,
-                                                 inequalities.factors, G, h)
-                    iterations[k] += its
+                    y_next = self._solve_qp(k, record, y, Z, inherited)
                 except _Failure as failure:
-                    iterations[k] += failure.iterations
-                    times[k] += time.perf_counter() - level_start
+                    record.iterations += failure.iterations
+                    record.time_s += time.perf_counter() - level_start
                     if pending:
-                        k = self._backtrack(pending[-1], entry_state, force_qp, statuses)
-                        y, Z, blocks, inherited, pending = entry_state[k]
+                        k = _backtrack(records, pending[-1])
+                        y, Z, blocks, inherited, pending = records[k].entry
                         continue
                     success = False
-                    statuses[k] = "failed"
-                    details = {
-                        "level_index": k, "num_inequalities": num_ineq,
-                        "num_equalities": num_eq, "null_space_dim": r,
-                        "num_inherited_rows": G.shape[0], "A": levels[k].A, "a": levels[k].a,
-                        "B": levels[k].B, "b": levels[k].b,
-                        "max_violation": failure.max_violation,
-                    }
-                    if options.raise_on_failure:
-                        raise HqpError(
-                            f"level '{levels[k].name}' (index {k}; {num_ineq} inequality rows, "
-                            f"{num_eq} equality rows, null space {r}, {G.shape[0]} inherited "
-                            f"rows) could not be solved: {failure.status}",
-                            level_name=levels[k].name, status=failure.status, details=details)
-                    for j in range(k + 1, num_levels):
-                        statuses[j] = "skipped"
-                        null_dims[j] = r
-                    null_dims[k] = r
+                    self._fail(levels, records, k, failure, Z.shape[1], inherited[0].shape[0])
                     break
-
-            if num_ineq:
-                if status == "deferred":
-                    bound = -aw + options.feasibility_tolerance
-                    blocks = blocks + [_Block(Aw, bound, k, True)]
-                    inherited = _stack(blocks, n)
-                else:
-                    slack = np.maximum(0.0, Aw @ y_next + aw)
-                    saturated = slack > options.saturation_tolerance
-                    if np.any(saturated):
-                        # At the optimum a row with positive slack holds with equality (the
-                        # objective is at its minimum only if every row reaches its bound v_i*),
-                        # so it joins the null space instead of staying a thin inequality.
-                        Z_next = _null_space(np.vstack([E_rank, Aw[saturated] @ Z]), Z,
-                                             options.rank_tolerance)
-                        keep = ~saturated
-                        Aw_keep, aw_keep, slack_keep = Aw[keep], aw[keep], slack[keep]
-                    else:
-                        Aw_keep, aw_keep, slack_keep = Aw, aw, slack
-                    if Aw_keep.shape[0]:
-                        bound = slack_keep - aw_keep + options.feasibility_tolerance
-                        blocks = blocks + [_Block(Aw_keep, bound, k, False)]
-                        inherited = _stack(blocks, n)
+            Z_next, blocks, inherited = self._pass_down(record, k, status, y_next, Z, blocks,
+                                                        inherited)
             if status == "deferred":
                 pending = pending + (k,)
             if pending:
                 # (A level without inequalities adds no rows: then the check just made holds.)
-                if (meets_inherited and not num_ineq) or _max_excess(
-                        *inherited, y_next) <= options.violation_tolerance:
+                if (meets_inherited and not record.inequalities.scaled_matrix.shape[0]) or \
+                        max_excess(*inherited, y_next) <= tolerance:
                     # y_next meets every row: each deferred assumption is proven.
                     pending = ()
             y = y_next
             Z = Z_next
-            statuses[k] = status
-            null_dims[k] = Z.shape[1]
-            times[k] += time.perf_counter() - level_start
+            record.status = status
+            record.null_space_dim = Z.shape[1]
+            record.time_s += time.perf_counter() - level_start
             k += 1
-
-        level_solutions = []
-        for index, level in enumerate(levels):
-            inequalities, equalities = rows[index]
-            level_solutions.append(LevelSolution(
-                name=level.name,
-                v=np.maximum(0.0, inequalities.user_matrix @ y + inequalities.user_offset),
-                w=equalities.user_matrix @ y + equalities.user_offset,
-                status=statuses[index],
-                solve_time_s=times[index],
-                iterations=iterations[index],
-                null_space_dim=null_dims[index],
-            ))
-        return HqpSolution(y=y, levels=level_solutions, success=success,
+        return HqpSolution(y=y, levels=_level_solutions(levels, records, y), success=success,
                            solve_time_s=time.perf_counter() - start)
 
-    @staticmethod
-    def _backtrack(level_index, entry_state, force_qp, statuses):
-        force_qp[level_index] = True
-        for j in range(level_index, len(statuses)):
-            statuses[j] = ""
-        return level_index
+    def _start(self, levels):
+        """The levels' records, reset, with this call's rows (checked: the columns, NaN or inf
+        written into a level's arrays since it was built; HqpError otherwise)."""
+        n = self.num_variables
+        row_norm_range = self.options.row_norm_range
+        for index, level in enumerate(levels):
+            columns = level.num_columns
+            if columns is not None and columns != n:
+                raise HqpError(
+                    f"level '{level.name}' (index {index}) has {columns} columns, "
+                    f"expected num_variables={n}",
+                    level_name=level.name, status="invalid")
+        records = self._records
+        if len(records) != len(levels):
+            records = self._records = [_LevelRecord() for _ in levels]
+        for record, level in zip(records, levels):
+            record.reset(level.cascade_rows(n, row_norm_range))
+        return records
+
+    def _factor(self, record, y, Z, last):
+        """The level's equality rows on the null space Z: residual, E, rank, the null space
+        they leave, and the factorisation its least-squares step uses (on the record)."""
+        options = self.options
+        equalities = record.equalities
+        Bw, bw = equalities.matrix, equalities.offset
+        r = Z.shape[1]
+        record.residual = Bw @ y + bw
+        record.normal = record.row_space = record.svd = None
+        if not Bw.shape[0]:
+            record.E = record.E_rank = np.zeros((0, r))
+            record.rank = 0
+            record.Z_next = Z
+            return
+        identity = Z is self._identity
+        # (Z is the identity at the first level: E is then Bw itself, only read.)
+        E = Bw if identity else Bw @ Z
+        record.E = record.E_rank = E
+        if last and not record.inequalities.scaled_matrix.shape[0]:
+            record.normal = _normal_equations(E)
+            if record.normal is not None:
+                # The last level needs no null space: a well-conditioned E of full column rank
+                # leaves none, and its least-squares step is the normal equations'.
+                record.rank = r
+                record.Z_next = Z[:, :0]
+                return
+        # The rank (which rows are independent, what is left for later levels) is found on the
+        # rescaled rows: by QR where full row rank can be certified, else by SVD.
+        row_space = None
+        if equalities.factors is None:
+            row_space = full_row_rank(E, options.rank_tolerance)
+        else:
+            record.E_rank = equalities.factors[:, None] * E
+        if row_space is not None:
+            record.row_space = row_space
+            record.rank = row_space.rank
+            record.Z_next = row_space.null_space if identity else Z @ row_space.null_space
+            return
+        U, s, Vt = record.svd = np.linalg.svd(record.E_rank, full_matrices=True)
+        rank = record.rank = int(np.sum(
+            s > options.rank_tolerance * max(1.0, s[0] if s.size else 0.0)))
+        record.Z_next = Z @ Vt[rank:].T
+
+    def _least_squares_y(self, record, y, Z):
+        """y plus the level's least-squares step in Z (from _factor's factorisation)."""
+        rank = record.rank
+        if rank == 0:
+            return y
+        residual = record.residual
+        if record.normal is not None:
+            return y - Z @ record.normal.solve(record.E.T @ residual)
+        if record.row_space is not None:
+            # Full row rank: the least-squares step solves E u = -residual exactly, with the
+            # least norm (pinv(E) residual).
+            step = record.row_space.minimum_norm_solution(residual)
+            return y - (step if Z is self._identity else Z @ step)
+        U, s, Vt = record.svd
+        if record.equalities.factors is None:
+            coefficients = (U[:, :rank].T @ residual) / s[:rank]
+            return y - Z @ (Vt[:rank].T @ coefficients)
+        # Rescaled rows: the step minimises the level's own |E u + e| (the user's units) over
+        # the row space their rank found.
+        basis = Vt[:rank].T
+        coefficients = np.linalg.lstsq(record.E @ basis, -residual, rcond=None)[0]
+        return y + Z @ (basis @ coefficients)
+
+    def _closed_form(self, record, y, Z, inherited, levels_below):
+        """The level's step without a QP where one is exact: (y_next, status, meets_inherited),
+        meets_inherited True where y_next was just found to meet every inherited row; y_next
+        None (status "qp") where the level needs its QP."""
+        options = self.options
+        inequalities = record.inequalities
+        num_ineq = inequalities.scaled_matrix.shape[0]
+        if num_ineq == 0 and record.equalities.matrix.shape[0] == 0:
+            return y, "closed_form", False
+        if not record.force_qp and num_ineq and options.defer_inequalities:
+            # (Without closed forms too: the equalities are still taken in closed form, since
+            # deferral is defined by it.)
+            return self._least_squares_y(record, y, Z), "deferred", False
+        if options.use_closed_form and not record.force_qp:
+            candidate = self._least_squares_y(record, y, Z)
+            own_ok = num_ineq == 0 or np.max(
+                inequalities.scaled_matrix @ candidate + inequalities.scaled_offset
+            ) <= options.feasibility_tolerance
+            if own_ok and max_excess(*inherited, candidate) <= 0.0:
+                return candidate, "closed_form", True
+            if (num_ineq == 0 and options.defer_equalities and record.Z_next.shape[1] > 0
+                    and levels_below):
+                # Its least-squares set may still meet the inherited rows elsewhere.
+                return candidate, "deferred", False
+        return None, "qp", False
+
+    def _pass_down(self, record, k, status, y_next, Z, blocks, inherited):
+        """What the level leaves the levels below: (Z_next, blocks, inherited), its
+        inequalities added to the inherited rows (at slack 0 if deferred, else at their
+        optimal slacks, the saturated ones moved into the null space's rows)."""
+        options = self.options
+        Z_next = record.Z_next
+        Aw, aw = record.inequalities.scaled_matrix, record.inequalities.scaled_offset
+        if not Aw.shape[0]:
+            return Z_next, blocks, inherited
+        if status == "deferred":
+            bound = -aw + options.feasibility_tolerance
+            blocks = blocks + [_Block(Aw, bound, k, True)]
+            return Z_next, blocks, _stack(blocks, self.num_variables)
+        slack = np.maximum(0.0, Aw @ y_next + aw)
+        saturated = slack > options.saturation_tolerance
+        if np.any(saturated):
+            # At the optimum a row with positive slack holds with equality (the objective is at
+            # its minimum only if every row reaches its bound v_i*), so it joins the null space
+            # instead of staying a thin inequality.
+            Z_next = _null_space(np.vstack([record.E_rank, Aw[saturated] @ Z]), Z,
+                                 options.rank_tolerance)
+            keep = ~saturated
+            Aw, aw, slack = Aw[keep], aw[keep], slack[keep]
+        if Aw.shape[0]:
+            bound = slack - aw + options.feasibility_tolerance
+            blocks = blocks + [_Block(Aw, bound, k, False)]
+            inherited = _stack(blocks, self.num_variables)
+        return Z_next, blocks, inherited
+
+    def _fail(self, levels, records, k, failure, r, num_inherited):
+        """Level k's QP failed with nothing to backtrack to: raises HqpError, or (if the
+        options ask not to) marks it failed and the levels below it skipped."""
+        options = self.options
+        level = levels[k]
+        num_ineq = records[k].inequalities.scaled_matrix.shape[0]
+        num_eq = records[k].equalities.matrix.shape[0]
+        records[k].status = "failed"
+        details = {
+            "level_index": k, "num_inequalities": num_ineq,
+            "num_equalities": num_eq, "null_space_dim": r,
+            "num_inherited_rows": num_inherited, "A": level.A, "a": level.a,
+            "B": level.B, "b": level.b,
+            "max_violation": failure.max_violation,
+        }
+        if options.raise_on_failure:
+            raise HqpError(
+                f"level '{level.name}' (index {k}; {num_ineq} inequality rows, "
+                f"{num_eq} equality rows, null space {r}, {num_inherited} inherited "
+                f"rows) could not be solved: {failure.status}",
+                level_name=level.name, status=failure.status, details=details)
+        for record in records[k + 1:]:
+            record.status = "skipped"
+            record.null_space_dim = r
+        records[k].null_space_dim = r
 
     def _preconditioner(self, E, r):
         """Returns T (r, r) with E T of unit singular values where E has rank, else identity."""
@@ -590,13 +649,19 @@ class CascadeSolver:
             return np.eye(r)
         return Vt.T * (1.0 / np.maximum(scales, 1e-3 * largest))
 
-    def _solve_qp(self, k, y, Z, E, residual, Aw, aw, slack_factors, G, h):
-        """Solves level k's QP over y + Z u; returns (y_next, iterations) or raises _Failure.
+    def _solve_qp(self, k, record, y, Z, inherited):
+        """Solves level k's QP over y + Z u (its rows and factorisation on record, the rows
+        G y <= h inherited); returns y_next, the iterations added to record, or raises _Failure.
 
-        Aw, aw are the inequality rows, rescaled where slack_factors (or None) says so; the
+        The inequality rows Aw, aw are rescaled where their factors (or None) say so; the
         slacks v stay in the units of the level's objective (CascadeRows.matrix): row i reads
         Aw_i (y + Z u) + aw_i <= factor_i v_i.
         """
+        G, h = inherited
+        inequalities = record.inequalities
+        Aw, aw = inequalities.scaled_matrix, inequalities.scaled_offset
+        slack_factors = inequalities.factors
+        E, residual = record.E, record.residual
         options = self.options
         r = Z.shape[1]
         num_ineq = Aw.shape[0]
@@ -638,12 +703,13 @@ class CascadeSolver:
         if x is None:
             raise _Failure(status, iterations, infeasible)
         y_next = y + Z_T @ x[:r]
-        excess = _max_excess(G, h, y_next)
+        excess = max_excess(G, h, y_next)
         if excess > options.violation_tolerance:
             raise _Failure(f"{status}, but inherited rows violated by {excess:.3g}",
                            iterations, False, max_violation=excess)
         program.last_y = y_next
-        return y_next, iterations
+        record.iterations += iterations
+        return y_next
 
 
 def solve(levels: Sequence[Level], num_variables: int, *,
