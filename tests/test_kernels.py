@@ -10,7 +10,7 @@ import pytest
 
 from drake_hid.control.kernels import (contact_checks, max_abs_affine, newton_euler_residual,
                                        torque_limit_excess)
-from drake_hid.hqp.kernels import max_excess, squared_row_norm_range
+from drake_hid.hqp.kernels import level_squared_norms, max_excess, squared_row_norm_range
 from drake_hid.robot.kernels import centroidal_momentum
 from drake_hid.robot.quantities import skew
 from drake_hid.tasks.kernels import (center_of_mass_rows, contact_rows, momentum_rows,
@@ -137,6 +137,23 @@ def test_contact_checks_against_the_wrench_in_the_frames(seed):
         assert close(cops[3 * i:3 * i + 3], p_WS[i] + R[i] @ np.array([x, y, 0.0]))
     assert math.isclose(friction, expected_friction, rel_tol=1e-12, abs_tol=1e-12)
     assert math.isclose(cop, expected_cop, rel_tol=1e-12, abs_tol=1e-12)
+
+
+def test_level_squared_norms_are_both_kinds_row_ranges_and_offset_norms():
+    """One call gives what squared_row_norm_range gives for each kind and each offset's a'a
+    (to rounding: a loop against numpy's dot); no rows give (inf, 0) and 0; an inf offset
+    entry gives inf, a NaN one NaN."""
+    A, a = RNG.normal(size=(7, 4)), RNG.normal(size=7)
+    B, b = RNG.normal(size=(3, 4)), RNG.normal(size=3)
+    values = level_squared_norms(A, a, B, b)
+    assert values[0:2] == squared_row_norm_range(A) and values[3:5] == squared_row_norm_range(B)
+    assert math.isclose(values[2], a @ a, rel_tol=1e-14)
+    assert math.isclose(values[5], b @ b, rel_tol=1e-14)
+    assert level_squared_norms(np.zeros((0, 4)), np.zeros(0), B, b)[0:3] == (math.inf, 0.0, 0.0)
+    b[1] = np.inf
+    assert level_squared_norms(A, a, B, b)[5] == math.inf
+    a[0] = np.nan
+    assert math.isnan(level_squared_norms(A, a, B, b)[2])
 
 
 def test_row_norms_and_excess_report_nan_and_skip_zero_rows():

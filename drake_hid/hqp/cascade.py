@@ -277,10 +277,13 @@ def _level_solutions(levels, records, y):
     solutions = []
     for level, record in zip(levels, records):
         inequalities, equalities = record.inequalities, record.equalities
+        # (A kind without rows needs no products: its array is empty.)
         solutions.append(LevelSolution(
             name=level.name,
-            v=np.maximum(0.0, inequalities.user_matrix @ y + inequalities.user_offset),
-            w=equalities.user_matrix @ y + equalities.user_offset,
+            v=np.maximum(0.0, inequalities.user_matrix @ y + inequalities.user_offset)
+            if inequalities.user_offset.shape[0] else np.zeros(0),
+            w=equalities.user_matrix @ y + equalities.user_offset
+            if equalities.user_offset.shape[0] else np.zeros(0),
             status=record.status,
             solve_time_s=record.time_s,
             iterations=record.iterations,
@@ -497,13 +500,14 @@ class CascadeSolver:
         equalities = record.equalities
         Bw, bw = equalities.matrix, equalities.offset
         r = Z.shape[1]
-        record.residual = Bw @ y + bw
         record.normal = record.row_space = record.svd = None
         if not Bw.shape[0]:
+            record.residual = np.zeros(0)
             record.E = record.E_rank = np.zeros((0, r))
             record.rank = 0
             record.Z_next = Z
             return
+        record.residual = Bw @ y + bw
         identity = Z is self._identity
         # (Z is the identity at the first level: E is then Bw itself, only read.)
         E = Bw if identity else Bw @ Z

@@ -49,3 +49,21 @@ def max_excess(G, h, y):
             return total  # NaN: no comparison with it holds
         largest = max(largest, total)
     return largest
+
+
+@kernel
+def squared_norm(vector):
+    """vector'vector, as a loop (inf where it overflows, NaN if an entry is NaN)."""
+    total = 0.0
+    for i in range(vector.shape[0]):
+        total += vector[i] * vector[i]
+    return total
+
+
+@kernel
+def level_squared_norms(A, a, B, b):
+    """A level's row check in one call: squared_row_norm_range(A), a'a,
+    squared_row_norm_range(B), b'b (six values)."""
+    a_shortest, a_longest = squared_row_norm_range(A)
+    b_shortest, b_longest = squared_row_norm_range(B)
+    return a_shortest, a_longest, squared_norm(a), b_shortest, b_longest, squared_norm(b)

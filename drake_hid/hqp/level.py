@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drake_hid.errors import HqpError
-from drake_hid.hqp.kernels import squared_row_norm_range
+from drake_hid.hqp.kernels import level_squared_norms
 from drake_hid.hqp.rows import CascadeRows, non_finite_rows_error, rescaled_rows
 
 def _describe_shape(value):
@@ -223,16 +223,19 @@ class Level:
         B, b = self.weighted_equalities(num_variables)
         lower, upper = row_norm_range
         # The shortest and longest squared row norm over both kinds of rows; NaN if an entry is
-        # NaN, inf if one is infinite (or a square overflowed).
-        shortest, longest = np.inf, 0.0
-        for kind, matrix, offset in ((0, A, a), (1, B, b)):
-            if matrix.shape[0] == 0:
-                continue
-            row_min, row_max = squared_row_norm_range(matrix)
-            if not (math.isfinite(row_max) and math.isfinite(offset @ offset)):
-                self._raise_if_not_finite(kind)
-            shortest = min(shortest, row_min)
-            longest = max(longest, row_max)
+        # NaN, inf if one is infinite (or a square overflowed). One kernel call for both kinds.
+        a_shortest, a_longest, a_squared, b_shortest, b_longest, b_squared = \
+            level_squared_norms(A, a, B, b)
+        shortest, longest = math.inf, 0.0
+        if A.shape[0]:
+            if not (math.isfinite(a_longest) and math.isfinite(a_squared)):
+                self._raise_if_not_finite(0)
+            shortest, longest = a_shortest, a_longest
+        if B.shape[0]:
+            if not (math.isfinite(b_longest) and math.isfinite(b_squared)):
+                self._raise_if_not_finite(1)
+            shortest = min(shortest, b_shortest)
+            longest = max(longest, b_longest)
         weighted = ((A, a), (B, b))
         if (lower * lower <= shortest and longest <= upper * upper
                 or A.shape[0] + B.shape[0] == 0):
