@@ -383,9 +383,8 @@ class CascadeSolver:
         # The first level's null-space basis; no Z is ever written in place.
         self._identity = np.eye(self.num_variables)
         self._identity.flags.writeable = False
-        # Where every solve starts: (y, Z, blocks, inherited, pending), y replaced by zeros each
-        # call (it becomes the solution's y); nothing in it is written in place.
-        self._top = (None, self._identity, [], _stack([], self.num_variables), ())
+        # No inherited rows (G, h), where every solve starts; never written in place.
+        self._no_rows = _stack([], self.num_variables)
         # One _LevelRecord per level, kept from call to call.
         self._records: list[_LevelRecord] = []
 
@@ -417,8 +416,10 @@ class CascadeSolver:
         records = self._start(levels)
         num_levels = len(records)
         tolerance = self.options.violation_tolerance
-        _, Z, blocks, inherited, pending = self._top
-        y = np.zeros(self.num_variables)
+        # The cascade's state as a level finds it: y, its null space Z, the inherited rows
+        # (blocks, and stacked as G y <= h), the unconfirmed deferred levels.
+        y, Z, blocks, inherited, pending = (np.zeros(self.num_variables), self._identity, [],
+                                            self._no_rows, ())
         success = True
         k = 0
         while True:
