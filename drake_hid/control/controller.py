@@ -8,8 +8,11 @@ actuators. When the plant sees them depends on the plant's `use_sampled_output_p
 reaches at t + 1 ms and its torques drive the step from there (no delay); without sampled ports
 they reach the plant one tick later, as on hardware.
 
-The solver's persistent programs live in a Python attribute of the system: a controller instance
-must not be simulated in two contexts at once (clone the Diagram by building it again instead).
+What a tick leaves for the next lives in the Context: the held torques (the `actuation` state),
+the failed ticks (in the `diagnostics` state), the refused solutions, the CoM error integral
+(discrete state) and the cascade's warm starts (abstract state), so two Contexts of one Diagram
+simulate independently. The solver's programs stay in the system: their coefficients are written
+before every solve.
 """
 
 
@@ -19,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import List
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_hid.control.faults import FaultsConfig, SolverFaults
@@ -229,39 +233,49 @@ class BalanceControllerSystem(LeafSystem):
                                   diagnostics_size, period_s):
         self.state_port = self.DeclareVectorInputPort("estimated_state", state_size)
         self.references_port = self.DeclareVectorInputPort("references", reference_size)
-        # What the controller keeps outside the Context: the last good torques it holds and
-        # the failed ticks so far (reset by the initialization event).
+        # The tick's working copies of the held torques and the failed-tick count: loaded from
+        # the Context before `compute` (the `actuation` state and the `_failures_index` state)
+        # and zeroed by the initialization event. Attributes so that `compute`
+        # also runs outside a Context (tests, benchmarks); none is read before it is loaded.
         self._torques = np.zeros(num_actuators)
         self._failures = 0
         self._tick_time = 0.0
         self._actuation_index = self.DeclareDiscreteState(num_actuators)
         self._diagnostics_index = self.DeclareDiscreteState(diagnostics_size)
+        # The failed ticks so far (a count).
+        self._failures_index = self.DeclareDiscreteState(1)
         self.DeclareStateOutputPort("actuation", self._actuation_index)
         self.DeclareStateOutputPort("diagnostics", self._diagnostics_index)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
 
     def _initialize(self, context, discrete_state):
-        """A new simulation starts from nothing the last one left (`_reset`), then ticks."""
-        self._reset(discrete_state)
-        return self._update(context, discrete_state)
-
-    def _reset(self, discrete_state):
-        """No held torques, no failed ticks, no warm starts (they live outside the Context)."""
-        self._torques[:] = 0.0
-        self._failures = 0
-        # A subclass need not have a solver, nor one with warm starts.
-        forget = getattr(getattr(self, "solver", None), "forget_warm_starts", None)
-        if forget is not None:
-            forget()
+        """A new simulation starts from nothing a previous one left in the Context (no held
+        torques, no failed ticks, `_load_state` with `initializing`), then ticks."""
+        return self._tick(context, discrete_state, initializing=True)
 
     def _update(self, context, discrete_state):
+        return self._tick(context, discrete_state, initializing=False)
+
+    def _load_state(self, context, initializing: bool) -> None:
+        """Loads what the last tick left in `context` into the tick's working copies (zeros
+        when `initializing`); a subclass with more state extends it."""
+        if initializing:
+            self._torques[:] = 0.0
+            self._failures = 0
+        else:
+            self._torques[:] = context.get_discrete_state(self._actuation_index).get_value()
+            self._failures = int(context.get_discrete_state(self._failures_index).get_value()[0])
+
+    def _tick(self, context, discrete_state, initializing: bool):
+        self._load_state(context, initializing)
         self._tick_time = context.get_time()
         x = self.state_port.Eval(context)
         refs = self.references_port.Eval(context)
         torques, diagnostics = self.compute(x, refs)
         discrete_state.get_mutable_vector(self._actuation_index).SetFromVector(torques)
         discrete_state.get_mutable_vector(self._diagnostics_index).SetFromVector(diagnostics)
+        discrete_state.get_mutable_vector(self._failures_index).SetAtIndex(0, self._failures)
         return EventStatus.Succeeded()
 
     def compute(self, x, refs):
@@ -387,8 +401,9 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         self._negative_torque_limits = -robot.torque_limits
         self._y = np.zeros(self.layout.num_variables)
         self._solver_faults = SolverFaults(faults or FaultsConfig(), config.period_s)
-        # Solutions refused by check_solution since the simulation started, and the last
-        # refusal's reason ('' when the last solution passed).
+        # Solutions refused by check_solution since the simulation started (the tick's working
+        # copy of the `_rejected_index` state, as `_failures`), and the last tick's refusal
+        # reason ('' when its solution passed; a report of the tick, read by nothing).
         self.rejected_solutions = 0
         self.last_rejection = ""
 
@@ -403,36 +418,55 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         # (One integrating momentum task at most: the scenario's validation refuses more.)
         self._integrating = [t for t in self.hierarchy.find_tasks("momentum") if t.integrates]
         self._integral_index = self.DeclareDiscreteState(3)
+        # The refused solutions so far (a count).
+        self._rejected_index = self.DeclareDiscreteState(1)
+        # The cascade's warm starts (`CascadeSolver.warm_starts`): a dict of arrays, which only
+        # abstract state holds. Each tick points the solver at its Context's dict, which the
+        # solve then updates in place: a discrete update may not write abstract state, and an
+        # unrestricted one would run before the plant's discrete step of the same time and so
+        # change what the plant sees. Nothing else reads the dict, so no cache goes stale.
+        self._warm_starts_index = self.DeclareAbstractState(AbstractValue.Make({}))
+        # The tick's working copy of the integral (loaded from the Context each tick).
         self._integral = np.zeros(3)
-        self._initializing = True
 
-    def _reset(self, discrete_state):
-        """As the base class, and no rejected solutions and a zero CoM error integral: the
-        initialisation tick runs on a zero integral and integrates nothing (the periodic tick
-        at t = 0 does)."""
-        super()._reset(discrete_state)
-        self.rejected_solutions = 0
-        self._initializing = True
+    def _load_state(self, context, initializing: bool) -> None:
+        """As the base class, and the refused solutions, the CoM error integral and the warm
+        starts: none, zero and none when `initializing` (the initialisation tick runs on a zero
+        integral and integrates nothing; the periodic tick at t = 0 does)."""
+        super()._load_state(context, initializing)
+        self.solver.warm_starts = context.get_abstract_state(
+            self._warm_starts_index).get_value()
+        if initializing:
+            self.rejected_solutions = 0
+            self._integral[:] = 0.0
+            self.solver.forget_warm_starts()
+        else:
+            self.rejected_solutions = int(
+                context.get_discrete_state(self._rejected_index).get_value()[0])
+            self._integral[:] = context.get_discrete_state(self._integral_index).get_value()
+        self.inputs.com_error_integral[:] = self._integral
 
-    def _update(self, context, discrete_state):
+    def _tick(self, context, discrete_state, initializing: bool):
         """The tick, and then the CoM error integral for the next one: integrated while the
         error is within the momentum task's window, clamped to its bound."""
         integral = self._integral
-        if self._initializing:
-            integral[:] = 0.0
-        else:
-            integral[:] = context.get_discrete_state(self._integral_index).get_value()
-        self.inputs.com_error_integral[:] = integral
-        status = super()._update(context, discrete_state)
-        if self._integrating and not self._initializing:
+        status = super()._tick(context, discrete_state, initializing)
+        discrete_state.get_mutable_vector(self._rejected_index).SetAtIndex(
+            0, self.rejected_solutions)
+        if self._integrating and not initializing:
             task = self._integrating[0]
             error = self.references.com_position - self.robot.p_WCcm
             if np.linalg.norm(error) < task.config.integral_window_m:
                 integral += self.config.period_s * error
             np.clip(integral, -task.integral_bound, task.integral_bound, out=integral)
         discrete_state.get_mutable_vector(self._integral_index).SetFromVector(integral)
-        self._initializing = False
         return status
+
+    def RejectedSolutions(self, root_context) -> int:
+        """The solutions the solution check refused so far in the simulation of
+        `root_context` (the Diagram's Context, or this system's own)."""
+        context = self.GetMyContextFromRoot(root_context)
+        return int(context.get_discrete_state(self._rejected_index).get_value()[0])
 
     def compute(self, x: np.ndarray, refs: np.ndarray):
         """One control tick: returns (torques, diagnostics) for state x and references refs.

@@ -29,8 +29,9 @@ Each tick the controller
    tolerance), so the torques and the implied contact forces satisfy the full equations of motion
    to rounding.
 
-Like the hierarchical controller, the persistent program lives in a Python attribute: a controller
-instance must not be simulated in two contexts at once.
+As in the hierarchical controller, what a tick leaves for the next (the held torques, which also
+start the QP, and the failed ticks) lives in the Context; the program kept in the system has its
+coefficients written before every solve, and `last` reports the tick last computed.
 """
 
 import time

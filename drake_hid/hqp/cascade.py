@@ -316,6 +316,10 @@ class CascadeSolver:
             _check_osqp_settings(self._solver_options, settings)
         self._fallback = ClarabelSolver() if self.options.fallback_to_clarabel else None
         self._programs: dict[tuple, LevelProgram] = {}
+        # The warm starts: per program key, y of its last solve. A system simulating this
+        # solver points it at a dict of its Context's (the controller's abstract state), so
+        # that each Context warm-starts from its own previous tick.
+        self.warm_starts: dict[tuple, np.ndarray] = {}
         # Number of programs built so far (a rebuild counter for tests and benchmarks).
         self.num_programs_built = 0
         # The first level's null-space basis; no Z is ever written in place.
@@ -325,8 +329,7 @@ class CascadeSolver:
     def forget_warm_starts(self) -> None:
         """Drops every level's previous solution, so that the next call starts cold (a new
         simulation of the same controller then repeats the first exactly)."""
-        for program in self._programs.values():
-            program.last_y = None
+        self.warm_starts.clear()
 
     @property
     def num_fallbacks(self) -> int:
@@ -628,8 +631,9 @@ class CascadeSolver:
         # y + Z 0 meets every inherited row, so u = 0 is a feasible start; the previous call's
         # solution projected onto this call's affine set is usually closer.
         z0 = np.zeros(r)
-        if options.warm_start and program.last_y is not None:
-            z0 = np.linalg.solve(T, Z.T @ (program.last_y - y))
+        last_y = self.warm_starts.get(key) if options.warm_start else None
+        if last_y is not None:
+            z0 = np.linalg.solve(T, Z.T @ (last_y - y))
         v0 = np.maximum(0.0, F @ z0 + f)
         if slack_factors is not None:
             v0 /= slack_factors
@@ -642,7 +646,8 @@ class CascadeSolver:
         if excess > options.violation_tolerance:
             raise _Failure(f"{status}, but inherited rows violated by {excess:.3g}",
                            iterations, False, max_violation=excess)
-        program.last_y = y_next
+        # y_next is a new array, never written in place: a warm start may be shared by copies.
+        self.warm_starts[key] = y_next
         return y_next, iterations
 
 

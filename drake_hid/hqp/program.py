@@ -19,7 +19,6 @@ class LevelProgram:
         num_null_space: r, the dimension of u.
         num_inequalities: m_i, the dimension of v.
         num_inherited: p, the number of inherited rows.
-        last_y: y of the previous solve of this program (warm start), or None.
     """
 
     def __init__(self, num_null_space: int, num_inequalities: int, num_inherited: int):
@@ -48,7 +47,6 @@ class LevelProgram:
         if num_rows:
             self.constraint = self.prog.AddLinearConstraint(
                 self._matrix, self._lower, self._upper, self.x)
-        self.last_y = None
         # Solves that OSQP left without a verdict and the fallback solver finished.
         self.num_fallbacks = 0
 

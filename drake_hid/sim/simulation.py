@@ -276,7 +276,7 @@ def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=Fal
         built.meshcat_visualizer.PublishRecording()
     simulated = root_context.get_time()
     logs = collect_logs(built, root_context)
-    summary = summarize(scenario, built, logs, monitor, simulated, wall)
+    summary = summarize(scenario, built, logs, monitor, simulated, wall, root_context)
     summary["termination"] = (f"fell at {monitor.fall_time:.3f} s: {monitor.fall_reason}"
                               if monitor.fell else "reached end time")
     return RunResult(summary=summary, built=built, logs=logs, scenario=scenario)
@@ -317,7 +317,7 @@ def true_com(built: BuiltDiagram, states: np.ndarray) -> np.ndarray:
     return out
 
 
-def summarize(scenario, built, logs, monitor, simulated, wall) -> dict:
+def summarize(scenario, built, logs, monitor, simulated, wall, root_context) -> dict:
     """The run's summary (the `drake-hid run --summary` JSON)."""
     controller = built.controller
     lay = controller.diagnostics_layout
@@ -379,7 +379,8 @@ def summarize(scenario, built, logs, monitor, simulated, wall) -> dict:
         "cop_violation_max_m": float(np.max(ticks[:, lay.cop_violation])),
         "failed_ticks": failed_ticks,
         # of those, solutions the cascade called a success that the solution check refused
-        "rejected_solutions": int(getattr(controller, "rejected_solutions", 0)),
+        "rejected_solutions": (controller.RejectedSolutions(root_context)
+                               if hasattr(controller, "RejectedSolutions") else 0),
         "failed_tick_fraction": failed_fraction,
         "max_failed_tick_fraction": scenario.monitor.max_failed_tick_fraction,
         # More failed ticks than the scenario allows: `drake-hid run` exits non-zero.
