@@ -2,6 +2,7 @@
 
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 
 from drake_hid.errors import ScenarioError, SignalError
 
@@ -37,19 +38,30 @@ def check_finite(name: str, value: np.ndarray, time: float) -> None:
 
 
 class SeededNoise:
-    """Gaussian noise from a numpy Generator re-seeded at every simulation start.
+    """Gaussian noise from a numpy Generator held in the Context, re-seeded at every simulation
+    start.
 
+    Declares the Generator as abstract state of `system`, so each Context draws from its own.
     The sensors call `reset` in their initialization event, so one simulation draws the same
-    sequence whatever ran before. A system holding one must not be simulated in two contexts
-    at the same time (the Generator is a Python attribute, not Drake state).
+    sequence whatever ran before in that Context. The draws advance the Context's Generator in
+    place: a discrete update may not write abstract state, and an unrestricted update would run
+    before the discrete updates of the same time and so change what they see. Nothing else
+    reads the Generator, so no cache goes stale. (A Python system cannot take part in
+    `SetRandomContext`: the scenario's `seed` fixes the noise.)
     """
 
-    def __init__(self, seed: int):
+    def __init__(self, system, seed: int):
         self.seed = int(seed)
-        self.generator = np.random.default_rng(self.seed)
+        self._seeded_state = np.random.default_rng(self.seed).bit_generator.state
+        self.index = system.DeclareAbstractState(
+            AbstractValue.Make(np.random.default_rng(self.seed)))
 
-    def reset(self) -> None:
-        self.generator = np.random.default_rng(self.seed)
+    def generator(self, context) -> np.random.Generator:
+        """The Generator of `context` (the system's own Context)."""
+        return context.get_abstract_state(self.index).get_value()
 
-    def normal(self, std, size) -> np.ndarray:
-        return self.generator.standard_normal(size) * std
+    def reset(self, context) -> None:
+        self.generator(context).bit_generator.state = self._seeded_state
+
+    def normal(self, context, std, size) -> np.ndarray:
+        return self.generator(context).standard_normal(size) * std
