@@ -345,6 +345,10 @@ class CapturePlanner(LeafSystem):
     Discrete state: [plans made, failed replans, plans made with the bounds widened, last
     solve time, last slack, plan start time, CoM offset x, z, then the plan's knots
     (knots + 1) x (q, v, a)]. A failed replan keeps the previous plan.
+
+    Everything a replan leaves for the next is that discrete state. The plant Context and the
+    SQP's arrays kept in the system are working space, overwritten from the inputs and the
+    state at every replan before they are read, so no Context sees what another left there.
     """
 
     # discrete state: counters and the last replan's figures, then the plan

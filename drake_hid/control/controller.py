@@ -11,8 +11,8 @@ they reach the plant one tick later, as on hardware.
 What a tick leaves for the next lives in the Context: the held torques (the `actuation` state),
 the failed ticks (in the `diagnostics` state), the refused solutions, the CoM error integral
 (discrete state) and the cascade's warm starts (abstract state), so two Contexts of one Diagram
-simulate independently. The solver's programs stay in the system: their coefficients are written
-before every solve.
+simulate independently. The controller plant's Context, the solver's programs and the task rows
+stay in the system as working space: each tick overwrites them from its inputs before reading.
 """
 
 

@@ -467,6 +467,8 @@ class InvariantEkfEstimator(LeafSystem):
         self._q_kinematics = self._initial_state[:self.nq].copy()
         # the pelvis at the World origin: the soles' World poses are then in the pelvis frame
         self._q_kinematics[0:7] = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        # The last tick's answer, keyed by the time, every input and the state it was computed
+        # from: a cache (any Context asking with other values recomputes), not state.
         self._memo_key = None
         self._memo = None
 

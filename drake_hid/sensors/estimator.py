@@ -239,6 +239,8 @@ class StateEstimator(LeafSystem):
         memory[self._m_stood] = 1.0
         self._zero3 = np.zeros(3)
         self._world = plant.world_frame()
+        # The last tick's answer, keyed by the time, every input and the state it was computed
+        # from: a cache (any Context asking with other values recomputes), not state.
         self._memo_key = None
         self._memo = None
 
