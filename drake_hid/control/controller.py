@@ -426,6 +426,9 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         # unrestricted one would run before the plant's discrete step of the same time and so
         # change what the plant sees. Nothing else reads the dict, so no cache goes stale.
         self._warm_starts_index = self.DeclareAbstractState(AbstractValue.Make({}))
+        # What `compute` outside a Context warm-starts from (the solver's own dict), restored
+        # after each tick so that no call outside an event writes into a Context.
+        self._own_warm_starts = self.solver.warm_starts
         # The tick's working copy of the integral (loaded from the Context each tick).
         self._integral = np.zeros(3)
 
@@ -450,7 +453,10 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         """The tick, and then the CoM error integral for the next one: integrated while the
         error is within the momentum task's window, clamped to its bound."""
         integral = self._integral
-        status = super()._tick(context, discrete_state, initializing)
+        try:
+            status = super()._tick(context, discrete_state, initializing)
+        finally:
+            self.solver.warm_starts = self._own_warm_starts
         discrete_state.get_mutable_vector(self._rejected_index).SetAtIndex(
             0, self.rejected_solutions)
         if self._integrating and not initializing:
