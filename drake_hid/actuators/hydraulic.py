@@ -46,7 +46,10 @@ from dataclasses import dataclass, field
 from typing import List
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.math import sqrt as _sqrt
+from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 from drake_hid.compiled import kernel
 from drake_hid.errors import ScenarioError, SignalError
@@ -202,6 +205,151 @@ def _step(state, q, v, kvc, joint, spool, substep_times, u_out):  # pragma: no c
             dp = pb - tank
             s = dp * dp + laminar_sq
             root4 = math.sqrt(math.sqrt(s))
+            g_bt = dp / root4 * open_positive
+            dg_bt = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_positive
+            # Chamber flows [a; b] over -d(flow)/dp (plus the volume's stiffness term).
+            leak_flow = leak * (pb - pa)
+            flow_a = (g_sa - g_at) * kv + xdot_k * -area_a + leak_flow
+            flow_b = (g_sb - g_bt) * kv + xdot_k * area_b - leak_flow
+            slope_a = (dg_sa + dg_at) * kv + denominator_a
+            slope_b = (dg_sb + dg_bt) * kv + denominator_b
+            state[2 * n + i] = min(max(pa + flow_a / slope_a, tank), supply)
+            state[3 * n + i] = min(max(pb + flow_b / slope_b, tank), supply)
+        u_out[i] = u
+
+
+def _step_scalar(state, desired, q, v, kvc, joint, spool, substep_times, u_out):
+    """`_step` for any scalar type (AutoDiffXd for Drake's `Linearize`): the same equations in
+    the same order, in plain Python on sequences of scalars (`state` and `u_out` are written in
+    place); `desired` holds the torque command apart from the float table `joint`. On floats
+    it equals the compiled `_step` (tests/test_hydraulic_linearization.py). Slow: for
+    linearisation, not simulation. min/max pick one argument, so a saturated quantity's
+    derivative is the bound's (zero), as the model's."""
+    n = len(q)
+    substeps = len(substep_times)
+    period = joint[_PERIOD][0]
+    for i in range(n):
+        q_lower = joint[_Q_LOWER][i]
+        q_upper = joint[_Q_UPPER][i]
+        c0 = joint[_C0][i]
+        c1 = joint[_C1][i]
+        c2 = joint[_C2][i]
+        c1_half = joint[_C1_HALF][i]
+        c2_third = joint[_C2_THIRD][i]
+        x_lower = joint[_X_LOWER][i]
+        stroke = joint[_STROKE][i]
+        area_a = joint[_AREA_A][i]
+        area_b = joint[_AREA_B][i]
+        dead_volume = joint[_DEAD_VOLUME][i]
+        beta_h = joint[_BETA_H][i]
+        leak = joint[_LEAK][i]
+        kp = joint[_KP][i]
+        kd = joint[_KD][i]
+        keep = joint[_KEEP][i]
+        rate = joint[_RATE][i]
+        lead = joint[_LEAD][i]
+        offset = joint[_OFFSET][i]
+        null = joint[_NULL][i]
+        kv = joint[_KV][i]
+        supply = joint[_SUPPLY][i]
+        tank = joint[_TANK][i]
+        laminar_sq = joint[_LAMINAR_SQ][i]
+        ki_h = joint[_KI_H][i]
+        integral_limit = joint[_INTEGRAL_LIMIT][i]
+        force_high = joint[_FORCE_HIGH][i]
+        force_low = joint[_FORCE_LOW][i]
+        pressure_scaled = joint[_PRESSURE_SCALED][i] > 0.5
+        root_half = _sqrt(0.5 * (supply - tank))
+        qc = min(max(q[i], q_lower), q_upper)
+        r = c0 + qc * (c1 + qc * c2)
+        x = qc * (c0 + qc * (c1_half + qc * c2_third)) - x_lower
+        xdot = r * v[i]
+        # Piston acceleration over the last period; the velocity is extrapolated with it over
+        # the sub-steps, and the compensation leads by `lead`.
+        xddot = (xdot - state[6 * n + i]) * (1.0 / period)
+        state[6 * n + i] = xdot
+        # Load cell r(q) F = (r Aa) pa + (r (-Ab)) pb.
+        r_area_a = r * area_a
+        r_area_b = r * -area_b
+        u = 0.0
+        for k in range(substeps):
+            t = substep_times[k][0]
+            t_half = substep_times[k][1]
+            xdot_k = xdot + xddot * t
+            x_k = min(max(x + (xdot + xddot * t_half) * t, 0.0), stroke)
+            # Linearly implicit Euler per chamber, p+ = p + h beta/V f / (1 - h beta/V df/dp),
+            # written p+ = p + f / (V / (h beta) - df/dp); the leak's part of -df/dp is leak.
+            denominator_a = (dead_volume + area_a * x_k) / beta_h + leak
+            denominator_b = ((dead_volume + area_b * stroke) + -area_b * x_k) / beta_h + leak
+            pa = state[2 * n + i]
+            pb = state[3 * n + i]
+            # Force loop on the load cell.
+            error = desired[i] - (r_area_a * pa + r_area_b * pb)
+            de = state[5 * n + i] * keep + (error - state[4 * n + i]) * rate
+            state[5 * n + i] = de
+            state[4 * n + i] = error
+            # Integral, held to its limit; frozen while the valve, or the chambers, saturate
+            # the way the error pushes (conditional integration: no wind-up against the
+            # valve's stop or against a force the supply cannot give).
+            integral = state[7 * n + i]
+            grown = min(max(integral + ki_h * error, -integral_limit), integral_limit)
+            compensation = kvc[i] * (xdot_k + lead * xddot)
+            if pressure_scaled:
+                # K_vc(q) is k_x / k_u at half-supply pressures; the valve's flow gain k_u at
+                # the chambers' pressures (the edges the motion opens) scales it.
+                volume_a = dead_volume + area_a * x_k
+                volume_b = dead_volume + area_b * (stroke - x_k)
+                if compensation >= 0.0:
+                    root_a = _sqrt(max(supply - pa, 0.0))
+                    root_b = _sqrt(max(pb - tank, 0.0))
+                else:
+                    root_a = _sqrt(max(pa - tank, 0.0))
+                    root_b = _sqrt(max(supply - pb, 0.0))
+                nominal = root_half * (area_a / volume_a + area_b / volume_b)
+                actual = area_a * root_a / volume_a + area_b * root_b / volume_b
+                compensation *= nominal / max(actual, 0.25 * nominal)
+            rest = kp * error + kd * de + (compensation + offset)
+            u = rest + grown
+            force = area_a * pa - area_b * pb
+            if error > 0.0:
+                frozen = u > 1.0 or force > force_high
+            else:
+                frozen = u < -1.0 or force < force_low
+            if frozen:
+                grown = min(max(integral, -integral_limit), integral_limit)
+                u = rest + grown
+            state[7 * n + i] = grown
+            u = min(max(u, -1.0), 1.0)
+            # Spool, exact ZOH step, limited to its travel.
+            x0 = state[i]
+            x1 = state[n + i]
+            state[n + i] = spool[1][i] * x0 + spool[3][i] * x1 + spool[5][i] * u
+            xv = min(max(spool[0][i] * x0 + spool[2][i] * x1 + spool[4][i] * u, -1.0), 1.0)
+            state[i] = xv
+            # Metering edges: xv > 0 opens supply->a and b->tank, xv < 0 supply->b and a->tank;
+            # plus the null opening.
+            open_positive = max(xv, 0.0) + null
+            open_negative = max(-xv, 0.0) + null
+            # Orifice law, regularised: g = dp / (dp^2 + dl^2)^(1/4) and
+            # dg/d(dp) = (dp^2 / 2 + dl^2) / (dp^2 + dl^2)^(5/4), per edge.
+            dp = supply - pa
+            s = dp * dp + laminar_sq
+            root4 = _sqrt(_sqrt(s))
+            g_sa = dp / root4 * open_positive
+            dg_sa = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_positive
+            dp = supply - pb
+            s = dp * dp + laminar_sq
+            root4 = _sqrt(_sqrt(s))
+            g_sb = dp / root4 * open_negative
+            dg_sb = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_negative
+            dp = pa - tank
+            s = dp * dp + laminar_sq
+            root4 = _sqrt(_sqrt(s))
+            g_at = dp / root4 * open_negative
+            dg_at = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_negative
+            dp = pb - tank
+            s = dp * dp + laminar_sq
+            root4 = _sqrt(_sqrt(s))
             g_bt = dp / root4 * open_positive
             dg_bt = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_positive
             # Chamber flows [a; b] over -d(flow)/dp (plus the volume's stiffness term).
@@ -742,88 +890,157 @@ class HydraulicCore:
             valve_command_out[:] = u
         return state
 
+    def step_scalar(self, state, desired_torque, q, v):
+        """`step` for any scalar type (AutoDiffXd for `Linearize`), on copies: returns
+        (new state, last valve command), lists of scalars. Pure Python (`_step_scalar`), so
+        slow; equal to `step` on floats to rounding. Its derivatives are those of the model's
+        smooth pieces: at a saturation (valve, integral limit or freeze, pressure limits,
+        stroke ends) or a metering edge's switch at xv = 0 they are one side's."""
+        table = self._joint_table.copy()
+        table[_OFFSET] = self.offset
+        state = list(state)
+        u = [0.0] * self.num_joints
+        q, v = list(q), list(v)
+        kvc = self.velocity_compensation_gain(np.array(q)).tolist()
+        _step_scalar(state, list(desired_torque), q, v, kvc, table.tolist(),
+                     self._spool_table.tolist(), self._substep_times.tolist(), u)
+        return state, u
 
-class HydraulicActuator(LeafSystem):
-    """Hydraulic joint actuators with their force loops, vectorised over N joints.
+@TemplateSystem.define("HydraulicActuator_", T_list=[float, AutoDiffXd])
+def HydraulicActuator_(T):
+    """The actuator for scalar type T: `HydraulicActuator` (float) simulates with the compiled
+    step; `HydraulicActuator_[AutoDiffXd]` (what Drake's `Linearize` converts it to) takes
+    `HydraulicCore.step_scalar`, the same equations in plain Python."""
 
-    Input ports:
-        desired_torque: torque command of the whole-body controller [N m], size N.
-        joint_state: [q; v] of the driven joints [rad; rad/s], size 2N.
-    Output ports:
-        torque: torque the pistons apply on the joints [N m], size N (to the plant's actuation).
-        measured_torque: ideal load-cell reading r(q) F [N m], size N (noise: sensors.LoadCell).
-        pressures: chamber pressures [pa; pb] [Pa], size 2N.
-        valve_command: last valve command u of the force loop [-], size N.
+    class Impl(LeafSystem_[T]):
+        """Hydraulic joint actuators with their force loops, vectorised over N joints.
 
-    Discrete state (one group, 8N): spool position, spool velocity, pa, pb, previous error,
-    filtered error derivative, previous piston velocity, the force loop's integral; updated periodically every `config.update_period`.
-    """
+        Input ports:
+            desired_torque: torque command of the whole-body controller [N m], size N.
+            joint_state: [q; v] of the driven joints [rad; rad/s], size 2N.
+        Output ports:
+            torque: torque the pistons apply on the joints [N m], size N (to the plant's
+                actuation).
+            measured_torque: ideal load-cell reading r(q) F [N m], size N (noise:
+                sensors.LoadCell).
+            pressures: chamber pressures [pa; pb] [Pa], size 2N.
+            valve_command: last valve command u of the force loop [-], size N.
 
-    def __init__(self, config: HydraulicActuatorConfig):
-        super().__init__()
-        self.core = HydraulicCore(config)
-        self.config = self.core.config
-        n = self.num_joints = self.core.num_joints
-        self._state_index = self.DeclareDiscreteState(self.core.initial_state())
-        self._valve_index = self.DeclareDiscreteState(n)
-        self._desired = self.DeclareVectorInputPort("desired_torque", n)
-        self._joint_state = self.DeclareVectorInputPort("joint_state", 2 * n)
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            self.config.update_period, 0.0, self._update)
-        state_ticket = self.discrete_state_ticket(self._state_index)
-        inputs = {state_ticket, self._joint_state.ticket()}
-        # The plant evaluates `torque` (cached on these prerequisites, so once per state);
-        # `measured_torque` reads the cached `torque` instead of computing it again.
-        self._torque_port = self.DeclareVectorOutputPort("torque", n, self.CalcTorque,
-                                                         prerequisites_of_calc=inputs)
-        self.DeclareVectorOutputPort("measured_torque", n, self.CalcMeasuredTorque,
-                                     prerequisites_of_calc={self._torque_port.cache_entry().ticket()})
-        self.DeclareVectorOutputPort("pressures", 2 * n, self.CalcPressures,
-                                     prerequisites_of_calc={state_ticket})
-        self.DeclareStateOutputPort("valve_command", self._valve_index)
-        self._scratch_u = np.zeros(n)
+        Discrete state (one group, 9N, so that Drake sees a difference-equation system):
+        spool position, spool velocity, pa, pb, previous error, filtered error derivative,
+        previous piston velocity, the force loop's integral (the core's 8N), then the last
+        valve command (N); updated periodically every `config.update_period`.
+        """
 
-    def SetInitialTorque(self, context, torque, q) -> None:
-        """Sets the chamber pressures of `context` so that the pistons hold `torque` at `q`."""
-        state = self.core.initial_state(np.asarray(torque, float), np.asarray(q, float))
-        context.SetDiscreteState(self._state_index, state)
+        def _construct(self, config: HydraulicActuatorConfig, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.core = HydraulicCore(config)
+            self.config = self.core.config
+            n = self.num_joints = self.core.num_joints
+            self._core_size = 8 * n
+            self._state_index = self.DeclareDiscreteState(
+                np.concatenate([self.core.initial_state(), np.zeros(n)]))
+            self._desired = self.DeclareVectorInputPort("desired_torque", n)
+            self._joint_state = self.DeclareVectorInputPort("joint_state", 2 * n)
+            self.DeclarePeriodicDiscreteUpdateEvent(
+                self.config.update_period, 0.0,
+                self._update if T == float else self._update_scalar)
+            state_ticket = self.discrete_state_ticket(self._state_index)
+            inputs = {state_ticket, self._joint_state.ticket()}
+            # The plant evaluates `torque` (cached on these prerequisites, so once per state);
+            # `measured_torque` reads the cached `torque` instead of computing it again.
+            self._torque_port = self.DeclareVectorOutputPort("torque", n, self.CalcTorque,
+                                                             prerequisites_of_calc=inputs)
+            self.DeclareVectorOutputPort(
+                "measured_torque", n, self.CalcMeasuredTorque,
+                prerequisites_of_calc={self._torque_port.cache_entry().ticket()})
+            self.DeclareVectorOutputPort("pressures", 2 * n, self.CalcPressures,
+                                         prerequisites_of_calc={state_ticket})
+            self.DeclareVectorOutputPort("valve_command", n, self.CalcValveCommand,
+                                         prerequisites_of_calc={state_ticket})
+            self._scratch_u = np.zeros(n)
 
-    def SetInitialJointVelocity(self, context, v, q) -> None:
-        """Sets the remembered piston velocity (used to estimate acceleration) from [q, v]."""
-        n = self.num_joints
-        state = context.get_discrete_state(self._state_index).value().copy()
-        state[6 * n:7 * n] = self.core.moment_arm(np.asarray(q, float)) * np.asarray(v, float)
-        context.SetDiscreteState(self._state_index, state)
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.config, converter=converter)
+            self.core.offset = other.core.offset.copy()
 
-    def _inputs(self, context):
-        tau = self._desired.Eval(context)
-        xq = self._joint_state.Eval(context)
-        if not np.isfinite(tau.sum() + xq.sum()):
-            raise SignalError(
-                f"HydraulicActuator got a non-finite input at t={context.get_time():.4f}: "
-                f"desired_torque={tau}, joint_state={xq}")
-        return tau, xq
+        def SetInitialTorque(self, context, torque, q) -> None:
+            """Sets the chamber pressures of `context` so that the pistons hold `torque` at
+            `q`."""
+            state = context.get_discrete_state(self._state_index).CopyToVector()
+            state[:self._core_size] = self.core.initial_state(np.asarray(torque, float),
+                                                              np.asarray(q, float))
+            context.SetDiscreteState(self._state_index, state)
 
-    def _update(self, context, discrete_state):
-        tau, xq = self._inputs(context)
-        n = self.num_joints
-        state = discrete_state.get_mutable_vector(self._state_index)
-        values = state.get_mutable_value()
-        self.core.step(values, tau, xq[:n], xq[n:], self._scratch_u)
-        discrete_state.get_mutable_vector(self._valve_index).SetFromVector(self._scratch_u)
+        def SetInitialJointVelocity(self, context, v, q) -> None:
+            """Sets the remembered piston velocity (used to estimate acceleration) from
+            [q, v]."""
+            n = self.num_joints
+            state = context.get_discrete_state(self._state_index).CopyToVector()
+            state[6 * n:7 * n] = self.core.moment_arm(np.asarray(q, float)) * np.asarray(v,
+                                                                                         float)
+            context.SetDiscreteState(self._state_index, state)
 
-    def CalcTorque(self, context, output):
-        xq = self._joint_state.Eval(context)
-        state = context.get_discrete_state(self._state_index).value()
-        torque = self.core.torque(state, xq[:self.num_joints])
-        if not np.isfinite(torque.sum()):
-            raise SignalError(f"HydraulicActuator torque is not finite: {torque}")
-        output.SetFromVector(torque)
+        def _inputs(self, context):
+            tau = self._desired.Eval(context)
+            xq = self._joint_state.Eval(context)
+            if not np.isfinite(_values(tau).sum() + _values(xq).sum()):
+                raise SignalError(
+                    f"HydraulicActuator got a non-finite input at t={_value(context.get_time()):.4f}: "
+                    f"desired_torque={_values(tau)}, joint_state={_values(xq)}")
+            return tau, xq
 
-    def CalcMeasuredTorque(self, context, output):
-        output.SetFromVector(self._torque_port.Eval(context))
+        def _update(self, context, discrete_state):
+            tau, xq = self._inputs(context)
+            n = self.num_joints
+            values = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
+            # the core's 8N in place (a view), then the valve command
+            self.core.step(values[:self._core_size], tau, xq[:n], xq[n:], self._scratch_u)
+            values[self._core_size:] = self._scratch_u
 
-    def CalcPressures(self, context, output):
-        n = self.num_joints
-        state = context.get_discrete_state(self._state_index).value()
-        output.SetFromVector(state[2 * n:4 * n])
+        def _update_scalar(self, context, discrete_state):
+            tau, xq = self._inputs(context)
+            n = self.num_joints
+            state = context.get_discrete_state(self._state_index).CopyToVector()
+            core_state, u = self.core.step_scalar(state[:self._core_size], tau, xq[:n], xq[n:])
+            discrete_state.get_mutable_vector(self._state_index).SetFromVector(
+                np.array(core_state + u, dtype=object))
+
+        def CalcTorque(self, context, output):
+            xq = self._joint_state.Eval(context)
+            state = context.get_discrete_state(self._state_index).value()
+            torque = self.core.torque(state[:self._core_size], xq[:self.num_joints])
+            if not np.isfinite(_values(torque).sum()):
+                raise SignalError(f"HydraulicActuator torque is not finite: {_values(torque)}")
+            output.SetFromVector(torque)
+
+        def CalcMeasuredTorque(self, context, output):
+            output.SetFromVector(self._torque_port.Eval(context))
+
+        def CalcPressures(self, context, output):
+            n = self.num_joints
+            state = context.get_discrete_state(self._state_index).value()
+            output.SetFromVector(state[2 * n:4 * n])
+
+        def CalcValveCommand(self, context, output):
+            state = context.get_discrete_state(self._state_index).value()
+            output.SetFromVector(state[self._core_size:])
+
+    return Impl
+
+
+# The actuator on floats (the one a Diagram is built with).
+HydraulicActuator = HydraulicActuator_[None]
+
+
+def _value(scalar) -> float:
+    """A scalar's value (an AutoDiffXd's, or a float)."""
+    return scalar.value() if isinstance(scalar, AutoDiffXd) else float(scalar)
+
+
+def _values(array) -> np.ndarray:
+    """An array's values as floats (AutoDiffXd entries' values)."""
+    array = np.asarray(array)
+    if array.dtype != object:
+        return array
+    return np.array([_value(x) for x in array.ravel()]).reshape(array.shape)
