@@ -48,7 +48,7 @@ from typing import List
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.math import sqrt as _sqrt
-from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from drake_hid.compiled import kernel
@@ -1008,7 +1008,7 @@ def HydraulicActuator_(T):
 
         def CalcTorque(self, context, output):
             xq = self._joint_state.Eval(context)
-            state = context.get_discrete_state(self._state_index).value()
+            state = _read(context.get_discrete_state(self._state_index))
             torque = self.core.torque(state[:self._core_size], xq[:self.num_joints])
             if not np.isfinite(_values(torque).sum()):
                 raise SignalError(f"HydraulicActuator torque is not finite: {_values(torque)}")
@@ -1019,11 +1019,11 @@ def HydraulicActuator_(T):
 
         def CalcPressures(self, context, output):
             n = self.num_joints
-            state = context.get_discrete_state(self._state_index).value()
+            state = _read(context.get_discrete_state(self._state_index))
             output.SetFromVector(state[2 * n:4 * n])
 
         def CalcValveCommand(self, context, output):
-            state = context.get_discrete_state(self._state_index).value()
+            state = _read(context.get_discrete_state(self._state_index))
             output.SetFromVector(state[self._core_size:])
 
     return Impl
@@ -1031,6 +1031,12 @@ def HydraulicActuator_(T):
 
 # The actuator on floats (the one a Diagram is built with).
 HydraulicActuator = HydraulicActuator_[None]
+
+
+def _read(vector) -> np.ndarray:
+    """A BasicVector's values: a view on floats, a copy on AutoDiffXd (pydrake cannot
+    reference object arrays)."""
+    return vector.value() if isinstance(vector, BasicVector_[float]) else vector.CopyToVector()
 
 
 def _value(scalar) -> float:

@@ -19,10 +19,12 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import WeldJoint
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Adder, ConstantVectorSource, LogVectorOutput, Sine
+from pydrake.systems.primitives import (
+    Adder, ConstantVectorSource, Linearize, LogVectorOutput, Sine)
 
 from drake_hid.actuators.hydraulic import (
-    HydraulicActuator, HydraulicActuatorConfig, sarcos_joint_config)
+    _INTEGRAL_LIMIT as _INTEGRAL_LIMIT_ROW, HydraulicActuator, HydraulicActuatorConfig,
+    sarcos_joint_config)
 from drake_hid.actuators.tuning import JointLoad, TunedActuatorGains, sine_fit
 from drake_hid.errors import ModelError
 from drake_hid.robot.model import add_robot, BASE_LINK, nominal_joint_positions
@@ -199,8 +201,9 @@ def build_torque_bench(config: TorqueBenchConfig):
     return diagram, parts
 
 
-def run_torque_bench(config: TorqueBenchConfig) -> TorqueBenchResult:
-    """Simulates the bench and fits amplitude ratio, phase lag and RMS error."""
+def _bench_simulator(config: TorqueBenchConfig):
+    """The bench's Simulator at its initial state: the joint at `initial_position`, the pistons
+    holding the gravity torque there. Returns (simulator, parts)."""
     diagram, parts = build_torque_bench(config)
     plant, actuator = parts["plant"], parts["actuator"]
     simulator = Simulator(diagram)
@@ -209,6 +212,13 @@ def run_torque_bench(config: TorqueBenchConfig) -> TorqueBenchResult:
     plant.GetJointByName(config.joint).set_angle(plant_context, config.initial_position)
     actuator.SetInitialTorque(actuator.GetMyMutableContextFromRoot(context),
                               [parts["hold_torque"]], [config.initial_position])
+    return simulator, parts
+
+
+def run_torque_bench(config: TorqueBenchConfig) -> TorqueBenchResult:
+    """Simulates the bench and fits amplitude ratio, phase lag and RMS error."""
+    simulator, parts = _bench_simulator(config)
+    context = simulator.get_mutable_context()
     simulator.AdvanceTo(config.duration)
     command_log = parts["command_log"].FindLog(context)
     t = command_log.sample_times()
@@ -223,3 +233,164 @@ def run_torque_bench(config: TorqueBenchConfig) -> TorqueBenchResult:
     return TorqueBenchResult(
         amplitude_ratio=float(a_out[0] / a_cmd[0]), phase_lag_deg=float(lag), rms_error_nm=rms,
         t=t, command=command, measured=measured, position=position)
+
+
+@dataclass
+class TorqueLoopLinearization:
+    """The bench's torque loop linearised around its operating point (x[n+1] = A x[n] + B u[n],
+    y[n] = C x[n] + D u[n]; u the command torque, y the delivered (load-cell) torque, both
+    [N m]; period `period` [s]).
+
+    The state is the actuator's discrete state (9N, `HydraulicActuator`) then the plant's
+    [q; v]. Drake's `Linearize` takes one system with one discrete state group, so the
+    actuator and the plant are each linearised by it (AutoDiffXd) and the loop between them
+    (joint state into the actuator, its torque into the plant) closed here.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    period: float
+    # The parts' own linear models: the actuator's from each input (desired torque, joint
+    # state) to its torque, and the plant's from its actuation to its state.
+    actuator_from_command: object = None
+    actuator_from_joint_state: object = None
+    plant: object = None
+    # The operating point: the parts' float Contexts (inputs fixed), the command [N m].
+    actuator_context: object = None
+    plant_context: object = None
+    command: float = 0.0
+    # Largest |x[n+1] - x[n]| of the operating point over max(|x|, 1), per part: how far it
+    # is from an equilibrium.
+    equilibrium_residual: float = 0.0
+
+    def frequency_response(self, frequency_hz) -> np.ndarray:
+        """H(z) = C (z I - A)^-1 B + D at z = exp(j 2 pi f T), complex, shape of
+        `frequency_hz`: the delivered over the commanded torque's phasor at f [Hz]."""
+        frequency = np.atleast_1d(np.asarray(frequency_hz, float))
+        identity = np.eye(self.A.shape[0])
+        response = np.empty(frequency.shape, complex)
+        for k, f in enumerate(frequency):
+            z = np.exp(2j * np.pi * f * self.period)
+            response[k] = (self.C @ np.linalg.solve(z * identity - self.A, self.B)
+                           + self.D)[0, 0]
+        return response.reshape(np.shape(frequency_hz))
+
+    def gain_and_lag(self, frequency_hz: float):
+        """(amplitude ratio [-], phase lag [deg], positive = lag) at `frequency_hz`, as
+        `TorqueBenchResult` reports the simulated bench's."""
+        h = complex(self.frequency_response(float(frequency_hz)))
+        return abs(h), -float(np.degrees(np.angle(h)))
+
+
+def linearize_torque_loop(config: TorqueBenchConfig,
+                          settle_s: float = 2.0) -> TorqueLoopLinearization:
+    """Linearises the bench's torque loop with Drake's `Linearize` at its operating point.
+
+    The operating point is the bench with a constant command (the gravity hold torque, no
+    sine) after `settle_s` [s] of simulation from its initial state, the force loop's
+    integral settled. There the valve, the integral's limit and freeze, the pressure limits
+    and the stroke ends are all inactive (checked; a `ModelError` says which is not), so the
+    update is smooth but for the metering edges' switch at zero spool position: the model is
+    the side of the spool's current sign (`HydraulicCore.step_scalar`). The plant runs without
+    sampled output ports (their abstract state is no difference equation), which the 15 Hz
+    bench allows: with them 1.039 / 22.6 deg, without 1.031 / 22.8 deg.
+    """
+    hold_config = copy.deepcopy(config)
+    hold_config.amplitude = 0.0
+    hold_config.use_sampled_output_ports = False
+    simulator, parts = _bench_simulator(hold_config)
+    simulator.AdvanceTo(settle_s)
+    root = simulator.get_context()
+    plant, actuator = parts["plant"], parts["actuator"]
+    command = float(parts["hold_torque"])
+
+    # Float Contexts of the parts alone, their inputs fixed at the operating point.
+    actuator_context = actuator.CreateDefaultContext()
+    actuator_context.SetTime(root.get_time())
+    actuator_context.SetDiscreteState(
+        actuator.GetMyContextFromRoot(root).get_discrete_state_vector().CopyToVector())
+    joint_state = plant.get_state_output_port().Eval(plant.GetMyContextFromRoot(root))
+    actuator.GetInputPort("desired_torque").FixValue(actuator_context, [command])
+    actuator.GetInputPort("joint_state").FixValue(actuator_context, joint_state)
+    # The plant with its SceneGraph (it queries geometry in its step), a Diagram of one
+    # discrete state group.
+    leg, leg_plant = _leg_diagram(hold_config)
+    plant_context = leg.CreateDefaultContext()
+    plant_context.SetTime(root.get_time())
+    leg_plant.SetPositionsAndVelocities(leg_plant.GetMyMutableContextFromRoot(plant_context),
+                                        joint_state)
+    torque_port = actuator.GetOutputPort("torque")
+    leg.get_input_port(0).FixValue(plant_context, torque_port.Eval(actuator_context))
+    _check_operating_point(actuator, actuator_context)
+
+    torque = torque_port.get_index()
+    from_command = Linearize(actuator, actuator_context,
+                             actuator.GetInputPort("desired_torque").get_index(), torque,
+                             equilibrium_check_tolerance=np.inf)
+    from_joint_state = Linearize(actuator, actuator_context,
+                                 actuator.GetInputPort("joint_state").get_index(), torque,
+                                 equilibrium_check_tolerance=np.inf)
+    plant_linear = Linearize(leg, plant_context, leg.get_input_port(0).get_index(),
+                             leg.get_output_port(0).get_index(),
+                             equilibrium_check_tolerance=np.inf)
+    if np.any(plant_linear.D() != 0):
+        raise ModelError("the plant's state output depends directly on its actuation; the "
+                         "loop cannot be closed without an algebraic loop")
+    # x = [xa; xp]: xa+ = Aa xa + Bu u + Bj Cp xp, tau = Ca xa + Dj Cp xp + Du u,
+    # xp+ = Ap xp + Bp tau.
+    Aa, Bu, Ca, Du = (from_command.A(), from_command.B(), from_command.C(), from_command.D())
+    Bj, Dj = from_joint_state.B(), from_joint_state.D()
+    Ap, Bp, Cp = plant_linear.A(), plant_linear.B(), plant_linear.C()
+    A = np.block([[Aa, Bj @ Cp], [Bp @ Ca, Ap + Bp @ Dj @ Cp]])
+    B = np.vstack([Bu, Bp @ Du])
+    C = np.hstack([Ca, Dj @ Cp])
+    D = Du.copy()
+
+    residual = 0.0
+    for system, context in ((actuator, actuator_context), (leg, plant_context)):
+        x = context.get_discrete_state_vector().CopyToVector()
+        x_next = system.EvalUniquePeriodicDiscreteUpdate(context).get_vector().CopyToVector()
+        residual = max(residual, float(np.max(np.abs(x_next - x) / np.maximum(np.abs(x), 1.0))))
+    return TorqueLoopLinearization(
+        A=A, B=B, C=C, D=D, period=from_command.time_period(),
+        actuator_from_command=from_command, actuator_from_joint_state=from_joint_state,
+        plant=plant_linear, actuator_context=actuator_context, plant_context=plant_context,
+        command=command, equilibrium_residual=residual)
+
+
+def _leg_diagram(config: TorqueBenchConfig):
+    """The bench's plant and SceneGraph alone as a Diagram: input 0 the actuation, output 0
+    the plant's state. Returns (diagram, plant)."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=config.time_step,
+                             use_sampled_output_ports=config.use_sampled_output_ports), builder)
+    add_fixed_base_leg(plant, [config.joint])
+    plant.Finalize()
+    builder.ExportInput(plant.get_actuation_input_port(), "actuation")
+    builder.ExportOutput(plant.get_state_output_port(), "state")
+    return builder.Build(), plant
+
+
+def _check_operating_point(actuator, context) -> None:
+    """Raises ModelError if one of the actuator's saturations is active at `context` (valve
+    command, integral limit, pressure limits): the linear model would be the saturation's."""
+    core = actuator.core
+    n = core.num_joints
+    state = context.get_discrete_state_vector().CopyToVector()
+    spool, pa, pb = state[:n], state[2 * n:3 * n], state[3 * n:4 * n]
+    integral, valve = state[7 * n:8 * n], state[8 * n:9 * n]
+    limit = core._joint_table[_INTEGRAL_LIMIT_ROW]
+    margin = 0.01 * (core.supply - core.tank)
+    active = {
+        "valve command at +-1": np.abs(valve) >= 1.0, "spool at its travel": np.abs(spool) >= 1.0,
+        "integral at its limit": np.abs(integral) >= limit,
+        "a chamber pressure within 1 % of tank or supply": (
+            (np.minimum(pa, pb) <= core.tank + margin)
+            | (np.maximum(pa, pb) >= core.supply - margin))}
+    named = [name for name, flags in active.items() if np.any(flags)]
+    if named:
+        raise ModelError(f"the torque loop's operating point saturates ({', '.join(named)}): "
+                         f"its linear model would be the saturation's")

@@ -1,0 +1,133 @@
+"""Numerical linearisation of a Diagram's discrete update, for loops Drake cannot autodiff.
+
+Drake's `Linearize` needs every system of the loop converted to AutoDiffXd and one discrete
+state group; the balance controller solves QPs with OSQP (no AutoDiffXd) and a whole Diagram has
+a group per discrete system. `linearize_discrete_update` instead differentiates the Diagram's
+periodic update x[n+1] = f(x[n]) by central differences on the float Diagram, every discrete
+group at once, and reports the Jacobian's eigenvalues: a spectral radius above 1 is a growing
+mode of the closed loop.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from drake_hid.errors import DrakeHidError
+from drake_hid.sim.builder import BuiltDiagram
+
+
+@dataclass
+class DiscreteLinearization:
+    """x[n+1] - x* ~ J (x[n] - x*) around the state x* of a Context, every discrete group."""
+
+    # dx[n+1]/dx[n], shape (nx, nx), the groups' vectors concatenated in group order.
+    jacobian: np.ndarray
+    # J's eigenvalues, by decreasing modulus, and the largest modulus.
+    eigenvalues: np.ndarray
+    spectral_radius: float
+    # x* and f(x*), shape (nx,).
+    state: np.ndarray
+    next_state: np.ndarray
+    # Each group's slice of x: {group index: slice}.
+    group_slices: dict = field(default_factory=dict)
+    # The update's period [s].
+    period: float = 0.0
+
+
+def _discrete_vector(discrete_values) -> np.ndarray:
+    return np.concatenate([discrete_values.get_vector(i).CopyToVector()
+                           for i in range(discrete_values.num_groups())])
+
+
+def linearize_discrete_update(system, context, relative_step: float = 1e-6,
+                              absolute_step: float = 1e-7,
+                              steps: np.ndarray | None = None) -> DiscreteLinearization:
+    """Central-difference Jacobian of `system`'s unique periodic discrete update at `context`.
+
+    Each state x_i is perturbed by +-h_i, h_i = steps[i] if given, else
+    max(relative_step |x_i|, absolute_step), and the update `EvalUniquePeriodicDiscreteUpdate`
+    evaluated; the Context is restored afterwards. Abstract state (held solver data, sampled
+    ports) is not perturbed: the Jacobian is the discrete state's, with it fixed.
+
+    Args:
+        system: a System (usually the root Diagram) whose discrete updates share one period.
+        context: its Context at the operating point (modified during the call, restored).
+        relative_step, absolute_step: the default perturbation sizes.
+        steps: per-state perturbations, shape (nx,), overriding the defaults.
+    Raises:
+        DrakeHidError: no discrete state, no unique periodic discrete update, or a non-finite
+            update.
+    """
+    groups = context.num_discrete_state_groups()
+    if groups == 0:
+        raise DrakeHidError(f"{system.get_name()} has no discrete state to linearise")
+    attribute = system.GetUniquePeriodicDiscreteUpdateAttribute()
+    if attribute is None:
+        raise DrakeHidError(
+            f"{system.get_name()}'s discrete updates do not share one period (or it has none): "
+            f"no single update x[n+1] = f(x[n]) to linearise")
+    sizes = [context.get_discrete_state(i).size() for i in range(groups)]
+    starts = np.concatenate([[0], np.cumsum(sizes)])
+    slices = {i: slice(int(starts[i]), int(starts[i + 1])) for i in range(groups)}
+    x0 = _discrete_vector(context.get_discrete_state())
+
+    def set_state(x):
+        for i, part in slices.items():
+            context.SetDiscreteState(i, x[part])
+
+    def update(x):
+        set_state(x)
+        value = _discrete_vector(system.EvalUniquePeriodicDiscreteUpdate(context))
+        if not np.all(np.isfinite(value)):
+            raise DrakeHidError(f"{system.get_name()}'s discrete update is not finite at a "
+                                f"perturbed state")
+        return value
+
+    if steps is None:
+        steps = np.maximum(relative_step * np.abs(x0), absolute_step)
+    steps = np.asarray(steps, float)
+    n = x0.size
+    jacobian = np.zeros((n, n))
+    try:
+        next_state = update(x0)
+        for j in range(n):
+            x = x0.copy()
+            x[j] = x0[j] + steps[j]
+            plus = update(x)
+            x[j] = x0[j] - steps[j]
+            minus = update(x)
+            jacobian[:, j] = (plus - minus) / (2.0 * steps[j])
+    finally:
+        set_state(x0)
+    eigenvalues = np.linalg.eigvals(jacobian)
+    eigenvalues = eigenvalues[np.argsort(-np.abs(eigenvalues))]
+    return DiscreteLinearization(
+        jacobian=jacobian, eigenvalues=eigenvalues,
+        spectral_radius=float(np.abs(eigenvalues[0])), state=x0, next_state=next_state,
+        group_slices=slices, period=float(attribute.period_sec()))
+
+
+def linearize_balance_loop(built: BuiltDiagram, settle_s: float = 1.0,
+                           **kwargs) -> DiscreteLinearization:
+    """The closed balance loop of a built scenario, linearised around its stance.
+
+    Simulates `built` from its initial stance for `settle_s` [s] (so the contacts, the
+    controller's held torques and the actuators settle), then `linearize_discrete_update` on the
+    whole Diagram at that state. For a robot that stands, the spectral radius is at most 1 up
+    to the differences' noise (the QPs are solved to OSQP's tolerance, and warm-started);
+    modes at 1 are the directions the stance leaves free (e.g. the quaternion's norm, the
+    controller's integral terms).
+
+    Args:
+        built: `build_diagram(scenario)`'s result, not yet simulated.
+        settle_s: simulated time before the linearisation [s].
+        kwargs: `linearize_discrete_update`'s step options.
+    """
+    simulator = Simulator(built.diagram)
+    root = simulator.get_mutable_context()
+    plant_context = built.plant.GetMyMutableContextFromRoot(root)
+    built.plant.SetPositionsAndVelocities(plant_context, built.initial_state)
+    simulator.Initialize()
+    simulator.AdvanceTo(settle_s)
+    return linearize_discrete_update(built.diagram, root, **kwargs)
