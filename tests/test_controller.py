@@ -162,7 +162,9 @@ def test_drake_context_update_equals_compute(setup, make_controller, request, st
     controller.GetInputPort("estimated_state").FixValue(context, state)
     controller.GetInputPort("references").FixValue(context, refs)
     update = controller.EvalUniquePeriodicDiscreteUpdate(context)
-    np.testing.assert_allclose(update.get_vector(0).CopyToVector(), expected, rtol=0, atol=1e-9)
+    # the discrete state's first num_actuators entries are the actuation
+    np.testing.assert_allclose(update.get_vector(0).CopyToVector()[:plant.num_actuators()],
+                               expected, rtol=0, atol=1e-9)
 
     controller = make_controller()
     context = controller.CreateDefaultContext()

@@ -410,12 +410,10 @@ def test_the_integral_starts_from_zero_in_each_simulation():
         apply_model_error(scenario.model_error, built.plant, plant_context,
                           built.robot_instance)
         simulator.Initialize()
-        state = controller.GetMyContextFromRoot(context).get_discrete_state(
-            controller._integral_index).get_value()
+        state = controller.com_error_integral(controller.GetMyContextFromRoot(context))
         assert np.all(state == 0.0)
         simulator.AdvanceTo(0.3)
-        finals.append(controller.GetMyContextFromRoot(context).get_discrete_state(
-            controller._integral_index).get_value().copy())
+        finals.append(controller.com_error_integral(controller.GetMyContextFromRoot(context)))
     # The heavier robot sinks: reference - CoM > 0 integrates up (to about 1e-3 m s in 0.3 s).
     assert finals[0][2] > 5e-4
     assert np.array_equal(finals[0], finals[1])

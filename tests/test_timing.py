@@ -70,7 +70,7 @@ def test_which_ticks_torques_drive_each_plant_step(sampled):
         simulator = Simulator(built.diagram)
         root = simulator.get_mutable_context()
         plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(root), x)
-        controller.GetMyMutableContextFromRoot(root).SetDiscreteState(0, torques)
+        controller.SetHeldTorques(controller.GetMyMutableContextFromRoot(root), torques)
         simulator.Initialize(InitializeParams(suppress_initialization_events=True))
         simulator.AdvanceTo(1e-3)
         return plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(root))

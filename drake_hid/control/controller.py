@@ -19,13 +19,14 @@ from dataclasses import dataclass, field
 from typing import List
 
 import numpy as np
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.systems.framework import EventStatus, LeafSystem, SystemScalarConverter
 
 from drake_hid.control.faults import FaultsConfig, SolverFaults
 from drake_hid.control.hierarchy import HierarchyAssembly, LevelConfig
 from drake_hid.control.kernels import (contact_checks, max_abs_affine, newton_euler_residual,
                                torque_limit_excess)
-from drake_hid.errors import HqpError, ScenarioError, SignalError
+from drake_hid.errors import DrakeHidError, HqpError, ScenarioError, SignalError
 from drake_hid.hqp import CascadeOptions, CascadeSolver
 from drake_hid.robot.quantities import RobotQuantities
 from drake_hid.tasks import CenterOfPressure, Friction
@@ -216,6 +217,14 @@ class DiagnosticsLayout:
         return self.task_slacks.start + 2 * j + self.TASK_FIELDS[field_name]
 
 
+def _refuse_autodiff(system):
+    raise DrakeHidError(
+        f"{system.get_name() or type(system).__name__} solves QPs with OSQP on floats and "
+        f"cannot be converted to AutoDiffXd, so Drake's Linearize cannot take it; "
+        f"linearise the closed loop numerically with "
+        f"drake_hid.sim.analysis.linearize_discrete_update (or linearize_balance_loop)")
+
+
 class BalanceControllerSystem(LeafSystem):
     """What every balance controller of the package shares as a Drake system.
 
@@ -225,8 +234,21 @@ class BalanceControllerSystem(LeafSystem):
     update (and at initialisation) that calls the subclass's `compute(x, refs)`.
     """
 
+    def __init__(self):
+        # Drake's Linearize converts a system to AutoDiffXd, which a controller of OSQP QPs
+        # cannot be: the conversion raises a DrakeHidError that names the numerical
+        # linearisation instead (with no converter Drake would end the process).
+        converter = SystemScalarConverter()
+        converter._AddConstructor[AutoDiffXd, float](_refuse_autodiff)
+        super().__init__(converter)
+
     def _declare_controller_ports(self, state_size, reference_size, num_actuators,
-                                  diagnostics_size, period_s):
+                                  diagnostics_size, period_s, extra_state_size=0):
+        """Ports, the periodic and initialisation updates, and the one discrete state group
+        [actuation (num_actuators); diagnostics (diagnostics_size); a subclass's own
+        (extra_state_size)]. One group, so that Drake sees a difference-equation system and
+        its `Linearize` reaches the scalar conversion (and its clear error) instead of ending
+        the process."""
         self.state_port = self.DeclareVectorInputPort("estimated_state", state_size)
         self.references_port = self.DeclareVectorInputPort("references", reference_size)
         # What the controller keeps outside the Context: the last good torques it holds and
@@ -234,12 +256,37 @@ class BalanceControllerSystem(LeafSystem):
         self._torques = np.zeros(num_actuators)
         self._failures = 0
         self._tick_time = 0.0
-        self._actuation_index = self.DeclareDiscreteState(num_actuators)
-        self._diagnostics_index = self.DeclareDiscreteState(diagnostics_size)
-        self.DeclareStateOutputPort("actuation", self._actuation_index)
-        self.DeclareStateOutputPort("diagnostics", self._diagnostics_index)
+        self._actuation_slice = slice(0, num_actuators)
+        self._diagnostics_slice = slice(num_actuators, num_actuators + diagnostics_size)
+        self._extra_state_slice = slice(num_actuators + diagnostics_size,
+                                        num_actuators + diagnostics_size + extra_state_size)
+        self._state_index = self.DeclareDiscreteState(self._extra_state_slice.stop)
+        ticket = {self.discrete_state_ticket(self._state_index)}
+        self.DeclareVectorOutputPort(
+            "actuation", num_actuators,
+            lambda context, output: output.SetFromVector(self._state_part(
+                context, self._actuation_slice)), prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort(
+            "diagnostics", diagnostics_size,
+            lambda context, output: output.SetFromVector(self._state_part(
+                context, self._diagnostics_slice)), prerequisites_of_calc=ticket)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
+
+    def _state_part(self, context, part: slice) -> np.ndarray:
+        return context.get_discrete_state(self._state_index).get_value()[part]
+
+    def diagnostics_state_slice(self) -> slice:
+        """Where the diagnostics sit in this system's discrete state (outputs only: nothing
+        the update computes reads them)."""
+        return self._diagnostics_slice
+
+    def SetHeldTorques(self, context, torques) -> None:
+        """Sets the actuation `context` holds (what the `actuation` port reads until the next
+        tick) [N m], size num_actuators."""
+        state = context.get_discrete_state(self._state_index).get_value().copy()
+        state[self._actuation_slice] = torques
+        context.SetDiscreteState(self._state_index, state)
 
     def _initialize(self, context, discrete_state):
         """A new simulation starts from nothing the last one left (`_reset`), then ticks."""
@@ -260,8 +307,9 @@ class BalanceControllerSystem(LeafSystem):
         x = self.state_port.Eval(context)
         refs = self.references_port.Eval(context)
         torques, diagnostics = self.compute(x, refs)
-        discrete_state.get_mutable_vector(self._actuation_index).SetFromVector(torques)
-        discrete_state.get_mutable_vector(self._diagnostics_index).SetFromVector(diagnostics)
+        values = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
+        values[self._actuation_slice] = torques
+        values[self._diagnostics_slice] = diagnostics
         return EventStatus.Succeeded()
 
     def compute(self, x, refs):
@@ -397,12 +445,13 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         self._diagnostics = np.zeros(self.diagnostics_layout.size)
         self._task_slacks = self._diagnostics[self.diagnostics_layout.task_slacks]  # a view
 
+        # The momentum tasks' CoM error integral lives in the Context (the discrete state's
+        # last 3 entries, [m s]). (One integrating momentum task at most: the scenario's
+        # validation refuses more.)
         self._declare_controller_ports(robot.nq + robot.nv, self.reference_layout.size, nu,
-                                       self.diagnostics_layout.size, config.period_s)
-        # The momentum tasks' CoM error integral lives in the Context (discrete state, [m s]).
-        # (One integrating momentum task at most: the scenario's validation refuses more.)
+                                       self.diagnostics_layout.size, config.period_s,
+                                       extra_state_size=3)
         self._integrating = [t for t in self.hierarchy.find_tasks("momentum") if t.integrates]
-        self._integral_index = self.DeclareDiscreteState(3)
         self._integral = np.zeros(3)
         self._initializing = True
 
@@ -421,7 +470,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         if self._initializing:
             integral[:] = 0.0
         else:
-            integral[:] = context.get_discrete_state(self._integral_index).get_value()
+            integral[:] = self._state_part(context, self._extra_state_slice)
         self.inputs.com_error_integral[:] = integral
         status = super()._update(context, discrete_state)
         if self._integrating and not self._initializing:
@@ -430,9 +479,14 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
             if np.linalg.norm(error) < task.config.integral_window_m:
                 integral += self.config.period_s * error
             np.clip(integral, -task.integral_bound, task.integral_bound, out=integral)
-        discrete_state.get_mutable_vector(self._integral_index).SetFromVector(integral)
+        discrete_state.get_mutable_vector(self._state_index).get_mutable_value()[
+            self._extra_state_slice] = integral
         self._initializing = False
         return status
+
+    def com_error_integral(self, context) -> np.ndarray:
+        """The momentum task's CoM error integral `context` holds [m s], shape (3,)."""
+        return self._state_part(context, self._extra_state_slice).copy()
 
     def compute(self, x: np.ndarray, refs: np.ndarray):
         """One control tick: returns (torques, diagnostics) for state x and references refs.
