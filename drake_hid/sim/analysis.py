@@ -21,7 +21,8 @@ from drake_hid.sim.builder import BuiltDiagram
 class DiscreteLinearization:
     """x[n+1] - x* ~ J (x[n] - x*) around the state x* of a Context, every discrete group."""
 
-    # dx[n+1]/dx[n], shape (nx, nx), the groups' vectors concatenated in group order.
+    # dx[n+1]/dx[n] of the kept states, shape (len(kept), len(kept)); x is the groups'
+    # vectors concatenated in group order.
     jacobian: np.ndarray
     # J's eigenvalues, by decreasing modulus, and the largest modulus.
     eigenvalues: np.ndarray
@@ -33,6 +34,8 @@ class DiscreteLinearization:
     group_slices: dict = field(default_factory=dict)
     # The update's period [s].
     period: float = 0.0
+    # Indices of the states the Jacobian covers, into `state`.
+    kept: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
 
 
 def _discrete_vector(discrete_values) -> np.ndarray:
@@ -41,27 +44,39 @@ def _discrete_vector(discrete_values) -> np.ndarray:
 
 
 def linearize_discrete_update(system, context, relative_step: float = 1e-6,
-                              absolute_step: float = 1e-7,
-                              steps: np.ndarray | None = None) -> DiscreteLinearization:
+                              absolute_step: float = 1e-7, steps: np.ndarray | None = None,
+                              exclude=()) -> DiscreteLinearization:
     """Central-difference Jacobian of `system`'s unique periodic discrete update at `context`.
 
     Each state x_i is perturbed by +-h_i, h_i = steps[i] if given, else
     max(relative_step |x_i|, absolute_step), and the update `EvalUniquePeriodicDiscreteUpdate`
-    evaluated; the Context is restored afterwards. Abstract state (held solver data, sampled
-    ports) is not perturbed: the Jacobian is the discrete state's, with it fixed.
+    evaluated; the Context is restored afterwards. States in `exclude` are neither perturbed
+    nor kept: they must be outputs only (read by nothing the update computes, such as a
+    controller's diagnostics, whose timings would put noise in the Jacobian).
 
     Args:
         system: a System (usually the root Diagram) whose discrete updates share one period.
         context: its Context at the operating point (modified during the call, restored).
         relative_step, absolute_step: the default perturbation sizes.
-        steps: per-state perturbations, shape (nx,), overriding the defaults.
+        steps: per-state perturbations, shape (nx,) of all states, overriding the defaults.
+        exclude: indices into the concatenated discrete state to leave out.
+    Returns:
+        The Jacobian of the kept states (`kept` gives their indices).
     Raises:
-        DrakeHidError: no discrete state, no unique periodic discrete update, or a non-finite
+        DrakeHidError: no discrete state, abstract state (it is advanced by unrestricted
+            updates, which this does not evaluate: e.g. a MultibodyPlant with
+            `use_sampled_output_ports`), no unique periodic discrete update, or a non-finite
             update.
     """
     groups = context.num_discrete_state_groups()
     if groups == 0:
         raise DrakeHidError(f"{system.get_name()} has no discrete state to linearise")
+    if context.num_abstract_states() > 0:
+        raise DrakeHidError(
+            f"{system.get_name()} has {context.num_abstract_states()} abstract state(s), "
+            f"advanced by unrestricted updates that EvalUniquePeriodicDiscreteUpdate does not "
+            f"run (a MultibodyPlant with sampled output ports steps its state so: build it "
+            f"with use_sampled_output_ports false, scenario key plant.use_sampled_output_ports)")
     attribute = system.GetUniquePeriodicDiscreteUpdateAttribute()
     if attribute is None:
         raise DrakeHidError(
@@ -87,17 +102,17 @@ def linearize_discrete_update(system, context, relative_step: float = 1e-6,
     if steps is None:
         steps = np.maximum(relative_step * np.abs(x0), absolute_step)
     steps = np.asarray(steps, float)
-    n = x0.size
-    jacobian = np.zeros((n, n))
+    kept = np.setdiff1d(np.arange(x0.size), np.asarray(exclude, int))
+    jacobian = np.zeros((kept.size, kept.size))
     try:
         next_state = update(x0)
-        for j in range(n):
+        for column, j in enumerate(kept):
             x = x0.copy()
             x[j] = x0[j] + steps[j]
             plus = update(x)
             x[j] = x0[j] - steps[j]
             minus = update(x)
-            jacobian[:, j] = (plus - minus) / (2.0 * steps[j])
+            jacobian[:, column] = (plus[kept] - minus[kept]) / (2.0 * steps[j])
     finally:
         set_state(x0)
     eigenvalues = np.linalg.eigvals(jacobian)
@@ -105,7 +120,18 @@ def linearize_discrete_update(system, context, relative_step: float = 1e-6,
     return DiscreteLinearization(
         jacobian=jacobian, eigenvalues=eigenvalues,
         spectral_radius=float(np.abs(eigenvalues[0])), state=x0, next_state=next_state,
-        group_slices=slices, period=float(attribute.period_sec()))
+        group_slices=slices, period=float(attribute.period_sec()), kept=kept)
+
+
+def group_offset(diagram, subsystem) -> int:
+    """The index of `subsystem`'s first discrete state group among `diagram`'s (a Diagram's
+    groups are its subsystems', in subsystem order)."""
+    offset = 0
+    for system in diagram.GetSystems():
+        if system is subsystem or system.get_name() == subsystem.get_name():
+            return offset
+        offset += system.num_discrete_state_groups()
+    raise DrakeHidError(f"{subsystem.get_name()} is not a subsystem of {diagram.get_name()}")
 
 
 def linearize_balance_loop(built: BuiltDiagram, settle_s: float = 1.0,
@@ -114,13 +140,15 @@ def linearize_balance_loop(built: BuiltDiagram, settle_s: float = 1.0,
 
     Simulates `built` from its initial stance for `settle_s` [s] (so the contacts, the
     controller's held torques and the actuators settle), then `linearize_discrete_update` on the
-    whole Diagram at that state. For a robot that stands, the spectral radius is at most 1 up
-    to the differences' noise (the QPs are solved to OSQP's tolerance, and warm-started);
-    modes at 1 are the directions the stance leaves free (e.g. the quaternion's norm, the
-    controller's integral terms).
+    whole Diagram at that state, the controller's diagnostics left out (outputs only). The
+    controller's QPs are solved to OSQP's tolerance and warm-started from the last solve, so
+    the differences carry that noise. Eigenvalues at 1 are directions the update leaves
+    unchanged in one step: e.g. the controller's held torques, which the next tick overwrites,
+    contribute 0; the CoM integral's, 1.
 
     Args:
-        built: `build_diagram(scenario)`'s result, not yet simulated.
+        built: `build_diagram(scenario)`'s result, not yet simulated, its plant without sampled
+            output ports (scenario key plant.use_sampled_output_ports: false).
         settle_s: simulated time before the linearisation [s].
         kwargs: `linearize_discrete_update`'s step options.
     """
@@ -130,4 +158,11 @@ def linearize_balance_loop(built: BuiltDiagram, settle_s: float = 1.0,
     built.plant.SetPositionsAndVelocities(plant_context, built.initial_state)
     simulator.Initialize()
     simulator.AdvanceTo(settle_s)
-    return linearize_discrete_update(built.diagram, root, **kwargs)
+    controller = built.controller
+    exclude = kwargs.pop("exclude", None)
+    if exclude is None:
+        group = group_offset(built.diagram, controller)
+        start = sum(root.get_discrete_state(i).size() for i in range(group))
+        part = controller.diagnostics_state_slice()
+        exclude = np.arange(start + part.start, start + part.stop)
+    return linearize_discrete_update(built.diagram, root, exclude=exclude, **kwargs)
