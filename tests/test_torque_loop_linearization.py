@@ -138,7 +138,8 @@ def test_15hz_response_beside_the_simulated_bench(linearization):
     ports, as linearised). At 0.1 N m the simulation is nearly linear: gain within 0.5 %, lag
     within 1 deg. At the seed's 5 N m the amplitude's nonlinearity shows (the spool crosses
     null, where the metering edges switch, and the orifices' square-root law): gain within
-    1.5 %, lag within 2.5 deg."""
+    1.5 %, lag within 2.5 deg, with and without the sampled ports (measured: 1.043 and 20.9 deg
+    beside 1.031 / 22.8 and 1.039 / 22.6)."""
     gain, lag = linearization.gain_and_lag(15.0)
     small = run_torque_bench(TorqueBenchConfig(amplitude=0.1, use_sampled_output_ports=False))
     assert abs(gain / small.amplitude_ratio - 1.0) <= 0.005
@@ -146,3 +147,7 @@ def test_15hz_response_beside_the_simulated_bench(linearization):
     seed = run_torque_bench(TorqueBenchConfig(amplitude=5.0, use_sampled_output_ports=False))
     assert abs(gain / seed.amplitude_ratio - 1.0) <= 0.015
     assert abs(lag - seed.phase_lag_deg) <= 2.5
+    # the measured figure (docs/results/torque_tracking.md: 1.039, 22.6 deg), sampled ports
+    measured = run_torque_bench(TorqueBenchConfig())
+    assert abs(gain / measured.amplitude_ratio - 1.0) <= 0.015
+    assert abs(lag - measured.phase_lag_deg) <= 2.5
