@@ -10,18 +10,21 @@ process instead of failing at import.
 from numba import njit
 
 
-def kernel(function_or_signature):
+def kernel(function_or_signature=None, **options):
     """`numba.njit(cache=True)`, or `numba.njit` where numba finds nowhere to cache.
 
     Use as `@kernel`, or `@kernel("void(float64[:], ...)")` to compile eagerly for one
-    signature."""
+    signature; keyword options go to njit (`@kernel(inline="always")` for a small step a
+    kernel calls per sub-step, which numba would otherwise call, not inline)."""
     if callable(function_or_signature):
-        return _compile(function_or_signature, ())
-    return lambda function: _compile(function, (function_or_signature,))
+        return _compile(function_or_signature, (), options)
+    signature = () if function_or_signature is None else (function_or_signature,)
+    return lambda function: _compile(function, signature, options)
 
 
-def _compile(function, signature):
+def _compile(function, signature, options=None):
+    options = options or {}
     try:
-        return njit(*signature, cache=True)(function)
+        return njit(*signature, cache=True, **options)(function)
     except RuntimeError:
-        return njit(*signature)(function)
+        return njit(*signature, **options)(function)

@@ -42,6 +42,7 @@ pistons' torque without an extra tick of delay.
 
 import copy
 import math
+import types
 from dataclasses import dataclass, field
 from typing import List
 
@@ -68,6 +69,61 @@ _JOINT_ROWS = (
     _Q_LOWER, _Q_UPPER, _C0, _C1, _C2, _C1_HALF, _C2_THIRD, _X_LOWER, _STROKE, _AREA_A, _AREA_B,
     _DEAD_VOLUME, _BETA_H, _LEAK, _KP, _KD, _KEEP, _RATE, _LEAD, _OFFSET, _NULL, _KV, _SUPPLY,
     _TANK, _LAMINAR_SQ, _PERIOD, _KI_H, _INTEGRAL_LIMIT, _FORCE_HIGH, _FORCE_LOW, _PRESSURE_SCALED, _DESIRED) = range(len(_JOINT_ROWS))
+
+
+@kernel(inline="always")
+def _orifice(dp, laminar_sq, opening):  # pragma: no cover (compiled)
+    """One metering edge's flow per unit flow gain and its slope: the orifice law regularised
+    below the laminar drop dl, g = dp / (dp^2 + dl^2)^(1/4) and
+    dg/d(dp) = (dp^2 / 2 + dl^2) / (dp^2 + dl^2)^(5/4), both times the edge's opening."""
+    s = dp * dp + laminar_sq
+    root4 = math.sqrt(math.sqrt(s))
+    return dp / root4 * opening, (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * opening
+
+
+@kernel(inline="always")
+def _compensation_scale(opening_positive, pa, pb, x, dead_volume, area_a, area_b, stroke,
+                        supply, tank, root_half):  # pragma: no cover (compiled)
+    """The pressure scaling of K_vc(q) x': K_vc is k_x / k_u at half-supply pressures; the
+    valve's flow gain k_u at the chambers' pressures, on the edges the motion opens (supply->a
+    and b->tank when `opening_positive`), over that, at most 4x."""
+    volume_a = dead_volume + area_a * x
+    volume_b = dead_volume + area_b * (stroke - x)
+    if opening_positive:
+        root_a = math.sqrt(max(supply - pa, 0.0))
+        root_b = math.sqrt(max(pb - tank, 0.0))
+    else:
+        root_a = math.sqrt(max(pa - tank, 0.0))
+        root_b = math.sqrt(max(supply - pb, 0.0))
+    nominal = root_half * (area_a / volume_a + area_b / volume_b)
+    actual = area_a * root_a / volume_a + area_b * root_b / volume_b
+    return nominal / max(actual, 0.25 * nominal)
+
+
+@kernel(inline="always")
+def _chamber_step(pa, pb, xv, xdot, denominator_a, denominator_b, null, supply, tank,
+                  laminar_sq, kv, leak, area_a, area_b):  # pragma: no cover (compiled)
+    """The chamber pressures after one sub-step, (pa, pb) [Pa]: the valve's flows at spool
+    position xv, the piston's at velocity xdot [m/s] and the leakage, over -d(flow)/dp plus
+    the volumes' stiffness terms (`denominator_a`, `_b`: V / (h beta) + leak), limited to
+    [tank, supply]."""
+    # Metering edges: xv > 0 opens supply->a and b->tank, xv < 0 supply->b and a->tank;
+    # plus the null opening.
+    open_positive = max(xv, 0.0) + null
+    open_negative = max(-xv, 0.0) + null
+    # Orifice law per metering edge (`_orifice`).
+    g_sa, dg_sa = _orifice(supply - pa, laminar_sq, open_positive)
+    g_sb, dg_sb = _orifice(supply - pb, laminar_sq, open_negative)
+    g_at, dg_at = _orifice(pa - tank, laminar_sq, open_negative)
+    g_bt, dg_bt = _orifice(pb - tank, laminar_sq, open_positive)
+    # Chamber flows [a; b] over -d(flow)/dp (plus the volume's stiffness term).
+    leak_flow = leak * (pb - pa)
+    flow_a = (g_sa - g_at) * kv + xdot * -area_a + leak_flow
+    flow_b = (g_sb - g_bt) * kv + xdot * area_b - leak_flow
+    slope_a = (dg_sa + dg_at) * kv + denominator_a
+    slope_b = (dg_sb + dg_bt) * kv + denominator_b
+    return (min(max(pa + flow_a / slope_a, tank), supply),
+            min(max(pb + flow_b / slope_b, tank), supply))
 
 
 @kernel("void(float64[:], float64[:], float64[:], float64[:], float64[:, :], "
@@ -150,19 +206,9 @@ def _step(state, q, v, kvc, joint, spool, substep_times, u_out):  # pragma: no c
             grown = min(max(integral + ki_h * error, -integral_limit), integral_limit)
             compensation = kvc[i] * (xdot_k + lead * xddot)
             if pressure_scaled:
-                # K_vc(q) is k_x / k_u at half-supply pressures; the valve's flow gain k_u at
-                # the chambers' pressures (the edges the motion opens) scales it.
-                volume_a = dead_volume + area_a * x_k
-                volume_b = dead_volume + area_b * (stroke - x_k)
-                if compensation >= 0.0:
-                    root_a = math.sqrt(max(supply - pa, 0.0))
-                    root_b = math.sqrt(max(pb - tank, 0.0))
-                else:
-                    root_a = math.sqrt(max(pa - tank, 0.0))
-                    root_b = math.sqrt(max(supply - pb, 0.0))
-                nominal = root_half * (area_a / volume_a + area_b / volume_b)
-                actual = area_a * root_a / volume_a + area_b * root_b / volume_b
-                compensation *= nominal / max(actual, 0.25 * nominal)
+                compensation *= _compensation_scale(
+                    compensation >= 0.0, pa, pb, x_k, dead_volume, area_a, area_b, stroke,
+                    supply, tank, root_half)
             rest = kp * error + kd * de + (compensation + offset)
             u = rest + grown
             force = area_a * pa - area_b * pb
@@ -181,186 +227,31 @@ def _step(state, q, v, kvc, joint, spool, substep_times, u_out):  # pragma: no c
             state[n + i] = spool[1, i] * x0 + spool[3, i] * x1 + spool[5, i] * u
             xv = min(max(spool[0, i] * x0 + spool[2, i] * x1 + spool[4, i] * u, -1.0), 1.0)
             state[i] = xv
-            # Metering edges: xv > 0 opens supply->a and b->tank, xv < 0 supply->b and a->tank;
-            # plus the null opening.
-            open_positive = max(xv, 0.0) + null
-            open_negative = max(-xv, 0.0) + null
-            # Orifice law, regularised: g = dp / (dp^2 + dl^2)^(1/4) and
-            # dg/d(dp) = (dp^2 / 2 + dl^2) / (dp^2 + dl^2)^(5/4), per edge.
-            dp = supply - pa
-            s = dp * dp + laminar_sq
-            root4 = math.sqrt(math.sqrt(s))
-            g_sa = dp / root4 * open_positive
-            dg_sa = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_positive
-            dp = supply - pb
-            s = dp * dp + laminar_sq
-            root4 = math.sqrt(math.sqrt(s))
-            g_sb = dp / root4 * open_negative
-            dg_sb = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_negative
-            dp = pa - tank
-            s = dp * dp + laminar_sq
-            root4 = math.sqrt(math.sqrt(s))
-            g_at = dp / root4 * open_negative
-            dg_at = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_negative
-            dp = pb - tank
-            s = dp * dp + laminar_sq
-            root4 = math.sqrt(math.sqrt(s))
-            g_bt = dp / root4 * open_positive
-            dg_bt = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_positive
-            # Chamber flows [a; b] over -d(flow)/dp (plus the volume's stiffness term).
-            leak_flow = leak * (pb - pa)
-            flow_a = (g_sa - g_at) * kv + xdot_k * -area_a + leak_flow
-            flow_b = (g_sb - g_bt) * kv + xdot_k * area_b - leak_flow
-            slope_a = (dg_sa + dg_at) * kv + denominator_a
-            slope_b = (dg_sb + dg_bt) * kv + denominator_b
-            state[2 * n + i] = min(max(pa + flow_a / slope_a, tank), supply)
-            state[3 * n + i] = min(max(pb + flow_b / slope_b, tank), supply)
+            # Chambers, one linearly implicit Euler step (`_chamber_step`).
+            pa, pb = _chamber_step(pa, pb, xv, xdot_k, denominator_a, denominator_b, null,
+                                   supply, tank, laminar_sq, kv, leak, area_a, area_b)
+            state[2 * n + i] = pa
+            state[3 * n + i] = pb
         u_out[i] = u
 
 
-def _step_scalar(state, desired, q, v, kvc, joint, spool, substep_times, u_out):
-    """`_step` for any scalar type (AutoDiffXd for Drake's `Linearize`): the same equations in
-    the same order, in plain Python on sequences of scalars (`state` and `u_out` are written in
-    place); `desired` holds the torque command apart from the float table `joint`. On floats
-    it equals the compiled `_step` (tests/test_hydraulic_linearization.py). Slow: for
-    linearisation, not simulation. min/max pick one argument, so a saturated quantity's
-    derivative is the bound's (zero), as the model's."""
-    n = len(q)
-    substeps = len(substep_times)
-    period = joint[_PERIOD][0]
-    for i in range(n):
-        q_lower = joint[_Q_LOWER][i]
-        q_upper = joint[_Q_UPPER][i]
-        c0 = joint[_C0][i]
-        c1 = joint[_C1][i]
-        c2 = joint[_C2][i]
-        c1_half = joint[_C1_HALF][i]
-        c2_third = joint[_C2_THIRD][i]
-        x_lower = joint[_X_LOWER][i]
-        stroke = joint[_STROKE][i]
-        area_a = joint[_AREA_A][i]
-        area_b = joint[_AREA_B][i]
-        dead_volume = joint[_DEAD_VOLUME][i]
-        beta_h = joint[_BETA_H][i]
-        leak = joint[_LEAK][i]
-        kp = joint[_KP][i]
-        kd = joint[_KD][i]
-        keep = joint[_KEEP][i]
-        rate = joint[_RATE][i]
-        lead = joint[_LEAD][i]
-        offset = joint[_OFFSET][i]
-        null = joint[_NULL][i]
-        kv = joint[_KV][i]
-        supply = joint[_SUPPLY][i]
-        tank = joint[_TANK][i]
-        laminar_sq = joint[_LAMINAR_SQ][i]
-        ki_h = joint[_KI_H][i]
-        integral_limit = joint[_INTEGRAL_LIMIT][i]
-        force_high = joint[_FORCE_HIGH][i]
-        force_low = joint[_FORCE_LOW][i]
-        pressure_scaled = joint[_PRESSURE_SCALED][i] > 0.5
-        root_half = _sqrt(0.5 * (supply - tank))
-        qc = min(max(q[i], q_lower), q_upper)
-        r = c0 + qc * (c1 + qc * c2)
-        x = qc * (c0 + qc * (c1_half + qc * c2_third)) - x_lower
-        xdot = r * v[i]
-        # Piston acceleration over the last period; the velocity is extrapolated with it over
-        # the sub-steps, and the compensation leads by `lead`.
-        xddot = (xdot - state[6 * n + i]) * (1.0 / period)
-        state[6 * n + i] = xdot
-        # Load cell r(q) F = (r Aa) pa + (r (-Ab)) pb.
-        r_area_a = r * area_a
-        r_area_b = r * -area_b
-        u = 0.0
-        for k in range(substeps):
-            t = substep_times[k][0]
-            t_half = substep_times[k][1]
-            xdot_k = xdot + xddot * t
-            x_k = min(max(x + (xdot + xddot * t_half) * t, 0.0), stroke)
-            # Linearly implicit Euler per chamber, p+ = p + h beta/V f / (1 - h beta/V df/dp),
-            # written p+ = p + f / (V / (h beta) - df/dp); the leak's part of -df/dp is leak.
-            denominator_a = (dead_volume + area_a * x_k) / beta_h + leak
-            denominator_b = ((dead_volume + area_b * stroke) + -area_b * x_k) / beta_h + leak
-            pa = state[2 * n + i]
-            pb = state[3 * n + i]
-            # Force loop on the load cell.
-            error = desired[i] - (r_area_a * pa + r_area_b * pb)
-            de = state[5 * n + i] * keep + (error - state[4 * n + i]) * rate
-            state[5 * n + i] = de
-            state[4 * n + i] = error
-            # Integral, held to its limit; frozen while the valve, or the chambers, saturate
-            # the way the error pushes (conditional integration: no wind-up against the
-            # valve's stop or against a force the supply cannot give).
-            integral = state[7 * n + i]
-            grown = min(max(integral + ki_h * error, -integral_limit), integral_limit)
-            compensation = kvc[i] * (xdot_k + lead * xddot)
-            if pressure_scaled:
-                # K_vc(q) is k_x / k_u at half-supply pressures; the valve's flow gain k_u at
-                # the chambers' pressures (the edges the motion opens) scales it.
-                volume_a = dead_volume + area_a * x_k
-                volume_b = dead_volume + area_b * (stroke - x_k)
-                if compensation >= 0.0:
-                    root_a = _sqrt(max(supply - pa, 0.0))
-                    root_b = _sqrt(max(pb - tank, 0.0))
-                else:
-                    root_a = _sqrt(max(pa - tank, 0.0))
-                    root_b = _sqrt(max(supply - pb, 0.0))
-                nominal = root_half * (area_a / volume_a + area_b / volume_b)
-                actual = area_a * root_a / volume_a + area_b * root_b / volume_b
-                compensation *= nominal / max(actual, 0.25 * nominal)
-            rest = kp * error + kd * de + (compensation + offset)
-            u = rest + grown
-            force = area_a * pa - area_b * pb
-            if error > 0.0:
-                frozen = u > 1.0 or force > force_high
-            else:
-                frozen = u < -1.0 or force < force_low
-            if frozen:
-                grown = min(max(integral, -integral_limit), integral_limit)
-                u = rest + grown
-            state[7 * n + i] = grown
-            u = min(max(u, -1.0), 1.0)
-            # Spool, exact ZOH step, limited to its travel.
-            x0 = state[i]
-            x1 = state[n + i]
-            state[n + i] = spool[1][i] * x0 + spool[3][i] * x1 + spool[5][i] * u
-            xv = min(max(spool[0][i] * x0 + spool[2][i] * x1 + spool[4][i] * u, -1.0), 1.0)
-            state[i] = xv
-            # Metering edges: xv > 0 opens supply->a and b->tank, xv < 0 supply->b and a->tank;
-            # plus the null opening.
-            open_positive = max(xv, 0.0) + null
-            open_negative = max(-xv, 0.0) + null
-            # Orifice law, regularised: g = dp / (dp^2 + dl^2)^(1/4) and
-            # dg/d(dp) = (dp^2 / 2 + dl^2) / (dp^2 + dl^2)^(5/4), per edge.
-            dp = supply - pa
-            s = dp * dp + laminar_sq
-            root4 = _sqrt(_sqrt(s))
-            g_sa = dp / root4 * open_positive
-            dg_sa = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_positive
-            dp = supply - pb
-            s = dp * dp + laminar_sq
-            root4 = _sqrt(_sqrt(s))
-            g_sb = dp / root4 * open_negative
-            dg_sb = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_negative
-            dp = pa - tank
-            s = dp * dp + laminar_sq
-            root4 = _sqrt(_sqrt(s))
-            g_at = dp / root4 * open_negative
-            dg_at = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_negative
-            dp = pb - tank
-            s = dp * dp + laminar_sq
-            root4 = _sqrt(_sqrt(s))
-            g_bt = dp / root4 * open_positive
-            dg_bt = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_positive
-            # Chamber flows [a; b] over -d(flow)/dp (plus the volume's stiffness term).
-            leak_flow = leak * (pb - pa)
-            flow_a = (g_sa - g_at) * kv + xdot_k * -area_a + leak_flow
-            flow_b = (g_sb - g_bt) * kv + xdot_k * area_b - leak_flow
-            slope_a = (dg_sa + dg_at) * kv + denominator_a
-            slope_b = (dg_sb + dg_bt) * kv + denominator_b
-            state[2 * n + i] = min(max(pa + flow_a / slope_a, tank), supply)
-            state[3 * n + i] = min(max(pb + flow_b / slope_b, tank), supply)
-        u_out[i] = u
+def _interpreted(*kernels):
+    """The kernels' own Python sources, bound to one namespace in which they call each other
+    uncompiled and math.sqrt is pydrake's (which takes AutoDiffXd): {name: function}."""
+    namespace = {**globals(), "math": types.SimpleNamespace(sqrt=_sqrt)}
+    for compiled in kernels:
+        namespace[compiled.__name__] = types.FunctionType(
+            compiled.py_func.__code__, namespace, compiled.__name__)
+    return {compiled.__name__: namespace[compiled.__name__] for compiled in kernels}
+
+
+# `_step` for any scalar type (AutoDiffXd for Drake's `Linearize`): the compiled step's own
+# Python source, run by the interpreter with pydrake's sqrt (which takes AutoDiffXd) in place of
+# math.sqrt, on object arrays; one set of equations for both. Slow: for linearisation, not
+# simulation. min/max pick one argument, so a saturated quantity's derivative is the bound's
+# (zero), as the model's. On floats it equals the compiled `_step`
+# (tests/test_torque_loop_linearization.py).
+_step_scalar = _interpreted(_step, _orifice, _compensation_scale, _chamber_step)["_step"]
 
 
 @dataclass
@@ -698,14 +589,27 @@ class HydraulicCore:
         config.validate()
         self.config = copy.deepcopy(config)
         joints = self.config.joints
-        self.num_joints = n = len(joints)
+        self.num_joints = len(joints)
         self.period = float(config.update_period)
         self.substeps = int(config.substeps)
-        h = self.period / self.substeps
-        self.substep_period = h
+        self.substep_period = self.period / self.substeps
+        self._read_parameters(joints)
+        self._discretise_spools(joints)
+        self.velocity_compensation_enabled = bool(config.velocity_compensation)
+        self._tabulate_schedules(joints)
+        self._tabulate_step_constants(joints)
+        # The last sub-step's valve command.
+        self._valve_command = np.zeros(self.num_joints)
 
+    @staticmethod
+    def _column(joints, attr) -> np.ndarray:
+        """One field of every joint's config, shape (N,)."""
+        return np.array([getattr(j, attr) for j in joints], dtype=float)
+
+    def _read_parameters(self, joints) -> None:
+        """The per-joint physical parameters and gains, as arrays (N,)."""
         def col(attr):
-            return np.array([getattr(j, attr) for j in joints], dtype=float)
+            return self._column(joints, attr)
 
         self.supply = col("supply_pressure")
         self.tank = col("tank_pressure")
@@ -727,8 +631,17 @@ class HydraulicCore:
         self.offset = col("valve_offset")
         self.lead = col("velocity_compensation_lead")
         # First-order filter of the error derivative, discretised exactly at the sub-step.
-        self.derivative_alpha = 1.0 - np.exp(-2 * np.pi * col("derivative_filter_frequency") * h)
-        # Exact ZOH discretisation of the linear spool, per joint.
+        self.derivative_alpha = 1.0 - np.exp(
+            -2 * np.pi * col("derivative_filter_frequency") * self.substep_period)
+        # Moment-arm polynomial, per joint.
+        self._c0 = self.coefficients[:, 0].copy()
+        self._c1 = self.coefficients[:, 1].copy()
+        self._c2 = self.coefficients[:, 2].copy()
+
+    def _discretise_spools(self, joints) -> None:
+        """Exact ZOH discretisation of each joint's linear spool at the sub-step:
+        `spool_a` (N, 2, 2), `spool_b` (N, 2)."""
+        n, h = self.num_joints, self.substep_period
         self.spool_a = np.zeros((n, 2, 2))
         self.spool_b = np.zeros((n, 2))
         for i, j in enumerate(joints):
@@ -741,7 +654,10 @@ class HydraulicCore:
             phi = _expm(augmented * h)
             self.spool_a[i] = phi[:2, :2]
             self.spool_b[i] = phi[:2, 2]
-        self.velocity_compensation_enabled = bool(config.velocity_compensation)
+
+    def _tabulate_schedules(self, joints) -> None:
+        """The velocity compensation schedules K_vc(q) (a joint without one gets the analytic
+        mid-stroke k_x / k_u) and their tables for `velocity_compensation_gain`."""
         self._schedules = []
         for j in joints:
             if j.velocity_compensation_gains:
@@ -769,12 +685,12 @@ class HydraulicCore:
         self._schedule_q_flat = self._schedule_q.ravel()
         self._schedule_k_flat = gains_table.ravel()
         self._schedule_slope_flat = slopes.ravel()
-        # Moment-arm polynomial, per joint.
-        self._c0 = self.coefficients[:, 0].copy()
-        self._c1 = self.coefficients[:, 1].copy()
-        self._c2 = self.coefficients[:, 2].copy()
-        # The compiled step's per-joint constants, one row each (`_JOINT_ROWS`); the row
-        # `desired` receives each step's torque command.
+
+    def _tabulate_step_constants(self, joints) -> None:
+        """The compiled step's inputs: per-joint constants one row each (`_JOINT_ROWS`; the row
+        `desired` receives each step's torque command), the spools' ZOH rows and the sub-step
+        times."""
+        n, h = self.num_joints, self.substep_period
         values = {
             "q_lower": self.q_lower, "q_upper": self.q_upper, "c0": self._c0, "c1": self._c1,
             "c2": self._c2, "c1_half": self._c1 / 2, "c2_third": self._c2 / 3,
@@ -785,14 +701,15 @@ class HydraulicCore:
             "keep": 1.0 - self.derivative_alpha, "rate": self.derivative_alpha / h,
             "lead": self.lead, "offset": self.offset, "null": self.null_opening, "kv": self.kv,
             "supply": self.supply, "tank": self.tank, "laminar_sq": self.laminar ** 2,
-            "period": np.full(n, self.period), "ki_h": col("integral_gain") * h,
-            "integral_limit": col("integral_limit"),
+            "period": np.full(n, self.period),
+            "ki_h": self._column(joints, "integral_gain") * h,
+            "integral_limit": self._column(joints, "integral_limit"),
             # the chambers' force span, less 2 % at each end: beyond, the integral stops
             "force_high": self.area_a * self.supply - self.area_b * self.tank
             - 0.02 * (self.area_a + self.area_b) * (self.supply - self.tank),
             "force_low": self.area_a * self.tank - self.area_b * self.supply
             + 0.02 * (self.area_a + self.area_b) * (self.supply - self.tank),
-            "pressure_scaled": np.full(n, float(config.pressure_scaled_compensation)),
+            "pressure_scaled": np.full(n, float(self.config.pressure_scaled_compensation)),
             "desired": np.zeros(n)}
         self._joint_table = np.array([values[row] for row in _JOINT_ROWS], dtype=float)
         # Spool ZOH step: [xv; xv'] <- [A00; A10] xv + [A01; A11] xv' + [B0; B1] u, as rows
@@ -802,8 +719,6 @@ class HydraulicCore:
                                       self.spool_b[:, 0], self.spool_b[:, 1]])
         # Per sub-step k: [k h, 0.5 k h].
         self._substep_times = np.array([[k * h, 0.5 * k * h] for k in range(self.substeps)])
-        # The last sub-step's valve command.
-        self._valve_command = np.zeros(n)
 
     # --- geometry -------------------------------------------------------------------------
     def _primitive(self, q):
@@ -892,19 +807,21 @@ class HydraulicCore:
 
     def step_scalar(self, state, desired_torque, q, v):
         """`step` for any scalar type (AutoDiffXd for `Linearize`), on copies: returns
-        (new state, last valve command), lists of scalars. Pure Python (`_step_scalar`), so
-        slow; equal to `step` on floats to rounding. Its derivatives are those of the model's
-        smooth pieces: at a saturation (valve, integral limit or freeze, pressure limits,
-        stroke ends) or a metering edge's switch at xv = 0 they are one side's."""
-        table = self._joint_table.copy()
+        (new state, last valve command), object arrays. Interpreted (`_step_scalar`), so
+        slow; equal to `step` on floats. Its derivatives are those of the model's smooth
+        pieces: at a saturation (valve, integral limit or freeze, pressure limits, stroke
+        ends) or a metering edge's switch at xv = 0 they are one side's."""
+        table = self._joint_table.astype(object)
         table[_OFFSET] = self.offset
-        state = list(state)
-        u = [0.0] * self.num_joints
-        q, v = list(q), list(v)
-        kvc = self.velocity_compensation_gain(np.array(q)).tolist()
-        _step_scalar(state, list(desired_torque), q, v, kvc, table.tolist(),
-                     self._spool_table.tolist(), self._substep_times.tolist(), u)
+        table[_DESIRED] = list(desired_torque)
+        state = np.array(list(state), dtype=object)
+        q, v = np.array(list(q), dtype=object), np.array(list(v), dtype=object)
+        u = np.zeros(self.num_joints, dtype=object)
+        kvc = np.asarray(self.velocity_compensation_gain(q), dtype=object)
+        _step_scalar(state, q, v, kvc, table, self._spool_table.astype(object),
+                     self._substep_times.astype(object), u)
         return state, u
+
 
 @TemplateSystem.define("HydraulicActuator_", T_list=[float, AutoDiffXd])
 def HydraulicActuator_(T):
@@ -1004,7 +921,7 @@ def HydraulicActuator_(T):
             state = context.get_discrete_state(self._state_index).CopyToVector()
             core_state, u = self.core.step_scalar(state[:self._core_size], tau, xq[:n], xq[n:])
             discrete_state.get_mutable_vector(self._state_index).SetFromVector(
-                np.array(core_state + u, dtype=object))
+                np.concatenate([core_state, u]))
 
         def CalcTorque(self, context, output):
             xq = self._joint_state.Eval(context)
