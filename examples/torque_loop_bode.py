@@ -1,4 +1,4 @@
-"""Bode plot of the knee's torque loop from Drake's Linearize, beside the simulated bench's points."""
+"""Bode plot of the knee's torque loop from Drake's Linearize, beside simulated bench points."""
 
 import argparse
 import pathlib

@@ -902,8 +902,9 @@ def HydraulicActuator_(T):
             tau = self._desired.Eval(context)
             xq = self._joint_state.Eval(context)
             if not np.isfinite(_values(tau).sum() + _values(xq).sum()):
+                time = _value(context.get_time())
                 raise SignalError(
-                    f"HydraulicActuator got a non-finite input at t={_value(context.get_time()):.4f}: "
+                    f"HydraulicActuator got a non-finite input at t={time:.4f}: "
                     f"desired_torque={_values(tau)}, joint_state={_values(xq)}")
             return tau, xq
 
