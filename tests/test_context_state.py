@@ -32,9 +32,12 @@ def _discrete_state(built, context) -> np.ndarray:
     for system in built.diagram.GetSystems():
         values = system.GetMyContextFromRoot(context).get_discrete_state()
         for i in range(values.num_groups()):
-            if system is built.controller and i == built.controller._diagnostics_index:
-                continue
-            parts.append(values.get_vector(i).CopyToVector())
+            vector = values.get_vector(i).CopyToVector()
+            if system is built.controller:
+                keep = np.ones(vector.size, dtype=bool)
+                keep[built.controller.diagnostics_state_slice()] = False
+                vector = vector[keep]
+            parts.append(vector)
     return np.concatenate(parts)
 
 

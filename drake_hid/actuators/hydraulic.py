@@ -42,11 +42,15 @@ pistons' torque without an extra tick of delay.
 
 import copy
 import math
+import types
 from dataclasses import dataclass, field
 from typing import List
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.math import sqrt as _sqrt
+from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 from drake_hid.compiled import kernel
 from drake_hid.errors import ScenarioError, SignalError
@@ -65,6 +69,61 @@ _JOINT_ROWS = (
     _Q_LOWER, _Q_UPPER, _C0, _C1, _C2, _C1_HALF, _C2_THIRD, _X_LOWER, _STROKE, _AREA_A, _AREA_B,
     _DEAD_VOLUME, _BETA_H, _LEAK, _KP, _KD, _KEEP, _RATE, _LEAD, _OFFSET, _NULL, _KV, _SUPPLY,
     _TANK, _LAMINAR_SQ, _PERIOD, _KI_H, _INTEGRAL_LIMIT, _FORCE_HIGH, _FORCE_LOW, _PRESSURE_SCALED, _DESIRED) = range(len(_JOINT_ROWS))
+
+
+@kernel(inline="always")
+def _orifice(dp, laminar_sq, opening):  # pragma: no cover (compiled)
+    """One metering edge's flow per unit flow gain and its slope: the orifice law regularised
+    below the laminar drop dl, g = dp / (dp^2 + dl^2)^(1/4) and
+    dg/d(dp) = (dp^2 / 2 + dl^2) / (dp^2 + dl^2)^(5/4), both times the edge's opening."""
+    s = dp * dp + laminar_sq
+    root4 = math.sqrt(math.sqrt(s))
+    return dp / root4 * opening, (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * opening
+
+
+@kernel(inline="always")
+def _compensation_scale(opening_positive, pa, pb, x, dead_volume, area_a, area_b, stroke,
+                        supply, tank, root_half):  # pragma: no cover (compiled)
+    """The pressure scaling of K_vc(q) x': K_vc is k_x / k_u at half-supply pressures; the
+    valve's flow gain k_u at the chambers' pressures, on the edges the motion opens (supply->a
+    and b->tank when `opening_positive`), over that, at most 4x."""
+    volume_a = dead_volume + area_a * x
+    volume_b = dead_volume + area_b * (stroke - x)
+    if opening_positive:
+        root_a = math.sqrt(max(supply - pa, 0.0))
+        root_b = math.sqrt(max(pb - tank, 0.0))
+    else:
+        root_a = math.sqrt(max(pa - tank, 0.0))
+        root_b = math.sqrt(max(supply - pb, 0.0))
+    nominal = root_half * (area_a / volume_a + area_b / volume_b)
+    actual = area_a * root_a / volume_a + area_b * root_b / volume_b
+    return nominal / max(actual, 0.25 * nominal)
+
+
+@kernel(inline="always")
+def _chamber_step(pa, pb, xv, xdot, denominator_a, denominator_b, null, supply, tank,
+                  laminar_sq, kv, leak, area_a, area_b):  # pragma: no cover (compiled)
+    """The chamber pressures after one sub-step, (pa, pb) [Pa]: the valve's flows at spool
+    position xv, the piston's at velocity xdot [m/s] and the leakage, over -d(flow)/dp plus
+    the volumes' stiffness terms (`denominator_a`, `_b`: V / (h beta) + leak), limited to
+    [tank, supply]."""
+    # Metering edges: xv > 0 opens supply->a and b->tank, xv < 0 supply->b and a->tank;
+    # plus the null opening.
+    open_positive = max(xv, 0.0) + null
+    open_negative = max(-xv, 0.0) + null
+    # Orifice law per metering edge (`_orifice`).
+    g_sa, dg_sa = _orifice(supply - pa, laminar_sq, open_positive)
+    g_sb, dg_sb = _orifice(supply - pb, laminar_sq, open_negative)
+    g_at, dg_at = _orifice(pa - tank, laminar_sq, open_negative)
+    g_bt, dg_bt = _orifice(pb - tank, laminar_sq, open_positive)
+    # Chamber flows [a; b] over -d(flow)/dp (plus the volume's stiffness term).
+    leak_flow = leak * (pb - pa)
+    flow_a = (g_sa - g_at) * kv + xdot * -area_a + leak_flow
+    flow_b = (g_sb - g_bt) * kv + xdot * area_b - leak_flow
+    slope_a = (dg_sa + dg_at) * kv + denominator_a
+    slope_b = (dg_sb + dg_bt) * kv + denominator_b
+    return (min(max(pa + flow_a / slope_a, tank), supply),
+            min(max(pb + flow_b / slope_b, tank), supply))
 
 
 @kernel("void(float64[:], float64[:], float64[:], float64[:], float64[:, :], "
@@ -147,19 +206,9 @@ def _step(state, q, v, kvc, joint, spool, substep_times, u_out):  # pragma: no c
             grown = min(max(integral + ki_h * error, -integral_limit), integral_limit)
             compensation = kvc[i] * (xdot_k + lead * xddot)
             if pressure_scaled:
-                # K_vc(q) is k_x / k_u at half-supply pressures; the valve's flow gain k_u at
-                # the chambers' pressures (the edges the motion opens) scales it.
-                volume_a = dead_volume + area_a * x_k
-                volume_b = dead_volume + area_b * (stroke - x_k)
-                if compensation >= 0.0:
-                    root_a = math.sqrt(max(supply - pa, 0.0))
-                    root_b = math.sqrt(max(pb - tank, 0.0))
-                else:
-                    root_a = math.sqrt(max(pa - tank, 0.0))
-                    root_b = math.sqrt(max(supply - pb, 0.0))
-                nominal = root_half * (area_a / volume_a + area_b / volume_b)
-                actual = area_a * root_a / volume_a + area_b * root_b / volume_b
-                compensation *= nominal / max(actual, 0.25 * nominal)
+                compensation *= _compensation_scale(
+                    compensation >= 0.0, pa, pb, x_k, dead_volume, area_a, area_b, stroke,
+                    supply, tank, root_half)
             rest = kp * error + kd * de + (compensation + offset)
             u = rest + grown
             force = area_a * pa - area_b * pb
@@ -178,41 +227,31 @@ def _step(state, q, v, kvc, joint, spool, substep_times, u_out):  # pragma: no c
             state[n + i] = spool[1, i] * x0 + spool[3, i] * x1 + spool[5, i] * u
             xv = min(max(spool[0, i] * x0 + spool[2, i] * x1 + spool[4, i] * u, -1.0), 1.0)
             state[i] = xv
-            # Metering edges: xv > 0 opens supply->a and b->tank, xv < 0 supply->b and a->tank;
-            # plus the null opening.
-            open_positive = max(xv, 0.0) + null
-            open_negative = max(-xv, 0.0) + null
-            # Orifice law, regularised: g = dp / (dp^2 + dl^2)^(1/4) and
-            # dg/d(dp) = (dp^2 / 2 + dl^2) / (dp^2 + dl^2)^(5/4), per edge.
-            dp = supply - pa
-            s = dp * dp + laminar_sq
-            root4 = math.sqrt(math.sqrt(s))
-            g_sa = dp / root4 * open_positive
-            dg_sa = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_positive
-            dp = supply - pb
-            s = dp * dp + laminar_sq
-            root4 = math.sqrt(math.sqrt(s))
-            g_sb = dp / root4 * open_negative
-            dg_sb = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_negative
-            dp = pa - tank
-            s = dp * dp + laminar_sq
-            root4 = math.sqrt(math.sqrt(s))
-            g_at = dp / root4 * open_negative
-            dg_at = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_negative
-            dp = pb - tank
-            s = dp * dp + laminar_sq
-            root4 = math.sqrt(math.sqrt(s))
-            g_bt = dp / root4 * open_positive
-            dg_bt = (0.5 * (dp * dp) + laminar_sq) / (root4 * s) * open_positive
-            # Chamber flows [a; b] over -d(flow)/dp (plus the volume's stiffness term).
-            leak_flow = leak * (pb - pa)
-            flow_a = (g_sa - g_at) * kv + xdot_k * -area_a + leak_flow
-            flow_b = (g_sb - g_bt) * kv + xdot_k * area_b - leak_flow
-            slope_a = (dg_sa + dg_at) * kv + denominator_a
-            slope_b = (dg_sb + dg_bt) * kv + denominator_b
-            state[2 * n + i] = min(max(pa + flow_a / slope_a, tank), supply)
-            state[3 * n + i] = min(max(pb + flow_b / slope_b, tank), supply)
+            # Chambers, one linearly implicit Euler step (`_chamber_step`).
+            pa, pb = _chamber_step(pa, pb, xv, xdot_k, denominator_a, denominator_b, null,
+                                   supply, tank, laminar_sq, kv, leak, area_a, area_b)
+            state[2 * n + i] = pa
+            state[3 * n + i] = pb
         u_out[i] = u
+
+
+def _interpreted(*kernels):
+    """The kernels' own Python sources, bound to one namespace in which they call each other
+    uncompiled and math.sqrt is pydrake's (which takes AutoDiffXd): {name: function}."""
+    namespace = {**globals(), "math": types.SimpleNamespace(sqrt=_sqrt)}
+    for compiled in kernels:
+        namespace[compiled.__name__] = types.FunctionType(
+            compiled.py_func.__code__, namespace, compiled.__name__)
+    return {compiled.__name__: namespace[compiled.__name__] for compiled in kernels}
+
+
+# `_step` for any scalar type (AutoDiffXd for Drake's `Linearize`): the compiled step's own
+# Python source, run by the interpreter with pydrake's sqrt (which takes AutoDiffXd) in place of
+# math.sqrt, on object arrays; one set of equations for both. Slow: for linearisation, not
+# simulation. min/max pick one argument, so a saturated quantity's derivative is the bound's
+# (zero), as the model's. On floats it equals the compiled `_step`
+# (tests/test_torque_loop_linearization.py).
+_step_scalar = _interpreted(_step, _orifice, _compensation_scale, _chamber_step)["_step"]
 
 
 @dataclass
@@ -550,14 +589,27 @@ class HydraulicCore:
         config.validate()
         self.config = copy.deepcopy(config)
         joints = self.config.joints
-        self.num_joints = n = len(joints)
+        self.num_joints = len(joints)
         self.period = float(config.update_period)
         self.substeps = int(config.substeps)
-        h = self.period / self.substeps
-        self.substep_period = h
+        self.substep_period = self.period / self.substeps
+        self._read_parameters(joints)
+        self._discretise_spools(joints)
+        self.velocity_compensation_enabled = bool(config.velocity_compensation)
+        self._tabulate_schedules(joints)
+        self._tabulate_step_constants(joints)
+        # The last sub-step's valve command.
+        self._valve_command = np.zeros(self.num_joints)
 
+    @staticmethod
+    def _column(joints, attr) -> np.ndarray:
+        """One field of every joint's config, shape (N,)."""
+        return np.array([getattr(j, attr) for j in joints], dtype=float)
+
+    def _read_parameters(self, joints) -> None:
+        """The per-joint physical parameters and gains, as arrays (N,)."""
         def col(attr):
-            return np.array([getattr(j, attr) for j in joints], dtype=float)
+            return self._column(joints, attr)
 
         self.supply = col("supply_pressure")
         self.tank = col("tank_pressure")
@@ -579,8 +631,17 @@ class HydraulicCore:
         self.offset = col("valve_offset")
         self.lead = col("velocity_compensation_lead")
         # First-order filter of the error derivative, discretised exactly at the sub-step.
-        self.derivative_alpha = 1.0 - np.exp(-2 * np.pi * col("derivative_filter_frequency") * h)
-        # Exact ZOH discretisation of the linear spool, per joint.
+        self.derivative_alpha = 1.0 - np.exp(
+            -2 * np.pi * col("derivative_filter_frequency") * self.substep_period)
+        # Moment-arm polynomial, per joint.
+        self._c0 = self.coefficients[:, 0].copy()
+        self._c1 = self.coefficients[:, 1].copy()
+        self._c2 = self.coefficients[:, 2].copy()
+
+    def _discretise_spools(self, joints) -> None:
+        """Exact ZOH discretisation of each joint's linear spool at the sub-step:
+        `spool_a` (N, 2, 2), `spool_b` (N, 2)."""
+        n, h = self.num_joints, self.substep_period
         self.spool_a = np.zeros((n, 2, 2))
         self.spool_b = np.zeros((n, 2))
         for i, j in enumerate(joints):
@@ -593,7 +654,10 @@ class HydraulicCore:
             phi = _expm(augmented * h)
             self.spool_a[i] = phi[:2, :2]
             self.spool_b[i] = phi[:2, 2]
-        self.velocity_compensation_enabled = bool(config.velocity_compensation)
+
+    def _tabulate_schedules(self, joints) -> None:
+        """The velocity compensation schedules K_vc(q) (a joint without one gets the analytic
+        mid-stroke k_x / k_u) and their tables for `velocity_compensation_gain`."""
         self._schedules = []
         for j in joints:
             if j.velocity_compensation_gains:
@@ -621,12 +685,12 @@ class HydraulicCore:
         self._schedule_q_flat = self._schedule_q.ravel()
         self._schedule_k_flat = gains_table.ravel()
         self._schedule_slope_flat = slopes.ravel()
-        # Moment-arm polynomial, per joint.
-        self._c0 = self.coefficients[:, 0].copy()
-        self._c1 = self.coefficients[:, 1].copy()
-        self._c2 = self.coefficients[:, 2].copy()
-        # The compiled step's per-joint constants, one row each (`_JOINT_ROWS`); the row
-        # `desired` receives each step's torque command.
+
+    def _tabulate_step_constants(self, joints) -> None:
+        """The compiled step's inputs: per-joint constants one row each (`_JOINT_ROWS`; the row
+        `desired` receives each step's torque command), the spools' ZOH rows and the sub-step
+        times."""
+        n, h = self.num_joints, self.substep_period
         values = {
             "q_lower": self.q_lower, "q_upper": self.q_upper, "c0": self._c0, "c1": self._c1,
             "c2": self._c2, "c1_half": self._c1 / 2, "c2_third": self._c2 / 3,
@@ -637,14 +701,15 @@ class HydraulicCore:
             "keep": 1.0 - self.derivative_alpha, "rate": self.derivative_alpha / h,
             "lead": self.lead, "offset": self.offset, "null": self.null_opening, "kv": self.kv,
             "supply": self.supply, "tank": self.tank, "laminar_sq": self.laminar ** 2,
-            "period": np.full(n, self.period), "ki_h": col("integral_gain") * h,
-            "integral_limit": col("integral_limit"),
+            "period": np.full(n, self.period),
+            "ki_h": self._column(joints, "integral_gain") * h,
+            "integral_limit": self._column(joints, "integral_limit"),
             # the chambers' force span, less 2 % at each end: beyond, the integral stops
             "force_high": self.area_a * self.supply - self.area_b * self.tank
             - 0.02 * (self.area_a + self.area_b) * (self.supply - self.tank),
             "force_low": self.area_a * self.tank - self.area_b * self.supply
             + 0.02 * (self.area_a + self.area_b) * (self.supply - self.tank),
-            "pressure_scaled": np.full(n, float(config.pressure_scaled_compensation)),
+            "pressure_scaled": np.full(n, float(self.config.pressure_scaled_compensation)),
             "desired": np.zeros(n)}
         self._joint_table = np.array([values[row] for row in _JOINT_ROWS], dtype=float)
         # Spool ZOH step: [xv; xv'] <- [A00; A10] xv + [A01; A11] xv' + [B0; B1] u, as rows
@@ -654,8 +719,6 @@ class HydraulicCore:
                                       self.spool_b[:, 0], self.spool_b[:, 1]])
         # Per sub-step k: [k h, 0.5 k h].
         self._substep_times = np.array([[k * h, 0.5 * k * h] for k in range(self.substeps)])
-        # The last sub-step's valve command.
-        self._valve_command = np.zeros(n)
 
     # --- geometry -------------------------------------------------------------------------
     def _primitive(self, q):
@@ -742,88 +805,166 @@ class HydraulicCore:
             valve_command_out[:] = u
         return state
 
+    def step_scalar(self, state, desired_torque, q, v):
+        """`step` for any scalar type (AutoDiffXd for `Linearize`), on copies: returns
+        (new state, last valve command), object arrays. Interpreted (`_step_scalar`), so
+        slow; equal to `step` on floats. Its derivatives are those of the model's smooth
+        pieces: at a saturation (valve, integral limit or freeze, pressure limits, stroke
+        ends) or a metering edge's switch at xv = 0 they are one side's."""
+        table = self._joint_table.astype(object)
+        table[_OFFSET] = self.offset
+        table[_DESIRED] = list(desired_torque)
+        state = np.array(list(state), dtype=object)
+        q, v = np.array(list(q), dtype=object), np.array(list(v), dtype=object)
+        u = np.zeros(self.num_joints, dtype=object)
+        kvc = np.asarray(self.velocity_compensation_gain(q), dtype=object)
+        _step_scalar(state, q, v, kvc, table, self._spool_table.astype(object),
+                     self._substep_times.astype(object), u)
+        return state, u
 
-class HydraulicActuator(LeafSystem):
-    """Hydraulic joint actuators with their force loops, vectorised over N joints.
 
-    Input ports:
-        desired_torque: torque command of the whole-body controller [N m], size N.
-        joint_state: [q; v] of the driven joints [rad; rad/s], size 2N.
-    Output ports:
-        torque: torque the pistons apply on the joints [N m], size N (to the plant's actuation).
-        measured_torque: ideal load-cell reading r(q) F [N m], size N (noise: sensors.LoadCell).
-        pressures: chamber pressures [pa; pb] [Pa], size 2N.
-        valve_command: last valve command u of the force loop [-], size N.
+@TemplateSystem.define("HydraulicActuator_", T_list=[float, AutoDiffXd])
+def HydraulicActuator_(T):
+    """The actuator for scalar type T: `HydraulicActuator` (float) simulates with the compiled
+    step; `HydraulicActuator_[AutoDiffXd]` (what Drake's `Linearize` converts it to) takes
+    `HydraulicCore.step_scalar`, the same equations in plain Python."""
 
-    Discrete state (one group, 8N): spool position, spool velocity, pa, pb, previous error,
-    filtered error derivative, previous piston velocity, the force loop's integral; updated periodically every `config.update_period`.
-    """
+    class Impl(LeafSystem_[T]):
+        """Hydraulic joint actuators with their force loops, vectorised over N joints.
 
-    def __init__(self, config: HydraulicActuatorConfig):
-        super().__init__()
-        self.core = HydraulicCore(config)
-        self.config = self.core.config
-        n = self.num_joints = self.core.num_joints
-        self._state_index = self.DeclareDiscreteState(self.core.initial_state())
-        self._valve_index = self.DeclareDiscreteState(n)
-        self._desired = self.DeclareVectorInputPort("desired_torque", n)
-        self._joint_state = self.DeclareVectorInputPort("joint_state", 2 * n)
-        self.DeclarePeriodicDiscreteUpdateEvent(
-            self.config.update_period, 0.0, self._update)
-        state_ticket = self.discrete_state_ticket(self._state_index)
-        inputs = {state_ticket, self._joint_state.ticket()}
-        # The plant evaluates `torque` (cached on these prerequisites, so once per state);
-        # `measured_torque` reads the cached `torque` instead of computing it again.
-        self._torque_port = self.DeclareVectorOutputPort("torque", n, self.CalcTorque,
-                                                         prerequisites_of_calc=inputs)
-        self.DeclareVectorOutputPort("measured_torque", n, self.CalcMeasuredTorque,
-                                     prerequisites_of_calc={self._torque_port.cache_entry().ticket()})
-        self.DeclareVectorOutputPort("pressures", 2 * n, self.CalcPressures,
-                                     prerequisites_of_calc={state_ticket})
-        self.DeclareStateOutputPort("valve_command", self._valve_index)
-        self._scratch_u = np.zeros(n)
+        Input ports:
+            desired_torque: torque command of the whole-body controller [N m], size N.
+            joint_state: [q; v] of the driven joints [rad; rad/s], size 2N.
+        Output ports:
+            torque: torque the pistons apply on the joints [N m], size N (to the plant's
+                actuation).
+            measured_torque: ideal load-cell reading r(q) F [N m], size N (noise:
+                sensors.LoadCell).
+            pressures: chamber pressures [pa; pb] [Pa], size 2N.
+            valve_command: last valve command u of the force loop [-], size N.
 
-    def SetInitialTorque(self, context, torque, q) -> None:
-        """Sets the chamber pressures of `context` so that the pistons hold `torque` at `q`."""
-        state = self.core.initial_state(np.asarray(torque, float), np.asarray(q, float))
-        context.SetDiscreteState(self._state_index, state)
+        Discrete state (one group, 9N, so that Drake sees a difference-equation system):
+        spool position, spool velocity, pa, pb, previous error, filtered error derivative,
+        previous piston velocity, the force loop's integral (the core's 8N), then the last
+        valve command (N); updated periodically every `config.update_period`.
+        """
 
-    def SetInitialJointVelocity(self, context, v, q) -> None:
-        """Sets the remembered piston velocity (used to estimate acceleration) from [q, v]."""
-        n = self.num_joints
-        state = context.get_discrete_state(self._state_index).value().copy()
-        state[6 * n:7 * n] = self.core.moment_arm(np.asarray(q, float)) * np.asarray(v, float)
-        context.SetDiscreteState(self._state_index, state)
+        def _construct(self, config: HydraulicActuatorConfig, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.core = HydraulicCore(config)
+            self.config = self.core.config
+            n = self.num_joints = self.core.num_joints
+            self._core_size = 8 * n
+            self._state_index = self.DeclareDiscreteState(
+                np.concatenate([self.core.initial_state(), np.zeros(n)]))
+            self._desired = self.DeclareVectorInputPort("desired_torque", n)
+            self._joint_state = self.DeclareVectorInputPort("joint_state", 2 * n)
+            self.DeclarePeriodicDiscreteUpdateEvent(
+                self.config.update_period, 0.0,
+                self._update if T == float else self._update_scalar)
+            state_ticket = self.discrete_state_ticket(self._state_index)
+            inputs = {state_ticket, self._joint_state.ticket()}
+            # The plant evaluates `torque` (cached on these prerequisites, so once per state);
+            # `measured_torque` reads the cached `torque` instead of computing it again.
+            self._torque_port = self.DeclareVectorOutputPort("torque", n, self.CalcTorque,
+                                                             prerequisites_of_calc=inputs)
+            self.DeclareVectorOutputPort(
+                "measured_torque", n, self.CalcMeasuredTorque,
+                prerequisites_of_calc={self._torque_port.cache_entry().ticket()})
+            self.DeclareVectorOutputPort("pressures", 2 * n, self.CalcPressures,
+                                         prerequisites_of_calc={state_ticket})
+            self.DeclareVectorOutputPort("valve_command", n, self.CalcValveCommand,
+                                         prerequisites_of_calc={state_ticket})
+            self._scratch_u = np.zeros(n)
 
-    def _inputs(self, context):
-        tau = self._desired.Eval(context)
-        xq = self._joint_state.Eval(context)
-        if not np.isfinite(tau.sum() + xq.sum()):
-            raise SignalError(
-                f"HydraulicActuator got a non-finite input at t={context.get_time():.4f}: "
-                f"desired_torque={tau}, joint_state={xq}")
-        return tau, xq
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.config, converter=converter)
+            self.core.offset = other.core.offset.copy()
 
-    def _update(self, context, discrete_state):
-        tau, xq = self._inputs(context)
-        n = self.num_joints
-        state = discrete_state.get_mutable_vector(self._state_index)
-        values = state.get_mutable_value()
-        self.core.step(values, tau, xq[:n], xq[n:], self._scratch_u)
-        discrete_state.get_mutable_vector(self._valve_index).SetFromVector(self._scratch_u)
+        def SetInitialTorque(self, context, torque, q) -> None:
+            """Sets the chamber pressures of `context` so that the pistons hold `torque` at
+            `q`."""
+            state = context.get_discrete_state(self._state_index).CopyToVector()
+            state[:self._core_size] = self.core.initial_state(np.asarray(torque, float),
+                                                              np.asarray(q, float))
+            context.SetDiscreteState(self._state_index, state)
 
-    def CalcTorque(self, context, output):
-        xq = self._joint_state.Eval(context)
-        state = context.get_discrete_state(self._state_index).value()
-        torque = self.core.torque(state, xq[:self.num_joints])
-        if not np.isfinite(torque.sum()):
-            raise SignalError(f"HydraulicActuator torque is not finite: {torque}")
-        output.SetFromVector(torque)
+        def SetInitialJointVelocity(self, context, v, q) -> None:
+            """Sets the remembered piston velocity (used to estimate acceleration) from
+            [q, v]."""
+            n = self.num_joints
+            state = context.get_discrete_state(self._state_index).CopyToVector()
+            state[6 * n:7 * n] = self.core.moment_arm(np.asarray(q, float)) * np.asarray(v,
+                                                                                         float)
+            context.SetDiscreteState(self._state_index, state)
 
-    def CalcMeasuredTorque(self, context, output):
-        output.SetFromVector(self._torque_port.Eval(context))
+        def _inputs(self, context):
+            tau = self._desired.Eval(context)
+            xq = self._joint_state.Eval(context)
+            if not np.isfinite(_values(tau).sum() + _values(xq).sum()):
+                time = _value(context.get_time())
+                raise SignalError(
+                    f"HydraulicActuator got a non-finite input at t={time:.4f}: "
+                    f"desired_torque={_values(tau)}, joint_state={_values(xq)}")
+            return tau, xq
 
-    def CalcPressures(self, context, output):
-        n = self.num_joints
-        state = context.get_discrete_state(self._state_index).value()
-        output.SetFromVector(state[2 * n:4 * n])
+        def _update(self, context, discrete_state):
+            tau, xq = self._inputs(context)
+            n = self.num_joints
+            values = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
+            # the core's 8N in place (a view), then the valve command
+            self.core.step(values[:self._core_size], tau, xq[:n], xq[n:], self._scratch_u)
+            values[self._core_size:] = self._scratch_u
+
+        def _update_scalar(self, context, discrete_state):
+            tau, xq = self._inputs(context)
+            n = self.num_joints
+            state = context.get_discrete_state(self._state_index).CopyToVector()
+            core_state, u = self.core.step_scalar(state[:self._core_size], tau, xq[:n], xq[n:])
+            discrete_state.get_mutable_vector(self._state_index).SetFromVector(
+                np.concatenate([core_state, u]))
+
+        def CalcTorque(self, context, output):
+            xq = self._joint_state.Eval(context)
+            state = _read(context.get_discrete_state(self._state_index))
+            torque = self.core.torque(state[:self._core_size], xq[:self.num_joints])
+            if not np.isfinite(_values(torque).sum()):
+                raise SignalError(f"HydraulicActuator torque is not finite: {_values(torque)}")
+            output.SetFromVector(torque)
+
+        def CalcMeasuredTorque(self, context, output):
+            output.SetFromVector(self._torque_port.Eval(context))
+
+        def CalcPressures(self, context, output):
+            n = self.num_joints
+            state = _read(context.get_discrete_state(self._state_index))
+            output.SetFromVector(state[2 * n:4 * n])
+
+        def CalcValveCommand(self, context, output):
+            state = _read(context.get_discrete_state(self._state_index))
+            output.SetFromVector(state[self._core_size:])
+
+    return Impl
+
+
+# The actuator on floats (the one a Diagram is built with).
+HydraulicActuator = HydraulicActuator_[None]
+
+
+def _read(vector) -> np.ndarray:
+    """A BasicVector's values: a view on floats, a copy on AutoDiffXd (pydrake cannot
+    reference object arrays)."""
+    return vector.value() if isinstance(vector, BasicVector_[float]) else vector.CopyToVector()
+
+
+def _value(scalar) -> float:
+    """A scalar's value (an AutoDiffXd's, or a float)."""
+    return scalar.value() if isinstance(scalar, AutoDiffXd) else float(scalar)
+
+
+def _values(array) -> np.ndarray:
+    """An array's values as floats (AutoDiffXd entries' values)."""
+    array = np.asarray(array)
+    if array.dtype != object:
+        return array
+    return np.array([_value(x) for x in array.ravel()]).reshape(array.shape)

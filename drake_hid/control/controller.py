@@ -8,10 +8,10 @@ actuators. When the plant sees them depends on the plant's `use_sampled_output_p
 reaches at t + 1 ms and its torques drive the step from there (no delay); without sampled ports
 they reach the plant one tick later, as on hardware.
 
-What a tick leaves for the next lives in the Context: the held torques (the `actuation` state),
-the failed ticks (in the `diagnostics` state), the refused solutions, the CoM error integral
-(discrete state) and the cascade's warm starts (abstract state), so two Contexts of one Diagram
-simulate independently. The controller plant's Context, the solver's programs and the task rows
+What a tick leaves for the next lives in the Context, in one discrete state group: the held
+torques (what the `actuation` port reads), the diagnostics, the failed ticks, the refused
+solutions, the CoM error integral and the cascade's warm starts (`WarmStartTable`), so two
+Contexts of one Diagram simulate independently. The controller plant's Context, the solver's programs and the task rows
 stay in the system as working space: each tick overwrites them from its inputs before reading.
 """
 
@@ -22,14 +22,14 @@ from dataclasses import dataclass, field
 from typing import List
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.systems.framework import EventStatus, LeafSystem, SystemScalarConverter
 
 from drake_hid.control.faults import FaultsConfig, SolverFaults
 from drake_hid.control.hierarchy import HierarchyAssembly, LevelConfig
 from drake_hid.control.kernels import (contact_checks, max_abs_affine, newton_euler_residual,
                                torque_limit_excess)
-from drake_hid.errors import HqpError, SignalError
+from drake_hid.errors import DrakeHidError, HqpError, SignalError
 from drake_hid.hqp import CascadeOptions, CascadeSolver
 from drake_hid.robot.quantities import RobotQuantities
 from drake_hid.tasks import CenterOfPressure, Friction
@@ -229,6 +229,14 @@ class DiagnosticsLayout:
         return self.task_slacks.start + 2 * j + self.TASK_FIELDS[field_name]
 
 
+def _refuse_autodiff(system):
+    raise DrakeHidError(
+        f"{system.get_name() or type(system).__name__} solves QPs with OSQP on floats and "
+        f"cannot be converted to AutoDiffXd, so Drake's Linearize cannot take it; "
+        f"linearise the closed loop numerically with "
+        f"drake_hid.sim.analysis.linearize_discrete_update (or linearize_balance_loop)")
+
+
 class BalanceControllerSystem(LeafSystem):
     """What every balance controller of the package shares as a Drake system.
 
@@ -238,25 +246,75 @@ class BalanceControllerSystem(LeafSystem):
     update (and at initialisation) that calls the subclass's `compute(x, refs)`.
     """
 
+    def __init__(self):
+        # Drake's Linearize converts a system to AutoDiffXd, which a controller of OSQP QPs
+        # cannot be: the conversion raises a DrakeHidError that names the numerical
+        # linearisation instead (with no converter Drake would end the process).
+        converter = SystemScalarConverter()
+        converter._AddConstructor[AutoDiffXd, float](_refuse_autodiff)
+        super().__init__(converter)
+
     def _declare_controller_ports(self, state_size, reference_size, num_actuators,
-                                  diagnostics_size, period_s):
+                                  diagnostics_size, period_s, extra_state_size=0):
+        """Ports, the periodic and initialisation updates, and the one discrete state group
+        [actuation (num_actuators); diagnostics (diagnostics_size); failed ticks (1); a
+        subclass's own (extra_state_size)]. One group, so that Drake sees a difference-equation
+        system and its `Linearize` reaches the scalar conversion (and its clear error) instead
+        of ending the process."""
         self.state_port = self.DeclareVectorInputPort("estimated_state", state_size)
         self.references_port = self.DeclareVectorInputPort("references", reference_size)
         # The tick's working copies of the held torques and the failed-tick count: loaded from
-        # the Context before `compute` (the `actuation` state and the `_failures_index` state)
+        # the Context before `compute` (the state's actuation and failed-tick entries)
         # and zeroed by the initialization event. Attributes so that `compute`
         # also runs outside a Context (tests, benchmarks); none is read before it is loaded.
         self._torques = np.zeros(num_actuators)
         self._failures = 0
         self._tick_time = 0.0
-        self._actuation_index = self.DeclareDiscreteState(num_actuators)
-        self._diagnostics_index = self.DeclareDiscreteState(diagnostics_size)
+        self._actuation_slice = slice(0, num_actuators)
+        self._diagnostics_slice = slice(num_actuators, num_actuators + diagnostics_size)
         # The failed ticks so far (a count).
-        self._failures_index = self.DeclareDiscreteState(1)
-        self.DeclareStateOutputPort("actuation", self._actuation_index)
-        self.DeclareStateOutputPort("diagnostics", self._diagnostics_index)
+        self._failures_entry = num_actuators + diagnostics_size
+        start = self._failures_entry + 1
+        self._extra_state_slice = slice(start, start + extra_state_size)
+        self._state_index = self.DeclareDiscreteState(self._extra_state_slice.stop)
+        ticket = {self.discrete_state_ticket(self._state_index)}
+        self.DeclareVectorOutputPort(
+            "actuation", num_actuators,
+            lambda context, output: output.SetFromVector(self._state_part(
+                context, self._actuation_slice)), prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort(
+            "diagnostics", diagnostics_size,
+            lambda context, output: output.SetFromVector(self._state_part(
+                context, self._diagnostics_slice)), prerequisites_of_calc=ticket)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
+
+    def _state_part(self, context, part) -> np.ndarray:
+        return context.get_discrete_state(self._state_index).get_value()[part]
+
+    def diagnostics_state_slice(self) -> slice:
+        """Where the diagnostics sit in this system's discrete state (outputs only: nothing
+        the update computes reads them)."""
+        return self._diagnostics_slice
+
+    def report_state_entries(self) -> np.ndarray:
+        """The entries of this system's discrete state that a linearisation leaves out: the
+        diagnostics and the counts of failed ticks and refused solutions (they only report),
+        and the cascade's warm starts (where a QP starts, not what it finds)."""
+        parts = [np.arange(self._diagnostics_slice.start, self._diagnostics_slice.stop),
+                 [self._failures_entry]]
+        if hasattr(self, "_rejected_entry"):
+            parts.append([self._rejected_entry])
+        if hasattr(self, "_warm_starts_slice"):
+            parts.append(np.arange(self._warm_starts_slice.start, self._warm_starts_slice.stop))
+        return np.concatenate(parts).astype(int)
+
+    def SetHeldTorques(self, context, torques) -> None:
+        """Sets the actuation `context` holds (what the `actuation` port reads until the next
+        tick) [N m], size num_actuators."""
+        state = context.get_discrete_state(self._state_index).get_value().copy()
+        state[self._actuation_slice] = torques
+        context.SetDiscreteState(self._state_index, state)
 
     def _initialize(self, context, discrete_state):
         """A new simulation starts from nothing a previous one left in the Context (no held
@@ -273,8 +331,8 @@ class BalanceControllerSystem(LeafSystem):
             self._torques[:] = 0.0
             self._failures = 0
         else:
-            self._torques[:] = context.get_discrete_state(self._actuation_index).get_value()
-            self._failures = int(context.get_discrete_state(self._failures_index).get_value()[0])
+            self._torques[:] = self._state_part(context, self._actuation_slice)
+            self._failures = int(self._state_part(context, self._failures_entry))
 
     def _tick(self, context, discrete_state, initializing: bool):
         self._load_state(context, initializing)
@@ -282,9 +340,10 @@ class BalanceControllerSystem(LeafSystem):
         x = self.state_port.Eval(context)
         refs = self.references_port.Eval(context)
         torques, diagnostics = self.compute(x, refs)
-        discrete_state.get_mutable_vector(self._actuation_index).SetFromVector(torques)
-        discrete_state.get_mutable_vector(self._diagnostics_index).SetFromVector(diagnostics)
-        discrete_state.get_mutable_vector(self._failures_index).SetAtIndex(0, self._failures)
+        values = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
+        values[self._actuation_slice] = torques
+        values[self._diagnostics_slice] = diagnostics
+        values[self._failures_entry] = self._failures
         return EventStatus.Succeeded()
 
     def compute(self, x, refs):
@@ -404,7 +463,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         self._y = np.zeros(self.layout.num_variables)
         self._solver_faults = SolverFaults(faults or FaultsConfig(), config.period_s)
         # Solutions refused by check_solution since the simulation started (the tick's working
-        # copy of the `_rejected_index` state, as `_failures`), and the last tick's refusal
+        # copy of the state's refused-solution entry, as `_failures`), and the last tick's refusal
         # reason ('' when its solution passed; a report of the tick, read by nothing).
         self.rejected_solutions = 0
         self.last_rejection = ""
@@ -414,23 +473,20 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         self._diagnostics = np.zeros(self.diagnostics_layout.size)
         self._task_slacks = self._diagnostics[self.diagnostics_layout.task_slacks]  # a view
 
+        # The discrete state's own entries: the momentum tasks' CoM error integral [m s] (one
+        # integrating momentum task at most: the scenario's validation refuses more), the
+        # refused solutions so far (a count) and the cascade's warm starts (its
+        # `WarmStartTable`, which each tick binds to the next state, pre-filled by Drake with
+        # the current one; `compute` outside a Context uses the table's own array).
+        warm_starts = self.solver.warm_starts
         self._declare_controller_ports(robot.nq + robot.nv, self.reference_layout.size, nu,
-                                       self.diagnostics_layout.size, config.period_s)
-        # The momentum tasks' CoM error integral lives in the Context (discrete state, [m s]).
-        # (One integrating momentum task at most: the scenario's validation refuses more.)
+                                       self.diagnostics_layout.size, config.period_s,
+                                       extra_state_size=4 + warm_starts.size)
+        extra = self._extra_state_slice
+        self._integral_slice = slice(extra.start, extra.start + 3)
+        self._rejected_entry = extra.start + 3
+        self._warm_starts_slice = slice(extra.start + 4, extra.stop)
         self._integrating = [t for t in self.hierarchy.find_tasks("momentum") if t.integrates]
-        self._integral_index = self.DeclareDiscreteState(3)
-        # The refused solutions so far (a count).
-        self._rejected_index = self.DeclareDiscreteState(1)
-        # The cascade's warm starts (`CascadeSolver.warm_starts`): a dict of arrays, which only
-        # abstract state holds. Each tick points the solver at its Context's dict, which the
-        # solve then updates in place: a discrete update may not write abstract state, and an
-        # unrestricted one would run before the plant's discrete step of the same time and so
-        # change what the plant sees. Nothing else reads the dict, so no cache goes stale.
-        self._warm_starts_index = self.DeclareAbstractState(AbstractValue.Make({}))
-        # What `compute` outside a Context warm-starts from (the solver's own dict), restored
-        # after each tick so that no call outside an event writes into a Context.
-        self._own_warm_starts = self.solver.warm_starts
         # The tick's working copy of the integral (loaded from the Context each tick).
         self._integral = np.zeros(3)
 
@@ -439,42 +495,44 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         starts: none, zero and none when `initializing` (the initialisation tick runs on a zero
         integral and integrates nothing; the periodic tick at t = 0 does)."""
         super()._load_state(context, initializing)
-        self.solver.warm_starts = context.get_abstract_state(
-            self._warm_starts_index).get_value()
         if initializing:
             self.rejected_solutions = 0
             self._integral[:] = 0.0
             self.solver.forget_warm_starts()
         else:
-            self.rejected_solutions = int(
-                context.get_discrete_state(self._rejected_index).get_value()[0])
-            self._integral[:] = context.get_discrete_state(self._integral_index).get_value()
+            self.rejected_solutions = int(self._state_part(context, self._rejected_entry))
+            self._integral[:] = self._state_part(context, self._integral_slice)
         self.inputs.com_error_integral[:] = self._integral
 
     def _tick(self, context, discrete_state, initializing: bool):
         """The tick, and then the CoM error integral for the next one: integrated while the
         error is within the momentum task's window, clamped to its bound."""
         integral = self._integral
+        values = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
+        self.solver.warm_starts.bind(values[self._warm_starts_slice])
         try:
             status = super()._tick(context, discrete_state, initializing)
         finally:
-            self.solver.warm_starts = self._own_warm_starts
-        discrete_state.get_mutable_vector(self._rejected_index).SetAtIndex(
-            0, self.rejected_solutions)
+            self.solver.warm_starts.unbind()
+        values[self._rejected_entry] = self.rejected_solutions
         if self._integrating and not initializing:
             task = self._integrating[0]
             error = self.references.com_position - self.robot.p_WCcm
             if np.linalg.norm(error) < task.config.integral_window_m:
                 integral += self.config.period_s * error
             np.clip(integral, -task.integral_bound, task.integral_bound, out=integral)
-        discrete_state.get_mutable_vector(self._integral_index).SetFromVector(integral)
+        values[self._integral_slice] = integral
         return status
 
     def RejectedSolutions(self, root_context) -> int:
         """The solutions the solution check refused so far in the simulation of
         `root_context` (the Diagram's Context, or this system's own)."""
         context = self.GetMyContextFromRoot(root_context)
-        return int(context.get_discrete_state(self._rejected_index).get_value()[0])
+        return int(self._state_part(context, self._rejected_entry))
+
+    def com_error_integral(self, context) -> np.ndarray:
+        """The momentum task's CoM error integral `context` holds [m s], shape (3,)."""
+        return self._state_part(context, self._integral_slice).copy()
 
     def compute(self, x: np.ndarray, refs: np.ndarray):
         """One control tick: returns (torques, diagnostics) for state x and references refs.

@@ -42,6 +42,7 @@ from drake_hid.hqp.factor import NormalEquations, full_row_rank, well_conditione
 from drake_hid.hqp.kernels import max_excess
 from drake_hid.hqp.level import HqpSolution, Level, LevelSolution
 from drake_hid.hqp.program import LevelProgram
+from drake_hid.hqp.warm_starts import WarmStartTable
 
 
 # The OSQP 1.x setting names Drake 1.51's OsqpSolver recognises (it rejects any other name, at
@@ -379,9 +380,9 @@ class CascadeSolver:
         self._fallback = ClarabelSolver() if self.options.fallback_to_clarabel else None
         self._programs: dict[tuple, LevelProgram] = {}
         # The warm starts: per program key, y of its last solve. A system simulating this
-        # solver points it at a dict of its Context's (the controller's abstract state), so
+        # solver binds the table to its Context's discrete state (the controller does), so
         # that each Context warm-starts from its own previous tick.
-        self.warm_starts: dict[tuple, np.ndarray] = {}
+        self.warm_starts = WarmStartTable(self.num_variables)
         # Number of programs built so far (a rebuild counter for tests and benchmarks).
         self.num_programs_built = 0
         # The first level's null-space basis; no Z is ever written in place.
@@ -716,7 +717,6 @@ class CascadeSolver:
         if excess > options.violation_tolerance:
             raise _Failure(f"{status}, but inherited rows violated by {excess:.3g}",
                            iterations, False, max_violation=excess)
-        # y_next is a new array, never written in place: a warm start may be shared by copies.
         self.warm_starts[key] = y_next
         record.iterations += iterations
         return y_next
