@@ -1,5 +1,6 @@
 """Sensors of the robot as Drake systems: joints, load cells, foot F/T sensors, IMU."""
 
+from drake_hid.sensors._common import NOISE_SEED_PORT, add_noise_seed
 from drake_hid.sensors.force_torque import ForceTorqueSensor, ForceTorqueSensorConfig
 from drake_hid.sensors.imu import Imu, ImuConfig
 from drake_hid.sensors.joint_sensors import (
@@ -7,5 +8,5 @@ from drake_hid.sensors.joint_sensors import (
 
 __all__ = [
     "ForceTorqueSensor", "ForceTorqueSensorConfig", "Imu", "ImuConfig", "JointSensors",
-    "JointSensorsConfig", "LoadCell", "LoadCellConfig",
+    "JointSensorsConfig", "LoadCell", "LoadCellConfig", "NOISE_SEED_PORT", "add_noise_seed",
 ]

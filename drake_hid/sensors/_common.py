@@ -1,11 +1,19 @@
 """Helpers shared by the sensors: seeded noise and list-valued config fields."""
 
 
+import math
+
 import numpy as np
+from pydrake.common import RandomDistribution
 from pydrake.common.value import AbstractValue
+from pydrake.systems.primitives import RandomSource
 
 from drake_hid.errors import ScenarioError, SignalError
 from drake_hid.validation import check_number
+
+NOISE_SEED_PORT = "noise_seed"
+# A uniform draw in [0, 1) to a seed integer: the draw's 53 bits of mantissa.
+_DRAW_TO_INTEGER = 2.0 ** 53
 
 
 def as_vector(values, size: int, key: str) -> np.ndarray:
@@ -38,15 +46,23 @@ def check_finite(name: str, value: np.ndarray, time: float) -> None:
 
 class SeededNoise:
     """Gaussian noise from a numpy Generator held in the Context, re-seeded at every simulation
-    start.
+    start, from the sensor's `seed` or from a Drake `RandomSource` that `SetRandomContext`
+    draws.
 
-    Declares the Generator as abstract state of `system`, so each Context draws from its own.
-    The sensors call `reset` in their initialization event, so one simulation draws the same
-    sequence whatever ran before in that Context. The draws advance the Context's Generator in
-    place: a discrete update may not write abstract state, and an unrestricted update would run
-    before the discrete updates of the same time and so change what they see. Nothing else
-    reads the Generator, so no cache goes stale. (A Python system cannot take part in
-    `SetRandomContext`: the scenario's `seed` fixes the noise.)
+    Declares the Generator as abstract state of `system`, so each Context draws from its own,
+    and a `noise_seed` input port (one number). The sensors call `reset` in their
+    initialization event, so one simulation draws the same sequence whatever ran before in that
+    Context. Unless `add_noise_seed` connected the port, the sequence is the one of `seed`. When
+    it did, the port carries the source's uniform draw: in a default Context that is the
+    source's default draw and the sequence is still the one of `seed` (so `seed` alone fixes a
+    scenario's noise); after `diagram.SetRandomContext(context, generator)` it is a new draw,
+    and the sequence is the one of (`seed`, the draw). (A Python LeafSystem cannot override
+    `SetRandomState`, hence the source.)
+
+    The draws advance the Context's Generator in place: a discrete update may not write
+    abstract state, and an unrestricted update would run before the discrete updates of the
+    same time and so change what they see. Nothing else reads the Generator, so no cache goes
+    stale.
     """
 
     def __init__(self, system, seed: int):
@@ -54,13 +70,41 @@ class SeededNoise:
         self._seeded_state = np.random.default_rng(self.seed).bit_generator.state
         self.index = system.DeclareAbstractState(
             AbstractValue.Make(np.random.default_rng(self.seed)))
+        self.seed_input = system.DeclareVectorInputPort(NOISE_SEED_PORT, 1)
+        self._default_draw = None
+
+    def use_source(self, default_draw: float) -> None:
+        """Seeds from the `noise_seed` port from now on; `default_draw` is its source's draw in
+        a default Context."""
+        self._default_draw = float(default_draw)
 
     def generator(self, context) -> np.random.Generator:
         """The Generator of `context` (the system's own Context)."""
         return context.get_abstract_state(self.index).get_value()
 
     def reset(self, context) -> None:
-        self.generator(context).bit_generator.state = self._seeded_state
+        state = self._seeded_state
+        if self._default_draw is not None:
+            draw = float(self.seed_input.Eval(context)[0])
+            if draw != self._default_draw:
+                state = np.random.default_rng(
+                    [self.seed, int(draw * _DRAW_TO_INTEGER)]).bit_generator.state
+        self.generator(context).bit_generator.state = state
 
     def normal(self, context, std, size) -> np.ndarray:
         return self.generator(context).standard_normal(size) * std
+
+
+def add_noise_seed(builder, sensors) -> RandomSource:
+    """Adds one Drake `RandomSource` that seeds every sensor's noise (see `SeededNoise`), so that
+    `diagram.SetRandomContext(context, generator)` draws new noise and `SetDefaultContext` gives
+    back the sensors' own seeds. `sensors` are systems with a `noise` (`SeededNoise`) already
+    added to `builder`. Returns the source."""
+    # One draw at the initialization: the source's periodic update never comes.
+    source = builder.AddNamedSystem(
+        "noise_seed", RandomSource(RandomDistribution.kUniform, 1, math.inf))
+    default_draw = float(source.get_output_port().Eval(source.CreateDefaultContext())[0])
+    for sensor in sensors:
+        sensor.noise.use_source(default_draw)
+        builder.Connect(source.get_output_port(), sensor.noise.seed_input)
+    return source

@@ -97,7 +97,7 @@ class ForceTorqueSensor(LeafSystem):
         self._R_SJc = X_JcS.rotation().inverse()
         self._bias = as_vector(config.bias, 6, "sensors.force_torque.bias")
         self._std = np.array([config.torque_noise_std] * 3 + [config.force_noise_std] * 3)
-        self._noise = SeededNoise(self, config.seed)
+        self.noise = SeededNoise(self, config.seed)
         self._b, self._a = butterworth_lowpass_coefficients(
             config.filter_frequency, config.update_period) if config.filter_frequency > 0 \
             else (None, None)
@@ -135,7 +135,7 @@ class ForceTorqueSensor(LeafSystem):
         return wrench
 
     def _initialize(self, context, discrete_state):
-        self._noise.reset(context)
+        self.noise.reset(context)
         reading = self._true(context) + self._bias
         state = np.zeros(18)
         state[:6] = reading
@@ -144,7 +144,7 @@ class ForceTorqueSensor(LeafSystem):
         discrete_state.get_mutable_vector(self._state).SetFromVector(state)
 
     def _update(self, context, discrete_state):
-        raw = self._true(context) + self._bias + self._noise.normal(context, self._std, 6)
+        raw = self._true(context) + self._bias + self.noise.normal(context, self._std, 6)
         out = discrete_state.get_mutable_vector(self._state)
         if self._filter_matrix is not None:
             # State [y (6); s0 (6); s1 (6)] is the filter's stacked [y; s0'; s1'].

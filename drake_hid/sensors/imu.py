@@ -87,7 +87,7 @@ class Imu(LeafSystem):
         self._gyro_bias0 = as_vector(config.gyro_bias, 3, "sensors.imu.gyro_bias")
         self._accel_bias = as_vector(config.accelerometer_bias, 3,
                                      "sensors.imu.accelerometer_bias")
-        self._noise = SeededNoise(self, config.seed)
+        self.noise = SeededNoise(self, config.seed)
         # Per-tick math in numpy (Drake's math objects cost microseconds per call from Python).
         self._R_BS = self._X_BS.rotation().matrix()
         self._p_BS = self._X_BS.translation().copy()
@@ -135,7 +135,7 @@ class Imu(LeafSystem):
 
     def _sample(self, context, gyro_bias):
         R_WS, w_S, f_S = self._true_readings(context)
-        z = self._noise.normal(context, self._noise_std, 9)
+        z = self.noise.normal(context, self._noise_std, 9)
         q = RotationMatrix(R_WS @ _small_rotation(z[:3])).ToQuaternion()
         state = np.empty(13)
         state[0] = q.w()
@@ -150,14 +150,14 @@ class Imu(LeafSystem):
         return state
 
     def _initialize(self, context, discrete_state):
-        self._noise.reset(context)
+        self.noise.reset(context)
         discrete_state.get_mutable_vector(self._state).SetFromVector(
             self._sample(context, self._gyro_bias0))
 
     def _update(self, context, discrete_state):
         bias = context.get_discrete_state(self._state).value()[10:13].copy()
         if self.config.gyro_bias_random_walk > 0:
-            bias += self._noise.normal(
+            bias += self.noise.normal(
                 context, self.config.gyro_bias_random_walk * np.sqrt(self.config.update_period), 3)
         discrete_state.get_mutable_vector(self._state).SetFromVector(
             self._sample(context, bias))

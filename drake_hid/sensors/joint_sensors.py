@@ -56,7 +56,7 @@ class JointSensors(LeafSystem):
         self.config = config
         n = self.num_joints = int(num_joints)
         period = config.update_period
-        self._noise = SeededNoise(self, config.seed)
+        self.noise = SeededNoise(self, config.seed)
         self._vb, self._va = butterworth_lowpass_coefficients(
             config.velocity_filter_frequency, period) if config.velocity_filter_frequency > 0 \
             else (None, None)
@@ -89,7 +89,7 @@ class JointSensors(LeafSystem):
         return np.round(q / res) * res if res > 0 else q
 
     def _initialize(self, context, discrete_state):
-        self._noise.reset(context)
+        self.noise.reset(context)
         n = self.num_joints
         x = self._input.Eval(context)
         check_finite("JointSensors.joint_state", x, context.get_time())
@@ -111,7 +111,7 @@ class JointSensors(LeafSystem):
             check_finite("JointSensors.joint_state", x, context.get_time())
         state = context.get_discrete_state(self._state).value()
         new = state.copy()
-        noise = self._noise.normal(context, self.config.position_noise_std, n)
+        noise = self.noise.normal(context, self.config.position_noise_std, n)
         raw = self._quantise(x[:n] + noise)
         difference = (raw - state[2 * n:3 * n]) * self._rate
         new[2 * n:3 * n] = raw
@@ -180,7 +180,7 @@ class LoadCell(LeafSystem):
         self.config = config
         n = self.num_joints = int(num_joints)
         self._bias = as_vector(config.bias, n, "sensors.load_cells.bias")
-        self._noise = SeededNoise(self, config.seed)
+        self.noise = SeededNoise(self, config.seed)
         self._b, self._a = butterworth_lowpass_coefficients(
             config.filter_frequency, config.update_period) if config.filter_frequency > 0 \
             else (None, None)
@@ -196,7 +196,7 @@ class LoadCell(LeafSystem):
             prerequisites_of_calc={self.discrete_state_ticket(self._state)})
 
     def _initialize(self, context, discrete_state):
-        self._noise.reset(context)
+        self.noise.reset(context)
         n = self.num_joints
         reading = self._input.Eval(context) + self._bias
         state = np.zeros(3 * n)
@@ -210,7 +210,7 @@ class LoadCell(LeafSystem):
         torque = self._input.Eval(context)
         if not np.isfinite(torque.sum()):
             check_finite("LoadCell.torque", torque, context.get_time())
-        raw = torque + self._bias + self._noise.normal(context, self.config.noise_std, n)
+        raw = torque + self._bias + self.noise.normal(context, self.config.noise_std, n)
         state = context.get_discrete_state(self._state).value()
         out = discrete_state.get_mutable_vector(self._state)
         if self._filter_matrix is not None:

@@ -35,7 +35,8 @@ from drake_hid.robot.description import RobotDescription, add_described_robot, c
 from drake_hid.robot.model import robot_description
 from drake_hid.robot.quantities import RobotQuantities
 from drake_hid.robot.stance import place_on_slope, set_stance
-from drake_hid.sensors import ForceTorqueSensor, Imu, JointSensors, LoadCell
+from drake_hid.sensors import (
+    ForceTorqueSensor, Imu, JointSensors, LoadCell, add_noise_seed)
 from drake_hid.sensors.ekf_estimator import InvariantEkfEstimator
 from drake_hid.sensors.estimator import StateEstimator
 from drake_hid.sim.contact_forces import FootContactForces
@@ -289,6 +290,7 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector, descr
     for port in ("orientation", "angular_velocity", "linear_acceleration"):
         loggers[f"imu_{port}"] = LogVectorOutput(imu.GetOutputPort(port), builder,
                                                  config.imu.update_period)
+    add_noise_seed(builder, [joints, load_cells, *systems["force_torque"], imu])
     return loggers, systems
 
 
