@@ -402,12 +402,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         self.layout = VariableLayout(robot.nv, len(foot_frames), num_torques)
         self.references = References(self.layout.num_feet)
         self.inputs = TaskInputs(robot, self.layout, self.references)
-        self.inputs.nominal_joint_positions[:] = nominal.joint_positions
-        self.inputs.nominal_base_position[:] = nominal.base_position
-        self.inputs.nominal_base_rotation[:] = nominal.base_rotation
-        self.inputs.nominal_sole_positions[:] = nominal.sole_positions
-        self.inputs.nominal_sole_rotations = [R.copy() for R in nominal.sole_rotations]
-        self.inputs.nominal_hand_positions[:] = nominal.hand_positions
+        self.inputs.set_nominal(nominal)
         self.hierarchy = HierarchyAssembly(config.levels, self.layout, robot, foot_is_left,
                                            gravity=-plant.gravity_field().gravity_vector()[2])
         self.solver = CascadeSolver(self.layout.num_variables, config.solver.cascade_options())

@@ -196,11 +196,7 @@ class OrthogonalDecompositionController(BalanceControllerSystem):
         self.layout = VariableLayout(nv, self.num_feet)
         self.references = References(self.num_feet)
         self.inputs = TaskInputs(robot, self.layout, self.references)
-        self.inputs.nominal_joint_positions[:] = nominal.joint_positions
-        self.inputs.nominal_base_position[:] = nominal.base_position
-        self.inputs.nominal_base_rotation[:] = nominal.base_rotation
-        self.inputs.nominal_sole_positions[:] = nominal.sole_positions
-        self.inputs.nominal_sole_rotations = [R.copy() for R in nominal.sole_rotations]
+        self.inputs.set_nominal(nominal)
         gravity = -plant.gravity_field().gravity_vector()[2]
         # The motion tasks write rows B y + b = 0 on y = [qdd; lambda]; only the qdd columns
         # are non-zero for these tasks.

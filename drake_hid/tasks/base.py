@@ -154,6 +154,16 @@ class TaskInputs:
         self.com_error_integral = np.zeros(3)
         self._surface_rotations = [None] * layout.num_feet
 
+    def set_nominal(self, nominal) -> None:
+        """Copies the stance the posture, swing and hand tasks return to (the controller's
+        `NominalPose`) into the nominal_* arrays."""
+        self.nominal_joint_positions[:] = nominal.joint_positions
+        self.nominal_base_position[:] = nominal.base_position
+        self.nominal_base_rotation[:] = nominal.base_rotation
+        self.nominal_sole_positions[:] = nominal.sole_positions
+        self.nominal_sole_rotations = [R.copy() for R in nominal.sole_rotations]
+        self.nominal_hand_positions[:] = nominal.hand_positions
+
     def update_contacts(self) -> None:
         """Sets in_contact from the references and rebuilds Jc_T."""
         robot = self.robot
