@@ -54,8 +54,8 @@ class SolverConfig:
             later level proves that set misses the inequalities; exact.
     """
 
-    eps_abs: float = 1e-6
-    eps_rel: float = 1e-6
+    eps_abs: float = 5e-7
+    eps_rel: float = 5e-7
     max_iter: int = 1000
     # OSQP's polishing prints a line to stdout whenever it finds no active set; off by default.
     polishing: bool = False

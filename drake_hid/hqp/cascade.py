@@ -55,6 +55,13 @@ OSQP_OPTION_NAMES = (
     "rho", "rho_is_vec", "scaled_termination", "scaling", "sigma", "time_limit", "verbose",
     "warm_starting",
 )
+# OSQP settings the cascade uses unless `CascadeOptions.osqp_options` names them: no Ruiz
+# scaling (the cascade's rows reach OSQP at unit norm, and equilibrating them again slows ADMM
+# down) and rho adapted every 25 iterations, OSQP's termination-check interval, instead of on
+# OSQP's own schedule. On the QPs of single_support and of push_recovery on the seed's loop, OSQP
+# then needs about half the iterations, with the same violations and optimality gaps against
+# Clarabel (`python benchmarks/bench_osqp_settings.py`, docs/performance.md).
+OSQP_DEFAULTS = {"scaling": 0, "adaptive_rho_interval": 25}
 
 
 @dataclass
@@ -366,6 +373,7 @@ class CascadeSolver:
             "max_iter": int(self.options.max_iter),
             "polishing": int(bool(self.options.polishing)),
             "verbose": 0,
+            **OSQP_DEFAULTS,
         }
         settings.update(self.options.osqp_options)
         for name, value in settings.items():
