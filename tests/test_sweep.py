@@ -14,6 +14,7 @@ import subprocess
 import sys
 import time
 
+import dask
 import pytest
 
 from drake_hid import yaml_safety
@@ -24,6 +25,7 @@ from drake_hid.sim.scenario import load_scenario
 from drake_hid.sweep import compare, load_sweep, read_csv, read_records, run_sweep
 from drake_hid.sweep.heatmap import heat_map, write_heat_map
 from drake_hid.sweep.results import is_timing, physics_columns
+from drake_hid.sweep.runner import start_client
 from drake_hid.sweep.spec import flow_yaml
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -356,6 +358,28 @@ def test_a_sweep_of_one_run_needs_no_setup(tmp_path):
     outcome = run_sweep(load_sweep(path), tmp_path / "out", progress=False)
     assert outcome.ran == 1 and outcome.errors == 0
     assert read_csv(tmp_path / "out" / "results.csv")[0]["duration_s"] == pytest.approx(0.05)
+
+
+def test_local_workers_keep_glibcs_trim_threshold_and_one_blas_thread():
+    """The LocalCluster's worker processes run without Dask's MALLOC_TRIM_THRESHOLD_ (which
+    makes a run fault its pages in again every tick, `runner.LOCAL_WORKER_ENVIRON`) and with
+    its one-thread OpenMP and BLAS settings; the caller's Dask config is as it was. (The
+    nanny writes its variables into this process's environment too: read it before.)"""
+    ours = os.environ.get("MALLOC_TRIM_THRESHOLD_")
+    client, cluster = start_client(None, 1)
+    try:
+        environs = client.run(lambda: {name: os.environ.get(name) for name in
+                                       ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS",
+                                        "OPENBLAS_NUM_THREADS")})
+    finally:
+        client.close()
+        cluster.close()
+    assert len(environs) == 1
+    for environ in environs.values():
+        assert environ == {"MALLOC_TRIM_THRESHOLD_": ours,
+                           "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    assert dask.config.get("distributed.nanny.pre-spawn-environ")["MALLOC_TRIM_THRESHOLD_"] \
+        == 65536
 
 
 def _kill_group(process):

@@ -19,11 +19,21 @@ import time
 import uuid
 from dataclasses import dataclass
 
+import dask
 from distributed import Client, KilledWorker, LocalCluster, as_completed
 
 from drake_hid.errors import SweepError
 from drake_hid.sweep.results import RESULTS_CSV, ResultStore
 from drake_hid.sweep.worker import run_one, run_tasks
+
+
+# Dask's nanny starts its workers with MALLOC_TRIM_THRESHOLD_=65536, so that glibc hands freed
+# memory back to the system at once (for large dataframes). A run frees and allocates small
+# arrays every tick, and with that threshold their pages go back and are faulted in again: a
+# 3 s push run takes 36,500-41,300 page faults instead of 2,300 and 0.13-0.19 s of system time
+# instead of 0.00-0.05 s. The LocalCluster's workers keep glibc's own threshold (None unsets a
+# variable of the nanny's list); its one-thread settings for OpenMP and BLAS stay.
+LOCAL_WORKER_ENVIRON = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 
 
 @dataclass
@@ -142,9 +152,10 @@ def start_client(scheduler: str | None, workers: int):
                              f"({error}); start one with `dask scheduler --host 127.0.0.1` and "
                              f"give its address, e.g. tcp://127.0.0.1:8786") from None
     dashboard = "127.0.0.1:0" if importlib.util.find_spec("bokeh") is not None else None
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           host="127.0.0.1", dashboard_address=dashboard,
-                           silence_logs=logging.WARNING)
+    with dask.config.set(LOCAL_WORKER_ENVIRON):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=dashboard,
+                               silence_logs=logging.WARNING)
     return Client(cluster), cluster
 
 
