@@ -8,7 +8,7 @@ slope_optimal:
   description: "0.25 rad slope, mu 0.4: orthogonal decomposition, optimal force distribution"
   duration_s: 5.5
   controller: orthogonal
-  plant: { ground_slope_rad: 0.25, friction_coefficient: 0.4 }
+  ground: { slope_rad: 0.25, friction_coefficient: 0.4 }
   references: &sway
     # CoM 4 cm up the slope, hold, 4 cm down the slope, hold, back (quintic blends of 1 s).
     keyframes:
@@ -27,7 +27,7 @@ slope_min_torque:
   description: "0.25 rad slope, mu 0.4: orthogonal decomposition, minimum-torque distribution"
   duration_s: 5.5
   controller: orthogonal
-  plant: { ground_slope_rad: 0.25, friction_coefficient: 0.4 }
+  ground: { slope_rad: 0.25, friction_coefficient: 0.4 }
   references: *sway
   orthogonal_controller:
     distribution: min_torque
@@ -38,7 +38,7 @@ slope_min_torque:
 slope_hierarchical:
   description: "0.25 rad slope, mu 0.4: hierarchical inverse dynamics (momentum-based balance)"
   duration_s: 5.5
-  plant: { ground_slope_rad: 0.25, friction_coefficient: 0.4 }
+  ground: { slope_rad: 0.25, friction_coefficient: 0.4 }
   references: *sway
   hierarchical_controller:
     levels:

@@ -146,8 +146,8 @@ def command_run(args) -> int:
         # Recorded either way: --html writes the recording, --meshcat leaves it to replay.
         built = build_diagram(scenario, meshcat=meshcat, record=True)
     realtime_rate = args.realtime_rate
-    if realtime_rate is None:
-        realtime_rate = 1.0 if args.meshcat else 0.0
+    if realtime_rate is None and args.meshcat:
+        realtime_rate = 1.0
     result = run_scenario(scenario, meshcat=meshcat, progress=not args.quiet, built=built,
                           realtime_rate=realtime_rate, live_view=args.meshcat)
     print(_format_summary(result.summary))
@@ -306,7 +306,8 @@ def build_parser():
                           "is printed")
     run.add_argument("--realtime_rate", type=float, default=None,
                      help="target real-time rate of the simulation (default 1 with --meshcat, "
-                          "else 0: as fast as possible)")
+                          "else the scenario's simulator.target_realtime_rate, 0: as fast as "
+                          "possible)")
     run.add_argument("--summary", default=None, help="write the summary JSON here")
     run.add_argument("--quiet", action="store_true", help="no progress line")
     run.add_argument("--html", default=None,
@@ -357,7 +358,7 @@ def build_parser():
     sweep_plot.add_argument("results", help="a sweep's results.csv")
     sweep_plot.add_argument("--x", required=True, help="column across, e.g. point")
     sweep_plot.add_argument("--y", required=True,
-                            help="column down, e.g. plant.friction_coefficient")
+                            help="column down, e.g. ground.friction_coefficient")
     sweep_plot.add_argument("--value", default="fell",
                             help="fell (drawn as the survival fraction) or a numeric column, "
                                  "e.g. pushes.0.com_excursion_m")

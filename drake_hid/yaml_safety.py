@@ -14,13 +14,16 @@ entry of its mapping, top-level keys starting with `_` dropped) but refuses, wit
 - with a key given twice in one mapping, at any depth (the key, where, both lines).
 
 `load_typed` then merges such data into a schema instance as pydrake's `yaml_load_typed`
-does, without parsing again.
+does, without parsing again; `schema_fields` lists a schema's fields, for a Python dataclass and
+for a Drake config struct (`MultibodyPlantConfig`, `SimulatorConfig`) alike.
 """
 
 import collections.abc
 import copy
+import dataclasses
 import io
 import os
+import typing
 
 import yaml
 from yaml.composer import Composer
@@ -225,3 +228,16 @@ def load_typed(data, defaults):
     drake_yaml._merge_yaml_dict_into_target(options=options, yaml_dict=data, target=result,
                                             target_schema=type(defaults))
     return result
+
+
+def schema_fields(kind):
+    """{field name: type} of a schema type that `load_typed` merges into field by field: a Python
+    dataclass, or one of Drake's config structs, which pydrake binds with a `__fields__` list of
+    (name, type); None for any other type."""
+    if dataclasses.is_dataclass(kind) and isinstance(kind, type):
+        return typing.get_type_hints(kind)
+    fields = getattr(kind, "__fields__", None) if isinstance(kind, type) else None
+    if isinstance(fields, tuple) and all(hasattr(f, "name") and hasattr(f, "type")
+                                         for f in fields):
+        return {f.name: f.type for f in fields}
+    return None

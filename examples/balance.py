@@ -27,7 +27,7 @@ def main():
     built = None if meshcat is None else build_diagram(scenario, meshcat=meshcat, record=True)
     # With Meshcat: at real time, drawn as it goes and recorded for replay.
     result = run_scenario(scenario, meshcat=meshcat, progress=True, built=built,
-                          realtime_rate=0.0 if meshcat is None else 1.0, live_view=True)
+                          realtime_rate=None if meshcat is None else 1.0, live_view=True)
     with open(args.summary, "w") as f:
         json.dump(result.summary, f, indent=2)
     summary = result.summary

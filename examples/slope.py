@@ -65,7 +65,7 @@ def main():
         s = result.summary
         slip_l, slip_r = s["foot_slip_m"]
         ratio_l, ratio_r = s["force_ratio_max"]
-        mu = scenario.plant.friction_coefficient
+        mu = scenario.ground.friction_coefficient
         print(f"{name:<20} {1e3 * slip_l:11.2f} {1e3 * slip_r:11.2f} {ratio_l:8.3f} "
               f"{ratio_r:8.3f} {mu:5.2f} {str(s['fell']):>6} "
               f"{s['tick_ms_median']:8.3f}/{s['tick_ms_max']:.3f}", flush=True)
@@ -76,7 +76,7 @@ def main():
                      "failed_ticks": s["failed_ticks"], "com_error_max_m": s["com_error_max_m"],
                      "tick_ms_median": s["tick_ms_median"], "tick_ms_p99": s["tick_ms_p99"],
                      "tick_ms_max": s["tick_ms_max"]})
-        t, slip, tf, ratio = slip_and_ratio(result, scenario.plant.ground_slope_rad)
+        t, slip, tf, ratio = slip_and_ratio(result, scenario.ground.slope_rad)
         line = ax_slip.plot(t, 1e3 * slip[:, 0], label=f"{name} left (uphill)")[0]
         ax_slip.plot(t, 1e3 * slip[:, 1], "--", color=line.get_color(),
                      label=f"{name} right (downhill)")

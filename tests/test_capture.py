@@ -218,7 +218,7 @@ def test_planner_in_the_diagram_changes_only_the_com_x_z():
     ("{capture_planner: {period_s: 5.0}}", "capture_planner.period_s"),
     ("{robot: {variant: 25dof, weld_torso: false}}", "capture_planner needs robot"),
     ("{controller: orthogonal}", "capture_planner needs controller"),
-    ("{plant: {ground_slope_rad: 0.1}}", "plant.ground_slope_rad"),
+    ("{ground: {slope_rad: 0.1}}", "ground.slope_rad"),
     ("{capture_planner: {knots: 500}}", "capture_planner.knots"),
     ("{capture_planner: {period_s: 0.0005}}", "capture_planner.period_s"),
     ("{capture_planner: {cop_margin_m: 0.06}}", "capture_planner.cop_margin_m"),

@@ -123,7 +123,7 @@ def test_slope_stance_puts_the_soles_on_the_plane():
     horizontally within 1e-9 m, and every joint inside its range."""
     slope = 0.25
     _, flat = built_controller()
-    _, built = built_controller(f"{{controller: orthogonal, plant: {{ground_slope_rad: {slope}}}}}")
+    _, built = built_controller(f"{{controller: orthogonal, ground: {{slope_rad: {slope}}}}}")
     plant = built.plant
     context = plant.CreateDefaultContext()
     plant.SetPositionsAndVelocities(context, built.initial_state)

@@ -24,6 +24,30 @@ def test_every_named_scenario_loads(filename, name):
     assert scenario.duration_s > 0
 
 
+def test_the_plant_is_drakes_config_with_the_projects_defaults():
+    """`plant` is Drake's MultibodyPlantConfig: Drake's defaults but for SAP, point contact and
+    a 0.5 mm penetration allowance; an override merges field by field; `simulator` is Drake's
+    SimulatorConfig with its defaults; a copy of a scenario equals it, shares neither struct
+    with it, and differs once one of their fields does."""
+    import copy
+
+    from pydrake.multibody.plant import MultibodyPlantConfig
+    from pydrake.systems.analysis import SimulatorConfig
+
+    scenario = load_scenario(SCENARIOS, "momentum_balance", "{plant: {time_step: 5e-4}}")
+    assert isinstance(scenario.plant, MultibodyPlantConfig)
+    expected = MultibodyPlantConfig(time_step=5e-4, discrete_contact_approximation="sap",
+                                    contact_model="point", penetration_allowance=5e-4)
+    assert repr(scenario.plant) == repr(expected)
+    assert repr(scenario.simulator) == repr(SimulatorConfig())
+    assert (scenario.ground.friction_coefficient, scenario.ground.slope_rad) == (1.0, 0.0)
+    twin = copy.deepcopy(scenario)
+    assert twin == scenario
+    twin.plant.time_step, twin.simulator.accuracy = 1e-4, 1e-2
+    assert (scenario.plant.time_step, scenario.simulator.accuracy) == (5e-4, 1e-4)
+    assert twin != scenario
+
+
 def test_momentum_balance_is_the_seed_hierarchy():
     """momentum_balance has two levels, named constraints and motion, with the seed's tasks."""
     scenario = load_scenario(SCENARIOS, "momentum_balance")
@@ -36,14 +60,14 @@ def test_momentum_balance_is_the_seed_hierarchy():
 def test_override_text_is_applied_on_top():
     """--scenario_text values replace the file's, the rest is kept."""
     scenario = load_scenario(SCENARIOS, "momentum_balance",
-                             "{duration_s: 2.5, plant: {friction_coefficient: 0.6}}")
-    assert scenario.duration_s == 2.5 and scenario.plant.friction_coefficient == 0.6
+                             "{duration_s: 2.5, ground: {friction_coefficient: 0.6}}")
+    assert scenario.duration_s == 2.5 and scenario.ground.friction_coefficient == 0.6
     assert len(scenario.hierarchical_controller.levels) == 2
 
 
 @pytest.mark.parametrize("text, key", [
     ("{bogus_key: 1}", "bogus_key"),
-    ("{plant: {friction_coefficent: 1.0}}", "friction_coefficent"),
+    ("{ground: {friction_coefficent: 1.0}}", "friction_coefficent"),
     ("{pushes: [{body: pelvis, force: [1, 2, 3]}]}", "force"),
     ("{duration_s: [1, 2]}", "duration_s"),
     ("{random_seed: 1.5}", "random_seed"),
@@ -53,11 +77,23 @@ def test_override_text_is_applied_on_top():
     ("{actuator: magic}", "actuator"),
     ("{controller: pid}", "controller"),
     ("{robot: {variant: humanoid}}", "robot.variant"),
-    ("{plant: {friction_coefficient: 0.0}}", "plant.friction_coefficient"),
-    ("{plant: {friction_coefficient: -0.3}}", "plant.friction_coefficient"),
+    ("{ground: {friction_coefficient: 0.0}}", "ground.friction_coefficient"),
+    ("{ground: {friction_coefficient: -0.3}}", "ground.friction_coefficient"),
+    ("{ground: {slope_rad: 0.7}}", "ground.slope_rad"),
     ("{plant: {time_step: 0.002}}", "plant.time_step"),
     ("{plant: {time_step: 0.0}}", "plant.time_step"),
     ("{plant: {contact_model: magic}}", "plant.contact_model"),
+    ("{plant: {discrete_contact_approximation: magic}}", "plant.discrete_contact_approximation"),
+    ("{plant: {penetration_allowance: -1e-3}}", "plant.penetration_allowance"),
+    ("{plant: {stiction_tolerance: 0.0}}", "plant.stiction_tolerance"),
+    ("{plant: {sap_near_rigid_threshold: -1.0}}", "plant.sap_near_rigid_threshold"),
+    ("{plant: {contact_surface_representation: mesh}}", "plant.contact_surface_representation"),
+    ("{plant: {penetration_allowance: .inf}}", "plant.penetration_allowance"),
+    ("{simulator: {integration_scheme: magic}}", "simulator.integration_scheme"),
+    ("{simulator: {max_step_size: 0.0}}", "simulator.max_step_size"),
+    ("{simulator: {accuracy: -1.0}}", "simulator.accuracy"),
+    ("{simulator: {target_realtime_rate: -1.0}}", "simulator.target_realtime_rate"),
+    ("{simulator: {start_time: 1.0}}", "simulator.start_time"),
     ("{pushes: [{body: pelvis, force_W: [50.0, 0.0]}]}", r"pushes\[0\].force_W"),
     ("{pushes: [{body: pelvis, duration_s: -0.1, force_W: [1, 0, 0]}]}",
      r"pushes\[0\].duration_s"),
@@ -216,6 +252,13 @@ LEVELS = "{hierarchical_controller: {levels: [{name: a, tasks: [%s]}]}}"
     ("{plant: {time_stp: 0.001}}", "plant.time_stp is not a field of plant; valid fields: "
                                    "['time_step'"),
     ("{durations: 1}", "durations is not a field of a scenario; valid fields: ['description'"),
+    # The ground's keys, looked for in Drake's MultibodyPlantConfig: where they are.
+    ("{plant: {friction_coefficient: 0.6}}", "plant.friction_coefficient is not a field of "
+                                             "plant; valid fields: ['time_step'"),
+    ("{plant: {friction_coefficient: 0.6}}", "did you mean ground.friction_coefficient?"),
+    ("{plant: {ground_slope_rad: 0.1}}", "did you mean ground.slope_rad?"),
+    ("{plant: {time_step: fast}}", "plant.time_step must be a number, got 'fast'"),
+    ("{simulator: {accuracy: [1]}}", "simulator.accuracy must be a number"),
 ])
 def test_wrong_shape_names_the_key_the_value_and_what_is_valid(text, message):
     """Data of the wrong shape (no tag on a task, a scalar for a list or a mapping, an unknown

@@ -40,7 +40,7 @@ scenario:
   name: momentum_balance
   scenario_text: "{{duration_s: 0.5}}"
 grid:
-  plant.friction_coefficient: [0.6, 1.0]
+  ground.friction_coefficient: [0.6, 1.0]
 runs:
   - labels: {{push: none}}
   - labels: {{push: side}}
@@ -84,7 +84,7 @@ def test_runs_are_the_product_of_grid_runs_and_samples_last_fastest(tmp_path):
     path = write(tmp_path, f"""
 scenario: {{file: {SCENARIOS}, name: momentum_balance, scenario_text: "{{duration_s: 1.0}}"}}
 grid:
-  plant.friction_coefficient: [0.5, 0.9]
+  ground.friction_coefficient: [0.5, 0.9]
   gains:
     soft: {{hierarchical_controller: {{period_s: 0.002}}}}
     usual: {{}}
@@ -102,10 +102,10 @@ samples:
     sweep = load_sweep(path)
     assert len(sweep.runs) == 2 * 2 * 2 * 3
     run = sweep.runs[10]  # 0.5, usual, push side, sample 1: 0 * 12 + 1 * 6 + 1 * 3 + 1
-    assert [run.columns[k] for k in ("plant.friction_coefficient", "gains", "push", "sample")] \
+    assert [run.columns[k] for k in ("ground.friction_coefficient", "gains", "push", "sample")] \
         == [0.5, "usual", "side", 1]
     scenario = load_scenario(SCENARIOS, "momentum_balance", run.scenario_text)
-    assert scenario.plant.friction_coefficient == 0.5 and scenario.duration_s == 1.0
+    assert scenario.ground.friction_coefficient == 0.5 and scenario.duration_s == 1.0
     assert scenario.hierarchical_controller.period_s == 1e-3
     assert scenario.pushes[0].force_W == [0, 30, 0]
     masses = scenario.model_error.link_mass_scale
@@ -136,16 +136,22 @@ BAD_SWEEPS = [
     # (what is wrong, the sweep file's text after its scenario, words the message must have)
     ("an unknown top-level key", "grids: {}", ["grids", "valid keys", "grid"]),
     ("no runs at all", "", ["no runs", "grid, runs and/or samples"]),
-    ("an unknown field path", "grid: {plant.friction: [0.3]}",
-     ["grid.plant.friction", "'plant.friction' is not a field of plant", "friction_coefficient"]),
+    ("an unknown field path", "grid: {ground.friction: [0.3]}",
+     ["grid.ground.friction", "'ground.friction' is not a field of ground",
+      "friction_coefficient"]),
+    ("the ground's field path in the plant", "grid: {plant.friction_coefficient: [0.3]}",
+     ["'plant.friction_coefficient' is not a field of plant", "time_step",
+      "did you mean ground.friction_coefficient?"]),
+    ("a field path into Drake's plant config", "grid: {plant.time_stp: [1e-3]}",
+     ["'plant.time_stp' is not a field of plant", "time_step"]),
     ("a path into a list", "grid: {'pushes[0].start_s': [1.0]}", ["indexes a list", "pushes"]),
-    ("a value the scenario refuses", "grid: {plant.friction_coefficient: [0.5, -0.3]}",
-     ["run 1", "plant.friction_coefficient=-0.3", "must be > 0.0, got -0.3"]),
+    ("a value the scenario refuses", "grid: {ground.friction_coefficient: [0.5, -0.3]}",
+     ["run 1", "ground.friction_coefficient=-0.3", "must be > 0.0, got -0.3"]),
     ("a value of the wrong type", "grid: {duration_s: [fast]}",
      ["run 0", "duration_s", "fast"]),
     ("an empty axis", "grid: {duration_s: []}", ["grid.duration_s is an empty list"]),
-    ("a labelled axis named as a field", "grid: {plant: {low: {friction_coefficient: 0.3}}}",
-     ["grid.plant is a scenario field", "list of values"]),
+    ("a labelled axis named as a field", "grid: {ground: {low: {friction_coefficient: 0.3}}}",
+     ["grid.ground is a scenario field", "list of values"]),
     ("overrides that are not a mapping", "runs: [{overrides: [1, 2]}]",
      ["runs[0].overrides must be a mapping"]),
     ("an unknown key of a run", "runs: [{label: {a: 1}}]", ["runs[0].label", "labels"]),
@@ -248,7 +254,7 @@ def test_noise_seed_and_robustness_sweeps_are_the_documented_runs():
     assert yaml_dump_typed(actual) == yaml_dump_typed(expected)
     robust = load_sweep(SWEEPS / "robustness_map.yaml")
     assert len(robust.runs) == 3 * 7 * 32
-    frictions = {r.columns["plant.friction_coefficient"] for r in robust.runs}
+    frictions = {r.columns["ground.friction_coefficient"] for r in robust.runs}
     assert frictions == {0.3, 0.5, 0.8}
     assert {r.columns["impulse_ns"] for r in robust.runs} == {9.5}
     assert len({r.columns["sample"] for r in robust.runs}) == 32
@@ -284,21 +290,21 @@ def test_heat_map_gives_survival_per_cell(tmp_path):
     for k, (point, friction, fell, error) in enumerate([
             ("front", 0.8, False, ""), ("front", 0.8, True, ""), ("back", 0.8, False, ""),
             ("front", 0.3, True, ""), ("back", 0.3, False, "boom"), ("back", 0.3, False, "")]):
-        rows.append({"run": k, "point": point, "plant.friction_coefficient": friction,
+        rows.append({"run": k, "point": point, "ground.friction_coefficient": friction,
                      "fell": fell, "pushes.0.com_excursion_m": 0.01 * (k + 1), "error": error})
-    heat = heat_map(rows, "point", "plant.friction_coefficient")
+    heat = heat_map(rows, "point", "ground.friction_coefficient")
     assert heat.x_values == ["front", "back"] and heat.y_values == [0.3, 0.8]
     assert heat.cell("front", 0.8).value == 0.5 and heat.cell("front", 0.8).runs == 2
     assert heat.cell("back", 0.3).value == 1.0 and heat.cell("back", 0.3).errors == 1
     assert heat.cell("front", 0.3).value == 0.0
-    assert heat_map(rows, "point", "plant.friction_coefficient", "pushes.0.com_excursion_m",
+    assert heat_map(rows, "point", "ground.friction_coefficient", "pushes.0.com_excursion_m",
                     "max").cell("front", 0.8).value == pytest.approx(0.02, abs=1e-15)
     csv = tmp_path / "results.csv"
-    csv.write_text("run,point,plant.friction_coefficient,fell,error\n"
-                   + "".join(f"{r['run']},{r['point']},{r['plant.friction_coefficient']},"
+    csv.write_text("run,point,ground.friction_coefficient,fell,error\n"
+                   + "".join(f"{r['run']},{r['point']},{r['ground.friction_coefficient']},"
                              f"{r['fell']},{r['error']}\n" for r in rows))
-    _, png, cells = write_heat_map(csv, "point", "plant.friction_coefficient")
-    assert png == tmp_path / "map_fell_point_plant.friction_coefficient.png"
+    _, png, cells = write_heat_map(csv, "point", "ground.friction_coefficient")
+    assert png == tmp_path / "map_fell_point_ground.friction_coefficient.png"
     assert png.stat().st_size > 1000
     assert json.loads(cells.read_text())["cells"][0] == {
         "x": "front", "y": 0.3, "value": 0.0, "runs": 1, "errors": 0}

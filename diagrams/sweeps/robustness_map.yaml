@@ -6,7 +6,7 @@
 #
 #   drake-hid sweep diagrams/sweeps/robustness_map.yaml --out results/robustness_map
 #   drake-hid sweep-plot results/robustness_map/results.csv --x point \
-#       --y plant.friction_coefficient --value fell --out docs/results/robustness_map.png
+#       --y ground.friction_coefficient --value fell --out docs/results/robustness_map.png
 #
 # The plot gives each cell's survival fraction over its 32 samples (and writes the cells to
 # docs/results/robustness_map.json); `--value pushes.0.com_excursion_m --stat max` maps the
@@ -18,7 +18,7 @@ scenario:
   name: push_recovery
 
 grid:
-  plant.friction_coefficient: [0.3, 0.5, 0.8]
+  ground.friction_coefficient: [0.3, 0.5, 0.8]
 
 runs:
   - labels: {point: "torso front", impulse_ns: 9.5}

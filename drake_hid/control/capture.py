@@ -108,9 +108,9 @@ def validate_capture_planner(scenario) -> None:
     if scenario.controller != "hierarchical":
         raise ScenarioError(f"capture_planner needs controller: hierarchical, got "
                             f"{scenario.controller!r}")
-    if scenario.plant.ground_slope_rad != 0.0:
-        raise ScenarioError("capture_planner plans on flat ground; plant.ground_slope_rad is "
-                            f"{scenario.plant.ground_slope_rad}")
+    if scenario.ground.slope_rad != 0.0:
+        raise ScenarioError("capture_planner plans on flat ground; ground.slope_rad is "
+                            f"{scenario.ground.slope_rad}")
     # The plan replaces the CoM's x, z references and keeps both feet flat where they stand.
     references = scenario.references
     for k, frame in enumerate(references.keyframes):

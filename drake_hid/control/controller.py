@@ -3,10 +3,10 @@
 Every tick it sets the estimated state into its own MultibodyPlant, computes the robot quantities,
 lets each task write its rows, solves the cascade of QPs over ``y = [qdd; lambda]`` and holds the
 substituted torques ``tau = S (M qdd + h - Jc^T lambda)`` in discrete state, fed forward to the
-actuators. When the plant sees them depends on the plant's `use_sampled_output_ports`
-(`drake_hid.sim.scenario.PlantConfig`): with Drake's default the tick at t reads the state the plant
-reaches at t + 1 ms and its torques drive the step from there (no delay); without sampled ports
-they reach the plant one tick later, as on hardware.
+actuators. When the plant sees them depends on the plant's `use_sampled_output_ports` (the
+scenario's `plant`, Drake's `MultibodyPlantConfig`): with Drake's default the tick at t reads
+the state the plant reaches at t + 1 ms and its torques drive the step from there (no delay);
+without sampled ports they reach the plant one tick later, as on hardware.
 
 What a tick leaves for the next lives in the Context, in one discrete state group: the held
 torques (what the `actuation` port reads), the diagnostics, the failed ticks, the refused

@@ -239,9 +239,9 @@ def place_on_slope(plant, context, instance, slope_rad, sole_frames, margin_rad=
             raise ModelError(
                 f"place_on_slope: no stance on a {slope_rad} rad slope within the joint ranges "
                 f"(margin {margin_rad} rad): {result.get_solution_result()} "
-                f"(scenario key plant.ground_slope_rad)")
+                f"(scenario key ground.slope_rad)")
         step = np.zeros(nv)
         step[free] = result.GetSolution(dv)
         plant.SetPositions(context, q + plant.MapVelocityToQDot(context, step))
     raise ModelError(f"place_on_slope: did not converge on a {slope_rad} rad slope "
-                     f"(residual {error:.2e}; scenario key plant.ground_slope_rad)")
+                     f"(residual {error:.2e}; scenario key ground.slope_rad)")

@@ -1,7 +1,7 @@
 """The one place that turns a scenario into a Drake Diagram.
 
-`build_diagram(scenario)` returns the Diagram with the simulated MultibodyPlant (discrete, SAP,
-point contact on a ground half-space), the controller running on its own copy of the robot
+`build_diagram(scenario)` returns the Diagram with the simulated MultibodyPlant (the scenario's
+`MultibodyPlantConfig`, a ground half-space), the controller running on its own copy of the robot
 model, the reference and push sources, loggers, and Meshcat when one is given.
 """
 
@@ -17,7 +17,7 @@ from pydrake.geometry import (
     MeshcatVisualizerParams, Role, SceneGraph)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (
-    AddMultibodyPlant, CoulombFriction, MultibodyPlant, MultibodyPlantConfig)
+    AddMultibodyPlant, CoulombFriction, MultibodyPlant)
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import (
@@ -118,8 +118,8 @@ _DEFORMABLE_NOTE_FILTER = _DeformableHalfSpaceNote()
 
 def add_ground(plant, scenario: Scenario) -> None:
     logging.getLogger("drake").addFilter(_DEFORMABLE_NOTE_FILTER)  # once: a set of filters
-    mu = scenario.plant.friction_coefficient
-    X_WG = ground_pose(scenario.plant.ground_slope_rad)
+    mu = scenario.ground.friction_coefficient
+    X_WG = ground_pose(scenario.ground.slope_rad)
     plant.RegisterCollisionGeometry(plant.world_body(), X_WG, HalfSpace(), "ground",
                                     CoulombFriction(mu, mu))
     X_WV = X_WG @ RigidTransform([0.0, 0.0, -0.01])
@@ -157,7 +157,7 @@ def add_overlays(builder, scenario, meshcat, plant, instance, controller, refere
     overlay = builder.AddNamedSystem("overlays", BalanceOverlay(
         meshcat, config, layout, controller.reference_layout,
         [plant.GetFrameByName(name, instance) for name in controller.robot.foot_names],
-        controller.rectangles, controller.check_mu, scenario.plant.ground_slope_rad,
+        controller.rectangles, controller.check_mu, scenario.ground.slope_rad,
         surface_normals=[R[:, 2] for R in controller.inputs.nominal_sole_rotations],
         ground_frame=getattr(controller, "check_ground_frame", (False, False))))
     builder.Connect(controller.GetOutputPort("diagnostics"), overlay.GetInputPort("diagnostics"))
@@ -296,13 +296,7 @@ def add_plant(builder, scenario: Scenario):
     """Adds the simulated MultibodyPlant (the robot and the ground) and its SceneGraph; sets the
     plant's default positions to the stance (on the slope where there is one). Returns (plant,
     scene_graph, the robot's model instance, its description, the stance [q; v])."""
-    config = MultibodyPlantConfig(
-        time_step=scenario.plant.time_step,
-        discrete_contact_approximation=scenario.plant.discrete_contact_approximation,
-        contact_model=scenario.plant.contact_model,
-        penetration_allowance=scenario.plant.penetration_allowance,
-        use_sampled_output_ports=scenario.plant.use_sampled_output_ports)
-    plant, scene_graph = AddMultibodyPlant(config, builder)
+    plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
     description = robot_description(scenario.robot)
     instance = add_described_robot(plant, description, weld_torso=scenario.robot.weld_torso)
     add_ground(plant, scenario)
@@ -313,8 +307,8 @@ def add_plant(builder, scenario: Scenario):
     # The initial state: the nominal stance, lifted so the contact spheres just touch the ground.
     plant_context = plant.CreateDefaultContext()
     set_stance(plant, plant_context, instance, description)
-    if scenario.plant.ground_slope_rad != 0.0:
-        place_on_slope(plant, plant_context, instance, scenario.plant.ground_slope_rad,
+    if scenario.ground.slope_rad != 0.0:
+        place_on_slope(plant, plant_context, instance, scenario.ground.slope_rad,
                        description.sole_frames)
     initial_state = plant.GetPositionsAndVelocities(plant_context).copy()
     plant.SetDefaultPositions(plant.GetPositions(plant_context))

@@ -222,7 +222,7 @@ def foot_slip_metrics(scenario, built, logs) -> dict:
     context = plant.CreateDefaultContext()
     frames = [plant.GetFrameByName(name, built.robot_instance)
               for name in built.description.sole_frames]
-    normal = ground_normal(scenario.plant.ground_slope_rad)
+    normal = ground_normal(scenario.ground.slope_rad)
     states = logs["state"]
     positions = np.zeros((len(states), len(frames), 3))
     for k, x in enumerate(states):
@@ -243,7 +243,7 @@ def force_ratio_metrics(scenario, logs, min_normal_force_n=5.0) -> dict:
     below `min_normal_force_n` (a foot barely touching) are ignored."""
     if "foot_forces" not in logs or len(logs["foot_forces"]) == 0:
         return {}
-    normal = ground_normal(scenario.plant.ground_slope_rad)
+    normal = ground_normal(scenario.ground.slope_rad)
     forces = logs["foot_forces"].reshape(len(logs["foot_forces"]), -1, 3)
     f_normal = forces @ normal
     f_tangential = np.linalg.norm(forces - f_normal[..., None] * normal, axis=2)
@@ -252,7 +252,7 @@ def force_ratio_metrics(scenario, logs, min_normal_force_n=5.0) -> dict:
     per_foot = ratio.max(axis=0)
     return {"force_ratio_max": [float(r) for r in per_foot],
             "max_force_ratio": float(per_foot.max()),
-            "friction_coefficient": float(scenario.plant.friction_coefficient)}
+            "friction_coefficient": float(scenario.ground.friction_coefficient)}
 
 
 def experiment_metrics(scenario, built, logs, com, reference) -> dict:

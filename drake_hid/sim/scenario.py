@@ -10,10 +10,13 @@ import copy
 import dataclasses
 import math
 import pathlib
+import typing
 from dataclasses import dataclass, field
 from typing import List
 
 import yaml
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_hid import yaml_safety
 from drake_hid.actuators.tuning import TunedActuatorGains
@@ -32,6 +35,7 @@ from drake_hid.sim.model_error import ModelErrorConfig
 from drake_hid.tasks import EquationsOfMotion, Momentum
 from drake_hid.validation import check_integer, check_number, check_one_of
 from drake_hid.viz.overlays import VisualizationConfig, validate_visualization
+from drake_hid.yaml_safety import schema_fields
 
 ACTUATORS = ("ideal", "hydraulic")
 # `loop: seed`, the seed's robot: the scenario keys it stands for, taken below the scenario's own
@@ -58,6 +62,10 @@ CONTROLLERS = ("hierarchical", "orthogonal")
 VARIANTS = ("lower_body", "25dof")
 CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar", "tamsi")
 CONTACT_MODELS = ("point", "hydroelastic_with_fallback", "hydroelastic")
+CONTACT_SURFACE_REPRESENTATIONS = ("polygon", "triangle")
+# Keys a reader may look for in `plant` (Drake's MultibodyPlantConfig), and where they are.
+GROUND_KEYS = {"plant.friction_coefficient": "ground.friction_coefficient",
+               "plant.ground_slope_rad": "ground.slope_rad"}
 # A push above this is no test of balance: the contact solver diverges on a 1e10 N push.
 MAX_PUSH_FORCE_N = 1e6
 
@@ -99,34 +107,25 @@ class RobotConfig:
     weld_torso: bool = True
 
 
+def default_plant_config() -> MultibodyPlantConfig:
+    """The simulated plant's `MultibodyPlantConfig`: Drake's defaults (1 ms step, sampled output
+    ports, its stiction tolerance) but for SAP with point contact (the feet's contact spheres)
+    and a penetration allowance of 0.5 mm."""
+    return MultibodyPlantConfig(discrete_contact_approximation="sap", contact_model="point",
+                                penetration_allowance=5e-4)
+
+
 @dataclass
-class PlantConfig:
-    """The simulated MultibodyPlant and its ground.
+class GroundConfig:
+    """The ground half-space the robot stands on.
 
     Attributes:
-        time_step: Discrete plant step [s] (1 ms or finer).
-        discrete_contact_approximation: Drake's discrete solver approximation.
-        contact_model: Drake's contact model name.
         friction_coefficient: Static (and dynamic) friction between feet and ground.
-        ground_slope_rad: Inclination of the ground [rad]; the fall line runs along World y.
-        penetration_allowance: Drake's penetration allowance for point contact [m].
-        use_sampled_output_ports: Drake's `MultibodyPlantConfig` field of that name. True
-            (Drake's default): the plant steps in an unrestricted update, which Drake runs
-            before the other systems' discrete updates at the same instant, so the 1 kHz
-            controller's tick at t reads the state of t + time_step and its torques drive the
-            step that starts there: no delay with ideal actuators (the hydraulic actuators'
-            own update adds one tick). False: the plant steps in a discrete update beside the
-            controller's; the tick at t reads the state of t and its torques reach the plant one
-            tick later, as on hardware.
+        slope_rad: Inclination of the ground [rad]; the fall line runs along World y.
     """
 
-    time_step: float = 1e-3
-    discrete_contact_approximation: str = "sap"
-    contact_model: str = "point"
     friction_coefficient: float = 1.0
-    ground_slope_rad: float = 0.0
-    penetration_allowance: float = 5e-4
-    use_sampled_output_ports: bool = True
+    slope_rad: float = 0.0
 
 
 @dataclass
@@ -204,6 +203,17 @@ class Scenario:
             that a tick's torques answer the state of the tick before. Unlike
             `plant.use_sampled_output_ports: false` it leaves the plant's coupling with the
             hydraulic actuators as it is.
+        plant: Drake's `MultibodyPlantConfig` of the simulated plant (`default_plant_config`);
+            `time_step` at most 1 ms. `use_sampled_output_ports` true (Drake's default): the
+            plant steps in an unrestricted update, which Drake runs before the other systems'
+            discrete updates at the same instant, so the 1 kHz controller's tick at t reads the
+            state of t + time_step and its torques drive the step that starts there: no delay
+            with ideal actuators (the hydraulic actuators' own update adds one tick). False: the
+            plant steps in a discrete update beside the controller's; the tick at t reads the
+            state of t and its torques reach the plant one tick later, as on hardware.
+        ground: The ground's friction and slope.
+        simulator: Drake's `SimulatorConfig` of a balance run (`ApplySimulatorConfig`);
+            `run_scenario`'s `realtime_rate`, where given, replaces its target_realtime_rate.
     """
 
     description: str = ""
@@ -214,7 +224,9 @@ class Scenario:
     loop: str = "ideal"
     delay_ticks: int = 0
     robot: RobotConfig = field(default_factory=RobotConfig)
-    plant: PlantConfig = field(default_factory=PlantConfig)
+    plant: MultibodyPlantConfig = field(default_factory=default_plant_config)
+    ground: GroundConfig = field(default_factory=GroundConfig)
+    simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
     hierarchical_controller: HierarchicalControllerConfig = field(
         default_factory=HierarchicalControllerConfig)
     # Used when `controller: orthogonal`.
@@ -238,16 +250,32 @@ class Scenario:
     # nominal model); none by default.
     model_error: ModelErrorConfig = field(default_factory=ModelErrorConfig)
 
+    def __eq__(self, other):
+        """Field by field; Drake's config structs (`plant`, `simulator`), which pydrake compares
+        by identity, by their fields."""
+        if type(other) is not Scenario:
+            return NotImplemented
+        return all(_same_value(getattr(self, name), getattr(other, name))
+                   for name in schema_fields(Scenario))
+
+
+def _same_value(a, b) -> bool:
+    """a == b, with Drake's config structs compared by their fields."""
+    fields = schema_fields(type(a))
+    if fields is None or dataclasses.is_dataclass(a):
+        return a == b
+    return type(a) is type(b) and all(getattr(a, name) == getattr(b, name) for name in fields)
+
 
 def _non_finite(value, key):
     """(key, value) of the first number in `value` (a dataclass, list, mapping or scalar) that
     is not finite, else None."""
     if isinstance(value, float):
         return None if math.isfinite(value) else (key, value)
-    if dataclasses.is_dataclass(value):
-        for item in dataclasses.fields(value):
-            found = _non_finite(getattr(value, item.name), f"{key}.{item.name}" if key
-                                else item.name)
+    fields = schema_fields(type(value))
+    if fields is not None:
+        for name in fields:
+            found = _non_finite(getattr(value, name), f"{key}.{name}" if key else name)
             if found:
                 return found
     elif isinstance(value, (list, tuple)):
@@ -261,6 +289,39 @@ def _non_finite(value, key):
             if found:
                 return found
     return None
+
+
+def validate_plant_config(plant: MultibodyPlantConfig, key: str) -> None:
+    """Checks the simulated plant's `MultibodyPlantConfig` (scenario key `key`)."""
+    check_number(f"{key}.time_step", plant.time_step, 0.0, strict=True)
+    if plant.time_step > 1e-3 + 1e-12:
+        raise ScenarioError(f"{key}.time_step must be <= 0.001 s (the controller's 1 kHz tick), "
+                            f"got {plant.time_step}")
+    check_one_of(f"{key}.discrete_contact_approximation", plant.discrete_contact_approximation,
+                 CONTACT_APPROXIMATIONS)
+    check_one_of(f"{key}.contact_model", plant.contact_model, CONTACT_MODELS)
+    if plant.contact_model == "hydroelastic":
+        raise ScenarioError(
+            f"{key}.contact_model 'hydroelastic' needs hydroelastic geometry, and the robot "
+            "models' feet have only point-contact spheres; use 'point' or "
+            "'hydroelastic_with_fallback' (point contact where no hydroelastic geometry is)")
+    check_number(f"{key}.penetration_allowance", plant.penetration_allowance, 0.0, strict=True)
+    check_number(f"{key}.stiction_tolerance", plant.stiction_tolerance, 0.0, strict=True)
+    check_number(f"{key}.sap_near_rigid_threshold", plant.sap_near_rigid_threshold, 0.0)
+    check_one_of(f"{key}.contact_surface_representation", plant.contact_surface_representation,
+                 CONTACT_SURFACE_REPRESENTATIONS)
+
+
+def validate_simulator_config(simulator: SimulatorConfig, key: str) -> None:
+    """Checks a balance run's `SimulatorConfig` (scenario key `key`)."""
+    check_one_of(f"{key}.integration_scheme", simulator.integration_scheme,
+                 GetIntegrationSchemes())
+    check_number(f"{key}.max_step_size", simulator.max_step_size, 0.0, strict=True)
+    check_number(f"{key}.accuracy", simulator.accuracy, 0.0, strict=True)
+    check_number(f"{key}.target_realtime_rate", simulator.target_realtime_rate, 0.0)
+    if simulator.start_time != 0.0:
+        raise ScenarioError(f"{key}.start_time must be 0 (the references, pushes and duration_s "
+                            f"count from it), got {simulator.start_time!r}")
 
 
 def validate(scenario: Scenario) -> Scenario:
@@ -282,24 +343,13 @@ def validate(scenario: Scenario) -> Scenario:
     if scenario.robot.description and not isinstance(scenario.robot.description, str):
         raise ScenarioError(f"robot.description must be a file name, got "
                             f"{scenario.robot.description!r}")
-    plant = scenario.plant
-    check_number("plant.time_step", plant.time_step, 0.0, strict=True)
-    if plant.time_step > 1e-3 + 1e-12:
-        raise ScenarioError(f"plant.time_step must be <= 0.001 s, got {plant.time_step}")
-    check_one_of("plant.discrete_contact_approximation", plant.discrete_contact_approximation,
-            CONTACT_APPROXIMATIONS)
-    check_one_of("plant.contact_model", plant.contact_model, CONTACT_MODELS)
-    if plant.contact_model == "hydroelastic":
-        raise ScenarioError(
-            "plant.contact_model 'hydroelastic' needs hydroelastic geometry, and the robot "
-            "models' feet have only point-contact spheres; use 'point' or "
-            "'hydroelastic_with_fallback' (point contact where no hydroelastic geometry is)")
-    check_number("plant.friction_coefficient", plant.friction_coefficient, 0.0, strict=True)
-    check_number("plant.ground_slope_rad", plant.ground_slope_rad)
-    if abs(plant.ground_slope_rad) >= 0.6:
-        raise ScenarioError(
-            f"plant.ground_slope_rad must be within (-0.6, 0.6), got {plant.ground_slope_rad}")
-    check_number("plant.penetration_allowance", plant.penetration_allowance, 0.0, strict=True)
+    validate_plant_config(scenario.plant, "plant")
+    ground = scenario.ground
+    check_number("ground.friction_coefficient", ground.friction_coefficient, 0.0, strict=True)
+    check_number("ground.slope_rad", ground.slope_rad)
+    if abs(ground.slope_rad) >= 0.6:
+        raise ScenarioError(f"ground.slope_rad must be within (-0.6, 0.6), got {ground.slope_rad}")
+    validate_simulator_config(scenario.simulator, "simulator")
     controller = scenario.hierarchical_controller
     controller.validate("hierarchical_controller")
     bench = scenario.torque_bench
@@ -408,6 +458,15 @@ def validate(scenario: Scenario) -> Scenario:
     return scenario
 
 
+def moved_key_hint(key_path: str) -> str:
+    """Where a key looked for in `plant` is (the ground's keys), as a clause to end a message;
+    "" for any other key."""
+    if key_path in GROUND_KEYS:
+        return (f"; did you mean {GROUND_KEYS[key_path]}? (plant is Drake's MultibodyPlantConfig; "
+                f"the ground's friction and slope are in ground)")
+    return ""
+
+
 _SCALAR_NAMES = {float: "a number", int: "an integer", bool: "true or false", str: "a string"}
 
 # How much of a value or of pydrake's message an error quotes [characters]: a value can be
@@ -448,8 +507,6 @@ def _bad_scalar(kind, value) -> bool:
 
 def _union_options(kind):
     """The dataclasses of a tagged union type (a task list's items), else None."""
-    import typing
-
     return typing.get_args(kind) if typing.get_origin(kind) is typing.Union else None
 
 
@@ -465,16 +522,13 @@ def _tagged_class(options, value):
 
 def _problems(kind, value, path, label=None, scalars=False):
     """Returns a message for each place where `value` (plain YAML data, tags kept as `_tag`)
-    does not have the shape of `kind`: a mapping where a dataclass belongs, with known fields
-    only; a list where a list belongs; a tagged entry where a union (a task) belongs; a scalar
-    where a scalar belongs. pydrake's typed loader reports these without the key, with only the
-    value, as a bare TypeError, or (an entry with no tag) not at all: it takes the union's
-    first option. With `scalars`, also each scalar of the wrong type (`_bad_scalar`), which is
-    otherwise left to the loader (it reads "2" as a number); used to name the key of an error
-    the loader reports without it."""
-    import dataclasses
-    import typing
-
+    does not have the shape of `kind`: a mapping where a dataclass or a Drake config struct
+    belongs, with known fields only; a list where a list belongs; a tagged entry where a union
+    (a task) belongs; a scalar where a scalar belongs. pydrake's typed loader reports these
+    without the key, with only the value, as a bare TypeError, or (an entry with no tag) not at
+    all: it takes the union's first option. With `scalars`, also each scalar of the wrong type
+    (`_bad_scalar`), which is otherwise left to the loader (it reads "2" as a number); used to
+    name the key of an error the loader reports without it."""
     where = label or path or "a scenario"
     options = _union_options(kind)
     if options is not None:
@@ -492,18 +546,19 @@ def _problems(kind, value, path, label=None, scalars=False):
         else:
             hint = ""
         return [f"{where} needs a tag, one of {_tag_names(options)}; got {_shown(value)}{hint}"]
-    if dataclasses.is_dataclass(kind):
-        fields = [f.name for f in dataclasses.fields(kind)]
+    hints = schema_fields(kind)
+    if hints is not None:
+        fields = list(hints)
         if not isinstance(value, dict):
             return [f"{where} must be a mapping with fields {fields}, got {_shown(value)}"]
         if "_tag" in value:
             return [f"{where} takes no tag, got {value['_tag']}"]
         problems = []
-        hints = typing.get_type_hints(kind)
         for key, item in value.items():
             key_path = f"{path}.{key}" if path else str(key)
             if key not in hints:
-                problems.append(f"{key_path} is not a field of {where}; valid fields: {fields}")
+                problems.append(f"{key_path} is not a field of {where}; valid fields: "
+                                f"{fields}{moved_key_hint(key_path)}")
             else:
                 problems += _problems(hints[key], item, key_path, scalars=scalars)
         return problems

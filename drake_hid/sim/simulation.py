@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import math
 import sys
@@ -10,7 +11,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
 from drake_hid.actuators.torque_bench import build_torque_bench, run_torque_bench, TorqueBenchConfig
@@ -235,13 +236,14 @@ def run_torque_bench_scenario(scenario: Scenario) -> RunResult:
 
 
 def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=False,
-                 built: BuiltDiagram | None = None, realtime_rate: float = 0.0,
+                 built: BuiltDiagram | None = None, realtime_rate: float | None = None,
                  live_view: bool = False) -> RunResult:
     """Builds (unless given) and simulates a scenario; returns the summary and logs.
 
-    `realtime_rate` > 0 paces the simulation (Drake's `set_target_realtime_rate`), e.g. 1 to
-    watch it in Meshcat; 0 runs as fast as possible. A diagram built with `record` records the
-    run into Meshcat; `live_view` also keeps drawing it while it records (slower)."""
+    The Simulator is configured by the scenario's `simulator` (`ApplySimulatorConfig`);
+    `realtime_rate`, where given, replaces its target_realtime_rate: > 0 paces the simulation,
+    e.g. 1 to watch it in Meshcat; 0 runs as fast as possible. A diagram built with `record`
+    records the run into Meshcat; `live_view` also keeps drawing it while it records (slower)."""
     if duration_s is not None and duration_s != scenario.duration_s:
         # As if the scenario said so: its checks against the run's length apply.
         scenario = validate(dataclasses.replace(scenario, duration_s=float(duration_s)))
@@ -250,7 +252,10 @@ def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=Fal
     built = built or build_diagram(scenario, meshcat=meshcat)
     duration = scenario.duration_s
     simulator = Simulator(built.diagram)
-    simulator.set_target_realtime_rate(realtime_rate)
+    simulator_config = copy.deepcopy(scenario.simulator)
+    if realtime_rate is not None:
+        simulator_config.target_realtime_rate = realtime_rate
+    ApplySimulatorConfig(simulator_config, simulator)
     root_context = simulator.get_mutable_context()
     plant_context = built.plant.GetMyMutableContextFromRoot(root_context)
     built.plant.SetPositionsAndVelocities(plant_context, built.initial_state)

@@ -2,7 +2,7 @@
 
     scenario: {file: ../experiments.yaml, name: push_recovery, scenario_text: "{duration_s: 3}"}
     grid:
-      plant.friction_coefficient: [0.3, 0.5, 0.8]   # a field path: a list of values
+      ground.friction_coefficient: [0.3, 0.5, 0.8]   # a field path: a list of values
       feedback:                                     # a labelled axis: label -> overrides
         pd: {}
         lqr: {hierarchical_controller: {levels: [...]}}
@@ -42,7 +42,8 @@ import numpy as np
 from drake_hid import yaml_safety
 from drake_hid.errors import ScenarioError, SweepError
 from drake_hid.robot.model import link_names
-from drake_hid.sim.scenario import Scenario, ScenarioFile, MAX_SCENARIO_BYTES
+from drake_hid.sim.scenario import MAX_SCENARIO_BYTES, Scenario, ScenarioFile, moved_key_hint
+from drake_hid.yaml_safety import schema_fields
 
 SWEEP_KEYS = ("description", "scenario", "grid", "runs", "samples")
 MAX_RUNS = 100_000
@@ -268,11 +269,11 @@ def _unoptional(kind):
 
 
 def field_kind(path: str, key: str):
-    """The type of the scenario field at dotted `path` (`plant.friction_coefficient`, or a
+    """The type of the scenario field at dotted `path` (`ground.friction_coefficient`, or a
     mapping field's entry, `model_error.link_mass_scale.pelvis`); `key` names where the path
     was given."""
     if not isinstance(path, str) or not path:
-        raise SweepError(f"{key}: a field path must be text such as plant.friction_coefficient, "
+        raise SweepError(f"{key}: a field path must be text such as ground.friction_coefficient, "
                          f"got {_shown(path)}")
     if "[" in path:
         raise SweepError(f"{key}: {path!r} indexes a list; a field path names mapping fields "
@@ -283,12 +284,12 @@ def field_kind(path: str, key: str):
     for k, part in enumerate(parts):
         here = ".".join(parts[:k + 1])
         kind = _unoptional(kind)
-        if dataclasses.is_dataclass(kind):
-            hints = typing.get_type_hints(kind)
+        hints = schema_fields(kind)
+        if hints is not None:
             if part not in hints:
                 owner = ".".join(parts[:k]) or "the scenario"
                 raise SweepError(f"{key}: {here!r} is not a field of {owner}; valid fields: "
-                                 f"{[f.name for f in dataclasses.fields(kind)]}")
+                                 f"{list(hints)}{moved_key_hint(here)}")
             kind = hints[part]
         elif typing.get_origin(kind) is dict:
             kind = typing.get_args(kind)[1]
@@ -318,7 +319,7 @@ def _grid_axes(grid) -> list:
             if name.split(".")[0] in typing.get_type_hints(Scenario):
                 raise SweepError(
                     f"{key} is a scenario field: a grid axis over a field takes a list of "
-                    f"values (e.g. grid: {{plant.friction_coefficient: [0.3, 0.5]}}); a labelled "
+                    f"values (e.g. grid: {{ground.friction_coefficient: [0.3, 0.5]}}); a labelled "
                     f"axis (a mapping label -> overrides) needs a name that is not a field")
             if not values:
                 raise SweepError(f"{key} has no labels; give at least one (label: overrides)")
@@ -328,7 +329,7 @@ def _grid_axes(grid) -> list:
                     raise SweepError(f"{key}: a label must be a scalar, got {_shown(label)}")
                 if not _is_mapping(overrides):
                     raise SweepError(f"{key}.{label} must be a mapping of scenario overrides "
-                                     f"(e.g. {{plant: {{friction_coefficient: 0.5}}}}), got "
+                                     f"(e.g. {{ground: {{friction_coefficient: 0.5}}}}), got "
                                      f"{_shown(overrides)}")
                 choices.append(_Choice({name: label}, overrides, f"{key}.{label}"))
             axes.append(choices)
