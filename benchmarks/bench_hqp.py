@@ -1,12 +1,13 @@
 """Times CascadeSolver.solve on a controller-shaped two-level problem, per level and per path."""
 
 import argparse
+import dataclasses
 import time
 from collections import defaultdict
 
 import numpy as np
 
-from drake_hid.control.controller import SolverConfig
+from drake_hid.control.controller import default_solver_options
 from drake_hid.hqp import CascadeSolver, Level
 
 NUM_VARIABLES = 32
@@ -63,13 +64,14 @@ def main():
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     problems = make_problems(args.calls, args.seed)
-    # The controller's settings (SolverConfig: polishing off, so OSQP does not print "Polishing
-    # not needed" for every QP without an active set, and the times are the loop's).
-    config = SolverConfig()
+    # The controller's settings (default_solver_options: polishing off, so OSQP does not print
+    # "Polishing not needed" for every QP without an active set, and the times are the loop's).
+    config = default_solver_options()
     modes = {
-        "default (defer + closed form)": config.cascade_options(),
-        "no deferral (closed form)": config.cascade_options(defer_inequalities=False),
-        "forced QPs": config.cascade_options(defer_inequalities=False, use_closed_form=False),
+        "default (defer + closed form)": config,
+        "no deferral (closed form)": dataclasses.replace(config, defer_inequalities=False),
+        "forced QPs": dataclasses.replace(config, defer_inequalities=False,
+                                          use_closed_form=False),
     }
     medians = {}
     for name, options in modes.items():

@@ -35,45 +35,16 @@ from drake_hid.robot.quantities import RobotQuantities
 from drake_hid.tasks import CenterOfPressure, Friction
 from drake_hid.tasks import References, TaskInputs, VariableLayout, support_rectangle
 from drake_hid.tasks.base import ReferenceLayout
-from drake_hid.validation import check_integer, check_number
+from drake_hid.validation import check_number
 
 LEVEL_STATUS_CODES = {"closed_form": 0, "qp": 1, "deferred": 2, "skipped": 3, "failed": 4}
 
 
-@dataclass
-class SolverConfig:
-    """OSQP and cascade settings for every level.
-
-    Attributes:
-        eps_abs: OSQP absolute tolerance. eps_rel: OSQP relative tolerance.
-        max_iter: OSQP iteration cap per level (an int).
-        defer_inequalities: Pass levels whose inequalities are expected to hold down unsolved
-            (the seed's "first level without a QP"); exact, re-solved only when needed.
-        defer_equalities: Pass an equality-only level whose least-squares step breaks an
-            inherited inequality down as its least-squares set, re-solved as a QP only when a
-            later level proves that set misses the inequalities; exact.
-    """
-
-    eps_abs: float = 1e-6
-    eps_rel: float = 1e-6
-    max_iter: int = 1000
-    # OSQP's polishing prints a line to stdout whenever it finds no active set; off by default.
-    polishing: bool = False
-    defer_inequalities: bool = True
-    defer_equalities: bool = True
-
-    def cascade_options(self, **overrides) -> CascadeOptions:
-        """The CascadeOptions the controller solves with (what benchmarks should time too);
-        `overrides` replace any of its fields."""
-        options = dict(
-            eps_abs=self.eps_abs, eps_rel=self.eps_rel, max_iter=self.max_iter,
-            # An OSQP answer meets its rows to about eps (rows are of unit scale); only a
-            # violation well beyond that means the answer is wrong.
-            violation_tolerance=max(1e-6, 10.0 * self.eps_abs),
-            polishing=self.polishing, defer_inequalities=self.defer_inequalities,
-            defer_equalities=self.defer_equalities)
-        options.update(overrides)
-        return CascadeOptions(**options)
+def default_solver_options() -> CascadeOptions:
+    """The cascade's options in the controller: CascadeOptions' defaults but for OSQP's
+    tolerances (1e-6), iteration cap (1000) and polishing (off: it prints a line to stdout
+    whenever it finds no active set)."""
+    return CascadeOptions(eps_abs=1e-6, eps_rel=1e-6, max_iter=1000, polishing=False)
 
 
 @dataclass
@@ -104,7 +75,7 @@ class HierarchicalControllerConfig:
     Attributes:
         period_s: Control period [s] (1 kHz on the robot).
         levels: Priority levels, highest first.
-        solver: Cascade and OSQP settings.
+        solver: Cascade and OSQP settings (`CascadeOptions`, with `default_solver_options`).
         substitute_torques: Solve over y = [qdd; lambda] with tau = S (M qdd + h - Jc^T lambda)
             substituted out (the seed's speed-up); false keeps tau in y = [qdd; tau; lambda] and
             needs an `!EquationsOfMotion {}` level.
@@ -113,7 +84,7 @@ class HierarchicalControllerConfig:
 
     period_s: float = 1e-3
     levels: List[LevelConfig] = field(default_factory=list)
-    solver: SolverConfig = field(default_factory=SolverConfig)
+    solver: CascadeOptions = field(default_factory=default_solver_options)
     substitute_torques: bool = True
     solution_check: SolutionCheckConfig = field(default_factory=SolutionCheckConfig)
 
@@ -121,9 +92,7 @@ class HierarchicalControllerConfig:
         """Raises ScenarioError naming the key, the value and what is valid for a bad period or
         solver setting (the one check of these, for scenarios and direct construction alike)."""
         check_number(f"{key}.period_s", self.period_s, 0.0, strict=True)
-        check_number(f"{key}.solver.eps_abs", self.solver.eps_abs, 0.0, strict=True)
-        check_number(f"{key}.solver.eps_rel", self.solver.eps_rel, 0.0)
-        check_integer(f"{key}.solver.max_iter", self.solver.max_iter)
+        self.solver.validate(f"{key}.solver")
 
 
 @dataclass
@@ -410,7 +379,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         self.inputs.nominal_hand_positions[:] = nominal.hand_positions
         self.hierarchy = HierarchyAssembly(config.levels, self.layout, robot, foot_is_left,
                                            gravity=-plant.gravity_field().gravity_vector()[2])
-        self.solver = CascadeSolver(self.layout.num_variables, config.solver.cascade_options())
+        self.solver = CascadeSolver(self.layout.num_variables, config.solver)
         self.diagnostics_layout = DiagnosticsLayout(len(self.hierarchy.levels),
                                                     self.layout.num_feet,
                                                     len(self.hierarchy.tasks))

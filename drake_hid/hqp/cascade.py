@@ -28,21 +28,21 @@ Shortcuts, each exact:
   support this took the motion level's QP from every tick to 6 % of them.)
 """
 
-from __future__ import annotations
-
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Union
 
 import numpy as np
 from pydrake.solvers import ClarabelSolver, OsqpSolver, SolutionResult, SolverOptions
 
-from drake_hid.errors import HqpError
+from drake_hid.errors import HqpError, ScenarioError
 from drake_hid.hqp.factor import NormalEquations, full_row_rank, well_conditioned_normal_equations
 from drake_hid.hqp.kernels import max_excess
 from drake_hid.hqp.level import HqpSolution, Level, LevelSolution
 from drake_hid.hqp.program import LevelProgram
 from drake_hid.hqp.warm_starts import WarmStartTable
+from drake_hid.validation import check_integer, check_number
 
 
 # The OSQP 1.x setting names Drake 1.51's OsqpSolver recognises (it rejects any other name, at
@@ -88,7 +88,10 @@ class CascadeOptions:
             equality on the level's optimal set; it is added to the null-space rows (exact, and
             much better conditioned than an inequality kept at v_i*).
         violation_tolerance: A QP result (or the final y) may exceed an inherited bound by this
-            much before it counts as violating it (covers OSQP's eps).
+            much before it counts as violating it (covers OSQP's eps). None (the default):
+            max(1e-6, 10 eps_abs), since an OSQP answer meets its rows (of unit scale) to about
+            eps_abs and only a violation well beyond that means it is wrong
+            (`violation_bound`).
         eps_abs: OSQP absolute tolerance.
         eps_rel: OSQP relative tolerance.
         max_iter: OSQP iteration limit.
@@ -107,10 +110,10 @@ class CascadeOptions:
     defer_equalities: bool = True
     use_closed_form: bool = True
     precondition: bool = False
-    row_norm_range: tuple = (1e-5, 1e5)
+    row_norm_range: List[float] = field(default_factory=lambda: [1e-5, 1e5])
     rank_tolerance: float = 1e-9
     feasibility_tolerance: float = 1e-7
-    violation_tolerance: float = 1e-6
+    violation_tolerance: Optional[float] = None
     saturation_tolerance: float = 1e-6
     eps_abs: float = 1e-7
     eps_rel: float = 1e-7
@@ -122,35 +125,46 @@ class CascadeOptions:
     # feasible strips between nearly opposite rows), re-solve that level's program with Clarabel.
     fallback_to_clarabel: bool = True
     # Extra OSQP options by OSQP 1.x name (one of OSQP_OPTION_NAMES; ints must be Python ints).
-    osqp_options: dict = field(default_factory=dict)
+    osqp_options: Dict[str, Union[int, float, str]] = field(default_factory=dict)
 
     def __post_init__(self):
-        for name in ("rank_tolerance", "feasibility_tolerance", "violation_tolerance",
-                     "saturation_tolerance",
-                     "eps_abs", "eps_rel"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0.0):
-                raise HqpError(f"CascadeOptions.{name} must be finite and >= 0, got {value}",
-                               status="invalid")
-        if int(self.max_iter) != self.max_iter or self.max_iter < 1:
-            raise HqpError(f"CascadeOptions.max_iter must be a positive integer, "
-                           f"got {self.max_iter}", status="invalid")
-        lower, upper = self.row_norm_range
-        if not (0.0 < lower <= upper < np.inf):
-            raise HqpError(f"CascadeOptions.row_norm_range must be (lower, upper) with "
-                           f"0 < lower <= upper < inf, got {self.row_norm_range}",
-                           status="invalid")
+        try:
+            self.validate()
+        except ScenarioError as error:
+            raise HqpError(str(error), status="invalid") from None
+
+    def validate(self, key: str = "CascadeOptions") -> None:
+        """Raises ScenarioError naming `key` and the field, the value and what is valid (the one
+        check of these options: a scenario's `hierarchical_controller.solver` and direct
+        construction, where it is an HqpError with status "invalid")."""
+        for name in ("rank_tolerance", "feasibility_tolerance", "saturation_tolerance",
+                     "eps_rel"):
+            check_number(f"{key}.{name}", getattr(self, name), 0.0)
+        check_number(f"{key}.eps_abs", self.eps_abs, 0.0, strict=True)
+        if self.violation_tolerance is not None:
+            check_number(f"{key}.violation_tolerance", self.violation_tolerance, 0.0)
+        check_integer(f"{key}.max_iter", self.max_iter)
+        bounds = list(self.row_norm_range) if isinstance(self.row_norm_range,
+                                                         (list, tuple)) else []
+        if not (len(bounds) == 2 and all(isinstance(b, (int, float)) for b in bounds)
+                and 0.0 < bounds[0] <= bounds[1] < np.inf):
+            raise ScenarioError(f"{key}.row_norm_range must be [lower, upper] with "
+                                f"0 < lower <= upper < inf, got {self.row_norm_range}")
         if not isinstance(self.osqp_options, dict):
-            raise HqpError(f"CascadeOptions.osqp_options must be a dict of OSQP settings, got "
-                           f"{type(self.osqp_options).__name__} {self.osqp_options!r}",
-                           status="invalid")
+            raise ScenarioError(f"{key}.osqp_options must be a mapping of OSQP settings, got "
+                                f"{type(self.osqp_options).__name__} {self.osqp_options!r}")
         unknown = [name for name in self.osqp_options if name not in OSQP_OPTION_NAMES]
         if unknown:
-            raise HqpError(
-                f"CascadeOptions.osqp_options: unknown OSQP setting(s) "
+            raise ScenarioError(
+                f"{key}.osqp_options: unknown OSQP setting(s) "
                 f"{', '.join(repr(name) for name in unknown)}; valid names (OSQP 1.x, as "
-                f"Drake's OsqpSolver takes them): {', '.join(OSQP_OPTION_NAMES)}",
-                status="invalid")
+                f"Drake's OsqpSolver takes them): {', '.join(OSQP_OPTION_NAMES)}")
+
+    def violation_bound(self) -> float:
+        """The violation tolerance in use: `violation_tolerance`, or max(1e-6, 10 eps_abs)."""
+        if self.violation_tolerance is not None:
+            return float(self.violation_tolerance)
+        return max(1e-6, 10.0 * self.eps_abs)
 
 
 @dataclass
@@ -419,7 +433,7 @@ class CascadeSolver:
         start = time.perf_counter()
         records = self._start(levels)
         num_levels = len(records)
-        tolerance = self.options.violation_tolerance
+        tolerance = self.options.violation_bound()
         # The cascade's state as a level finds it: y, its null space Z, the inherited rows
         # (blocks, and stacked as G y <= h), the unconfirmed deferred levels.
         y, Z, blocks, inherited, pending = (np.zeros(self.num_variables), self._identity, [],
@@ -696,7 +710,7 @@ class CascadeSolver:
         # by rows held at their optimal slacks can be empty by 1e-9 (both OSQP and Clarabel
         # then call it infeasible, and the tick failed; single support, 2.3-2.8 s).
         Gy = G @ y
-        known_feasible = G.shape[0] == 0 or np.max(Gy - h) <= options.violation_tolerance
+        known_feasible = G.shape[0] == 0 or np.max(Gy - h) <= options.violation_bound()
         h_minus_Gy = (np.maximum(h, Gy) if known_feasible else h) - Gy
         program.update(E @ T, residual, F, f, GZ, h_minus_Gy, slack_factors)
         # y + Z 0 meets every inherited row, so u = 0 is a feasible start; the previous call's
@@ -714,7 +728,7 @@ class CascadeSolver:
             raise _Failure(status, iterations, infeasible)
         y_next = y + Z_T @ x[:r]
         excess = max_excess(G, h, y_next)
-        if excess > options.violation_tolerance:
+        if excess > options.violation_bound():
             raise _Failure(f"{status}, but inherited rows violated by {excess:.3g}",
                            iterations, False, max_violation=excess)
         self.warm_starts[key] = y_next

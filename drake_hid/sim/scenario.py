@@ -530,6 +530,12 @@ def _problems(kind, value, path, label=None, scalars=False):
     (`_bad_scalar`), which is otherwise left to the loader (it reads "2" as a number); used to
     name the key of an error the loader reports without it."""
     where = label or path or "a scenario"
+    if typing.get_origin(kind) is typing.Union and type(None) in typing.get_args(kind):
+        # Optional[X]: null, or what X takes.
+        if value is None:
+            return []
+        others = [k for k in typing.get_args(kind) if k is not type(None)]
+        kind = others[0] if len(others) == 1 else typing.Union[tuple(others)]
     options = _union_options(kind)
     if options is not None:
         option = _tagged_class(options, value)

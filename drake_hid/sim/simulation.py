@@ -377,7 +377,7 @@ def summarize(scenario, built, logs, monitor, simulated, wall, root_context) -> 
         },
         "levels": levels,
         # Slacks and residuals up to this are the solver's tolerance, not a conflict.
-        "slack_tolerance": float(controller.solver.options.violation_tolerance)
+        "slack_tolerance": float(controller.solver.options.violation_bound())
         if hierarchy is not None else None,
         "newton_euler_residual_max": float(np.max(ticks[:, lay.newton_euler_residual])),
         "friction_violation_max_n": float(np.max(ticks[:, lay.friction_violation])),
