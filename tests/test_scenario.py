@@ -48,6 +48,29 @@ def test_the_plant_is_drakes_config_with_the_projects_defaults():
     assert twin != scenario
 
 
+def test_the_controller_solves_with_the_scenarios_cascade_options():
+    """`hierarchical_controller.solver` is the CascadeOptions the controller's cascade solves
+    with: the controller's defaults (OSQP eps 1e-6, 1000 iterations, no polishing, violation
+    tolerance max(1e-6, 10 eps_abs)), and a scenario's values, OSQP options included (an int
+    stays an int, as OSQP needs)."""
+    from drake_hid.control.controller import default_solver_options
+    from drake_hid.hqp import CascadeOptions
+    from drake_hid.sim.builder import build_diagram
+
+    scenario = load_scenario(SCENARIOS, "momentum_balance")
+    assert scenario.hierarchical_controller.solver == default_solver_options()
+    assert default_solver_options().violation_bound() == max(1e-6, 10.0 * 1e-6)
+    assert CascadeOptions().violation_bound() == 1e-6
+    text = ("{hierarchical_controller: {solver: {eps_abs: 1e-8, violation_tolerance: 3e-6, "
+            "osqp_options: {max_iter: 50, rho: 0.2}}}}")
+    scenario = load_scenario(SCENARIOS, "momentum_balance", text)
+    options = build_diagram(scenario).controller.solver.options
+    assert options is not None and options == scenario.hierarchical_controller.solver
+    assert (options.eps_abs, options.violation_bound()) == (1e-8, 3e-6)
+    assert options.osqp_options == {"max_iter": 50, "rho": 0.2}
+    assert type(options.osqp_options["max_iter"]) is int
+
+
 def test_momentum_balance_is_the_seed_hierarchy():
     """momentum_balance has two levels, named constraints and motion, with the seed's tasks."""
     scenario = load_scenario(SCENARIOS, "momentum_balance")
@@ -100,6 +123,18 @@ def test_override_text_is_applied_on_top():
     ("{pushes: [{body: '', force_W: [1, 0, 0]}]}", r"pushes\[0\].body"),
     ("{hierarchical_controller: {levels: []}}", "hierarchical_controller.levels"),
     ("{hierarchical_controller: {solver: {max_iter: 0}}}", "max_iter"),
+    ("{hierarchical_controller: {solver: {max_iter: 0}}}",
+     "hierarchical_controller.solver.max_iter must be a positive integer"),
+    ("{hierarchical_controller: {solver: {eps_abs: 0.0}}}",
+     "hierarchical_controller.solver.eps_abs"),
+    ("{hierarchical_controller: {solver: {violation_tolerance: -1e-6}}}",
+     "hierarchical_controller.solver.violation_tolerance"),
+    ("{hierarchical_controller: {solver: {row_norm_range: [1.0, 0.5]}}}",
+     "hierarchical_controller.solver.row_norm_range"),
+    ("{hierarchical_controller: {solver: {osqp_options: {polish: 1}}}}",
+     "hierarchical_controller.solver.osqp_options: unknown OSQP setting"),
+    ("{orthogonal_controller: {tasks: [!CenterOfMass {}, !Posture {weight: 0}]}}",
+     r"orthogonal_controller.tasks\[1\].weight \(!Posture\) must be a finite number > 0"),
     ("{references: {keyframes: [{time_s: 1.0}, {time_s: 0.5}]}}", "time_s"),
     ("{references: {com_sine: {start_s: .nan}}}", "references.com_sine.start_s"),
     ("{references: {keyframes: [{time_s: 1.0, force_share: [0.0, 0.0]}]}}",

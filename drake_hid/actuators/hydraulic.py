@@ -54,6 +54,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from drake_hid.compiled import kernel
 from drake_hid.errors import ScenarioError, SignalError
+from drake_hid.validation import check_integer, check_number
 
 _LITRE_PER_MINUTE = 1e-3 / 60.0
 
@@ -540,20 +541,14 @@ class HydraulicActuatorConfig:
     # with it, it stands (CoM excursion 147 mm, ideal actuators 143 mm). [est]
     pressure_scaled_compensation: bool = False
 
-    def validate(self) -> None:
-        """Raises ScenarioError for an invalid value, naming the key."""
+    def validate(self, key: str = "actuator") -> None:
+        """Raises ScenarioError for an invalid value, naming `key` and the field."""
         if not self.joints:
-            raise ScenarioError("actuator.joints must not be empty")
-        if not (self.update_period > 0):
-            raise ScenarioError(
-                f"update_period must be > 0, got {self.update_period} "
-                f"(scenario key actuator.update_period)")
-        if int(self.substeps) != self.substeps or self.substeps < 1:
-            raise ScenarioError(
-                f"substeps must be an integer >= 1, got {self.substeps} "
-                f"(scenario key actuator.substeps)")
+            raise ScenarioError(f"{key}.joints must not be empty")
+        check_number(f"{key}.update_period", self.update_period, 0.0, strict=True)
+        check_integer(f"{key}.substeps", self.substeps)
         for i, joint in enumerate(self.joints):
-            joint.validate(f"actuator.joints[{i}]")
+            joint.validate(f"{key}.joints[{i}]")
 
 
 def _expm(matrix: np.ndarray) -> np.ndarray:

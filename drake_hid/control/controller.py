@@ -26,10 +26,10 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import EventStatus, LeafSystem, SystemScalarConverter
 
 from drake_hid.control.faults import FaultsConfig, SolverFaults
-from drake_hid.control.hierarchy import HierarchyAssembly, LevelConfig
+from drake_hid.control.hierarchy import HierarchyAssembly, LevelConfig, check_task_config
 from drake_hid.control.kernels import (contact_checks, max_abs_affine, newton_euler_residual,
                                torque_limit_excess)
-from drake_hid.errors import DrakeHidError, HqpError, SignalError
+from drake_hid.errors import DrakeHidError, HqpError, ScenarioError, SignalError
 from drake_hid.hqp import CascadeOptions, CascadeSolver
 from drake_hid.robot.quantities import RobotQuantities
 from drake_hid.tasks import CenterOfPressure, Friction
@@ -89,10 +89,16 @@ class HierarchicalControllerConfig:
     solution_check: SolutionCheckConfig = field(default_factory=SolutionCheckConfig)
 
     def validate(self, key: str = "hierarchical_controller") -> None:
-        """Raises ScenarioError naming the key, the value and what is valid for a bad period or
-        solver setting (the one check of these, for scenarios and direct construction alike)."""
+        """Raises ScenarioError naming the key, the value and what is valid for a bad period,
+        solver setting or task entry (the one check of these, for scenarios and direct
+        construction alike)."""
         check_number(f"{key}.period_s", self.period_s, 0.0, strict=True)
         self.solver.validate(f"{key}.solver")
+        for k, level in enumerate(self.levels):
+            if not level.tasks:
+                raise ScenarioError(f"{key}.levels[{k}].tasks is empty")
+            for j, task in enumerate(level.tasks):
+                check_task_config(task, f"{key}.levels[{k}].tasks[{j}]")
 
 
 @dataclass

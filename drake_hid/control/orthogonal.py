@@ -45,7 +45,7 @@ from drake_hid import tasks as T
 from drake_hid.control.controller import (
     LEVEL_STATUS_CODES, BalanceControllerSystem, DiagnosticsLayout, NominalPose,
     center_of_pressure)
-from drake_hid.control.hierarchy import make_task
+from drake_hid.control.hierarchy import check_task_config, make_task
 from drake_hid.errors import ScenarioError, SignalError
 from drake_hid.robot.quantities import RobotQuantities
 from drake_hid.tasks import References, TaskInputs, VariableLayout, support_rectangle
@@ -111,7 +111,7 @@ def validate_orthogonal_config(config: OrthogonalControllerConfig,
         if not isinstance(task, (T.CenterOfMass, T.Momentum, T.Posture)):
             raise ScenarioError(f"{key}.tasks[{j}] must be !CenterOfMass, !Momentum or !Posture, "
                                 f"got {task!r}")
-        check_number(f"{key}.tasks[{j}].weight", task.weight, 0.0, strict=True)
+        check_task_config(task, f"{key}.tasks[{j}]")
     if not any(isinstance(task, T.Posture) for task in config.tasks):
         # Without a task on every DoF the least squares for qdd_d is not unique.
         raise ScenarioError(f"{key}.tasks must include a !Posture entry, got {config.tasks}")

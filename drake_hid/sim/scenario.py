@@ -23,7 +23,6 @@ from drake_hid.actuators.tuning import TunedActuatorGains
 from drake_hid.control.capture import CapturePlannerConfig, validate_capture_planner
 from drake_hid.control.controller import HierarchicalControllerConfig
 from drake_hid.control.faults import FaultsConfig, MonitorConfig
-from drake_hid.control.hierarchy import check_task_config
 from drake_hid.control.orthogonal import OrthogonalControllerConfig, validate_orthogonal_config
 from drake_hid.control.references import ReferenceConfig, validate_references
 from drake_hid.errors import ScenarioError
@@ -366,11 +365,6 @@ def validate(scenario: Scenario) -> Scenario:
         raise ScenarioError(
             "hierarchical_controller.levels is empty: list the levels, highest priority first, "
             "each with tasks such as !NewtonEuler {} or !Momentum {}")
-    for k, level in enumerate(controller.levels):
-        if not level.tasks:
-            raise ScenarioError(f"hierarchical_controller.levels[{k}].tasks is empty")
-        for j, task in enumerate(level.tasks):
-            check_task_config(task, f"hierarchical_controller.levels[{k}].tasks[{j}]")
     tasks = [task for level in controller.levels for task in level.tasks]
     has_equations = any(isinstance(task, EquationsOfMotion) for task in tasks)
     integrating = [task for task in tasks
@@ -393,8 +387,6 @@ def validate(scenario: Scenario) -> Scenario:
                 "substitute_torques is true: the substituted hierarchy has no tau to constrain; "
                 "set substitute_torques: false or remove the task")
     validate_orthogonal_config(scenario.orthogonal_controller)
-    for j, task in enumerate(scenario.orthogonal_controller.tasks):
-        check_task_config(task, f"orthogonal_controller.tasks[{j}]")
     validate_references(scenario.references)
     hydraulic = scenario.hydraulic
     check_integer("hydraulic.substeps", hydraulic.substeps)

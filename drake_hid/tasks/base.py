@@ -192,11 +192,9 @@ class Task:
         self.config = config
         self.layout = layout
         self.name = name or self.kind
-        weight = getattr(config, "weight", 1.0)
-        if not np.isfinite(weight) or weight <= 0:
-            raise ScenarioError(
-                f"task {self.name!r}: weight must be a finite number > 0, got {weight}")
-        self.weight = float(weight)
+        # Checked with the entry's other numbers by `control.hierarchy.check_task_config`, which
+        # both controllers' configs run before they build a task.
+        self.weight = float(getattr(config, "weight", 1.0))
 
     def bind(self, B, b, A, a) -> None:
         self.B, self.b, self.A, self.a = B, b, A, a
