@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from drake_hid.actuators.torque_bench import (  # noqa: E402
-    TorqueBenchConfig, linearize_torque_loop, run_torque_bench)
+    BenchRun, TorqueBenchConfig, linearize_torque_loop, run_torque_bench)
 
 
 def main():
@@ -43,9 +43,8 @@ def main():
         for f in args.frequencies:
             settle = max(0.3, 3.0 / f)
             bench = TorqueBenchConfig(joint=args.joint, initial_position=args.initial_position,
-                                      frequency=f, amplitude=amplitude, settle=settle,
-                                      duration=settle + max(0.7, 10.0 / f))
-            result = run_torque_bench(bench)
+                                      frequency_hz=f, amplitude_nm=amplitude, settle_s=settle)
+            result = run_torque_bench(bench, BenchRun(duration_s=settle + max(0.7, 10.0 / f)))
             points.append((f, result.amplitude_ratio, result.phase_lag_deg))
             if f == 15.0:
                 print(f"simulated bench, 15 Hz / {amplitude:g} N m: ratio "

@@ -9,8 +9,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from drake_hid.actuators.hydraulic import (  # noqa: E402
-    HydraulicActuatorConfig, sarcos_joint_config)
-from drake_hid.actuators.torque_bench import TorqueBenchConfig, run_torque_bench  # noqa: E402
+    HydraulicActuatorConfig, HydraulicSettings, sarcos_joint_config)
+from drake_hid.actuators.torque_bench import (  # noqa: E402
+    BenchRun, TorqueBenchConfig, run_torque_bench)
 from drake_hid.actuators.tuning import TunedActuatorGains  # noqa: E402
 
 
@@ -35,15 +36,15 @@ def main():
                                         joint.position_upper_limits()[0])]))
     figure, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     for axis, compensation in zip(axes, [True, False]):
-        config = TorqueBenchConfig(joint=args.joint, frequency=args.frequency,
-                                   amplitude=args.amplitude, actuator=actuator,
-                                   velocity_compensation=compensation)
-        result = run_torque_bench(config)
+        config = TorqueBenchConfig(joint=args.joint, frequency_hz=args.frequency,
+                                   amplitude_nm=args.amplitude)
+        result = run_torque_bench(config, BenchRun(
+            actuator=actuator, hydraulic=HydraulicSettings(velocity_compensation=compensation)))
         label = "with" if compensation else "without"
         print(f"{label} velocity compensation: torque_amplitude_ratio "
               f"{result.amplitude_ratio:.3f}, torque_phase_lag_deg {result.phase_lag_deg:.1f}, "
               f"torque_rms_error_nm {result.rms_error_nm:.2f}")
-        keep = result.t >= config.settle
+        keep = result.t >= config.settle_s
         axis.plot(result.t[keep], result.command[keep], "k--", label="command")
         axis.plot(result.t[keep], result.measured[keep], "C0" if compensation else "C3",
                   label="load cell")

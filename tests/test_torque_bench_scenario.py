@@ -57,10 +57,10 @@ def test_the_bench_builds_its_plant_with_the_scenarios_output_port_mode(sampled,
 
     built = []
 
-    def spy(config):
-        diagram, parts = build_torque_bench(config)
+    def spy(config, run):
+        diagram, parts = build_torque_bench(config, run)
         built.append(parts["plant"].has_sampled_output_ports())
-        return run_torque_bench(config)
+        return run_torque_bench(config, run)
 
     monkeypatch.setattr(simulation, "run_torque_bench", spy)
     summary = run(f"{{plant: {{use_sampled_output_ports: {str(sampled).lower()}}}}}").summary

@@ -2,7 +2,6 @@
 compiled one, the linear model against finite differences of the float Diagram's update, and its
 15 Hz response against the simulated bench's."""
 
-import copy
 
 import numpy as np
 import pytest
@@ -10,7 +9,7 @@ import pytest
 from drake_hid.actuators.hydraulic import (
     HydraulicActuatorConfig, HydraulicCore, sarcos_joint_config)
 from drake_hid.actuators.torque_bench import (
-    TorqueBenchConfig, _bench_simulator, linearize_torque_loop, run_torque_bench)
+    BenchRun, TorqueBenchConfig, _bench_simulator, linearize_torque_loop, run_torque_bench)
 from drake_hid.sim.analysis import linearize_discrete_update
 
 SETTLE_S = 2.0
@@ -46,10 +45,8 @@ def linearization():
 def finite_differences():
     """Central differences of the float bench Diagram's whole update (the compiled actuator
     step and the plant), at the same operating point, with A, B, C in the Diagram's order."""
-    config = copy.deepcopy(TorqueBenchConfig())
-    config.amplitude = 0.0
-    config.use_sampled_output_ports = False
-    simulator, parts = _bench_simulator(config)
+    config = TorqueBenchConfig(amplitude_nm=0.0)
+    simulator, parts = _bench_simulator(config, BenchRun(use_sampled_output_ports=False))
     simulator.AdvanceTo(SETTLE_S)
     diagram, root = simulator.get_system(), simulator.get_mutable_context()
     update = linearize_discrete_update(diagram, root)
@@ -141,10 +138,12 @@ def test_15hz_response_beside_the_simulated_bench(linearization):
     1.5 %, lag within 2.5 deg, with and without the sampled ports (measured: 1.043 and 20.9 deg
     beside 1.031 / 22.8 and 1.039 / 22.6)."""
     gain, lag = linearization.gain_and_lag(15.0)
-    small = run_torque_bench(TorqueBenchConfig(amplitude=0.1, use_sampled_output_ports=False))
+    small = run_torque_bench(TorqueBenchConfig(amplitude_nm=0.1),
+                             BenchRun(use_sampled_output_ports=False))
     assert abs(gain / small.amplitude_ratio - 1.0) <= 0.005
     assert abs(lag - small.phase_lag_deg) <= 1.0
-    seed = run_torque_bench(TorqueBenchConfig(amplitude=5.0, use_sampled_output_ports=False))
+    seed = run_torque_bench(TorqueBenchConfig(amplitude_nm=5.0),
+                            BenchRun(use_sampled_output_ports=False))
     assert abs(gain / seed.amplitude_ratio - 1.0) <= 0.015
     assert abs(lag - seed.phase_lag_deg) <= 2.5
     # the measured figure (docs/results/torque_tracking.md: 1.039, 22.6 deg), sampled ports

@@ -520,6 +520,27 @@ def sarcos_actuator_config(plant, joint_names, **kwargs) -> "HydraulicActuatorCo
 
 
 @dataclass
+class HydraulicSettings:
+    """The choices a scenario makes about the hydraulic actuators (its `hydraulic` block, used
+    when `actuator: hydraulic` and by the torque bench); `sarcos_actuator_config` and the
+    bench turn them into a `HydraulicActuatorConfig` for the robot's joints.
+
+    Attributes:
+        velocity_compensation: Velocity compensation K_vc(q) x' in the force loops.
+        substeps: Sub-steps of the hydraulics per 1 ms update.
+        gains_file: Tuned force-loop gains written by `examples/tune_actuators.py` ("" = the
+            hand-set gains of `drake_hid.actuators.hydraulic`).
+        pressure_scaled_compensation: Scale the velocity compensation with the valve's flow
+            gain at the chambers' pressures (`HydraulicActuatorConfig`).
+    """
+
+    velocity_compensation: bool = True
+    substeps: int = 4
+    gains_file: str = ""
+    pressure_scaled_compensation: bool = False
+
+
+@dataclass
 class HydraulicActuatorConfig:
     """The actuators of all driven joints, in the plant's actuation order."""
 

@@ -10,6 +10,7 @@ the plant has one degree of freedom. The load-cell torque is compared with the c
 
 
 import copy
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -24,38 +25,62 @@ from pydrake.systems.primitives import (
 
 from drake_hid.actuators.hydraulic import (
     _INTEGRAL_LIMIT as _INTEGRAL_LIMIT_ROW, HydraulicActuator, HydraulicActuatorConfig,
-    sarcos_joint_config)
+    HydraulicSettings, sarcos_joint_config)
 from drake_hid.actuators.tuning import JointLoad, TunedActuatorGains, sine_fit
 from drake_hid.errors import ModelError
 from drake_hid.robot.model import add_robot, BASE_LINK, nominal_joint_positions
+from drake_hid.validation import check_number
 
 
 @dataclass
 class TorqueBenchConfig:
-    """Settings of the torque-tracking bench."""
+    """The seed's torque-tracking test: one joint of a fixed-base leg commanded a sine torque
+    (a scenario's `torque_bench` block, and the bench's own settings).
 
-    # The driven joint (all other joints are welded at 0).
+    When `enabled`, `drake-hid run` runs this bench instead of a balance simulation (with the
+    scenario's `duration_s`, `plant.time_step`, `plant.use_sampled_output_ports` and
+    `hydraulic` settings) and reports amplitude ratio, phase lag and RMS error of the
+    load-cell torque against the command.
+
+    Attributes:
+        enabled: Run the bench (a scenario's run mode).
+        joint: The driven joint (the knee by default; shank and foot are its load; all other
+            joints are welded at 0).
+        initial_position: Its initial (and mean) angle [rad] (nominal stance knee [cfg]).
+        frequency_hz, amplitude_nm: The sine command [seed: 15 Hz, 5 N m].
+        settle_s: The initial part of the run left out of the fit [s].
+    """
+
+    enabled: bool = False
     joint: str = "L_KFE"
-    # Initial (and mean) angle of the driven joint [rad] (nominal stance knee [cfg]).
     initial_position: float = 0.7
-    # Sine command: frequency [Hz] and amplitude [N m] [seed: 15 Hz, 5 N m].
-    frequency: float = 15.0
-    amplitude: float = 5.0
-    # Simulated time and the initial part left out of the fit [s].
-    duration: float = 1.0
-    settle: float = 0.3
-    # Plant time step [s], and Drake's sampled output ports (`plant.use_sampled_output_ports`).
+    frequency_hz: float = 15.0
+    amplitude_nm: float = 5.0
+    settle_s: float = 0.3
+
+    def validate(self, key: str = "TorqueBenchConfig") -> None:
+        """Raises ScenarioError naming `key` and the field for a bad sine or position (the
+        joint and its range are checked against the robot when the bench is built)."""
+        check_number(f"{key}.frequency_hz", self.frequency_hz, 0.0, strict=True)
+        check_number(f"{key}.amplitude_nm", self.amplitude_nm, 0.0, strict=True)
+        check_number(f"{key}.settle_s", self.settle_s, 0.0)
+        check_number(f"{key}.initial_position", self.initial_position)
+
+
+@dataclass
+class BenchRun:
+    """What a bench run takes besides the bench (`TorqueBenchConfig`), with the defaults of a
+    scenario's: the run's length [s], the plant's time step [s] and sampled output ports
+    (Drake's `MultibodyPlantConfig` fields of those names; the bench's plant keeps Drake's
+    other defaults), the hydraulic settings, and optionally the driven joint's actuator (else
+    the Sarcos defaults for that joint with `hydraulic`'s sub-steps and tuned gains; its
+    velocity compensation and pressure scaling are `hydraulic`'s either way)."""
+
+    duration_s: float = 1.0
     time_step: float = 1e-3
     use_sampled_output_ports: bool = True
-    # Actuator of the driven joint; None: the Sarcos defaults for that joint, with `substeps`
-    # and, if given, the tuned gains of `gains_file` (examples/tune_actuators.py).
+    hydraulic: HydraulicSettings = field(default_factory=HydraulicSettings)
     actuator: Optional[HydraulicActuatorConfig] = None
-    substeps: int = 4
-    gains_file: str = ""
-    # Velocity compensation on/off (overrides actuator.velocity_compensation).
-    velocity_compensation: bool = True
-    # Its pressure scaling (overrides actuator.pressure_scaled_compensation).
-    pressure_scaled_compensation: bool = False
 
 
 @dataclass
@@ -140,17 +165,19 @@ def leg_joint_loads(joint_names, positions=None) -> dict:
     return loads
 
 
-def build_torque_bench(config: TorqueBenchConfig):
-    """Builds the bench Diagram.
+def build_torque_bench(config: TorqueBenchConfig, run: BenchRun | None = None):
+    """Builds the bench Diagram (`run`: BenchRun's defaults if None).
 
     Returns:
         (diagram, parts): parts is a dict with "plant", "actuator", "hold_torque" [N m] and the
         loggers "command_log", "measured_log", "state_log".
     """
+    run = run if run is not None else BenchRun()
+    hydraulic = run.hydraulic
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=config.time_step,
-                             use_sampled_output_ports=config.use_sampled_output_ports), builder)
+        MultibodyPlantConfig(time_step=run.time_step,
+                             use_sampled_output_ports=run.use_sampled_output_ports), builder)
     add_fixed_base_leg(plant, [config.joint])
     plant.Finalize()
     if plant.num_velocities() != 1 or plant.num_actuators() != 1:
@@ -166,21 +193,21 @@ def build_torque_bench(config: TorqueBenchConfig):
     joint.set_angle(context, config.initial_position)
     hold = -float(plant.CalcGravityGeneralizedForces(context)[0])
 
-    if config.actuator is None:
+    if run.actuator is None:
         actuator_config = HydraulicActuatorConfig(
-            joints=[sarcos_joint_config(config.joint, lower, upper)], substeps=config.substeps)
-        if config.gains_file:
-            actuator_config = TunedActuatorGains.from_file(config.gains_file).apply(
+            joints=[sarcos_joint_config(config.joint, lower, upper)], substeps=hydraulic.substeps)
+        if hydraulic.gains_file:
+            actuator_config = TunedActuatorGains.from_file(hydraulic.gains_file).apply(
                 actuator_config)
     else:
-        actuator_config = copy.deepcopy(config.actuator)
-    actuator_config.velocity_compensation = config.velocity_compensation
-    actuator_config.pressure_scaled_compensation = config.pressure_scaled_compensation
+        actuator_config = copy.deepcopy(run.actuator)
+    actuator_config.velocity_compensation = hydraulic.velocity_compensation
+    actuator_config.pressure_scaled_compensation = hydraulic.pressure_scaled_compensation
     actuator = builder.AddSystem(HydraulicActuator(actuator_config))
     actuator.set_name("hydraulic_actuator")
 
     sine = builder.AddNamedSystem(
-        "torque_sine", Sine(config.amplitude, 2 * np.pi * config.frequency, 0.0, 1))
+        "torque_sine", Sine(config.amplitude_nm, 2 * np.pi * config.frequency_hz, 0.0, 1))
     offset = builder.AddNamedSystem("hold_torque", ConstantVectorSource([hold]))
     adder = builder.AddNamedSystem("desired_torque", Adder(2, 1))
     builder.Connect(sine.get_output_port(0), adder.get_input_port(0))
@@ -201,10 +228,10 @@ def build_torque_bench(config: TorqueBenchConfig):
     return diagram, parts
 
 
-def _bench_simulator(config: TorqueBenchConfig):
+def _bench_simulator(config: TorqueBenchConfig, run: BenchRun | None = None):
     """The bench's Simulator at its initial state: the joint at `initial_position`, the pistons
     holding the gravity torque there. Returns (simulator, parts)."""
-    diagram, parts = build_torque_bench(config)
+    diagram, parts = build_torque_bench(config, run)
     plant, actuator = parts["plant"], parts["actuator"]
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
@@ -215,19 +242,22 @@ def _bench_simulator(config: TorqueBenchConfig):
     return simulator, parts
 
 
-def run_torque_bench(config: TorqueBenchConfig) -> TorqueBenchResult:
-    """Simulates the bench and fits amplitude ratio, phase lag and RMS error."""
-    simulator, parts = _bench_simulator(config)
+def run_torque_bench(config: TorqueBenchConfig, run: BenchRun | None = None
+                     ) -> TorqueBenchResult:
+    """Simulates the bench (`run`: BenchRun's defaults if None) and fits amplitude ratio,
+    phase lag and RMS error."""
+    run = run if run is not None else BenchRun()
+    simulator, parts = _bench_simulator(config, run)
     context = simulator.get_mutable_context()
-    simulator.AdvanceTo(config.duration)
+    simulator.AdvanceTo(run.duration_s)
     command_log = parts["command_log"].FindLog(context)
     t = command_log.sample_times()
     command = command_log.data()[0]
     measured = parts["measured_log"].FindLog(context).data()[0]
     position = parts["state_log"].FindLog(context).data()[0]
-    keep = t >= config.settle
-    a_cmd, ph_cmd, c_cmd = sine_fit(t[keep], command[keep][:, None], config.frequency)
-    a_out, ph_out, _ = sine_fit(t[keep], measured[keep][:, None], config.frequency)
+    keep = t >= config.settle_s
+    a_cmd, ph_cmd, c_cmd = sine_fit(t[keep], command[keep][:, None], config.frequency_hz)
+    a_out, ph_out, _ = sine_fit(t[keep], measured[keep][:, None], config.frequency_hz)
     lag = -np.degrees(np.angle(np.exp(1j * (ph_out[0] - ph_cmd[0]))))
     rms = float(np.sqrt(np.mean((measured[keep] - command[keep]) ** 2)))
     return TorqueBenchResult(
@@ -284,8 +314,8 @@ class TorqueLoopLinearization:
         return abs(h), -float(np.degrees(np.angle(h)))
 
 
-def linearize_torque_loop(config: TorqueBenchConfig,
-                          settle_s: float = 2.0) -> TorqueLoopLinearization:
+def linearize_torque_loop(config: TorqueBenchConfig, settle_s: float = 2.0,
+                          run: BenchRun | None = None) -> TorqueLoopLinearization:
     """Linearises the bench's torque loop with Drake's `Linearize` at its operating point.
 
     The operating point is the bench with a constant command (the gravity hold torque, no
@@ -297,10 +327,10 @@ def linearize_torque_loop(config: TorqueBenchConfig,
     sampled output ports (their abstract state is no difference equation), which the 15 Hz
     bench allows: with them 1.039 / 22.6 deg, without 1.031 / 22.8 deg.
     """
-    hold_config = copy.deepcopy(config)
-    hold_config.amplitude = 0.0
-    hold_config.use_sampled_output_ports = False
-    simulator, parts = _bench_simulator(hold_config)
+    hold_config = dataclasses.replace(config, amplitude_nm=0.0)
+    hold_run = dataclasses.replace(run if run is not None else BenchRun(),
+                                   use_sampled_output_ports=False)
+    simulator, parts = _bench_simulator(hold_config, hold_run)
     simulator.AdvanceTo(settle_s)
     root = simulator.get_context()
     plant, actuator = parts["plant"], parts["actuator"]
@@ -316,7 +346,7 @@ def linearize_torque_loop(config: TorqueBenchConfig,
     actuator.GetInputPort("joint_state").FixValue(actuator_context, joint_state)
     # The plant with its SceneGraph (it queries geometry in its step), a Diagram of one
     # discrete state group.
-    leg, leg_plant = _leg_diagram(hold_config)
+    leg, leg_plant = _leg_diagram(hold_config, hold_run)
     plant_context = leg.CreateDefaultContext()
     plant_context.SetTime(root.get_time())
     leg_plant.SetPositionsAndVelocities(leg_plant.GetMyMutableContextFromRoot(plant_context),
@@ -360,13 +390,13 @@ def linearize_torque_loop(config: TorqueBenchConfig,
         command=command, equilibrium_residual=residual)
 
 
-def _leg_diagram(config: TorqueBenchConfig):
+def _leg_diagram(config: TorqueBenchConfig, run: BenchRun):
     """The bench's plant and SceneGraph alone as a Diagram: input 0 the actuation, output 0
     the plant's state. Returns (diagram, plant)."""
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=config.time_step,
-                             use_sampled_output_ports=config.use_sampled_output_ports), builder)
+        MultibodyPlantConfig(time_step=run.time_step,
+                             use_sampled_output_ports=run.use_sampled_output_ports), builder)
     add_fixed_base_leg(plant, [config.joint])
     plant.Finalize()
     builder.ExportInput(plant.get_actuation_input_port(), "actuation")

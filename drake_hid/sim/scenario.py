@@ -19,6 +19,8 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_hid import yaml_safety
+from drake_hid.actuators.hydraulic import HydraulicSettings
+from drake_hid.actuators.torque_bench import TorqueBenchConfig
 from drake_hid.actuators.tuning import TunedActuatorGains
 from drake_hid.control.capture import CapturePlannerConfig, validate_capture_planner
 from drake_hid.control.controller import HierarchicalControllerConfig
@@ -128,47 +130,6 @@ class GroundConfig:
 
 
 @dataclass
-class HydraulicSettings:
-    """The hydraulic actuators used when `actuator: hydraulic`.
-
-    Attributes:
-        velocity_compensation: Velocity compensation K_vc(q) x' in the force loops.
-        substeps: Sub-steps of the hydraulics per 1 ms update.
-        gains_file: Tuned force-loop gains written by `examples/tune_actuators.py` ("" = the
-            hand-set gains of `drake_hid.actuators.hydraulic`).
-        pressure_scaled_compensation: Scale the velocity compensation with the valve's flow
-            gain at the chambers' pressures (`HydraulicActuatorConfig`).
-    """
-
-    velocity_compensation: bool = True
-    substeps: int = 4
-    gains_file: str = ""
-    pressure_scaled_compensation: bool = False
-
-
-@dataclass
-class TorqueBench:
-    """The seed's torque-tracking test: one joint of a fixed-base leg commanded a sine torque.
-
-    When `enabled`, `drake-hid run` runs this bench instead of a balance simulation (with the
-    scenario's `hydraulic` settings) and reports amplitude ratio, phase lag and RMS error of the
-    load-cell torque against the command.
-
-    Attributes:
-        joint: The driven joint (the knee by default; shank and foot are its load).
-        initial_position: Its angle [rad]. frequency_hz, amplitude_nm: the sine.
-        settle_s: Time before the fit starts [s].
-    """
-
-    enabled: bool = False
-    joint: str = "L_KFE"
-    initial_position: float = 0.7
-    frequency_hz: float = 15.0
-    amplitude_nm: float = 5.0
-    settle_s: float = 0.3
-
-
-@dataclass
 class SensorsConfig:
     """The robot's sensors (joint encoders and velocity filter, load cells, foot F/T, IMU).
 
@@ -235,7 +196,7 @@ class Scenario:
     pushes: List[Push] = field(default_factory=list)
     hydraulic: HydraulicSettings = field(default_factory=HydraulicSettings)
     sensors: SensorsConfig = field(default_factory=SensorsConfig)
-    torque_bench: TorqueBench = field(default_factory=TorqueBench)
+    torque_bench: TorqueBenchConfig = field(default_factory=TorqueBenchConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     capture_planner: CapturePlannerConfig = field(default_factory=CapturePlannerConfig)
     # Meshcat overlays, drawn only when the run has a Meshcat (--meshcat, --html).
@@ -353,10 +314,7 @@ def validate(scenario: Scenario) -> Scenario:
     controller.validate("hierarchical_controller")
     bench = scenario.torque_bench
     if bench.enabled:
-        check_number("torque_bench.frequency_hz", bench.frequency_hz, 0.0, strict=True)
-        check_number("torque_bench.amplitude_nm", bench.amplitude_nm, 0.0, strict=True)
-        check_number("torque_bench.settle_s", bench.settle_s, 0.0)
-        check_number("torque_bench.initial_position", bench.initial_position)
+        bench.validate("torque_bench")
         if bench.settle_s >= scenario.duration_s:
             raise ScenarioError(
                 f"torque_bench.settle_s ({bench.settle_s}) must be shorter than duration_s "

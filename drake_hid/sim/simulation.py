@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
-from drake_hid.actuators.torque_bench import build_torque_bench, run_torque_bench, TorqueBenchConfig
+from drake_hid.actuators.torque_bench import BenchRun, build_torque_bench, run_torque_bench
 from drake_hid.control.faults import MonitorConfig
 from drake_hid.errors import ModelError, ScenarioError, SimulationError
 from drake_hid.sim.builder import BuiltDiagram, build_diagram
@@ -173,19 +173,12 @@ class Progress:
             sys.stderr.write("\n")
 
 
-def torque_bench_config(scenario: Scenario):
-    """The `TorqueBenchConfig` of a scenario's `torque_bench` (with its plant and hydraulic
-    settings)."""
-
-    bench = scenario.torque_bench
-    return TorqueBenchConfig(
-        joint=bench.joint, initial_position=bench.initial_position,
-        frequency=bench.frequency_hz, amplitude=bench.amplitude_nm, duration=scenario.duration_s,
-        settle=bench.settle_s, time_step=scenario.plant.time_step,
-        use_sampled_output_ports=scenario.plant.use_sampled_output_ports,
-        velocity_compensation=scenario.hydraulic.velocity_compensation,
-        substeps=scenario.hydraulic.substeps, gains_file=scenario.hydraulic.gains_file,
-        pressure_scaled_compensation=scenario.hydraulic.pressure_scaled_compensation)
+def torque_bench_run(scenario: Scenario) -> BenchRun:
+    """What a scenario's bench run takes besides its `torque_bench`: the scenario's duration,
+    its plant's time step and sampled output ports, and its `hydraulic` settings."""
+    return BenchRun(duration_s=scenario.duration_s, time_step=scenario.plant.time_step,
+                    use_sampled_output_ports=scenario.plant.use_sampled_output_ports,
+                    hydraulic=scenario.hydraulic)
 
 
 @contextlib.contextmanager
@@ -208,7 +201,7 @@ def build_torque_bench_scenario(scenario: Scenario):
     """
 
     with _bench_model_errors(scenario):
-        return build_torque_bench(torque_bench_config(scenario))
+        return build_torque_bench(scenario.torque_bench, torque_bench_run(scenario))
 
 
 def run_torque_bench_scenario(scenario: Scenario) -> RunResult:
@@ -218,7 +211,7 @@ def run_torque_bench_scenario(scenario: Scenario) -> RunResult:
     duration = scenario.duration_s
     start = time.perf_counter()
     with _bench_model_errors(scenario):
-        result = run_torque_bench(torque_bench_config(scenario))
+        result = run_torque_bench(scenario.torque_bench, torque_bench_run(scenario))
     wall = time.perf_counter() - start
     summary = {
         "scenario": scenario.description, "fell": False, "duration_s": float(duration),
