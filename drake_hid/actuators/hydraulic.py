@@ -41,6 +41,7 @@ pistons' torque without an extra tick of delay.
 
 
 import copy
+import dataclasses
 import math
 import types
 from dataclasses import dataclass, field
@@ -503,56 +504,37 @@ def sarcos_joint_config(joint_name: str, lower: float | None = None,
         integral_gain=kp * 2 * math.pi * INTEGRAL_CORNER_HZ)
 
 
-def sarcos_actuator_config(plant, joint_names, **kwargs) -> "HydraulicActuatorConfig":
+def sarcos_actuator_config(plant, joint_names, update_period: float = 1e-3,
+                           loop: "HydraulicLoopConfig | None" = None) -> "HydraulicActuatorConfig":
     """Actuators for `joint_names` of a finalized plant, ranges read from the plant.
 
     Args:
         plant: the MultibodyPlant holding the joints.
         joint_names: the driven joints in the plant's actuation order.
-        kwargs: other HydraulicActuatorConfig fields.
+        update_period: the actuators' update period [s] (the control tick).
+        loop: the force loops' settings (a scenario's `hydraulic` block will do); defaults if
+            None.
     """
     joints = []
     for name in joint_names:
         joint = plant.GetJointByName(name)
         joints.append(sarcos_joint_config(name, joint.position_lower_limits()[0],
                                           joint.position_upper_limits()[0]))
-    return HydraulicActuatorConfig(joints=joints, **kwargs)
+    loop = loop if loop is not None else HydraulicLoopConfig()
+    settings = {item.name: getattr(loop, item.name)
+                for item in dataclasses.fields(HydraulicLoopConfig)}
+    return HydraulicActuatorConfig(joints=joints, update_period=update_period, **settings)
 
 
 @dataclass
-class HydraulicSettings:
-    """The choices a scenario makes about the hydraulic actuators (its `hydraulic` block, used
-    when `actuator: hydraulic` and by the torque bench); `sarcos_actuator_config` and the
-    bench turn them into a `HydraulicActuatorConfig` for the robot's joints.
+class HydraulicLoopConfig:
+    """The force loops' settings, shared by every joint's actuator: the fields of
+    `HydraulicActuatorConfig` that a scenario chooses (through `HydraulicSettings`)."""
 
-    Attributes:
-        velocity_compensation: Velocity compensation K_vc(q) x' in the force loops.
-        substeps: Sub-steps of the hydraulics per 1 ms update.
-        gains_file: Tuned force-loop gains written by `examples/tune_actuators.py` ("" = the
-            hand-set gains of `drake_hid.actuators.hydraulic`).
-        pressure_scaled_compensation: Scale the velocity compensation with the valve's flow
-            gain at the chambers' pressures (`HydraulicActuatorConfig`).
-    """
-
-    velocity_compensation: bool = True
-    substeps: int = 4
-    gains_file: str = ""
-    pressure_scaled_compensation: bool = False
-
-
-@dataclass
-class HydraulicActuatorConfig:
-    """The actuators of all driven joints, in the plant's actuation order."""
-
-    # One entry per driven joint.
-    joints: List[HydraulicJointConfig] = field(
-        default_factory=lambda: [HydraulicJointConfig()])
-    # Period of the discrete update [s] (the 1 kHz control tick).
-    update_period: float = 1e-3
-    # Sub-steps per update; the onboard force loop runs at update rate x substeps.
-    substeps: int = 4
     # Velocity compensation K_vc(q) x' in the valve command on/off (bench comparison).
     velocity_compensation: bool = True
+    # Sub-steps per update; the onboard force loop runs at update rate x substeps.
+    substeps: int = 4
     # Scale K_vc(q) x' by the valve's flow gain at half supply (where K_vc = k_x / k_u is
     # identified) over its flow gain at the chambers' pressures, on the edges the motion opens
     # (at most 4x): a chamber near supply needs a wider opening for the same flow. Without it a
@@ -562,12 +544,42 @@ class HydraulicActuatorConfig:
     # with it, it stands (CoM excursion 147 mm, ideal actuators 143 mm). [est]
     pressure_scaled_compensation: bool = False
 
+    def validate_loop(self, key: str) -> None:
+        """Raises ScenarioError naming `key` and the field for a bad setting."""
+        check_integer(f"{key}.substeps", self.substeps)
+
+
+@dataclass
+class HydraulicSettings(HydraulicLoopConfig):
+    """A scenario's `hydraulic` block (used when `actuator: hydraulic`, and by the torque
+    bench): the force loops' settings, and the tuned gains to apply to the Sarcos joints'
+    hand-set ones.
+
+    Attributes:
+        gains_file: Tuned force-loop gains written by `examples/tune_actuators.py` ("" = the
+            hand-set gains of `drake_hid.actuators.hydraulic`).
+    """
+
+    gains_file: str = ""
+
+
+@dataclass
+class HydraulicActuatorConfig(HydraulicLoopConfig):
+    """The actuators of all driven joints, in the plant's actuation order: the force loops'
+    settings (`HydraulicLoopConfig`), each joint's actuator and the update period."""
+
+    # One entry per driven joint.
+    joints: List[HydraulicJointConfig] = field(
+        default_factory=lambda: [HydraulicJointConfig()])
+    # Period of the discrete update [s] (the 1 kHz control tick).
+    update_period: float = 1e-3
+
     def validate(self, key: str = "actuator") -> None:
         """Raises ScenarioError for an invalid value, naming `key` and the field."""
         if not self.joints:
             raise ScenarioError(f"{key}.joints must not be empty")
         check_number(f"{key}.update_period", self.update_period, 0.0, strict=True)
-        check_integer(f"{key}.substeps", self.substeps)
+        self.validate_loop(key)
         for i, joint in enumerate(self.joints):
             joint.validate(f"{key}.joints[{i}]")
 

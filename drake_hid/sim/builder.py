@@ -205,9 +205,7 @@ def add_actuation(builder, scenario, plant, controller, joint_names, robot_name=
     try:
         config = sarcos_actuator_config(
             plant, joint_names, update_period=scenario.hierarchical_controller.period_s,
-            substeps=scenario.hydraulic.substeps,
-            velocity_compensation=scenario.hydraulic.velocity_compensation,
-            pressure_scaled_compensation=scenario.hydraulic.pressure_scaled_compensation)
+            loop=scenario.hydraulic)
     except ScenarioError as error:
         raise ScenarioError(
             f"actuator: hydraulic is a model of the Sarcos robot's pistons, and "

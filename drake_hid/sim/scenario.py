@@ -34,7 +34,7 @@ from drake_hid.sensors import (
 from drake_hid.sensors.estimator import EstimatorConfig
 from drake_hid.sim.model_error import ModelErrorConfig
 from drake_hid.tasks import EquationsOfMotion, Momentum
-from drake_hid.validation import check_integer, check_number, check_one_of
+from drake_hid.validation import check_number, check_one_of
 from drake_hid.viz.overlays import VisualizationConfig, validate_visualization
 from drake_hid.yaml_safety import schema_fields
 
@@ -347,7 +347,7 @@ def validate(scenario: Scenario) -> Scenario:
     validate_orthogonal_config(scenario.orthogonal_controller)
     validate_references(scenario.references)
     hydraulic = scenario.hydraulic
-    check_integer("hydraulic.substeps", hydraulic.substeps)
+    hydraulic.validate_loop("hydraulic")
     if hydraulic.gains_file and not pathlib.Path(hydraulic.gains_file).is_file():
         raise ScenarioError(
             f"hydraulic.gains_file {hydraulic.gains_file!r} does not exist (write one with "
