@@ -5,8 +5,8 @@ constraint matrix and bounds as `LevelProgram` holds them, and the warm start it
 then re-solves each with OSQP under several settings, alternated QP by QP, and compares with
 Clarabel at 1e-11: iterations, time per Solve (median, p99, max), the largest constraint
 violation and the optimality gap (OSQP's cost minus Clarabel's). `current` is what the cascade
-uses (`SolverConfig`'s tolerances with `drake_hid.hqp.cascade.OSQP_DEFAULTS`); the others name
-what they change.
+uses (the tolerances of `control.controller.default_solver_options` with
+`hqp.cascade.OSQP_DEFAULTS`); the others name what they change.
 
     python benchmarks/bench_osqp_settings.py [--runs single_support,push_recovery_seed]
         [--duration 3] [--max-qps 400]
@@ -20,7 +20,7 @@ import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
 
 from bench_controller import stats  # the benchmarks' one distribution line
-from drake_hid.control.controller import SolverConfig
+from drake_hid.control.controller import default_solver_options
 from drake_hid.hqp import cascade, program
 from drake_hid.sim.scenario import load_scenario
 from drake_hid.sim.simulation import run_scenario
@@ -31,10 +31,9 @@ RUNS = {
     "push_recovery_seed": ("experiments.yaml", "push_recovery", "{loop: seed}"),
     "squat_high": ("experiments.yaml", "squat_high", "{}"),
 }
-# The controller's OSQP settings (control.controller.SolverConfig, hqp.cascade.OSQP_DEFAULTS),
-# and variants: OSQP's own schedule at the tolerances the controller used before, and one
-# setting at a time.
-SOLVER = SolverConfig()
+# The controller's OSQP settings, and variants: OSQP's own schedule at the tolerances the
+# controller used before, and one setting at a time.
+SOLVER = default_solver_options()
 CURRENT = {"eps_abs": SOLVER.eps_abs, "eps_rel": SOLVER.eps_rel, "max_iter": SOLVER.max_iter,
            "polishing": int(SOLVER.polishing), "verbose": 0, **cascade.OSQP_DEFAULTS}
 OSQP_OWN = {"scaling": 10, "adaptive_rho_interval": 0}

@@ -24,6 +24,53 @@ def test_every_named_scenario_loads(filename, name):
     assert scenario.duration_s > 0
 
 
+def test_the_plant_is_drakes_config_with_the_projects_defaults():
+    """`plant` is Drake's MultibodyPlantConfig: Drake's defaults but for SAP, point contact and
+    a 0.5 mm penetration allowance; an override merges field by field; `simulator` is Drake's
+    SimulatorConfig with its defaults; a copy of a scenario equals it, shares neither struct
+    with it, and differs once one of their fields does."""
+    import copy
+
+    from pydrake.multibody.plant import MultibodyPlantConfig
+    from pydrake.systems.analysis import SimulatorConfig
+
+    scenario = load_scenario(SCENARIOS, "momentum_balance", "{plant: {time_step: 5e-4}}")
+    assert isinstance(scenario.plant, MultibodyPlantConfig)
+    expected = MultibodyPlantConfig(time_step=5e-4, discrete_contact_approximation="sap",
+                                    contact_model="point", penetration_allowance=5e-4)
+    assert repr(scenario.plant) == repr(expected)
+    assert repr(scenario.simulator) == repr(SimulatorConfig())
+    assert (scenario.ground.friction_coefficient, scenario.ground.slope_rad) == (1.0, 0.0)
+    twin = copy.deepcopy(scenario)
+    assert twin == scenario
+    twin.plant.time_step, twin.simulator.accuracy = 1e-4, 1e-2
+    assert (scenario.plant.time_step, scenario.simulator.accuracy) == (5e-4, 1e-4)
+    assert twin != scenario
+
+
+def test_the_controller_solves_with_the_scenarios_cascade_options():
+    """`hierarchical_controller.solver` is the CascadeOptions the controller's cascade solves
+    with: the controller's defaults (OSQP eps 5e-7, 1000 iterations, no polishing, violation
+    tolerance max(1e-6, 10 eps_abs)), and a scenario's values, OSQP options included (an int
+    stays an int, as OSQP needs)."""
+    from drake_hid.control.controller import default_solver_options
+    from drake_hid.hqp import CascadeOptions
+    from drake_hid.sim.builder import build_diagram
+
+    scenario = load_scenario(SCENARIOS, "momentum_balance")
+    assert scenario.hierarchical_controller.solver == default_solver_options()
+    assert default_solver_options().violation_bound() == max(1e-6, 10.0 * 5e-7)
+    assert CascadeOptions().violation_bound() == 1e-6
+    text = ("{hierarchical_controller: {solver: {eps_abs: 1e-8, violation_tolerance: 3e-6, "
+            "osqp_options: {max_iter: 50, rho: 0.2}}}}")
+    scenario = load_scenario(SCENARIOS, "momentum_balance", text)
+    options = build_diagram(scenario).controller.solver.options
+    assert options is not None and options == scenario.hierarchical_controller.solver
+    assert (options.eps_abs, options.violation_bound()) == (1e-8, 3e-6)
+    assert options.osqp_options == {"max_iter": 50, "rho": 0.2}
+    assert type(options.osqp_options["max_iter"]) is int
+
+
 def test_momentum_balance_is_the_seed_hierarchy():
     """momentum_balance has two levels, named constraints and motion, with the seed's tasks."""
     scenario = load_scenario(SCENARIOS, "momentum_balance")
@@ -36,14 +83,14 @@ def test_momentum_balance_is_the_seed_hierarchy():
 def test_override_text_is_applied_on_top():
     """--scenario_text values replace the file's, the rest is kept."""
     scenario = load_scenario(SCENARIOS, "momentum_balance",
-                             "{duration_s: 2.5, plant: {friction_coefficient: 0.6}}")
-    assert scenario.duration_s == 2.5 and scenario.plant.friction_coefficient == 0.6
+                             "{duration_s: 2.5, ground: {friction_coefficient: 0.6}}")
+    assert scenario.duration_s == 2.5 and scenario.ground.friction_coefficient == 0.6
     assert len(scenario.hierarchical_controller.levels) == 2
 
 
 @pytest.mark.parametrize("text, key", [
     ("{bogus_key: 1}", "bogus_key"),
-    ("{plant: {friction_coefficent: 1.0}}", "friction_coefficent"),
+    ("{ground: {friction_coefficent: 1.0}}", "friction_coefficent"),
     ("{pushes: [{body: pelvis, force: [1, 2, 3]}]}", "force"),
     ("{duration_s: [1, 2]}", "duration_s"),
     ("{random_seed: 1.5}", "random_seed"),
@@ -53,17 +100,41 @@ def test_override_text_is_applied_on_top():
     ("{actuator: magic}", "actuator"),
     ("{controller: pid}", "controller"),
     ("{robot: {variant: humanoid}}", "robot.variant"),
-    ("{plant: {friction_coefficient: 0.0}}", "plant.friction_coefficient"),
-    ("{plant: {friction_coefficient: -0.3}}", "plant.friction_coefficient"),
+    ("{ground: {friction_coefficient: 0.0}}", "ground.friction_coefficient"),
+    ("{ground: {friction_coefficient: -0.3}}", "ground.friction_coefficient"),
+    ("{ground: {slope_rad: 0.7}}", "ground.slope_rad"),
     ("{plant: {time_step: 0.002}}", "plant.time_step"),
     ("{plant: {time_step: 0.0}}", "plant.time_step"),
     ("{plant: {contact_model: magic}}", "plant.contact_model"),
+    ("{plant: {discrete_contact_approximation: magic}}", "plant.discrete_contact_approximation"),
+    ("{plant: {penetration_allowance: -1e-3}}", "plant.penetration_allowance"),
+    ("{plant: {stiction_tolerance: 0.0}}", "plant.stiction_tolerance"),
+    ("{plant: {sap_near_rigid_threshold: -1.0}}", "plant.sap_near_rigid_threshold"),
+    ("{plant: {contact_surface_representation: mesh}}", "plant.contact_surface_representation"),
+    ("{plant: {penetration_allowance: .inf}}", "plant.penetration_allowance"),
+    ("{simulator: {integration_scheme: magic}}", "simulator.integration_scheme"),
+    ("{simulator: {max_step_size: 0.0}}", "simulator.max_step_size"),
+    ("{simulator: {accuracy: -1.0}}", "simulator.accuracy"),
+    ("{simulator: {target_realtime_rate: -1.0}}", "simulator.target_realtime_rate"),
+    ("{simulator: {start_time: 1.0}}", "simulator.start_time"),
     ("{pushes: [{body: pelvis, force_W: [50.0, 0.0]}]}", r"pushes\[0\].force_W"),
     ("{pushes: [{body: pelvis, duration_s: -0.1, force_W: [1, 0, 0]}]}",
      r"pushes\[0\].duration_s"),
     ("{pushes: [{body: '', force_W: [1, 0, 0]}]}", r"pushes\[0\].body"),
     ("{hierarchical_controller: {levels: []}}", "hierarchical_controller.levels"),
     ("{hierarchical_controller: {solver: {max_iter: 0}}}", "max_iter"),
+    ("{hierarchical_controller: {solver: {max_iter: 0}}}",
+     "hierarchical_controller.solver.max_iter must be a positive integer"),
+    ("{hierarchical_controller: {solver: {eps_abs: 0.0}}}",
+     "hierarchical_controller.solver.eps_abs"),
+    ("{hierarchical_controller: {solver: {violation_tolerance: -1e-6}}}",
+     "hierarchical_controller.solver.violation_tolerance"),
+    ("{hierarchical_controller: {solver: {row_norm_range: [1.0, 0.5]}}}",
+     "hierarchical_controller.solver.row_norm_range"),
+    ("{hierarchical_controller: {solver: {osqp_options: {polish: 1}}}}",
+     "hierarchical_controller.solver.osqp_options: unknown OSQP setting"),
+    ("{orthogonal_controller: {tasks: [!CenterOfMass {}, !Posture {weight: 0}]}}",
+     r"orthogonal_controller.tasks\[1\].weight \(!Posture\) must be a finite number > 0"),
     ("{references: {keyframes: [{time_s: 1.0}, {time_s: 0.5}]}}", "time_s"),
     ("{references: {com_sine: {start_s: .nan}}}", "references.com_sine.start_s"),
     ("{references: {keyframes: [{time_s: 1.0, force_share: [0.0, 0.0]}]}}",
@@ -216,6 +287,13 @@ LEVELS = "{hierarchical_controller: {levels: [{name: a, tasks: [%s]}]}}"
     ("{plant: {time_stp: 0.001}}", "plant.time_stp is not a field of plant; valid fields: "
                                    "['time_step'"),
     ("{durations: 1}", "durations is not a field of a scenario; valid fields: ['description'"),
+    # The ground's keys, looked for in Drake's MultibodyPlantConfig: where they are.
+    ("{plant: {friction_coefficient: 0.6}}", "plant.friction_coefficient is not a field of "
+                                             "plant; valid fields: ['time_step'"),
+    ("{plant: {friction_coefficient: 0.6}}", "did you mean ground.friction_coefficient?"),
+    ("{plant: {ground_slope_rad: 0.1}}", "did you mean ground.slope_rad?"),
+    ("{plant: {time_step: fast}}", "plant.time_step must be a number, got 'fast'"),
+    ("{simulator: {accuracy: [1]}}", "simulator.accuracy must be a number"),
 ])
 def test_wrong_shape_names_the_key_the_value_and_what_is_valid(text, message):
     """Data of the wrong shape (no tag on a task, a scalar for a list or a mapping, an unknown

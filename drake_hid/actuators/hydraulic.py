@@ -41,6 +41,7 @@ pistons' torque without an extra tick of delay.
 
 
 import copy
+import dataclasses
 import math
 import types
 from dataclasses import dataclass, field
@@ -54,6 +55,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from drake_hid.compiled import kernel
 from drake_hid.errors import ScenarioError, SignalError
+from drake_hid.validation import check_integer, check_number
 
 _LITRE_PER_MINUTE = 1e-3 / 60.0
 
@@ -502,35 +504,37 @@ def sarcos_joint_config(joint_name: str, lower: float | None = None,
         integral_gain=kp * 2 * math.pi * INTEGRAL_CORNER_HZ)
 
 
-def sarcos_actuator_config(plant, joint_names, **kwargs) -> "HydraulicActuatorConfig":
+def sarcos_actuator_config(plant, joint_names, update_period: float = 1e-3,
+                           loop: "HydraulicLoopConfig | None" = None) -> "HydraulicActuatorConfig":
     """Actuators for `joint_names` of a finalized plant, ranges read from the plant.
 
     Args:
         plant: the MultibodyPlant holding the joints.
         joint_names: the driven joints in the plant's actuation order.
-        kwargs: other HydraulicActuatorConfig fields.
+        update_period: the actuators' update period [s] (the control tick).
+        loop: the force loops' settings (a scenario's `hydraulic` block will do); defaults if
+            None.
     """
     joints = []
     for name in joint_names:
         joint = plant.GetJointByName(name)
         joints.append(sarcos_joint_config(name, joint.position_lower_limits()[0],
                                           joint.position_upper_limits()[0]))
-    return HydraulicActuatorConfig(joints=joints, **kwargs)
+    loop = loop if loop is not None else HydraulicLoopConfig()
+    settings = {item.name: getattr(loop, item.name)
+                for item in dataclasses.fields(HydraulicLoopConfig)}
+    return HydraulicActuatorConfig(joints=joints, update_period=update_period, **settings)
 
 
 @dataclass
-class HydraulicActuatorConfig:
-    """The actuators of all driven joints, in the plant's actuation order."""
+class HydraulicLoopConfig:
+    """The force loops' settings, shared by every joint's actuator: the fields of
+    `HydraulicActuatorConfig` that a scenario chooses (through `HydraulicSettings`)."""
 
-    # One entry per driven joint.
-    joints: List[HydraulicJointConfig] = field(
-        default_factory=lambda: [HydraulicJointConfig()])
-    # Period of the discrete update [s] (the 1 kHz control tick).
-    update_period: float = 1e-3
-    # Sub-steps per update; the onboard force loop runs at update rate x substeps.
-    substeps: int = 4
     # Velocity compensation K_vc(q) x' in the valve command on/off (bench comparison).
     velocity_compensation: bool = True
+    # Sub-steps per update; the onboard force loop runs at update rate x substeps.
+    substeps: int = 4
     # Scale K_vc(q) x' by the valve's flow gain at half supply (where K_vc = k_x / k_u is
     # identified) over its flow gain at the chambers' pressures, on the edges the motion opens
     # (at most 4x): a chamber near supply needs a wider opening for the same flow. Without it a
@@ -540,20 +544,44 @@ class HydraulicActuatorConfig:
     # with it, it stands (CoM excursion 147 mm, ideal actuators 143 mm). [est]
     pressure_scaled_compensation: bool = False
 
-    def validate(self) -> None:
-        """Raises ScenarioError for an invalid value, naming the key."""
+    def validate_loop(self, key: str) -> None:
+        """Raises ScenarioError naming `key` and the field for a bad setting."""
+        check_integer(f"{key}.substeps", self.substeps)
+
+
+@dataclass
+class HydraulicSettings(HydraulicLoopConfig):
+    """A scenario's `hydraulic` block (used when `actuator: hydraulic`, and by the torque
+    bench): the force loops' settings, and the tuned gains to apply to the Sarcos joints'
+    hand-set ones.
+
+    Attributes:
+        gains_file: Tuned force-loop gains written by `examples/tune_actuators.py` ("" = the
+            hand-set gains of `drake_hid.actuators.hydraulic`).
+    """
+
+    gains_file: str = ""
+
+
+@dataclass
+class HydraulicActuatorConfig(HydraulicLoopConfig):
+    """The actuators of all driven joints, in the plant's actuation order: the force loops'
+    settings (`HydraulicLoopConfig`), each joint's actuator and the update period."""
+
+    # One entry per driven joint.
+    joints: List[HydraulicJointConfig] = field(
+        default_factory=lambda: [HydraulicJointConfig()])
+    # Period of the discrete update [s] (the 1 kHz control tick).
+    update_period: float = 1e-3
+
+    def validate(self, key: str = "actuator") -> None:
+        """Raises ScenarioError for an invalid value, naming `key` and the field."""
         if not self.joints:
-            raise ScenarioError("actuator.joints must not be empty")
-        if not (self.update_period > 0):
-            raise ScenarioError(
-                f"update_period must be > 0, got {self.update_period} "
-                f"(scenario key actuator.update_period)")
-        if int(self.substeps) != self.substeps or self.substeps < 1:
-            raise ScenarioError(
-                f"substeps must be an integer >= 1, got {self.substeps} "
-                f"(scenario key actuator.substeps)")
+            raise ScenarioError(f"{key}.joints must not be empty")
+        check_number(f"{key}.update_period", self.update_period, 0.0, strict=True)
+        self.validate_loop(key)
         for i, joint in enumerate(self.joints):
-            joint.validate(f"actuator.joints[{i}]")
+            joint.validate(f"{key}.joints[{i}]")
 
 
 def _expm(matrix: np.ndarray) -> np.ndarray:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import math
 import sys
@@ -10,10 +11,10 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
-from drake_hid.actuators.torque_bench import build_torque_bench, run_torque_bench, TorqueBenchConfig
+from drake_hid.actuators.torque_bench import BenchRun, build_torque_bench, run_torque_bench
 from drake_hid.control.faults import MonitorConfig
 from drake_hid.errors import ModelError, ScenarioError, SimulationError
 from drake_hid.sim.builder import BuiltDiagram, build_diagram
@@ -172,19 +173,12 @@ class Progress:
             sys.stderr.write("\n")
 
 
-def torque_bench_config(scenario: Scenario):
-    """The `TorqueBenchConfig` of a scenario's `torque_bench` (with its plant and hydraulic
-    settings)."""
-
-    bench = scenario.torque_bench
-    return TorqueBenchConfig(
-        joint=bench.joint, initial_position=bench.initial_position,
-        frequency=bench.frequency_hz, amplitude=bench.amplitude_nm, duration=scenario.duration_s,
-        settle=bench.settle_s, time_step=scenario.plant.time_step,
-        use_sampled_output_ports=scenario.plant.use_sampled_output_ports,
-        velocity_compensation=scenario.hydraulic.velocity_compensation,
-        substeps=scenario.hydraulic.substeps, gains_file=scenario.hydraulic.gains_file,
-        pressure_scaled_compensation=scenario.hydraulic.pressure_scaled_compensation)
+def torque_bench_run(scenario: Scenario) -> BenchRun:
+    """What a scenario's bench run takes besides its `torque_bench`: the scenario's duration,
+    its plant's time step and sampled output ports, and its `hydraulic` settings."""
+    return BenchRun(duration_s=scenario.duration_s, time_step=scenario.plant.time_step,
+                    use_sampled_output_ports=scenario.plant.use_sampled_output_ports,
+                    hydraulic=scenario.hydraulic)
 
 
 @contextlib.contextmanager
@@ -207,7 +201,7 @@ def build_torque_bench_scenario(scenario: Scenario):
     """
 
     with _bench_model_errors(scenario):
-        return build_torque_bench(torque_bench_config(scenario))
+        return build_torque_bench(scenario.torque_bench, torque_bench_run(scenario))
 
 
 def run_torque_bench_scenario(scenario: Scenario) -> RunResult:
@@ -217,7 +211,7 @@ def run_torque_bench_scenario(scenario: Scenario) -> RunResult:
     duration = scenario.duration_s
     start = time.perf_counter()
     with _bench_model_errors(scenario):
-        result = run_torque_bench(torque_bench_config(scenario))
+        result = run_torque_bench(scenario.torque_bench, torque_bench_run(scenario))
     wall = time.perf_counter() - start
     summary = {
         "scenario": scenario.description, "fell": False, "duration_s": float(duration),
@@ -235,13 +229,14 @@ def run_torque_bench_scenario(scenario: Scenario) -> RunResult:
 
 
 def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=False,
-                 built: BuiltDiagram | None = None, realtime_rate: float = 0.0,
+                 built: BuiltDiagram | None = None, realtime_rate: float | None = None,
                  live_view: bool = False) -> RunResult:
     """Builds (unless given) and simulates a scenario; returns the summary and logs.
 
-    `realtime_rate` > 0 paces the simulation (Drake's `set_target_realtime_rate`), e.g. 1 to
-    watch it in Meshcat; 0 runs as fast as possible. A diagram built with `record` records the
-    run into Meshcat; `live_view` also keeps drawing it while it records (slower)."""
+    The Simulator is configured by the scenario's `simulator` (`ApplySimulatorConfig`);
+    `realtime_rate`, where given, replaces its target_realtime_rate: > 0 paces the simulation,
+    e.g. 1 to watch it in Meshcat; 0 runs as fast as possible. A diagram built with `record`
+    records the run into Meshcat; `live_view` also keeps drawing it while it records (slower)."""
     if duration_s is not None and duration_s != scenario.duration_s:
         # As if the scenario said so: its checks against the run's length apply.
         scenario = validate(dataclasses.replace(scenario, duration_s=float(duration_s)))
@@ -250,7 +245,10 @@ def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=Fal
     built = built or build_diagram(scenario, meshcat=meshcat)
     duration = scenario.duration_s
     simulator = Simulator(built.diagram)
-    simulator.set_target_realtime_rate(realtime_rate)
+    simulator_config = copy.deepcopy(scenario.simulator)
+    if realtime_rate is not None:
+        simulator_config.target_realtime_rate = realtime_rate
+    ApplySimulatorConfig(simulator_config, simulator)
     root_context = simulator.get_mutable_context()
     plant_context = built.plant.GetMyMutableContextFromRoot(root_context)
     built.plant.SetPositionsAndVelocities(plant_context, built.initial_state)
@@ -372,7 +370,7 @@ def summarize(scenario, built, logs, monitor, simulated, wall, root_context) -> 
         },
         "levels": levels,
         # Slacks and residuals up to this are the solver's tolerance, not a conflict.
-        "slack_tolerance": float(controller.solver.options.violation_tolerance)
+        "slack_tolerance": float(controller.solver.options.violation_bound())
         if hierarchy is not None else None,
         "newton_euler_residual_max": float(np.max(ticks[:, lay.newton_euler_residual])),
         "friction_violation_max_n": float(np.max(ticks[:, lay.friction_violation])),
