@@ -132,6 +132,9 @@ def main():
     print(f"current: {CURRENT}")
     for run in args.runs.split(","):
         qps = record_qps(run, args.duration)
+        if not qps:
+            print(f"\n{run}: no QP in {args.duration:g} s (a longer --duration)")
+            continue
         step = max(1, len(qps) // args.max_qps)
         figures, unreferenced = compare(qps[::step])
         print(f"\n{run}: {len(qps)} QPs in {args.duration:g} s, every {step}. "
