@@ -38,6 +38,8 @@ import numpy as np
 from pydrake.solvers import ClarabelSolver, OsqpSolver, SolutionResult, SolverOptions
 
 from drake_hid.errors import HqpError
+from drake_hid.hqp.closed_form import (KERNEL_LEVELS, SOLVED, STATUS_NAMES,
+                                       closed_form_cascade)
 from drake_hid.hqp.factor import NormalEquations, full_row_rank, well_conditioned_normal_equations
 from drake_hid.hqp.kernels import max_excess
 from drake_hid.hqp.level import HqpSolution, Level, LevelSolution
@@ -392,6 +394,12 @@ class CascadeSolver:
         self._no_rows = _stack([], self.num_variables)
         # One _LevelRecord per level, kept from call to call.
         self._records: list[_LevelRecord] = []
+        # The compiled closed-form path takes every solve first where the options let each
+        # level be taken in closed form or deferred (its decisions are those of the Python
+        # path, which takes over where it ends).
+        self._use_kernel = self.options.use_closed_form and self.options.defer_inequalities
+        # The last levels' arrays and the kernel's arguments made of them (_kernel_arguments).
+        self._kernel_kept = None
 
     def forget_warm_starts(self) -> None:
         """Drops every level's previous solution, so that the next call starts cold (a new
@@ -417,6 +425,10 @@ class CascadeSolver:
                 (unless options.raise_on_failure is False).
         """
         start = time.perf_counter()
+        if self._use_kernel:
+            solution = self._solve_closed_form(levels, start)
+            if solution is not None:
+                return solution
         records = self._start(levels)
         num_levels = len(records)
         tolerance = self.options.violation_tolerance
@@ -478,6 +490,72 @@ class CascadeSolver:
             k += 1
         return HqpSolution(y=y, levels=_level_solutions(levels, records, y), success=success,
                            solve_time_s=time.perf_counter() - start)
+
+    def _solve_closed_form(self, levels, start):
+        """The cascade by the compiled closed-form path (`closed_form.py`), or None where it
+        ends before the last level (a QP, an unproven deferral, rows the Python path must
+        check or rescale, arrays the kernel does not take): then `solve` goes on by its Python
+        path, from the start."""
+        arguments = self._kernel_arguments(levels)
+        if arguments is None:
+            return None
+        rows, statuses, null_space_dims, times = arguments
+        num_levels = len(levels)
+        options = self.options
+        try:
+            code, values = closed_form_cascade(
+                *rows, num_levels, self.num_variables, *options.row_norm_range,
+                options.rank_tolerance, options.feasibility_tolerance,
+                options.violation_tolerance, options.defer_equalities, statuses,
+                null_space_dims, times)
+        except np.linalg.LinAlgError:
+            return None  # (an eigenvalue or SVD iteration that did not converge)
+        if code != SOLVED:
+            return None
+        solutions = []
+        n = offset = self.num_variables
+        for level, A, B, status, dim, time_s in zip(levels, rows[0], rows[2], statuses.tolist(),
+                                                     null_space_dims.tolist(), times.tolist()):
+            v_end = offset + A.shape[0]
+            w_end = v_end + B.shape[0]
+            solutions.append(LevelSolution(
+                name=level.name, v=values[offset:v_end], w=values[v_end:w_end],
+                status=STATUS_NAMES[status], solve_time_s=time_s, iterations=0,
+                null_space_dim=dim))
+            offset = w_end
+        return HqpSolution(y=values[:n], levels=solutions, success=True,
+                           solve_time_s=time.perf_counter() - start)
+
+    def _kernel_arguments(self, levels):
+        """The kernel's rows (four tuples of KERNEL_LEVELS entries: V A, V a, W B, W b per
+        level, then empty levels) and its output arrays, or None if the levels are more than
+        it takes or an array is not a writeable C-ordered float array. Kept while the levels
+        pass the same arrays (a controller rewrites them in place)."""
+        n = self.num_variables
+        num_levels = len(levels)
+        if not 0 < num_levels <= KERNEL_LEVELS:
+            return None
+        kept = self._kernel_kept
+        arrays = []
+        for level in levels:
+            if level.num_columns not in (None, n):
+                return None  # (the Python path raises)
+            arrays.extend(level.weighted_inequalities(n))
+            arrays.extend(level.weighted_equalities(n))
+        if kept is not None and len(kept[0]) == len(arrays) and all(
+                array is old for array, old in zip(arrays, kept[0])):
+            return kept[1]
+        for array in arrays:
+            flags = array.flags
+            if not (flags.c_contiguous and flags.writeable and array.dtype == np.float64):
+                return None
+        padding = KERNEL_LEVELS - num_levels
+        rows = tuple(tuple(arrays[kind::4]) + (self._no_rows[kind % 2],) * padding
+                     for kind in range(4))
+        arguments = (rows, np.zeros(num_levels, dtype=np.int64),
+                     np.zeros(num_levels, dtype=np.int64), np.zeros(num_levels))
+        self._kernel_kept = (arrays, arguments)
+        return arguments
 
     def _start(self, levels):
         """The levels' records, reset, with this call's rows (checked: the columns, NaN or inf

@@ -1,0 +1,337 @@
+"""The cascade's closed-form path, all levels in one compiled kernel.
+
+Most control ticks need no QP: each level is taken in closed form (its least-squares step) or
+deferred (`cascade.py` says when each is exact), and the last level's step is proven by the
+inherited rows. `closed_form_cascade` runs exactly that path of `CascadeSolver.solve` level by
+level, with the same factorisations and the same decisions: the rank by a certified QR
+(`factor.full_row_rank`) or else an SVD, the last level by a certified Cholesky factor
+(`factor.well_conditioned_normal_equations`) or the eigenvalue test, the deferrals and their
+proof. Every product and factorisation is the routine numpy or SciPy calls on the same operand
+layout (BLAS dgemm, dsyrk; LAPACK dgeqrf, dorgqr, dtrtri, dtrtrs, dpotrf, dpotrs, dgesdd,
+dsyevd), so its results equal the Python path's bit for bit.
+
+Where the path ends (a level needs its QP, a deferral is not proven, a row is outside the
+cascade's row-norm range or not finite), the kernel stops and says so; the caller then solves
+the cascade by its Python path from the start, which raises, rescales or solves the QPs.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+
+import llvmlite.binding as llvm
+import numpy as np
+from numba import types
+
+from drake_hid.compiled import kernel
+from drake_hid.hqp.factor import CONDITION_LIMIT
+from drake_hid.hqp.kernels import max_excess, squared_norm, squared_row_norm_range
+from drake_hid.hqp.lapack import (address, geqrf, gram, orgqr, potrf_lower, potrs_lower,
+                                  trtri_upper, trtrs_upper_transposed)
+
+# Level status codes (the controller's LEVEL_STATUS_CODES).
+CLOSED_FORM, DEFERRED, SKIPPED = 0, 2, 3
+STATUS_NAMES = {CLOSED_FORM: "closed_form", DEFERRED: "deferred", SKIPPED: "skipped"}
+# What the kernel returns: solved, or where the Python path must take over.
+SOLVED, ROWS_NEED_PYTHON, NEEDS_QP, DEFERRAL_UNPROVEN = 0, 1, 2, 3
+
+# The levels the kernel takes: its four tuples of rows have this many entries (the levels, then
+# levels without rows), so that it is compiled once.
+KERNEL_LEVELS = 16
+
+# The last level's shortcut (cascade._normal_equations): its singular values within a factor
+# 1 / NORMAL_CONDITION_LIMIT of each other.
+NORMAL_CONDITION_LIMIT = 1e-4
+_NORMAL_CONDITION_LIMIT_SQUARED = NORMAL_CONDITION_LIMIT ** 2
+
+llvm.add_symbol("drake_hid_clock_gettime",
+                ctypes.cast(ctypes.CDLL(None).clock_gettime, ctypes.c_void_p).value)
+_clock_gettime = types.ExternalFunction("drake_hid_clock_gettime",
+                                        types.int32(types.int32, types.voidptr))
+_CLOCK_MONOTONIC = 1  # Linux's, what time.perf_counter reads
+
+
+@kernel
+def _now(timespec):
+    """Seconds on the monotonic clock (time.perf_counter's)."""
+    _clock_gettime(_CLOCK_MONOTONIC, address(timespec))
+    return timespec[0] + 1e-9 * timespec[1]
+
+
+@kernel
+def _matvec(A, x):
+    """A @ x as numpy computes it for a 2-D A (the same BLAS product as a one-column matrix)."""
+    return np.dot(A, x.reshape((x.shape[0], 1))).reshape(A.shape[0])
+
+
+@kernel
+def _fortran_copy(A):
+    """A copy of A in Fortran order (what SciPy's LAPACK wrappers pass on)."""
+    out = np.empty((A.shape[1], A.shape[0])).T
+    out[:, :] = A
+    return out
+
+
+@kernel
+def _upper_inverse_frobenius(T):
+    """factor._inverse_frobenius of the upper triangle of the Fortran-ordered T (a copy is
+    inverted; inf if singular)."""
+    k = T.shape[0]
+    inverse = _fortran_copy(T)
+    if trtri_upper(inverse) != 0:
+        return math.inf
+    entries = np.empty(k * (k + 1) // 2)
+    index = 0
+    for i in range(k):
+        for j in range(i, k):
+            entries[index] = inverse[i, j]
+            index += 1
+    return math.sqrt(np.dot(entries, entries))
+
+
+@kernel
+def _row_space(E, rank_tolerance):
+    """factor.full_row_rank(E): (certified, q, upper) with q the full Q (Fortran order, r x r)
+    of E' = Q [T; 0] and upper T's Fortran-ordered m x m block."""
+    m, r = E.shape
+    q = np.zeros((r, r)).T
+    upper = np.zeros((m, m)).T
+    if m == 0 or r < m or not rank_tolerance < CONDITION_LIMIT:
+        return False, q, upper
+    qr = _fortran_copy(E.T)
+    tau = np.zeros(m)
+    if geqrf(qr, tau, np.empty(max(1, 3 * m))) != 0:
+        return False, q, upper
+    upper[:, :] = qr[:m, :]
+    bound = _upper_inverse_frobenius(upper)
+    squared = np.dot(E.ravel(), E.ravel())
+    if not (math.isfinite(squared)
+            and bound * CONDITION_LIMIT * max(1.0, math.sqrt(squared)) < 1.0):
+        return False, q, upper
+    q[:, :m] = qr
+    if orgqr(q, tau, np.empty(max(1, 3 * r))) != 0:
+        return False, q, upper
+    return True, q, upper
+
+
+@kernel
+def _normal_equations(E):
+    """cascade._normal_equations(E): (certified, L) with L E'E's Cholesky factor in the lower
+    triangle of a Fortran-ordered r x r array."""
+    m, r = E.shape
+    factor = np.zeros((r, r)).T
+    if r == 0 or m < r:
+        return False, factor
+    normal = gram(E)
+    factor[:, :] = normal
+    if potrf_lower(factor) == 0:
+        # factor.well_conditioned_normal_equations: the bound from L' (L' E's singular values).
+        bound = _upper_inverse_frobenius(factor.T)
+        if bound * NORMAL_CONDITION_LIMIT * math.sqrt(np.dot(E.ravel(), E.ravel())) < 1.0:
+            return True, factor
+    # cascade._full_rank_normal_matrix: the eigenvalue test, then the factor.
+    for value in normal.ravel():
+        if not math.isfinite(value):
+            return False, factor
+    eigenvalues = np.linalg.eigvalsh(normal)
+    if not eigenvalues[0] > _NORMAL_CONDITION_LIMIT_SQUARED * eigenvalues[-1]:
+        return False, factor
+    factor[:, :] = normal
+    return potrf_lower(factor) == 0, factor
+
+
+@kernel
+def _rows_as_given(A, a, B, b, lower, upper):
+    """Level.cascade_rows' test: every row finite and of a norm in [lower, upper] (or none)."""
+    shortest, longest = math.inf, 0.0
+    if A.shape[0]:
+        a_shortest, a_longest = squared_row_norm_range(A)
+        if not (math.isfinite(a_longest) and math.isfinite(squared_norm(a))):
+            return False
+        shortest, longest = a_shortest, a_longest
+    if B.shape[0]:
+        b_shortest, b_longest = squared_row_norm_range(B)
+        if not (math.isfinite(b_longest) and math.isfinite(squared_norm(b))):
+            return False
+        shortest = min(shortest, b_shortest)
+        longest = max(longest, b_longest)
+    return (lower * lower <= shortest and longest <= upper * upper
+            or A.shape[0] + B.shape[0] == 0)
+
+
+@kernel
+def _times_z(Z, Z_transposed, fortran, B):
+    """Z @ B, Z held as the C-ordered Z or (fortran) as Z_transposed' (Fortran order)."""
+    if fortran:
+        return np.dot(Z_transposed.T, B)
+    return np.dot(Z, B)
+
+
+@kernel
+def _z_times_vector(Z, Z_transposed, fortran, x):
+    if fortran:
+        return _matvec(Z_transposed.T, x)
+    return _matvec(Z, x)
+
+
+@kernel
+def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper, rank_tolerance,
+                        feasibility_tolerance, violation_tolerance, defer_equalities,
+                        statuses, null_space_dims, times):
+    """The cascade's closed-form path (module docstring), over the levels' weighted rows.
+
+    Args:
+        As, a_s, Bs, bs: Per level, its inequality rows V A (C order), V a, its equality rows
+            W B, W b (tuples of KERNEL_LEVELS entries, the first num_levels the levels').
+        num_levels: The number of levels.
+        num_variables: n.
+        lower, upper: CascadeOptions.row_norm_range.
+        rank_tolerance, feasibility_tolerance, violation_tolerance: CascadeOptions'.
+        defer_equalities: CascadeOptions.defer_equalities.
+        statuses: Out: each level's status code (CLOSED_FORM, DEFERRED, SKIPPED).
+        null_space_dims: Out: the null space each level leaves.
+        times: Out: the wall time each level took [s].
+
+    Returns:
+        (code, values): code SOLVED, or why the Python path must solve the cascade instead
+        (values then meaningless); values [y; v_0; w_0; v_1; w_1; ...] with each level's
+        slacks max(0, V (A y + a)) and residuals W (B y + b) at the final y.
+    """
+    n = num_variables
+    timespec = np.zeros(2, dtype=np.int64)
+    size = n
+    num_inequalities = 0
+    for k in range(num_levels):
+        if not _rows_as_given(As[k], a_s[k], Bs[k], bs[k], lower, upper):
+            return ROWS_NEED_PYTHON, np.zeros(0)
+        size += As[k].shape[0] + Bs[k].shape[0]
+        num_inequalities += As[k].shape[0]
+    # The inherited rows G y <= h, stacked level by level.
+    G = np.empty((num_inequalities, n))
+    h = np.empty(num_inequalities)
+    num_inherited = 0
+    y = np.zeros(n)
+    # Z (n x r) as Z, or as Z_transposed' where the cascade's Z is Fortran-ordered (a QR's null
+    # space); identity while Z is the first level's identity.
+    Z = np.eye(n)
+    Z_transposed = np.zeros((0, n))
+    fortran = False
+    identity = True
+    num_pending = 0
+    for k in range(num_levels):
+        start = _now(timespec)
+        A, a, B, b = As[k], a_s[k], Bs[k], bs[k]
+        r = Z_transposed.shape[0] if fortran else Z.shape[1]
+        if r == 0:
+            statuses[k] = SKIPPED
+            null_space_dims[k] = 0
+            times[k] = _now(timespec) - start
+            continue
+        num_ineq, num_eq = A.shape[0], B.shape[0]
+        y_next = y
+        status = CLOSED_FORM
+        meets_inherited = False
+        r_next = r
+        if num_eq:
+            residual = _matvec(B, y) + b
+            # (Z is the identity at the first level: E is then B itself, only read.)
+            if identity:
+                E = B
+            elif fortran:
+                E = np.dot(B, Z_transposed.T)
+            else:
+                E = np.dot(B, Z)
+            normal_ok = False
+            if k == num_levels - 1 and num_ineq == 0:
+                normal_ok, factor = _normal_equations(E)
+            if normal_ok:
+                # A well-conditioned E of full column rank: no null space left.
+                step = _matvec(E.T, residual)
+                potrs_lower(factor, step)
+                y_next = y - _z_times_vector(Z, Z_transposed, fortran, step)
+                r_next = 0
+                Z = np.zeros((n, 0))
+                fortran = False
+            else:
+                certified, q, T = _row_space(E, rank_tolerance)
+                if certified:
+                    m = num_eq
+                    coefficients = _fortran_copy(T)
+                    c = residual.copy()
+                    trtrs_upper_transposed(coefficients, c)
+                    basis = np.empty((m, r)).T
+                    basis[:, :] = q[:, :m]
+                    step = _matvec(basis, c)
+                    null_space = np.empty((r - m, r)).T
+                    null_space[:, :] = q[:, m:]
+                    if identity:
+                        y_next = y - step
+                        Z_transposed = null_space.T.copy()
+                        fortran = True
+                    else:
+                        y_next = y - _z_times_vector(Z, Z_transposed, fortran, step)
+                        Z = _times_z(Z, Z_transposed, fortran, null_space)
+                        fortran = False
+                    r_next = r - m
+                else:
+                    U, s, Vt = np.linalg.svd(E, full_matrices=True)
+                    scale = rank_tolerance * max(1.0, s[0] if s.size else 0.0)
+                    rank = 0
+                    for value in s:
+                        if value > scale:
+                            rank += 1
+                    Vt_rows = np.ascontiguousarray(Vt)
+                    if rank:
+                        left = np.empty((U.shape[0], rank)).T
+                        left[:, :] = np.ascontiguousarray(U)[:, :rank].T
+                        coefficients = _matvec(left, residual) / s[:rank]
+                        right = np.empty((rank, r)).T
+                        right[:, :] = Vt_rows[:rank].T
+                        y_next = y - _z_times_vector(Z, Z_transposed, fortran,
+                                                     _matvec(right, coefficients))
+                    rest = np.empty((r - rank, r)).T
+                    rest[:, :] = Vt_rows[rank:].T
+                    Z = _times_z(Z, Z_transposed, fortran, rest)
+                    fortran = False
+                    r_next = r - rank
+            identity = False
+        if num_ineq:
+            # cascade._closed_form: deferred, at slack 0 (defer_inequalities).
+            status = DEFERRED
+        elif num_eq:
+            if max_excess(G[:num_inherited], h[:num_inherited], y_next) <= 0.0:
+                meets_inherited = True
+            elif defer_equalities and r_next > 0 and k + 1 < num_levels:
+                status = DEFERRED
+            else:
+                return NEEDS_QP, np.zeros(0)
+        if num_ineq:
+            for i in range(num_ineq):
+                G[num_inherited + i] = A[i]
+                h[num_inherited + i] = -a[i] + feasibility_tolerance
+            num_inherited += num_ineq
+        if status == DEFERRED:
+            num_pending += 1
+        if num_pending:
+            if (meets_inherited and num_ineq == 0) or max_excess(
+                    G[:num_inherited], h[:num_inherited], y_next) <= violation_tolerance:
+                num_pending = 0
+        y = y_next
+        statuses[k] = status
+        null_space_dims[k] = r_next
+        times[k] = _now(timespec) - start
+    if num_pending:
+        return DEFERRAL_UNPROVEN, np.zeros(0)
+    values = np.empty(size)
+    values[:n] = y
+    offset = n
+    for k in range(num_levels):
+        A, a, B, b = As[k], a_s[k], Bs[k], bs[k]
+        if A.shape[0]:
+            values[offset:offset + A.shape[0]] = np.maximum(0.0, _matvec(A, y) + a)
+        offset += A.shape[0]
+        if B.shape[0]:
+            values[offset:offset + B.shape[0]] = _matvec(B, y) + b
+        offset += B.shape[0]
+    return SOLVED, values
