@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from drake_hid.control.kernels import (contact_checks, max_abs_affine, newton_euler_residual,
-                                       torque_limit_excess)
+from drake_hid.control.kernels import (contact_checks, level_diagnostics, max_abs_affine,
+                                       newton_euler_residual, torque_limit_excess)
 from drake_hid.hqp.kernels import level_squared_norms, max_excess, squared_row_norm_range
 from drake_hid.robot.kernels import centroidal_momentum
 from drake_hid.robot.quantities import skew
@@ -176,3 +176,29 @@ def test_row_norms_and_excess_report_nan_and_skip_zero_rows():
     assert math.isnan(newton_euler_residual(np.full((NV, NV), np.nan), np.zeros(NV),
                                             np.zeros((NV, NW)), np.ones(NV + NW), NV, NV,
                                             residual))
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_level_diagnostics_equal_the_reduceat_expressions(seed):
+    """Bitwise (tolerance 0): the kernel takes maxima, which round nothing."""
+    rng = np.random.default_rng(seed)
+    v, w = np.maximum(0.0, rng.normal(size=9)), rng.normal(size=7)
+    ineq_starts, eq_starts = np.array([0, 4, 4, 6]), np.array([0, 3])
+    ineq_targets, eq_targets = np.array([0, 2, 4, 6]), np.array([1, 5])
+    d, expected_d = rng.normal(size=(2, 12))
+    expected_d[:] = d
+    slacks, expected_slacks = np.zeros(8), np.zeros(8)
+    code, previous = int(rng.integers(0, 5)), float(rng.integers(0, 5))
+    d[5 + 3] = expected_d[5 + 3] = previous
+    level_diagnostics(v, w, ineq_starts, ineq_targets, eq_starts, eq_targets, slacks, d, 5,
+                      1e-5, code, 7)
+    per_task = np.maximum.reduceat(v, ineq_starts)
+    expected_slacks[ineq_targets] = per_task
+    expected_d[5] = max(expected_d[5], per_task.max())
+    per_task = np.maximum.reduceat(np.abs(w), eq_starts)
+    expected_slacks[eq_targets] = per_task
+    expected_d[6] = max(expected_d[6], per_task.max())
+    expected_d[7] += 1e-5
+    expected_d[8] = code if code in (1, 4) or previous not in (1, 4) else previous
+    expected_d[9] += 7
+    assert np.array_equal(slacks, expected_slacks) and np.array_equal(d, expected_d)

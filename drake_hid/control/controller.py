@@ -27,8 +27,8 @@ from pydrake.systems.framework import EventStatus, LeafSystem, SystemScalarConve
 
 from drake_hid.control.faults import FaultsConfig, SolverFaults
 from drake_hid.control.hierarchy import HierarchyAssembly, LevelConfig
-from drake_hid.control.kernels import (contact_checks, max_abs_affine, newton_euler_residual,
-                               torque_limit_excess)
+from drake_hid.control.kernels import (contact_checks, level_diagnostics, max_abs_affine,
+                                       newton_euler_residual, torque_limit_excess)
 from drake_hid.errors import DrakeHidError, HqpError, SignalError
 from drake_hid.hqp import CascadeOptions, CascadeSolver
 from drake_hid.robot.quantities import RobotQuantities
@@ -427,6 +427,10 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
                 targets = np.array([2 * index[id(t)] + offset for t in having], dtype=int)
                 segments.append((starts, targets))
             self._task_segments.append(segments)
+        # The same per cascade level with where its scenario level's diagnostics start.
+        self._level_segments = [
+            (DiagnosticsLayout.PER_LEVEL * k, *ineq, *eq)
+            for k, (ineq, eq) in zip(self.hierarchy.cascade_owner, self._task_segments)]
         self.reference_layout = ReferenceLayout(self.layout.num_feet)
 
         # Checks of the solution use the scenario's own friction and CoP numbers.
@@ -637,21 +641,11 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         # largest slack and residual, the summed time and iterations, and QP if any was one.
         # Each task's largest slack and residual first (its rows tile the level's), the
         # level's as the largest of its tasks'.
-        for level, k, ((ineq_starts, ineq_targets), (eq_starts, eq_targets)) in zip(
-                solution.levels, self.hierarchy.cascade_owner, self._task_segments):
-            base = lay.PER_LEVEL * k
-            if ineq_starts.size:
-                per_task = np.maximum.reduceat(level.v, ineq_starts)
-                task_slacks[ineq_targets] = per_task
-                d[base] = max(d[base], per_task.max())
-            if eq_starts.size:
-                per_task = np.maximum.reduceat(np.abs(level.w), eq_starts)
-                task_slacks[eq_targets] = per_task
-                d[base + 1] = max(d[base + 1], per_task.max())
-            d[base + 2] += level.solve_time_s
-            code = LEVEL_STATUS_CODES.get(level.status, 4)
-            d[base + 3] = code if code in (1, 4) or d[base + 3] not in (1, 4) else d[base + 3]
-            d[base + 4] += level.iterations
+        for level, (base, ineq_starts, ineq_targets, eq_starts, eq_targets) in zip(
+                solution.levels, self._level_segments):
+            level_diagnostics(level.v, level.w, ineq_starts, ineq_targets, eq_starts,
+                              eq_targets, task_slacks, d, base, level.solve_time_s,
+                              LEVEL_STATUS_CODES.get(level.status, 4), level.iterations)
         wrenches = y[self.layout.wrenches]
         d[lay.wrenches] = wrenches
         # computed by the solution check (check_solution) at this y

@@ -103,3 +103,34 @@ def contact_checks(wrenches, R_cop, R_friction, p_WS, in_contact, rectangles, mu
         for c in range(3):
             cops[3 * i + c] = p_WS[i, c] + R_cop[i, c, 0] * x + R_cop[i, c, 1] * y
     return friction_violation, cop_violation
+
+
+@kernel
+def level_diagnostics(v, w, ineq_starts, ineq_targets, eq_starts, eq_targets, task_slacks, d,
+                      base, solve_time_s, code, iterations):
+    """One cascade level's part of the diagnostics vector d, at d[base:base + 5] of its
+    scenario level (which may hold several cascade levels: the largest slack and residual,
+    the summed time and iterations, the status "qp" (1) or "failed" (4) if any was one), and
+    each task's largest slack and |residual| (its rows v[starts[j]:starts[j + 1]], written at
+    task_slacks[targets[j]])."""
+    for kind in range(2):
+        values = v if kind == 0 else w
+        starts = ineq_starts if kind == 0 else eq_starts
+        targets = ineq_targets if kind == 0 else eq_targets
+        for j in range(starts.shape[0]):
+            end = starts[j + 1] if j + 1 < starts.shape[0] else values.shape[0]
+            # (np.maximum.reduceat: a segment's first entry, then the larger of each next, NaN
+            # kept; an empty segment is its first entry.)
+            largest = abs(values[starts[j]]) if kind else values[starts[j]]
+            for i in range(starts[j] + 1, end):
+                value = abs(values[i]) if kind else values[i]
+                if largest == largest and (value > largest or value != value):
+                    largest = value
+            task_slacks[targets[j]] = largest
+            # (Python's max(d, largest): a NaN dropped.)
+            if largest > d[base + kind]:
+                d[base + kind] = largest
+    d[base + 2] += solve_time_s
+    if code in (1, 4) or d[base + 3] not in (1.0, 4.0):
+        d[base + 3] = code
+    d[base + 4] += iterations

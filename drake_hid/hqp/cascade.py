@@ -529,32 +529,38 @@ class CascadeSolver:
     def _kernel_arguments(self, levels):
         """The kernel's rows (four tuples of KERNEL_LEVELS entries: V A, V a, W B, W b per
         level, then empty levels) and its output arrays, or None if the levels are more than
-        it takes or an array is not a writeable C-ordered float array. Kept while the levels
-        pass the same arrays (a controller rewrites them in place)."""
+        it takes or an array is not a writeable C-ordered float array. Kept while the same
+        levels hold the same arrays without weights (a controller rewrites them in place)."""
+        kept = self._kernel_kept
+        if kept is not None and len(levels) == len(kept[0]):
+            for level, old, arrays in zip(levels, kept[0], kept[1]):
+                if not (level is old and level.A is arrays[0] and level.a is arrays[1]
+                        and level.B is arrays[2] and level.b is arrays[3]
+                        and level.weights_ineq is None and level.weights_eq is None):
+                    break
+            else:
+                return kept[2]
         n = self.num_variables
         num_levels = len(levels)
         if not 0 < num_levels <= KERNEL_LEVELS:
             return None
-        kept = self._kernel_kept
-        arrays = []
+        rows = []
         for level in levels:
             if level.num_columns not in (None, n):
                 return None  # (the Python path raises)
-            arrays.extend(level.weighted_inequalities(n))
-            arrays.extend(level.weighted_equalities(n))
-        if kept is not None and len(kept[0]) == len(arrays) and all(
-                array is old for array, old in zip(arrays, kept[0])):
-            return kept[1]
-        for array in arrays:
-            flags = array.flags
-            if not (flags.c_contiguous and flags.writeable and array.dtype == np.float64):
-                return None
+            rows.append(level.weighted_inequalities(n) + level.weighted_equalities(n))
+        for arrays in rows:
+            for array in arrays:
+                flags = array.flags
+                if not (flags.c_contiguous and flags.writeable and array.dtype == np.float64):
+                    return None
         padding = KERNEL_LEVELS - num_levels
-        rows = tuple(tuple(arrays[kind::4]) + (self._no_rows[kind % 2],) * padding
-                     for kind in range(4))
-        arguments = (rows, np.zeros(num_levels, dtype=np.int64),
+        arguments = (tuple(tuple(arrays[kind] for arrays in rows)
+                           + (self._no_rows[kind % 2],) * padding for kind in range(4)),
+                     np.zeros(num_levels, dtype=np.int64),
                      np.zeros(num_levels, dtype=np.int64), np.zeros(num_levels))
-        self._kernel_kept = (arrays, arguments)
+        sources = [(level.A, level.a, level.B, level.b) for level in levels]
+        self._kernel_kept = (list(levels), sources, arguments)
         return arguments
 
     def _start(self, levels):
