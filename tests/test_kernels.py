@@ -202,3 +202,42 @@ def test_level_diagnostics_equal_the_reduceat_expressions(seed):
     expected_d[8] = code if code in (1, 4) or previous not in (1, 4) else previous
     expected_d[9] += 7
     assert np.array_equal(slacks, expected_slacks) and np.array_equal(d, expected_d)
+
+
+def test_rotation_error_into_is_rotation_error_bitwise():
+    """Tolerance 0: the same product (numpy's BLAS routine) and the same scalar steps; for a
+    pose matrix's rotation block in either memory order, as the robot's poses are."""
+    from scipy.spatial.transform import Rotation
+
+    from drake_hid.geometry.kernels import rotation_error_into
+    from drake_hid.geometry.orientation import rotation_error
+    out = np.zeros(3)
+    for seed in range(200):
+        R_desired = Rotation.random(random_state=seed).as_matrix()
+        X = np.eye(4, order="F")
+        angle = 10.0 ** RNG.uniform(-14, 0.5)
+        X[:3, :3] = Rotation.from_rotvec(angle * RNG.normal(size=3)).as_matrix() @ R_desired
+        for pose in (X, np.ascontiguousarray(X)):
+            rotation_error_into(R_desired, pose[:3, :3], out)
+            assert np.array_equal(out, rotation_error(R_desired, pose[:3, :3]))
+
+
+def test_all_finite():
+    from drake_hid.geometry.kernels import all_finite
+    vector = RNG.normal(size=9)
+    assert all_finite(vector) and all_finite(np.full(3, 1e308))
+    for bad in (np.nan, np.inf, -np.inf):
+        vector[4] = bad
+        assert not all_finite(vector)
+
+
+def test_actuated_torques_into_is_the_numpy_expression_bitwise():
+    """Tolerance 0: the products are numpy's BLAS routines on the same layouts (M in Fortran
+    order, as pydrake returns it)."""
+    from drake_hid.robot.kernels import actuated_torques_into
+    M = np.asfortranarray(RNG.normal(size=(NV, NV)))
+    h, y, Jc_T = RNG.normal(size=NV), RNG.normal(size=NV + NW), RNG.normal(size=(NV, NW))
+    actuated = np.arange(6, NV)
+    out = np.zeros(NV - 6)
+    actuated_torques_into(M, h, Jc_T, y, NV, actuated, out)
+    assert np.array_equal(out, (M @ y[:NV] + h - Jc_T @ y[NV:])[actuated])

@@ -30,6 +30,7 @@ from drake_hid.control.hierarchy import HierarchyAssembly, LevelConfig
 from drake_hid.control.kernels import (contact_checks, level_diagnostics, max_abs_affine,
                                        newton_euler_residual, torque_limit_excess)
 from drake_hid.errors import DrakeHidError, HqpError, SignalError
+from drake_hid.geometry.kernels import all_finite
 from drake_hid.hqp import CascadeOptions, CascadeSolver
 from drake_hid.robot.quantities import RobotQuantities
 from drake_hid.tasks import CenterOfPressure, Friction
@@ -546,9 +547,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         """
         start = time.perf_counter()
         robot, inputs = self.robot, self.inputs
-        # (A sum is finite unless an entry is not, or finite entries overflow it.)
-        if refs.shape != (self.reference_layout.size,) or (
-                not math.isfinite(refs.sum()) and not np.all(np.isfinite(refs))):
+        if refs.shape != (self.reference_layout.size,) or not all_finite(refs):
             raise SignalError(
                 f"references must be {self.reference_layout.size} finite numbers, got {refs}")
         robot.update(x)

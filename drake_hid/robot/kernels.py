@@ -6,6 +6,8 @@ overhead, not the arithmetic, was the cost. Compiled on first use and cached
 
 from __future__ import annotations
 
+import numpy as np
+
 from drake_hid.compiled import kernel
 
 
@@ -39,3 +41,15 @@ def centroidal_momentum(M, Cv, v, p_WB, p_WCcm, mass, A_G, Adot_G_v, momentum, v
         momentum[r] = total
     for r in range(3):
         v_WCcm[r] = momentum[3 + r] * (1.0 / mass)
+
+
+@kernel
+def actuated_torques_into(M, h, Jc_T, y, nv, actuated_v, out):
+    """out = (M y[:nv] + h - Jc_T y[nv:])[actuated_v], the products by the BLAS routine numpy
+    calls for `M @ y[:nv]` (a one-column product), so that the torques round as numpy's."""
+    qdd = y[:nv].copy()
+    wrenches = y[nv:].copy()
+    generalized = (np.dot(M, qdd.reshape((nv, 1))).reshape(nv) + h
+                   - np.dot(Jc_T, wrenches.reshape((wrenches.shape[0], 1))).reshape(nv))
+    for i in range(actuated_v.shape[0]):
+        out[i] = generalized[actuated_v[i]]

@@ -6,13 +6,12 @@ the same model, sets the estimated state into it each tick and asks it for the q
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_hid.errors import ModelError, SignalError
-from drake_hid.robot.kernels import centroidal_momentum
+from drake_hid.geometry.kernels import all_finite
+from drake_hid.robot.kernels import actuated_torques_into, centroidal_momentum
 
 
 def skew(r: np.ndarray) -> np.ndarray:
@@ -125,8 +124,7 @@ class RobotQuantities:
         """Recomputes every quantity at the state x = [q; v] (the plant's layout)."""
         if x.shape != self.x.shape:
             raise SignalError(f"state must have shape {self.x.shape}, got {x.shape}")
-        # (A sum is finite unless an entry is not, or finite entries overflow it.)
-        if not math.isfinite(x.sum()) and not np.all(np.isfinite(x)):
+        if not all_finite(x):
             raise SignalError(f"state is not finite: {x}")
         self.x[:] = x
         plant, context = self.plant, self.context
@@ -161,6 +159,6 @@ class RobotQuantities:
             lambda_matrix: Stacked Jc^T for the active feet (zero columns for inactive ones),
                 shape (nv, 6 * num_feet).
         """
-        nv = self.nv
-        generalized = self.M @ y[:nv] + self.h - lambda_matrix @ y[nv:]
-        return generalized[self.actuated_v]
+        torques = np.empty(self.actuated_v.shape[0])
+        actuated_torques_into(self.M, self.h, lambda_matrix, y, self.nv, self.actuated_v, torques)
+        return torques

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_hid.geometry.orientation import rotation_error
+from drake_hid.geometry.kernels import rotation_error_into
 from drake_hid.tasks.base import Task
 from drake_hid.tasks.kernels import base_posture_offsets, posture_offsets
 
@@ -43,6 +43,8 @@ class PostureTask(Task):
         n = len(self.v_index)
         self.num_eq = n + 6 if config.include_base else n
         self._n = n
+        # The base's orientation error, written each tick.
+        self._angular = np.zeros(3)
 
     def bind(self, B, b, A, a):
         super().bind(B, b, A, a)
@@ -59,6 +61,7 @@ class PostureTask(Task):
                         self.b)
         if not c.include_base:
             return
-        angular = rotation_error(inputs.nominal_base_rotation, robot.R_WB)
+        angular = self._angular
+        rotation_error_into(inputs.nominal_base_rotation, robot.R_WB, angular)
         base_posture_offsets(angular, robot.v, inputs.nominal_base_position, robot.p_WB,
                              float(c.base_kp), float(c.base_kd), w, self.b[n:])
