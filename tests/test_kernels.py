@@ -1,7 +1,8 @@
-"""The compiled kernels (drake_hid.control.kernels, drake_hid.robot.kernels, drake_hid.tasks.kernels,
-drake_hid.hqp.kernels)
-against the numpy expressions of what their docstrings say they compute, on random inputs, to
-1e-12 relative (their summation order differs from BLAS's); and NaN reported, not dropped."""
+"""The compiled kernels (drake_hid.control.kernels, drake_hid.robot.kernels,
+drake_hid.tasks.kernels, drake_hid.hqp.kernels, drake_hid.geometry.kernels) against the numpy
+expressions of what their docstrings say they compute, on random inputs, to 1e-12 relative
+(their summation order differs from BLAS's) or bitwise where they call numpy's BLAS routine or
+take maxima; and NaN reported, not dropped."""
 
 import math
 

@@ -11,8 +11,9 @@ they reach the plant one tick later, as on hardware.
 What a tick leaves for the next lives in the Context, in one discrete state group: the held
 torques (what the `actuation` port reads), the diagnostics, the failed ticks, the refused
 solutions, the CoM error integral and the cascade's warm starts (`WarmStartTable`), so two
-Contexts of one Diagram simulate independently. The controller plant's Context, the solver's programs and the task rows
-stay in the system as working space: each tick overwrites them from its inputs before reading.
+Contexts of one Diagram simulate independently. The controller plant's Context, the solver's
+programs and the task rows stay in the system as working space: each tick overwrites them from
+its inputs before reading.
 """
 
 

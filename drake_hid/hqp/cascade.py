@@ -14,8 +14,8 @@ Shortcuts, each exact:
 - Deferral: a level with inequalities is assumed to reach zero slack together with its own
   least-squares equality optimum. It is passed down with its equalities taken in closed form and
   its inequalities as hard rows (slack 0). The assumption holds iff the set
-  {least-squares optima} ∩ {its rows at slack 0} ∩ {inherited rows} is not empty; then that set is
-  exactly the level's optimal set (its objective sits at its lower bound). Any later y that meets
+  {least-squares optima} ∩ {its rows at slack 0} ∩ {inherited rows} is not empty; then that set
+  is exactly the level's optimal set (its objective sits at its lower bound). Any later y that meets
   all rows proves the set non-empty ("deferred" confirmed). A later QP that OSQP finds infeasible
   (or fails, or whose result violates the rows), or a final y that violates them, means some
   unconfirmed deferred level was wrong: the cascade returns to the latest one, solves it as a QP
@@ -26,6 +26,10 @@ Shortcuts, each exact:
   inherited rows; then the level's constrained optimum is its unconstrained one and the two
   optimal sets coincide. It is proven, or sent back to a QP, exactly as above. (On single
   support this took the motion level's QP from every tick to 6 % of them.)
+
+All of these but the QPs run, over all levels at once, in one compiled kernel
+(`closed_form.py`) that makes the same decisions with the same rounding; where a tick needs a QP
+or a backtrack, `CascadeSolver.solve` solves it by the Python path below from the start.
 """
 
 from __future__ import annotations
@@ -400,6 +404,8 @@ class CascadeSolver:
         self._use_kernel = self.options.use_closed_form and self.options.defer_inequalities
         # The last levels' arrays and the kernel's arguments made of them (_kernel_arguments).
         self._kernel_kept = None
+        # How many solves in a row needed a QP (a timing hint: see solve).
+        self._qp_run = 0
 
     def forget_warm_starts(self) -> None:
         """Drops every level's previous solution, so that the next call starts cold (a new
@@ -425,10 +431,15 @@ class CascadeSolver:
                 (unless options.raise_on_failure is False).
         """
         start = time.perf_counter()
-        if self._use_kernel:
+        # (After two solves in a row that needed a QP, the next ones skip the kernel until one
+        # needs none: QP ticks come in runs, single support's for instance, and the kernel's
+        # attempt before each is lost time. Either path gives the same solution.)
+        if self._use_kernel and self._qp_run < 2:
             solution = self._solve_closed_form(levels, start)
             if solution is not None:
+                self._qp_run = 0
                 return solution
+        run, self._qp_run = self._qp_run, self._qp_run + 1
         records = self._start(levels)
         num_levels = len(records)
         tolerance = self.options.violation_tolerance
@@ -488,6 +499,10 @@ class CascadeSolver:
             record.null_space_dim = Z.shape[1]
             record.time_s += time.perf_counter() - level_start
             k += 1
+        if not any(record.status in ("qp", "failed") for record in records):
+            self._qp_run = 0
+        else:
+            self._qp_run = run + 1
         return HqpSolution(y=y, levels=_level_solutions(levels, records, y), success=success,
                            solve_time_s=time.perf_counter() - start)
 

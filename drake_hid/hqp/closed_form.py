@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import time
 
 import llvmlite.binding as llvm
 import numpy as np
@@ -49,7 +50,8 @@ llvm.add_symbol("drake_hid_clock_gettime",
                 ctypes.cast(ctypes.CDLL(None).clock_gettime, ctypes.c_void_p).value)
 _clock_gettime = types.ExternalFunction("drake_hid_clock_gettime",
                                         types.int32(types.int32, types.voidptr))
-_CLOCK_MONOTONIC = 1  # Linux's, what time.perf_counter reads
+# The platform's monotonic clock (what time.perf_counter reads on Linux).
+_CLOCK_MONOTONIC = time.CLOCK_MONOTONIC
 
 
 @kernel
