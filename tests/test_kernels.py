@@ -1,15 +1,16 @@
-"""The compiled kernels (drake_hid.control.kernels, drake_hid.robot.kernels, drake_hid.tasks.kernels,
-drake_hid.hqp.kernels)
-against the numpy expressions of what their docstrings say they compute, on random inputs, to
-1e-12 relative (their summation order differs from BLAS's); and NaN reported, not dropped."""
+"""The compiled kernels (drake_hid.control.kernels, drake_hid.robot.kernels,
+drake_hid.tasks.kernels, drake_hid.hqp.kernels, drake_hid.geometry.kernels) against the numpy
+expressions of what their docstrings say they compute, on random inputs, to 1e-12 relative
+(their summation order differs from BLAS's) or bitwise where they call numpy's BLAS routine or
+take maxima; and NaN reported, not dropped."""
 
 import math
 
 import numpy as np
 import pytest
 
-from drake_hid.control.kernels import (contact_checks, max_abs_affine, newton_euler_residual,
-                                       torque_limit_excess)
+from drake_hid.control.kernels import (contact_checks, level_diagnostics, max_abs_affine,
+                                       newton_euler_residual, torque_limit_excess)
 from drake_hid.hqp.kernels import level_squared_norms, max_excess, squared_row_norm_range
 from drake_hid.robot.kernels import centroidal_momentum
 from drake_hid.robot.quantities import skew
@@ -176,3 +177,68 @@ def test_row_norms_and_excess_report_nan_and_skip_zero_rows():
     assert math.isnan(newton_euler_residual(np.full((NV, NV), np.nan), np.zeros(NV),
                                             np.zeros((NV, NW)), np.ones(NV + NW), NV, NV,
                                             residual))
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_level_diagnostics_equal_the_reduceat_expressions(seed):
+    """Bitwise (tolerance 0): the kernel takes maxima, which round nothing."""
+    rng = np.random.default_rng(seed)
+    v, w = np.maximum(0.0, rng.normal(size=9)), rng.normal(size=7)
+    ineq_starts, eq_starts = np.array([0, 4, 4, 6]), np.array([0, 3])
+    ineq_targets, eq_targets = np.array([0, 2, 4, 6]), np.array([1, 5])
+    d, expected_d = rng.normal(size=(2, 12))
+    expected_d[:] = d
+    slacks, expected_slacks = np.zeros(8), np.zeros(8)
+    code, previous = int(rng.integers(0, 5)), float(rng.integers(0, 5))
+    d[5 + 3] = expected_d[5 + 3] = previous
+    level_diagnostics(v, w, ineq_starts, ineq_targets, eq_starts, eq_targets, slacks, d, 5,
+                      1e-5, code, 7)
+    per_task = np.maximum.reduceat(v, ineq_starts)
+    expected_slacks[ineq_targets] = per_task
+    expected_d[5] = max(expected_d[5], per_task.max())
+    per_task = np.maximum.reduceat(np.abs(w), eq_starts)
+    expected_slacks[eq_targets] = per_task
+    expected_d[6] = max(expected_d[6], per_task.max())
+    expected_d[7] += 1e-5
+    expected_d[8] = code if code in (1, 4) or previous not in (1, 4) else previous
+    expected_d[9] += 7
+    assert np.array_equal(slacks, expected_slacks) and np.array_equal(d, expected_d)
+
+
+def test_rotation_error_into_is_rotation_error_bitwise():
+    """Tolerance 0: the same product (numpy's BLAS routine) and the same scalar steps; for a
+    pose matrix's rotation block in either memory order, as the robot's poses are."""
+    from scipy.spatial.transform import Rotation
+
+    from drake_hid.geometry.kernels import rotation_error_into
+    from drake_hid.geometry.orientation import rotation_error
+    out = np.zeros(3)
+    for seed in range(200):
+        R_desired = Rotation.random(random_state=seed).as_matrix()
+        X = np.eye(4, order="F")
+        angle = 10.0 ** RNG.uniform(-14, 0.5)
+        X[:3, :3] = Rotation.from_rotvec(angle * RNG.normal(size=3)).as_matrix() @ R_desired
+        for pose in (X, np.ascontiguousarray(X)):
+            rotation_error_into(R_desired, pose[:3, :3], out)
+            assert np.array_equal(out, rotation_error(R_desired, pose[:3, :3]))
+
+
+def test_all_finite():
+    from drake_hid.geometry.kernels import all_finite
+    vector = RNG.normal(size=9)
+    assert all_finite(vector) and all_finite(np.full(3, 1e308))
+    for bad in (np.nan, np.inf, -np.inf):
+        vector[4] = bad
+        assert not all_finite(vector)
+
+
+def test_actuated_torques_into_is_the_numpy_expression_bitwise():
+    """Tolerance 0: the products are numpy's BLAS routines on the same layouts (M in Fortran
+    order, as pydrake returns it)."""
+    from drake_hid.robot.kernels import actuated_torques_into
+    M = np.asfortranarray(RNG.normal(size=(NV, NV)))
+    h, y, Jc_T = RNG.normal(size=NV), RNG.normal(size=NV + NW), RNG.normal(size=(NV, NW))
+    actuated = np.arange(6, NV)
+    out = np.zeros(NV - 6)
+    actuated_torques_into(M, h, Jc_T, y, NV, actuated, out)
+    assert np.array_equal(out, (M @ y[:NV] + h - Jc_T @ y[NV:])[actuated])

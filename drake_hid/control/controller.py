@@ -11,8 +11,9 @@ without sampled ports they reach the plant one tick later, as on hardware.
 What a tick leaves for the next lives in the Context, in one discrete state group: the held
 torques (what the `actuation` port reads), the diagnostics, the failed ticks, the refused
 solutions, the CoM error integral and the cascade's warm starts (`WarmStartTable`), so two
-Contexts of one Diagram simulate independently. The controller plant's Context, the solver's programs and the task rows
-stay in the system as working space: each tick overwrites them from its inputs before reading.
+Contexts of one Diagram simulate independently. The controller plant's Context, the solver's
+programs and the task rows stay in the system as working space: each tick overwrites them from
+its inputs before reading.
 """
 
 
@@ -27,9 +28,10 @@ from pydrake.systems.framework import EventStatus, LeafSystem, SystemScalarConve
 
 from drake_hid.control.faults import FaultsConfig, SolverFaults
 from drake_hid.control.hierarchy import HierarchyAssembly, LevelConfig, check_task_config
-from drake_hid.control.kernels import (contact_checks, max_abs_affine, newton_euler_residual,
-                               torque_limit_excess)
+from drake_hid.control.kernels import (contact_checks, level_diagnostics, max_abs_affine,
+                                       newton_euler_residual, torque_limit_excess)
 from drake_hid.errors import DrakeHidError, HqpError, ScenarioError, SignalError
+from drake_hid.geometry.kernels import all_finite
 from drake_hid.hqp import CascadeOptions, CascadeSolver
 from drake_hid.robot.quantities import RobotQuantities
 from drake_hid.tasks import CenterOfPressure, Friction
@@ -398,6 +400,10 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
                 targets = np.array([2 * index[id(t)] + offset for t in having], dtype=int)
                 segments.append((starts, targets))
             self._task_segments.append(segments)
+        # The same per cascade level with where its scenario level's diagnostics start.
+        self._level_segments = [
+            (DiagnosticsLayout.PER_LEVEL * k, *ineq, *eq)
+            for k, (ineq, eq) in zip(self.hierarchy.cascade_owner, self._task_segments)]
         self.reference_layout = ReferenceLayout(self.layout.num_feet)
 
         # Checks of the solution use the scenario's own friction and CoP numbers.
@@ -513,9 +519,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         """
         start = time.perf_counter()
         robot, inputs = self.robot, self.inputs
-        # (A sum is finite unless an entry is not, or finite entries overflow it.)
-        if refs.shape != (self.reference_layout.size,) or (
-                not math.isfinite(refs.sum()) and not np.all(np.isfinite(refs))):
+        if refs.shape != (self.reference_layout.size,) or not all_finite(refs):
             raise SignalError(
                 f"references must be {self.reference_layout.size} finite numbers, got {refs}")
         robot.update(x)
@@ -608,21 +612,11 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         # largest slack and residual, the summed time and iterations, and QP if any was one.
         # Each task's largest slack and residual first (its rows tile the level's), the
         # level's as the largest of its tasks'.
-        for level, k, ((ineq_starts, ineq_targets), (eq_starts, eq_targets)) in zip(
-                solution.levels, self.hierarchy.cascade_owner, self._task_segments):
-            base = lay.PER_LEVEL * k
-            if ineq_starts.size:
-                per_task = np.maximum.reduceat(level.v, ineq_starts)
-                task_slacks[ineq_targets] = per_task
-                d[base] = max(d[base], per_task.max())
-            if eq_starts.size:
-                per_task = np.maximum.reduceat(np.abs(level.w), eq_starts)
-                task_slacks[eq_targets] = per_task
-                d[base + 1] = max(d[base + 1], per_task.max())
-            d[base + 2] += level.solve_time_s
-            code = LEVEL_STATUS_CODES.get(level.status, 4)
-            d[base + 3] = code if code in (1, 4) or d[base + 3] not in (1, 4) else d[base + 3]
-            d[base + 4] += level.iterations
+        for level, (base, ineq_starts, ineq_targets, eq_starts, eq_targets) in zip(
+                solution.levels, self._level_segments):
+            level_diagnostics(level.v, level.w, ineq_starts, ineq_targets, eq_starts,
+                              eq_targets, task_slacks, d, base, level.solve_time_s,
+                              LEVEL_STATUS_CODES.get(level.status, 4), level.iterations)
         wrenches = y[self.layout.wrenches]
         d[lay.wrenches] = wrenches
         # computed by the solution check (check_solution) at this y

@@ -14,8 +14,8 @@ Shortcuts, each exact:
 - Deferral: a level with inequalities is assumed to reach zero slack together with its own
   least-squares equality optimum. It is passed down with its equalities taken in closed form and
   its inequalities as hard rows (slack 0). The assumption holds iff the set
-  {least-squares optima} ∩ {its rows at slack 0} ∩ {inherited rows} is not empty; then that set is
-  exactly the level's optimal set (its objective sits at its lower bound). Any later y that meets
+  {least-squares optima} ∩ {its rows at slack 0} ∩ {inherited rows} is not empty; then that set
+  is exactly the level's optimal set (its objective sits at its lower bound). Any later y that meets
   all rows proves the set non-empty ("deferred" confirmed). A later QP that OSQP finds infeasible
   (or fails, or whose result violates the rows), or a final y that violates them, means some
   unconfirmed deferred level was wrong: the cascade returns to the latest one, solves it as a QP
@@ -26,6 +26,10 @@ Shortcuts, each exact:
   inherited rows; then the level's constrained optimum is its unconstrained one and the two
   optimal sets coincide. It is proven, or sent back to a QP, exactly as above. (On single
   support this took the motion level's QP from every tick to 6 % of them.)
+
+All of these but the QPs run, over all levels at once, in one compiled kernel
+(`closed_form.py`) that makes the same decisions with the same rounding; where a tick needs a QP
+or a backtrack, `CascadeSolver.solve` solves it by the Python path below from the start.
 """
 
 import time
@@ -37,6 +41,8 @@ import numpy as np
 from pydrake.solvers import ClarabelSolver, OsqpSolver, SolutionResult, SolverOptions
 
 from drake_hid.errors import HqpError, ScenarioError
+from drake_hid.hqp.closed_form import (KERNEL_LEVELS, SOLVED, STATUS_NAMES,
+                                       closed_form_cascade)
 from drake_hid.hqp.factor import NormalEquations, full_row_rank, well_conditioned_normal_equations
 from drake_hid.hqp.kernels import max_excess
 from drake_hid.hqp.level import HqpSolution, Level, LevelSolution
@@ -414,6 +420,14 @@ class CascadeSolver:
         self._no_rows = _stack([], self.num_variables)
         # One _LevelRecord per level, kept from call to call.
         self._records: list[_LevelRecord] = []
+        # The compiled closed-form path takes every solve first where the options let each
+        # level be taken in closed form or deferred (its decisions are those of the Python
+        # path, which takes over where it ends).
+        self._use_kernel = self.options.use_closed_form and self.options.defer_inequalities
+        # The last levels' arrays and the kernel's arguments made of them (_kernel_arguments).
+        self._kernel_kept = None
+        # How many solves in a row needed a QP (a timing hint: see solve).
+        self._qp_run = 0
 
     def forget_warm_starts(self) -> None:
         """Drops every level's previous solution, so that the next call starts cold (a new
@@ -439,6 +453,15 @@ class CascadeSolver:
                 (unless options.raise_on_failure is False).
         """
         start = time.perf_counter()
+        # (After two solves in a row that needed a QP, the next ones skip the kernel until one
+        # needs none: QP ticks come in runs, single support's for instance, and the kernel's
+        # attempt before each is lost time. Either path gives the same solution.)
+        if self._use_kernel and self._qp_run < 2:
+            solution = self._solve_closed_form(levels, start)
+            if solution is not None:
+                self._qp_run = 0
+                return solution
+        run, self._qp_run = self._qp_run, self._qp_run + 1
         records = self._start(levels)
         num_levels = len(records)
         tolerance = self.options.violation_bound()
@@ -498,8 +521,84 @@ class CascadeSolver:
             record.null_space_dim = Z.shape[1]
             record.time_s += time.perf_counter() - level_start
             k += 1
+        if not any(record.status in ("qp", "failed") for record in records):
+            self._qp_run = 0
+        else:
+            self._qp_run = run + 1
         return HqpSolution(y=y, levels=_level_solutions(levels, records, y), success=success,
                            solve_time_s=time.perf_counter() - start)
+
+    def _solve_closed_form(self, levels, start):
+        """The cascade by the compiled closed-form path (`closed_form.py`), or None where it
+        ends before the last level (a QP, an unproven deferral, rows the Python path must
+        check or rescale, arrays the kernel does not take): then `solve` goes on by its Python
+        path, from the start."""
+        arguments = self._kernel_arguments(levels)
+        if arguments is None:
+            return None
+        rows, statuses, null_space_dims, times = arguments
+        num_levels = len(levels)
+        options = self.options
+        try:
+            code, values = closed_form_cascade(
+                *rows, num_levels, self.num_variables, *options.row_norm_range,
+                options.rank_tolerance, options.feasibility_tolerance,
+                options.violation_tolerance, options.defer_equalities, statuses,
+                null_space_dims, times)
+        except np.linalg.LinAlgError:
+            return None  # (an eigenvalue or SVD iteration that did not converge)
+        if code != SOLVED:
+            return None
+        solutions = []
+        n = offset = self.num_variables
+        for level, A, B, status, dim, time_s in zip(levels, rows[0], rows[2], statuses.tolist(),
+                                                     null_space_dims.tolist(), times.tolist()):
+            v_end = offset + A.shape[0]
+            w_end = v_end + B.shape[0]
+            solutions.append(LevelSolution(
+                name=level.name, v=values[offset:v_end], w=values[v_end:w_end],
+                status=STATUS_NAMES[status], solve_time_s=time_s, iterations=0,
+                null_space_dim=dim))
+            offset = w_end
+        return HqpSolution(y=values[:n], levels=solutions, success=True,
+                           solve_time_s=time.perf_counter() - start)
+
+    def _kernel_arguments(self, levels):
+        """The kernel's rows (four tuples of KERNEL_LEVELS entries: V A, V a, W B, W b per
+        level, then empty levels) and its output arrays, or None if the levels are more than
+        it takes or an array is not a writeable C-ordered float array. Kept while the same
+        levels hold the same arrays without weights (a controller rewrites them in place)."""
+        kept = self._kernel_kept
+        if kept is not None and len(levels) == len(kept[0]):
+            for level, old, arrays in zip(levels, kept[0], kept[1]):
+                if not (level is old and level.A is arrays[0] and level.a is arrays[1]
+                        and level.B is arrays[2] and level.b is arrays[3]
+                        and level.weights_ineq is None and level.weights_eq is None):
+                    break
+            else:
+                return kept[2]
+        n = self.num_variables
+        num_levels = len(levels)
+        if not 0 < num_levels <= KERNEL_LEVELS:
+            return None
+        rows = []
+        for level in levels:
+            if level.num_columns not in (None, n):
+                return None  # (the Python path raises)
+            rows.append(level.weighted_inequalities(n) + level.weighted_equalities(n))
+        for arrays in rows:
+            for array in arrays:
+                flags = array.flags
+                if not (flags.c_contiguous and flags.writeable and array.dtype == np.float64):
+                    return None
+        padding = KERNEL_LEVELS - num_levels
+        arguments = (tuple(tuple(arrays[kind] for arrays in rows)
+                           + (self._no_rows[kind % 2],) * padding for kind in range(4)),
+                     np.zeros(num_levels, dtype=np.int64),
+                     np.zeros(num_levels, dtype=np.int64), np.zeros(num_levels))
+        sources = [(level.A, level.a, level.B, level.b) for level in levels]
+        self._kernel_kept = (list(levels), sources, arguments)
+        return arguments
 
     def _start(self, levels):
         """The levels' records, reset, with this call's rows (checked: the columns, NaN or inf
