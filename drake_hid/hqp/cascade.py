@@ -543,7 +543,7 @@ class CascadeSolver:
             code, values = closed_form_cascade(
                 *rows, num_levels, self.num_variables, *options.row_norm_range,
                 options.rank_tolerance, options.feasibility_tolerance,
-                options.violation_tolerance, options.defer_equalities, statuses,
+                options.violation_bound(), options.defer_equalities, statuses,
                 null_space_dims, times)
         except np.linalg.LinAlgError:
             return None  # (an eigenvalue or SVD iteration that did not converge)
