@@ -6,7 +6,8 @@ then re-solves each with OSQP under several settings, alternated QP by QP, and c
 Clarabel at 1e-11: iterations, time per Solve (median, p99, max), the largest constraint
 violation and the optimality gap (OSQP's cost minus Clarabel's). `current` is what the cascade
 uses (the tolerances of `control.controller.default_solver_options` with
-`hqp.cascade.OSQP_DEFAULTS`); the others name what they change.
+`hqp.cascade.OSQP_DEFAULTS`); the others name what they change (`scaling 0, adaptive_rho_interval
+25` is what the cascade used at ac9b9f0).
 
     python benchmarks/bench_osqp_settings.py [--runs single_support,push_recovery_seed]
         [--duration 3] [--max-qps 400]
@@ -19,7 +20,7 @@ import time
 import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
 
-from bench_controller import stats  # the benchmarks' one distribution line
+from bench_controller import PUSHES, stats  # bench_controller's pushes and distribution line
 from drake_hid.control.controller import default_solver_options
 from drake_hid.hqp import cascade, program
 from drake_hid.sim.scenario import load_scenario
@@ -30,6 +31,8 @@ RUNS = {
     "single_support": ("experiments.yaml", "single_support", "{}"),
     "push_recovery_seed": ("experiments.yaml", "push_recovery", "{loop: seed}"),
     "squat_high": ("experiments.yaml", "squat_high", "{}"),
+    "momentum_balance_pushes": ("scenarios.yaml", "momentum_balance",
+                                f"{{pushes: {PUSHES}}}"),
 }
 # The controller's OSQP settings, and variants: OSQP's own schedule at the tolerances the
 # controller used before, and one setting at a time.
@@ -43,6 +46,8 @@ VARIANTS = {
     "OSQP's own": {**CURRENT, **OSQP_OWN},
     "current, eps 1e-6": {**CURRENT, "eps_abs": 1e-6, "eps_rel": 1e-6},
     "scaling 0 only": {**CURRENT, **OSQP_OWN, "scaling": 0},
+    "scaling 0, adaptive_rho_interval 25": {**CURRENT, "scaling": 0, "adaptive_rho_interval": 25},
+    "scaling 1, adaptive_rho_interval 25": {**CURRENT, "scaling": 1, "adaptive_rho_interval": 25},
     "adaptive_rho_interval 25 only": {**CURRENT, **OSQP_OWN, "adaptive_rho_interval": 25},
 }
 
@@ -125,7 +130,8 @@ def compare(qps):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", default="single_support,push_recovery_seed")
+    parser.add_argument("--runs", default="momentum_balance_pushes,single_support,"
+                                           "push_recovery_seed")
     parser.add_argument("--duration", type=float, default=3.0)
     parser.add_argument("--max-qps", type=int, default=400)
     args = parser.parse_args()

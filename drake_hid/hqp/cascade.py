@@ -61,13 +61,14 @@ OSQP_OPTION_NAMES = (
     "rho", "rho_is_vec", "scaled_termination", "scaling", "sigma", "time_limit", "verbose",
     "warm_starting",
 )
-# OSQP settings the cascade uses unless `CascadeOptions.osqp_options` names them: no Ruiz
-# scaling (the cascade's rows reach OSQP at unit norm, and equilibrating them again slows ADMM
-# down) and rho adapted every 25 iterations, OSQP's termination-check interval, instead of on
-# OSQP's own schedule. On the QPs of single_support and of push_recovery on the seed's loop, OSQP
-# then needs about half the iterations, with the same violations and optimality gaps against
-# Clarabel (`python benchmarks/bench_osqp_settings.py`, docs/performance.md).
-OSQP_DEFAULTS = {"scaling": 0, "adaptive_rho_interval": 25}
+# OSQP settings the cascade uses unless `CascadeOptions.osqp_options` names them: one pass of
+# Ruiz scaling instead of ten (the cascade's rows reach OSQP at unit norm already) and rho
+# adapted every 25 iterations, OSQP's termination-check interval, instead of on OSQP's own
+# schedule. On the QPs of momentum_balance with pushes, single_support and push_recovery on the
+# seed's loop OSQP then needs 50 / 150 / 125 iterations at the median instead of 150 / 225 /
+# 288, at the controller's tolerances (`python benchmarks/bench_osqp_settings.py`,
+# docs/performance.md). Without scaling, some of momentum_balance's QPs do not converge.
+OSQP_DEFAULTS = {"scaling": 1, "adaptive_rho_interval": 25}
 
 
 @dataclass
