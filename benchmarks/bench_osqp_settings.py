@@ -9,8 +9,8 @@ uses (the tolerances of `control.controller.default_solver_options` with
 `hqp.cascade.OSQP_DEFAULTS`); the others name what they change (`scaling 0, adaptive_rho_interval
 25` is what the cascade used at ac9b9f0).
 
-    python benchmarks/bench_osqp_settings.py [--runs single_support,push_recovery_seed]
-        [--duration 3] [--max-qps 400]
+    python benchmarks/bench_osqp_settings.py [--duration 3] [--max-qps 400]
+        [--runs momentum_balance_pushes,single_support,push_recovery_seed]
 """
 
 import argparse
