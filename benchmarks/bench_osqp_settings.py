@@ -5,9 +5,8 @@ constraint matrix and bounds as `LevelProgram` holds them, and the warm start it
 then re-solves each with OSQP under several settings, alternated QP by QP, and compares with
 Clarabel at 1e-11: iterations, time per Solve (median, p99, max), the largest constraint
 violation and the optimality gap (OSQP's cost minus Clarabel's). `current` is what the cascade
-uses (the tolerances of `control.controller.default_solver_options` with
-`hqp.cascade.OSQP_DEFAULTS`); the others name what they change (`scaling 0, adaptive_rho_interval
-25` is what the cascade used at ac9b9f0).
+uses (OSQP's own schedule at the tolerances of `control.controller.default_solver_options`);
+the others name what they change from it.
 
     python benchmarks/bench_osqp_settings.py [--duration 3] [--max-qps 400]
         [--runs momentum_balance_pushes,single_support,push_recovery_seed]
@@ -22,7 +21,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, Sol
 
 from bench_controller import PUSHES, stats  # bench_controller's pushes and distribution line
 from drake_hid.control.controller import default_solver_options
-from drake_hid.hqp import cascade, program
+from drake_hid.hqp import program
 from drake_hid.sim.scenario import load_scenario
 from drake_hid.sim.simulation import run_scenario
 
@@ -34,21 +33,22 @@ RUNS = {
     "momentum_balance_pushes": ("scenarios.yaml", "momentum_balance",
                                 f"{{pushes: {PUSHES}}}"),
 }
-# The controller's OSQP settings, and variants: OSQP's own schedule at the tolerances the
-# controller used before, and one setting at a time.
+# The controller's OSQP settings, and variants of OSQP's schedule (Ruiz scaling passes, rho's
+# adaptation interval) and tolerances.
 SOLVER = default_solver_options()
 CURRENT = {"eps_abs": SOLVER.eps_abs, "eps_rel": SOLVER.eps_rel, "max_iter": SOLVER.max_iter,
-           "polishing": int(SOLVER.polishing), "verbose": 0, **cascade.OSQP_DEFAULTS}
-OSQP_OWN = {"scaling": 10, "adaptive_rho_interval": 0}
+           "polishing": int(SOLVER.polishing), "verbose": 0}
+TIGHTER = {"eps_abs": 5e-7, "eps_rel": 5e-7}
 VARIANTS = {
     "current": CURRENT,
-    "OSQP's own, eps 1e-6": {**CURRENT, **OSQP_OWN, "eps_abs": 1e-6, "eps_rel": 1e-6},
-    "OSQP's own": {**CURRENT, **OSQP_OWN},
-    "current, eps 1e-6": {**CURRENT, "eps_abs": 1e-6, "eps_rel": 1e-6},
-    "scaling 0 only": {**CURRENT, **OSQP_OWN, "scaling": 0},
-    "scaling 0, adaptive_rho_interval 25": {**CURRENT, "scaling": 0, "adaptive_rho_interval": 25},
-    "scaling 1, adaptive_rho_interval 25": {**CURRENT, "scaling": 1, "adaptive_rho_interval": 25},
-    "adaptive_rho_interval 25 only": {**CURRENT, **OSQP_OWN, "adaptive_rho_interval": 25},
+    "eps 5e-7": {**CURRENT, **TIGHTER},
+    "scaling 0": {**CURRENT, "scaling": 0},
+    "adaptive_rho_interval 25": {**CURRENT, "adaptive_rho_interval": 25},
+    "scaling 0, interval 25": {**CURRENT, "scaling": 0, "adaptive_rho_interval": 25},
+    "scaling 0, interval 25, eps 5e-7": {**CURRENT, **TIGHTER, "scaling": 0,
+                                         "adaptive_rho_interval": 25},
+    "scaling 1, interval 25, eps 5e-7": {**CURRENT, **TIGHTER, "scaling": 1,
+                                         "adaptive_rho_interval": 25},
 }
 
 
@@ -147,7 +147,7 @@ def main():
               f"({unreferenced} that Clarabel did not solve are left out of violation and gap)")
         for name, figure in figures.items():
             iterations = np.array(figure["iterations"], float)
-            print(f"  {name:<30} iterations median {np.median(iterations):5.0f} "
+            print(f"  {name:<34} iterations median {np.median(iterations):5.0f} "
                   f"p90 {np.percentile(iterations, 90):5.0f}; undecided {figure['undecided']}; "
                   f"violation max {max(figure['violation']):.1e}; gap "
                   f"[{min(figure['gap']):.1e}, {max(figure['gap']):.1e}]")

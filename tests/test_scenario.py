@@ -50,7 +50,7 @@ def test_the_plant_is_drakes_config_with_the_projects_defaults():
 
 def test_the_controller_solves_with_the_scenarios_cascade_options():
     """`hierarchical_controller.solver` is the CascadeOptions the controller's cascade solves
-    with: the controller's defaults (OSQP eps 5e-7, 1000 iterations, no polishing, violation
+    with: the controller's defaults (OSQP eps 1e-6, 1000 iterations, no polishing, violation
     tolerance max(1e-6, 10 eps_abs)), and a scenario's values, OSQP options included (an int
     stays an int, as OSQP needs)."""
     from drake_hid.control.controller import default_solver_options
@@ -59,7 +59,7 @@ def test_the_controller_solves_with_the_scenarios_cascade_options():
 
     scenario = load_scenario(SCENARIOS, "momentum_balance")
     assert scenario.hierarchical_controller.solver == default_solver_options()
-    assert default_solver_options().violation_bound() == max(1e-6, 10.0 * 5e-7)
+    assert default_solver_options().violation_bound() == max(1e-6, 10.0 * 1e-6)
     assert CascadeOptions().violation_bound() == 1e-6
     text = ("{hierarchical_controller: {solver: {eps_abs: 1e-8, violation_tolerance: 3e-6, "
             "osqp_options: {max_iter: 50, rho: 0.2}}}}")

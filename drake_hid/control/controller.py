@@ -44,10 +44,9 @@ LEVEL_STATUS_CODES = {"closed_form": 0, "qp": 1, "deferred": 2, "skipped": 3, "f
 
 def default_solver_options() -> CascadeOptions:
     """The cascade's options in the controller: CascadeOptions' defaults but for OSQP's
-    tolerances (5e-7: with the cascade's `OSQP_DEFAULTS` they keep its answers within the
-    rows, docs/performance.md), iteration cap (1000) and polishing (off: it prints a line to
-    stdout whenever it finds no active set)."""
-    return CascadeOptions(eps_abs=5e-7, eps_rel=5e-7, max_iter=1000, polishing=False)
+    tolerances (1e-6), iteration cap (1000) and polishing (off: it prints a line to stdout
+    whenever it finds no active set)."""
+    return CascadeOptions(eps_abs=1e-6, eps_rel=1e-6, max_iter=1000, polishing=False)
 
 
 @dataclass

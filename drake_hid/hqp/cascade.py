@@ -61,14 +61,6 @@ OSQP_OPTION_NAMES = (
     "rho", "rho_is_vec", "scaled_termination", "scaling", "sigma", "time_limit", "verbose",
     "warm_starting",
 )
-# OSQP settings the cascade uses unless `CascadeOptions.osqp_options` names them: one pass of
-# Ruiz scaling instead of ten (the cascade's rows reach OSQP at unit norm already) and rho
-# adapted every 25 iterations, OSQP's termination-check interval, instead of on OSQP's own
-# schedule. On the QPs of momentum_balance with pushes, single_support and push_recovery on the
-# seed's loop OSQP then needs 50 / 150 / 125 iterations at the median instead of 150 / 225 /
-# 288, at the controller's tolerances (`python benchmarks/bench_osqp_settings.py`,
-# docs/performance.md). Without scaling, some of momentum_balance's QPs do not converge.
-OSQP_DEFAULTS = {"scaling": 1, "adaptive_rho_interval": 25}
 
 
 @dataclass
@@ -394,7 +386,6 @@ class CascadeSolver:
             "max_iter": int(self.options.max_iter),
             "polishing": int(bool(self.options.polishing)),
             "verbose": 0,
-            **OSQP_DEFAULTS,
         }
         settings.update(self.options.osqp_options)
         for name, value in settings.items():
