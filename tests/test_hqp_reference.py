@@ -13,8 +13,9 @@ ALL_OPTIONS = [
     CascadeOptions(defer_inequalities=True, use_closed_form=True),
     CascadeOptions(defer_inequalities=False, use_closed_form=True),
     CascadeOptions(defer_inequalities=False, use_closed_form=False),
+    CascadeOptions(defer_inequalities=False, use_closed_form=False, active_set=False),
 ]
-OPTION_IDS = ["defer", "no_defer", "force_qp"]
+OPTION_IDS = ["defer", "no_defer", "force_qp", "force_osqp"]
 
 # OSQP eps is 1e-7 and inherited bounds carry feasibility_tolerance 1e-7.
 QP_TOL = 1e-5
@@ -185,7 +186,7 @@ def test_deferred_equality_level_resolved_when_its_least_squares_set_misses_the_
 def test_persistent_solver_reuses_programs_and_matches_fresh_solves():
     """CascadeSolver called repeatedly with changing coefficients of the same shapes builds each
     program once and matches a fresh solve() (to QP_TOL)."""
-    options = CascadeOptions(defer_inequalities=False, use_closed_form=False)
+    options = CascadeOptions(defer_inequalities=False, use_closed_form=False, active_set=False)
     solver = CascadeSolver(3, options)
     rng = np.random.default_rng(3)
     for _ in range(5):
@@ -221,7 +222,7 @@ def test_failed_qp_raises_or_reports_without_nan():
     levels = [Level(A=[[1.0, 1.0], [-1.0, 2.0]], a=[1.0, 3.0], B=[[1.0, -1.0]], b=[5.0],
                     name="hard")]
     options = dict(defer_inequalities=False, use_closed_form=False, max_iter=1, polishing=False,
-                   fallback_to_clarabel=False)
+                   fallback_to_clarabel=False, active_set=False)
     with pytest.raises(HqpError, match="level 'hard'") as info:
         solve(levels, 2, options=CascadeOptions(**options))
     assert info.value.level_name == "hard" and info.value.status

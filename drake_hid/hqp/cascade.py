@@ -41,6 +41,7 @@ import numpy as np
 from pydrake.solvers import ClarabelSolver, OsqpSolver, SolutionResult, SolverOptions
 
 from drake_hid.errors import HqpError, ScenarioError
+from drake_hid.hqp.active_set import MAX_GUESSES, solve_on_active_set
 from drake_hid.hqp.closed_form import (KERNEL_LEVELS, SOLVED, STATUS_NAMES,
                                        closed_form_cascade)
 from drake_hid.hqp.factor import NormalEquations, full_row_rank, well_conditioned_normal_equations
@@ -50,6 +51,9 @@ from drake_hid.hqp.program import LevelProgram
 from drake_hid.hqp.warm_starts import WarmStartTable
 from drake_hid.validation import check_integer, check_number
 
+
+# Every check of a QP solved on its active set (rows of unit scale): far inside OSQP's eps.
+ACTIVE_SET_TOLERANCE = 1e-9
 
 # The OSQP 1.x setting names Drake 1.51's OsqpSolver recognises (it rejects any other name, at
 # the first Solve, with a RuntimeError); integer settings must be Python ints.
@@ -104,6 +108,8 @@ class CascadeOptions:
         polishing: OSQP solution polishing.
         warm_start: Start OSQP from the previous call's solution of the same level, projected onto
             this call's affine set.
+        active_set: Solve a level's QP first on the active set of that start, exactly, with its
+            optimality conditions checked (`active_set.py`); OSQP where they fail.
         raise_on_failure: Raise HqpError when a level cannot be solved; if False, return
             success=False with y from the levels above the failed one.
     """
@@ -126,6 +132,7 @@ class CascadeOptions:
     max_iter: int = 4000
     polishing: bool = True
     warm_start: bool = True
+    active_set: bool = True
     raise_on_failure: bool = True
     # When OSQP stops without a verdict (iteration limit or "solved inaccurate", typical of thin
     # feasible strips between nearly opposite rows), re-solve that level's program with Clarabel.
@@ -405,6 +412,8 @@ class CascadeSolver:
         self.warm_starts = WarmStartTable(self.num_variables)
         # Number of programs built so far (a rebuild counter for tests and benchmarks).
         self.num_programs_built = 0
+        # Number of QPs solved on their active set (`active_set.py`), without OSQP.
+        self.num_active_set_solves = 0
         # The first level's null-space basis; no Z is ever written in place.
         self._identity = np.eye(self.num_variables)
         self._identity.flags.writeable = False
@@ -789,16 +798,12 @@ class CascadeSolver:
         num_ineq = Aw.shape[0]
         num_inherited = G.shape[0]
         key = (k, r, num_ineq, num_inherited)
-        program = self._programs.get(key)
-        if program is None:
-            program = LevelProgram(r, num_ineq, num_inherited)
-            self._programs[key] = program
-            self.num_programs_built += 1
         # Precondition: with E = U S V', u = T z and T = V diag(1 / max(s, floor)) make the
         # Hessian of |E u + e|^2 (nearly) the identity, which a first-order solver such as OSQP
         # needs when the level's rows span several orders of magnitude.
         T = self._preconditioner(E, r)
         Z_T = Z @ T
+        E_T = E @ T
         F = Aw @ Z_T
         f = Aw @ y + aw
         GZ = G @ Z_T
@@ -811,20 +816,43 @@ class CascadeSolver:
         Gy = G @ y
         known_feasible = G.shape[0] == 0 or np.max(Gy - h) <= options.violation_bound()
         h_minus_Gy = (np.maximum(h, Gy) if known_feasible else h) - Gy
-        program.update(E @ T, residual, F, f, GZ, h_minus_Gy, slack_factors)
         # y + Z 0 meets every inherited row, so u = 0 is a feasible start; the previous call's
         # solution projected onto this call's affine set is usually closer.
         z0 = np.zeros(r)
         last_y = self.warm_starts.get(key) if options.warm_start else None
         if last_y is not None:
             z0 = np.linalg.solve(T, Z.T @ (last_y - y))
-        v0 = np.maximum(0.0, F @ z0 + f)
-        if slack_factors is not None:
-            v0 /= slack_factors
-        x, status, iterations, infeasible = program.solve(
-            self._solver, self._solver_options, np.concatenate([z0, v0]), self._fallback)
+        x = None
+        if options.active_set:
+            if slack_factors is None:
+                F_v, f_v = F, f
+            else:
+                F_v, f_v = F / slack_factors[:, None], f / slack_factors
+            x = np.empty(r)
+            guesses = solve_on_active_set(E_T, residual, F_v, f_v, GZ, h_minus_Gy, z0,
+                                          options.rank_tolerance, ACTIVE_SET_TOLERANCE,
+                                          MAX_GUESSES, x)
+            iterations = 0
+            if guesses > 0:
+                self.num_active_set_solves += 1
+            else:
+                x = None
         if x is None:
-            raise _Failure(status, iterations, infeasible)
+            program = self._programs.get(key)
+            if program is None:
+                program = LevelProgram(r, num_ineq, num_inherited)
+                self._programs[key] = program
+                self.num_programs_built += 1
+            program.update(E_T, residual, F, f, GZ, h_minus_Gy, slack_factors)
+            v0 = np.maximum(0.0, F @ z0 + f)
+            if slack_factors is not None:
+                v0 /= slack_factors
+            x, status, iterations, infeasible = program.solve(
+                self._solver, self._solver_options, np.concatenate([z0, v0]), self._fallback)
+            if x is None:
+                raise _Failure(status, iterations, infeasible)
+        else:
+            status = "solved on its active set"
         y_next = y + Z_T @ x[:r]
         excess = max_excess(G, h, y_next)
         if excess > options.violation_bound():
