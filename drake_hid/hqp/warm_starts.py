@@ -3,8 +3,20 @@ its discrete state (and two Contexts of one Diagram warm-start independently).""
 
 import numpy as np
 
+from drake_hid.compiled import kernel
+
 # A program's key: (level, null-space dimension, inequality rows, inherited rows).
 KEY_SIZE = 4
+
+
+@kernel
+def _find_slot(slots, k0, k1, k2, k3):
+    """The first used slot holding key (k0, k1, k2, k3), or -1."""
+    for slot in range(slots.shape[0]):
+        if (slots[slot, 0] == 1.0 and slots[slot, 1] == k0 and slots[slot, 2] == k1
+                and slots[slot, 3] == k2 and slots[slot, 4] == k3):
+            return slot
+    return -1
 
 
 class WarmStartTable:
@@ -36,12 +48,8 @@ class WarmStartTable:
         self.bind(self._own)
 
     def _find(self, key) -> int:
-        slots = self._slots
-        used = slots[:, 0] == 1.0
-        if not used.any():
-            return -1
-        match = np.flatnonzero(used & np.all(slots[:, 1:1 + KEY_SIZE] == key, axis=1))
-        return int(match[0]) if match.size else -1
+        return _find_slot(self._slots, float(key[0]), float(key[1]), float(key[2]),
+                          float(key[3]))
 
     def get(self, key):
         """y of the last solve of program `key`, or None."""
