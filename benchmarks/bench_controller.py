@@ -8,6 +8,7 @@ hierarchy is 0.4 ms (C++, i7-2600 at 3.4 GHz); `--experiment NAME` replays one o
 diagrams/experiments.yaml instead, against its maximum in the seed's table.
 
     python benchmarks/bench_controller.py [--repeats 3] [--experiment squat_high]
+        [--override '{hierarchical_controller: {solver: {active_set: false}}}']
 """
 
 import argparse
@@ -58,14 +59,23 @@ def main():
     parser.add_argument("--experiment", default=None,
                         help="a scenario of diagrams/experiments.yaml instead of momentum_balance "
                              "with pushes (e.g. squat_high, single_support, full_stack_25dof)")
+    parser.add_argument("--override", default="{}",
+                        help="YAML keys over the scenario's (e.g. a solver option to compare)")
     args = parser.parse_args()
+    override = args.override.strip()
+    if not (override.startswith("{") and override.endswith("}")):
+        parser.error(f"--override must be a YAML flow mapping {{...}}, got {args.override!r}")
+    extra = override[1:-1].strip()
+    extra = f", {extra}" if extra else ""
     if args.experiment is None:
-        scenario = load_scenario(SCENARIOS, "momentum_balance",
-                                 f"{{duration_s: {args.duration or 6.5}, pushes: {PUSHES}}}")
+        scenario = load_scenario(
+            SCENARIOS, "momentum_balance",
+            f"{{duration_s: {args.duration or 6.5}, pushes: {PUSHES}{extra}}}")
         seed_max_ms = 0.4
     else:
-        override = f"{{duration_s: {args.duration}}}" if args.duration else "{}"
-        scenario = load_scenario(EXPERIMENTS, args.experiment, override)
+        duration = f"duration_s: {args.duration}" if args.duration else ""
+        joined = ", ".join(part for part in (duration, extra.lstrip(", ")) if part)
+        scenario = load_scenario(EXPERIMENTS, args.experiment, f"{{{joined}}}")
         seed_max_ms = SOLVE_TIME_MAXIMA_MS.get(args.experiment)
     print(f"{args.experiment or 'momentum_balance'}: {scenario.duration_s} s")
     recorded, result = record_ticks(scenario)

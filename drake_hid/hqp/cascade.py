@@ -383,6 +383,8 @@ class CascadeSolver:
                            status="invalid")
         self.num_variables = int(num_variables)
         self.options = options if options is not None else CascadeOptions()
+        # (The options are read once, here: the OSQP settings below too.)
+        self._violation_bound = self.options.violation_bound()
         _warm_up_solvers()
         self._solver = OsqpSolver()
         self._solver_options = SolverOptions()
@@ -465,7 +467,7 @@ class CascadeSolver:
         run, self._qp_run = self._qp_run, self._qp_run + 1
         records = self._start(levels)
         num_levels = len(records)
-        tolerance = self.options.violation_bound()
+        tolerance = self._violation_bound
         # The cascade's state as a level finds it: y, its null space Z, the inherited rows
         # (blocks, and stacked as G y <= h), the unconfirmed deferred levels.
         y, Z, blocks, inherited, pending = (np.zeros(self.num_variables), self._identity, [],
@@ -544,7 +546,7 @@ class CascadeSolver:
             code, values = closed_form_cascade(
                 *rows, num_levels, self.num_variables, *options.row_norm_range,
                 options.rank_tolerance, options.feasibility_tolerance,
-                options.violation_bound(), options.defer_equalities, statuses,
+                self._violation_bound, options.defer_equalities, statuses,
                 null_space_dims, times)
         except np.linalg.LinAlgError:
             return None  # (an eigenvalue or SVD iteration that did not converge)
@@ -814,7 +816,7 @@ class CascadeSolver:
         # by rows held at their optimal slacks can be empty by 1e-9 (both OSQP and Clarabel
         # then call it infeasible, and the tick failed; single support, 2.3-2.8 s).
         Gy = G @ y
-        known_feasible = G.shape[0] == 0 or np.max(Gy - h) <= options.violation_bound()
+        known_feasible = G.shape[0] == 0 or np.max(Gy - h) <= self._violation_bound
         h_minus_Gy = (np.maximum(h, Gy) if known_feasible else h) - Gy
         # y + Z 0 meets every inherited row, so u = 0 is a feasible start; the previous call's
         # solution projected onto this call's affine set is usually closer.
@@ -855,7 +857,7 @@ class CascadeSolver:
             status = "solved on its active set"
         y_next = y + Z_T @ x[:r]
         excess = max_excess(G, h, y_next)
-        if excess > options.violation_bound():
+        if excess > self._violation_bound:
             raise _Failure(f"{status}, but inherited rows violated by {excess:.3g}",
                            iterations, False, max_violation=excess)
         self.warm_starts[key] = y_next
