@@ -13,13 +13,14 @@ import numpy as np
 
 from drake_hid.hqp import CascadeOptions, CascadeSolver, Level
 
-from test_hqp_random import random_problem
+from test_hqp_random import random_problem, reference_objectives
 
 
 def both_paths(levels, n, options=None):
-    """(the kernel's solution or None, the Python path's solution) of one cascade."""
+    """(the kernel's solution or None, the Python path's solution) of one cascade, each by a
+    fresh solver (so that both start without warm starts)."""
+    kernel = CascadeSolver(n, options)._solve_closed_form(levels, 0.0)
     solver = CascadeSolver(n, options)
-    kernel = solver._solve_closed_form(levels, 0.0)
     solver._use_kernel = False
     return kernel, solver.solve(levels)
 
@@ -74,6 +75,30 @@ def test_kernel_equals_the_python_path_on_random_cascades():
                            for level in python.levels)
     # (Most are bitwise equal: see the module docstring for the others.)
     assert solved >= 100 and bitwise >= 0.75 * solved
+
+
+def test_kernel_solves_an_equality_levels_qp_on_its_active_set():
+    """A deferred level of inequalities that the last (equality) level's least-squares step
+    breaks: the kernel solves the last level's QP on its active set, bitwise as the Python path
+    does, with the objectives of the independent lexicographic reference (Clarabel, 1e-6)."""
+    solved = 0
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        n = int(rng.integers(4, 10))
+        levels = [Level(A=rng.normal(size=(n, n)), a=rng.uniform(-1.0, -0.1, size=n),
+                        name="limits"),
+                  Level(B=rng.normal(size=(n + 2, n)), b=5.0 * rng.normal(size=n + 2),
+                        name="task")]
+        kernel, python = both_paths(levels, n)
+        if kernel is None:
+            continue
+        assert [level.status for level in kernel.levels] in (["deferred", "qp"],
+                                                            ["deferred", "closed_form"])
+        solved += kernel.levels[1].status == "qp"
+        assert assert_equal(kernel, python)
+        for ours, reference in zip(kernel.levels, reference_objectives(levels, n)):
+            assert abs(ours.objective - reference) <= 1e-6 * (1.0 + abs(reference))
+    assert solved >= 20
 
 
 def test_kernel_solves_most_equality_cascades():

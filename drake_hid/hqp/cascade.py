@@ -42,7 +42,7 @@ from pydrake.solvers import ClarabelSolver, OsqpSolver, SolutionResult, SolverOp
 
 from drake_hid.errors import HqpError, ScenarioError
 from drake_hid.hqp.active_set import MAX_GUESSES, solve_on_active_set
-from drake_hid.hqp.closed_form import (KERNEL_LEVELS, SOLVED, STATUS_NAMES,
+from drake_hid.hqp.closed_form import (KERNEL_LEVELS, QP, SOLVED, STATUS_NAMES,
                                        closed_form_cascade)
 from drake_hid.hqp.factor import NormalEquations, full_row_rank, well_conditioned_normal_equations
 from drake_hid.hqp.kernels import max_excess
@@ -427,6 +427,9 @@ class CascadeSolver:
         # level be taken in closed form or deferred (its decisions are those of the Python
         # path, which takes over where it ends).
         self._use_kernel = self.options.use_closed_form and self.options.defer_inequalities
+        # The kernel also solves an equality-only level's QP on its active set, where the
+        # Python path would first do the same (its QP unpreconditioned).
+        self._kernel_qps = self.options.active_set and not self.options.precondition
         # The last levels' arrays and the kernel's arguments made of them (_kernel_arguments).
         self._kernel_kept = None
         # How many solves in a row needed a QP (a timing hint: see solve).
@@ -543,15 +546,19 @@ class CascadeSolver:
         num_levels = len(levels)
         options = self.options
         try:
+            table = self.warm_starts
             code, values = closed_form_cascade(
                 *rows, num_levels, self.num_variables, *options.row_norm_range,
                 options.rank_tolerance, options.feasibility_tolerance,
                 self._violation_bound, options.defer_equalities, statuses,
-                null_space_dims, times)
+                null_space_dims, times, self._kernel_qps, ACTIVE_SET_TOLERANCE, MAX_GUESSES,
+                options.warm_start, table.slots, table.cursor)
         except np.linalg.LinAlgError:
             return None  # (an eigenvalue or SVD iteration that did not converge)
         if code != SOLVED:
             return None
+        if self._kernel_qps:
+            self.num_active_set_solves += int(np.count_nonzero(statuses == QP))
         solutions = []
         n = offset = self.num_variables
         for level, A, B, status, dim, time_s in zip(levels, rows[0], rows[2], statuses.tolist(),

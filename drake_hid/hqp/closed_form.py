@@ -26,14 +26,15 @@ import numpy as np
 from numba import types
 
 from drake_hid.compiled import kernel
+from drake_hid.hqp.active_set import solve_on_active_set
 from drake_hid.hqp.factor import CONDITION_LIMIT
 from drake_hid.hqp.kernels import max_excess, squared_norm, squared_row_norm_range
 from drake_hid.hqp.lapack import (address, geqrf, gram, orgqr, potrf_lower, potrs_lower,
                                   trtri_upper, trtrs_upper_transposed)
 
 # Level status codes (the controller's LEVEL_STATUS_CODES).
-CLOSED_FORM, DEFERRED, SKIPPED = 0, 2, 3
-STATUS_NAMES = {CLOSED_FORM: "closed_form", DEFERRED: "deferred", SKIPPED: "skipped"}
+CLOSED_FORM, QP, DEFERRED, SKIPPED = 0, 1, 2, 3
+STATUS_NAMES = {CLOSED_FORM: "closed_form", QP: "qp", DEFERRED: "deferred", SKIPPED: "skipped"}
 # What the kernel returns: solved, or where the Python path must take over.
 SOLVED, ROWS_NEED_PYTHON, NEEDS_QP, DEFERRAL_UNPROVEN = 0, 1, 2, 3
 
@@ -178,9 +179,79 @@ def _z_times_vector(Z, Z_transposed, fortran, x):
 
 
 @kernel
+def _find_warm_start(slots, k, r, num_inherited):
+    """warm_starts.WarmStartTable's slot of program (k, r, 0, num_inherited), or -1."""
+    for slot in range(slots.shape[0]):
+        if (slots[slot, 0] == 1.0 and slots[slot, 1] == k and slots[slot, 2] == r
+                and slots[slot, 3] == 0.0 and slots[slot, 4] == num_inherited):
+            return slot
+    return -1
+
+
+@kernel
+def _store_warm_start(slots, cursor, k, r, num_inherited, y):
+    """WarmStartTable.__setitem__ of program (k, r, 0, num_inherited): y into its slot, else
+    the first unused one, else the one the round-robin cursor names."""
+    slot = _find_warm_start(slots, k, r, num_inherited)
+    if slot < 0:
+        for candidate in range(slots.shape[0]):
+            if slots[candidate, 0] != 1.0:
+                slot = candidate
+                break
+        if slot < 0:
+            slot = int(cursor[0]) % slots.shape[0]
+            cursor[0] = (slot + 1) % slots.shape[0]
+        slots[slot, 0] = 1.0
+        slots[slot, 1] = k
+        slots[slot, 2] = r
+        slots[slot, 3] = 0.0
+        slots[slot, 4] = num_inherited
+    slots[slot, 5:] = y
+
+
+@kernel
+def _equality_level_qp(k, E, residual, Z, Z_transposed, fortran, identity, y, G, h,
+                       violation_tolerance, rank_tolerance, active_set_tolerance,
+                       max_guesses, use_warm_start, slots, cursor):
+    """cascade._solve_qp of an equality-only level on its warm start's active set: y_next, or
+    an empty array where the active set's checks fail or the result breaks an inherited row
+    (the Python path then solves the cascade, with OSQP where it must). The caller stores
+    y_next as the level's warm start once the whole cascade is solved."""
+    n = y.shape[0]
+    # The Python path's Z_T = Z @ I: Z's values, C-ordered.
+    if identity:
+        Z_c = np.eye(n)
+    elif fortran:
+        Z_c = np.ascontiguousarray(Z_transposed.T)
+    else:
+        Z_c = np.ascontiguousarray(Z)
+    r = Z_c.shape[1]
+    GZ = np.dot(G, Z_c)
+    Gy = _matvec(G, y)
+    known_feasible = G.shape[0] == 0 or np.max(Gy - h) <= violation_tolerance
+    c = (np.maximum(h, Gy) if known_feasible else h) - Gy
+    z0 = np.zeros(r)
+    if use_warm_start:
+        slot = _find_warm_start(slots, k, r, G.shape[0])
+        if slot >= 0:
+            z0 = _matvec(np.ascontiguousarray(Z_c.T), slots[slot, 5:] - y)
+    u = np.empty(r)
+    guesses = solve_on_active_set(np.ascontiguousarray(E), residual, np.zeros((0, r)),
+                                  np.zeros(0), GZ, c, z0, rank_tolerance,
+                                  active_set_tolerance, max_guesses, u)
+    if guesses <= 0:
+        return np.zeros(0)
+    y_next = y + _matvec(Z_c, u)
+    if max_excess(G, h, y_next) > violation_tolerance:
+        return np.zeros(0)
+    return y_next
+
+
+@kernel
 def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper, rank_tolerance,
                         feasibility_tolerance, violation_tolerance, defer_equalities,
-                        statuses, null_space_dims, times):
+                        statuses, null_space_dims, times, active_set, active_set_tolerance,
+                        max_guesses, use_warm_start, slots, cursor):
     """The cascade's closed-form path (module docstring), over the levels' weighted rows.
 
     Args:
@@ -191,9 +262,15 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
         lower, upper: CascadeOptions.row_norm_range.
         rank_tolerance, feasibility_tolerance, violation_tolerance: CascadeOptions'.
         defer_equalities: CascadeOptions.defer_equalities.
-        statuses: Out: each level's status code (CLOSED_FORM, DEFERRED, SKIPPED).
+        statuses: Out: each level's status code (CLOSED_FORM, QP, DEFERRED, SKIPPED).
         null_space_dims: Out: the null space each level leaves.
         times: Out: the wall time each level took [s].
+        active_set: Solve an equality-only level's QP on its warm start's active set
+            (`active_set.py`), as the Python path does first, instead of declining.
+        active_set_tolerance, max_guesses: The active-set solve's.
+        use_warm_start: CascadeOptions.warm_start.
+        slots, cursor: The warm-start table's slots and round-robin cursor
+            (`warm_starts.WarmStartTable`), read and written as the Python path does.
 
     Returns:
         (code, values): code SOLVED, or why the Python path must solve the cascade instead
@@ -221,6 +298,13 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
     fortran = False
     identity = True
     num_pending = 0
+    # The QPs solved, whose warm starts are stored once the cascade is solved (so that a
+    # cascade the kernel declines leaves the table as the Python path finds it).
+    num_qps = 0
+    qp_levels = np.zeros(num_levels, dtype=np.int64)
+    qp_null_space_dims = np.zeros(num_levels, dtype=np.int64)
+    qp_inherited = np.zeros(num_levels, dtype=np.int64)
+    qp_solutions = np.zeros((num_levels, n))
     for k in range(num_levels):
         start = _now(timespec)
         A, a, B, b = As[k], a_s[k], Bs[k], bs[k]
@@ -233,6 +317,11 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
         num_ineq, num_eq = A.shape[0], B.shape[0]
         y_next = y
         status = CLOSED_FORM
+        # The null space the level starts from (its QP's, if it needs one).
+        Z_entry, Z_transposed_entry, fortran_entry, identity_entry = (
+            Z, Z_transposed, fortran, identity)
+        E = np.zeros((num_eq, r))
+        residual = np.zeros(num_eq)
         meets_inherited = False
         r_next = r
         if num_eq:
@@ -306,6 +395,20 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
                 meets_inherited = True
             elif defer_equalities and r_next > 0 and k + 1 < num_levels:
                 status = DEFERRED
+            elif active_set:
+                y_next = _equality_level_qp(
+                    k, E, residual, Z_entry, Z_transposed_entry, fortran_entry,
+                    identity_entry, y, G[:num_inherited], h[:num_inherited],
+                    violation_tolerance, rank_tolerance, active_set_tolerance, max_guesses,
+                    use_warm_start, slots, cursor)
+                if y_next.shape[0] == 0:
+                    return NEEDS_QP, np.zeros(0)
+                status = QP
+                qp_levels[num_qps] = k
+                qp_null_space_dims[num_qps] = r
+                qp_inherited[num_qps] = num_inherited
+                qp_solutions[num_qps] = y_next
+                num_qps += 1
             else:
                 return NEEDS_QP, np.zeros(0)
         if num_ineq:
@@ -325,6 +428,9 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
         times[k] = _now(timespec) - start
     if num_pending:
         return DEFERRAL_UNPROVEN, np.zeros(0)
+    for index in range(num_qps):
+        _store_warm_start(slots, cursor, qp_levels[index], qp_null_space_dims[index],
+                          qp_inherited[index], qp_solutions[index])
     values = np.empty(size)
     values[:n] = y
     offset = n

@@ -43,6 +43,16 @@ class WarmStartTable:
         self._values = values
         self._slots = values[:-1].reshape(self.capacity, self.slot_size)
 
+    @property
+    def slots(self) -> np.ndarray:
+        """The slots, (capacity, slot_size), a view of the bound array (for compiled code)."""
+        return self._slots
+
+    @property
+    def cursor(self) -> np.ndarray:
+        """The round-robin cursor, (1,), a view of the bound array."""
+        return self._values[-1:]
+
     def unbind(self) -> None:
         """Back to the table's own array."""
         self.bind(self._own)
