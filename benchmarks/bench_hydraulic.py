@@ -26,8 +26,8 @@ from drake_hid.sim.simulation import run_scenario
 SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
 VARIANTS = {
     "ideal": "{}",
-    "hydraulic": "{actuator: hydraulic}",
-    "hydraulic+sensors": "{actuator: hydraulic, sensors: {enabled: true}}",
+    "hydraulic": "{actuator: !Hydraulic {}}",
+    "hydraulic+sensors": "{actuator: !Hydraulic {}, sensors: {enabled: true}}",
 }
 
 

@@ -37,11 +37,11 @@ from drake_hid.sim.scenario import load_scenario
 from drake_hid.sim.simulation import run_scenario
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-FULL = "{actuator: hydraulic, sensors: {enabled: true}, estimator: {enabled: true}}"
+FULL = "{actuator: !Hydraulic {}, sensors: {enabled: true}, estimator: {enabled: true}}"
 LOOPS = {
     "momentum_balance ideal": ("scenarios.yaml", "momentum_balance", "{}"),
     "push_recovery ideal": ("experiments.yaml", "push_recovery", "{}"),
-    "push_recovery hydraulic": ("experiments.yaml", "push_recovery", "{actuator: hydraulic}"),
+    "push_recovery hydraulic": ("experiments.yaml", "push_recovery", "{actuator: !Hydraulic {}}"),
     "push_recovery hydraulic+sensors+estimator": ("experiments.yaml", "push_recovery", FULL),
 }
 

@@ -52,11 +52,12 @@ push_recovery:
 
 # The seed's torque-tracking test (Boaventura et al. 2012): the knee of a fixed-base leg, shank
 # and foot as load, commanded a 15 Hz sine of 5 N m through its hydraulic force loop. Turn
-# velocity compensation off with --scenario_text "{hydraulic: {velocity_compensation: false}}".
+# velocity compensation off with
+# --scenario_text "{actuator: !Hydraulic {velocity_compensation: false}}".
 torque_tracking_15hz:
   description: "hydraulic knee, 15 Hz / 5 N m sine torque"
   duration_s: 1.0
-  actuator: hydraulic
+  actuator: !Hydraulic {}
   torque_bench:
     enabled: true
     joint: L_KFE

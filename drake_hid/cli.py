@@ -200,7 +200,8 @@ def command_list(args) -> int:
             what = f"hierarchical, levels {' | '.join(levels)}"
         else:
             what = scenario.controller
-        print(f"{name}: {scenario.duration_s:g} s, {scenario.actuator} actuators, {what}"
+        actuator = type(scenario.actuator).__name__.lower()
+        print(f"{name}: {scenario.duration_s:g} s, {actuator} actuators, {what}"
               + "".join(f"\n    {line}" for line in scenario.description.splitlines()))
     return 2 if bad else 0
 

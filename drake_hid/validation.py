@@ -2,6 +2,7 @@
 valid, and raises ScenarioError before anything runs."""
 
 import math
+import typing
 
 from drake_hid.errors import ScenarioError
 
@@ -29,3 +30,13 @@ def check_one_of(key: str, value, valid) -> None:
     """`value` is one of `valid`."""
     if value not in valid:
         raise ScenarioError(f"{key} must be one of {list(valid)}, got {value!r}")
+
+
+def check_member(key: str, value, union) -> None:
+    """`value` is an instance of one of the tagged union `union`'s classes (a Python caller may
+    pass anything where YAML gives only its tags)."""
+    options = typing.get_args(union)
+    if type(value) not in options:
+        tags = ", ".join(f"!{option.__name__} {{...}}" for option in options)
+        raise ScenarioError(f"{key} must be one of {tags} ({', '.join(o.__name__ for o in options)}"
+                            f" in Python), got {value!r}")

@@ -4,7 +4,7 @@ swapped to the ideal side one at a time (actuators, state, delay, sensor noise).
 For every push given (by default the falls of a push table's PD runs on the seed's loop), the
 runs are the seed's loop (`loop: seed`) and, one part changed each:
 
-    actuator ideal      actuator: ideal (torques straight to the plant)
+    actuator ideal      actuator: !Ideal {} (torques straight to the plant)
     state true          estimator: {enabled: false} (the controller reads the plant's state)
     delay 0             delay_ticks: 0 (the controller reads the state of its own tick)
     noise off           every sensor's noise and bias 0 (encoder quantisation kept)
@@ -38,7 +38,7 @@ NOISE_OFF = {"sensors": {
             "accelerometer_bias": []}}}
 SWAPS = {
     "seed loop": {},
-    "actuator ideal": {"actuator": "ideal"},
+    "actuator ideal": {"actuator": {"_tag": "!Ideal"}},
     "state true": {"estimator": {"enabled": False}},
     "delay 0": {"delay_ticks": 0},
     "noise off": NOISE_OFF,

@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from drake_hid.actuators.hydraulic import (  # noqa: E402
-    HydraulicActuatorConfig, HydraulicSettings, sarcos_joint_config)
+    HydraulicActuatorConfig, Hydraulic, sarcos_joint_config)
 from drake_hid.actuators.torque_bench import (  # noqa: E402
     BenchRun, TorqueBenchConfig, run_torque_bench)
 from drake_hid.actuators.tuning import TunedActuatorGains  # noqa: E402
@@ -39,7 +39,7 @@ def main():
         config = TorqueBenchConfig(joint=args.joint, frequency_hz=args.frequency,
                                    amplitude_nm=args.amplitude)
         result = run_torque_bench(config, BenchRun(
-            actuator=actuator, hydraulic=HydraulicSettings(velocity_compensation=compensation)))
+            actuator=actuator, hydraulic=Hydraulic(velocity_compensation=compensation)))
         label = "with" if compensation else "without"
         print(f"{label} velocity compensation: torque_amplitude_ratio "
               f"{result.amplitude_ratio:.3f}, torque_phase_lag_deg {result.phase_lag_deg:.1f}, "

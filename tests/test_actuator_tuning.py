@@ -147,6 +147,6 @@ def test_tuned_knee_gains_do_not_degrade_the_15hz_bench(tmp_path):
                                           text)).summary
 
     hand = bench("{}")
-    with_tuned = bench(f"{{hydraulic: {{gains_file: '{path}'}}}}")
+    with_tuned = bench(f"{{actuator: !Hydraulic {{gains_file: '{path}'}}}}")
     assert with_tuned["torque_rms_error_nm"] <= 1.05 * hand["torque_rms_error_nm"]
     assert abs(with_tuned["torque_amplitude_ratio"] - 1.0) <= 0.1

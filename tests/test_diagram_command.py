@@ -146,7 +146,8 @@ def test_list_names_every_scenario_of_a_file_with_its_levels(name):
     assert [line.split(":")[0] for line in heads] == names
     for line, scenario_name in zip(heads, names):
         scenario = load_scenario(path, scenario_name)
-        assert f": {scenario.duration_s:g} s, {scenario.actuator} actuators" in line
+        actuator = type(scenario.actuator).__name__.lower()
+        assert f": {scenario.duration_s:g} s, {actuator} actuators" in line
         if scenario.controller == "hierarchical" and not scenario.torque_bench.enabled:
             assert line.endswith(" | ".join(level.name for level in
                                             scenario.hierarchical_controller.levels))

@@ -38,7 +38,7 @@ def test_momentum_balance_on_the_estimate_hydraulic():
     """Hydraulic actuators on the estimate: momentum_balance stands 10 s with the CoM within
     1 cm of its reference (measured 5.4 mm max)."""
     scenario = load_scenario("diagrams/scenarios.yaml", "momentum_balance",
-                             "{" + ESTIMATED + ", actuator: hydraulic}")
+                             "{" + ESTIMATED + ", actuator: !Hydraulic {}}")
     summary = run_scenario(scenario).summary
     assert not summary["fell"], summary["fall_reason"]
     assert summary["com_error_max_m"] < 0.01
@@ -49,7 +49,7 @@ def test_push_recovery_on_the_estimate_hydraulic():
     """Hydraulic actuators on the estimate: no fall through the 5 Ns push and the 4 s run, and
     the CoM back within 1 cm of its reference within 2 s of the push. (It fell at 3.6 s while
     the force regulariser weighed 1e-3.)"""
-    summary = run(", actuator: hydraulic")
+    summary = run(", actuator: !Hydraulic {}")
     assert not summary["fell"], summary["fall_reason"]
     (push,) = summary["pushes"]
     assert push["recovery_time_s"] is not None and push["recovery_time_s"] <= 2.0

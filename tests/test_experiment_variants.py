@@ -108,7 +108,7 @@ def test_full_stack_in_the_robots_loop(name):
 
 
 def test_hydraulics_drive_the_25dof_models_torso_and_arms():
-    """With `actuator: hydraulic` the 25-DoF model gets a piston on every joint, the torso's
+    """With `actuator: !Hydraulic {}` the 25-DoF model gets a piston on every joint, the torso's
     and the arms' included (parameters [est], sized from their torque limits): a 1.5 s run of
     full_stack_25dof stands with the CoM within 1 cm of its reference, and every joint whose
     mean command after 0.5 s exceeds 0.5 N m (torso flexion, shoulders, elbows, the legs) gets

@@ -101,7 +101,7 @@ def test_hydroelastic_contact_without_hydroelastic_geometry_is_refused():
     (b"   \n", "is empty"),
     (None, "is not a gains file: it must hold one key, joints"),  # the scenario file itself
     (b"joints: [{name: L_KFE, proportional_gain: -1}]", "proportional_gain must be a finite"),
-    (b"joints: [{name: L_KFE, spool: 3}]", "hydraulic.gains_file"),
+    (b"joints: [{name: L_KFE, spool: 3}]", "actuator.gains_file"),
 ])
 def test_a_gains_file_that_is_not_one_is_refused(tmp_path, content, message):
     path = tmp_path / "gains.yaml"
@@ -111,7 +111,7 @@ def test_a_gains_file_that_is_not_one_is_refused(tmp_path, content, message):
         path.write_bytes(content)
     with pytest.raises(ScenarioError) as error:
         load_scenario(SCENARIOS, "momentum_balance",
-                      f"{{actuator: hydraulic, hydraulic: {{gains_file: '{path}'}}}}")
+                      f"{{actuator: !Hydraulic {{gains_file: '{path}'}}}}")
     assert message in str(error.value) and str(path) in str(error.value)
 
 

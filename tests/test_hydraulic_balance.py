@@ -19,7 +19,7 @@ from drake_hid.sim.scenario import load_scenario
 from drake_hid.sim.simulation import run_scenario
 
 SCENARIOS = "diagrams/scenarios.yaml"
-HYDRAULIC = "actuator: hydraulic, sensors: {enabled: true}"
+HYDRAULIC = "actuator: !Hydraulic {}, sensors: {enabled: true}"
 # The foundation issue's four pushes (as tests/test_balance.py).
 PUSHES = {"front": [-50.0, 0.0, 0.0], "back": [50.0, 0.0, 0.0], "left": [0.0, -50.0, 0.0],
           "right": [0.0, 50.0, 0.0]}

@@ -210,10 +210,11 @@ def test_talos_parses_with_welds_and_its_stance_is_found():
 
 @needs_talos
 def test_talos_refuses_the_hydraulic_actuators():
-    """`actuator: hydraulic` models the Sarcos pistons: on Talos it is refused, naming the
-    robot and `actuator: ideal`."""
-    scenario = load_scenario(ROBOTS, "talos_standing", "{actuator: hydraulic}")
-    with pytest.raises(ScenarioError, match=r"Sarcos robot's pistons.*'Talos'.*actuator: ideal"):
+    """`actuator: !Hydraulic {}` models the Sarcos pistons: on Talos it is refused, naming the
+    robot and `actuator: !Ideal {}`."""
+    scenario = load_scenario(ROBOTS, "talos_standing", "{actuator: !Hydraulic {}}")
+    with pytest.raises(ScenarioError,
+                       match=r"Sarcos robot's pistons.*'Talos'.*actuator: !Ideal \{\}"):
         build_diagram(scenario)
 
 

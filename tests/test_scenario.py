@@ -6,10 +6,11 @@ import re
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
+from drake_hid.actuators.hydraulic import Hydraulic
 from drake_hid.errors import ScenarioError
 from drake_hid.robot.model import add_robot
 from drake_hid.sim.pushes import PushSource
-from drake_hid.sim.scenario import Push, load_scenario, scenario_names
+from drake_hid.sim.scenario import Ideal, Push, load_scenario, scenario_names
 
 DIAGRAMS = pathlib.Path(__file__).resolve().parent.parent / "diagrams"
 SCENARIOS = DIAGRAMS / "scenarios.yaml"
@@ -379,16 +380,16 @@ def test_the_seed_loop_is_one_key_beneath_the_scenarios_own():
     sensors, the estimator and one tick of delay on the controller's state input; a
     key the scenario or its overrides give wins over it, so one part can be swapped back."""
     seed = load_scenario(SCENARIOS, "momentum_balance", "{loop: seed}")
-    assert (seed.actuator, seed.sensors.enabled, seed.estimator.enabled,
-            seed.delay_ticks) == ("hydraulic", True, True, 1)
+    assert (type(seed.actuator), seed.sensors.enabled, seed.estimator.enabled,
+            seed.delay_ticks) == (Hydraulic, True, True, 1)
     swapped = load_scenario(SCENARIOS, "momentum_balance",
-                            "{loop: seed, actuator: ideal, delay_ticks: 0}")
+                            "{loop: seed, actuator: !Ideal {}, delay_ticks: 0}")
     assert (swapped.actuator, swapped.sensors.enabled, swapped.estimator.enabled,
-            swapped.delay_ticks) == ("ideal", True, True, 0)
+            swapped.delay_ticks) == (Ideal(), True, True, 0)
     # The scenario's own keys outside the loop's are kept.
     plain = load_scenario(SCENARIOS, "momentum_balance")
     assert seed.pushes == plain.pushes and seed.duration_s == plain.duration_s
-    assert plain.loop == "ideal" and plain.actuator == "ideal" and not plain.estimator.enabled
+    assert plain.loop == "ideal" and plain.actuator == Ideal() and not plain.estimator.enabled
 
 
 def test_the_seed_loop_in_a_file_and_overridden_by_the_text(tmp_path):
@@ -400,10 +401,10 @@ def test_the_seed_loop_in_a_file_and_overridden_by_the_text(tmp_path):
                                  "  sensors: {enabled: false}\n  estimator: {enabled: false}\n",
                                  1))
     from_file = load_scenario(path, "momentum_balance")
-    assert (from_file.actuator, from_file.sensors.enabled,
-            from_file.delay_ticks) == ("hydraulic", False, 1)
+    assert (type(from_file.actuator), from_file.sensors.enabled,
+            from_file.delay_ticks) == (Hydraulic, False, 1)
     ideal = load_scenario(path, "momentum_balance", "{loop: ideal}")
-    assert (ideal.actuator, ideal.delay_ticks) == ("ideal", 0)
+    assert (ideal.actuator, ideal.delay_ticks) == (Ideal(), 0)
 
 
 @pytest.mark.parametrize("value", ["robot", 3, "Seed"])

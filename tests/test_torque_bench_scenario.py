@@ -24,7 +24,7 @@ def test_tracking_without_velocity_compensation_is_worse():
     with it (the seed's point that the compensation is key); the amplitude error by at least a
     factor 2."""
     with_compensation = run().summary
-    without = run("{hydraulic: {velocity_compensation: false}}").summary
+    without = run("{actuator: !Hydraulic {velocity_compensation: false}}").summary
     error_with = abs(with_compensation["torque_amplitude_ratio"] - 1.0)
     error_without = abs(without["torque_amplitude_ratio"] - 1.0)
     assert error_without >= 2.0 * error_with
@@ -41,8 +41,8 @@ def test_the_bench_uses_the_scenarios_hydraulic_settings(tmp_path):
                      "    derivative_gain: 0.0\n    velocity_compensation_positions: [0.0, 1.0]\n"
                      "    velocity_compensation_gains: [0.0, 0.0]\n")
     default = run().summary
-    zero = run(f"{{hydraulic: {{gains_file: '{gains}'}}}}").summary
-    fine = run("{hydraulic: {substeps: 20}}").summary
+    zero = run(f"{{actuator: !Hydraulic {{gains_file: '{gains}'}}}}").summary
+    fine = run("{actuator: !Hydraulic {substeps: 20}}").summary
     assert default["torque_amplitude_ratio"] > 0.9
     assert zero["torque_amplitude_ratio"] < 0.05
     assert fine["torque_rms_error_nm"] != pytest.approx(default["torque_rms_error_nm"], rel=1e-6)

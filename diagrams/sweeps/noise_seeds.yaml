@@ -14,7 +14,7 @@ description: "single support on the hydraulic + sensors + estimator loop, noise 
 scenario:
   file: ../experiments.yaml
   name: single_support
-  scenario_text: "{actuator: hydraulic, sensors: {enabled: true},
+  scenario_text: "{actuator: !Hydraulic {}, sensors: {enabled: true},
                    estimator: {enabled: true, stance_force_threshold_n: 100}}"
 
 grid:

@@ -529,7 +529,7 @@ def sarcos_actuator_config(plant, joint_names, update_period: float = 1e-3,
 @dataclass
 class HydraulicLoopConfig:
     """The force loops' settings, shared by every joint's actuator: the fields of
-    `HydraulicActuatorConfig` that a scenario chooses (through `HydraulicSettings`)."""
+    `HydraulicActuatorConfig` that a scenario chooses (through `Hydraulic`)."""
 
     # Velocity compensation K_vc(q) x' in the valve command on/off (bench comparison).
     velocity_compensation: bool = True
@@ -550,9 +550,9 @@ class HydraulicLoopConfig:
 
 
 @dataclass
-class HydraulicSettings(HydraulicLoopConfig):
-    """A scenario's `hydraulic` block (used when `actuator: hydraulic`, and by the torque
-    bench): the force loops' settings, and the tuned gains to apply to the Sarcos joints'
+class Hydraulic(HydraulicLoopConfig):
+    """Hydraulic actuators, a scenario's `actuator: !Hydraulic {...}` (also the torque bench's
+    actuator): the force loops' settings, and the tuned gains to apply to the Sarcos joints'
     hand-set ones.
 
     Attributes:

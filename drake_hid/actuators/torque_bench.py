@@ -25,7 +25,7 @@ from pydrake.systems.primitives import (
 
 from drake_hid.actuators.hydraulic import (
     _INTEGRAL_LIMIT as _INTEGRAL_LIMIT_ROW, HydraulicActuator, HydraulicActuatorConfig,
-    HydraulicSettings, sarcos_joint_config)
+    Hydraulic, sarcos_joint_config)
 from drake_hid.actuators.tuning import JointLoad, TunedActuatorGains, sine_fit
 from drake_hid.errors import ModelError
 from drake_hid.robot.model import add_robot, BASE_LINK, nominal_joint_positions
@@ -79,7 +79,7 @@ class BenchRun:
     duration_s: float = 1.0
     time_step: float = 1e-3
     use_sampled_output_ports: bool = True
-    hydraulic: HydraulicSettings = field(default_factory=HydraulicSettings)
+    hydraulic: Hydraulic = field(default_factory=Hydraulic)
     actuator: Optional[HydraulicActuatorConfig] = None
 
 

@@ -431,7 +431,7 @@ class TunedActuatorGains:
         """
         from pydrake.common.yaml import yaml_load_typed
 
-        what = (f"hydraulic.gains_file {str(filename)!r}")
+        what = f"actuator.gains_file {str(filename)!r}"
         hint = "write one with examples/tune_actuators.py --output FILE"
         try:
             with open(filename, "rb") as f:

@@ -23,7 +23,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, Outpu
 from pydrake.systems.primitives import (
     Gain, LogVectorOutput, MatrixGain, Multiplexer, Saturation, VectorLogSink)
 
-from drake_hid.actuators.hydraulic import HydraulicActuator, sarcos_actuator_config
+from drake_hid.actuators.hydraulic import Hydraulic, HydraulicActuator, sarcos_actuator_config
 from drake_hid.actuators.tuning import TunedActuatorGains
 from drake_hid.control.capture import CapturePlanner
 from drake_hid.control.controller import HierarchicalInverseDynamicsController, NominalPose
@@ -199,21 +199,22 @@ def add_actuation(builder, scenario, plant, controller, joint_names, robot_name=
                                       Gain(scale, plant.num_actuated_dofs()))
         builder.Connect(gain.get_output_port(), plant_input)
         plant_input = gain.get_input_port()
-    if scenario.actuator == "ideal":
+    hydraulic = scenario.actuator
+    if not isinstance(hydraulic, Hydraulic):
         builder.Connect(command, plant_input)
         return None, None
 
     try:
         config = sarcos_actuator_config(
             plant, joint_names, update_period=scenario.hierarchical_controller.period_s,
-            loop=scenario.hydraulic)
+            loop=hydraulic)
     except ScenarioError as error:
         raise ScenarioError(
-            f"actuator: hydraulic is a model of the Sarcos robot's pistons, and "
+            f"actuator: !Hydraulic is a model of the Sarcos robot's pistons, and "
             f"{robot_name!r} has a joint that is not a Sarcos joint kind ({error}); use "
-            f"actuator: ideal") from None
-    if scenario.hydraulic.gains_file:
-        config = TunedActuatorGains.from_file(scenario.hydraulic.gains_file).apply(config)
+            f"actuator: !Ideal {{}}") from None
+    if hydraulic.gains_file:
+        config = TunedActuatorGains.from_file(hydraulic.gains_file).apply(config)
     actuator = builder.AddNamedSystem("hydraulic_actuators", HydraulicActuator(config))
     selector = builder.AddNamedSystem(
         "joint_state_selector", MatrixGain(joint_state_selector(plant, joint_names)))

@@ -74,9 +74,9 @@ SOLVE_TIME_MAXIMA_MS = _solve_time_maxima_ms(paper_tables())
 VARIANTS = {
     "ideal": "",
     "seed": "loop: seed",
-    "hydraulic": "actuator: hydraulic, sensors: {enabled: true}",
+    "hydraulic": "actuator: !Hydraulic {}, sensors: {enabled: true}",
     "estimator": "sensors: {enabled: true}, estimator: {enabled: true}",
-    "hydraulic+estimator": ("actuator: hydraulic, sensors: {enabled: true}, "
+    "hydraulic+estimator": ("actuator: !Hydraulic {}, sensors: {enabled: true}, "
                             "estimator: {enabled: true}"),
 }
 

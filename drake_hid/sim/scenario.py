@@ -12,14 +12,14 @@ import math
 import pathlib
 import typing
 from dataclasses import dataclass, field
-from typing import List
+from typing import List, Union
 
 import yaml
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_hid import yaml_safety
-from drake_hid.actuators.hydraulic import HydraulicSettings
+from drake_hid.actuators.hydraulic import Hydraulic
 from drake_hid.actuators.torque_bench import TorqueBenchConfig
 from drake_hid.actuators.tuning import TunedActuatorGains
 from drake_hid.control.capture import CapturePlannerConfig, validate_capture_planner
@@ -34,13 +34,13 @@ from drake_hid.sensors import (
 from drake_hid.sensors.estimator import EstimatorConfig
 from drake_hid.sim.model_error import ModelErrorConfig
 from drake_hid.tasks import EquationsOfMotion, Momentum
-from drake_hid.validation import check_number, check_one_of
+from drake_hid.validation import check_member, check_number, check_one_of
 from drake_hid.viz.overlays import VisualizationConfig, validate_visualization
 from drake_hid.yaml_safety import schema_fields
 
-ACTUATORS = ("ideal", "hydraulic")
 # `loop: seed`, the seed's robot: the scenario keys it stands for, taken below the scenario's own
-# keys and its overrides (so one part can be swapped back: `{loop: seed, actuator: ideal}`).
+# keys and its overrides (so one part can be swapped back: `{loop: seed, actuator: !Ideal {}}`;
+# `actuator: !Hydraulic {substeps: 2}` keeps the loop's other hydraulic settings).
 # Hydraulic force loops with the legs' tuned gains (models/sarcos_lower_body/tuned_gains.yaml,
 # written by `python examples/tune_actuators.py --output models/sarcos_lower_body/tuned_gains.yaml`;
 # the 25-DoF model's torso and arms keep the hand-set ones), their integral terms, and the
@@ -53,9 +53,8 @@ ACTUATORS = ("ideal", "hydraulic")
 TUNED_GAINS_FILE = MODELS_DIR / PACKAGE_NAME / "tuned_gains.yaml"
 LOOPS = {
     "ideal": {},
-    "seed": {"actuator": "hydraulic",
-             "hydraulic": {"gains_file": str(TUNED_GAINS_FILE),
-                           "pressure_scaled_compensation": True},
+    "seed": {"actuator": {"_tag": "!Hydraulic", "gains_file": str(TUNED_GAINS_FILE),
+                          "pressure_scaled_compensation": True},
              "sensors": {"enabled": True},
              "estimator": {"enabled": True, "kind": "ekf"}, "delay_ticks": 1},
 }
@@ -67,6 +66,11 @@ CONTACT_SURFACE_REPRESENTATIONS = ("polygon", "triangle")
 # Keys a reader may look for in `plant` (Drake's MultibodyPlantConfig), and where they are.
 GROUND_KEYS = {"plant.friction_coefficient": "ground.friction_coefficient",
                "plant.ground_slope_rad": "ground.slope_rad"}
+# Keys a reader may write for a tagged union's member (a sibling block beside a mode string), and
+# the member's form.
+UNION_KEYS = {
+    "hydraulic": "actuator: !Hydraulic {...} (the hydraulic settings are the body of the tag)",
+}
 # A push above this is no test of balance: the contact solver diverges on a 1e10 N push.
 MAX_PUSH_FORCE_N = 1e6
 
@@ -87,6 +91,16 @@ class Push:
     duration_s: float = 0.1
     force_W: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     p_BoBq_B: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclass
+class Ideal:
+    """Ideal actuators, a scenario's `actuator: !Ideal {}`: the controller's torques go to the
+    plant as they are."""
+
+
+# What drives the joints: `!Ideal {}` or `!Hydraulic {...}` (`drake_hid.actuators.hydraulic`).
+Actuator = Union[Ideal, Hydraulic]
 
 
 @dataclass
@@ -151,7 +165,8 @@ class Scenario:
     Attributes:
         description: Free text shown in summaries.
         duration_s: Simulated time [s].
-        actuator: `ideal` (torques straight to the plant) or `hydraulic`.
+        actuator: `!Ideal {}` (torques straight to the plant) or `!Hydraulic {...}` (the
+            pistons and their force loops, with these settings).
         controller: `hierarchical` or `orthogonal`.
         random_seed: Seed of every noise source in the diagram: combined with each sensor's own
             seed (`builder.noise_config`); 0 keeps the sensors' own seeds.
@@ -178,7 +193,7 @@ class Scenario:
 
     description: str = ""
     duration_s: float = 5.0
-    actuator: str = "ideal"
+    actuator: Actuator = field(default_factory=Ideal)
     controller: str = "hierarchical"
     random_seed: int = 0
     loop: str = "ideal"
@@ -194,7 +209,6 @@ class Scenario:
         default_factory=OrthogonalControllerConfig)
     references: ReferenceConfig = field(default_factory=ReferenceConfig)
     pushes: List[Push] = field(default_factory=list)
-    hydraulic: HydraulicSettings = field(default_factory=HydraulicSettings)
     sensors: SensorsConfig = field(default_factory=SensorsConfig)
     torque_bench: TorqueBenchConfig = field(default_factory=TorqueBenchConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
@@ -295,7 +309,7 @@ def validate(scenario: Scenario) -> Scenario:
     if not isinstance(scenario.delay_ticks, int) or not 0 <= scenario.delay_ticks <= 100:
         raise ScenarioError(f"delay_ticks must be an integer from 0 to 100 (controller ticks), "
                             f"got {scenario.delay_ticks!r}")
-    check_one_of("actuator", scenario.actuator, ACTUATORS)
+    check_member("actuator", scenario.actuator, Actuator)
     check_one_of("controller", scenario.controller, CONTROLLERS)
     if not isinstance(scenario.random_seed, int) or scenario.random_seed < 0:
         raise ScenarioError(f"random_seed must be an integer >= 0, got {scenario.random_seed!r}")
@@ -346,14 +360,15 @@ def validate(scenario: Scenario) -> Scenario:
                 "set substitute_torques: false or remove the task")
     validate_orthogonal_config(scenario.orthogonal_controller)
     validate_references(scenario.references)
-    hydraulic = scenario.hydraulic
-    hydraulic.validate_loop("hydraulic")
-    if hydraulic.gains_file and not pathlib.Path(hydraulic.gains_file).is_file():
-        raise ScenarioError(
-            f"hydraulic.gains_file {hydraulic.gains_file!r} does not exist (write one with "
-            f"examples/tune_actuators.py, or leave it empty for the hand-set gains)")
-    if hydraulic.gains_file:
-        TunedActuatorGains.from_file(hydraulic.gains_file)  # refuses what is not a gains file
+    hydraulic = scenario.actuator
+    if isinstance(hydraulic, Hydraulic):
+        hydraulic.validate_loop("actuator")
+        if hydraulic.gains_file and not pathlib.Path(hydraulic.gains_file).is_file():
+            raise ScenarioError(
+                f"actuator.gains_file {hydraulic.gains_file!r} does not exist (write one with "
+                f"examples/tune_actuators.py, or leave it empty for the hand-set gains)")
+        if hydraulic.gains_file:
+            TunedActuatorGains.from_file(hydraulic.gains_file)  # refuses what is not gains
     sensors = scenario.sensors
     sensors.joints.validate("sensors.joints")
     sensors.load_cells.validate("sensors.load_cells")
@@ -409,11 +424,13 @@ def validate(scenario: Scenario) -> Scenario:
 
 
 def moved_key_hint(key_path: str) -> str:
-    """Where a key looked for in `plant` is (the ground's keys), as a clause to end a message;
-    "" for any other key."""
+    """Where a key looked for in `plant` is (the ground's keys), or the tagged union member a
+    sibling block names (`UNION_KEYS`), as a clause to end a message; "" for any other key."""
     if key_path in GROUND_KEYS:
         return (f"; did you mean {GROUND_KEYS[key_path]}? (plant is Drake's MultibodyPlantConfig; "
                 f"the ground's friction and slope are in ground)")
+    if key_path in UNION_KEYS:
+        return f"; did you mean {UNION_KEYS[key_path]}?"
     return ""
 
 
@@ -494,8 +511,11 @@ def _problems(kind, value, path, label=None, scalars=False):
             return _problems(option, body, path, f"!{option.__name__} ({path})", scalars)
         if isinstance(value, dict) and "_tag" in value:
             return [f"{where}: unknown tag {value['_tag']}; valid tags: {_tag_names(options)}"]
-        if isinstance(value, str) and value in [o.__name__ for o in options]:
+        names = {o.__name__.lower(): o.__name__ for o in options}
+        if isinstance(value, str) and value in names.values():
             hint = f" (write it as !{value} {{}})"
+        elif isinstance(value, str) and value.lower() in names:
+            hint = f"; did you mean {path}: !{names[value.lower()]} {{}}?"
         elif isinstance(value, dict):
             # pydrake's yaml_dump_typed writes a union's first option without its tag.
             hint = f" (an untagged entry is not taken as !{options[0].__name__})"
@@ -690,7 +710,7 @@ def load_scenario(filename=None, scenario_name=None, scenario_text="{}") -> Scen
         filename: Path of a YAML file whose top-level keys are scenario names; None starts from
             the defaults.
         scenario_name: Which scenario of the file; required when the file holds more than one.
-        scenario_text: YAML overrides, e.g. ``"{duration_s: 2, actuator: hydraulic}"``.
+        scenario_text: YAML overrides, e.g. ``"{duration_s: 2, actuator: !Hydraulic {}}"``.
 
     Raises:
         ScenarioError: unknown file, name, key, type or value; a file or text beyond

@@ -14,6 +14,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
+from drake_hid.actuators.hydraulic import Hydraulic
 from drake_hid.actuators.torque_bench import BenchRun, build_torque_bench, run_torque_bench
 from drake_hid.control.faults import MonitorConfig
 from drake_hid.errors import ModelError, ScenarioError, SimulationError
@@ -175,10 +176,11 @@ class Progress:
 
 def torque_bench_run(scenario: Scenario) -> BenchRun:
     """What a scenario's bench run takes besides its `torque_bench`: the scenario's duration,
-    its plant's time step and sampled output ports, and its `hydraulic` settings."""
+    its plant's time step and sampled output ports, and its actuator's hydraulic settings."""
+    hydraulic = scenario.actuator if isinstance(scenario.actuator, Hydraulic) else Hydraulic()
     return BenchRun(duration_s=scenario.duration_s, time_step=scenario.plant.time_step,
                     use_sampled_output_ports=scenario.plant.use_sampled_output_ports,
-                    hydraulic=scenario.hydraulic)
+                    hydraulic=hydraulic)
 
 
 @contextlib.contextmanager
@@ -216,7 +218,7 @@ def run_torque_bench_scenario(scenario: Scenario) -> RunResult:
     summary = {
         "scenario": scenario.description, "fell": False, "duration_s": float(duration),
         "torque_bench_joint": bench.joint,
-        "velocity_compensation": scenario.hydraulic.velocity_compensation,
+        "velocity_compensation": torque_bench_run(scenario).hydraulic.velocity_compensation,
         "torque_amplitude_ratio": float(result.amplitude_ratio),
         "torque_phase_lag_deg": float(result.phase_lag_deg),
         "torque_rms_error_nm": float(result.rms_error_nm),

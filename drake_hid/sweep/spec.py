@@ -164,12 +164,18 @@ def _is_mapping(value) -> bool:
     return isinstance(value, dict) and "_tag" not in value
 
 
+def _merges(a, b) -> bool:
+    """Whether mapping `b` on top of `a` merges field by field, as pydrake merges: both
+    untagged, or a tagged union's member on the same member (another tag replaces it)."""
+    return isinstance(a, dict) and isinstance(b, dict) and a.get("_tag") == b.get("_tag")
+
+
 def _overridden(base: dict, top: dict) -> dict:
     """`base` with `top` on top, as a second override text would apply: mappings field by
-    field, anything else replaced."""
+    field (a tagged union's member when the tag is the same), anything else replaced."""
     result = dict(base)
     for key, value in top.items():
-        if key in result and _is_mapping(result[key]) and _is_mapping(value):
+        if key in result and _merges(result[key], value):
             result[key] = _overridden(result[key], value)
         else:
             result[key] = value
@@ -177,13 +183,16 @@ def _overridden(base: dict, top: dict) -> dict:
 
 
 def _combined(a: dict, b: dict, origins, path: str = "") -> dict:
-    """The union of two axes' overrides, which must set different fields."""
+    """The union of two axes' overrides, which must set different fields (of the same member,
+    where a field is a tagged union's)."""
     result = dict(a)
     for key, value in b.items():
         where = f"{path}.{key}" if path else str(key)
         if key not in result:
             result[key] = value
-        elif _is_mapping(result[key]) and _is_mapping(value):
+        elif key == "_tag" and result[key] == value:
+            continue
+        elif _merges(result[key], value):
             result[key] = _combined(result[key], value, origins, where)
         else:
             raise SweepError(f"{origins[0]} and {origins[1]} both set {where}: a run takes each "
@@ -295,8 +304,10 @@ def field_kind(path: str, key: str):
             kind = typing.get_args(kind)[1]
         else:
             raise SweepError(f"{key}: {'.'.join(parts[:k])!r} is a list or a tagged union, which "
-                             f"a field path cannot go into; set it whole in runs[].overrides or "
-                             f"a labelled axis")
+                             f"a field path cannot go into; set it in runs[].overrides or a "
+                             f"labelled axis (a list whole; a tagged member, e.g. actuator: "
+                             f"!Hydraulic {{substeps: 2}}, merges into the scenario's member of "
+                             f"the same tag)")
     return kind
 
 
