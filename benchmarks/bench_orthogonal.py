@@ -17,7 +17,7 @@ from drake_hid.sim.builder import build_diagram
 from drake_hid.sim.scenario import load_scenario
 from drake_hid.sim.simulation import run_scenario
 
-ORTHOGONAL = ("{{controller: orthogonal, orthogonal_controller: {{distribution: {distribution}, "
+ORTHOGONAL = ("{{controller: !Orthogonal {{distribution: {distribution}, "
               "tasks: [!Momentum {{}}, !Posture {{weight: 0.1}}], "
               "friction: {{coefficient: 0.8}}}}}}")
 

@@ -42,7 +42,7 @@ LEVELS = {
 
 def hierarchy(levels):
     entries = ", ".join(f"{{name: level{k + 1}, tasks: {tasks}}}" for k, tasks in enumerate(levels))
-    return f"hierarchical_controller: {{levels: [{entries}]}}"
+    return f"controller: !Hierarchical {{levels: [{entries}]}}"
 
 
 def scenario(duration, variant="lower_body", levels=2):

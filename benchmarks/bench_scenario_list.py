@@ -14,7 +14,7 @@ BALANCE = """\
 balance_{k}:
   description: "momentum-based balance {k}, friction {friction}"
   duration_s: {duration}
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: constraints
         tasks: [!NewtonEuler {{}}, !TorqueLimits {{}}, !Contact {{}}, !CenterOfPressure {{}},
@@ -28,7 +28,7 @@ push_{k}:
   duration_s: {duration}
   pushes:
     - {{ body: pelvis, start_s: 1.0, duration_s: 0.1, force_W: [{force}, 0.0, 0.0] }}
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: constraints
         tasks: [!NewtonEuler {{}}, !TorqueLimits {{}}, !Contact {{}},
@@ -42,7 +42,7 @@ torque_tracking_{k}:
   description: "hydraulic knee, {frequency} Hz / 5 N m sine torque"
   duration_s: 1.0
   actuator: !Hydraulic {}
-  torque_bench: {{ enabled: true, joint: L_KFE, frequency_hz: {frequency}, amplitude_nm: 5.0 }}
+  run: !TorqueBench {{ joint: L_KFE, frequency_hz: {frequency}, amplitude_nm: 5.0 }}
 """
 
 

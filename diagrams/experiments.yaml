@@ -18,7 +18,7 @@ squat_high:
       - { time_s: 0.2 }
       - { time_s: 1.2, com_offset_m: [0.0, 0.0, 0.03] }
     com_sine: { amplitude_m: [0.0, 0.0, 0.06], frequency_hz: 0.25, start_s: 1.5 }
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: dynamics
         tasks:
@@ -46,7 +46,7 @@ squat_low:
   duration_s: 10.5
   references:
     com_sine: { amplitude_m: [0.0, 0.0, 0.025], frequency_hz: 0.3, start_s: 0.5 }
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: dynamics
         tasks:
@@ -102,7 +102,7 @@ single_support:
       - { time_s: 12.3, com_offset_m: [0.0, 0.09, 0.0], force_share: [1.0, 0.0] }
       - { time_s: 13.8, com_offset_m: [0.0, 0.09, 0.0] }
       - { time_s: 15.8 }
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: dynamics
         tasks:
@@ -144,7 +144,7 @@ push_recovery:
     - { body: torso, start_s: 1.0, duration_s: 0.033, force_W: [287.9, 0.0, 0.0],
         p_BoBq_B: [-0.12, 0.0, 0.1] }
   capture_planner: { enabled: true }
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: constraints
         tasks:
@@ -173,7 +173,7 @@ push_recovery_lqr:
     - { body: torso, start_s: 1.0, duration_s: 0.033, force_W: [287.9, 0.0, 0.0],
         p_BoBq_B: [-0.12, 0.0, 0.1] }
   capture_planner: { enabled: true }
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: constraints
         tasks:
@@ -206,7 +206,7 @@ full_stack_25dof:
       - { time_s: 2.0, com_offset_m: [0.0, 0.03, 0.0] }
       - { time_s: 3.5 }
     com_sine: { amplitude_m: [0.0, 0.0, 0.02], frequency_hz: 0.3, start_s: 4.0 }
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: constraints
         tasks:
@@ -249,7 +249,7 @@ full_stack_25dof_reach:
       - { time_s: 5.5, left_hand_offset_m: [0.6, 0.0, 0.3] }
       - { time_s: 7.0, left_hand_offset_m: [0.6, 0.0, 0.3] }
       - { time_s: 8.5 }
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: constraints
         tasks:
@@ -291,7 +291,7 @@ full_stack_25dof_unsubstituted:
       - { time_s: 2.0, com_offset_m: [0.0, 0.03, 0.0] }
       - { time_s: 3.5 }
     com_sine: { amplitude_m: [0.0, 0.0, 0.02], frequency_hz: 0.3, start_s: 4.0 }
-  hierarchical_controller:
+  controller: !Hierarchical
     substitute_torques: false
     levels:
       - name: dynamics

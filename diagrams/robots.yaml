@@ -8,7 +8,7 @@ talos_standing: &talos_standing
   description: "Talos (example-robot-data), momentum-based balance, standing"
   duration_s: 10.0
   robot: { description: models/talos/talos.yaml, weld_torso: true }
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: constraints
         tasks:
@@ -43,7 +43,7 @@ icub_standing: &icub_standing
   description: "iCub (icub-models), momentum-based balance, standing"
   duration_s: 10.0
   robot: { description: models/icub/icub.yaml, weld_torso: true }
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: constraints
         tasks:

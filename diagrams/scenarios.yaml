@@ -11,7 +11,7 @@
 momentum_balance:
   description: "momentum-based balance, 14 DoF (seed table: max 0.4 ms)"
   duration_s: 10.0
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: constraints
         tasks:
@@ -34,7 +34,7 @@ push_recovery:
   duration_s: 4.0
   pushes:
     - { body: pelvis, start_s: 1.0, duration_s: 0.1, force_W: [50.0, 0.0, 0.0] }
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: constraints
         tasks:
@@ -58,8 +58,7 @@ torque_tracking_15hz:
   description: "hydraulic knee, 15 Hz / 5 N m sine torque"
   duration_s: 1.0
   actuator: !Hydraulic {}
-  torque_bench:
-    enabled: true
+  run: !TorqueBench
     joint: L_KFE
     frequency_hz: 15.0
     amplitude_nm: 5.0

@@ -7,7 +7,6 @@
 slope_optimal:
   description: "0.25 rad slope, mu 0.4: orthogonal decomposition, optimal force distribution"
   duration_s: 5.5
-  controller: orthogonal
   ground: { slope_rad: 0.25, friction_coefficient: 0.4 }
   references: &sway
     # CoM 4 cm up the slope, hold, 4 cm down the slope, hold, back (quintic blends of 1 s).
@@ -18,7 +17,7 @@ slope_optimal:
       - { time_s: 3.0, com_offset_m: [0.0, -0.04, 0.0] }
       - { time_s: 3.5, com_offset_m: [0.0, -0.04, 0.0] }
       - { time_s: 4.5 }
-  orthogonal_controller:
+  controller: !Orthogonal
     distribution: optimal
     # A margin below the plant's 0.4: torques reach the plant one tick late.
     friction: { coefficient: 0.35 }
@@ -26,10 +25,9 @@ slope_optimal:
 slope_min_torque:
   description: "0.25 rad slope, mu 0.4: orthogonal decomposition, minimum-torque distribution"
   duration_s: 5.5
-  controller: orthogonal
   ground: { slope_rad: 0.25, friction_coefficient: 0.4 }
   references: *sway
-  orthogonal_controller:
+  controller: !Orthogonal
     distribution: min_torque
 
 # The hierarchy on the same slope and sway: its friction rows assume mu 0.35 as well.
@@ -40,7 +38,7 @@ slope_hierarchical:
   duration_s: 5.5
   ground: { slope_rad: 0.25, friction_coefficient: 0.4 }
   references: *sway
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: constraints
         tasks:

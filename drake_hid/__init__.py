@@ -8,11 +8,15 @@ import importlib
 
 _PUBLIC = {
     "BalanceControllerSystem": "drake_hid.control.controller",
-    "HierarchicalControllerConfig": "drake_hid.control.controller",
+    "Hierarchical": "drake_hid.control.controller",
     "HierarchicalInverseDynamicsController": "drake_hid.control.controller",
-    "OrthogonalControllerConfig": "drake_hid.control.orthogonal",
+    "Orthogonal": "drake_hid.control.orthogonal",
     "OrthogonalDecompositionController": "drake_hid.control.orthogonal",
     "HydraulicActuator": "drake_hid.actuators.hydraulic",
+    "Hydraulic": "drake_hid.actuators.hydraulic",
+    "TorqueBench": "drake_hid.actuators.torque_bench",
+    "Ideal": "drake_hid.sim.scenario",
+    "Balance": "drake_hid.sim.scenario",
     "StateEstimator": "drake_hid.sensors.estimator",
     "InvariantEkfEstimator": "drake_hid.sensors.ekf_estimator",
     "RobotQuantities": "drake_hid.robot.quantities",

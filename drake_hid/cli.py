@@ -103,6 +103,7 @@ def _check_output_path(flag, path):
 
 
 def command_run(args) -> int:
+    from drake_hid.actuators.torque_bench import TorqueBench
     from drake_hid.sim.scenario import load_scenario, validate
     from drake_hid.sim.simulation import run_scenario
 
@@ -120,9 +121,9 @@ def command_run(args) -> int:
     # Every output path is checked before the run, not after it.
     for flag, path in (("--summary", args.summary), ("--log", args.log), ("--html", args.html)):
         _check_output_path(flag, path)
-    if scenario.torque_bench.enabled and (args.log or args.html or args.meshcat):
+    if isinstance(scenario.run, TorqueBench) and (args.log or args.html or args.meshcat):
         raise DrakeHidError("--log, --html and --meshcat show a balance run; the torque bench "
-                            "(torque_bench.enabled) has no robot to show: use --summary, or "
+                            "(run: !TorqueBench) has no robot to show: use --summary, or "
                             "examples/torque_tracking.py for its plot")
     if args.meshcat_host is not None and not (args.meshcat or args.html):
         raise DrakeHidError("--meshcat_host is the interface of the Meshcat server that "
@@ -180,6 +181,8 @@ def command_list(args) -> int:
     the torque bench), then its description indented below it. Every scenario is loaded: one
     that does not load is listed on stderr with its error, and the command then exits 2. The
     file is parsed once, each scenario built from the parsed data."""
+    from drake_hid.actuators.torque_bench import TorqueBench
+    from drake_hid.control.controller import Hierarchical
     from drake_hid.sim.scenario import ScenarioFile
 
     scenarios = ScenarioFile(args.file)
@@ -191,15 +194,15 @@ def command_list(args) -> int:
             print(f"{name}: does not load: {error}", file=sys.stderr)
             bad += 1
             continue
-        if scenario.torque_bench.enabled:
-            what = f"torque bench on {scenario.torque_bench.joint}"
-        elif scenario.controller == "hierarchical":
+        if isinstance(scenario.run, TorqueBench):
+            what = f"torque bench on {scenario.run.joint}"
+        elif isinstance(scenario.controller, Hierarchical):
             # Unnamed levels as the hierarchy names them.
             levels = [level.name or f"level {k + 1}"
-                      for k, level in enumerate(scenario.hierarchical_controller.levels)]
+                      for k, level in enumerate(scenario.controller.levels)]
             what = f"hierarchical, levels {' | '.join(levels)}"
         else:
-            what = scenario.controller
+            what = type(scenario.controller).__name__.lower()
         actuator = type(scenario.actuator).__name__.lower()
         print(f"{name}: {scenario.duration_s:g} s, {actuator} actuators, {what}"
               + "".join(f"\n    {line}" for line in scenario.description.splitlines()))
@@ -215,13 +218,14 @@ def command_plot(args) -> int:
 
 
 def command_diagram(args) -> int:
+    from drake_hid.actuators.torque_bench import TorqueBench
     from drake_hid.sim.builder import build_diagram
     from drake_hid.viz.plotting import render_diagram
     from drake_hid.sim.scenario import load_scenario
 
     scenario = load_scenario(args.file, args.scenario_name, args.scenario_text)
     _check_output_path("--out", args.out)
-    if scenario.torque_bench.enabled:
+    if isinstance(scenario.run, TorqueBench):
         from drake_hid.sim.simulation import build_torque_bench_scenario
 
         diagram = build_torque_bench_scenario(scenario)[0]

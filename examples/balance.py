@@ -7,6 +7,7 @@ import pathlib
 from drake_hid import load_scenario, run_scenario
 from drake_hid.sim import experiments
 from drake_hid.sim.builder import build_diagram
+from drake_hid.sim.scenario import Balance
 
 SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenarios.yaml"
 
@@ -19,7 +20,7 @@ def main():
     parser.add_argument("--summary", default="balance_summary.json")
     args = parser.parse_args()
     scenario = load_scenario(SCENARIOS, args.scenario_name, args.scenario_text)
-    if scenario.torque_bench.enabled:
+    if not isinstance(scenario.run, Balance):
         raise SystemExit(f"{args.scenario_name!r} is the torque bench, not a balance run: use "
                          f"drake-hid run diagrams/scenarios.yaml --scenario_name "
                          f"{args.scenario_name}, or examples/torque_tracking.py for its plot")

@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from drake_hid.actuators.torque_bench import (  # noqa: E402
-    BenchRun, TorqueBenchConfig, linearize_torque_loop, run_torque_bench)
+    BenchRun, TorqueBench, linearize_torque_loop, run_torque_bench)
 
 
 def main():
@@ -24,7 +24,7 @@ def main():
                         help="frequencies of the simulated points [Hz]")
     parser.add_argument("--output", default="torque_loop_bode.png")
     args = parser.parse_args()
-    config = TorqueBenchConfig(joint=args.joint, initial_position=args.initial_position)
+    config = TorqueBench(joint=args.joint, initial_position=args.initial_position)
     linear = linearize_torque_loop(config)
     gain, lag = linear.gain_and_lag(15.0)
     print(f"Linearize, 15 Hz: gain {gain:.3f}, phase lag {lag:.1f} deg (operating point: "
@@ -42,7 +42,7 @@ def main():
         points = []
         for f in args.frequencies:
             settle = max(0.3, 3.0 / f)
-            bench = TorqueBenchConfig(joint=args.joint, initial_position=args.initial_position,
+            bench = TorqueBench(joint=args.joint, initial_position=args.initial_position,
                                       frequency_hz=f, amplitude_nm=amplitude, settle_s=settle)
             result = run_torque_bench(bench, BenchRun(duration_s=settle + max(0.7, 10.0 / f)))
             points.append((f, result.amplitude_ratio, result.phase_lag_deg))

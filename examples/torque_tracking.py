@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from drake_hid.actuators.hydraulic import (  # noqa: E402
     HydraulicActuatorConfig, Hydraulic, sarcos_joint_config)
 from drake_hid.actuators.torque_bench import (  # noqa: E402
-    BenchRun, TorqueBenchConfig, run_torque_bench)
+    BenchRun, TorqueBench, run_torque_bench)
 from drake_hid.actuators.tuning import TunedActuatorGains  # noqa: E402
 
 
@@ -36,7 +36,7 @@ def main():
                                         joint.position_upper_limits()[0])]))
     figure, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     for axis, compensation in zip(axes, [True, False]):
-        config = TorqueBenchConfig(joint=args.joint, frequency_hz=args.frequency,
+        config = TorqueBench(joint=args.joint, frequency_hz=args.frequency,
                                    amplitude_nm=args.amplitude)
         result = run_torque_bench(config, BenchRun(
             actuator=actuator, hydraulic=Hydraulic(velocity_compensation=compensation)))

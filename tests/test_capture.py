@@ -67,7 +67,7 @@ def converged_plan(model):
     replan; here the plan is taken close to the SQP's fixed point)."""
     config = CapturePlannerConfig(enabled=True)
     scenario = load_scenario(EXPERIMENTS, "push_recovery")
-    limits = PlanLimits.from_hierarchy(scenario.hierarchical_controller, config.cop_margin_m)
+    limits = PlanLimits.from_hierarchy(scenario.controller, config.cop_margin_m)
     sqp = PlanarSqp(model, Q_STANCE, config, limits)
     plan = np.tile(np.r_[Q_STANCE, np.zeros(6)], (sqp.n, 1))
     steps = []
@@ -158,12 +158,12 @@ def test_limits_come_from_the_hierarchy():
     """The plan's CoP interval, friction pyramid, torque share and barrier are the scenario's
     tasks' (1e-12)."""
     scenario = load_scenario(EXPERIMENTS, "push_recovery",
-                             "{hierarchical_controller: {levels: [{name: c, tasks: ["
+                             "{controller: !Hierarchical {levels: [{name: c, tasks: ["
                              "!CenterOfPressure {x_range_m: [-0.06, 0.1], shrink: 0.5}, "
                              "!Friction {coefficient: 0.5, inner: true}, "
                              "!TorqueLimits {fraction: 0.25}, "
                              "!JointAccelerationLimits {gain: 30, padding_rad: 0.05}]}]}}")
-    limits = PlanLimits.from_hierarchy(scenario.hierarchical_controller, 0.01)
+    limits = PlanLimits.from_hierarchy(scenario.controller, 0.01)
     assert (limits.x_heel, limits.x_toe) == pytest.approx((0.02 - 0.04 + 0.01,
                                                            0.02 + 0.04 - 0.01))
     # the inscribed pyramid's mu, as FrictionTask's
@@ -217,7 +217,7 @@ def test_planner_in_the_diagram_changes_only_the_com_x_z():
     ("{capture_planner: {posture_weight: -1.0}}", "capture_planner.posture_weight"),
     ("{capture_planner: {period_s: 5.0}}", "capture_planner.period_s"),
     ("{robot: {variant: 25dof, weld_torso: false}}", "capture_planner needs robot"),
-    ("{controller: orthogonal}", "capture_planner needs controller"),
+    ("{controller: !Orthogonal {}}", "capture_planner needs controller"),
     ("{ground: {slope_rad: 0.1}}", "ground.slope_rad"),
     ("{capture_planner: {knots: 500}}", "capture_planner.knots"),
     ("{capture_planner: {period_s: 0.0005}}", "capture_planner.period_s"),
@@ -267,7 +267,7 @@ def test_a_joint_that_cannot_stop_in_the_padding_widens_the_bounds(model):
     the URDF's limits, which every knot keeps (1e-6)."""
     config = CapturePlannerConfig(enabled=True)
     scenario = load_scenario(EXPERIMENTS, "push_recovery")
-    limits = PlanLimits.from_hierarchy(scenario.hierarchical_controller, config.cop_margin_m)
+    limits = PlanLimits.from_hierarchy(scenario.controller, config.cop_margin_m)
     sqp = PlanarSqp(model, Q_STANCE, config, limits)
     q0 = np.array([-0.10056383, 0.06657905, 1.29250601])
     v0 = np.array([-1.05078463, -1.8976182, 2.85626296])

@@ -44,7 +44,7 @@ def make_controller(scenario, setup):
 
     def make():
         controller = HierarchicalInverseDynamicsController(
-            plant, scenario.hierarchical_controller, nominal, SOLES, (True, False))
+            plant, scenario.controller, nominal, SOLES, (True, False))
         controller.solutions = []
         solve = controller.solver.solve
 
@@ -272,7 +272,7 @@ def test_row_counts_match_the_seed_table(make_controller):
     assert lay.size == 5 * 2 + 4 + 12 + 6 + 4 + 12 + 2 * 9
 
 
-@pytest.mark.parametrize("controller", ["hierarchical", "orthogonal"])
+@pytest.mark.parametrize("controller", ["Hierarchical", "Orthogonal"])
 def test_a_second_simulation_of_one_diagram_repeats_the_first(controller):
     """State the controller keeps outside Drake's Context (held torques, failed-tick count,
     warm starts) is reset by its initialization event: simulating one built diagram twice
@@ -281,7 +281,7 @@ def test_a_second_simulation_of_one_diagram_repeats_the_first(controller):
     from drake_hid.sim.simulation import run_scenario
 
     scenario = load_scenario("diagrams/scenarios.yaml", "push_recovery",
-                             f"{{duration_s: 0.3, controller: {controller}, pushes: "
+                             f"{{duration_s: 0.3, controller: !{controller} {{}}, pushes: "
                              "[{body: pelvis, start_s: 0.05, duration_s: 0.1, "
                              "force_W: [50, 0, 0]}]}")
     built = build_diagram(scenario)
@@ -320,7 +320,7 @@ def test_a_minimal_subclass_of_the_controller_base_simulates():
     assert controller.GetOutputPort("actuation").Eval(context)[0] == 1.5
 
 
-STARVED = ("{hierarchical_controller: {levels: [{name: constraints, tasks: [!NewtonEuler {}, "
+STARVED = ("{controller: !Hierarchical {levels: [{name: constraints, tasks: [!NewtonEuler {}, "
            "!TorqueLimits {fraction: 0.01}, !Contact {}, !CenterOfPressure {}, "
            "!Friction {coefficient: 0.8}, !JointAccelerationLimits {}]}, "
            "{name: motion, tasks: [!Momentum {}, !Posture {weight: 0.1}, "
@@ -396,7 +396,7 @@ def test_two_tasks_of_one_kind_are_numbered_in_the_reports():
     each with its own entry in the summary; a kind that occurs once keeps its plain name."""
     from drake_hid.sim.simulation import run_scenario
 
-    text = ("{hierarchical_controller: {levels: [{name: constraints, tasks: [!NewtonEuler {}, "
+    text = ("{controller: !Hierarchical {levels: [{name: constraints, tasks: [!NewtonEuler {}, "
             "!TorqueLimits {}, !Contact {}, !CenterOfPressure {}, !Friction {coefficient: 0.8}, "
             "!JointAccelerationLimits {}]}, {name: motion, tasks: [!Momentum {}, "
             "!Posture {weight: 0.1}, !Posture {weight: 0.01}, "

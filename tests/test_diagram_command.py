@@ -93,10 +93,10 @@ def test_run_refuses_bad_arguments_before_running(args, message):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--duration", "0.2"], "torque_bench.settle_s (0.3) must be shorter than duration_s (0.2)"),
-    (["--log", "run.npz"], "the torque bench (torque_bench.enabled) has no robot to show"),
-    (["--scenario_text", "{torque_bench: {joint: NOPE}}"], "valid joints: ['L_AAA'"),
-    (["--scenario_text", "{torque_bench: {initial_position: 5.0}}"],
+    (["--duration", "0.2"], "run.settle_s (0.3) must be shorter than duration_s (0.2)"),
+    (["--log", "run.npz"], "the torque bench (run: !TorqueBench) has no robot to show"),
+    (["--scenario_text", "{run: !TorqueBench {joint: NOPE}}"], "valid joints: ['L_AAA'"),
+    (["--scenario_text", "{run: !TorqueBench {initial_position: 5.0}}"],
      "initial position 5.0 rad is outside L_KFE's range"),
 ])
 def test_the_torque_bench_refuses_what_it_cannot_do(args, message, tmp_path):
@@ -136,7 +136,8 @@ def test_list_names_every_scenario_of_a_file_with_its_levels(name):
     """`drake-hid list FILE` exits 0 and prints one line per scenario, in the file's order,
     starting with its name, with its duration and its levels' names as the scenario loads them;
     each description on the line below."""
-    from drake_hid.sim.scenario import load_scenario, scenario_names
+    from drake_hid.control.controller import Hierarchical
+    from drake_hid.sim.scenario import Balance, load_scenario, scenario_names
 
     path = REPO / "diagrams" / name
     listed = drake_hid("list", path)
@@ -148,9 +149,9 @@ def test_list_names_every_scenario_of_a_file_with_its_levels(name):
         scenario = load_scenario(path, scenario_name)
         actuator = type(scenario.actuator).__name__.lower()
         assert f": {scenario.duration_s:g} s, {actuator} actuators" in line
-        if scenario.controller == "hierarchical" and not scenario.torque_bench.enabled:
+        if isinstance(scenario.controller, Hierarchical) and isinstance(scenario.run, Balance):
             assert line.endswith(" | ".join(level.name for level in
-                                            scenario.hierarchical_controller.levels))
+                                            scenario.controller.levels))
         if scenario.description:
             assert f"\n    {scenario.description}\n" in listed.stdout + "\n"
 
@@ -158,7 +159,7 @@ def test_list_names_every_scenario_of_a_file_with_its_levels(name):
 def test_list_names_unnamed_levels_as_the_hierarchy_does(tmp_path):
     """A level without a name is listed as `level k`, the name the controller gives it."""
     path = tmp_path / "unnamed.yaml"
-    path.write_text("a: {hierarchical_controller: {levels: [{tasks: [!NewtonEuler {}]}, "
+    path.write_text("a: {controller: !Hierarchical {levels: [{tasks: [!NewtonEuler {}]}, "
                     "{name: top, tasks: [!Posture {}]}, {tasks: [!ForceRegularizer {}]}]}}\n")
     listed = drake_hid("list", path)
     assert listed.returncode == 0, listed.stderr
@@ -168,7 +169,7 @@ def test_list_names_unnamed_levels_as_the_hierarchy_does(tmp_path):
 def test_list_names_the_scenario_that_does_not_load(tmp_path):
     """A file with a bad scenario between two good ones: `list` still lists the good ones, names
     the bad one and its bad key on stderr, and exits 2."""
-    good = "{hierarchical_controller: {levels: [{name: a, tasks: [!NewtonEuler {}]}]}}"
+    good = "{controller: !Hierarchical {levels: [{name: a, tasks: [!NewtonEuler {}]}]}}"
     path = tmp_path / "bad.yaml"
     path.write_text(f"first: {good}\nbad: {{duration_s: 1.0, actuatr: ideal}}\nlast: {good}\n")
     listed = drake_hid("list", path)

@@ -159,7 +159,7 @@ def test_push_without_planner_falls(point):
     text = push_text(point, 9.5)[:-1] + (
         ", capture_planner: {enabled: false}}")
     scenario = load_scenario(EXPERIMENTS, "push_recovery", text)
-    for level in scenario.hierarchical_controller.levels:
+    for level in scenario.controller.levels:
         for task in level.tasks:
             if hasattr(task, "angular_weight"):
                 task.angular_weight = 1.0

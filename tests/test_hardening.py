@@ -31,7 +31,7 @@ SOLES = ("l_sole", "r_sole")
 def levels_with(motion_task: str, substitute: str = "") -> str:
     """momentum_balance's hierarchy as override text, with `motion_task` in place of its
     posture task."""
-    return ("{" + substitute + "hierarchical_controller: {levels: ["
+    return ("{" + substitute + "controller: !Hierarchical {levels: ["
             "{name: constraints, tasks: [!NewtonEuler {}, !TorqueLimits {}, !Contact {}, "
             "!CenterOfPressure {}, !Friction {coefficient: 0.8}, !JointAccelerationLimits {}]}, "
             "{name: motion, tasks: [!Momentum {}, " + motion_task + ", "
@@ -55,17 +55,17 @@ def test_a_bad_task_gain_is_refused_at_load(task, key, shown):
 
 
 @pytest.mark.parametrize("text, key", [
-    ("{hierarchical_controller: {levels: [{name: c, tasks: [!NewtonEuler {}, !Contact {}, "
+    ("{controller: !Hierarchical {levels: [{name: c, tasks: [!NewtonEuler {}, !Contact {}, "
      "!Friction {coefficient: -0.3}]}]}}", "tasks[2].coefficient (!Friction)"),
-    ("{hierarchical_controller: {levels: [{name: c, tasks: [!NewtonEuler {}, "
+    ("{controller: !Hierarchical {levels: [{name: c, tasks: [!NewtonEuler {}, "
      "!TorqueLimits {fraction: 1.5}]}]}}", "tasks[1].fraction (!TorqueLimits) must be a finite "
                                            "number in (0, 1]"),
-    ("{hierarchical_controller: {levels: [{name: c, tasks: [!NewtonEuler {}, "
+    ("{controller: !Hierarchical {levels: [{name: c, tasks: [!NewtonEuler {}, "
      "!CenterOfPressure {frame: floor}]}]}}", "tasks[1].frame (!CenterOfPressure)"),
     ("{pushes: [{force_W: [0, .nan, 0]}]}", "pushes[0].force_W"),
     ("{references: {com_sine: {frequency_hz: .inf}}}", "references.com_sine.frequency_hz"),
-    ("{hierarchical_controller: {solution_check: {contact_tolerance: 0}}}",
-     "hierarchical_controller.solution_check.contact_tolerance"),
+    ("{controller: !Hierarchical {solution_check: {contact_tolerance: 0}}}",
+     "controller.solution_check.contact_tolerance"),
 ])
 def test_other_bad_values_name_their_key(text, key):
     with pytest.raises(ScenarioError) as error:
@@ -78,11 +78,11 @@ def test_substitute_torques_false_needs_equations_of_motion():
     with pytest.raises(ScenarioError, match="substitute_torques is false but no level has "
                                             "!EquationsOfMotion"):
         load_scenario(SCENARIOS, "momentum_balance",
-                      "{hierarchical_controller: {substitute_torques: false}}")
+                      "{controller: !Hierarchical {substitute_torques: false}}")
 
 
 def test_equations_of_motion_with_substituted_torques_is_refused():
-    text = ("{hierarchical_controller: {levels: [{name: c, tasks: [!EquationsOfMotion {}, "
+    text = ("{controller: !Hierarchical {levels: [{name: c, tasks: [!EquationsOfMotion {}, "
             "!Contact {}]}]}}")
     with pytest.raises(ScenarioError, match="substitute_torques is true"):
         load_scenario(SCENARIOS, "momentum_balance", text)
@@ -134,7 +134,7 @@ def controller_at_stance(standing_state):
     nominal = NominalPose.from_robot(robot, np.array(standing_state))
     refs = ReferenceSource(scenario.references, robot.p_WCcm.copy()).evaluate(0.0).copy()
     controller = HierarchicalInverseDynamicsController(
-        plant, scenario.hierarchical_controller, nominal, SOLES, (True, False))
+        plant, scenario.controller, nominal, SOLES, (True, False))
     kept = []
     solve = controller.solver.solve
     controller.solver.solve = lambda levels: kept.append(solve(levels)) or kept[-1]
@@ -346,7 +346,7 @@ def test_a_ten_percent_mass_error_is_integrated_away(mass_scale):
 
 def test_without_the_integral_term_the_mass_error_stays():
     """The case as reported: the PD alone leaves about 1.3 mm per 1 % of mass error."""
-    text = ("{duration_s: 4.1, model_error: {mass_scale: 1.1}, hierarchical_controller: "
+    text = ("{duration_s: 4.1, model_error: {mass_scale: 1.1}, controller: !Hierarchical "
             "{levels: [{name: constraints, tasks: [!NewtonEuler {}, !TorqueLimits {}, "
             "!Contact {}, !CenterOfPressure {frame: ground}, !Friction {coefficient: 0.8, "
             "frame: ground}, !JointAccelerationLimits {}]}, {name: motion, tasks: ["
@@ -382,10 +382,11 @@ def test_two_integrating_momentum_tasks_are_refused():
      "the torque bench"),
 ])
 def test_faults_where_they_do_not_act_are_refused(file, name, text, message):
+    from drake_hid.control.orthogonal import Orthogonal
     from drake_hid.sim.scenario import scenario_names
 
-    names = [name] if name else [n for n in scenario_names(file)
-                                 if load_scenario(file, n).controller == "orthogonal"][:1]
+    names = [name] if name else [n for n in scenario_names(file) if
+                                 isinstance(load_scenario(file, n).controller, Orthogonal)][:1]
     assert names
     with pytest.raises(ScenarioError, match=message):
         load_scenario(file, names[0], text)

@@ -8,7 +8,7 @@ from drake_hid.actuators.hydraulic import (
     SARCOS_JOINT_KINDS, HydraulicActuator, HydraulicActuatorConfig, HydraulicCore,
     HydraulicJointConfig, sarcos_joint_config)
 from drake_hid.actuators.hydraulic import Hydraulic
-from drake_hid.actuators.torque_bench import BenchRun, TorqueBenchConfig, run_torque_bench
+from drake_hid.actuators.torque_bench import BenchRun, TorqueBench, run_torque_bench
 from drake_hid.actuators.tuning import JointLoad, simulate_joint_load
 from drake_hid.errors import ScenarioError, SignalError
 
@@ -150,9 +150,9 @@ def test_knee_bench_15hz_with_and_without_velocity_compensation():
     """Seed's bench, 15 Hz / 5 N m: with compensation ratio within 10 % and lag < 30 deg;
     without, the ratio is below 0.6 (visibly worse)."""
     with_vc = run_torque_bench(
-        TorqueBenchConfig(), BenchRun(hydraulic=Hydraulic(velocity_compensation=True)))
+        TorqueBench(), BenchRun(hydraulic=Hydraulic(velocity_compensation=True)))
     without = run_torque_bench(
-        TorqueBenchConfig(), BenchRun(hydraulic=Hydraulic(velocity_compensation=False)))
+        TorqueBench(), BenchRun(hydraulic=Hydraulic(velocity_compensation=False)))
     assert abs(with_vc.amplitude_ratio - 1.0) < 0.10
     assert with_vc.phase_lag_deg < 30.0
     assert without.amplitude_ratio < 0.6

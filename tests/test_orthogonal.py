@@ -13,7 +13,7 @@ from drake_hid.sim.builder import build_diagram, make_controller_plant
 from drake_hid.sim.scenario import load_scenario
 from drake_hid.sim.simulation import collect_logs, run_scenario
 
-FLAT = "{controller: orthogonal, duration_s: 1.0}"
+FLAT = "{controller: !Orthogonal {}, duration_s: 1.0}"
 
 
 def built_controller(text=FLAT):
@@ -39,7 +39,7 @@ def test_torques_satisfy_full_equations_of_motion(distribution):
     from an independent plant's CalcInverseDynamics (gravity included) and Jc from its Jacobians;
     and the contact constraint Jc qdd_d + Jdot v = 0 holds within 1e-8 [m/s^2, rad/s^2]."""
     scenario, built = built_controller(
-        FLAT[:-1] + f", orthogonal_controller: {{distribution: {distribution}}}}}")
+        f"{{controller: !Orthogonal {{distribution: {distribution}}}, duration_s: 1.0}}")
     controller = built.controller
     x = perturbed_state(built)
     refs = built.references.evaluate(0.0).copy()
@@ -123,7 +123,7 @@ def test_slope_stance_puts_the_soles_on_the_plane():
     horizontally within 1e-9 m, and every joint inside its range."""
     slope = 0.25
     _, flat = built_controller()
-    _, built = built_controller(f"{{controller: orthogonal, ground: {{slope_rad: {slope}}}}}")
+    _, built = built_controller(f"{{controller: !Orthogonal {{}}, ground: {{slope_rad: {slope}}}}}")
     plant = built.plant
     context = plant.CreateDefaultContext()
     plant.SetPositionsAndVelocities(context, built.initial_state)
@@ -152,22 +152,23 @@ def test_slope_stance_puts_the_soles_on_the_plane():
 
 
 @pytest.mark.parametrize("text, key", [
-    ("{controller: orthogonal, orthogonal_controller: {distribution: fast}}", "orthogonal_controller.distribution"),
-    ("{controller: orthogonal, orthogonal_controller: {torque_weight: -1.0}}", "orthogonal_controller.torque_weight"),
-    ("{controller: orthogonal, orthogonal_controller: {wrench_weight: [1, 1, 1, 1, 1]}}",
-     "orthogonal_controller.wrench_weight"),
-    ("{controller: orthogonal, orthogonal_controller: {friction: {coefficient: 0.0}}}",
-     "orthogonal_controller.friction.coefficient"),
-    ("{controller: orthogonal, orthogonal_controller: {min_normal_force_n: -5.0}}",
-     "orthogonal_controller.min_normal_force_n"),
-    ("{controller: orthogonal, orthogonal_controller: {max_iter: 0}}", "orthogonal_controller.max_iter"),
-    ("{controller: orthogonal, orthogonal_controller: {period_s: 0.0}}", "orthogonal_controller.period_s"),
-    ("{controller: orthogonal, orthogonal_controller: {tasks: [!CenterOfMass {}]}}", "orthogonal_controller.tasks"),
-    ("{controller: orthogonal, orthogonal_controller: {center_of_pressure: {shrink: 1.5}}}",
-     "orthogonal_controller.center_of_pressure.shrink"),
+    ("{controller: !Orthogonal {distribution: fast}}", "controller.distribution"),
+    ("{controller: !Orthogonal {torque_weight: -1.0}}", "controller.torque_weight"),
+    ("{controller: !Orthogonal {wrench_weight: [1, 1, 1, 1, 1]}}",
+     "controller.wrench_weight"),
+    ("{controller: !Orthogonal {friction: {coefficient: 0.0}}}",
+     "controller.friction.coefficient"),
+    ("{controller: !Orthogonal {min_normal_force_n: -5.0}}",
+     "controller.min_normal_force_n"),
+    ("{controller: !Orthogonal {max_iter: 0}}", "controller.max_iter"),
+    ("{controller: !Orthogonal {period_s: 0.0}}", "controller.period_s"),
+    ("{controller: !Orthogonal {tasks: [!CenterOfMass {}]}}", "controller.tasks"),
+    ("{controller: !Orthogonal {center_of_pressure: {shrink: 1.5}}}",
+     "controller.center_of_pressure.shrink"),
 ])
 def test_bad_config_values_raise_scenario_error_naming_the_key(text, key):
-    """Each bad orthogonal_controller value raises ScenarioError whose message names the key."""
+    """Each bad value of `controller: !Orthogonal` raises ScenarioError whose message names
+    the key."""
     with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
         load_scenario(None, None, text)
 

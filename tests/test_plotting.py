@@ -178,7 +178,7 @@ def test_nearest_sample_is_the_nearest():
     assert list(_nearest(np.array([0.5]), ticks)) == [0] * len(ticks)
 
 
-PUSH_LEVELS = ("{{hierarchical_controller: {{levels: [{{name: constraints, tasks: ["
+PUSH_LEVELS = ("{{controller: !Hierarchical {{levels: [{{name: constraints, tasks: ["
                "!NewtonEuler {{}}, !TorqueLimits {{}}, !Contact {{}}, "
                "!CenterOfPressure {{frame: {cop}}}, !Friction {{coefficient: 0.8, "
                "frame: {friction}}}, !JointAccelerationLimits {{}}]}}, "

@@ -52,7 +52,7 @@ def test_internal_forces_do_not_buy_cop_or_friction_margin(standing_state, frame
     robot = RobotQuantities(plant, SOLES)
     nominal = NominalPose.from_robot(robot, np.array(standing_state))
     controller = HierarchicalInverseDynamicsController(
-        plant, scenario.hierarchical_controller, nominal, SOLES, (True, False))
+        plant, scenario.controller, nominal, SOLES, (True, False))
     x = _tilted_feet_state(plant, standing_state)
     controller.robot.update(x)
     tilt = max(np.linalg.norm(f.R_WS[:2, 2]) for f in controller.robot.feet)
@@ -81,7 +81,7 @@ def test_internal_forces_do_not_buy_cop_or_friction_margin(standing_state, frame
 def test_sole_frame_rows_see_the_internal_pair(standing_state):
     """The reproduction's premise: in the measured sole frame (`frame: sole`, the default) the
     same internal pair changes the CoP rows by more than 1e-5 (row units)."""
-    text = ("{hierarchical_controller: {levels: [{name: constraints, tasks: [!NewtonEuler {}, "
+    text = ("{controller: !Hierarchical {levels: [{name: constraints, tasks: [!NewtonEuler {}, "
             "!TorqueLimits {}, !Contact {}, !CenterOfPressure {}, !Friction { coefficient: 0.8 }, "
             "!JointAccelerationLimits {}]}, {name: motion, tasks: [!Momentum {}, "
             "!Posture { weight: 0.1 }, !ForceRegularizer { weight: 0.001 }]}]}}")
@@ -89,7 +89,7 @@ def test_sole_frame_rows_see_the_internal_pair(standing_state):
     robot = RobotQuantities(plant, SOLES)
     nominal = NominalPose.from_robot(robot, np.array(standing_state))
     controller = HierarchicalInverseDynamicsController(
-        plant, scenario.hierarchical_controller, nominal, SOLES, (True, False))
+        plant, scenario.controller, nominal, SOLES, (True, False))
     controller.robot.update(_tilted_feet_state(plant, standing_state))
     refs = np.zeros(controller.reference_layout.size)
     refs[controller.reference_layout.contact] = 1.0

@@ -50,7 +50,7 @@ def test_the_plant_is_drakes_config_with_the_projects_defaults():
 
 
 def test_the_controller_solves_with_the_scenarios_cascade_options():
-    """`hierarchical_controller.solver` is the CascadeOptions the controller's cascade solves
+    """`controller.solver` is the CascadeOptions the controller's cascade solves
     with: the controller's defaults (OSQP eps 1e-6, 1000 iterations, no polishing, violation
     tolerance max(1e-6, 10 eps_abs)), and a scenario's values, OSQP options included (an int
     stays an int, as OSQP needs)."""
@@ -59,14 +59,14 @@ def test_the_controller_solves_with_the_scenarios_cascade_options():
     from drake_hid.sim.builder import build_diagram
 
     scenario = load_scenario(SCENARIOS, "momentum_balance")
-    assert scenario.hierarchical_controller.solver == default_solver_options()
+    assert scenario.controller.solver == default_solver_options()
     assert default_solver_options().violation_bound() == max(1e-6, 10.0 * 1e-6)
     assert CascadeOptions().violation_bound() == 1e-6
-    text = ("{hierarchical_controller: {solver: {eps_abs: 1e-8, violation_tolerance: 3e-6, "
+    text = ("{controller: !Hierarchical {solver: {eps_abs: 1e-8, violation_tolerance: 3e-6, "
             "osqp_options: {max_iter: 50, rho: 0.2}}}}")
     scenario = load_scenario(SCENARIOS, "momentum_balance", text)
     options = build_diagram(scenario).controller.solver.options
-    assert options is not None and options == scenario.hierarchical_controller.solver
+    assert options is not None and options == scenario.controller.solver
     assert (options.eps_abs, options.violation_bound()) == (1e-8, 3e-6)
     assert options.osqp_options == {"max_iter": 50, "rho": 0.2}
     assert type(options.osqp_options["max_iter"]) is int
@@ -76,7 +76,7 @@ def test_momentum_balance_is_the_seed_hierarchy():
     """momentum_balance has two levels, named constraints and motion, with the seed's tasks."""
     scenario = load_scenario(SCENARIOS, "momentum_balance")
     kinds = [[type(t).__name__ for t in level.tasks]
-             for level in scenario.hierarchical_controller.levels]
+             for level in scenario.controller.levels]
     assert kinds == [["NewtonEuler", "TorqueLimits", "Contact", "CenterOfPressure", "Friction",
                       "JointAccelerationLimits"], ["Momentum", "Posture", "ForceRegularizer"]]
 
@@ -86,7 +86,7 @@ def test_override_text_is_applied_on_top():
     scenario = load_scenario(SCENARIOS, "momentum_balance",
                              "{duration_s: 2.5, ground: {friction_coefficient: 0.6}}")
     assert scenario.duration_s == 2.5 and scenario.ground.friction_coefficient == 0.6
-    assert len(scenario.hierarchical_controller.levels) == 2
+    assert len(scenario.controller.levels) == 2
 
 
 @pytest.mark.parametrize("text, key", [
@@ -122,20 +122,20 @@ def test_override_text_is_applied_on_top():
     ("{pushes: [{body: pelvis, duration_s: -0.1, force_W: [1, 0, 0]}]}",
      r"pushes\[0\].duration_s"),
     ("{pushes: [{body: '', force_W: [1, 0, 0]}]}", r"pushes\[0\].body"),
-    ("{hierarchical_controller: {levels: []}}", "hierarchical_controller.levels"),
-    ("{hierarchical_controller: {solver: {max_iter: 0}}}", "max_iter"),
-    ("{hierarchical_controller: {solver: {max_iter: 0}}}",
-     "hierarchical_controller.solver.max_iter must be a positive integer"),
-    ("{hierarchical_controller: {solver: {eps_abs: 0.0}}}",
-     "hierarchical_controller.solver.eps_abs"),
-    ("{hierarchical_controller: {solver: {violation_tolerance: -1e-6}}}",
-     "hierarchical_controller.solver.violation_tolerance"),
-    ("{hierarchical_controller: {solver: {row_norm_range: [1.0, 0.5]}}}",
-     "hierarchical_controller.solver.row_norm_range"),
-    ("{hierarchical_controller: {solver: {osqp_options: {polish: 1}}}}",
-     "hierarchical_controller.solver.osqp_options: unknown OSQP setting"),
-    ("{orthogonal_controller: {tasks: [!CenterOfMass {}, !Posture {weight: 0}]}}",
-     r"orthogonal_controller.tasks\[1\].weight \(!Posture\) must be a finite number > 0"),
+    ("{controller: !Hierarchical {levels: []}}", "controller.levels"),
+    ("{controller: !Hierarchical {solver: {max_iter: 0}}}", "max_iter"),
+    ("{controller: !Hierarchical {solver: {max_iter: 0}}}",
+     "controller.solver.max_iter must be a positive integer"),
+    ("{controller: !Hierarchical {solver: {eps_abs: 0.0}}}",
+     "controller.solver.eps_abs"),
+    ("{controller: !Hierarchical {solver: {violation_tolerance: -1e-6}}}",
+     "controller.solver.violation_tolerance"),
+    ("{controller: !Hierarchical {solver: {row_norm_range: [1.0, 0.5]}}}",
+     "controller.solver.row_norm_range"),
+    ("{controller: !Hierarchical {solver: {osqp_options: {polish: 1}}}}",
+     "controller.solver.osqp_options: unknown OSQP setting"),
+    ("{controller: !Orthogonal {tasks: [!CenterOfMass {}, !Posture {weight: 0}]}}",
+     r"controller.tasks\[1\].weight \(!Posture\) must be a finite number > 0"),
     ("{references: {keyframes: [{time_s: 1.0}, {time_s: 0.5}]}}", "time_s"),
     ("{references: {com_sine: {start_s: .nan}}}", "references.com_sine.start_s"),
     ("{references: {keyframes: [{time_s: 1.0, force_share: [0.0, 0.0]}]}}",
@@ -143,7 +143,7 @@ def test_override_text_is_applied_on_top():
     ("{references: {keyframes: [{time_s: 1.0, force_share: [0.0, 1.0], contact: [true, false]}]}}",
      r"keyframes\[0\].force_share"),
     ("{references: {com_sine: {start_s: -1.0}}}", "references.com_sine.start_s"),
-    ("{torque_bench: {enabled: true, initial_position: .nan}}", "torque_bench.initial_position"),
+    ("{run: !TorqueBench {initial_position: .nan}}", "run.initial_position"),
 ])
 def test_bad_input_is_a_scenario_error_naming_the_key(text, key):
     """Unknown keys, wrong types and bad values raise ScenarioError whose message names the key."""
@@ -259,25 +259,25 @@ def test_numbers_plain_yaml_reads_as_text_are_not_blamed():
     assert load_scenario(SCENARIOS, "momentum_balance", "{duration_s: 1e-1}").duration_s == 0.1
 
 
-LEVELS = "{hierarchical_controller: {levels: [{name: a, tasks: [%s]}]}}"
+LEVELS = "{controller: !Hierarchical {levels: [{name: a, tasks: [%s]}]}}"
 
 
 @pytest.mark.parametrize("text, message", [
     # An entry without a tag: pydrake's loader quietly made it the union's first option
     # (a NewtonEuler task).
-    (LEVELS % "Posture", "hierarchical_controller.levels[0].tasks[0] needs a tag, one of "
+    (LEVELS % "Posture", "controller.levels[0].tasks[0] needs a tag, one of "
                          "!NewtonEuler, !TorqueLimits"),
     (LEVELS % "Posture", "got 'Posture' (write it as !Posture {})"),
     (LEVELS % "{weight: 0.1}", "tasks[0] needs a tag"),
     (LEVELS % "3", "tasks[0] needs a tag"),
     (LEVELS % "!Postur {}", "tasks[0]: unknown tag !Postur; valid tags: !NewtonEuler"),
     (LEVELS % "!NewtonEuler {hard: maybe}",
-     "hierarchical_controller.levels[0].tasks[0].hard must be true or false, got 'maybe'"),
+     "controller.levels[0].tasks[0].hard must be true or false, got 'maybe'"),
     (LEVELS % "!Posture {wieght: 1}", "tasks[0].wieght is not a field of "),
     # A scalar where a list or a mapping belongs (a bare TypeError or just the value before).
     ("{pushes: 3}", "pushes must be a list, got 3"),
-    ("{hierarchical_controller: {levels: 3}}", "hierarchical_controller.levels must be a list"),
-    ("{hierarchical_controller: {levels: [{tasks: 3}]}}", "levels[0].tasks must be a list"),
+    ("{controller: !Hierarchical {levels: 3}}", "controller.levels must be a list"),
+    ("{controller: !Hierarchical {levels: [{tasks: 3}]}}", "levels[0].tasks must be a list"),
     ("{pushes: [{force_W: 5}]}", "pushes[0].force_W must be a list, got 5"),
     ("{plant: 3}", "plant must be a mapping with fields ['time_step'"),
     ("{pushes: [3]}", "pushes[0] must be a mapping with fields ['body'"),
@@ -308,16 +308,16 @@ def test_an_untagged_task_in_a_file_is_refused(tmp_path):
     """The same check covers scenario files: an untagged task there names the file, the
     scenario and the entry."""
     path = tmp_path / "untagged.yaml"
-    path.write_text("only:\n  hierarchical_controller:\n    levels:\n"
+    path.write_text("only:\n  controller: !Hierarchical\n    levels:\n"
                     "      - tasks: [!NewtonEuler {}, Posture]\n")
     with pytest.raises(ScenarioError, match=re.escape(
-            "scenario 'only': hierarchical_controller.levels[0].tasks[1] needs a tag")):
+            "scenario 'only': controller.levels[0].tasks[1] needs a tag")):
         load_scenario(path, "only")
 
 
 @pytest.mark.parametrize("text, message", [
     (LEVELS % "!Posture {wieght: 1}",
-     "tasks[0].wieght is not a field of !Posture (hierarchical_controller.levels[0].tasks[0])"),
+     "tasks[0].wieght is not a field of !Posture (controller.levels[0].tasks[0])"),
     (LEVELS % "{hard: true}", "(an untagged entry is not taken as !NewtonEuler)"),
     ("{1: 2}", "every top-level key must be a name (text)"),
 ])
@@ -357,7 +357,7 @@ def test_a_file_with_anchors_and_merge_keys_loads(tmp_path):
     """YAML anchors and merge keys (as diagrams/slope.yaml uses) pass the shape check."""
     path = tmp_path / "merged.yaml"
     path.write_text("base: &base\n  duration_s: 1.5\n  plant: {time_step: 0.0005}\n"
-                    "  hierarchical_controller:\n    levels:\n"
+                    "  controller: !Hierarchical\n    levels:\n"
                     "      - tasks: [!NewtonEuler {}, !Contact {}, !Posture {}]\n"
                     "derived:\n  <<: *base\n  description: merged\n")
     scenario = load_scenario(path, "derived")
@@ -368,7 +368,7 @@ def test_a_file_with_anchors_and_merge_keys_loads(tmp_path):
 def test_a_tag_without_a_body_says_so(tmp_path):
     """`- !Posture` (no `{}`) in a file is a YAML error; the message says what to write."""
     path = tmp_path / "bare_tag.yaml"
-    path.write_text("only:\n  hierarchical_controller:\n    levels:\n      - tasks:\n"
+    path.write_text("only:\n  controller: !Hierarchical\n    levels:\n      - tasks:\n"
                     "          - !Posture\n")
     with pytest.raises(ScenarioError,
                        match=re.escape("a task's tag needs a body, even an empty one")):

@@ -127,13 +127,13 @@ TASKS = "      - name: a\n        tasks: [!NewtonEuler {}, !Posture {weight: 0.1
     ("only:\n  duration_s: 1.0\nonly:\n  duration_s: 2.0\n", "'only'", 3, 1),
     # Nested in a scenario: the second `levels` (empty) won, and the message said "levels is
     # empty".
-    ("only:\n  hierarchical_controller:\n    levels:\n" + TASKS + "    levels: []\n",
-     "'levels' in only.hierarchical_controller", 6, 3),
+    ("only:\n  controller: !Hierarchical\n    levels:\n" + TASKS + "    levels: []\n",
+     "'levels' in only.controller", 6, 3),
     # Inside a task.
-    ("only:\n  hierarchical_controller:\n    levels:\n      - name: a\n        tasks:\n"
+    ("only:\n  controller: !Hierarchical\n    levels:\n      - name: a\n        tasks:\n"
      "          - !NewtonEuler {}\n          - !Friction\n              coefficient: 0.8\n"
      "              coefficient: 0.5\n",
-     "'coefficient' in only.hierarchical_controller.levels[0].tasks[1]", 9, 8),
+     "'coefficient' in only.controller.levels[0].tasks[1]", 9, 8),
 ])
 def test_a_duplicate_key_in_a_file_is_refused_naming_it_and_both_lines(
         tmp_path, document, key, line, first_line):
@@ -166,7 +166,7 @@ def test_a_key_that_a_merge_key_also_brings_is_not_a_duplicate(tmp_path):
     not a duplicate (only keys written twice in one mapping are)."""
     path = tmp_path / "merged.yaml"
     path.write_text("_base: &base\n  duration_s: 1.5\n  description: base\n"
-                    "  hierarchical_controller: {levels: [{tasks: [!NewtonEuler {}]}]}\n"
+                    "  controller: !Hierarchical {levels: [{tasks: [!NewtonEuler {}]}]}\n"
                     "derived:\n  <<: *base\n  duration_s: 2.5\n")
     scenario = load_scenario(path, "derived")
     assert (scenario.duration_s, scenario.description) == (2.5, "base")
@@ -177,7 +177,7 @@ def _scenario_file_text(count: int) -> str:
     return "".join(
         f"s{k}:\n  description: scenario {k}\n  duration_s: {1.0 + 0.01 * k}\n"
         f"  pushes: [{{body: pelvis, start_s: 0.5, force_W: [{k}.0, 0.0, 0.0]}}]\n"
-        f"  hierarchical_controller:\n    levels:\n"
+        f"  controller: !Hierarchical\n    levels:\n"
         f"      - name: constraints\n        tasks: [!NewtonEuler {{}}, !Contact {{}},"
         f" !Friction {{coefficient: 0.8}}]\n"
         f"      - name: motion\n        tasks: [!Momentum {{}}, !Posture {{weight: 0.1}}]\n"

@@ -50,7 +50,7 @@ runs:
 """
 BAD_RUN = """
   - labels: {push: bad bench}
-    overrides: {torque_bench: {enabled: true, joint: NOPE}}
+    overrides: {run: !TorqueBench {joint: NOPE}, actuator: !Hydraulic {}}
 """
 
 
@@ -88,7 +88,7 @@ scenario: {{file: {SCENARIOS}, name: momentum_balance, scenario_text: "{{duratio
 grid:
   ground.friction_coefficient: [0.5, 0.9]
   gains:
-    soft: {{hierarchical_controller: {{period_s: 0.002}}}}
+    soft: {{controller: !Hierarchical {{period_s: 0.002}}}}
     usual: {{}}
 runs:
   - labels: {{push: none}}
@@ -108,7 +108,7 @@ samples:
         == [0.5, "usual", "side", 1]
     scenario = load_scenario(SCENARIOS, "momentum_balance", run.scenario_text)
     assert scenario.ground.friction_coefficient == 0.5 and scenario.duration_s == 1.0
-    assert scenario.hierarchical_controller.period_s == 1e-3
+    assert scenario.controller.period_s == 1e-3
     assert scenario.pushes[0].force_W == [0, 30, 0]
     masses = scenario.model_error.link_mass_scale
     assert sorted(masses) == list(link_names())

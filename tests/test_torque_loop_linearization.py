@@ -9,7 +9,7 @@ import pytest
 from drake_hid.actuators.hydraulic import (
     HydraulicActuatorConfig, HydraulicCore, sarcos_joint_config)
 from drake_hid.actuators.torque_bench import (
-    BenchRun, TorqueBenchConfig, _bench_simulator, linearize_torque_loop, run_torque_bench)
+    BenchRun, TorqueBench, _bench_simulator, linearize_torque_loop, run_torque_bench)
 from drake_hid.sim.analysis import linearize_discrete_update
 
 SETTLE_S = 2.0
@@ -38,14 +38,14 @@ def test_scalar_step_equals_compiled_step(pressure_scaled):
 
 @pytest.fixture(scope="module")
 def linearization():
-    return linearize_torque_loop(TorqueBenchConfig(), settle_s=SETTLE_S)
+    return linearize_torque_loop(TorqueBench(), settle_s=SETTLE_S)
 
 
 @pytest.fixture(scope="module")
 def finite_differences():
     """Central differences of the float bench Diagram's whole update (the compiled actuator
     step and the plant), at the same operating point, with A, B, C in the Diagram's order."""
-    config = TorqueBenchConfig(amplitude_nm=0.0)
+    config = TorqueBench(amplitude_nm=0.0)
     simulator, parts = _bench_simulator(config, BenchRun(use_sampled_output_ports=False))
     simulator.AdvanceTo(SETTLE_S)
     diagram, root = simulator.get_system(), simulator.get_mutable_context()
@@ -138,15 +138,15 @@ def test_15hz_response_beside_the_simulated_bench(linearization):
     1.5 %, lag within 2.5 deg, with and without the sampled ports (measured: 1.043 and 20.9 deg
     beside 1.031 / 22.8 and 1.039 / 22.6)."""
     gain, lag = linearization.gain_and_lag(15.0)
-    small = run_torque_bench(TorqueBenchConfig(amplitude_nm=0.1),
+    small = run_torque_bench(TorqueBench(amplitude_nm=0.1),
                              BenchRun(use_sampled_output_ports=False))
     assert abs(gain / small.amplitude_ratio - 1.0) <= 0.005
     assert abs(lag - small.phase_lag_deg) <= 1.0
-    seed = run_torque_bench(TorqueBenchConfig(amplitude_nm=5.0),
+    seed = run_torque_bench(TorqueBench(amplitude_nm=5.0),
                             BenchRun(use_sampled_output_ports=False))
     assert abs(gain / seed.amplitude_ratio - 1.0) <= 0.015
     assert abs(lag - seed.phase_lag_deg) <= 2.5
     # the measured figure (docs/results/torque_tracking.md: 1.039, 22.6 deg), sampled ports
-    measured = run_torque_bench(TorqueBenchConfig())
+    measured = run_torque_bench(TorqueBench())
     assert abs(gain / measured.amplitude_ratio - 1.0) <= 0.015
     assert abs(lag - measured.phase_lag_deg) <= 2.5

@@ -111,7 +111,7 @@ def test_same_answer_when_qps_are_solved(recorded, eps, tolerance):
     tick and give the same torques [N m] and wrenches to `tolerance`; the difference shrinks
     with OSQP's eps (100x tighter at eps 1e-8), so it is the solver's accuracy and not a
     different problem. The EoM rows hold to EOM_TOLERANCE."""
-    text = ("{hierarchical_controller: {solver: {eps_abs: %g, eps_rel: %g, "
+    text = ("{controller: !Hierarchical {solver: {eps_abs: %g, eps_rel: %g, "
             "defer_equalities: false}}}" % (eps, eps))
     c0, c1 = _controller(SUBSTITUTED, text), _controller(UNSUBSTITUTED, text)
     solutions = []
@@ -156,8 +156,9 @@ def test_equality_deferral_gives_the_qp_answer_with_fewer_qps(recorded):
     optimum; the difference is OSQP's accuracy), and with deferral fewer levels are solved as
     QPs (status 1) over the compared ticks."""
     off = _controller(UNSUBSTITUTED,
-                      "{hierarchical_controller: {solver: {defer_equalities: false}}}")
-    on = _controller(UNSUBSTITUTED, "{hierarchical_controller: {solver: {defer_equalities: true}}}")
+                      "{controller: !Hierarchical {solver: {defer_equalities: false}}}")
+    on = _controller(UNSUBSTITUTED,
+                     "{controller: !Hierarchical {solver: {defer_equalities: true}}}")
     qps = {"on": 0, "off": 0}
     for x, refs in recorded[::10]:
         refs = refs.copy()

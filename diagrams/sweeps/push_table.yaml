@@ -28,7 +28,7 @@ scenario:
 grid:
   feedback:
     pd:
-      hierarchical_controller:
+      controller: !Hierarchical
         levels:
           - *constraints
           - name: motion
@@ -37,7 +37,7 @@ grid:
               - !Posture { weight: 0.1 }
               - !ForceRegularizer { weight: 0.01 }
     lqr:
-      hierarchical_controller:
+      controller: !Hierarchical
         levels:
           - *constraints
           - name: motion

@@ -33,17 +33,16 @@ from drake_hid.validation import check_number
 
 
 @dataclass
-class TorqueBenchConfig:
+class TorqueBench:
     """The seed's torque-tracking test: one joint of a fixed-base leg commanded a sine torque
-    (a scenario's `torque_bench` block, and the bench's own settings).
+    (a scenario's `run: !TorqueBench {...}`, and the bench's own settings).
 
-    When `enabled`, `drake-hid run` runs this bench instead of a balance simulation (with the
+    A scenario with this run runs the bench instead of a balance simulation (with the
     scenario's `duration_s`, `plant.time_step`, `plant.use_sampled_output_ports` and
-    `hydraulic` settings) and reports amplitude ratio, phase lag and RMS error of the
-    load-cell torque against the command.
+    `actuator: !Hydraulic` settings) and reports amplitude ratio, phase lag and RMS error of
+    the load-cell torque against the command.
 
     Attributes:
-        enabled: Run the bench (a scenario's run mode).
         joint: The driven joint (the knee by default; shank and foot are its load; all other
             joints are welded at 0).
         initial_position: Its initial (and mean) angle [rad] (nominal stance knee [cfg]).
@@ -51,14 +50,13 @@ class TorqueBenchConfig:
         settle_s: The initial part of the run left out of the fit [s].
     """
 
-    enabled: bool = False
     joint: str = "L_KFE"
     initial_position: float = 0.7
     frequency_hz: float = 15.0
     amplitude_nm: float = 5.0
     settle_s: float = 0.3
 
-    def validate(self, key: str = "TorqueBenchConfig") -> None:
+    def validate(self, key: str = "TorqueBench") -> None:
         """Raises ScenarioError naming `key` and the field for a bad sine or position (the
         joint and its range are checked against the robot when the bench is built)."""
         check_number(f"{key}.frequency_hz", self.frequency_hz, 0.0, strict=True)
@@ -69,7 +67,7 @@ class TorqueBenchConfig:
 
 @dataclass
 class BenchRun:
-    """What a bench run takes besides the bench (`TorqueBenchConfig`), with the defaults of a
+    """What a bench run takes besides the bench (`TorqueBench`), with the defaults of a
     scenario's: the run's length [s], the plant's time step [s] and sampled output ports
     (Drake's `MultibodyPlantConfig` fields of those names; the bench's plant keeps Drake's
     other defaults), the hydraulic settings, and optionally the driven joint's actuator (else
@@ -165,7 +163,7 @@ def leg_joint_loads(joint_names, positions=None) -> dict:
     return loads
 
 
-def build_torque_bench(config: TorqueBenchConfig, run: BenchRun | None = None):
+def build_torque_bench(config: TorqueBench, run: BenchRun | None = None):
     """Builds the bench Diagram (`run`: BenchRun's defaults if None).
 
     Returns:
@@ -228,7 +226,7 @@ def build_torque_bench(config: TorqueBenchConfig, run: BenchRun | None = None):
     return diagram, parts
 
 
-def _bench_simulator(config: TorqueBenchConfig, run: BenchRun | None = None):
+def _bench_simulator(config: TorqueBench, run: BenchRun | None = None):
     """The bench's Simulator at its initial state: the joint at `initial_position`, the pistons
     holding the gravity torque there. Returns (simulator, parts)."""
     diagram, parts = build_torque_bench(config, run)
@@ -242,7 +240,7 @@ def _bench_simulator(config: TorqueBenchConfig, run: BenchRun | None = None):
     return simulator, parts
 
 
-def run_torque_bench(config: TorqueBenchConfig, run: BenchRun | None = None
+def run_torque_bench(config: TorqueBench, run: BenchRun | None = None
                      ) -> TorqueBenchResult:
     """Simulates the bench (`run`: BenchRun's defaults if None) and fits amplitude ratio,
     phase lag and RMS error."""
@@ -314,7 +312,7 @@ class TorqueLoopLinearization:
         return abs(h), -float(np.degrees(np.angle(h)))
 
 
-def linearize_torque_loop(config: TorqueBenchConfig, settle_s: float = 2.0,
+def linearize_torque_loop(config: TorqueBench, settle_s: float = 2.0,
                           run: BenchRun | None = None) -> TorqueLoopLinearization:
     """Linearises the bench's torque loop with Drake's `Linearize` at its operating point.
 
@@ -390,7 +388,7 @@ def linearize_torque_loop(config: TorqueBenchConfig, settle_s: float = 2.0,
         command=command, equilibrium_residual=residual)
 
 
-def _leg_diagram(config: TorqueBenchConfig, run: BenchRun):
+def _leg_diagram(config: TorqueBench, run: BenchRun):
     """The bench's plant and SceneGraph alone as a Diagram: input 0 the actuation, output 0
     the plant's state. Returns (diagram, plant)."""
     builder = DiagramBuilder()

@@ -34,6 +34,7 @@ import numpy as np
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from drake_hid.control.controller import Hierarchical
 from drake_hid.errors import ScenarioError, SignalError
 from drake_hid.robot import model as hid_model
 from drake_hid.tasks import (CenterOfPressure, Friction, JointAccelerationLimits,
@@ -94,20 +95,20 @@ def validate_capture_planner(scenario) -> None:
         raise ScenarioError(
             f"capture_planner.period_s {config.period_s} is longer than the plan's horizon "
             f"(knots x knot_interval_s = {config.knots * config.knot_interval_s:g} s)")
-    tick = scenario.hierarchical_controller.period_s
+    if not isinstance(scenario.controller, Hierarchical):
+        raise ScenarioError(f"capture_planner needs controller: !Hierarchical {{...}}, got "
+                            f"!{type(scenario.controller).__name__}")
+    tick = scenario.controller.period_s
     if config.period_s < tick:
         raise ScenarioError(
             f"capture_planner.period_s {config.period_s} is shorter than the controller's "
-            f"period {tick} s (hierarchical_controller.period_s)")
+            f"period {tick} s (controller.period_s)")
     robot = scenario.robot
     if robot.variant != "lower_body" or not robot.weld_torso or robot.description:
         raise ScenarioError(
             "capture_planner needs robot {variant: lower_body, weld_torso: true} (its planar "
             f"model is of that robot), got variant {robot.variant!r}, weld_torso "
             f"{robot.weld_torso}, description {robot.description!r}")
-    if scenario.controller != "hierarchical":
-        raise ScenarioError(f"capture_planner needs controller: hierarchical, got "
-                            f"{scenario.controller!r}")
     if scenario.ground.slope_rad != 0.0:
         raise ScenarioError("capture_planner plans on flat ground; ground.slope_rad is "
                             f"{scenario.ground.slope_rad}")
@@ -131,7 +132,7 @@ def validate_capture_planner(scenario) -> None:
         raise ScenarioError(
             f"references.com_sine.amplitude_m {list(amplitude)} moves the CoM in x or z, which "
             "capture_planner replaces by its plan: keep x and z at 0 or disable the planner")
-    PlanLimits.from_hierarchy(scenario.hierarchical_controller, config.cop_margin_m)
+    PlanLimits.from_hierarchy(scenario.controller, config.cop_margin_m)
 
 
 @dataclass

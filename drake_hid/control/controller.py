@@ -71,8 +71,8 @@ class SolutionCheckConfig:
 
 
 @dataclass
-class HierarchicalControllerConfig:
-    """The hierarchical controller's settings.
+class Hierarchical:
+    """The hierarchical controller's settings, a scenario's `controller: !Hierarchical {...}`.
 
     Attributes:
         period_s: Control period [s] (1 kHz on the robot).
@@ -90,7 +90,7 @@ class HierarchicalControllerConfig:
     substitute_torques: bool = True
     solution_check: SolutionCheckConfig = field(default_factory=SolutionCheckConfig)
 
-    def validate(self, key: str = "hierarchical_controller") -> None:
+    def validate(self, key: str = "controller") -> None:
         """Raises ScenarioError naming the key, the value and what is valid for a bad period,
         solver setting or task entry (the one check of these, for scenarios and direct
         construction alike)."""
@@ -350,7 +350,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
 
     Args:
         plant: The controller's own finalized MultibodyPlant of the robot (not the simulated one).
-        config: `HierarchicalControllerConfig`.
+        config: `Hierarchical`.
         nominal: The stance the posture tasks return to.
         foot_frames: Sole frame names, left first. foot_is_left: which feet are left feet.
         base_body: The floating base body (None: the plant's one floating body).
@@ -367,7 +367,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
     balancing torque.
     """
 
-    def __init__(self, plant, config: HierarchicalControllerConfig, nominal: NominalPose,
+    def __init__(self, plant, config: Hierarchical, nominal: NominalPose,
                  foot_frames, foot_is_left=(True, False),
                  faults: FaultsConfig | None = None, base_body=None, hand_frames=()):
         super().__init__()

@@ -188,7 +188,7 @@ class HierarchyAssembly:
                                                gravity))
                 except ScenarioError as error:
                     raise ScenarioError(
-                        f"hierarchical_controller.levels[{k}].tasks[{j}]: {error}") from None
+                        f"controller.levels[{k}].tasks[{j}]: {error}") from None
             self.levels.append(AssembledLevel(name, task_list, layout.num_variables))
         # The cascade's levels, for each the index of the scenario level it belongs to and the
         # tasks whose rows it holds; every task in scenario order.

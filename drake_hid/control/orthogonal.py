@@ -59,8 +59,9 @@ CONTACT_ROWS_PER_FOOT = 9
 
 
 @dataclass
-class OrthogonalControllerConfig:
-    """The orthogonal-decomposition controller's settings.
+class Orthogonal:
+    """The orthogonal-decomposition controller's settings, a scenario's
+    `controller: !Orthogonal {...}`.
 
     Attributes:
         period_s: Control period [s] (1 kHz on the robot).
@@ -97,8 +98,8 @@ class OrthogonalControllerConfig:
     polishing: bool = False
 
 
-def validate_orthogonal_config(config: OrthogonalControllerConfig,
-                               key: str = "orthogonal_controller") -> None:
+def validate_orthogonal_config(config: Orthogonal,
+                               key: str = "controller") -> None:
     """Raises ScenarioError naming the key, the value and what is valid for a bad setting."""
     check_number(f"{key}.period_s", config.period_s, 0.0, strict=True)
     if config.distribution not in DISTRIBUTIONS:
@@ -176,13 +177,13 @@ class OrthogonalDecompositionController(BalanceControllerSystem):
 
     Args:
         plant: The controller's own finalized MultibodyPlant of the robot.
-        config: `OrthogonalControllerConfig`.
+        config: `Orthogonal`.
         nominal: The stance the posture task returns to.
         foot_frames: Sole frame names, left first. foot_is_left: which feet are left feet.
         base_body: The floating base body (None: the plant's one floating body).
     """
 
-    def __init__(self, plant, config: OrthogonalControllerConfig, nominal: NominalPose,
+    def __init__(self, plant, config: Orthogonal, nominal: NominalPose,
                  foot_frames, foot_is_left=(True, False), base_body=None):
         super().__init__()
         validate_orthogonal_config(config)

@@ -141,7 +141,7 @@ class CascadeOptions:
 
     def validate(self, key: str = "CascadeOptions") -> None:
         """Raises ScenarioError naming `key` and the field, the value and what is valid (the one
-        check of these options: a scenario's `hierarchical_controller.solver` and direct
+        check of these options: a scenario's `controller.solver` and direct
         construction, where it is an HqpError with status "invalid")."""
         for name in ("rank_tolerance", "feasibility_tolerance", "saturation_tolerance",
                      "eps_rel"):

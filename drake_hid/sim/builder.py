@@ -28,7 +28,7 @@ from drake_hid.actuators.tuning import TunedActuatorGains
 from drake_hid.control.capture import CapturePlanner
 from drake_hid.control.controller import HierarchicalInverseDynamicsController, NominalPose
 from drake_hid.control.faults import SampleFaults
-from drake_hid.control.orthogonal import OrthogonalDecompositionController
+from drake_hid.control.orthogonal import Orthogonal, OrthogonalDecompositionController
 from drake_hid.control.references import ReferenceSource
 from drake_hid.errors import ModelError, ScenarioError
 from drake_hid.robot.description import RobotDescription, add_described_robot, contact_bodies
@@ -206,7 +206,7 @@ def add_actuation(builder, scenario, plant, controller, joint_names, robot_name=
 
     try:
         config = sarcos_actuator_config(
-            plant, joint_names, update_period=scenario.hierarchical_controller.period_s,
+            plant, joint_names, update_period=scenario.controller.period_s,
             loop=hydraulic)
     except ScenarioError as error:
         raise ScenarioError(
@@ -327,20 +327,21 @@ def add_controller(builder, scenario: Scenario, plant, description, initial_stat
                             description.hand_frames)
     nominal = NominalPose.from_robot(robot, initial_state)
     initial_com = robot.p_WCcm.copy()
-    if scenario.controller == "orthogonal":
+    config = scenario.controller
+    if isinstance(config, Orthogonal):
         controller = builder.AddNamedSystem(
             "orthogonal_controller",
             OrthogonalDecompositionController(
-                controller_plant, scenario.orthogonal_controller, nominal, soles,
+                controller_plant, config, nominal, soles,
                 (True, False), base_body=description.base_link))
-        return controller, scenario.orthogonal_controller.period_s, robot, initial_com
+        return controller, config.period_s, robot, initial_com
     controller = builder.AddNamedSystem(
         "hierarchical_controller",
         HierarchicalInverseDynamicsController(
-            controller_plant, scenario.hierarchical_controller, nominal, soles,
+            controller_plant, config, nominal, soles,
             (True, False), faults=scenario.faults, base_body=description.base_link,
             hand_frames=description.hand_frames))
-    return controller, scenario.hierarchical_controller.period_s, robot, initial_com
+    return controller, config.period_s, robot, initial_com
 
 
 def add_sources(builder, scenario: Scenario, plant, instance, controller, controller_plant,
@@ -355,7 +356,7 @@ def add_sources(builder, scenario: Scenario, plant, instance, controller, contro
         # the controller's plant (the planner keeps its own Context of it)
         planner = builder.AddNamedSystem("capture_planner", CapturePlanner(
             controller_plant, scenario.capture_planner,
-            scenario.hierarchical_controller, controller.reference_layout, initial_state))
+            scenario.controller, controller.reference_layout, initial_state))
         builder.Connect(references.get_output_port(), planner.GetInputPort("references"))
         builder.Connect(planner.GetOutputPort("references"),
                         controller.GetInputPort("references"))

@@ -104,7 +104,7 @@ def run(name: str, scenario_text: str = "{}", meshcat=None, filename=EXPERIMENTS
     if cop_shrink is not None:
         if not 0.0 < cop_shrink <= 1.0:
             raise ScenarioError(f"cop_shrink must be in (0, 1], got {cop_shrink}")
-        for level in scenario.hierarchical_controller.levels:
+        for level in getattr(scenario.controller, "levels", []):
             for task in level.tasks:
                 if isinstance(task, CenterOfPressure):
                     task.shrink = cop_shrink

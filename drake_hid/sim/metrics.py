@@ -306,7 +306,7 @@ def hand_tracks(built, logs):
 
 def has_hand_task(scenario) -> bool:
 
-    levels = getattr(scenario.hierarchical_controller, "levels", [])
+    levels = getattr(scenario.controller, "levels", [])
     return any(isinstance(task, HandPosition) for level in levels for task in level.tasks)
 
 

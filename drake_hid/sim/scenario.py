@@ -20,12 +20,12 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_hid import yaml_safety
 from drake_hid.actuators.hydraulic import Hydraulic
-from drake_hid.actuators.torque_bench import TorqueBenchConfig
+from drake_hid.actuators.torque_bench import TorqueBench
 from drake_hid.actuators.tuning import TunedActuatorGains
 from drake_hid.control.capture import CapturePlannerConfig, validate_capture_planner
-from drake_hid.control.controller import HierarchicalControllerConfig
+from drake_hid.control.controller import Hierarchical
 from drake_hid.control.faults import FaultsConfig, MonitorConfig
-from drake_hid.control.orthogonal import OrthogonalControllerConfig, validate_orthogonal_config
+from drake_hid.control.orthogonal import Orthogonal, validate_orthogonal_config
 from drake_hid.control.references import ReferenceConfig, validate_references
 from drake_hid.errors import ScenarioError
 from drake_hid.robot.model import MODELS_DIR, PACKAGE_NAME
@@ -58,7 +58,6 @@ LOOPS = {
              "sensors": {"enabled": True},
              "estimator": {"enabled": True, "kind": "ekf"}, "delay_ticks": 1},
 }
-CONTROLLERS = ("hierarchical", "orthogonal")
 VARIANTS = ("lower_body", "25dof")
 CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar", "tamsi")
 CONTACT_MODELS = ("point", "hydroelastic_with_fallback", "hydroelastic")
@@ -70,6 +69,11 @@ GROUND_KEYS = {"plant.friction_coefficient": "ground.friction_coefficient",
 # the member's form.
 UNION_KEYS = {
     "hydraulic": "actuator: !Hydraulic {...} (the hydraulic settings are the body of the tag)",
+    "hierarchical_controller": "controller: !Hierarchical {...} (its settings, e.g. levels, are "
+                               "the body of the tag)",
+    "orthogonal_controller": "controller: !Orthogonal {...} (its settings are the body of the tag)",
+    "torque_bench": "run: !TorqueBench {...} (its settings, without enabled, are the body of the "
+                    "tag; a balance run is run: !Balance {})",
 }
 # A push above this is no test of balance: the contact solver diverges on a 1e10 N push.
 MAX_PUSH_FORCE_N = 1e6
@@ -101,6 +105,21 @@ class Ideal:
 
 # What drives the joints: `!Ideal {}` or `!Hydraulic {...}` (`drake_hid.actuators.hydraulic`).
 Actuator = Union[Ideal, Hydraulic]
+# What computes the torques: `!Hierarchical {...}` (`drake_hid.control.controller`) or
+# `!Orthogonal {...}` (`drake_hid.control.orthogonal`).
+Controller = Union[Hierarchical, Orthogonal]
+
+
+@dataclass
+class Balance:
+    """A balance run, a scenario's `run: !Balance {}`: the robot's Diagram (`build_diagram`)
+    simulated for `duration_s`."""
+
+
+# What a scenario runs: `!Balance {}` or `!TorqueBench {...}` (`actuators/torque_bench.py`: one
+# hydraulic joint of a fixed-base leg tracking a sine torque, with the scenario's
+# `actuator: !Hydraulic` settings).
+Run = Union[Balance, TorqueBench]
 
 
 @dataclass
@@ -164,10 +183,14 @@ class Scenario:
 
     Attributes:
         description: Free text shown in summaries.
+        run: `!Balance {}` (the robot balancing: everything below) or `!TorqueBench {...}` (the
+            torque-tracking bench of one hydraulic joint, with the scenario's duration_s, plant
+            time step and sampled output ports, and `actuator: !Hydraulic` settings).
         duration_s: Simulated time [s].
         actuator: `!Ideal {}` (torques straight to the plant) or `!Hydraulic {...}` (the
             pistons and their force loops, with these settings).
-        controller: `hierarchical` or `orthogonal`.
+        controller: `!Hierarchical {...}` (hierarchical inverse dynamics: the levels, the
+            solver) or `!Orthogonal {...}` (orthogonal decomposition), with its settings.
         random_seed: Seed of every noise source in the diagram: combined with each sensor's own
             seed (`builder.noise_config`); 0 keeps the sensors' own seeds.
         loop: `ideal` (the keys below as given) or `seed`: the seed's robot loop, hydraulic
@@ -192,9 +215,10 @@ class Scenario:
     """
 
     description: str = ""
+    run: Run = field(default_factory=Balance)
     duration_s: float = 5.0
     actuator: Actuator = field(default_factory=Ideal)
-    controller: str = "hierarchical"
+    controller: Controller = field(default_factory=Hierarchical)
     random_seed: int = 0
     loop: str = "ideal"
     delay_ticks: int = 0
@@ -202,15 +226,9 @@ class Scenario:
     plant: MultibodyPlantConfig = field(default_factory=default_plant_config)
     ground: GroundConfig = field(default_factory=GroundConfig)
     simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
-    hierarchical_controller: HierarchicalControllerConfig = field(
-        default_factory=HierarchicalControllerConfig)
-    # Used when `controller: orthogonal`.
-    orthogonal_controller: OrthogonalControllerConfig = field(
-        default_factory=OrthogonalControllerConfig)
     references: ReferenceConfig = field(default_factory=ReferenceConfig)
     pushes: List[Push] = field(default_factory=list)
     sensors: SensorsConfig = field(default_factory=SensorsConfig)
-    torque_bench: TorqueBenchConfig = field(default_factory=TorqueBenchConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     capture_planner: CapturePlannerConfig = field(default_factory=CapturePlannerConfig)
     # Meshcat overlays, drawn only when the run has a Meshcat (--meshcat, --html).
@@ -309,8 +327,7 @@ def validate(scenario: Scenario) -> Scenario:
     if not isinstance(scenario.delay_ticks, int) or not 0 <= scenario.delay_ticks <= 100:
         raise ScenarioError(f"delay_ticks must be an integer from 0 to 100 (controller ticks), "
                             f"got {scenario.delay_ticks!r}")
-    check_member("actuator", scenario.actuator, Actuator)
-    check_one_of("controller", scenario.controller, CONTROLLERS)
+    check_member("controller", scenario.controller, Controller)
     if not isinstance(scenario.random_seed, int) or scenario.random_seed < 0:
         raise ScenarioError(f"random_seed must be an integer >= 0, got {scenario.random_seed!r}")
     check_one_of("robot.variant", scenario.robot.variant, VARIANTS)
@@ -324,41 +341,21 @@ def validate(scenario: Scenario) -> Scenario:
     if abs(ground.slope_rad) >= 0.6:
         raise ScenarioError(f"ground.slope_rad must be within (-0.6, 0.6), got {ground.slope_rad}")
     validate_simulator_config(scenario.simulator, "simulator")
-    controller = scenario.hierarchical_controller
-    controller.validate("hierarchical_controller")
-    bench = scenario.torque_bench
-    if bench.enabled:
-        bench.validate("torque_bench")
+    check_member("actuator", scenario.actuator, Actuator)
+    check_member("run", scenario.run, Run)
+    bench = scenario.run if isinstance(scenario.run, TorqueBench) else None
+    if bench is not None:
+        bench.validate("run")
         if bench.settle_s >= scenario.duration_s:
             raise ScenarioError(
-                f"torque_bench.settle_s ({bench.settle_s}) must be shorter than duration_s "
+                f"run.settle_s ({bench.settle_s}) must be shorter than duration_s "
                 f"({scenario.duration_s})")
-    if scenario.controller == "hierarchical" and not controller.levels and not bench.enabled:
-        raise ScenarioError(
-            "hierarchical_controller.levels is empty: list the levels, highest priority first, "
-            "each with tasks such as !NewtonEuler {} or !Momentum {}")
-    tasks = [task for level in controller.levels for task in level.tasks]
-    has_equations = any(isinstance(task, EquationsOfMotion) for task in tasks)
-    integrating = [task for task in tasks
-                   if isinstance(task, Momentum) and any(task.position_integral_gain)]
-    if len(integrating) > 1:
-        raise ScenarioError(
-            f"hierarchical_controller.levels has {len(integrating)} !Momentum tasks with a "
-            f"position_integral_gain; the controller keeps one CoM error integral: give the "
-            f"gain to one of them")
-    if scenario.controller == "hierarchical" and not bench.enabled:
-        if not controller.substitute_torques and not has_equations:
+        if not isinstance(scenario.actuator, Hydraulic):
             raise ScenarioError(
-                "hierarchical_controller.substitute_torques is false but no level has "
-                "!EquationsOfMotion {}: with tau in the decision vector, the equations of "
-                "motion must be a task (put it in the first level), or set "
-                "substitute_torques: true")
-        if controller.substitute_torques and has_equations:
-            raise ScenarioError(
-                "hierarchical_controller.levels has !EquationsOfMotion {} but "
-                "substitute_torques is true: the substituted hierarchy has no tau to constrain; "
-                "set substitute_torques: false or remove the task")
-    validate_orthogonal_config(scenario.orthogonal_controller)
+                f"run: !TorqueBench drives a hydraulic joint with the scenario's actuator "
+                f"settings: it needs actuator: !Hydraulic {{...}}, got "
+                f"!{type(scenario.actuator).__name__}")
+    _validate_controller(scenario.controller, scenario.faults, balance=bench is None)
     validate_references(scenario.references)
     hydraulic = scenario.actuator
     if isinstance(hydraulic, Hydraulic):
@@ -399,28 +396,58 @@ def validate(scenario: Scenario) -> Scenario:
     scenario.faults.validate("faults")
     scenario.monitor.validate("monitor")
     scenario.model_error.validate("model_error")
-    faults, defaults = scenario.faults, FaultsConfig()
-    if scenario.controller != "hierarchical" and (
-            faults.solver_failure_rate or faults.corrupted_solution_rate):
+    if bench is not None and (scenario.faults != FaultsConfig()
+                              or scenario.model_error != ModelErrorConfig()):
         raise ScenarioError(
-            f"faults.solver_failure_rate and corrupted_solution_rate act on the hierarchical "
-            f"controller's cascade; controller is {scenario.controller!r} (its state and "
-            f"saturation faults do apply)")
-    for j, task in enumerate(scenario.orthogonal_controller.tasks):
-        if scenario.controller == "orthogonal" and isinstance(task, Momentum) and \
-                any(task.position_integral_gain):
+            "faults and model_error act on a balance run; the torque bench (run: !TorqueBench) "
+            "takes neither: leave them at their defaults")
+    return scenario
+
+
+def _validate_controller(controller: Controller, faults: FaultsConfig, balance: bool) -> None:
+    """Checks a scenario's `controller` (and the faults that act on one kind only); `balance`:
+    the scenario runs it (not the torque bench), so its hierarchy must be complete."""
+    if isinstance(controller, Orthogonal):
+        validate_orthogonal_config(controller, "controller")
+        if faults.solver_failure_rate or faults.corrupted_solution_rate:
             raise ScenarioError(
-                f"orthogonal_controller.tasks[{j}].position_integral_gain: the orthogonal "
-                f"controller keeps no CoM error integral; it is the hierarchical controller's")
-    if bench.enabled and (faults != defaults or scenario.model_error != ModelErrorConfig()):
+                "faults.solver_failure_rate and corrupted_solution_rate act on the hierarchical "
+                "controller's cascade; controller is !Orthogonal (its state and saturation "
+                "faults do apply)")
+        for j, task in enumerate(controller.tasks):
+            if isinstance(task, Momentum) and any(task.position_integral_gain):
+                raise ScenarioError(
+                    f"controller.tasks[{j}].position_integral_gain: the orthogonal controller "
+                    f"keeps no CoM error integral; it is the hierarchical controller's")
+        return
+    controller.validate("controller")
+    if balance and not controller.levels:
         raise ScenarioError(
-            "faults and model_error act on a balance run; the torque bench (torque_bench."
-            "enabled) takes neither: leave them at their defaults")
+            "controller.levels is empty: list the levels, highest priority first, each with "
+            "tasks such as !NewtonEuler {} or !Momentum {}")
+    tasks = [task for level in controller.levels for task in level.tasks]
+    has_equations = any(isinstance(task, EquationsOfMotion) for task in tasks)
+    integrating = [task for task in tasks
+                   if isinstance(task, Momentum) and any(task.position_integral_gain)]
+    if len(integrating) > 1:
+        raise ScenarioError(
+            f"controller.levels has {len(integrating)} !Momentum tasks with a "
+            f"position_integral_gain; the controller keeps one CoM error integral: give the "
+            f"gain to one of them")
+    if balance and not controller.substitute_torques and not has_equations:
+        raise ScenarioError(
+            "controller.substitute_torques is false but no level has !EquationsOfMotion {}: "
+            "with tau in the decision vector, the equations of motion must be a task (put it "
+            "in the first level), or set substitute_torques: true")
+    if balance and controller.substitute_torques and has_equations:
+        raise ScenarioError(
+            "controller.levels has !EquationsOfMotion {} but substitute_torques is true: the "
+            "substituted hierarchy has no tau to constrain; set substitute_torques: false or "
+            "remove the task")
     check = controller.solution_check
     for name in ("newton_euler_tolerance", "contact_tolerance", "torque_tolerance"):
-        check_number(f"hierarchical_controller.solution_check.{name}", getattr(check, name), 0.0,
-                strict=True)
-    return scenario
+        check_number(f"controller.solution_check.{name}", getattr(check, name), 0.0,
+                     strict=True)
 
 
 def moved_key_hint(key_path: str) -> str:

@@ -14,8 +14,8 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
-from drake_hid.actuators.hydraulic import Hydraulic
-from drake_hid.actuators.torque_bench import BenchRun, build_torque_bench, run_torque_bench
+from drake_hid.actuators.torque_bench import (
+    BenchRun, TorqueBench, build_torque_bench, run_torque_bench)
 from drake_hid.control.faults import MonitorConfig
 from drake_hid.errors import ModelError, ScenarioError, SimulationError
 from drake_hid.sim.builder import BuiltDiagram, build_diagram
@@ -175,23 +175,23 @@ class Progress:
 
 
 def torque_bench_run(scenario: Scenario) -> BenchRun:
-    """What a scenario's bench run takes besides its `torque_bench`: the scenario's duration,
-    its plant's time step and sampled output ports, and its actuator's hydraulic settings."""
-    hydraulic = scenario.actuator if isinstance(scenario.actuator, Hydraulic) else Hydraulic()
+    """What a scenario's bench run takes besides its `run: !TorqueBench`: the scenario's
+    duration, its plant's time step and sampled output ports, and its `actuator: !Hydraulic`
+    settings (which `validate` requires of a bench run)."""
     return BenchRun(duration_s=scenario.duration_s, time_step=scenario.plant.time_step,
                     use_sampled_output_ports=scenario.plant.use_sampled_output_ports,
-                    hydraulic=hydraulic)
+                    hydraulic=scenario.actuator)
 
 
 @contextlib.contextmanager
 def _bench_model_errors(scenario: Scenario):
     """Re-raises a ModelError of the bench (its joint or position does not fit the robot) as a
-    ScenarioError naming the scenario's torque_bench entries."""
+    ScenarioError naming the scenario's run: !TorqueBench entries."""
     try:
         yield
     except ModelError as error:
-        bench = scenario.torque_bench
-        raise ScenarioError(f"torque_bench (joint {bench.joint!r}, initial_position "
+        bench = scenario.run
+        raise ScenarioError(f"run: !TorqueBench (joint {bench.joint!r}, initial_position "
                             f"{bench.initial_position}): {error}") from None
 
 
@@ -203,22 +203,22 @@ def build_torque_bench_scenario(scenario: Scenario):
     """
 
     with _bench_model_errors(scenario):
-        return build_torque_bench(scenario.torque_bench, torque_bench_run(scenario))
+        return build_torque_bench(scenario.run, torque_bench_run(scenario))
 
 
 def run_torque_bench_scenario(scenario: Scenario) -> RunResult:
-    """Runs a scenario's `torque_bench`; the summary carries the tracking figures."""
+    """Runs a scenario's `run: !TorqueBench`; the summary carries the tracking figures."""
 
-    bench = scenario.torque_bench
+    bench = scenario.run
     duration = scenario.duration_s
     start = time.perf_counter()
     with _bench_model_errors(scenario):
-        result = run_torque_bench(scenario.torque_bench, torque_bench_run(scenario))
+        result = run_torque_bench(bench, torque_bench_run(scenario))
     wall = time.perf_counter() - start
     summary = {
         "scenario": scenario.description, "fell": False, "duration_s": float(duration),
         "torque_bench_joint": bench.joint,
-        "velocity_compensation": torque_bench_run(scenario).hydraulic.velocity_compensation,
+        "velocity_compensation": scenario.actuator.velocity_compensation,
         "torque_amplitude_ratio": float(result.amplitude_ratio),
         "torque_phase_lag_deg": float(result.phase_lag_deg),
         "torque_rms_error_nm": float(result.rms_error_nm),
@@ -242,7 +242,7 @@ def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=Fal
     if duration_s is not None and duration_s != scenario.duration_s:
         # As if the scenario said so: its checks against the run's length apply.
         scenario = validate(dataclasses.replace(scenario, duration_s=float(duration_s)))
-    if scenario.torque_bench.enabled:
+    if isinstance(scenario.run, TorqueBench):
         return run_torque_bench_scenario(scenario)
     built = built or build_diagram(scenario, meshcat=meshcat)
     duration = scenario.duration_s

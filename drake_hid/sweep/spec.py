@@ -5,7 +5,7 @@
       ground.friction_coefficient: [0.3, 0.5, 0.8]   # a field path: a list of values
       feedback:                                     # a labelled axis: label -> overrides
         pd: {}
-        lqr: {hierarchical_controller: {levels: [...]}}
+        lqr: {controller: !Hierarchical {levels: [...]}}
     runs:                                           # explicit runs
       - labels: {point: torso front, impulse_ns: 9.5}
         overrides: {pushes: [{body: torso, ...}]}

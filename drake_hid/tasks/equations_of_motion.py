@@ -37,7 +37,7 @@ class EquationsOfMotionTask(Task):
         if layout.num_torques == 0:
             raise ScenarioError(
                 f"task {self.name!r}: !EquationsOfMotion needs tau in the decision vector; set "
-                f"hierarchical_controller.substitute_torques: false")
+                f"controller.substitute_torques: false")
         self.actuated_v = robot.actuated_v
         self.num_eq = layout.nv
 

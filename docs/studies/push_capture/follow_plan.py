@@ -78,7 +78,7 @@ def main():
                                    push["duration_s"], ", ".join(map(str, push["force_W"])),
                                    ", ".join(map(str, settings["push_point"]))))
     scenario = load_scenario("diagrams/experiments.yaml", "push_recovery", text)
-    for level in scenario.hierarchical_controller.levels:
+    for level in scenario.controller.levels:
         for task in level.tasks:
             if isinstance(task, Momentum):
                 task.angular_weight = args.angular_weight
@@ -92,7 +92,7 @@ def main():
         fell=summary["fell"], fall_time_s=summary.get("fall_time_s"),
         plan=f"{t[0]:.3f}-{t[-1]:.3f} s", com_error_from_plan_max_mm=1e3 * float(error.max()),
         com_error_final_mm=1e3 * summary["com_error_final_m"],
-        posture_weight=[task.weight for level in scenario.hierarchical_controller.levels
+        posture_weight=[task.weight for level in scenario.controller.levels
                         for task in level.tasks if isinstance(task, Posture)])))
 
 
