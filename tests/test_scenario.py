@@ -411,3 +411,87 @@ def test_the_seed_loop_in_a_file_and_overridden_by_the_text(tmp_path):
 def test_an_unknown_loop_names_the_key_and_the_valid_ones(value):
     with pytest.raises(ScenarioError, match=r"loop must be one of \['ideal', 'seed'\], got "):
         load_scenario(SCENARIOS, "momentum_balance", f"{{loop: {value}}}")
+
+
+@pytest.mark.parametrize("text, message", [
+    ("{actuator: hydraulic}", "actuator needs a tag, one of !Ideal, !Hydraulic; got 'hydraulic'; "
+     "did you mean actuator: !Hydraulic {}?"),
+    ("{actuator: ideal}", "did you mean actuator: !Ideal {}?"),
+    ("{hydraulic: {substeps: 2}}", "hydraulic is not a field of a scenario; valid fields: "),
+    ("{hydraulic: {substeps: 2}}", "did you mean actuator: !Hydraulic {...}"),
+    ("{controller: orthogonal}", "controller needs a tag, one of !Hierarchical, !Orthogonal; got "
+     "'orthogonal'; did you mean controller: !Orthogonal {}?"),
+    ("{controller: hierarchical}", "did you mean controller: !Hierarchical {}?"),
+    ("{hierarchical_controller: {levels: []}}", "did you mean controller: !Hierarchical {...}"),
+    ("{orthogonal_controller: {distribution: min_torque}}",
+     "did you mean controller: !Orthogonal {...}"),
+    ("{torque_bench: {enabled: true}}", "torque_bench is not a field of a scenario"),
+    ("{torque_bench: {enabled: true}}", "did you mean run: !TorqueBench {...}"),
+    ("{run: torque_bench}", "run needs a tag, one of !Balance, !TorqueBench"),
+    ("{actuator: {substeps: 2}}", "actuator needs a tag, one of !Ideal, !Hydraulic"),
+    ("{run: !TorqueBench {enabled: true}}", "enabled is not a field of !TorqueBench (run)"),
+])
+def test_a_mode_string_or_a_sibling_block_is_refused_naming_the_tagged_form(text, message):
+    """The actuator, the controller and the run are tagged unions: a mode string, a sibling
+    block or an untagged mapping is refused before anything is built, naming the key, the value
+    and the tagged form."""
+    with pytest.raises(ScenarioError) as error:
+        load_scenario(SCENARIOS, "momentum_balance", text)
+    assert message in str(error.value)
+
+
+def test_an_override_with_the_same_tag_merges_and_another_tag_replaces():
+    """A union member given with the tag it already has merges field by field (the seed loop's
+    gains file and pressure scaling stay beside the override's substeps; the scenario's levels
+    beside the override's period); another tag replaces the member with that class's defaults
+    and the override's fields."""
+    from drake_hid.control.controller import Hierarchical
+    from drake_hid.control.orthogonal import Orthogonal
+    from drake_hid.sim.scenario import LOOPS
+
+    seed = load_scenario(SCENARIOS, "momentum_balance", "{loop: seed}")
+    merged = load_scenario(SCENARIOS, "momentum_balance",
+                           "{loop: seed, actuator: !Hydraulic {substeps: 2}}")
+    assert merged.actuator == Hydraulic(substeps=2, gains_file=LOOPS["seed"]["actuator"][
+        "gains_file"], pressure_scaled_compensation=True)
+    assert seed.actuator.substeps == 4 and seed.actuator.gains_file == merged.actuator.gains_file
+    assert load_scenario(SCENARIOS, "momentum_balance",
+                         "{loop: seed, actuator: !Ideal {}}").actuator == Ideal()
+    plain = load_scenario(SCENARIOS, "momentum_balance")
+    period = load_scenario(SCENARIOS, "momentum_balance",
+                           "{controller: !Hierarchical {period_s: 0.002}}")
+    assert isinstance(period.controller, Hierarchical) and period.controller.period_s == 0.002
+    assert period.controller.levels == plain.controller.levels and plain.controller.levels
+    orthogonal = load_scenario(SCENARIOS, "momentum_balance",
+                               "{controller: !Orthogonal {distribution: min_torque}}")
+    assert orthogonal.controller == Orthogonal(distribution="min_torque")
+    bench = load_scenario(SCENARIOS, "torque_tracking_15hz",
+                          "{run: !TorqueBench {amplitude_nm: 1.0}}")
+    assert (bench.run.joint, bench.run.frequency_hz, bench.run.amplitude_nm) == (
+        "L_KFE", 15.0, 1.0)
+
+
+def test_the_unions_read_naturally_in_python():
+    """A Python caller builds the same scenario as the YAML from the members' classes, and a
+    value of no member's class is refused naming the key and the tags."""
+    from drake_hid.actuators.torque_bench import TorqueBench
+    from drake_hid.control.orthogonal import Orthogonal
+    from drake_hid.sim.scenario import Balance, Scenario, validate
+
+    scenario = Scenario(actuator=Hydraulic(substeps=2), controller=Orthogonal(),
+                        run=TorqueBench(amplitude_nm=1.0))
+    assert validate(scenario) == load_scenario(
+        None, None, "{actuator: !Hydraulic {substeps: 2}, controller: !Orthogonal {}, "
+        "run: !TorqueBench {amplitude_nm: 1.0}}")
+    assert Scenario().run == Balance() and Scenario().actuator == Ideal()
+    with pytest.raises(ScenarioError, match=r"actuator must be one of !Ideal \{\.\.\.\}, "
+                                            r"!Hydraulic \{\.\.\.\} .*got 'hydraulic'"):
+        validate(Scenario(actuator="hydraulic", run=TorqueBench()))
+
+
+def test_the_torque_bench_needs_the_hydraulic_actuator():
+    """`run: !TorqueBench` drives a hydraulic joint with the scenario's actuator settings:
+    with `actuator: !Ideal {}` it is refused, naming both keys."""
+    with pytest.raises(ScenarioError, match=r"run: !TorqueBench .* needs actuator: !Hydraulic "
+                                            r"\{\.\.\.\}, got !Ideal"):
+        load_scenario(SCENARIOS, "torque_tracking_15hz", "{actuator: !Ideal {}}")

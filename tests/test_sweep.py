@@ -515,3 +515,37 @@ def test_results_of_another_sweep_are_not_mixed_in(small, tmp_path):
     other = write(tmp_path, path.read_text().replace("duration_s: 0.5", "duration_s: 0.4"))
     with pytest.raises(SweepError, match="holds a run 0 that is not this sweep's run 0"):
         run_sweep(load_sweep(other), path.parent / "serial", serial=True, progress=False)
+
+
+def test_a_tagged_member_merges_on_its_tag_and_another_tag_replaces_it(tmp_path):
+    """Overrides of a tagged union's member on the same tag merge field by field, as pydrake
+    merges a second override text (the base text's substeps stay beside an axis's velocity
+    compensation and another axis's pressure scaling); another tag replaces the member; two
+    axes giving one key different tags is an error naming both."""
+    from drake_hid.actuators.hydraulic import Hydraulic
+    from drake_hid.sim.scenario import Ideal
+
+    path = write(tmp_path, f"""
+scenario: {{file: {SCENARIOS}, name: momentum_balance,
+            scenario_text: "{{duration_s: 0.5, actuator: !Hydraulic {{substeps: 2}}}}"}}
+grid:
+  compensation:
+    off: {{actuator: !Hydraulic {{velocity_compensation: false}}}}
+    ideal: {{actuator: !Ideal {{}}}}
+  scaling:
+    scaled: {{actuator: !Hydraulic {{pressure_scaled_compensation: true}}}}
+""")
+    with pytest.raises(SweepError, match="both set actuator"):
+        load_sweep(path)
+    path.write_text(path.read_text().replace("    ideal: {actuator: !Ideal {}}\n", ""))
+    run = load_sweep(path).runs[0]
+    scenario = load_scenario(SCENARIOS, "momentum_balance", run.scenario_text)
+    assert scenario.actuator == Hydraulic(substeps=2, velocity_compensation=False,
+                                          pressure_scaled_compensation=True)
+    path.write_text(path.read_text().replace(
+        "    off: {actuator: !Hydraulic {velocity_compensation: false}}\n",
+        "    ideal: {actuator: !Ideal {}}\n").replace(
+        "    scaled: {actuator: !Hydraulic {pressure_scaled_compensation: true}}\n",
+        "    none: {}\n"))
+    run = load_sweep(path).runs[0]
+    assert load_scenario(SCENARIOS, "momentum_balance", run.scenario_text).actuator == Ideal()
