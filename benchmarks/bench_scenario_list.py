@@ -41,7 +41,7 @@ BENCH = """\
 torque_tracking_{k}:
   description: "hydraulic knee, {frequency} Hz / 5 N m sine torque"
   duration_s: 1.0
-  actuator: !Hydraulic {}
+  actuator: !Hydraulic {{}}
   run: !TorqueBench {{ joint: L_KFE, frequency_hz: {frequency}, amplitude_nm: 5.0 }}
 """
 
