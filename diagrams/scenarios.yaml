@@ -11,7 +11,7 @@
 momentum_balance:
   description: "momentum-based balance, 14 DoF (seed table: max 0.4 ms)"
   duration_s: 10.0
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: constraints
         tasks:
@@ -34,7 +34,7 @@ push_recovery:
   duration_s: 4.0
   pushes:
     - { body: pelvis, start_s: 1.0, duration_s: 0.1, force_W: [50.0, 0.0, 0.0] }
-  hierarchical_controller:
+  controller: !Hierarchical
     levels:
       - name: constraints
         tasks:
@@ -52,13 +52,13 @@ push_recovery:
 
 # The seed's torque-tracking test (Boaventura et al. 2012): the knee of a fixed-base leg, shank
 # and foot as load, commanded a 15 Hz sine of 5 N m through its hydraulic force loop. Turn
-# velocity compensation off with --scenario_text "{hydraulic: {velocity_compensation: false}}".
+# velocity compensation off with
+# --scenario_text "{actuator: !Hydraulic {velocity_compensation: false}}".
 torque_tracking_15hz:
   description: "hydraulic knee, 15 Hz / 5 N m sine torque"
   duration_s: 1.0
-  actuator: hydraulic
-  torque_bench:
-    enabled: true
+  actuator: !Hydraulic {}
+  run: !TorqueBench
     joint: L_KFE
     frequency_hz: 15.0
     amplitude_nm: 5.0

@@ -9,9 +9,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from drake_hid.actuators.hydraulic import (  # noqa: E402
-    HydraulicActuatorConfig, HydraulicSettings, sarcos_joint_config)
+    HydraulicActuatorConfig, Hydraulic, sarcos_joint_config)
 from drake_hid.actuators.torque_bench import (  # noqa: E402
-    BenchRun, TorqueBenchConfig, run_torque_bench)
+    BenchRun, TorqueBench, run_torque_bench)
 from drake_hid.actuators.tuning import TunedActuatorGains  # noqa: E402
 
 
@@ -36,10 +36,10 @@ def main():
                                         joint.position_upper_limits()[0])]))
     figure, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     for axis, compensation in zip(axes, [True, False]):
-        config = TorqueBenchConfig(joint=args.joint, frequency_hz=args.frequency,
+        config = TorqueBench(joint=args.joint, frequency_hz=args.frequency,
                                    amplitude_nm=args.amplitude)
         result = run_torque_bench(config, BenchRun(
-            actuator=actuator, hydraulic=HydraulicSettings(velocity_compensation=compensation)))
+            actuator=actuator, hydraulic=Hydraulic(velocity_compensation=compensation)))
         label = "with" if compensation else "without"
         print(f"{label} velocity compensation: torque_amplitude_ratio "
               f"{result.amplitude_ratio:.3f}, torque_phase_lag_deg {result.phase_lag_deg:.1f}, "

@@ -74,9 +74,9 @@ SOLVE_TIME_MAXIMA_MS = _solve_time_maxima_ms(paper_tables())
 VARIANTS = {
     "ideal": "",
     "seed": "loop: seed",
-    "hydraulic": "actuator: hydraulic, sensors: {enabled: true}",
+    "hydraulic": "actuator: !Hydraulic {}, sensors: {enabled: true}",
     "estimator": "sensors: {enabled: true}, estimator: {enabled: true}",
-    "hydraulic+estimator": ("actuator: hydraulic, sensors: {enabled: true}, "
+    "hydraulic+estimator": ("actuator: !Hydraulic {}, sensors: {enabled: true}, "
                             "estimator: {enabled: true}"),
 }
 
@@ -104,7 +104,7 @@ def run(name: str, scenario_text: str = "{}", meshcat=None, filename=EXPERIMENTS
     if cop_shrink is not None:
         if not 0.0 < cop_shrink <= 1.0:
             raise ScenarioError(f"cop_shrink must be in (0, 1], got {cop_shrink}")
-        for level in scenario.hierarchical_controller.levels:
+        for level in getattr(scenario.controller, "levels", []):
             for task in level.tasks:
                 if isinstance(task, CenterOfPressure):
                     task.shrink = cop_shrink

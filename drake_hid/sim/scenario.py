@@ -12,20 +12,20 @@ import math
 import pathlib
 import typing
 from dataclasses import dataclass, field
-from typing import List
+from typing import List, Union
 
 import yaml
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from drake_hid import yaml_safety
-from drake_hid.actuators.hydraulic import HydraulicSettings
-from drake_hid.actuators.torque_bench import TorqueBenchConfig
+from drake_hid.actuators.hydraulic import Hydraulic
+from drake_hid.actuators.torque_bench import TorqueBench
 from drake_hid.actuators.tuning import TunedActuatorGains
 from drake_hid.control.capture import CapturePlannerConfig, validate_capture_planner
-from drake_hid.control.controller import HierarchicalControllerConfig
+from drake_hid.control.controller import Hierarchical
 from drake_hid.control.faults import FaultsConfig, MonitorConfig
-from drake_hid.control.orthogonal import OrthogonalControllerConfig, validate_orthogonal_config
+from drake_hid.control.orthogonal import Orthogonal, validate_orthogonal_config
 from drake_hid.control.references import ReferenceConfig, validate_references
 from drake_hid.errors import ScenarioError
 from drake_hid.robot.model import MODELS_DIR, PACKAGE_NAME
@@ -34,13 +34,13 @@ from drake_hid.sensors import (
 from drake_hid.sensors.estimator import EstimatorConfig
 from drake_hid.sim.model_error import ModelErrorConfig
 from drake_hid.tasks import EquationsOfMotion, Momentum
-from drake_hid.validation import check_number, check_one_of
+from drake_hid.validation import check_member, check_number, check_one_of
 from drake_hid.viz.overlays import VisualizationConfig, validate_visualization
 from drake_hid.yaml_safety import schema_fields
 
-ACTUATORS = ("ideal", "hydraulic")
 # `loop: seed`, the seed's robot: the scenario keys it stands for, taken below the scenario's own
-# keys and its overrides (so one part can be swapped back: `{loop: seed, actuator: ideal}`).
+# keys and its overrides (so one part can be swapped back: `{loop: seed, actuator: !Ideal {}}`;
+# `actuator: !Hydraulic {substeps: 2}` keeps the loop's other hydraulic settings).
 # Hydraulic force loops with the legs' tuned gains (models/sarcos_lower_body/tuned_gains.yaml,
 # written by `python examples/tune_actuators.py --output models/sarcos_lower_body/tuned_gains.yaml`;
 # the 25-DoF model's torso and arms keep the hand-set ones), their integral terms, and the
@@ -53,13 +53,11 @@ ACTUATORS = ("ideal", "hydraulic")
 TUNED_GAINS_FILE = MODELS_DIR / PACKAGE_NAME / "tuned_gains.yaml"
 LOOPS = {
     "ideal": {},
-    "seed": {"actuator": "hydraulic",
-             "hydraulic": {"gains_file": str(TUNED_GAINS_FILE),
-                           "pressure_scaled_compensation": True},
+    "seed": {"actuator": {"_tag": "!Hydraulic", "gains_file": str(TUNED_GAINS_FILE),
+                          "pressure_scaled_compensation": True},
              "sensors": {"enabled": True},
              "estimator": {"enabled": True, "kind": "ekf"}, "delay_ticks": 1},
 }
-CONTROLLERS = ("hierarchical", "orthogonal")
 VARIANTS = ("lower_body", "25dof")
 CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar", "tamsi")
 CONTACT_MODELS = ("point", "hydroelastic_with_fallback", "hydroelastic")
@@ -67,6 +65,16 @@ CONTACT_SURFACE_REPRESENTATIONS = ("polygon", "triangle")
 # Keys a reader may look for in `plant` (Drake's MultibodyPlantConfig), and where they are.
 GROUND_KEYS = {"plant.friction_coefficient": "ground.friction_coefficient",
                "plant.ground_slope_rad": "ground.slope_rad"}
+# Keys a reader may write for a tagged union's member (a sibling block beside a mode string), and
+# the member's form.
+UNION_KEYS = {
+    "hydraulic": "actuator: !Hydraulic {...} (the hydraulic settings are the body of the tag)",
+    "hierarchical_controller": "controller: !Hierarchical {...} (its settings, e.g. levels, are "
+                               "the body of the tag)",
+    "orthogonal_controller": "controller: !Orthogonal {...} (its settings are the body of the tag)",
+    "torque_bench": "run: !TorqueBench {...} (its settings, without enabled, are the body of the "
+                    "tag; a balance run is run: !Balance {})",
+}
 # A push above this is no test of balance: the contact solver diverges on a 1e10 N push.
 MAX_PUSH_FORCE_N = 1e6
 
@@ -87,6 +95,31 @@ class Push:
     duration_s: float = 0.1
     force_W: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     p_BoBq_B: List[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+@dataclass
+class Ideal:
+    """Ideal actuators, a scenario's `actuator: !Ideal {}`: the controller's torques go to the
+    plant as they are."""
+
+
+# What drives the joints: `!Ideal {}` or `!Hydraulic {...}` (`drake_hid.actuators.hydraulic`).
+Actuator = Union[Ideal, Hydraulic]
+# What computes the torques: `!Hierarchical {...}` (`drake_hid.control.controller`) or
+# `!Orthogonal {...}` (`drake_hid.control.orthogonal`).
+Controller = Union[Hierarchical, Orthogonal]
+
+
+@dataclass
+class Balance:
+    """A balance run, a scenario's `run: !Balance {}`: the robot's Diagram (`build_diagram`)
+    simulated for `duration_s`."""
+
+
+# What a scenario runs: `!Balance {}` or `!TorqueBench {...}` (`actuators/torque_bench.py`: one
+# hydraulic joint of a fixed-base leg tracking a sine torque, with the scenario's
+# `actuator: !Hydraulic` settings).
+Run = Union[Balance, TorqueBench]
 
 
 @dataclass
@@ -150,9 +183,14 @@ class Scenario:
 
     Attributes:
         description: Free text shown in summaries.
+        run: `!Balance {}` (the robot balancing: everything below) or `!TorqueBench {...}` (the
+            torque-tracking bench of one hydraulic joint, with the scenario's duration_s, plant
+            time step and sampled output ports, and `actuator: !Hydraulic` settings).
         duration_s: Simulated time [s].
-        actuator: `ideal` (torques straight to the plant) or `hydraulic`.
-        controller: `hierarchical` or `orthogonal`.
+        actuator: `!Ideal {}` (torques straight to the plant) or `!Hydraulic {...}` (the
+            pistons and their force loops, with these settings).
+        controller: `!Hierarchical {...}` (hierarchical inverse dynamics: the levels, the
+            solver) or `!Orthogonal {...}` (orthogonal decomposition), with its settings.
         random_seed: Seed of every noise source in the diagram: combined with each sensor's own
             seed (`builder.noise_config`); 0 keeps the sensors' own seeds.
         loop: `ideal` (the keys below as given) or `seed`: the seed's robot loop, hydraulic
@@ -177,9 +215,10 @@ class Scenario:
     """
 
     description: str = ""
+    run: Run = field(default_factory=Balance)
     duration_s: float = 5.0
-    actuator: str = "ideal"
-    controller: str = "hierarchical"
+    actuator: Actuator = field(default_factory=Ideal)
+    controller: Controller = field(default_factory=Hierarchical)
     random_seed: int = 0
     loop: str = "ideal"
     delay_ticks: int = 0
@@ -187,16 +226,9 @@ class Scenario:
     plant: MultibodyPlantConfig = field(default_factory=default_plant_config)
     ground: GroundConfig = field(default_factory=GroundConfig)
     simulator: SimulatorConfig = field(default_factory=SimulatorConfig)
-    hierarchical_controller: HierarchicalControllerConfig = field(
-        default_factory=HierarchicalControllerConfig)
-    # Used when `controller: orthogonal`.
-    orthogonal_controller: OrthogonalControllerConfig = field(
-        default_factory=OrthogonalControllerConfig)
     references: ReferenceConfig = field(default_factory=ReferenceConfig)
     pushes: List[Push] = field(default_factory=list)
-    hydraulic: HydraulicSettings = field(default_factory=HydraulicSettings)
     sensors: SensorsConfig = field(default_factory=SensorsConfig)
-    torque_bench: TorqueBenchConfig = field(default_factory=TorqueBenchConfig)
     estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     capture_planner: CapturePlannerConfig = field(default_factory=CapturePlannerConfig)
     # Meshcat overlays, drawn only when the run has a Meshcat (--meshcat, --html).
@@ -295,8 +327,7 @@ def validate(scenario: Scenario) -> Scenario:
     if not isinstance(scenario.delay_ticks, int) or not 0 <= scenario.delay_ticks <= 100:
         raise ScenarioError(f"delay_ticks must be an integer from 0 to 100 (controller ticks), "
                             f"got {scenario.delay_ticks!r}")
-    check_one_of("actuator", scenario.actuator, ACTUATORS)
-    check_one_of("controller", scenario.controller, CONTROLLERS)
+    check_member("controller", scenario.controller, Controller)
     if not isinstance(scenario.random_seed, int) or scenario.random_seed < 0:
         raise ScenarioError(f"random_seed must be an integer >= 0, got {scenario.random_seed!r}")
     check_one_of("robot.variant", scenario.robot.variant, VARIANTS)
@@ -310,50 +341,31 @@ def validate(scenario: Scenario) -> Scenario:
     if abs(ground.slope_rad) >= 0.6:
         raise ScenarioError(f"ground.slope_rad must be within (-0.6, 0.6), got {ground.slope_rad}")
     validate_simulator_config(scenario.simulator, "simulator")
-    controller = scenario.hierarchical_controller
-    controller.validate("hierarchical_controller")
-    bench = scenario.torque_bench
-    if bench.enabled:
-        bench.validate("torque_bench")
+    check_member("actuator", scenario.actuator, Actuator)
+    check_member("run", scenario.run, Run)
+    bench = scenario.run if isinstance(scenario.run, TorqueBench) else None
+    if bench is not None:
+        bench.validate("run")
         if bench.settle_s >= scenario.duration_s:
             raise ScenarioError(
-                f"torque_bench.settle_s ({bench.settle_s}) must be shorter than duration_s "
+                f"run.settle_s ({bench.settle_s}) must be shorter than duration_s "
                 f"({scenario.duration_s})")
-    if scenario.controller == "hierarchical" and not controller.levels and not bench.enabled:
-        raise ScenarioError(
-            "hierarchical_controller.levels is empty: list the levels, highest priority first, "
-            "each with tasks such as !NewtonEuler {} or !Momentum {}")
-    tasks = [task for level in controller.levels for task in level.tasks]
-    has_equations = any(isinstance(task, EquationsOfMotion) for task in tasks)
-    integrating = [task for task in tasks
-                   if isinstance(task, Momentum) and any(task.position_integral_gain)]
-    if len(integrating) > 1:
-        raise ScenarioError(
-            f"hierarchical_controller.levels has {len(integrating)} !Momentum tasks with a "
-            f"position_integral_gain; the controller keeps one CoM error integral: give the "
-            f"gain to one of them")
-    if scenario.controller == "hierarchical" and not bench.enabled:
-        if not controller.substitute_torques and not has_equations:
+        if not isinstance(scenario.actuator, Hydraulic):
             raise ScenarioError(
-                "hierarchical_controller.substitute_torques is false but no level has "
-                "!EquationsOfMotion {}: with tau in the decision vector, the equations of "
-                "motion must be a task (put it in the first level), or set "
-                "substitute_torques: true")
-        if controller.substitute_torques and has_equations:
-            raise ScenarioError(
-                "hierarchical_controller.levels has !EquationsOfMotion {} but "
-                "substitute_torques is true: the substituted hierarchy has no tau to constrain; "
-                "set substitute_torques: false or remove the task")
-    validate_orthogonal_config(scenario.orthogonal_controller)
+                f"run: !TorqueBench drives a hydraulic joint with the scenario's actuator "
+                f"settings: it needs actuator: !Hydraulic {{...}}, got "
+                f"!{type(scenario.actuator).__name__}")
+    _validate_controller(scenario.controller, scenario.faults, balance=bench is None)
     validate_references(scenario.references)
-    hydraulic = scenario.hydraulic
-    hydraulic.validate_loop("hydraulic")
-    if hydraulic.gains_file and not pathlib.Path(hydraulic.gains_file).is_file():
-        raise ScenarioError(
-            f"hydraulic.gains_file {hydraulic.gains_file!r} does not exist (write one with "
-            f"examples/tune_actuators.py, or leave it empty for the hand-set gains)")
-    if hydraulic.gains_file:
-        TunedActuatorGains.from_file(hydraulic.gains_file)  # refuses what is not a gains file
+    hydraulic = scenario.actuator
+    if isinstance(hydraulic, Hydraulic):
+        hydraulic.validate_loop("actuator")
+        if hydraulic.gains_file and not pathlib.Path(hydraulic.gains_file).is_file():
+            raise ScenarioError(
+                f"actuator.gains_file {hydraulic.gains_file!r} does not exist (write one with "
+                f"examples/tune_actuators.py, or leave it empty for the hand-set gains)")
+        if hydraulic.gains_file:
+            TunedActuatorGains.from_file(hydraulic.gains_file)  # refuses what is not gains
     sensors = scenario.sensors
     sensors.joints.validate("sensors.joints")
     sensors.load_cells.validate("sensors.load_cells")
@@ -384,36 +396,68 @@ def validate(scenario: Scenario) -> Scenario:
     scenario.faults.validate("faults")
     scenario.monitor.validate("monitor")
     scenario.model_error.validate("model_error")
-    faults, defaults = scenario.faults, FaultsConfig()
-    if scenario.controller != "hierarchical" and (
-            faults.solver_failure_rate or faults.corrupted_solution_rate):
+    if bench is not None and (scenario.faults != FaultsConfig()
+                              or scenario.model_error != ModelErrorConfig()):
         raise ScenarioError(
-            f"faults.solver_failure_rate and corrupted_solution_rate act on the hierarchical "
-            f"controller's cascade; controller is {scenario.controller!r} (its state and "
-            f"saturation faults do apply)")
-    for j, task in enumerate(scenario.orthogonal_controller.tasks):
-        if scenario.controller == "orthogonal" and isinstance(task, Momentum) and \
-                any(task.position_integral_gain):
-            raise ScenarioError(
-                f"orthogonal_controller.tasks[{j}].position_integral_gain: the orthogonal "
-                f"controller keeps no CoM error integral; it is the hierarchical controller's")
-    if bench.enabled and (faults != defaults or scenario.model_error != ModelErrorConfig()):
-        raise ScenarioError(
-            "faults and model_error act on a balance run; the torque bench (torque_bench."
-            "enabled) takes neither: leave them at their defaults")
-    check = controller.solution_check
-    for name in ("newton_euler_tolerance", "contact_tolerance", "torque_tolerance"):
-        check_number(f"hierarchical_controller.solution_check.{name}", getattr(check, name), 0.0,
-                strict=True)
+            "faults and model_error act on a balance run; the torque bench (run: !TorqueBench) "
+            "takes neither: leave them at their defaults")
     return scenario
 
 
+def _validate_controller(controller: Controller, faults: FaultsConfig, balance: bool) -> None:
+    """Checks a scenario's `controller` (and the faults that act on one kind only); `balance`:
+    the scenario runs it (not the torque bench), so its hierarchy must be complete."""
+    if isinstance(controller, Orthogonal):
+        validate_orthogonal_config(controller, "controller")
+        if faults.solver_failure_rate or faults.corrupted_solution_rate:
+            raise ScenarioError(
+                "faults.solver_failure_rate and corrupted_solution_rate act on the hierarchical "
+                "controller's cascade; controller is !Orthogonal (its state and saturation "
+                "faults do apply)")
+        for j, task in enumerate(controller.tasks):
+            if isinstance(task, Momentum) and any(task.position_integral_gain):
+                raise ScenarioError(
+                    f"controller.tasks[{j}].position_integral_gain: the orthogonal controller "
+                    f"keeps no CoM error integral; it is the hierarchical controller's")
+        return
+    controller.validate("controller")
+    if balance and not controller.levels:
+        raise ScenarioError(
+            "controller.levels is empty: list the levels, highest priority first, each with "
+            "tasks such as !NewtonEuler {} or !Momentum {}")
+    tasks = [task for level in controller.levels for task in level.tasks]
+    has_equations = any(isinstance(task, EquationsOfMotion) for task in tasks)
+    integrating = [task for task in tasks
+                   if isinstance(task, Momentum) and any(task.position_integral_gain)]
+    if len(integrating) > 1:
+        raise ScenarioError(
+            f"controller.levels has {len(integrating)} !Momentum tasks with a "
+            f"position_integral_gain; the controller keeps one CoM error integral: give the "
+            f"gain to one of them")
+    if balance and not controller.substitute_torques and not has_equations:
+        raise ScenarioError(
+            "controller.substitute_torques is false but no level has !EquationsOfMotion {}: "
+            "with tau in the decision vector, the equations of motion must be a task (put it "
+            "in the first level), or set substitute_torques: true")
+    if balance and controller.substitute_torques and has_equations:
+        raise ScenarioError(
+            "controller.levels has !EquationsOfMotion {} but substitute_torques is true: the "
+            "substituted hierarchy has no tau to constrain; set substitute_torques: false or "
+            "remove the task")
+    check = controller.solution_check
+    for name in ("newton_euler_tolerance", "contact_tolerance", "torque_tolerance"):
+        check_number(f"controller.solution_check.{name}", getattr(check, name), 0.0,
+                     strict=True)
+
+
 def moved_key_hint(key_path: str) -> str:
-    """Where a key looked for in `plant` is (the ground's keys), as a clause to end a message;
-    "" for any other key."""
+    """Where a key looked for in `plant` is (the ground's keys), or the tagged union member a
+    sibling block names (`UNION_KEYS`), as a clause to end a message; "" for any other key."""
     if key_path in GROUND_KEYS:
         return (f"; did you mean {GROUND_KEYS[key_path]}? (plant is Drake's MultibodyPlantConfig; "
                 f"the ground's friction and slope are in ground)")
+    if key_path in UNION_KEYS:
+        return f"; did you mean {UNION_KEYS[key_path]}?"
     return ""
 
 
@@ -494,8 +538,11 @@ def _problems(kind, value, path, label=None, scalars=False):
             return _problems(option, body, path, f"!{option.__name__} ({path})", scalars)
         if isinstance(value, dict) and "_tag" in value:
             return [f"{where}: unknown tag {value['_tag']}; valid tags: {_tag_names(options)}"]
-        if isinstance(value, str) and value in [o.__name__ for o in options]:
+        names = {o.__name__.lower(): o.__name__ for o in options}
+        if isinstance(value, str) and value in names.values():
             hint = f" (write it as !{value} {{}})"
+        elif isinstance(value, str) and value.lower() in names:
+            hint = f"; did you mean {path}: !{names[value.lower()]} {{}}?"
         elif isinstance(value, dict):
             # pydrake's yaml_dump_typed writes a union's first option without its tag.
             hint = f" (an untagged entry is not taken as !{options[0].__name__})"
@@ -690,7 +737,7 @@ def load_scenario(filename=None, scenario_name=None, scenario_text="{}") -> Scen
         filename: Path of a YAML file whose top-level keys are scenario names; None starts from
             the defaults.
         scenario_name: Which scenario of the file; required when the file holds more than one.
-        scenario_text: YAML overrides, e.g. ``"{duration_s: 2, actuator: hydraulic}"``.
+        scenario_text: YAML overrides, e.g. ``"{duration_s: 2, actuator: !Hydraulic {}}"``.
 
     Raises:
         ScenarioError: unknown file, name, key, type or value; a file or text beyond
