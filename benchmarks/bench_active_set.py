@@ -22,7 +22,7 @@ from drake_hid.sim.scenario import load_scenario
 
 
 def scenario_for(experiment, duration, active_set):
-    solver = f"hierarchical_controller: {{solver: {{active_set: {str(active_set).lower()}}}}}"
+    solver = f"controller: !Hierarchical {{solver: {{active_set: {str(active_set).lower()}}}}}"
     if experiment == "momentum_balance":
         return load_scenario(SCENARIOS, experiment,
                              f"{{duration_s: {duration}, pushes: {PUSHES}, {solver}}}"), 0.4

@@ -8,7 +8,7 @@ hierarchy is 0.4 ms (C++, i7-2600 at 3.4 GHz); `--experiment NAME` replays one o
 diagrams/experiments.yaml instead, against its maximum in the seed's table.
 
     python benchmarks/bench_controller.py [--repeats 3] [--experiment squat_high]
-        [--override '{hierarchical_controller: {solver: {active_set: false}}}']
+        [--override '{controller: !Hierarchical {solver: {active_set: false}}}']
 """
 
 import argparse
