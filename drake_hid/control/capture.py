@@ -169,6 +169,13 @@ class PlanLimits:
                    barrier.gain, barrier.padding_rad, torque.fraction)
 
 
+# Clarabel's settings for the planner's QP. Iterative refinement of each KKT solve is off: at
+# its default (refinement to a relative residual of 1e-13, up to 10 steps per solve) it took
+# about half of every interior-point iteration, and without it the plans are as close to a
+# tight solve (tolerances 1e-11) as with it; the termination tolerances stay Clarabel's 1e-8.
+CLARABEL_OPTIONS = {"iterative_refinement_enable": False}
+
+
 class PlanarSqp:
     """The planner's QP, built once; `solve` relinearises it about a guess and solves it.
 
@@ -235,10 +242,18 @@ class PlanarSqp:
         prog.AddQuadraticCost(slack_weight * np.eye(n), slack_weight * np.ones(n), self.s,
                               is_convex=True)
         self.prog = prog
+        # where z and s sit in the solution vector (GetSolution of 310 Variables costs ~0.15 ms)
+        self._z_index = np.asarray(prog.FindDecisionVariableIndices(self.z))
+        self._s_index = np.asarray(prog.FindDecisionVariableIndices(self.s))
         self.solver = ClarabelSolver()
         self.options = SolverOptions()
+        for name, value in CLARABEL_OPTIONS.items():
+            self.options.SetOption(ClarabelSolver.id(), name, value)
         # the model's inputs (q, v, a, f_push_x) of every knot, by rows (f_push_x = 0)
         self._z_rows = np.zeros((10, n))
+        # working space of `solve`: the box's bounds and the solver's initial guess (z, s)
+        self._lo, self._hi = self.box_lo.copy(), self.box_hi.copy()
+        self._initial_guess = np.zeros(10 * n)
 
     def _knot_rows(self, knots):
         """Rows r(z) >= 0 (scaled to about 1) and their gradients at every knot of `knots`
@@ -292,8 +307,12 @@ class PlanarSqp:
         b = -self.weights * self.target - self.proximal * flat
         self.linear_cost.evaluator().UpdateCoefficients(b, 0.0)
         self.relaxed = False
+        initial_guess = self._initial_guess
+        initial_guess[:9 * n] = flat
+        lo, hi = self._lo, self._hi
         for relax in (False, True):
-            lo, hi = self.box_lo.copy(), self.box_hi.copy()
+            np.copyto(lo, self.box_lo)
+            np.copyto(hi, self.box_hi)
             if relax:
                 # A joint moving fast towards its limit may not be stoppable within the padded
                 # range (decelerating within the barrier and the CoP rows): then the plan may
@@ -303,12 +322,12 @@ class PlanarSqp:
                 hi[9:].reshape(-1, 9)[:, :3] = np.maximum(self.P.q_upper, q0)
             lo[:6] = hi[:6] = np.r_[q0, v0]
             self.box.evaluator().set_bounds(lo, hi)
-            result = self.solver.Solve(self.prog, np.r_[flat, np.zeros(n)], self.options)
+            result = self.solver.Solve(self.prog, initial_guess, self.options)
             self.last_status = result.get_solution_result()
             if result.is_success():
                 self.relaxed = relax
-                return (result.GetSolution(self.z).reshape(n, 9),
-                        float(result.GetSolution(self.s).max()))
+                x = result.get_x_val()
+                return x[self._z_index].reshape(n, 9), float(x[self._s_index].max())
         return None, math.nan
 
     def shifted(self, plan, dt):
