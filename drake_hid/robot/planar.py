@@ -221,7 +221,9 @@ class PlanarModel:
         self._jacobian_shape = jacobian.shape
         self._outputs = sp.lambdify([z], list(outputs), "numpy", cse=True)
         self._jacobian = sp.lambdify([z], list(jacobian), "numpy", cse=True)
-        self._kin = sp.lambdify([z[:6]], kin, "numpy", cse=True)
+        # on Python floats with the math module: the planner's references output calls it twice
+        # a tick, and numpy's scalar arithmetic took 17 us a call, this about 4 us
+        self._kin = sp.lambdify([z[:6]], list(kin), "math", cse=True)
         self._hip = sp.lambdify([z[:9]], hip_kin, "numpy", cse=True)
 
     def outputs(self, q, v, a, f_push_x=0.0):
@@ -254,7 +256,7 @@ class PlanarModel:
     def centroidal(self, q, v):
         """Returns (5,): CoM x, z [m] in the model frame (from O), CoM velocity x, z [m/s] and
         the angular momentum about the CoM, y component [kg m^2/s]."""
-        return np.asarray(self._kin(np.concatenate((q, v))), float).ravel()
+        return np.array(self._kin(np.concatenate((q, v)).tolist()))
 
     def hip(self, q, v, a):
         """Returns (6,): position, velocity, acceleration (x, z) of the hip axis from O."""
