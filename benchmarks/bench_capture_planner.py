@@ -6,7 +6,8 @@
    alternated `--rounds` times so that a change of machine load hits both alike. Per run: the
    replans' solve time (median, p99, max: the summary's `capture_planner.solve_ms_*`), the
    planner's share of the run's wall time (the summed solve times; the replan events and the
-   references output, timed around the system's methods) and the run's `realtime_factor`.
+   references output, timed around the system's methods), the run's `realtime_factor`, and the
+   push's CoM excursion (a figure that depends on the plans).
 2. Replay: the QPs of the last ideal run's replans (each replan's measured state and guess),
    each solved by `old`, `new` and a tight Clarabel (tolerances 1e-11, refinement on) in turn:
    old and new time distributions (the whole `PlanarSqp.solve`, relinearisation included), and
@@ -105,7 +106,9 @@ def one_run(loop, variant, duration, record=None):
             "realtime_factor": summary["realtime_factor"], "wall_s": wall,
             "fell": summary["fell"], "replans": planner["replans"],
             "relaxed": planner["relaxed"], "failures": planner["failures"],
-            "max_slack": planner["max_slack"]}
+            "max_slack": planner["max_slack"],
+            # a figure that depends on the plans
+            "excursion_mm": 1e3 * summary["pushes"][0]["com_excursion_m"]}
 
 
 def runs(loops, rounds, duration):
@@ -130,7 +133,8 @@ def runs(loops, rounds, duration):
                       f"{figures['realtime_factor']:.3f} (wall {figures['wall_s']:.1f} s; "
                       f"fell {figures['fell']}, {figures['replans']} replans, "
                       f"{figures['relaxed']} relaxed, {figures['failures']} failed, "
-                      f"max slack {figures['max_slack']:.1e})", flush=True)
+                      f"max slack {figures['max_slack']:.1e}; CoM excursion "
+                      f"{figures['excursion_mm']:.2f} mm)", flush=True)
     print(f"push_recovery, {duration:g} s, {rounds} rounds: medians over the rounds")
     for (loop, variant), values in results.items():
         solve = np.median([v["solve_ms"] for v in values], axis=0)
