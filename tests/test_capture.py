@@ -159,8 +159,8 @@ def test_plan_equals_a_tight_clarabel_solve(converged_plan, model):
     """The planner's QP settings (CLARABEL_OPTIONS) give the plan a tight Clarabel solve of the
     same QP gives (tolerances 1e-11, iterative refinement on): from the pushed state, about
     the stance and about the converged plan shifted by a period, the CoM references at every
-    knot agree within 1e-4 m and 1e-3 m/s (751 QPs recorded in push runs: at most 3.9e-5 m,
-    3.9e-4 m/s), the slack within 1e-9, and neither solve needs the widened bounds."""
+    knot agree within 1e-4 m and 1e-3 m/s (951 QPs recorded in push runs: at most 4.7e-5 m,
+    4.7e-4 m/s), the slack within 1e-9, and neither solve needs the widened bounds."""
     sqp, plan, _, _ = converged_plan
     tight = SolverOptions()
     for name, value in dict(tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11,
