@@ -170,9 +170,10 @@ class PlanLimits:
 
 
 # Clarabel's settings for the planner's QP. Iterative refinement of each KKT solve is off: at
-# its default (refinement to a relative residual of 1e-13, up to 10 steps per solve) it took
-# about half of every interior-point iteration, and without it the plans are as close to a
-# tight solve (tolerances 1e-11) as with it; the termination tolerances stay Clarabel's 1e-8.
+# its default (refinement to a relative residual of 1e-13, up to 10 steps per solve) it takes
+# about half of every interior-point iteration, and without it the plans' CoM references stay
+# within 5e-5 m of a tight solve's (tolerances 1e-11), as with it (docs/performance.md,
+# "Capture planner replan"); the termination tolerances stay Clarabel's 1e-8.
 CLARABEL_OPTIONS = {"iterative_refinement_enable": False}
 
 
