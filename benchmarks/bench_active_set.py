@@ -5,7 +5,9 @@ two fresh controllers, one with `solver.active_set` on and one with it off (OSQP
 alternated `--rounds` times in one run. Prints per side the tick's distribution (median, p99,
 max) over all ticks and over the ticks that needed a QP, the fraction under the paper's maximum,
 how many level QPs the active set solved, the ratio of the medians, and the largest torque
-difference between the two sides.
+difference between the two sides. `--reference` also replays the ticks through OSQP alone at
+eps 1e-10 with polishing (40000 iterations) and gives each side's largest torque difference
+from it: which side is the more accurate.
 
     python benchmarks/bench_active_set.py [--experiment single_support] [--duration 4]
 """
@@ -21,8 +23,12 @@ from drake_hid.sim.experiments import SOLVE_TIME_MAXIMA_MS
 from drake_hid.sim.scenario import load_scenario
 
 
-def scenario_for(experiment, duration, active_set):
-    solver = f"controller: !Hierarchical {{solver: {{active_set: {str(active_set).lower()}}}}}"
+TIGHT = "eps_abs: 1e-10, eps_rel: 1e-10, max_iter: 40000, polishing: true"
+
+
+def scenario_for(experiment, duration, active_set, tight=False):
+    settings = f"active_set: {str(active_set).lower()}" + (f", {TIGHT}" if tight else "")
+    solver = f"controller: !Hierarchical {{solver: {{{settings}}}}}"
     if experiment == "momentum_balance":
         return load_scenario(SCENARIOS, experiment,
                              f"{{duration_s: {duration}, pushes: {PUSHES}, {solver}}}"), 0.4
@@ -58,6 +64,8 @@ def main():
                              "diagrams/experiments.yaml")
     parser.add_argument("--duration", type=float, default=4.0, help="simulated s")
     parser.add_argument("--rounds", type=int, default=2, help="alternations of the two sides")
+    parser.add_argument("--reference", action="store_true",
+                        help="compare both sides' torques with OSQP's at eps 1e-10")
     args = parser.parse_args()
     scenario, seed_max_ms = scenario_for(args.experiment, args.duration, True)
     recorded, result = record_ticks(scenario)
@@ -85,6 +93,14 @@ def main():
     difference = np.abs(torques[True] - torques[False])
     print(f"torques, active set against OSQP alone: max difference {difference.max():.2e} N m, "
           f"median tick's {np.median(difference.max(axis=1)):.2e} N m")
+    if args.reference:
+        controller = build_diagram(scenario_for(args.experiment, args.duration, False,
+                                                tight=True)[0]).controller
+        reference = replay(controller, recorded)[1]
+        for active_set, name in ((True, "active set first"), (False, "OSQP alone")):
+            error = np.abs(torques[active_set] - reference).max(axis=1)
+            print(f"torques, {name} against OSQP at eps 1e-10: max {error.max():.2e} N m, "
+                  f"p99 {np.percentile(error, 99):.2e} N m")
 
 
 if __name__ == "__main__":
