@@ -549,3 +549,30 @@ grid:
         "    none: {}\n"))
     run = load_sweep(path).runs[0]
     assert load_scenario(SCENARIOS, "momentum_balance", run.scenario_text).actuator == Ideal()
+
+
+def test_a_field_path_into_a_tagged_union_follows_the_scenarios_member(tmp_path):
+    """`actuator.substeps` as a grid key sets the field of the member the base scenario chose,
+    with its tag, so that it merges with that member (the seed loop's gains file and pressure
+    scaling stay); where the chosen member has no such field the error names the member."""
+    from drake_hid.actuators.hydraulic import Hydraulic
+
+    path = write(tmp_path, f"""
+scenario: {{file: {SCENARIOS}, name: momentum_balance,
+            scenario_text: "{{duration_s: 0.5, loop: seed}}"}}
+grid:
+  actuator.substeps: [1, 3]
+  controller.period_s: [0.001]
+""")
+    sweep = load_sweep(path)
+    seed = load_scenario(SCENARIOS, "momentum_balance", "{loop: seed}").actuator
+    for run, substeps in zip(sweep.runs, (1, 3), strict=True):
+        assert run.columns["actuator.substeps"] == substeps
+        actuator = load_scenario(SCENARIOS, "momentum_balance", run.scenario_text).actuator
+        assert isinstance(actuator, Hydraulic) and actuator.substeps == substeps
+        assert (actuator.gains_file, actuator.pressure_scaled_compensation) == (
+            seed.gains_file, seed.pressure_scaled_compensation)
+    path.write_text(path.read_text().replace("loop: seed", "loop: ideal"))
+    with pytest.raises(SweepError, match=r"'actuator.substeps' is not a field of actuator "
+                                         r"\(!Ideal, the scenario's member\)"):
+        load_sweep(path)

@@ -200,10 +200,15 @@ def _combined(a: dict, b: dict, origins, path: str = "") -> dict:
     return result
 
 
-def _nested(path: str, value) -> dict:
-    """{"a": {"b": value}} for path "a.b"."""
-    for part in reversed(path.split(".")):
-        value = {part: value}
+def _nested(path: str, value, tags=None) -> dict:
+    """{"a": {"b": value}} for path "a.b"; the mapping of a field whose path is in `tags` (a
+    tagged union's, `field_kind`) carries that tag: {"a": {"_tag": "!Member", "b": value}}."""
+    parts = path.split(".")
+    for k in range(len(parts) - 1, -1, -1):
+        value = {parts[k]: value}
+        owner = ".".join(parts[:k])
+        if tags and k > 0 and owner in tags:
+            value = {"_tag": tags[owner], **value}
     return value
 
 
@@ -277,10 +282,22 @@ def _unoptional(kind):
     return kind
 
 
-def field_kind(path: str, key: str):
+def _union_members(kind):
+    """The member dataclasses of a tagged union field's type, else None."""
+    if typing.get_origin(kind) is not typing.Union:
+        return None
+    members = [k for k in typing.get_args(kind) if k is not type(None)]
+    if len(members) < 2 or not all(schema_fields(k) is not None for k in members):
+        return None
+    return members
+
+
+def field_kind(path: str, key: str, base=None, tags=None):
     """The type of the scenario field at dotted `path` (`ground.friction_coefficient`, or a
     mapping field's entry, `model_error.link_mass_scale.pelvis`); `key` names where the path
-    was given."""
+    was given. Through a tagged union (`actuator.substeps`) the path follows the member the
+    `base` scenario chose, and `tags` (a dict, if given) gets its tag under the union's path,
+    so that the override merges into that member (`_nested`)."""
     if not isinstance(path, str) or not path:
         raise SweepError(f"{key}: a field path must be text such as ground.friction_coefficient, "
                          f"got {_shown(path)}")
@@ -289,19 +306,29 @@ def field_kind(path: str, key: str):
                          f"only (an override replaces a list whole: set the whole list, e.g. "
                          f"`pushes`, in runs[].overrides or a labelled axis)")
     kind = Scenario
+    value = base
     parts = path.split(".")
     for k, part in enumerate(parts):
         here = ".".join(parts[:k + 1])
         kind = _unoptional(kind)
+        members = _union_members(kind)
+        if members is not None and value is not None:
+            kind = type(value)
+            if tags is not None:
+                tags[".".join(parts[:k])] = f"!{kind.__name__}"
         hints = schema_fields(kind)
         if hints is not None:
             if part not in hints:
                 owner = ".".join(parts[:k]) or "the scenario"
+                if members is not None:
+                    owner = f"{owner} (!{kind.__name__}, the scenario's member)"
                 raise SweepError(f"{key}: {here!r} is not a field of {owner}; valid fields: "
                                  f"{list(hints)}{moved_key_hint(here)}")
             kind = hints[part]
+            value = getattr(value, part, None) if value is not None else None
         elif typing.get_origin(kind) is dict:
             kind = typing.get_args(kind)[1]
+            value = value.get(part) if isinstance(value, dict) else None
         else:
             raise SweepError(f"{key}: {'.'.join(parts[:k])!r} is a list or a tagged union, which "
                              f"a field path cannot go into; set it in runs[].overrides or a "
@@ -311,7 +338,7 @@ def field_kind(path: str, key: str):
     return kind
 
 
-def _grid_axes(grid) -> list:
+def _grid_axes(grid, base) -> list:
     if not isinstance(grid, dict) or "_tag" in grid or not grid:
         raise SweepError(f"grid must be a mapping from field paths (to lists of values) or axis "
                          f"names (to mappings label -> overrides), got {_shown(grid)}")
@@ -319,10 +346,11 @@ def _grid_axes(grid) -> list:
     for name, values in grid.items():
         key = f"grid.{name}"
         if isinstance(values, list):
-            field_kind(name, key)
+            tags = {}
+            field_kind(name, key, base, tags)
             if not values:
                 raise SweepError(f"{key} is an empty list; give at least one value")
-            axes.append([_Choice({name: _cell(v)}, _nested(name, v), f"{key}[{k}]")
+            axes.append([_Choice({name: _cell(v)}, _nested(name, v, tags), f"{key}[{k}]")
                          for k, v in enumerate(values)])
         elif _is_mapping(values):
             if not isinstance(name, str) or not name:
@@ -376,7 +404,7 @@ def _explicit_runs(runs) -> list:
     return [choices]
 
 
-def _samples(samples, variant: str) -> list:
+def _samples(samples, base) -> list:
     samples = _mapping(samples, "samples", required=("count", "uniform"), optional=("seed",))
     count = _integer(samples["count"], "samples.count", 1, MAX_RUNS)
     seed = _integer(samples.get("seed", 0), "samples.seed", 0, 2 ** 63 - 1)
@@ -394,7 +422,8 @@ def _samples(samples, variant: str) -> list:
         per_link = spec.get("per_link", False)
         if not isinstance(per_link, bool):
             raise SweepError(f"{key}.per_link must be true or false, got {_shown(per_link)}")
-        kind = field_kind(path, key)
+        tags = {}
+        kind = field_kind(path, key, base, tags)
         if per_link and kind != typing.Dict[str, float]:
             raise SweepError(f"{key}: per_link needs a mapping of link names to numbers (such "
                              f"as model_error.link_mass_scale); {path} is {kind}")
@@ -402,12 +431,12 @@ def _samples(samples, variant: str) -> list:
             raise SweepError(f"{key}: a uniform sample needs a number field; {path} is {kind}"
                              + (" (per_link: true samples each link)"
                                 if typing.get_origin(kind) is dict else ""))
-        fields.append((path, low, high, per_link))
-    links = link_names(variant)
+        fields.append((path, low, high, per_link, tags))
+    links = link_names(base.robot.variant)
     choices = []
     for k in range(count):
         columns, overrides = {"sample": k}, {}
-        for path, low, high, per_link in fields:
+        for path, low, high, per_link, tags in fields:
             # One stream per (seed, sample, field): a sample's values do not change when
             # samples or fields are added.
             rng = np.random.default_rng([seed, k, zlib.crc32(path.encode())])
@@ -416,7 +445,7 @@ def _samples(samples, variant: str) -> list:
                                                                                 len(links)))}
             else:
                 value = float(rng.uniform(low, high))
-            overrides = _combined(overrides, _nested(path, value),
+            overrides = _combined(overrides, _nested(path, value, tags),
                                   (f"samples.uniform.{path}", "another sampled field"))
             columns.update(flatten(value, path))
         choices.append(_Choice(columns, overrides, f"samples[{k}]"))
@@ -518,11 +547,11 @@ def _sweep_from_data(data, source: str, directory: pathlib.Path) -> Sweep:
         raise SweepError(f"scenario: {error}") from None
     axes = []
     if "grid" in data:
-        axes += _grid_axes(data["grid"])
+        axes += _grid_axes(data["grid"], base)
     if "runs" in data:
         axes += _explicit_runs(data["runs"])
     if "samples" in data:
-        axes += _samples(data["samples"], base.robot.variant)
+        axes += _samples(data["samples"], base)
     _check_columns(axes)
     total = math.prod(len(axis) for axis in axes)
     if total > MAX_RUNS:
