@@ -144,7 +144,8 @@ def controller_at_stance(standing_state):
 
 
 def _torques(controller, y):
-    return controller.robot.actuated_torques(y, controller.inputs.Jc_T)
+    # (a copy: actuated_torques writes into an array the robot keeps)
+    return controller.robot.actuated_torques(y, controller.inputs.Jc_T).copy()
 
 
 def test_the_solution_check_passes_a_correct_solution(controller_at_stance):

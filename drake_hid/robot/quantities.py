@@ -119,6 +119,7 @@ class RobotQuantities:
         self.R_WB = np.eye(3)
         self.p_WB = np.zeros(3)
         self._zero3 = np.zeros(3)
+        self._actuated_torques = np.zeros(self.actuated_v.shape[0])
 
     def update(self, x: np.ndarray) -> None:
         """Recomputes every quantity at the state x = [q; v] (the plant's layout)."""
@@ -152,13 +153,14 @@ class RobotQuantities:
                             self.Adot_G_v, self.momentum, self.v_WCcm)
 
     def actuated_torques(self, y: np.ndarray, lambda_matrix: np.ndarray) -> np.ndarray:
-        """Returns tau = S (M qdd + h - Jc^T lambda) for y = [qdd; lambda].
+        """Returns tau = S (M qdd + h - Jc^T lambda) for y = [qdd; lambda], in an array this
+        object keeps and the next call overwrites (copy what must outlive the tick).
 
         Args:
             y: Decision vector, shape (nv + 6 * num_feet,).
             lambda_matrix: Stacked Jc^T for the active feet (zero columns for inactive ones),
                 shape (nv, 6 * num_feet).
         """
-        torques = np.empty(self.actuated_v.shape[0])
+        torques = self._actuated_torques
         actuated_torques_into(self.M, self.h, lambda_matrix, y, self.nv, self.actuated_v, torques)
         return torques
