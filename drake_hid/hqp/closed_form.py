@@ -31,6 +31,7 @@ from drake_hid.hqp.factor import CONDITION_LIMIT
 from drake_hid.hqp.kernels import max_excess, squared_norm, squared_row_norm_range
 from drake_hid.hqp.lapack import (address, geqrf, gram, orgqr, potrf_lower, potrs_lower,
                                   trtri_upper, trtrs_upper_transposed)
+from drake_hid.hqp.warm_starts import find_slot, store_slot
 
 # Level status codes (the controller's LEVEL_STATUS_CODES).
 CLOSED_FORM, QP, DEFERRED, SKIPPED = 0, 1, 2, 3
@@ -179,37 +180,6 @@ def _z_times_vector(Z, Z_transposed, fortran, x):
 
 
 @kernel
-def _find_warm_start(slots, k, r, num_inherited):
-    """warm_starts.WarmStartTable's slot of program (k, r, 0, num_inherited), or -1."""
-    for slot in range(slots.shape[0]):
-        if (slots[slot, 0] == 1.0 and slots[slot, 1] == k and slots[slot, 2] == r
-                and slots[slot, 3] == 0.0 and slots[slot, 4] == num_inherited):
-            return slot
-    return -1
-
-
-@kernel
-def _store_warm_start(slots, cursor, k, r, num_inherited, y):
-    """WarmStartTable.__setitem__ of program (k, r, 0, num_inherited): y into its slot, else
-    the first unused one, else the one the round-robin cursor names."""
-    slot = _find_warm_start(slots, k, r, num_inherited)
-    if slot < 0:
-        for candidate in range(slots.shape[0]):
-            if slots[candidate, 0] != 1.0:
-                slot = candidate
-                break
-        if slot < 0:
-            slot = int(cursor[0]) % slots.shape[0]
-            cursor[0] = (slot + 1) % slots.shape[0]
-        slots[slot, 0] = 1.0
-        slots[slot, 1] = k
-        slots[slot, 2] = r
-        slots[slot, 3] = 0.0
-        slots[slot, 4] = num_inherited
-    slots[slot, 5:] = y
-
-
-@kernel
 def _equality_level_qp(k, E, residual, Z, Z_transposed, fortran, identity, y, G, h,
                        violation_tolerance, rank_tolerance, active_set_tolerance,
                        max_guesses, use_warm_start, slots, cursor):
@@ -232,7 +202,7 @@ def _equality_level_qp(k, E, residual, Z, Z_transposed, fortran, identity, y, G,
     c = (np.maximum(h, Gy) if known_feasible else h) - Gy
     z0 = np.zeros(r)
     if use_warm_start:
-        slot = _find_warm_start(slots, k, r, G.shape[0])
+        slot = find_slot(slots, k, r, 0.0, G.shape[0])
         if slot >= 0:
             z0 = _matvec(np.ascontiguousarray(Z_c.T), slots[slot, 5:] - y)
     u = np.empty(r)
@@ -429,8 +399,8 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
     if num_pending:
         return DEFERRAL_UNPROVEN, np.zeros(0)
     for index in range(num_qps):
-        _store_warm_start(slots, cursor, qp_levels[index], qp_null_space_dims[index],
-                          qp_inherited[index], qp_solutions[index])
+        store_slot(slots, cursor, qp_levels[index], qp_null_space_dims[index], 0.0,
+                   qp_inherited[index], qp_solutions[index])
     values = np.empty(size)
     values[:n] = y
     offset = n

@@ -10,13 +10,34 @@ KEY_SIZE = 4
 
 
 @kernel
-def _find_slot(slots, k0, k1, k2, k3):
+def find_slot(slots, k0, k1, k2, k3):
     """The first used slot holding key (k0, k1, k2, k3), or -1."""
     for slot in range(slots.shape[0]):
         if (slots[slot, 0] == 1.0 and slots[slot, 1] == k0 and slots[slot, 2] == k1
                 and slots[slot, 3] == k2 and slots[slot, 4] == k3):
             return slot
     return -1
+
+
+@kernel
+def store_slot(slots, cursor, k0, k1, k2, k3, y):
+    """y into the slot of key (k0, k1, k2, k3): its own, else the first unused one, else the
+    one the round-robin cursor (cursor[0]) names, which then moves on."""
+    slot = find_slot(slots, k0, k1, k2, k3)
+    if slot < 0:
+        for candidate in range(slots.shape[0]):
+            if slots[candidate, 0] != 1.0:
+                slot = candidate
+                break
+        if slot < 0:
+            slot = int(cursor[0]) % slots.shape[0]
+            cursor[0] = (slot + 1) % slots.shape[0]
+        slots[slot, 0] = 1.0
+        slots[slot, 1] = k0
+        slots[slot, 2] = k1
+        slots[slot, 3] = k2
+        slots[slot, 4] = k3
+    slots[slot, 1 + KEY_SIZE:] = y
 
 
 class WarmStartTable:
@@ -58,7 +79,7 @@ class WarmStartTable:
         self.bind(self._own)
 
     def _find(self, key) -> int:
-        return _find_slot(self._slots, float(key[0]), float(key[1]), float(key[2]),
+        return find_slot(self._slots, float(key[0]), float(key[1]), float(key[2]),
                           float(key[3]))
 
     def get(self, key):
@@ -67,17 +88,8 @@ class WarmStartTable:
         return None if slot < 0 else self._slots[slot, 1 + KEY_SIZE:].copy()
 
     def __setitem__(self, key, y) -> None:
-        slot = self._find(key)
-        if slot < 0:
-            unused = np.flatnonzero(self._slots[:, 0] != 1.0)
-            if unused.size:
-                slot = int(unused[0])
-            else:
-                slot = int(self._values[-1]) % self.capacity
-                self._values[-1] = (slot + 1) % self.capacity
-            self._slots[slot, 0] = 1.0
-            self._slots[slot, 1:1 + KEY_SIZE] = key
-        self._slots[slot, 1 + KEY_SIZE:] = y
+        store_slot(self._slots, self._values[-1:], float(key[0]), float(key[1]),
+                   float(key[2]), float(key[3]), np.asarray(y, dtype=float))
 
     def clear(self) -> None:
         """No warm starts."""
