@@ -125,6 +125,7 @@ def push_rows(data):
         worst = max(done, key=lambda p: p["com_excursion_m"], default=None)
         recoveries = [p["recovery_time_s"] for p in done if not p["fell"]
                       and p["recovery_time_s"] is not None]
+        unrecovered = [p for p in done if not p["fell"] and p["recovery_time_s"] is None]
         text = f"{len(falls)} {'fall' if len(falls) == 1 else 'falls'} in {len(pushes)}"
         if len(done) < len(pushes):
             text += f" ({len(pushes) - len(done)} runs raised)"
@@ -135,6 +136,9 @@ def push_rows(data):
                      f"{worst['impulse_ns']:g} Ns)")
         if recoveries:
             text += f"; slowest recovery {max(recoveries):.2f} s"
+        if unrecovered:
+            text += ("; not back within 1 cm by the run's end: "
+                     + ", ".join(f"{p['point']} {p['impulse_ns']:g} Ns" for p in unrecovered))
         ok = (not falls and len(done) == len(pushes)) if feedback == "pd" else None
         rows.append((f"push table, momentum {feedback.upper()}", text, ok))
     return rows
@@ -216,7 +220,7 @@ def limit_section(results, out):
         r = found[0]
         if not r["fell"]:
             return (f"no fall, excursion {mm(r['com_excursion_m'])} mm"
-                    + ("" if r["recovery_time_s"] is None
+                    + (", not back within 1 cm by the run's end" if r["recovery_time_s"] is None
                        else f", recovery {r['recovery_time_s']:.2f} s"))
         return (f"**fall**; largest survived {r['largest_survived_ns']:g} Ns "
                 f"(to {r['resolution_ns']:g} Ns)")
