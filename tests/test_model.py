@@ -114,13 +114,14 @@ def test_unknown_variant_raises():
         model.model_path("nonsense")
 
 
+@pytest.mark.parametrize("upright", [False, True])
 @pytest.mark.parametrize("variant, weld_torso", [("lower_body", True), ("lower_body", False), ("25dof", False)])
-def test_standing_pose(variant, weld_torso):
-    """Standing pose: soles at z = 0 (1e-6 m) with identity orientation (1e-6), feet at hip width, CoM
-    ground projection inside both feet's support hull, all joints inside their limits, zero velocity,
-    and the contact spheres' bottoms on the ground (1e-6 m)."""
+def test_standing_pose(variant, weld_torso, upright):
+    """Standing pose (leaning or upright): soles at z = 0 (1e-6 m) with identity orientation
+    (1e-6), feet at hip width, CoM ground projection inside both feet's support hull, all joints
+    inside their limits, zero velocity, and the contact spheres' bottoms on the ground (1e-6 m)."""
     plant, instance, context = make_plant(variant, weld_torso)
-    model.set_standing_pose(plant, context)
+    model.set_standing_pose(plant, context, upright=upright)
     soles = [plant.GetFrameByName(name, instance).CalcPoseInWorld(context) for name in model.SOLE_FRAMES]
     hull = []
     for sole, outward in zip(soles, (1.0, -1.0)):
@@ -149,10 +150,47 @@ def test_standing_pose(variant, weld_torso):
             radius = inspector.GetShape(geometry_id).radius()
             bottom = (X_WB @ inspector.GetPoseInFrame(geometry_id)).translation()[2] - radius
             assert abs(bottom) < 1e-6
+    if upright:
+        return
     nominal = model.nominal_joint_positions(variant)
     for name, value in nominal.items():
         if plant.HasJointNamed(name, instance) and plant.GetJointByName(name, instance).num_positions() == 1:
             assert abs(plant.GetJointByName(name, instance).get_angle(context) - value) < 1e-9
+
+
+@pytest.mark.parametrize("variant", ["lower_body", "25dof"])
+def test_upright_stance_has_a_level_pelvis_and_the_com_over_the_cop_region(variant):
+    """The upright stance (issue 17 item 7): pelvis level (roll, pitch, yaw within 1e-9 rad,
+    the criterion is 0.05), the CoM over the middle of the CoP region and between the feet
+    (1e-9 m), checked against the bodies' masses and CoMs summed here; joint angles alone
+    differ from the leaning stance (the same masses), the knees and hips' abduction kept."""
+    plant, instance, context = make_plant(variant, weld_torso=False)
+    model.set_standing_pose(plant, context, upright=True)
+    rpy = plant.GetBodyByName(model.BASE_LINK, instance).EvalPoseInWorld(context).rotation()
+    np.testing.assert_allclose(rpy.ToRollPitchYaw().vector(), 0.0, atol=1e-9)
+    total, moment = 0.0, np.zeros(3)
+    for index in plant.GetBodyIndices(instance):
+        body = plant.get_body(index)
+        X_WB = body.EvalPoseInWorld(context)
+        total += body.default_mass()
+        moment += body.default_mass() * (X_WB @ body.default_com())
+    com = moment / total
+    soles = [plant.GetFrameByName(name, instance).CalcPoseInWorld(context).translation()
+             for name in model.SOLE_FRAMES]
+    assert abs(com[0] - soles[0][0] - model.STANDING_COM_X_IN_SOLE) < 1e-9
+    assert abs(com[1] - 0.5 * (soles[0][1] + soles[1][1])) < 1e-9
+    leaning_plant, leaning_instance, leaning = make_plant(variant, weld_torso=False)
+    model.set_standing_pose(leaning_plant, leaning, upright=False)
+    hfe = plant.GetJointByName("L_HFE", instance).get_angle(context)
+    assert hfe > model.NOMINAL_HFE  # the hips flex to bring the level pelvis back over the feet
+    for side in model.SIDES:
+        for joint in ("HAA", "HFR", "KFE", "AR", "AAA"):
+            name = f"{side}_{joint}"
+            assert plant.GetJointByName(name, instance).get_angle(context) == \
+                leaning_plant.GetJointByName(name, leaning_instance).get_angle(leaning)
+        afe = plant.GetJointByName(f"{side}_AFE", instance).get_angle(context)
+        assert abs(afe - (model.NOMINAL_KFE - hfe)) < 1e-12
+        assert -0.53 < afe < 0.69
 
 
 def test_nominal_ankle_inside_range():

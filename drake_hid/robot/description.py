@@ -29,7 +29,7 @@ from pydrake.multibody.tree import FixedOffsetFrame, WeldJoint
 from drake_hid.errors import ModelError
 from drake_hid.robot.meshes import obj_of_stl
 
-STANCE_METHODS = ("optimize", "sarcos_pitch_search")
+STANCE_METHODS = ("optimize", "sarcos_pitch_search", "sarcos_upright")
 
 
 @dataclass
@@ -108,7 +108,9 @@ class StanceDescription:
     on the ground, `foot_separation_m` apart along World y (their nominal separation when 0), the
     CoM over the middle of the two contact rectangles, joints as near `joint_positions` as that
     allows and `margin_rad` inside their ranges. `sarcos_pitch_search`: the Sarcos lower body's
-    1-D search over the pelvis pitch (`drake_hid.robot.model.set_standing_pose`).
+    1-D search over the pelvis pitch (`drake_hid.robot.model.set_standing_pose`; the pelvis
+    leans back about 0.24 rad). `sarcos_upright`: the same robot with the pelvis level, the
+    hips' flexion searched instead.
 
     Attributes:
         method: One of STANCE_METHODS.

@@ -90,6 +90,8 @@ NOMINAL_EB = 0.3
 STANDING_COM_X_IN_SOLE = FOOT_HEEL_X + COP_REGION_LENGTH / 2
 # Pelvis pitch search bracket [rad] (about world y, positive = leaning forward).
 _PITCH_BRACKET = (-0.6, 0.1)
+# The upright stance's hip-flexion search bracket [rad] (inside HFE's range [-0.49, 1.59]).
+_HFE_BRACKET = (-0.4, 1.0)
 
 
 def model_path(variant="lower_body"):
@@ -128,6 +130,10 @@ def joint_names(variant="lower_body", weld_torso=False):
     return tuple(names)
 
 
+# The stance methods of the Sarcos variants (`set_standing_pose`).
+SARCOS_STANCES = ("sarcos_pitch_search", "sarcos_upright")
+
+
 def variant_description(variant="lower_body"):
     """The `RobotDescription` of a Sarcos variant (models/sarcos_lower_body/<variant>.yaml)."""
     model_path(variant)  # a clear error for an unknown variant or a missing models directory
@@ -136,7 +142,15 @@ def variant_description(variant="lower_body"):
 
 def robot_description(robot_config):
     """The `RobotDescription` a scenario's `robot` names: its `description` file (a path
-    relative to the working directory or to the repository's root), else its Sarcos `variant`."""
+    relative to the working directory or to the repository's root), else its Sarcos `variant`;
+    with its `stance_method` where one is given."""
+    description = _named_description(robot_config)
+    if robot_config.stance_method:
+        description.stance.method = robot_config.stance_method
+    return description
+
+
+def _named_description(robot_config):
     if not robot_config.description:
         return variant_description(robot_config.variant)
     path = pathlib.Path(robot_config.description)
@@ -206,15 +220,14 @@ def _set_pose(plant, context, instance, pitch, joint_values):
             joint = plant.GetJointByName(name, instance)
             if joint.num_positions() == 1:
                 joint.set_angle(context, value)
-    ankle_flexion = pitch + joint_values["L_KFE"] - joint_values["L_HFE"]
     for side in SIDES:
+        ankle_flexion = pitch + joint_values[f"{side}_KFE"] - joint_values[f"{side}_HFE"]
         plant.GetJointByName(f"{side}_AFE", instance).set_angle(context, ankle_flexion)
     pelvis = plant.GetBodyByName(BASE_LINK, instance)
     rotation = RotationMatrix.MakeYRotation(pitch)
     plant.SetFreeBodyPose(context, pelvis, RigidTransform(rotation, np.zeros(3)))
     soles = [plant.GetFrameByName(name, instance).CalcPoseInWorld(context).translation() for name in SOLE_FRAMES]
     plant.SetFreeBodyPose(context, pelvis, RigidTransform(rotation, -np.mean(soles, axis=0)))
-    return ankle_flexion
 
 
 def _com_error(plant, context, instance, pitch, joint_values):
@@ -232,21 +245,24 @@ def _base_joint_values(instance_joint_names):
     return values
 
 
-def set_standing_pose(plant, context, model_instance=None):
+def set_standing_pose(plant, context, model_instance=None, upright=False):
     """Sets the nominal stance: feet flat at z = 0, CoM over the feet's CoP region, zero velocity.
 
     Joint angles are HFE 0.12, KFE 0.7, AFE so that the feet are flat, others 0 (elbows 0.3).
     The feet keep the hip width (soles at y = +-0.0889) and their mean is at the world origin.
     The pelvis pitch (about world y) is found by bisection so that the whole-body CoM lies at
-    x = STANDING_COM_X_IN_SOLE in the soles' frames. Deterministic.
+    x = STANDING_COM_X_IN_SOLE in the soles' frames (the pelvis then leans back, about 0.24 rad).
+    With `upright` the pelvis is level instead and the hips' flexion (HFE, both sides) is found
+    by bisection for the same CoM. Deterministic.
 
     Args:
         plant: Finalized MultibodyPlant holding the robot (torso welded or not).
         context: The plant's context; modified.
         model_instance: The robot's instance; found by its `pelvis` body if None.
+        upright: Level pelvis, the hips' flexion searched (else the pelvis pitch).
 
     Raises:
-        ModelError: the CoM cannot be placed within the pitch bracket.
+        ModelError: the CoM cannot be placed within the search's bracket.
     """
     instance = _robot_instance(plant, model_instance)
     names = [
@@ -255,22 +271,35 @@ def set_standing_pose(plant, context, model_instance=None):
         if plant.get_joint(index).num_positions() == 1
     ]
     values = _base_joint_values(names)
-    low, high = _PITCH_BRACKET
-    error_low = _com_error(plant, context, instance, low, values)
-    error_high = _com_error(plant, context, instance, high, values)
+    if upright:
+        def pose(hfe):
+            for side in SIDES:
+                values[f"{side}_HFE"] = hfe
+            return 0.0, values
+        bracket, searched = _HFE_BRACKET, "hip flexion (HFE) with the pelvis level"
+    else:
+        def pose(pitch):
+            return pitch, values
+        bracket, searched = _PITCH_BRACKET, "pelvis pitch"
+
+    def error(parameter):
+        return _com_error(plant, context, instance, *pose(parameter))
+
+    low, high = bracket
+    error_low, error_high = error(low), error(high)
     if error_low * error_high > 0:
         raise ModelError(
-            f"set_standing_pose: no pelvis pitch in {_PITCH_BRACKET} rad puts the CoM at x = "
-            f"{STANDING_COM_X_IN_SOLE} m in the sole frames (errors {error_low:.3f}, {error_high:.3f} m)"
-        )
+            f"set_standing_pose: no {searched} in {bracket} rad puts the CoM at x = "
+            f"{STANDING_COM_X_IN_SOLE} m in the sole frames (errors {error_low:.3f}, "
+            f"{error_high:.3f} m)")
     for _ in range(60):
         middle = 0.5 * (low + high)
-        error_middle = _com_error(plant, context, instance, middle, values)
+        error_middle = error(middle)
         if (error_middle > 0) == (error_low > 0):
             low, error_low = middle, error_middle
         else:
             high = middle
-    _set_pose(plant, context, instance, 0.5 * (low + high), values)
+    _set_pose(plant, context, instance, *pose(0.5 * (low + high)))
     plant.SetVelocities(context, instance, np.zeros(plant.num_velocities(instance)))
 
 

@@ -23,7 +23,7 @@ from pydrake.solvers import (
 from drake_hid.errors import ModelError
 from drake_hid.geometry.orientation import rotation_error
 from drake_hid.robot.description import RobotDescription
-from drake_hid.robot.model import set_standing_pose
+from drake_hid.robot.model import SARCOS_STANCES, set_standing_pose
 
 # The nonlinear solver's feasibility tolerance [m or rad] (`_polish` then meets the
 # equality constraints to 1e-12).
@@ -163,8 +163,9 @@ def _polish(plant, context, instance, soles, targets, support_centre, iterations
 
 def set_stance(plant, context, instance, description: RobotDescription) -> None:
     """Sets the described robot's nominal stance and zero velocity into `context`."""
-    if description.stance.method == "sarcos_pitch_search":
-        set_standing_pose(plant, context, instance)
+    if description.stance.method in SARCOS_STANCES:
+        set_standing_pose(plant, context, instance,
+                          upright=description.stance.method == "sarcos_upright")
         return
     find_stance(plant, context, instance, description)
     plant.SetVelocities(context, instance, np.zeros(plant.num_velocities(instance)))

@@ -28,7 +28,8 @@ from drake_hid.control.faults import FaultsConfig, MonitorConfig
 from drake_hid.control.orthogonal import Orthogonal, validate_orthogonal_config
 from drake_hid.control.references import ReferenceConfig, validate_references
 from drake_hid.errors import ScenarioError
-from drake_hid.robot.model import MODELS_DIR, PACKAGE_NAME
+from drake_hid.robot.description import STANCE_METHODS
+from drake_hid.robot.model import MODELS_DIR, PACKAGE_NAME, SARCOS_STANCES
 from drake_hid.sensors import (
     ForceTorqueSensorConfig, ImuConfig, JointSensorsConfig, LoadCellConfig)
 from drake_hid.sensors.estimator import EstimatorConfig
@@ -134,11 +135,16 @@ class RobotConfig:
             repository's root; when given, `variant` is not used.
         weld_torso: Weld the torso joints (the seed's 14-DoF experiments; the description's
             `torso_joints`).
+        stance_method: How the standing pose is found, in place of the description's
+            `stance.method` ("" keeps it): one of `robot.description.STANCE_METHODS`. The
+            Sarcos variants stand by `sarcos_pitch_search` (the pelvis leans back about
+            0.24 rad); `sarcos_upright` stands them with the pelvis level.
     """
 
     variant: str = "lower_body"
     description: str = ""
     weld_torso: bool = True
+    stance_method: str = ""
 
 
 def default_plant_config() -> MultibodyPlantConfig:
@@ -334,6 +340,13 @@ def validate(scenario: Scenario) -> Scenario:
     if scenario.robot.description and not isinstance(scenario.robot.description, str):
         raise ScenarioError(f"robot.description must be a file name, got "
                             f"{scenario.robot.description!r}")
+    if scenario.robot.stance_method:
+        check_one_of("robot.stance_method", scenario.robot.stance_method, STANCE_METHODS)
+        if scenario.robot.description and scenario.robot.stance_method in SARCOS_STANCES:
+            raise ScenarioError(
+                f"robot.stance_method {scenario.robot.stance_method!r} is the Sarcos model's "
+                f"(robot.variant), not one for robot.description "
+                f"{scenario.robot.description!r}: use 'optimize'")
     validate_plant_config(scenario.plant, "plant")
     ground = scenario.ground
     check_number("ground.friction_coefficient", ground.friction_coefficient, 0.0, strict=True)
