@@ -5,9 +5,19 @@ cached on disk (numba's cache: `__pycache__` beside its module, else the user's 
 or NUMBA_CACHE_DIR), so that a later process loads it in milliseconds. Where no cache location
 can be written (a read-only install run without a writable home), it is compiled in each
 process instead of failing at import.
+
+Numba's performance hints about non-contiguous operands are silenced for the project's own
+modules: the kernels' products on sliced and transposed blocks (an active set's rows, an
+inherited-row stack) are of a few dozen entries, and the hint would otherwise be the first
+thing a new user's first run prints, while the kernels compile.
 """
 
+import warnings
+
 from numba import njit
+from numba.core.errors import NumbaPerformanceWarning
+
+warnings.filterwarnings("ignore", category=NumbaPerformanceWarning, module=r".*drake_hid")
 
 
 def kernel(function_or_signature=None, **options):

@@ -242,3 +242,33 @@ def test_actuated_torques_into_is_the_numpy_expression_bitwise():
     out = np.zeros(NV - 6)
     actuated_torques_into(M, h, Jc_T, y, NV, actuated, out)
     assert np.array_equal(out, (M @ y[:NV] + h - Jc_T @ y[NV:])[actuated])
+
+
+def test_a_kernels_first_compile_prints_no_performance_hint():
+    """Compiling the active-set kernel afresh (its own source, a new dispatcher, no cache) in a
+    plain Python process emits no NumbaPerformanceWarning under the project's filter
+    (drake_hid/compiled.py), though its products on transposed row blocks do raise one: a new
+    user's first run stays quiet. (In a subprocess: pytest puts its own filters in front.)"""
+    import subprocess
+    import sys
+
+    code = """
+import sys, warnings
+import numba, numpy as np
+from numba.core.errors import NumbaPerformanceWarning
+from drake_hid.hqp import active_set
+rng = np.random.default_rng(3)
+r = 4
+arguments = (rng.standard_normal((3, r)), rng.standard_normal(3), np.zeros((0, r)), np.zeros(0),
+             rng.standard_normal((2, r)), np.ones(2), np.zeros(r), 1e-9, 1e-9, 8, np.empty(r))
+with warnings.catch_warnings(record=True) as caught:
+    if sys.argv[1] == "always":
+        warnings.simplefilter("always")
+    numba.njit(active_set.solve_on_active_set.py_func)(*arguments)
+print(sum(issubclass(w.category, NumbaPerformanceWarning) for w in caught))
+"""
+    counts = [int(subprocess.run([sys.executable, "-c", code, mode], capture_output=True,
+                                 text=True, check=True).stdout.split()[-1])
+              for mode in ("project", "always")]
+    assert counts[0] == 0
+    assert counts[1] > 0  # the hint the filter silences
