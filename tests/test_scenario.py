@@ -498,3 +498,39 @@ def test_the_torque_bench_needs_the_hydraulic_actuator():
     with pytest.raises(ScenarioError, match=r"run: !TorqueBench .* needs actuator: !Hydraulic "
                                             r"\{\.\.\.\}, got !Ideal"):
         load_scenario(SCENARIOS, "torque_tracking_15hz", "{actuator: !Ideal {}}")
+
+
+@pytest.mark.parametrize("filename, name, text", [
+    ("experiments.yaml", "push_recovery", "{loop: seed}"),
+    ("slope.yaml", "slope_optimal", "{}"),
+    ("scenarios.yaml", "torque_tracking_15hz", "{}"),
+    ("scenarios.yaml", "momentum_balance",
+     "{plant: {penetration_allowance: 3.3e-4, time_step: 0.001}, simulator: {accuracy: 0.3},"
+     " model_error: {link_mass_scale: {pelvis: 1.0123456789012345}}}"),
+])
+def test_a_scenario_pickles_to_an_equal_one(filename, name, text):
+    """A Scenario survives pickle (as its YAML: pydrake's MultibodyPlantConfig cannot be pickled)
+    as an equal Scenario, Drake's config structs included: what a Dask task that carries one
+    needs."""
+    import pickle
+
+    scenario = load_scenario(DIAGRAMS / filename, name, text)
+    copy = pickle.loads(pickle.dumps(scenario))
+    assert copy == scenario
+    assert copy.plant.penetration_allowance == scenario.plant.penetration_allowance
+
+
+def test_a_pickled_scenarios_floats_are_exact():
+    """Every float comes back bit for bit (200 random values over 17 decades)."""
+    import pickle
+    import random
+
+    scenario = load_scenario(SCENARIOS, "momentum_balance")
+    generator = random.Random(7)
+    for _ in range(200):
+        value = generator.random() * 10.0 ** generator.randint(-8, 8)
+        scenario.model_error.link_mass_scale = {"pelvis": value}
+        scenario.pushes = [Push(body="torso", force_W=[value, -value, 1.0 / value])]
+        copy = pickle.loads(pickle.dumps(scenario))
+        assert copy.model_error.link_mass_scale["pelvis"] == value
+        assert copy.pushes[0].force_W == [value, -value, 1.0 / value]

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import List, Union
 
 import yaml
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
@@ -255,6 +256,15 @@ class Scenario:
             return NotImplemented
         return all(_same_value(getattr(self, name), getattr(other, name))
                    for name in schema_fields(Scenario))
+
+    def __reduce__(self):
+        """Pickled as its YAML, read back by pydrake's loader (Drake's config structs `plant`
+        and `simulator` cannot be pickled): an equal Scenario, to send to a Dask worker, say."""
+        return (_scenario_from_yaml, (yaml_dump_typed(self),))
+
+
+def _scenario_from_yaml(text: str) -> "Scenario":
+    return yaml_load_typed(schema=Scenario, data=text)
 
 
 def _same_value(a, b) -> bool:
