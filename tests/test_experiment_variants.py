@@ -159,6 +159,10 @@ def test_variant_text_keeps_the_overrides():
     assert experiments.with_variant("{}", "ideal") == "{}"
     with pytest.raises(ScenarioError, match="variant must be one of .*'hydraulic'"):
         experiments.with_variant("{}", "pneumatic")
+    text = experiments.with_keys("{loop: seed}", "robot: {stance_method: sarcos_upright}")
+    assert text == "{robot: {stance_method: sarcos_upright}, loop: seed}"
+    with pytest.raises(ScenarioError, match="YAML flow mapping"):
+        experiments.with_keys("loop: seed", "robot: {}")
 
 
 def test_cop_shrink_study_is_checked_and_reaches_the_rows():

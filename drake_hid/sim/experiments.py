@@ -86,12 +86,17 @@ def with_variant(scenario_text: str, variant: str) -> str:
     (one of VARIANTS) put in front."""
     if variant not in VARIANTS:
         raise ScenarioError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
+    return with_keys(scenario_text, VARIANTS[variant])
+
+
+def with_keys(scenario_text: str, keys: str) -> str:
+    """The scenario override text `scenario_text` (a YAML flow mapping) with `keys` (the body
+    of one, e.g. `robot: {stance_method: sarcos_upright}`) put in front."""
     text = scenario_text.strip()
     if not (text.startswith("{") and text.endswith("}")):
         raise ScenarioError(f"scenario text must be a YAML flow mapping {{...}}, got {text!r}")
     body = text[1:-1].strip()
-    keys = ", ".join(k for k in (VARIANTS[variant], body) if k)
-    return "{" + keys + "}"
+    return "{" + ", ".join(k for k in (keys, body) if k) + "}"
 
 
 def run(name: str, scenario_text: str = "{}", meshcat=None, filename=EXPERIMENTS_FILE,
