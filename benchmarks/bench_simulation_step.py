@@ -43,6 +43,9 @@ LOOPS = {
     "push_recovery ideal": ("experiments.yaml", "push_recovery", "{}"),
     "push_recovery hydraulic": ("experiments.yaml", "push_recovery", "{actuator: !Hydraulic {}}"),
     "push_recovery hydraulic+sensors+estimator": ("experiments.yaml", "push_recovery", FULL),
+    # The seed's whole loop as one setting (tuned gains, the EKF, the one-tick delay).
+    "momentum_balance loop: seed": ("scenarios.yaml", "momentum_balance", "{loop: seed}"),
+    "push_recovery loop: seed": ("experiments.yaml", "push_recovery", "{loop: seed}"),
 }
 
 
