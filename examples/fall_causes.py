@@ -12,7 +12,7 @@ runs are the seed's loop (`loop: seed`) and, one part changed each:
 
 They run as one sweep (Dask LocalCluster, one worker per core; `--serial` in this process):
 
-    python examples/fall_causes.py --no-meshcat [--table docs/results/push_table_seed.json]
+    python examples/fall_causes.py [--table docs/results/push_table_seed.json]
         [--pushes "torso front=9.5" ...] --out docs/results
 
 Writes `fall_causes.json` and prints the table (markdown): fell, and CoM excursion, per swap.
