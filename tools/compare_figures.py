@@ -1,13 +1,14 @@
 """Compares two files of `experiment_figures.py`: every figure of every test's runs, exactly,
-leaving out the timings (tick and solve times, wall time, real-time factor).
+leaving out the timings (`drake_hid.sweep.results.is_timing`: tick and solve times, wall time,
+real-time factor).
 
     python tools/compare_figures.py before.json after.json
 """
 import json
-import re
+import math
 import sys
 
-TIMING = re.compile(r"(tick_ms|tick_split_ms|wall_time|realtime_factor|solve_ms)")
+from drake_hid.sweep.results import is_timing
 
 
 def load(path):
@@ -35,13 +36,14 @@ for test in sorted(set(old_by) & set(new_by)):
         print(f"{test}: {len(runs_old)} runs vs {len(runs_new)}")
     for index, (a, b) in enumerate(zip(runs_old, runs_new)):
         for key in sorted(set(a) | set(b)):
-            if TIMING.search(key):
+            if is_timing(key):
                 continue
             if key not in a or key not in b:
                 keys_only.add((key, key in a))
                 continue
             compared += 1
-            if a[key] == b[key]:
+            if a[key] == b[key] or (isinstance(a[key], float) and isinstance(b[key], float)
+                                    and math.isnan(a[key]) and math.isnan(b[key])):
                 equal += 1
             else:
                 differ.append((test, index, key, a[key], b[key]))

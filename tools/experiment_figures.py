@@ -6,40 +6,24 @@ flattened, per test. Run a tier with it before and after a change, then compare 
         python -m pytest -m experiment -p experiment_figures
     python tools/compare_figures.py before.json after.json
 
+Summaries are flattened as a sweep's results are (`drake_hid.sweep.results.flatten_summary`).
 It finds `run_scenario` in drake_hid/sim/simulation.py (or drake_hid/simulation.py, the layout
 before the layers became folders), so that the same plugin runs on older checkouts."""
 import json
-import math
 import os
 import sys
+
+import drake_hid
+from drake_hid.sweep.results import flatten_summary  # (in both layouts)
 
 _records = {}
 _current = [None]
 _orig = []
 
 
-def _flatten(value, prefix, out):
-    if isinstance(value, dict):
-        for key, item in value.items():
-            _flatten(item, f"{prefix}.{key}" if prefix else str(key), out)
-    elif isinstance(value, (list, tuple)):
-        for index, item in enumerate(value):
-            _flatten(item, f"{prefix}.{index}", out)
-    elif hasattr(value, "tolist"):
-        _flatten(value.tolist(), prefix, out)
-    elif isinstance(value, (bool, int, float, str)) or value is None:
-        if isinstance(value, float) and not math.isfinite(value):
-            value = repr(value)
-        out[prefix] = value
-    else:
-        out[prefix] = repr(value)
-
-
 def _wrapped(*args, **kwargs):
     result = _orig[0](*args, **kwargs)
-    flat = {}
-    _flatten(result.summary, "", flat)
-    _records.setdefault(_current[0], []).append(flat)
+    _records.setdefault(_current[0], []).append(flatten_summary(result.summary))
     return result
 
 
@@ -48,8 +32,6 @@ def _patch_all():
         if name.startswith("drake_hid") and getattr(module, "run_scenario", None) is _orig[0]:
             module.run_scenario = _wrapped
 
-
-import drake_hid
 
 if os.path.exists(os.path.join(drake_hid.__path__[0], "sim", "simulation.py")):
     import drake_hid.sim.simulation as _simulation
