@@ -31,8 +31,6 @@ POINTS = {
 # Strengths rising to the journal's 9.5 Ns with a peak of about 290 N: a 33 ms constant force.
 IMPULSES_NS = (2.5, 5.0, 7.5, 9.5)
 DURATION_S = 0.033
-# The upright stance (`--stance upright`): the pelvis level, the hips flexed instead.
-UPRIGHT_KEYS = "robot: {stance_method: sarcos_upright}"
 
 
 def push_text(point, impulse_ns):
@@ -126,9 +124,7 @@ def main():
     experiments.add_meshcat_arguments(
         parser, "run without Meshcat (Meshcat draws the runs only with --serial)")
     experiments.add_variant_argument(parser)
-    parser.add_argument("--stance", choices=["leaning", "upright"], default="leaning",
-                        help="the robot's stance: leaning (the pelvis 0.24 rad back, the "
-                             "scenarios' own) or upright (robot.stance_method: sarcos_upright)")
+    experiments.add_stance_argument(parser)
     parser.add_argument("--cop-shrink", type=float, default=None,
                         help="replace the CoP rectangles' shrink factor (scenario: 0.8 of the "
                              "lengths), for a sensitivity table; write it elsewhere with --table")
@@ -137,8 +133,8 @@ def main():
         parser.error(f"--cop-shrink must be in (0, 1], got {args.cop_shrink}")
     name = "push_table" if args.cop_shrink is None else f"push_table_shrink_{args.cop_shrink:g}"
     name = experiments.output_name(name, args.variant)
-    if args.stance == "upright":
-        name += "_upright"
+    if args.stance != "leaning":
+        name += f"_{args.stance}"
     meshcat = None
 
     def wanted(labels):
@@ -155,9 +151,8 @@ def main():
             # the variant's keys beneath the sweep's base overrides and each run's
             data["scenario"]["scenario_text"] = experiments.with_variant(
                 data["scenario"].get("scenario_text", "{}"), args.variant)
-        if args.stance == "upright":
-            data["scenario"]["scenario_text"] = experiments.with_keys(
-                data["scenario"].get("scenario_text", "{}"), UPRIGHT_KEYS)
+        data["scenario"]["scenario_text"] = experiments.with_stance(
+            data["scenario"].get("scenario_text", "{}"), args.stance)
         runs = sweep.sweep_from_data(data, source=args.sweep,
                                      directory=pathlib.Path(args.sweep).parent)
         runs = runs.select(lambda run: wanted(run.columns))
@@ -194,7 +189,7 @@ def main():
             + (" --serial" if args.serial and not args.results else "")
             + (f" --cop-shrink {args.cop_shrink:g}" if args.cop_shrink is not None else "")
             + (f" --variant {args.variant}" if args.variant != "ideal" else "")
-            + (" --stance upright" if args.stance == "upright" else "")
+            + (f" --stance {args.stance}" if args.stance != "leaning" else "")
             + f" --table {args.table} --out {args.out}`"
             + ("" if args.points == list(POINTS) and args.impulses == list(IMPULSES_NS)
                else " (a subset of the points or strengths)")
@@ -203,8 +198,9 @@ def main():
                "of the scenario's 0.8." if args.cop_shrink is not None else "")
             + (f" Loop: `{experiments.VARIANTS[args.variant]}` (`--variant {args.variant}`)."
                if args.variant != "ideal" else "")
-            + (f" Stance: upright, `{UPRIGHT_KEYS}` (`--stance upright`)."
-               if args.stance == "upright" else ""),
+            + (f" Stance: {args.stance}, `robot: {{stance_method: "
+               f"{experiments.STANCES[args.stance]}}}` (`--stance {args.stance}`)."
+               if args.stance != "leaning" else ""),
             "",
             "Capture margins, at the push's end (`drake_hid/sim/metrics.py`, `capture_margins`): "
             "the signed distance of the capture point c + v / omega (omega = sqrt(g / z)) from "

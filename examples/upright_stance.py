@@ -15,13 +15,13 @@ import argparse
 import json
 import pathlib
 
-import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RollPitchYaw
 
 from drake_hid.sim import experiments
 from drake_hid.sim.scenario import load_scenario
 from drake_hid.sim.simulation import run_scenario
 
-STANCES = {"leaning": "sarcos_pitch_search", "upright": "sarcos_upright"}
 LOOPS = ("ideal", "seed")
 RUNS = (("squat_high", experiments.EXPERIMENTS_FILE), ("squat_low", experiments.EXPERIMENTS_FILE),
         ("single_support", experiments.EXPERIMENTS_FILE),
@@ -32,7 +32,8 @@ RUNS = (("squat_high", experiments.EXPERIMENTS_FILE), ("squat_low", experiments.
 def pelvis_pitch_rad(state):
     """The floating base's pitch from its quaternion (w, x, y, z), the first four of q."""
     w, x, y, z = state[:4]
-    return float(np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0)))
+    # (rounded so that a level pelvis's -1e-17 prints as +0.000)
+    return round(RollPitchYaw(Quaternion(w, x, y, z)).pitch_angle(), 12) + 0.0
 
 
 def figures(summary, logs):
@@ -83,9 +84,8 @@ def main():
     results = {}
     for loop in LOOPS:
         for name, filename in RUNS:
-            for stance, method in STANCES.items():
-                text = experiments.with_variant(
-                    "{robot: {stance_method: %s}}" % method, loop)
+            for stance in experiments.STANCES:
+                text = experiments.with_variant(experiments.with_stance("{}", stance), loop)
                 result = run_scenario(load_scenario(filename, name, text))
                 row = figures(result.summary, result.logs)
                 results.setdefault(loop, {}).setdefault(name, {})[stance] = row

@@ -163,6 +163,11 @@ def test_variant_text_keeps_the_overrides():
     assert text == "{robot: {stance_method: sarcos_upright}, loop: seed}"
     with pytest.raises(ScenarioError, match="YAML flow mapping"):
         experiments.with_keys("loop: seed", "robot: {}")
+    assert experiments.with_stance("{loop: seed}", "leaning") == "{loop: seed}"
+    assert experiments.with_stance("{loop: seed}", "upright") == \
+        "{robot: {stance_method: sarcos_upright}, loop: seed}"
+    with pytest.raises(ScenarioError, match="stance must be one of .*'upright'"):
+        experiments.with_stance("{}", "crouched")
 
 
 def test_cop_shrink_study_is_checked_and_reaches_the_rows():

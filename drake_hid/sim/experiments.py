@@ -79,6 +79,9 @@ VARIANTS = {
     "hydraulic+estimator": ("actuator: !Hydraulic {}, sensors: {enabled: true}, "
                             "estimator: {enabled: true}"),
 }
+# The Sarcos robot's two stances, by the examples' `--stance` name: leaning (the pelvis 0.24 rad
+# back, the scenarios' own) and upright (the pelvis level, the hips flexed instead).
+STANCES = {"leaning": "sarcos_pitch_search", "upright": "sarcos_upright"}
 
 
 def with_variant(scenario_text: str, variant: str) -> str:
@@ -87,6 +90,16 @@ def with_variant(scenario_text: str, variant: str) -> str:
     if variant not in VARIANTS:
         raise ScenarioError(f"variant must be one of {list(VARIANTS)}, got {variant!r}")
     return with_keys(scenario_text, VARIANTS[variant])
+
+
+def with_stance(scenario_text: str, stance: str) -> str:
+    """The scenario override text with `robot.stance_method` of `stance` (one of STANCES) put
+    in front; the leaning stance, the scenarios' own, leaves the text as it is."""
+    if stance not in STANCES:
+        raise ScenarioError(f"stance must be one of {list(STANCES)}, got {stance!r}")
+    if stance == "leaning":
+        return scenario_text
+    return with_keys(scenario_text, f"robot: {{stance_method: {STANCES[stance]}}}")
 
 
 def with_keys(scenario_text: str, keys: str) -> str:
@@ -125,6 +138,13 @@ def add_variant_argument(parser) -> None:
                         help="ideal actuators on the true state, the seed's robot loop "
                              "(seed), or with the hydraulic actuators and/or the state "
                              "estimator")
+
+
+def add_stance_argument(parser) -> None:
+    """Adds `--stance` (one of STANCES, default `leaning`) to an example's argument parser."""
+    parser.add_argument("--stance", choices=list(STANCES), default="leaning",
+                        help="the robot's stance: leaning (the pelvis 0.24 rad back, the "
+                             "scenarios' own) or upright (robot.stance_method: sarcos_upright)")
 
 
 def add_meshcat_arguments(parser, no_meshcat_help: str = "run without Meshcat") -> None:
