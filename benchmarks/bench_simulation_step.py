@@ -14,9 +14,11 @@ Two parts (docs/performance.md, "Simulation step"):
    the IMU's and one F/T sensor's true readings, the capture planner's output and its
    relinearisation of all knots. Each is called `--calls` times; median, p99, max.
 
-3. With `--memory DURATION`: the process's RSS at every simulated second of one full-loop
-   push_recovery run of DURATION s, its growth after the first second (issue 16: <= 10 MB over
-   60 s) and the size of the logs the run returns.
+3. With `--memory DURATION`: the process's RSS at every simulated second of full-loop
+   push_recovery runs of DURATION s, its growth after the first second (issue 16: <= 10 MB over
+   60 s) and the size of the logs the run returns: once with the logs kept in memory, once
+   streamed to a temporary directory (`run_scenario(log_directory=...)`), each run in a
+   process of its own.
 
     python benchmarks/bench_simulation_step.py [--repeats 2] [--duration 4] [--calls 2000]
         [--skip-runs] [--memory 60]
@@ -25,6 +27,9 @@ Two parts (docs/performance.md, "Simulation step"):
 import argparse
 import os
 import pathlib
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -121,7 +126,8 @@ def component_times(at, calls):
     stats("planner relinearisation", timed(lambda: sqp._knot_rows(plan), max(calls // 10, 10)))
 
 
-def memory_growth(duration):
+def memory_growth(duration, streamed):
+    """One run's RSS growth (the process is a fresh one: `memory_runs`)."""
     from drake_hid.sim import simulation
 
     page = os.sysconf("SC_PAGE_SIZE")
@@ -136,20 +142,27 @@ def memory_growth(duration):
         samples.setdefault(int(t + 1e-9), rss_mb())
 
     scenario = load_scenario(ROOT / "diagrams" / "experiments.yaml", "push_recovery", FULL)
-    original = simulation.Progress.__call__
     simulation.Progress.__call__ = record
-    try:
-        result = run_scenario(scenario, duration_s=duration)
-    finally:
-        simulation.Progress.__call__ = original
-    last = max(samples)
-    logs = sum(value.nbytes for value in result.logs.values()) / 2**20
-    print(f"memory, full-loop push_recovery {duration:g} s (realtime_factor "
-          f"{result.summary['realtime_factor']:.3f}): RSS {samples[1]:.1f} MB at 1 s, "
-          f"{samples[last]:.1f} MB at {last} s: growth {samples[last] - samples[1]:.1f} MB; "
-          f"the run's logs {logs:.1f} MB")
-    print("  RSS every 10 s: " + ", ".join(f"{t} s {mb:.1f}" for t, mb in samples.items()
-                                           if t % 10 == 0))
+    with tempfile.TemporaryDirectory() as directory:
+        result = run_scenario(scenario, duration_s=duration,
+                              log_directory=directory if streamed else None)
+        last = max(samples)
+        logs = sum(value.nbytes for value in result.logs.values()) / 2**20
+        label = "logs streamed to disk" if streamed else "logs in memory"
+        print(f"memory, full-loop push_recovery {duration:g} s, {label} (realtime_factor "
+              f"{result.summary['realtime_factor']:.3f}): RSS {samples[1]:.1f} MB at 1 s, "
+              f"{samples[last]:.1f} MB at {last} s: growth {samples[last] - samples[1]:.1f} MB; "
+              f"the run's logs {logs:.1f} MB", flush=True)
+        print("  RSS every 10 s: " + ", ".join(f"{t} s {mb:.1f}" for t, mb in samples.items()
+                                               if t % 10 == 0 or t < 10), flush=True)
+
+
+def memory_runs(duration):
+    """`memory_growth` with the logs in memory, then streamed, each in a process of its own
+    (so that neither reuses memory the other freed)."""
+    for mode in ("memory", "streamed"):
+        subprocess.run([sys.executable, __file__, "--memory-run", mode, str(duration)],
+                       check=True)
 
 
 def main():
@@ -161,12 +174,17 @@ def main():
     parser.add_argument("--skip-runs", action="store_true", help="only the per-call timings")
     parser.add_argument("--memory", type=float, default=0.0, metavar="DURATION",
                         help="also the RSS growth of a full-loop run this long [s]")
+    parser.add_argument("--memory-run", nargs=2, metavar=("MODE", "DURATION"),
+                        help=argparse.SUPPRESS)   # one run of --memory: memory or streamed
     args = parser.parse_args()
+    if args.memory_run:
+        memory_growth(float(args.memory_run[1]), args.memory_run[0] == "streamed")
+        return
     component_times(args.at, args.calls)
     if not args.skip_runs:
         realtime_factors(args.repeats, args.duration)
     if args.memory > 0:
-        memory_growth(args.memory)
+        memory_runs(args.memory)
 
 
 if __name__ == "__main__":

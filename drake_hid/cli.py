@@ -121,10 +121,14 @@ def command_run(args) -> int:
     # Every output path is checked before the run, not after it.
     for flag, path in (("--summary", args.summary), ("--log", args.log), ("--html", args.html)):
         _check_output_path(flag, path)
-    if isinstance(scenario.run, TorqueBench) and (args.log or args.html or args.meshcat):
-        raise DrakeHidError("--log, --html and --meshcat show a balance run; the torque bench "
-                            "(run: !TorqueBench) has no robot to show: use --summary, or "
-                            "examples/torque_tracking.py for its plot")
+    if args.log_dir is not None and pathlib.Path(args.log_dir).exists() and \
+            not pathlib.Path(args.log_dir).is_dir():
+        raise DrakeHidError(f"--log_dir {args.log_dir!r} is a file, not a directory")
+    if isinstance(scenario.run, TorqueBench) and (args.log or args.log_dir or args.html
+                                                   or args.meshcat):
+        raise DrakeHidError("--log, --log_dir, --html and --meshcat show a balance run; the "
+                            "torque bench (run: !TorqueBench) has no robot to show: use "
+                            "--summary, or examples/torque_tracking.py for its plot")
     if args.meshcat_host is not None and not (args.meshcat or args.html):
         raise DrakeHidError("--meshcat_host is the interface of the Meshcat server that "
                             "--meshcat or --html starts; give one of them")
@@ -150,12 +154,15 @@ def command_run(args) -> int:
     if realtime_rate is None and args.meshcat:
         realtime_rate = 1.0
     result = run_scenario(scenario, meshcat=meshcat, progress=not args.quiet, built=built,
-                          realtime_rate=realtime_rate, live_view=args.meshcat)
+                          realtime_rate=realtime_rate, live_view=args.meshcat,
+                          log_directory=args.log_dir)
     print(_format_summary(result.summary))
     if args.html:
         from drake_hid.viz.replay import write_replay_html
 
         print(f"replay written to {write_replay_html(meshcat, args.html)}")
+    if args.log_dir:
+        print(f"logs streamed to {args.log_dir}")
     if args.log:
         from drake_hid.viz.replay import save_run_log
 
@@ -321,6 +328,10 @@ def build_parser():
                           "--meshcat_host and an ephemeral port, while the run lasts)")
     run.add_argument("--log", default=None,
                      help="save the logged signals here (.npz), for `drake-hid plot`")
+    run.add_argument("--log_dir", default=None, metavar="DIR",
+                     help="stream the logged signals to .npy files in DIR as the run goes "
+                          "(one per log key, e.g. state.npy, state_time.npy), so that memory "
+                          "stays flat however long the run")
     run.set_defaults(func=command_run)
     listing = commands.add_parser("list", help="list a scenario file's scenarios")
     listing.add_argument("file", help="scenario YAML file (e.g. diagrams/experiments.yaml)")

@@ -7,6 +7,7 @@ import pathlib
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from conftest import require_tool
@@ -38,6 +39,22 @@ def test_run_log_html_then_plot(tmp_path):
     assert sorted(p.name for p in (tmp_path / "plots").glob("*.png")) == sorted(
         ["com.png", "momentum.png", "cop.png", "contact_forces.png", "torques.png",
          "slacks.png", "solve_time.png"])
+
+
+def test_run_streams_its_logs_to_a_directory(tmp_path):
+    """Property: `run --log_dir DIR` exits 0 and leaves one .npy per log key in DIR, which
+    np.load reads without pickles: the state at 100 Hz and the diagnostics at 1 kHz over the
+    run's 0.05 s (plus the initial sample)."""
+    directory = tmp_path / "logs"
+    run = drake_hid("run", SCENARIOS, "--scenario_name", "momentum_balance", "--duration",
+                    "0.05", "--log_dir", directory, "--quiet")
+    assert run.returncode == 0, run.stderr[-3000:]
+    assert f"logs streamed to {directory}" in run.stdout
+    state = np.load(directory / "state.npy", allow_pickle=False)
+    times = np.load(directory / "state_time.npy", allow_pickle=False)
+    assert state.shape[0] == times.shape[0] == 6 and state.shape[1] > 0
+    np.testing.assert_allclose(times, np.arange(6) * 0.01, atol=1e-12)
+    assert np.load(directory / "diagnostics.npy", allow_pickle=False).shape[0] == 51
 
 
 def test_diagram_svg_names_the_systems(tmp_path):
@@ -82,6 +99,7 @@ def test_diagram_rejects_an_unknown_extension(tmp_path):
     (["--duration", "nan"], "--duration must be a finite time"),
     (["--summary", "/no/such/dir/out.json"], "--summary '/no/such/dir/out.json': directory"),
     (["--log", "."], "--log '.' is a directory"),
+    (["--log_dir", str(SCENARIOS)], f"--log_dir '{SCENARIOS}' is a file, not a directory"),
 ])
 def test_run_refuses_bad_arguments_before_running(args, message):
     """Bad `run` arguments exit with status 2 and a message naming the flag and the value,

@@ -19,6 +19,7 @@ from drake_hid.actuators.torque_bench import (
 from drake_hid.control.faults import MonitorConfig
 from drake_hid.errors import ModelError, ScenarioError, SimulationError
 from drake_hid.sim.builder import BuiltDiagram, build_diagram
+from drake_hid.sim.log_stream import LogStream
 from drake_hid.sim.metrics import experiment_metrics
 from drake_hid.sim.model_error import apply_model_error
 from drake_hid.sim.scenario import Scenario, validate
@@ -28,12 +29,14 @@ FALL_CHECK_PERIOD_S = 0.01
 
 @dataclass
 class RunResult:
-    """What a run produced: the summary and the logs behind it."""
+    """What a run produced: the summary and the logs behind it (and where they were streamed,
+    if they were: `run_scenario`'s log_directory)."""
 
     summary: dict
     built: BuiltDiagram
     logs: dict = field(default_factory=dict)
     scenario: Scenario | None = None
+    log_stream: LogStream | None = None
 
 
 class FallMonitor:
@@ -43,8 +46,10 @@ class FallMonitor:
     above it (thrown); the pelvis tilted from its initial orientation; the CoM far from the
     initial support's centre; no foot on the ground for too long."""
 
-    def __init__(self, built: BuiltDiagram, progress=None, config: MonitorConfig | None = None):
+    def __init__(self, built: BuiltDiagram, progress=None, config: MonitorConfig | None = None,
+                 stream=None):
         self.built = built
+        self.stream = stream
         self.config = config or MonitorConfig()
         plant = built.plant
         self.plant = plant
@@ -69,6 +74,10 @@ class FallMonitor:
         self.next_check = t + FALL_CHECK_PERIOD_S
         if self.progress is not None:
             self.progress(t, root_context)
+        if self.stream is not None and self.stream.due(root_context):
+            if self.progress is not None:
+                self.progress.rewind(root_context)
+            self.stream.flush(root_context)
         reason = self._check(root_context)
         return self._fall(t, reason) if reason else EventStatus.DidNothing()
 
@@ -143,7 +152,9 @@ class Progress:
         self.start = time.perf_counter()
         self.last_print = self.start
         self.worst_tick = 0.0
-        self.ticks_seen = 0
+        # The diagnostics log's first sample not yet read (sample 0 is the initialisation
+        # tick, left out as in the summary).
+        self.next_sample = 1
 
     def __call__(self, t, root_context=None):
         if not self.enabled:
@@ -157,16 +168,22 @@ class Progress:
                          f"{t / (now - self.start):5.2f}   worst tick {1e3 * self.worst_tick:6.3f} ms")
         sys.stderr.flush()
 
+    def rewind(self, root_context) -> None:
+        """Reads the ticks not yet read before a `LogStream` clears the log."""
+        if self.enabled:
+            self.worst_tick = max(self.worst_tick, self._worst_logged_tick(root_context))
+        self.next_sample = 0
+
     def _worst_logged_tick(self, root_context) -> float:
         """Worst whole-tick time [s] among the ticks logged since the last print (every tick is
-        logged; the initialisation tick, sample 0, is left out as in the summary)."""
+        logged)."""
         lay = getattr(self.built.controller, "diagnostics_layout", None)
         if lay is None or root_context is None:
             return 0.0
         data = self.built.diagnostics_logger.FindLog(root_context).data()
         row = lay.timing.start + 3
-        first = max(self.ticks_seen, 1)
-        self.ticks_seen = data.shape[1]
+        first = self.next_sample
+        self.next_sample = max(data.shape[1], first)
         return float(np.max(data[row, first:])) if data.shape[1] > first else 0.0
 
     def close(self):
@@ -232,8 +249,14 @@ def run_torque_bench_scenario(scenario: Scenario) -> RunResult:
 
 def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=False,
                  built: BuiltDiagram | None = None, realtime_rate: float | None = None,
-                 live_view: bool = False) -> RunResult:
+                 live_view: bool = False, log_directory=None,
+                 log_flush_period_s: float = 1.0) -> RunResult:
     """Builds (unless given) and simulates a scenario; returns the summary and logs.
+
+    The logs are kept in memory, unless `log_directory` is given: then they are streamed there
+    as .npy files every `log_flush_period_s` of simulated time (`log_stream.LogStream`), so
+    that memory stays flat however long the run, and the run's logs are read-only memory maps
+    of those files (the same values).
 
     The Simulator is configured by the scenario's `simulator` (`ApplySimulatorConfig`);
     `realtime_rate`, where given, replaces its target_realtime_rate: > 0 paces the simulation,
@@ -256,7 +279,9 @@ def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=Fal
     built.plant.SetPositionsAndVelocities(plant_context, built.initial_state)
     apply_model_error(scenario.model_error, built.plant, plant_context, built.robot_instance)
     reporter = Progress(built, duration, progress)
-    monitor = FallMonitor(built, reporter, scenario.monitor)
+    stream = (LogStream(log_directory, log_sinks(built), log_flush_period_s)
+              if log_directory is not None else None)
+    monitor = FallMonitor(built, reporter, scenario.monitor, stream)
     simulator.set_monitor(monitor)
     if built.meshcat_visualizer is not None and "record" in built.extras:
         built.meshcat_visualizer.StartRecording(set_transforms_while_recording=live_view)
@@ -266,6 +291,8 @@ def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=Fal
         simulator.AdvanceTo(duration)
     except RuntimeError as error:
         reporter.close()
+        if stream is not None:
+            stream.close(root_context)   # the files hold what was logged up to the stop
         raise SimulationError(
             f"the simulation stopped at t = {root_context.get_time():.4f} s: {error}") from error
     wall = time.perf_counter() - wall_start
@@ -275,34 +302,39 @@ def run_scenario(scenario: Scenario, duration_s=None, meshcat=None, progress=Fal
         built.meshcat_visualizer.StopRecording()
         built.meshcat_visualizer.PublishRecording()
     simulated = root_context.get_time()
-    logs = collect_logs(built, root_context)
+    logs = (stream.close(root_context) if stream is not None
+            else collect_logs(built, root_context))
     summary = summarize(scenario, built, logs, monitor, simulated, wall, root_context)
     summary["termination"] = (f"fell at {monitor.fall_time:.3f} s: {monitor.fall_reason}"
                               if monitor.fell else "reached end time")
-    return RunResult(summary=summary, built=built, logs=logs, scenario=scenario)
+    return RunResult(summary=summary, built=built, logs=logs, scenario=scenario,
+                     log_stream=stream)
+
+
+def log_sinks(built: BuiltDiagram) -> list:
+    """The run's loggers as [(time key, data key, VectorLogSink)], by the keys of its logs."""
+    sinks = [("state_time", "state", built.state_logger),
+             ("diagnostics_time", "diagnostics", built.diagnostics_logger),
+             ("actuation_time", "actuation", built.actuation_logger)]
+    if built.contact_force_logger is not None:
+        sinks.append(("foot_force_time", "foot_forces", built.contact_force_logger))
+    if built.applied_torque_logger is not None:
+        sinks.append(("applied_torque_time", "applied_torque", built.applied_torque_logger))
+    # The sensors' readings (joint state, load cells, foot F/T wrenches, IMU), when enabled.
+    for name, logger in built.extras.get("sensor_loggers", {}).items():
+        sinks.append((f"sensor_{name}_time", f"sensor_{name}", logger))
+    if "capture_planner_logger" in built.extras:
+        sinks.append(("capture_planner_time", "capture_planner",
+                      built.extras["capture_planner_logger"]))
+    return sinks
 
 
 def collect_logs(built: BuiltDiagram, root_context) -> dict:
     """The logged signals as arrays (time along axis 0)."""
-    def log_of(logger):
+    logs = {}
+    for time_key, data_key, logger in log_sinks(built):
         log = logger.FindLog(root_context)
-        return log.sample_times().copy(), log.data().T.copy()
-
-    state_t, state = log_of(built.state_logger)
-    diag_t, diagnostics = log_of(built.diagnostics_logger)
-    act_t, actuation = log_of(built.actuation_logger)
-    logs = {"state_time": state_t, "state": state, "diagnostics_time": diag_t,
-            "diagnostics": diagnostics, "actuation_time": act_t, "actuation": actuation}
-    if built.contact_force_logger is not None:
-        logs["foot_force_time"], logs["foot_forces"] = log_of(built.contact_force_logger)
-    if built.applied_torque_logger is not None:
-        logs["applied_torque_time"], logs["applied_torque"] = log_of(built.applied_torque_logger)
-    # The sensors' readings (joint state, load cells, foot F/T wrenches, IMU), when enabled.
-    for name, logger in built.extras.get("sensor_loggers", {}).items():
-        logs[f"sensor_{name}_time"], logs[f"sensor_{name}"] = log_of(logger)
-    if "capture_planner_logger" in built.extras:
-        logs["capture_planner_time"], logs["capture_planner"] = log_of(
-            built.extras["capture_planner_logger"])
+        logs[time_key], logs[data_key] = log.sample_times().copy(), log.data().T.copy()
     return logs
 
 
