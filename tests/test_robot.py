@@ -3,10 +3,13 @@
 import numpy as np
 import pytest
 from pydrake.math import RotationMatrix
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, MultibodyForces
 
 from drake_hid.errors import ModelError, SignalError
+from drake_hid.robot.model import add_described_robot, robot_description
 from drake_hid.robot.quantities import RobotQuantities, skew
+from drake_hid.sim.scenario import RobotConfig
 
 STATES = ["standing_state", "perturbed_state"]
 
@@ -49,6 +52,28 @@ def test_mass_matrix_and_bias_match_inverse_dynamics(plant, make_robot, state_na
                                inverse_dynamics_with_gravity(plant, context, vdot),
                                rtol=0, atol=1e-9 * scale)
     np.testing.assert_allclose(robot.M, robot.M.T, rtol=0, atol=1e-12 * scale)
+
+
+def test_gravity_from_the_mass_matrix_only_where_it_holds(plant, perturbed_state):
+    """h takes tau_g = M[3:6]' g (no second inverse-dynamics pass) on the robot, and Drake's
+    CalcGravityGeneralizedForces on a plant where gravity is off for the robot (there M[3:6]'
+    g is not tau_g); both give h = CalcInverseDynamics at vdot = 0 to 1e-9 of M's size."""
+    robot = RobotQuantities(plant, ("l_sole", "r_sole"))
+    assert robot.gravity_from_mass_matrix
+    weightless = MultibodyPlant(0.0)
+    config = RobotConfig()
+    instance = add_described_robot(weightless, robot_description(config),
+                                   weld_torso=config.weld_torso)
+    weightless.gravity_field().set_enabled(instance, False)
+    weightless.Finalize()
+    other = RobotQuantities(weightless, ("l_sole", "r_sole"))
+    assert not other.gravity_from_mass_matrix
+    for quantities, model in ((robot, plant), (other, weightless)):
+        quantities.update(np.array(perturbed_state))
+        bias = inverse_dynamics_with_gravity(model, drake_context(model, perturbed_state),
+                                             np.zeros(model.num_velocities()))
+        np.testing.assert_allclose(quantities.h, bias, rtol=0,
+                                   atol=1e-9 * np.abs(quantities.M).max())
 
 
 @pytest.mark.parametrize("state_name", STATES)

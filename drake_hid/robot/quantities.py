@@ -120,6 +120,33 @@ class RobotQuantities:
         self.p_WB = np.zeros(3)
         self._zero3 = np.zeros(3)
         self._actuated_torques = np.zeros(self.actuated_v.shape[0])
+        self.gravity_W = plant.gravity_field().gravity_vector().copy()
+        self.gravity_from_mass_matrix = self._gravity_from_mass_matrix_holds()
+
+    def _gravity_from_mass_matrix_holds(self) -> bool:
+        """Whether tau_g = M[3:6]' g holds for this plant (checked at two states against
+        CalcGravityGeneralizedForces to 1e-9 of its size).
+
+        The floating base's translational rows of M are the total linear momentum's map,
+        (M v)[3:6] = m v_WCcm, so M[3:6] = m J_WCcm and, in uniform gravity, tau_g =
+        sum_i J_i' m_i g = M[3:6]' g: a product instead of a second inverse-dynamics pass.
+        It fails where a body is not in the base's tree or gravity is off for some instance;
+        then `update` asks Drake."""
+        plant, context = self.plant, self.plant.CreateDefaultContext()
+        random = np.random.default_rng(0)
+        for perturb in (False, True):
+            if perturb:
+                q = plant.GetPositions(context) + 0.3 * random.standard_normal(self.nq)
+                if self.base.has_quaternion_dofs():
+                    start = self.base.floating_positions_start()
+                    q[start:start + 4] /= np.linalg.norm(q[start:start + 4])
+                plant.SetPositions(context, q)
+            drake = plant.CalcGravityGeneralizedForces(context)
+            mine = plant.CalcMassMatrix(context)[3:6].T @ self.gravity_W
+            if not np.allclose(mine, drake, rtol=0.0,
+                               atol=1e-9 * max(1.0, np.abs(drake).max())):
+                return False
+        return True
 
     def update(self, x: np.ndarray) -> None:
         """Recomputes every quantity at the state x = [q; v] (the plant's layout)."""
@@ -133,7 +160,10 @@ class RobotQuantities:
         # pydrake returns new arrays: keep them (rebinding) rather than copy them again.
         self.M = plant.CalcMassMatrix(context)
         Cv = plant.CalcBiasTerm(context)
-        self.h = Cv - plant.CalcGravityGeneralizedForces(context)
+        if self.gravity_from_mass_matrix:
+            self.h = Cv - self.M[3:6].T @ self.gravity_W
+        else:
+            self.h = Cv - plant.CalcGravityGeneralizedForces(context)
         world, zero, v = self._world, self._zero3, self.v
         for frame, foot in zip(self.foot_frames, self.feet):
             foot.J = plant.CalcJacobianSpatialVelocity(
