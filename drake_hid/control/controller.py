@@ -276,15 +276,11 @@ class BalanceControllerSystem(LeafSystem):
 
     def report_state_entries(self) -> np.ndarray:
         """The entries of this system's discrete state that a linearisation leaves out: the
-        diagnostics and the counts of failed ticks and refused solutions (they only report),
-        and the cascade's warm starts (where a QP starts, not what it finds)."""
-        parts = [np.arange(self._diagnostics_slice.start, self._diagnostics_slice.stop),
-                 [self._failures_entry]]
-        if hasattr(self, "_rejected_entry"):
-            parts.append([self._rejected_entry])
-        if hasattr(self, "_warm_starts_slice"):
-            parts.append(np.arange(self._warm_starts_slice.start, self._warm_starts_slice.stop))
-        return np.concatenate(parts).astype(int)
+        diagnostics and the count of failed ticks (they only report); a subclass adds its
+        own."""
+        return np.concatenate([np.arange(self._diagnostics_slice.start,
+                                         self._diagnostics_slice.stop),
+                               [self._failures_entry]]).astype(int)
 
     def SetHeldTorques(self, context, torques) -> None:
         """Sets the actuation `context` holds (what the `actuation` port reads until the next
@@ -499,6 +495,13 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
             np.clip(integral, -task.integral_bound, task.integral_bound, out=integral)
         values[self._integral_slice] = integral
         return status
+
+    def report_state_entries(self) -> np.ndarray:
+        """As the base class's, and the count of refused solutions (it only reports) and the
+        cascade's warm starts (where a QP starts, not what it finds)."""
+        return np.concatenate([super().report_state_entries(), [self._rejected_entry],
+                               np.arange(self._warm_starts_slice.start,
+                                         self._warm_starts_slice.stop)]).astype(int)
 
     def RejectedSolutions(self, root_context) -> int:
         """The solutions the solution check refused so far in the simulation of

@@ -467,7 +467,9 @@ class CascadeSolver:
             if solution is not None:
                 self._qp_run = 0
                 return solution
-        run, self._qp_run = self._qp_run, self._qp_run + 1
+        # Counted as a QP solve from here (also if a level's failure raises); undone at the end
+        # if no level needed one.
+        self._qp_run += 1
         records = self._start(levels)
         num_levels = len(records)
         tolerance = self._violation_bound
@@ -529,8 +531,6 @@ class CascadeSolver:
             k += 1
         if not any(record.status in ("qp", "failed") for record in records):
             self._qp_run = 0
-        else:
-            self._qp_run = run + 1
         return HqpSolution(y=y, levels=_level_solutions(levels, records, y), success=success,
                            solve_time_s=time.perf_counter() - start)
 
