@@ -101,6 +101,27 @@ def test_kernel_solves_an_equality_levels_qp_on_its_active_set():
     assert solved >= 20
 
 
+def test_kernel_takes_a_narrow_and_a_wide_cascade_and_declines_a_deeper_one():
+    """Up to 8 levels the kernel's tuples are 8 wide, up to KERNEL_LEVELS (16) 16 wide (two
+    compiled widths): cascades of both widths solve as the Python path does; deeper ones go to
+    the Python path."""
+    from drake_hid.hqp.closed_form import KERNEL_LEVELS, kernel_width
+
+    assert [kernel_width(k) for k in (1, 8, 9, KERNEL_LEVELS)] == [8, 8, 16, 16]
+    widths = set()
+    for seed in range(40):
+        for num_levels in (3, 10):
+            levels, n = equality_problem(seed, num_levels)
+            kernel, python = both_paths(levels, n)
+            if kernel is not None:
+                widths.add(kernel_width(len(levels)))
+                assert_equal(kernel, python)
+    assert widths == {8, 16}
+    levels = [Level(B=np.eye(3)[:1], b=np.ones(1), name=f"eq{k}") for k in range(KERNEL_LEVELS + 1)]
+    kernel, python = both_paths(levels, 3)
+    assert kernel is None and python.success
+
+
 def test_kernel_solves_most_equality_cascades():
     """The closed-form path is the kernel's: it declines only where a QP is needed."""
     solved = sum(both_paths(*equality_problem(seed))[0] is not None for seed in range(60))

@@ -43,7 +43,7 @@ from pydrake.solvers import ClarabelSolver, OsqpSolver, SolutionResult, SolverOp
 from drake_hid.errors import HqpError, ScenarioError
 from drake_hid.hqp.active_set import MAX_GUESSES, solve_on_active_set
 from drake_hid.hqp.closed_form import (KERNEL_LEVELS, QP, SOLVED, STATUS_NAMES,
-                                       closed_form_cascade)
+                                       closed_form_cascade, kernel_width)
 from drake_hid.hqp.factor import NormalEquations, full_row_rank, well_conditioned_normal_equations
 from drake_hid.hqp.kernels import max_excess
 from drake_hid.hqp.level import HqpSolution, Level, LevelSolution
@@ -574,7 +574,7 @@ class CascadeSolver:
                            solve_time_s=time.perf_counter() - start)
 
     def _kernel_arguments(self, levels):
-        """The kernel's rows (four tuples of KERNEL_LEVELS entries: V A, V a, W B, W b per
+        """The kernel's rows (four tuples of kernel_width entries: V A, V a, W B, W b per
         level, then empty levels) and its output arrays, or None if the levels are more than
         it takes or an array is not a writeable C-ordered float array. Kept while the same
         levels hold the same arrays without weights (a controller rewrites them in place)."""
@@ -601,7 +601,7 @@ class CascadeSolver:
                 flags = array.flags
                 if not (flags.c_contiguous and flags.writeable and array.dtype == np.float64):
                     return None
-        padding = KERNEL_LEVELS - num_levels
+        padding = kernel_width(num_levels) - num_levels
         arguments = (tuple(tuple(arrays[kind] for arrays in rows)
                            + (self._no_rows[kind % 2],) * padding for kind in range(4)),
                      np.zeros(num_levels, dtype=np.int64),

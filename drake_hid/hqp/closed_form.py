@@ -7,7 +7,7 @@ level, with the same factorisations and the same decisions: the rank by a certif
 (`factor.full_row_rank`) or else an SVD, the last level by a certified Cholesky factor
 (`factor.well_conditioned_normal_equations`) or the eigenvalue test, the deferrals and their
 proof. Every product and factorisation is the routine numpy or SciPy calls on the same operand
-layout (BLAS dgemm, dsyrk; LAPACK dgeqrf, dorgqr, dtrtri, dtrtrs, dpotrf, dpotrs, dgesdd,
+layout (BLAS dgemm, dsyrk; LAPACK dgeqrf, dormqr, dtrtri, dtrtrs, dpotrf, dpotrs, dgesdd,
 dsyevd), so its results equal the Python path's bit for bit.
 
 Where the path ends (a level needs its QP, a deferral is not proven, a row is outside the
@@ -29,8 +29,8 @@ from drake_hid.compiled import kernel
 from drake_hid.hqp.active_set import solve_on_active_set
 from drake_hid.hqp.factor import CONDITION_LIMIT
 from drake_hid.hqp.kernels import max_excess, squared_norm, squared_row_norm_range
-from drake_hid.hqp.lapack import (address, geqrf, gram, orgqr, potrf_lower, potrs_lower,
-                                  trtri_upper, trtrs_upper_transposed)
+from drake_hid.hqp.lapack import (address, geqrf, gram, ormqr, ormqr_work_size, potrf_lower,
+                                  potrs_lower, trtri_upper, trtrs_upper_transposed)
 from drake_hid.hqp.warm_starts import find_slot, store_slot
 
 # Level status codes (the controller's LEVEL_STATUS_CODES).
@@ -39,9 +39,17 @@ STATUS_NAMES = {CLOSED_FORM: "closed_form", QP: "qp", DEFERRED: "deferred", SKIP
 # What the kernel returns: solved, or where the Python path must take over.
 SOLVED, ROWS_NEED_PYTHON, NEEDS_QP, DEFERRAL_UNPROVEN = 0, 1, 2, 3
 
-# The levels the kernel takes: its four tuples of rows have this many entries (the levels, then
-# levels without rows), so that it is compiled once.
-KERNEL_LEVELS = 16
+# The levels the kernel takes: its four tuples of rows have as many entries as the first of
+# these widths that holds the levels (the levels, then levels without rows), so that it is
+# compiled once per width, not per count; the narrow one is for the hierarchies of a few levels
+# every scenario here has (passing a tuple costs numba about 0.2 us an entry per call).
+KERNEL_WIDTHS = (8, 16)
+KERNEL_LEVELS = KERNEL_WIDTHS[-1]
+
+
+def kernel_width(num_levels: int) -> int:
+    """The tuples' width for `num_levels` levels (1 <= num_levels <= KERNEL_LEVELS)."""
+    return next(width for width in KERNEL_WIDTHS if num_levels <= width)
 
 # The last level's shortcut (cascade._normal_equations): its singular values within a factor
 # 1 / NORMAL_CONDITION_LIMIT of each other.
@@ -96,27 +104,35 @@ def _upper_inverse_frobenius(T):
 
 @kernel
 def _row_space(E, rank_tolerance):
-    """factor.full_row_rank(E): (certified, q, upper) with q the full Q (Fortran order, r x r)
-    of E' = Q [T; 0] and upper T's Fortran-ordered m x m block."""
+    """factor.full_row_rank(E): (certified, reflectors, tau, upper) with E' = Q [T; 0] as
+    dgeqrf leaves it (reflectors r x m and tau, Fortran order) and upper T's Fortran-ordered
+    m x m block."""
     m, r = E.shape
-    q = np.zeros((r, r)).T
     upper = np.zeros((m, m)).T
-    if m == 0 or r < m or not rank_tolerance < CONDITION_LIMIT:
-        return False, q, upper
-    qr = _fortran_copy(E.T)
     tau = np.zeros(m)
+    if m == 0 or r < m or not rank_tolerance < CONDITION_LIMIT:
+        return False, np.zeros((m, r)).T, tau, upper
+    qr = _fortran_copy(E.T)
     if geqrf(qr, tau, np.empty(max(1, 3 * m))) != 0:
-        return False, q, upper
+        return False, qr, tau, upper
     upper[:, :] = qr[:m, :]
     bound = _upper_inverse_frobenius(upper)
     squared = np.dot(E.ravel(), E.ravel())
     if not (math.isfinite(squared)
             and bound * CONDITION_LIMIT * max(1.0, math.sqrt(squared)) < 1.0):
-        return False, q, upper
-    q[:, :m] = qr
-    if orgqr(q, tau, np.empty(max(1, 3 * r))) != 0:
-        return False, q, upper
-    return True, q, upper
+        return False, qr, tau, upper
+    return True, qr, tau, upper
+
+
+@kernel
+def _times_q(reflectors, tau, c):
+    """factor.RowSpace._times_q: Q c in place of the Fortran-ordered c (info != 0 raises, as
+    the Python path does)."""
+    if c.shape[1] == 0:
+        return c
+    if ormqr(reflectors, tau, c, np.empty(ormqr_work_size(c.shape[1]))) != 0:
+        raise np.linalg.LinAlgError("dormqr failed")
+    return c
 
 
 @kernel
@@ -226,7 +242,8 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
 
     Args:
         As, a_s, Bs, bs: Per level, its inequality rows V A (C order), V a, its equality rows
-            W B, W b (tuples of KERNEL_LEVELS entries, the first num_levels the levels').
+            W B, W b (tuples of kernel_width(num_levels) entries, the first num_levels the
+            levels').
         num_levels: The number of levels.
         num_variables: n.
         lower, upper: CascadeOptions.row_norm_range.
@@ -315,17 +332,20 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
                 Z = np.zeros((n, 0))
                 fortran = False
             else:
-                certified, q, T = _row_space(E, rank_tolerance)
+                certified, reflectors, tau, T = _row_space(E, rank_tolerance)
                 if certified:
                     m = num_eq
+                    # factor.RowSpace: Q's last r - m columns, then Q [T'^-1 residual; 0]
+                    null_space = np.zeros((r - m, r)).T
+                    for i in range(r - m):
+                        null_space[m + i, i] = 1.0
+                    null_space = _times_q(reflectors, tau, null_space)
                     coefficients = _fortran_copy(T)
                     c = residual.copy()
                     trtrs_upper_transposed(coefficients, c)
-                    basis = np.empty((m, r)).T
-                    basis[:, :] = q[:, :m]
-                    step = _matvec(basis, c)
-                    null_space = np.empty((r - m, r)).T
-                    null_space[:, :] = q[:, m:]
+                    padded = np.zeros((1, r)).T
+                    padded[:m, 0] = c
+                    step = _times_q(reflectors, tau, padded)[:, 0].copy()
                     if identity:
                         y_next = y - step
                         Z_transposed = null_space.T.copy()

@@ -21,6 +21,8 @@ import math
 import numpy as np
 from scipy.linalg import lapack
 
+from drake_hid.hqp.lapack import ormqr_work_size
+
 # Certified only when s_min > CONDITION_LIMIT * max(1, s_max): far above any rank tolerance the
 # cascade uses (1e-9 by default; the certificate refuses tolerances not below the limit), and
 # well conditioned enough that the factor's rounding errors (about eps / CONDITION_LIMIT
@@ -47,22 +49,40 @@ def _inverse_frobenius(upper: np.ndarray) -> float:
 
 
 class RowSpace:
-    """A wide matrix E (m x r, m <= r) certified of full row rank, factored as E^T = Q [T; 0].
+    """A wide matrix E (m x r, m <= r) certified of full row rank, factored as E^T = Q [T; 0]
+    with Q kept as dgeqrf's reflectors: its products by dormqr, never formed whole.
 
     Attributes:
-        null_space: Orthonormal basis of E's null space, shape (r, r - m).
+        null_space: Orthonormal basis of E's null space, Q's last r - m columns (Q [0; I]),
+            shape (r, r - m), Fortran order.
     """
 
-    def __init__(self, q: np.ndarray, upper: np.ndarray, rank: int):
-        self._q = q
+    def __init__(self, reflectors: np.ndarray, tau: np.ndarray, upper: np.ndarray, rank: int):
+        self._reflectors = reflectors
+        self._tau = tau
         self._upper = upper
         self.rank = rank
-        self.null_space = q[:, rank:]
+        r = reflectors.shape[0]
+        last = np.zeros((r, r - rank), order="F")
+        last[rank:] = np.eye(r - rank)
+        self.null_space = self._times_q(last)
+
+    def _times_q(self, c: np.ndarray) -> np.ndarray:
+        """Q c for the Fortran-ordered c (r x n), in place."""
+        if c.shape[1] == 0:
+            return c
+        product, _, info = lapack.dormqr("L", "N", self._reflectors, self._tau, c,
+                                         ormqr_work_size(c.shape[1]), overwrite_c=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"dormqr failed (info {info})")
+        return product
 
     def minimum_norm_solution(self, rhs: np.ndarray) -> np.ndarray:
-        """The u of least norm with E u = rhs."""
+        """The u of least norm with E u = rhs: Q [T'^-1 rhs; 0]."""
         c, info = lapack.dtrtrs(self._upper, rhs, lower=0, trans=1)
-        return self._q[:, :self.rank] @ c
+        padded = np.zeros((self._reflectors.shape[0], 1), order="F")
+        padded[:self.rank, 0] = c
+        return self._times_q(padded)[:, 0]
 
 
 def _certified_qr(A: np.ndarray, rank_tolerance: float):
@@ -94,12 +114,7 @@ def full_row_rank(E: np.ndarray, rank_tolerance: float) -> RowSpace | None:
     if factored is None:
         return None
     qr, tau, upper = factored
-    full = np.zeros((r, r), order="F")
-    full[:, :m] = qr
-    q, _, info = lapack.dorgqr(full, tau)
-    if info != 0:
-        return None
-    return RowSpace(q, upper, m)
+    return RowSpace(qr, tau, upper, m)
 
 
 class NormalEquations:

@@ -31,7 +31,7 @@ def _external(module: str, name: str, num_arguments: int):
 
 
 _dgeqrf = _external("lapack", "dgeqrf", 8)
-_dorgqr = _external("lapack", "dorgqr", 9)
+_dormqr = _external("lapack", "dormqr", 13)
 _dtrtri = _external("lapack", "dtrtri", 6)
 _dtrtrs = _external("lapack", "dtrtrs", 10)
 _dpotrf = _external("lapack", "dpotrf", 5)
@@ -54,6 +54,15 @@ def address(typingctx, array):
 
 # The Fortran character arguments.
 _UPPER, _LOWER, _NON_UNIT, _TRANSPOSE, _NO_TRANSPOSE = (ord(c) for c in "ULNTN")
+_LEFT = ord("L")
+
+
+@kernel
+def ormqr_work_size(columns):
+    """The workspace both paths give dormqr for a product with `columns` columns: blocked
+    LAPACK's (columns x 64, and its 65 x 64 block reflector), so that both take the same
+    (blocked or unblocked) path and round alike."""
+    return max(1, columns) * 64 + 65 * 64
 
 
 @kernel
@@ -68,15 +77,18 @@ def geqrf(a, tau, work):
 
 
 @kernel
-def orgqr(a, tau, work):
-    """Q in place of a (Fortran-ordered r x r, its first len(tau) columns dgeqrf's
-    reflectors): LAPACK's dorgqr."""
-    m, n = a.shape
-    ints = np.array([m, n, tau.shape[0], max(1, m), work.shape[0], 0], dtype=np.int32)
-    _dorgqr(address(ints[0:]), address(ints[1:]), address(ints[2:]), address(a),
-            address(ints[3:]), address(tau), address(work), address(ints[4:]),
-            address(ints[5:]))
-    return ints[5]
+def ormqr(a, tau, c, work):
+    """Q c in place of the Fortran-ordered c (r x n), Q = H_1 ... H_k of dgeqrf's reflectors in
+    the Fortran-ordered a (r x k) and tau (k,): LAPACK's dormqr (left, not transposed), with
+    work (ormqr_work_size(n),) as scipy.linalg.lapack.dormqr is given it."""
+    r, n = c.shape
+    chars = np.array([_LEFT, _NO_TRANSPOSE], dtype=np.uint8)
+    ints = np.array([r, n, tau.shape[0], max(1, a.shape[0]), max(1, r), work.shape[0], 0],
+                    dtype=np.int32)
+    _dormqr(address(chars[0:]), address(chars[1:]), address(ints[0:]), address(ints[1:]),
+            address(ints[2:]), address(a), address(ints[3:]), address(tau), address(c),
+            address(ints[4:]), address(work), address(ints[5:]), address(ints[6:]))
+    return ints[6]
 
 
 @kernel
