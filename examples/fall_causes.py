@@ -8,6 +8,10 @@ runs are the seed's loop (`loop: seed`) and, one part changed each:
     state true          estimator: {enabled: false} (the controller reads the plant's state)
     delay 0             delay_ticks: 0 (the controller reads the state of its own tick)
     noise off           every sensor's noise and bias 0 (encoder quantisation kept)
+    noise off, velocity unfiltered
+                        noise off, and the joint velocities the encoders' raw differences
+                        (sensors.joints.velocity_filter_frequency 0): with no noise to filter,
+                        what the 50 Hz velocity filter's lag costs
     ideal loop          loop: ideal (all four at once)
 
 They run as one sweep (Dask LocalCluster, one worker per core; `--serial` in this process):
@@ -42,6 +46,9 @@ SWAPS = {
     "state true": {"estimator": {"enabled": False}},
     "delay 0": {"delay_ticks": 0},
     "noise off": NOISE_OFF,
+    "noise off, velocity unfiltered": {"sensors": {
+        **NOISE_OFF["sensors"],
+        "joints": {**NOISE_OFF["sensors"]["joints"], "velocity_filter_frequency": 0.0}}},
     "ideal loop": {"loop": "ideal"},
 }
 
