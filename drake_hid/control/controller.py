@@ -17,7 +17,6 @@ its inputs before reading.
 """
 
 
-import math
 import time
 from dataclasses import dataclass, field
 from typing import List
@@ -29,7 +28,8 @@ from pydrake.systems.framework import EventStatus, LeafSystem, SystemScalarConve
 from drake_hid.control.faults import FaultsConfig, SolverFaults
 from drake_hid.control.hierarchy import HierarchyAssembly, LevelConfig, check_task_config
 from drake_hid.control.kernels import (contact_checks, level_diagnostics, max_abs_affine,
-                                       newton_euler_residual, torque_limit_excess)
+                                       newton_euler_residual, torque_limit_excess,
+                                       write_common_diagnostics)
 from drake_hid.errors import DrakeHidError, HqpError, ScenarioError, SignalError
 from drake_hid.geometry.kernels import all_finite
 from drake_hid.hqp import CascadeOptions, CascadeSolver
@@ -325,13 +325,12 @@ class BalanceControllerSystem(LeafSystem):
     def _write_common_diagnostics(self, friction_violation, cop_violation):
         """The diagnostics every controller reports the same way: the contact checks, the
         failed-tick count, the CoM and its reference, the centroidal momentum."""
-        d, lay, robot = self._diagnostics, self.diagnostics_layout, self.robot
-        d[lay.friction_violation] = max(friction_violation, 0.0)
-        d[lay.cop_violation] = max(cop_violation, 0.0)
-        d[lay.failures] = self._failures
-        d[lay.com] = robot.p_WCcm
-        d[lay.com_reference] = self.references.com_position
-        d[lay.momentum] = robot.momentum
+        lay, robot = self.diagnostics_layout, self.robot
+        write_common_diagnostics(self._diagnostics, lay.friction_violation, lay.cop_violation,
+                                 lay.failures, friction_violation, cop_violation,
+                                 self._failures, lay.com.start, robot.p_WCcm,
+                                 lay.com_reference.start, self.references.com_position,
+                                 lay.momentum.start, robot.momentum)
 
 
 class HierarchicalInverseDynamicsController(BalanceControllerSystem):
@@ -425,6 +424,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
                              for k, tasks in enumerate(self.hierarchy.cascade_tasks)
                              for task in tasks if task.kind == "torque_limits"]
         self._newton_euler_residual = np.zeros(6)
+        self._newton_euler_largest = 0.0
         # Per foot, the frames of the CoP and friction checks and the sole's position, filled
         # each tick for the compiled check (drake_hid.control.kernels.contact_checks).
         num_feet = self.layout.num_feet
@@ -581,12 +581,12 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         -tau_i), v the slack the solution reports for the row. Also computes the base's
         Newton-Euler residual that the diagnostics report.
         """
-        # A sum is non-finite if any entry is (or if they overflow: no usable y either).
-        if not (math.isfinite(y.sum()) and math.isfinite(tau.sum())):
+        if not (all_finite(y) and all_finite(tau)):
             return "not finite"
         robot, inputs, check, nv = self.robot, self.inputs, self._check, self.robot.nv
-        largest = newton_euler_residual(robot.M, robot.h, inputs.Jc_T, y, nv,
-                                        self.layout.wrenches.start, self._newton_euler_residual)
+        largest = self._newton_euler_largest = newton_euler_residual(
+            robot.M, robot.h, inputs.Jc_T, y, nv, self.layout.wrenches.start,
+            self._newton_euler_residual)
         if self._check_base and largest > check.newton_euler_tolerance:
             return "newton_euler"
         if self._check_equations:
@@ -621,8 +621,8 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
                               LEVEL_STATUS_CODES.get(level.status, 4), level.iterations)
         wrenches = y[self.layout.wrenches]
         d[lay.wrenches] = wrenches
-        # computed by the solution check (check_solution) at this y
-        d[lay.newton_euler_residual] = abs(self._newton_euler_residual).max()
+        # computed by the solution check (check_solution) at this y: max |residual|
+        d[lay.newton_euler_residual] = self._newton_euler_largest
         cop_ground, friction_ground = self.check_ground_frame
         R_cop, R_friction, p_WS = self._check_frames
         for i, foot in enumerate(robot.feet):

@@ -134,3 +134,20 @@ def level_diagnostics(v, w, ineq_starts, ineq_targets, eq_starts, eq_targets, ta
     if code in (1, 4) or d[base + 3] not in (1.0, 4.0):
         d[base + 3] = code
     d[base + 4] += iterations
+
+
+@kernel
+def write_common_diagnostics(d, friction_index, cop_index, failures_index, friction_violation,
+                             cop_violation, failures, com_start, com, reference_start, reference,
+                             momentum_start, momentum):
+    """The diagnostics every controller writes alike, in place: the contact checks' violations
+    (as Python's max(v, 0.0): negative to 0, NaN kept), the failed-tick count, the CoM (3), its
+    reference (3) and the centroidal momentum (6), each at its start in d."""
+    d[friction_index] = 0.0 if 0.0 > friction_violation else friction_violation
+    d[cop_index] = 0.0 if 0.0 > cop_violation else cop_violation
+    d[failures_index] = failures
+    for i in range(3):
+        d[com_start + i] = com[i]
+        d[reference_start + i] = reference[i]
+    for i in range(6):
+        d[momentum_start + i] = momentum[i]

@@ -44,6 +44,13 @@ def centroidal_momentum(M, Cv, v, p_WB, p_WCcm, mass, A_G, Adot_G_v, momentum, v
 
 
 @kernel
+def subtract_gravity(Cv, M, gravity, h):
+    """h = C v - tau_g with tau_g = M[3:6]' g (`RobotQuantities`), in place."""
+    for j in range(Cv.shape[0]):
+        h[j] = Cv[j] - (M[3, j] * gravity[0] + M[4, j] * gravity[1] + M[5, j] * gravity[2])
+
+
+@kernel
 def actuated_torques_into(M, h, Jc_T, y, nv, actuated_v, out):
     """out = (M y[:nv] + h - Jc_T y[nv:])[actuated_v], the products by the BLAS routine numpy
     calls for `M @ y[:nv]` (a one-column product), so that the torques round as numpy's."""

@@ -11,7 +11,8 @@ from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_hid.errors import ModelError, SignalError
 from drake_hid.geometry.kernels import all_finite
-from drake_hid.robot.kernels import actuated_torques_into, centroidal_momentum
+from drake_hid.robot.kernels import (actuated_torques_into, centroidal_momentum,
+                                     subtract_gravity)
 
 
 def skew(r: np.ndarray) -> np.ndarray:
@@ -161,9 +162,9 @@ class RobotQuantities:
         self.M = plant.CalcMassMatrix(context)
         Cv = plant.CalcBiasTerm(context)
         if self.gravity_from_mass_matrix:
-            self.h = Cv - self.M[3:6].T @ self.gravity_W
+            subtract_gravity(Cv, self.M, self.gravity_W, self.h)
         else:
-            self.h = Cv - plant.CalcGravityGeneralizedForces(context)
+            np.subtract(Cv, plant.CalcGravityGeneralizedForces(context), out=self.h)
         world, zero, v = self._world, self._zero3, self.v
         for frame, foot in zip(self.foot_frames, self.feet):
             foot.J = plant.CalcJacobianSpatialVelocity(
