@@ -557,11 +557,12 @@ class CascadeSolver:
             return None  # (an eigenvalue or SVD iteration that did not converge)
         if code != SOLVED:
             return None
+        codes = statuses.tolist()
         if self._kernel_qps:
-            self.num_active_set_solves += int(np.count_nonzero(statuses == QP))
+            self.num_active_set_solves += codes.count(QP)
         solutions = []
         n = offset = self.num_variables
-        for level, A, B, status, dim, time_s in zip(levels, rows[0], rows[2], statuses.tolist(),
+        for level, A, B, status, dim, time_s in zip(levels, rows[0], rows[2], codes,
                                                      null_space_dims.tolist(), times.tolist()):
             v_end = offset + A.shape[0]
             w_end = v_end + B.shape[0]

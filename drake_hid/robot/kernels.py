@@ -44,6 +44,13 @@ def centroidal_momentum(M, Cv, v, p_WB, p_WCcm, mass, A_G, Adot_G_v, momentum, v
 
 
 @kernel
+def matvec_into(A, x, out):
+    """out = A @ x as numpy rounds it for a 2-D A (the same BLAS product as a one-column
+    matrix), in place."""
+    out[:] = np.dot(A, x.reshape((x.shape[0], 1))).reshape(A.shape[0])
+
+
+@kernel
 def subtract_gravity(Cv, M, gravity, h):
     """h = C v - tau_g with tau_g = M[3:6]' g (`RobotQuantities`), in place."""
     for j in range(Cv.shape[0]):

@@ -11,7 +11,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_hid.errors import ModelError, SignalError
 from drake_hid.geometry.kernels import all_finite
-from drake_hid.robot.kernels import (actuated_torques_into, centroidal_momentum,
+from drake_hid.robot.kernels import (actuated_torques_into, centroidal_momentum, matvec_into,
                                      subtract_gravity)
 
 
@@ -175,7 +175,7 @@ class RobotQuantities:
             X_WS = frame.CalcPoseInWorld(context).GetAsMatrix4()
             foot.R_WS = X_WS[:3, :3]
             foot.p_WS = X_WS[:3, 3]
-            foot.V_WS = foot.J @ v
+            matvec_into(foot.J, v, foot.V_WS)
         X_WB = self.base.EvalPoseInWorld(context).GetAsMatrix4()
         self.R_WB = X_WB[:3, :3]
         self.p_WB = X_WB[:3, 3]
