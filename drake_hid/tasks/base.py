@@ -145,6 +145,8 @@ class TaskInputs:
         self.references = references
         self.in_contact = np.ones(layout.num_feet, dtype=bool)
         self.Jc_T = np.zeros((layout.nv, 6 * layout.num_feet))
+        # Each foot's six columns of Jc_T, as views kept for the ticks.
+        self._Jc_T_blocks = [self.Jc_T[:, 6 * i:6 * i + 6] for i in range(layout.num_feet)]
         self.nominal_sole_positions = np.zeros((layout.num_feet, 3))
         self.nominal_sole_rotations = [np.eye(3) for _ in range(layout.num_feet)]
         self.nominal_joint_positions = np.zeros(len(robot.actuated_q))
@@ -167,10 +169,10 @@ class TaskInputs:
     def update_contacts(self) -> None:
         """Sets in_contact from the references and rebuilds Jc_T."""
         robot = self.robot
-        for i, foot in enumerate(robot.feet):
-            active = self.references.contact[i] > 0.5
+        for i, (foot, contact, block) in enumerate(zip(
+                robot.feet, self.references.contact.tolist(), self._Jc_T_blocks)):
+            active = contact > 0.5
             self.in_contact[i] = active
-            block = self.Jc_T[:, 6 * i:6 * i + 6]
             if active:
                 block[:] = foot.J.T
             else:

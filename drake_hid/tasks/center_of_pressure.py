@@ -15,7 +15,7 @@ import numpy as np
 from drake_hid.errors import ScenarioError
 from drake_hid.geometry.surface import check_frame
 from drake_hid.tasks.base import Task
-from drake_hid.tasks.kernels import rotated_rows
+from drake_hid.tasks.kernels import rotated_wrench_rows
 
 
 @dataclass
@@ -92,5 +92,4 @@ class CenterOfPressureTask(Task):
         for i, (foot, block, (torque_rows, force_rows)) in enumerate(zip(
                 inputs.robot.feet, self._blocks, self._coefficients)):
             R_WS = inputs.surface_rotation(i) if self._ground else foot.R_WS
-            rotated_rows(torque_rows, R_WS, block[:, :3])
-            rotated_rows(force_rows, R_WS, block[:, 3:])
+            rotated_wrench_rows(torque_rows, force_rows, R_WS, block)

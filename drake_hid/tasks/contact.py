@@ -36,12 +36,17 @@ class ContactTask(Task):
         super().__init__(config, layout, name)
         self.num_eq = 6 * layout.num_feet
 
+    def bind(self, B, b, A, a):
+        super().bind(B, b, A, a)
+        # Each foot's six rows, as views kept for the ticks.
+        self._row_blocks = [(B[6 * i:6 * i + 6], b[6 * i:6 * i + 6])
+                            for i in range(self.layout.num_feet)]
+
     def write(self, inputs):
         w, d = self.weight, self.config.damping
-        for i, foot in enumerate(inputs.robot.feet):
-            rows = slice(6 * i, 6 * i + 6)
-            contact_rows(foot.J, foot.Jdot_v, foot.V_WS, w, d, bool(inputs.in_contact[i]),
-                         self.B[rows], self.b[rows])
+        for foot, active, (B, b) in zip(inputs.robot.feet, inputs.in_contact.tolist(),
+                                        self._row_blocks):
+            contact_rows(foot.J, foot.Jdot_v, foot.V_WS, w, d, active, B, b)
 
     def active_rows(self, in_contact):
         return 6 * int(sum(in_contact)), 0
