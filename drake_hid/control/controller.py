@@ -27,7 +27,8 @@ from pydrake.systems.framework import EventStatus, LeafSystem, SystemScalarConve
 
 from drake_hid.control.faults import FaultsConfig, SolverFaults
 from drake_hid.control.hierarchy import HierarchyAssembly, LevelConfig, check_task_config
-from drake_hid.control.kernels import (contact_checks, level_diagnostics, max_abs_affine,
+from drake_hid.control.kernels import (clip_into, contact_checks, copy_foot_frame,
+                                       level_diagnostics, max_abs_affine,
                                        newton_euler_residual, torque_limit_excess,
                                        write_common_diagnostics)
 from drake_hid.errors import DrakeHidError, HqpError, ScenarioError, SignalError
@@ -563,8 +564,7 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
             self._failures += 1
             self._write_failed_diagnostics()
         else:
-            np.minimum(tau, robot.torque_limits, out=self._torques)
-            np.maximum(self._torques, self._negative_torque_limits, out=self._torques)
+            clip_into(tau, self._negative_torque_limits, robot.torque_limits, self._torques)
             self._write_diagnostics(solution, y, robot.nv)
         end = time.perf_counter()
         d[lay.timing] = (t_quantities - start, t_assembly - t_quantities, t_solve - t_assembly,
@@ -626,9 +626,8 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         cop_ground, friction_ground = self.check_ground_frame
         R_cop, R_friction, p_WS = self._check_frames
         for i, foot in enumerate(robot.feet):
-            p_WS[i] = foot.p_WS
             # Each check in the frame its rows were written in (geometry/surface.py).
-            R_cop[i] = R_friction[i] = foot.R_WS
+            copy_foot_frame(foot.p_WS, foot.R_WS, i, p_WS, R_cop, R_friction)
             if (cop_ground or friction_ground) and inputs.in_contact[i]:
                 R_surface = inputs.surface_rotation(i)
                 if cop_ground:

@@ -151,3 +151,27 @@ def write_common_diagnostics(d, friction_index, cop_index, failures_index, frict
         d[reference_start + i] = reference[i]
     for i in range(6):
         d[momentum_start + i] = momentum[i]
+
+
+@kernel
+def copy_foot_frame(p_WS, R_WS, i, positions, rotations, other_rotations):
+    """positions[i] = p_WS and rotations[i] = other_rotations[i] = R_WS (a foot's pose into
+    the stacked arrays the contact checks read), in one call."""
+    for r in range(3):
+        positions[i, r] = p_WS[r]
+        for c in range(3):
+            rotations[i, r, c] = R_WS[r, c]
+            other_rotations[i, r, c] = R_WS[r, c]
+
+
+@kernel
+def clip_into(values, lower, upper, out):
+    """out = max(min(values, upper), lower), entry by entry, in place (numpy's minimum then
+    maximum: NaN stays NaN)."""
+    for i in range(values.shape[0]):
+        value = values[i]
+        if value > upper[i]:
+            value = upper[i]
+        if value < lower[i]:
+            value = lower[i]
+        out[i] = value

@@ -566,13 +566,12 @@ class CascadeSolver:
                                                      null_space_dims.tolist(), times.tolist()):
             v_end = offset + A.shape[0]
             w_end = v_end + B.shape[0]
-            solutions.append(LevelSolution(
-                name=level.name, v=values[offset:v_end], w=values[v_end:w_end],
-                status=STATUS_NAMES[status], solve_time_s=time_s, iterations=0,
-                null_space_dim=dim))
+            # (positional: half the cost of keywords, once per level and tick)
+            solutions.append(LevelSolution(level.name, values[offset:v_end],
+                                           values[v_end:w_end], STATUS_NAMES[status], time_s,
+                                           0, dim))
             offset = w_end
-        return HqpSolution(y=values[:n], levels=solutions, success=True,
-                           solve_time_s=time.perf_counter() - start)
+        return HqpSolution(values[:n], solutions, True, time.perf_counter() - start)
 
     def _kernel_arguments(self, levels):
         """The kernel's rows (four tuples of kernel_width entries: V A, V a, W B, W b per
