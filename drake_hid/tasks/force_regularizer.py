@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_hid.tasks.base import Task
+from drake_hid.tasks.kernels import force_share_offsets
 
 
 @dataclass
@@ -44,22 +45,14 @@ class ForceRegularizerTask(Task):
         self._row_weights_z = float(self._row_weights[5])
 
     def write(self, inputs):
-        in_contact = inputs.in_contact.tolist()
-        # Each stance foot's share of the weight (the references' shares, >= 0, normalised
-        # over the stance feet), in Python numbers: a handful per tick.
-        shares = [max(share, 0.0) if active else 0.0
-                  for share, active in zip(inputs.references.force_share.tolist(), in_contact)]
-        total = sum(shares)
-        if total > 0:
-            shares = [share / total for share in shares]
-        weight_force = inputs.robot.mass * self.gravity
-        rw5 = self._row_weights_z
-        for i, (block, active) in enumerate(zip(self._blocks, in_contact)):
+        in_contact = inputs.in_contact
+        for i, (block, active) in enumerate(zip(self._blocks, in_contact.tolist())):
             # The rows only change when a foot's contact state does.
             if active != self._active[i]:
                 block[:] = self._diagonal if active else 0.0
                 self._active[i] = active
-            self.b[6 * i + 5] = -rw5 * shares[i] * weight_force if active else 0.0
+        force_share_offsets(inputs.references.force_share, in_contact, self._row_weights_z,
+                            inputs.robot.mass * self.gravity, self.b)
 
     def active_rows(self, in_contact):
         return 6 * int(sum(in_contact)), 0

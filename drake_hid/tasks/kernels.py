@@ -156,3 +156,21 @@ def center_of_mass_rows(A_G, Adot_G_v, p_WCcm, v_WCcm, com_position, com_velocit
         for j in range(nv, B.shape[1]):
             B[r, j] = 0.0
         b[r] = weight * (inverse_mass * Adot_G_v[3 + r] - reference)
+
+
+@kernel
+def force_share_offsets(force_share, in_contact, weight_z, weight_force, b):
+    """Each stance foot's normal-force offset -w_z s_i m g in its rows' sixth entry of b (0 for
+    a swing foot), s_i its share of the weight: the references' share, >= 0 (as Python's
+    max(share, 0.0)), normalised over the stance feet (as given where they sum to 0)."""
+    total = 0.0
+    for i in range(force_share.shape[0]):
+        if in_contact[i]:
+            total += 0.0 if 0.0 > force_share[i] else force_share[i]
+    for i in range(force_share.shape[0]):
+        share = 0.0
+        if in_contact[i]:
+            share = 0.0 if 0.0 > force_share[i] else force_share[i]
+            if total > 0:
+                share = share / total
+        b[6 * i + 5] = -weight_z * share * weight_force if in_contact[i] else 0.0

@@ -53,6 +53,7 @@ class PostureTask(Task):
         B[np.arange(n), self.v_index] = w
         if self.config.include_base:
             B[n + np.arange(6), np.arange(6)] = w
+        self._b_base = b[n:]
 
     def write(self, inputs):
         robot, c, n, w = inputs.robot, self.config, self._n, self.weight
@@ -64,4 +65,4 @@ class PostureTask(Task):
         angular = self._angular
         rotation_error_into(inputs.nominal_base_rotation, robot.R_WB, angular)
         base_posture_offsets(angular, robot.v, inputs.nominal_base_position, robot.p_WB,
-                             float(c.base_kp), float(c.base_kd), w, self.b[n:])
+                             float(c.base_kp), float(c.base_kd), w, self._b_base)
