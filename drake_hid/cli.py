@@ -162,7 +162,10 @@ def command_run(args) -> int:
 
         print(f"replay written to {write_replay_html(meshcat, args.html)}")
     if args.log_dir:
-        print(f"logs streamed to {args.log_dir}")
+        from drake_hid.viz.replay import save_run_log_directory
+
+        save_run_log_directory(result, args.log_dir, scenario)
+        print(f"logs streamed to {args.log_dir} (`drake-hid plot {args.log_dir}` draws them)")
     if args.log:
         from drake_hid.viz.replay import save_run_log
 
@@ -337,7 +340,8 @@ def build_parser():
     listing.add_argument("file", help="scenario YAML file (e.g. diagrams/experiments.yaml)")
     listing.set_defaults(func=command_list)
     plot = commands.add_parser("plot", help="write PNG plots of a run saved with --log")
-    plot.add_argument("log", help="a run log written by `drake-hid run ... --log OUT.npz`")
+    plot.add_argument("log", help="a run log written by `drake-hid run ... --log OUT.npz`, or "
+                                  "the directory of `--log_dir DIR`")
     plot.add_argument("--out", required=True, help="directory for the PNGs (created)")
     plot.set_defaults(func=command_plot)
     diagram = commands.add_parser("diagram", help="render a scenario's Diagram with Graphviz")

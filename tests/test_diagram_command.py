@@ -44,7 +44,8 @@ def test_run_log_html_then_plot(tmp_path):
 def test_run_streams_its_logs_to_a_directory(tmp_path):
     """Property: `run --log_dir DIR` exits 0 and leaves one .npy per log key in DIR, which
     np.load reads without pickles: the state at 100 Hz and the diagnostics at 1 kHz over the
-    run's 0.05 s (plus the initial sample)."""
+    run's 0.05 s (plus the initial sample); `plot DIR` draws its 7 PNGs, and a directory that
+    is no run log is refused naming what it lacks."""
     directory = tmp_path / "logs"
     run = drake_hid("run", SCENARIOS, "--scenario_name", "momentum_balance", "--duration",
                     "0.05", "--log_dir", directory, "--quiet")
@@ -55,6 +56,13 @@ def test_run_streams_its_logs_to_a_directory(tmp_path):
     assert state.shape[0] == times.shape[0] == 6 and state.shape[1] > 0
     np.testing.assert_allclose(times, np.arange(6) * 0.01, atol=1e-12)
     assert np.load(directory / "diagnostics.npy", allow_pickle=False).shape[0] == 51
+    plot = drake_hid("plot", directory, "--out", tmp_path / "plots")
+    assert plot.returncode == 0, plot.stderr[-3000:]
+    assert len(list((tmp_path / "plots").glob("*.png"))) == 7
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    plot = drake_hid("plot", empty, "--out", tmp_path / "plots2")
+    assert plot.returncode == 2 and "has no meta.json" in plot.stderr, plot.stderr[-2000:]
 
 
 def test_diagram_svg_names_the_systems(tmp_path):

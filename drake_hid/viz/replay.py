@@ -6,7 +6,9 @@ recorded animation inlined, that plays from `file://` with no server and no netw
 `save_run_log(result, path)` writes `RunResult.logs` plus what `drake_hid.viz.plotting` needs to read
 them without building the Diagram again: the diagnostics layout's indices, the level names, each
 foot's allowed CoP rectangle, the soles' poses at the logged states, the CoM reference velocity,
-the mass and the pushes. `run_log_arrays(result)` builds the same arrays in memory.
+the mass and the pushes. `run_log_arrays(result)` builds the same arrays in memory;
+`save_run_log_directory(result, directory)` adds them to the .npy files a run streamed its logs
+into.
 """
 
 from __future__ import annotations
@@ -171,16 +173,57 @@ def save_run_log(result, path, scenario=None) -> pathlib.Path:
     return path
 
 
+def save_run_log_directory(result, directory, scenario=None) -> pathlib.Path:
+    """Completes the directory a run streamed its logs into (`run_scenario(log_directory=...)`)
+    as a run log `load_run_log` reads: beside the logs' .npy files, the arrays
+    `run_log_arrays` derives from them (the soles' poses, the CoP rectangles, ...) as .npy
+    files and the metadata as meta.json."""
+    directory = pathlib.Path(directory)
+    arrays, meta = run_log_arrays(result, scenario)
+    for key, value in arrays.items():
+        if key not in result.logs:
+            np.save(directory / f"{key}.npy", value, allow_pickle=False)
+    (directory / "meta.json").write_text(json.dumps(meta))
+    return directory
+
+
+def _load_run_log_directory(path: pathlib.Path):
+    """(arrays as read-only memory maps, meta) of a directory `save_run_log_directory` wrote."""
+    meta_path = path / "meta.json"
+    if not meta_path.is_file():
+        raise LogFileError(f"log directory {str(path)!r} has no meta.json: not written by "
+                           f"`drake-hid run --log_dir`; files found: "
+                           f"{sorted(p.name for p in path.iterdir())[:20]}")
+    try:
+        meta = json.loads(meta_path.read_text())
+        arrays = {}
+        for file in sorted(path.glob("*.npy")):
+            arrays[file.stem] = np.load(file, mmap_mode="r" if file.stat().st_size > 128
+                                        else None, allow_pickle=False)
+    except (OSError, ValueError) as error:
+        raise LogFileError(f"log directory {str(path)!r} cannot be read as a run log: "
+                           f"{error}") from None
+    if not isinstance(meta, dict):
+        raise LogFileError(f"log directory {str(path)!r}: meta.json is not a mapping")
+    return arrays, meta
+
+
 def load_run_log(path):
-    """Reads a log written by `save_run_log`; returns (arrays dict, meta dict).
+    """Reads a log written by `save_run_log` (an .npz) or `save_run_log_directory` (a
+    directory); returns (arrays dict, meta dict).
 
     Raises:
-        LogFileError: the file is missing, not an .npz, or not a drake-hid run log.
+        LogFileError: the file is missing, not an .npz or such a directory, or not a drake-hid
+            run log.
     """
     path = pathlib.Path(path)
+    if path.is_dir():
+        arrays, meta = _load_run_log_directory(path)
+        return _checked(path, arrays, meta)
     if not path.is_file():
         raise LogFileError(f"log file {str(path)!r} does not exist (write one with "
-                           f"`drake-hid run ... --log {path.name}`)")
+                           f"`drake-hid run ... --log {path.name}`, or a directory with "
+                           f"`--log_dir`)")
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {key: data[key] for key in data.files}
@@ -196,6 +239,11 @@ def load_run_log(path):
         raise LogFileError(f"log file {str(path)!r} has no meta_json: not written by "
                            f"`drake-hid run --log`; keys found: {sorted(arrays)}")
     meta = json.loads(str(arrays.pop("meta_json")))
+    return _checked(path, arrays, meta)
+
+
+def _checked(path, arrays, meta):
+    """(arrays, meta) of a run log, or LogFileError naming what it lacks."""
     version = meta.get("format_version")
     if version != LOG_FORMAT_VERSION:
         raise LogFileError(f"log file {str(path)!r} has format_version {version!r}; "
