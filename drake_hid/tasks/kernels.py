@@ -70,20 +70,10 @@ def rotated_rows(coefficients, R, out):
 
 @kernel
 def rotated_wrench_rows(torque_coefficients, force_coefficients, R, out):
-    """out[:, :3] = torque_coefficients R^T and out[:, 3:] = force_coefficients R^T
-    (`rotated_rows` of both halves of rows on a sole-frame wrench, in one call)."""
-    for i in range(torque_coefficients.shape[0]):
-        for j in range(3):
-            total = 0.0
-            for k in range(3):
-                total += torque_coefficients[i, k] * R[j, k]
-            out[i, j] = total
-    for i in range(force_coefficients.shape[0]):
-        for j in range(3):
-            total = 0.0
-            for k in range(3):
-                total += force_coefficients[i, k] * R[j, k]
-            out[i, 3 + j] = total
+    """`rotated_rows` of both halves of rows on a sole-frame wrench in one call:
+    out[:, :3] = torque_coefficients R^T, out[:, 3:] = force_coefficients R^T."""
+    rotated_rows(torque_coefficients, R, out[:, :3])
+    rotated_rows(force_coefficients, R, out[:, 3:])
 
 
 @kernel
