@@ -12,6 +12,7 @@ The screenshots are kept under $DRAKE_HID_ARTIFACTS (default: pytest's tmp_path)
 
 import os
 import pathlib
+import signal
 import subprocess
 
 import numpy as np
@@ -31,8 +32,13 @@ SCENARIOS = pathlib.Path(__file__).resolve().parents[1] / "diagrams" / "scenario
 CHROMIUM_FLAGS = [
     "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
     "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic",
-    "--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--virtual-time-budget=10000",
-    "--window-size=800,600"]
+    "--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--window-size=800,600"]
+# No --virtual-time-budget: with the page's WebGL animation loop it made one screenshot in ten
+# hang (Chromium 156), and the static page draws its scene by the load event without it. A
+# browser that still hangs is killed (its whole process group) and started again, up to
+# SCREENSHOT_ATTEMPTS times; the image each attempt gives is checked all the same.
+SCREENSHOT_TIMEOUT_S = 60.0
+SCREENSHOT_ATTEMPTS = 3
 # Robot colours as hue windows [deg] with a saturation floor (the lit faces keep their hue).
 LIMB_HUE_DEG = (25.0, 45.0)
 TORSO_HUE_DEG = (212.0, 232.0)
@@ -54,9 +60,22 @@ def screenshot(chromium: str, html: pathlib.Path, png: pathlib.Path,
     RGB image (H, W, 3)."""
     command = [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
                f"--screenshot={png}", html.resolve().as_uri()]
-    completed = subprocess.run(command, capture_output=True, timeout=180, check=False)
-    assert completed.returncode == 0 and png.is_file(), (
-        f"chromium failed ({completed.returncode}): {completed.stderr.decode()[-2000:]}")
+    for attempt in range(1, SCREENSHOT_ATTEMPTS + 1):
+        png.unlink(missing_ok=True)
+        process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                   start_new_session=True)
+        try:
+            _, stderr = process.communicate(timeout=SCREENSHOT_TIMEOUT_S)
+            break
+        except subprocess.TimeoutExpired:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.communicate()
+            print(f"chromium hung on {html.name} (attempt {attempt} of {SCREENSHOT_ATTEMPTS}, "
+                  f"{SCREENSHOT_TIMEOUT_S:.0f} s); killed")
+    else:
+        raise AssertionError(f"chromium hung {SCREENSHOT_ATTEMPTS} times on {html}")
+    assert process.returncode == 0 and png.is_file(), (
+        f"chromium failed ({process.returncode}): {stderr.decode()[-2000:]}")
     return imread(png)[:, :, :3]
 
 
