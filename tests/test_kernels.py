@@ -223,6 +223,29 @@ def test_rotation_error_into_is_rotation_error_bitwise():
             assert np.array_equal(out, rotation_error(R_desired, pose[:3, :3]))
 
 
+def test_surface_rotation_into_is_surface_rotation_of_bitwise():
+    """Tolerance 0: the same scalar steps in the same order (the 3-vector products summed as
+    numpy's BLAS routine sums them); for a pose matrix's rotation block in either memory order
+    and a normal that is a column of a rotation (strided, as the nominal soles' are), tilted
+    and level, and for a sole standing on its toe (x along the normal: the measured frame)."""
+    from scipy.spatial.transform import Rotation
+
+    from drake_hid.geometry.kernels import surface_rotation_into
+    from drake_hid.geometry.surface import surface_rotation_of
+    out = np.zeros((3, 3))
+    for seed in range(400):
+        R_nominal = (Rotation.from_rotvec(0.3 * RNG.normal(size=3)).as_matrix() if seed % 2
+                     else np.eye(3))
+        z = R_nominal[:, 2]
+        X = np.eye(4, order="F")
+        X[:3, :3] = Rotation.random(random_state=seed).as_matrix()
+        if seed % 7 == 0:
+            X[:3, :3] = Rotation.align_vectors([z], [[1.0, 0.0, 0.0]])[0].as_matrix()
+        for pose in (X, np.ascontiguousarray(X)):
+            surface_rotation_into(pose[:3, :3], z, out)
+            assert np.array_equal(out, surface_rotation_of(pose[:3, :3], z)), seed
+
+
 def test_all_finite():
     from drake_hid.geometry.kernels import all_finite
     vector = RNG.normal(size=9)

@@ -31,6 +31,25 @@ def rotation_error_into(R_desired, R, out):
 
 
 @kernel
+def surface_rotation_into(R_WS, z, out):
+    """surface.surface_rotation_of(R_WS, z) written into out (3, 3): the same arithmetic in
+    the same order (its 3-vector products summed left to right, as BLAS sums them)."""
+    c0, c1, c2 = R_WS[0, 0], R_WS[1, 0], R_WS[2, 0]
+    d = c0 * z[0] + c1 * z[1] + c2 * z[2]
+    x0, x1, x2 = c0 - d * z[0], c1 - d * z[1], c2 - d * z[2]
+    norm = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    if norm < 1e-6:
+        out[:, :] = R_WS
+        return
+    x0, x1, x2 = x0 / norm, x1 / norm, x2 / norm
+    out[0, 0], out[1, 0], out[2, 0] = x0, x1, x2
+    out[0, 1] = z[1] * x2 - z[2] * x1
+    out[1, 1] = z[2] * x0 - z[0] * x2
+    out[2, 1] = z[0] * x1 - z[1] * x0
+    out[0, 2], out[1, 2], out[2, 2] = z[0], z[1], z[2]
+
+
+@kernel
 def all_finite(vector):
     """Whether every entry of vector is finite."""
     for i in range(vector.shape[0]):

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_hid.errors import ScenarioError
-from drake_hid.geometry.surface import surface_rotation
+from drake_hid.geometry.kernels import surface_rotation_into
 
 
 @dataclass(frozen=True)
@@ -154,7 +154,10 @@ class TaskInputs:
         self.nominal_base_rotation = np.eye(3)
         self.nominal_hand_positions = np.full((2, 3), np.nan)
         self.com_error_integral = np.zeros(3)
-        self._surface_rotations = [None] * layout.num_feet
+        # Each foot's contact-surface frame, computed at most once a tick into its buffer
+        # (`surface_rotation`).
+        self._surface_rotations = np.zeros((layout.num_feet, 3, 3))
+        self._surface_fresh = [False] * layout.num_feet
 
     def set_nominal(self, nominal) -> None:
         """Copies the stance the posture, swing and hand tasks return to (the controller's
@@ -164,6 +167,7 @@ class TaskInputs:
         self.nominal_base_rotation[:] = nominal.base_rotation
         self.nominal_sole_positions[:] = nominal.sole_positions
         self.nominal_sole_rotations = [R.copy() for R in nominal.sole_rotations]
+        self._surface_fresh = [False] * len(self._surface_fresh)
         self.nominal_hand_positions[:] = nominal.hand_positions
 
     def update_contacts(self) -> None:
@@ -177,14 +181,18 @@ class TaskInputs:
                 block[:] = foot.J.T
             else:
                 block[:] = 0.0
-        self._surface_rotations = [None] * len(robot.feet)
+        self._surface_fresh = [False] * len(robot.feet)
 
     def surface_rotation(self, foot: int) -> np.ndarray:
-        """The contact-surface frame of foot `foot` this tick (geometry/surface.py), computed once
-        per tick however many tasks and checks ask for it."""
-        if self._surface_rotations[foot] is None:
-            self._surface_rotations[foot] = surface_rotation(self, foot)
-        return self._surface_rotations[foot]
+        """The contact-surface frame of foot `foot` this tick (geometry/surface.py's
+        `surface_rotation`, by its compiled form), computed once per tick however many tasks
+        and checks ask for it. A view of a buffer the next tick overwrites."""
+        R = self._surface_rotations[foot]
+        if not self._surface_fresh[foot]:
+            surface_rotation_into(self.robot.feet[foot].R_WS,
+                                  self.nominal_sole_rotations[foot][:, 2], R)
+            self._surface_fresh[foot] = True
+        return R
 
 
 class Task:
