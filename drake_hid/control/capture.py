@@ -341,16 +341,28 @@ class PlanarSqp:
     def at(self, plan, tau):
         """(q, v, a) of the plan tau after its start (a linear between knots); past the
         horizon, the last knot's q at rest."""
-        h = self.h
+        q, v, a = self.at_values(plan.ravel(), 0, tau)
+        return np.array(q), np.array(v), np.array(a)
+
+    def at_values(self, values, start, tau):
+        """`at` on Python floats, for the plan's (n, 9) knots flattened in `values` from index
+        `start`: lists (q, v, a). The same arithmetic in the same order (bitwise `at`'s); the
+        references output calls it every tick, where numpy's 3-vector operations cost more
+        than the arithmetic."""
+        h, tau = self.h, float(tau)
         if tau >= self.N * h:
-            return plan[-1, :3].copy(), np.zeros(3), np.zeros(3)
+            last = start + 9 * self.N
+            return values[last:last + 3].tolist(), [0.0] * 3, [0.0] * 3
         k = min(max(int(tau / h), 0), self.n - 2)
         t = min(max(tau - k * h, 0.0), h)
-        q0, v0, a0 = plan[k, :3], plan[k, 3:6], plan[k, 6:]
-        a1 = plan[k + 1, 6:]
-        q = q0 + t * v0 + (t * t / 2 - t ** 3 / (6 * h)) * a0 + t ** 3 / (6 * h) * a1
-        v = v0 + (t - t * t / (2 * h)) * a0 + t * t / (2 * h) * a1
-        return q, v, a0 + (a1 - a0) * t / h
+        knots = values[start + 9 * k:start + 9 * k + 18].tolist()
+        q0, v0, a0, a1 = knots[0:3], knots[3:6], knots[6:9], knots[15:18]
+        c0, c1 = t * t / 2 - t ** 3 / (6 * h), t ** 3 / (6 * h)
+        d0, d1 = t - t * t / (2 * h), t * t / (2 * h)
+        q = [q0[j] + t * v0[j] + c0 * a0[j] + c1 * a1[j] for j in range(3)]
+        v = [v0[j] + d0 * a0[j] + d1 * a1[j] for j in range(3)]
+        a = [a0[j] + (a1[j] - a0[j]) * t / h for j in range(3)]
+        return q, v, a
 
 
 class CapturePlanner(LeafSystem):
@@ -439,20 +451,22 @@ class CapturePlanner(LeafSystem):
         discrete_state.get_mutable_vector(self.state_index).SetFromVector(new)
 
     def _calc_references(self, context, output: BasicVector):
-        out = self.references_in.Eval(context).copy()
+        out = output.get_mutable_value()
+        out[:] = self.references_in.Eval(context)
         xd = context.get_discrete_state(self.state_index).get_value()
-        if xd[self.START] >= 0:
-            lay, n = self.layout, self.sqp.n
-            q, v, a = self.sqp.at(xd[self.HEADER:].reshape(n, 9),
-                                  context.get_time() - xd[self.START])
-            c = self.model.centroidal(q, v)
+        start = xd[self.START]
+        if start >= 0:
+            lay, kin = self.layout, self.model.centroidal_values
+            q, v, a = self.sqp.at_values(xd, self.HEADER, context.get_time() - start)
+            c = kin(q + v)
             eps = 1e-4        # CoM acceleration by a forward difference along the plan
-            ahead = self.model.centroidal(q + eps * v, v + eps * a)
+            ahead = kin([q[j] + eps * v[j] for j in range(3)]
+                        + [v[j] + eps * a[j] for j in range(3)])
+            offset = xd[self.OFFSET].tolist()
             for j, axis in enumerate((0, 2)):
-                out[lay.com_position.start + axis] = c[j] + xd[self.OFFSET][j]
+                out[lay.com_position.start + axis] = c[j] + offset[j]
                 out[lay.com_velocity.start + axis] = c[2 + j]
                 out[lay.com_acceleration.start + axis] = (ahead[2 + j] - c[2 + j]) / eps
-        output.SetFromVector(out)
 
     def _calc_diagnostics(self, context, output: BasicVector):
         xd = context.get_discrete_state(self.state_index).get_value()

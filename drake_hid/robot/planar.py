@@ -258,6 +258,10 @@ class PlanarModel:
         the angular momentum about the CoM, y component [kg m^2/s]."""
         return np.array(self._kin(np.concatenate((q, v)).tolist()))
 
+    def centroidal_values(self, qv):
+        """`centroidal` of the list qv = q + v of Python floats, as a list of floats."""
+        return self._kin(qv)
+
     def hip(self, q, v, a):
         """Returns (6,): position, velocity, acceleration (x, z) of the hip axis from O."""
         return np.asarray(self._hip(np.r_[q, v, a]), float).ravel()
