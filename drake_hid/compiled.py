@@ -6,6 +6,11 @@ or NUMBA_CACHE_DIR), so that a later process loads it in milliseconds. Where no 
 can be written (a read-only install run without a writable home), it is compiled in each
 process instead of failing at import.
 
+Numba loads a cached kernel on its first call, a few milliseconds each: the first control tick
+of a process would spend about 0.1 s on it. `load_cached_kernels` loads every kernel's cached
+signatures ahead of that (`build_diagram` calls it), so that the first tick is as fast as the
+rest.
+
 Numba's performance hints about non-contiguous operands are silenced for the project's own
 modules: the kernels' products on sliced and transposed blocks (an active set's rows, an
 inherited-row stack) are of a few dozen entries, and the hint would otherwise be the first
@@ -18,6 +23,12 @@ from numba import njit
 from numba.core.errors import NumbaPerformanceWarning
 
 warnings.filterwarnings("ignore", category=NumbaPerformanceWarning, module=r".*drake_hid")
+
+
+# Every kernel `kernel` made, for `load_cached_kernels`, and how many of them it has read the
+# cache of (their first entries: kernels are appended as their modules are imported).
+KERNELS = []
+_cache_read = 0
 
 
 def kernel(function_or_signature=None, **options):
@@ -35,6 +46,37 @@ def kernel(function_or_signature=None, **options):
 def _compile(function, signature, options=None):
     options = options or {}
     try:
-        return njit(*signature, cache=True, **options)(function)
+        dispatcher = njit(*signature, cache=True, **options)(function)
     except RuntimeError:
-        return njit(*signature, **options)(function)
+        dispatcher = njit(*signature, **options)(function)
+    KERNELS.append(dispatcher)
+    return dispatcher
+
+
+def load_cached_kernels() -> int:
+    """Loads, for every kernel of the modules imported so far, each signature numba's disk
+    cache holds for the kernel's current code, unless loaded already (it compiles only a
+    signature whose cached code fails to load, as the first call would). Returns how many it loaded (0 when everything is loaded, or nothing is cached yet: then
+    each kernel compiles on its first call, as without this).
+
+    Reads numba's cache index through numba's internals (0.6x): where they differ, it loads
+    nothing and the kernels load on their first calls."""
+    global _cache_read
+    loaded = 0
+    kernels, _cache_read = KERNELS[_cache_read:], len(KERNELS)
+    for dispatcher in kernels:
+        if not dispatcher._can_compile:
+            continue            # given its signature: compiled or loaded at import
+        try:
+            cache = dispatcher._cache
+            index = cache._cache_file._load_index()
+            codegen = dispatcher.targetctx.codegen()
+            wanted = [key[0] for key in index
+                      if key == cache._index_key(key[0], codegen)]
+        except (AttributeError, TypeError, IndexError):
+            continue            # no disk cache for this kernel, or another numba
+        for signature in wanted:
+            if tuple(signature) not in dispatcher.overloads:
+                dispatcher.compile(signature)
+                loaded += 1
+    return loaded

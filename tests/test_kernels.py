@@ -295,3 +295,41 @@ print(sum(issubclass(w.category, NumbaPerformanceWarning) for w in caught))
               for mode in ("project", "always")]
     assert counts[0] == 0
     assert counts[1] > 0  # the hint the filter silences
+
+
+def test_load_cached_kernels_loads_the_cache_before_the_first_call(tmp_path):
+    """In a process whose kernel ran before (numba's cache in a fresh NUMBA_CACHE_DIR),
+    `load_cached_kernels` loads the kernel's cached signature without calling it (numba counts
+    one cache hit and no compile), and a second call loads nothing; the first call then runs
+    on what was loaded."""
+    import os
+    import subprocess
+    import sys
+
+    code = """
+import sys
+import numpy as np
+from drake_hid import compiled
+from drake_hid.geometry.kernels import all_finite
+if sys.argv[1] == "call":
+    all_finite(np.zeros(3))
+    print(len(all_finite.signatures))
+else:
+    loaded = compiled.load_cached_kernels()
+    before_call = len(all_finite.signatures)
+    again = compiled.load_cached_kernels()
+    assert all_finite(np.zeros(3))
+    print(loaded, before_call, again, sum(all_finite.stats.cache_hits.values()),
+          sum(all_finite.stats.cache_misses.values()), len(all_finite.signatures))
+"""
+    environment = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+
+    def run(mode):
+        return [int(word) for word in subprocess.run(
+            [sys.executable, "-c", code, mode], capture_output=True, text=True, check=True,
+            env=environment).stdout.split()]
+
+    assert run("call") == [1]
+    loaded, before_call, again, hits, misses, after_call = run("load")
+    assert loaded >= 1 and before_call == 1 and again == 0
+    assert (hits, misses, after_call) == (1, 0, 1)

@@ -25,6 +25,7 @@ from pydrake.systems.primitives import (
 
 from drake_hid.actuators.hydraulic import Hydraulic, HydraulicActuator, sarcos_actuator_config
 from drake_hid.actuators.tuning import TunedActuatorGains
+from drake_hid.compiled import load_cached_kernels
 from drake_hid.control.capture import CapturePlanner
 from drake_hid.control.controller import HierarchicalInverseDynamicsController, NominalPose
 from drake_hid.control.faults import SampleFaults
@@ -525,6 +526,9 @@ def build_diagram(scenario: Scenario, meshcat=None, record=False, *,
             builder.ExportOutput(port, name)
         diagram = builder.Build()
         diagram.set_name(f"drake_hid: {scenario.description or 'scenario'}")
+    # The systems' compiled kernels, from numba's disk cache now rather than in the first
+    # control tick (which would spend about 0.1 s on them; once per process).
+    load_cached_kernels()
     return BuiltDiagram(
         diagram=diagram, builder=builder, plant=plant, scene_graph=scene_graph,
         controller=controller, references=references, pushes=pushes,
