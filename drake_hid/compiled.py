@@ -17,6 +17,7 @@ inherited-row stack) are of a few dozen entries, and the hint would otherwise be
 thing a new user's first run prints, while the kernels compile.
 """
 
+import os
 import warnings
 
 from numba import njit
@@ -54,29 +55,36 @@ def _compile(function, signature, options=None):
 
 
 def load_cached_kernels() -> int:
-    """Loads, for every kernel of the modules imported so far, each signature numba's disk
-    cache holds for the kernel's current code, unless loaded already (it compiles only a
-    signature whose cached code fails to load, as the first call would). Returns how many it loaded (0 when everything is loaded, or nothing is cached yet: then
-    each kernel compiles on its first call, as without this).
+    """Loads, for every kernel made since the last call, each signature numba's disk cache
+    holds for the kernel's current code, unless loaded already. Entries whose cached code is
+    missing are left for the kernel's first call; one whose code exists but fails to load is
+    compiled here, as its first call would compile it, and an error doing so is left for that
+    call to report. Returns how many signatures it loaded from the cache.
 
-    Reads numba's cache index through numba's internals (0.6x): where they differ, it loads
-    nothing and the kernels load on their first calls."""
+    Reads numba's cache index through numba's internals (0.6x): where they differ, or the JIT
+    is disabled, it loads nothing and the kernels load on their first calls."""
     global _cache_read
+    count = len(KERNELS)
+    kernels, _cache_read = KERNELS[_cache_read:count], count
     loaded = 0
-    kernels, _cache_read = KERNELS[_cache_read:], len(KERNELS)
     for dispatcher in kernels:
-        if not dispatcher._can_compile:
-            continue            # given its signature: compiled or loaded at import
         try:
+            if not dispatcher._can_compile:
+                continue        # given its signature: compiled or loaded at import
             cache = dispatcher._cache
             index = cache._cache_file._load_index()
             codegen = dispatcher.targetctx.codegen()
-            wanted = [key[0] for key in index
-                      if key == cache._index_key(key[0], codegen)]
-        except (AttributeError, TypeError, IndexError):
-            continue            # no disk cache for this kernel, or another numba
+            wanted = [key[0] for key, data_file in index.items()
+                      if key == cache._index_key(key[0], codegen)
+                      and os.path.exists(os.path.join(cache._cache_path, data_file))]
+            hits = sum(dispatcher.stats.cache_hits.values())
+        except (AttributeError, TypeError, IndexError, OSError, EOFError):
+            continue            # no disk cache for this kernel, no JIT, or another numba
         for signature in wanted:
             if tuple(signature) not in dispatcher.overloads:
-                dispatcher.compile(signature)
-                loaded += 1
+                try:
+                    dispatcher.compile(signature)
+                except Exception:   # the kernel's first call meets (and reports) it
+                    pass
+        loaded += sum(dispatcher.stats.cache_hits.values()) - hits
     return loaded
