@@ -60,22 +60,26 @@ def screenshot(chromium: str, html: pathlib.Path, png: pathlib.Path,
     RGB image (H, W, 3)."""
     command = [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
                f"--screenshot={png}", html.resolve().as_uri()]
+    stderr_file = profile.parent / f"{profile.name}_stderr.txt"
     for attempt in range(1, SCREENSHOT_ATTEMPTS + 1):
         png.unlink(missing_ok=True)
-        process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                   start_new_session=True)
-        try:
-            _, stderr = process.communicate(timeout=SCREENSHOT_TIMEOUT_S)
-            break
-        except subprocess.TimeoutExpired:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.communicate()
-            print(f"chromium hung on {html.name} (attempt {attempt} of {SCREENSHOT_ATTEMPTS}, "
-                  f"{SCREENSHOT_TIMEOUT_S:.0f} s); killed")
+        # Output to a file, not a pipe: Chromium's crash handlers run in sessions of their own,
+        # outlive a kill of the browser's group and would hold a pipe open.
+        with open(stderr_file, "wb") as stderr:
+            process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=stderr,
+                                       start_new_session=True)
+            try:
+                process.wait(timeout=SCREENSHOT_TIMEOUT_S)
+                break
+            except subprocess.TimeoutExpired:
+                os.killpg(process.pid, signal.SIGKILL)
+                process.wait()
+                print(f"chromium hung on {html.name} (attempt {attempt} of "
+                      f"{SCREENSHOT_ATTEMPTS}, {SCREENSHOT_TIMEOUT_S:.0f} s); killed")
     else:
         raise AssertionError(f"chromium hung {SCREENSHOT_ATTEMPTS} times on {html}")
     assert process.returncode == 0 and png.is_file(), (
-        f"chromium failed ({process.returncode}): {stderr.decode()[-2000:]}")
+        f"chromium failed ({process.returncode}): {stderr_file.read_text(errors='replace')[-2000:]}")
     return imread(png)[:, :, :3]
 
 
