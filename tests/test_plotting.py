@@ -212,7 +212,9 @@ def test_the_logged_cop_frame_is_the_frame_of_the_cop_rows(cop, friction):
     sole = X_WS.rotation().matrix()
     R_cop = cop_frame_rotations(controller, np.array([[sole, sole]]))[0, 0]
     R_surface = controller.inputs.surface_rotation(0)
-    np.testing.assert_array_equal(R_cop, R_surface if cop == "ground" else sole)
+    # The same frame to round-off (1e-15 on entries of at most 1): the plots compute it with
+    # numpy, the tick with its compiled kernel.
+    np.testing.assert_allclose(R_cop, R_surface if cop == "ground" else sole, rtol=0, atol=1e-15)
     other = sole if cop == "ground" else R_surface
     cop_W = diagnostics[controller.diagnostics_layout.cops][:3]
     in_rows = R_cop.T @ (cop_W - X_WS.translation())

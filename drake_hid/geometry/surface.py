@@ -28,18 +28,11 @@ def check_frame(task_name: str, frame: str) -> bool:
     return frame == "ground"
 
 
-def surface_rotation(inputs, foot) -> np.ndarray:
-    """R_W,surface (3, 3) for `foot` (one of inputs.robot.feet, or its index): the nominal
-    sole normal as z, the measured sole's heading as x."""
-    if isinstance(foot, (int, np.integer)):
-        foot = inputs.robot.feet[foot]
-    i = next(k for k, f in enumerate(inputs.robot.feet) if f is foot)
-    return surface_rotation_of(foot.R_WS, inputs.nominal_sole_rotations[i][:, 2])
-
-
 def surface_rotation_of(R_WS: np.ndarray, z: np.ndarray) -> np.ndarray:
     """R_W,surface (3, 3) of a sole with orientation R_WS on a surface of unit normal z (World):
-    z as z, the sole's x-axis projected onto the surface as x."""
+    z as z, the sole's x-axis projected onto the surface as x. (The control tick computes it
+    by its compiled form, `drake_hid.geometry.kernels.surface_rotation_into`, through
+    `TaskInputs.surface_rotation`; this form serves the plots and the replay.)"""
     x = R_WS[:, 0] - (R_WS[:, 0] @ z) * z
     norm = np.linalg.norm(x)
     if norm < 1e-6:
@@ -48,7 +41,7 @@ def surface_rotation_of(R_WS: np.ndarray, z: np.ndarray) -> np.ndarray:
     x = x / norm
     R = np.empty((3, 3))
     R[:, 0] = x
-    # z x x written out: np.cross costs ~15 us on 3-vectors, this is the hot path.
+    # z x x written out (np.cross costs ~15 us on 3-vectors).
     R[0, 1] = z[1] * x[2] - z[2] * x[1]
     R[1, 1] = z[2] * x[0] - z[0] * x[2]
     R[2, 1] = z[0] * x[1] - z[1] * x[0]
