@@ -78,8 +78,9 @@ def screenshot(chromium: str, html: pathlib.Path, png: pathlib.Path,
                       f"{SCREENSHOT_ATTEMPTS}, {SCREENSHOT_TIMEOUT_S:.0f} s); killed")
     else:
         raise AssertionError(f"chromium hung {SCREENSHOT_ATTEMPTS} times on {html}")
+    output = stderr_file.read_text(errors="replace")
     assert process.returncode == 0 and png.is_file(), (
-        f"chromium failed ({process.returncode}): {stderr_file.read_text(errors='replace')[-2000:]}")
+        f"chromium failed ({process.returncode}): {output[-2000:]}")
     return imread(png)[:, :, :3]
 
 
