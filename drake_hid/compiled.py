@@ -69,6 +69,8 @@ def load_cached_kernels() -> int:
     global _cache_read
     count = len(KERNELS)
     kernels, _cache_read = KERNELS[_cache_read:count], count
+    if not kernels:
+        return 0
     internal = _called_only_by_kernels()
     loaded = 0
     for dispatcher in kernels:
