@@ -20,6 +20,11 @@ They run as one sweep (Dask LocalCluster, one worker per core; `--serial` in thi
         [--pushes "torso front=9.5" ...] --out docs/results
 
 Writes `fall_causes.json` and prints the table (markdown): fell, and CoM excursion, per swap.
+
+With `--misses`, the same swaps for the seed's-loop criteria other than the push table that
+the loop misses (`MISSES`: the reaching 25-DoF stack's CoM within 1 mm, single support's
+commanded-torque jump across a switch within 0.47 N m), one sweep per scenario: writes
+`miss_causes.json` and prints each run's figure against its bound, per swap.
 """
 
 import argparse
@@ -32,6 +37,7 @@ from drake_hid.sim import experiments
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from push_table import POINTS, push_text  # noqa: E402
+from single_support import push_text as hip_push_text  # noqa: E402
 
 NOISE_OFF = {"sensors": {
     "joints": {"position_noise_std": 0.0},
@@ -50,6 +56,17 @@ SWAPS = {
         **NOISE_OFF["sensors"],
         "joints": {**NOISE_OFF["sensors"]["joints"], "velocity_filter_frequency": 0.0}}},
     "ideal loop": {"loop": "ideal"},
+}
+
+
+# Criteria of issue 17 the seed's loop misses outside the push table: name -> (scenario file,
+# scenario, its overrides, the summary's figure, the bound, the figure's unit and scale).
+MISSES = {
+    "full_stack_25dof_reach CoM error max": (
+        "experiments.yaml", "full_stack_25dof_reach", "{}", "com_error_max_m", 1e-3, "mm", 1e3),
+    "single_support 5 Ns commanded torque jump": (
+        "experiments.yaml", "single_support", hip_push_text(5.0), "max_torque_jump_nm", 0.47,
+        "N m", 1.0),
 }
 
 
@@ -79,6 +96,73 @@ def sweep_data(pushes):
             "grid": {"swap": SWAPS}, "runs": runs}
 
 
+def miss_sweep_data(name):
+    """The sweep of one `MISSES` entry: its scenario on the seed's loop, each swap of `SWAPS`."""
+    file_name, scenario, text, *_ = MISSES[name]
+    return {"description": f"miss causes: {name}, the seed's loop with one part swapped at a time",
+            "scenario": {"file": file_name, "name": scenario,
+                         "scenario_text": experiments.with_keys(text, "loop: seed")},
+            "grid": {"swap": SWAPS}}
+
+
+def miss_cell(name, record):
+    """One swap's outcome for a `MISSES` entry: fell, the figure, whether it is within bound."""
+    if record["error"]:
+        return {"error": record["error"]}
+    *_, key, bound, _unit, _scale = MISSES[name]
+    s = record["summary"]
+    value = s.get(key)
+    return {"fell": s["fell"], "value": value,
+            "met": (not s["fell"]) and value is not None and value <= bound}
+
+
+def run_misses(args):
+    table = {}
+    for name in MISSES:
+        runs = sweep.sweep_from_data(miss_sweep_data(name), source="miss_causes",
+                                     directory=experiments.DIAGRAMS_DIR)
+        outcome = sweep.run_sweep(runs, f"{args.sweep_out}/{MISSES[name][1]}",
+                                  serial=args.serial, workers=args.workers)
+        print(f"{name}: {outcome.ran} runs in {outcome.wall_time_s:.1f} s wall time")
+        table[name] = {r["columns"]["swap"]: miss_cell(name, r) for r in outcome.records}
+    rows = []
+    for name, cells in table.items():
+        *_, bound, unit, scale = MISSES[name]
+        for cell in cells.values():
+            cell["text"] = miss_text(cell, unit, scale)
+        rows.append({"criterion": name, "bound": bound, "bound_text": f"{scale * bound:g} {unit}",
+                     "swaps": cells})
+    print("\n".join(miss_table(rows)))
+    path = f"{args.out}/miss_causes.json"
+    experiments.write_json(path, rows)
+    print(f"results written to {path}")
+
+
+def miss_table(rows):
+    """The markdown table of `run_misses`' rows (what miss_causes.json holds): a row per
+    criterion, a column per swap."""
+    swaps = list(rows[0]["swaps"]) if rows else []
+    lines = ["| criterion | bound | " + " | ".join(swaps) + " |",
+             "|---|---|" + "---|" * len(swaps)]
+    for row in rows:
+        lines.append(f"| {row['criterion']} | {row['bound_text']} | "
+                     + " | ".join(row["swaps"].get(swap, {}).get("text", "not run")
+                                  for swap in swaps) + " |")
+    return lines
+
+
+def miss_text(cell, unit, scale):
+    """A `miss_cell` as a table cell."""
+    if cell is None:
+        return "not run"
+    if "error" in cell:
+        return "raised"
+    if cell["fell"]:
+        return "**fall**"
+    figure = f"{scale * cell['value']:.2f} {unit}"
+    return figure if cell["met"] else f"**{figure}**"
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--table", default="docs/results/push_table_seed.json",
@@ -90,7 +174,14 @@ def main():
                         help="where the runs' results go; runs already there are not run again")
     parser.add_argument("--serial", action="store_true", help="run in this process")
     parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--misses", action="store_true",
+                        help="the swaps for the missed criteria of MISSES instead of the falls")
     args = parser.parse_args()
+    if args.misses:
+        if args.sweep_out == parser.get_default("sweep_out"):
+            args.sweep_out = "results/miss_causes_runs"
+        run_misses(args)
+        return
     pushes = ([parse_push(p) for p in args.pushes] if args.pushes else falls_of(args.table))
     if not pushes:
         print("no pushes: the table has no falls")

@@ -195,7 +195,8 @@ def page(results: pathlib.Path, out: str) -> str:
         lines += ["", "Commands: " + "; ".join(f"`{command(stem, loop, out)}`"
                                                for loop in LOOPS), ""]
     lines += [f"Criteria met on the seed's loop: {met} of {met + failed}.", ""]
-    lines += limit_section(results, out) + causes_section(results, out)
+    lines += (limit_section(results, out) + causes_section(results, out)
+              + misses_section(results, out))
     return "\n".join(lines)
 
 
@@ -256,6 +257,22 @@ def causes_section(results, out):
         lines.append(f"| {row['point']} {row['impulse_ns']:g} Ns | " + " | ".join(cells) + " |")
     lines += ["", f"Command: `python examples/fall_causes.py --table {out}/push_table_seed.json "
               f"--out {out}`", ""]
+    return lines
+
+
+def misses_section(results, out):
+    """Item 5 for the criteria missed outside the push table: the same swaps
+    (examples/fall_causes.py --misses, whose JSON holds each cell's text)."""
+    path = results / "miss_causes.json"
+    lines = ["## Which part misses: each missed criterion with one part of the seed's loop "
+             "swapped back", ""]
+    if not path.is_file():
+        return lines + [f"Not run (`python examples/fall_causes.py --misses --out {out}`).", ""]
+    from fall_causes import miss_table   # beside this file; imports the sweep package
+
+    lines += miss_table(json.loads(path.read_text()))
+    lines += ["", "Bold: the bound not met. Command: "
+              f"`python examples/fall_causes.py --misses --out {out}`", ""]
     return lines
 
 

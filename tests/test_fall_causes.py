@@ -1,12 +1,17 @@
 """examples/fall_causes.py's swaps are scenarios the loader accepts, each changing what it names
-(checked on the built scenarios, before anything runs)."""
+(checked on the built scenarios, before anything runs), and its misses read their figures from
+the runs' summaries."""
 
 import pathlib
 import sys
 
+import numpy as np
+import pytest
+
 from drake_hid import sweep
 from drake_hid.sim import experiments
 from drake_hid.sim.scenario import load_scenario
+from drake_hid.sim.simulation import run_scenario
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "examples"))
 import fall_causes  # noqa: E402
@@ -30,3 +35,38 @@ def test_every_swap_is_a_valid_scenario_that_changes_its_part():
     assert scenarios["noise off"].sensors.joints.velocity_filter_frequency == 50.0
     assert not scenarios["state true"].estimator.enabled
     assert scenarios["delay 0"].delay_ticks == 0
+
+
+@pytest.mark.parametrize("name", list(fall_causes.MISSES))
+def test_each_miss_is_its_scenario_on_the_seed_loop_with_every_swap(name):
+    file_name, scenario_name, *_ = fall_causes.MISSES[name]
+    runs = sweep.sweep_from_data(fall_causes.miss_sweep_data(name), source="miss_causes",
+                                 directory=experiments.DIAGRAMS_DIR)
+    assert runs.scenario_name == scenario_name
+    scenarios = {run.columns["swap"]: load_scenario(runs.scenario_file, runs.scenario_name,
+                                                    run.scenario_text)
+                 for run in runs.runs}
+    assert list(scenarios) == list(fall_causes.SWAPS)
+    seed = scenarios["seed loop"]
+    assert seed.sensors.enabled and seed.estimator.enabled and seed.delay_ticks == 1
+    assert not scenarios["state true"].estimator.enabled
+    assert not scenarios["ideal loop"].estimator.enabled
+
+
+@pytest.mark.parametrize("name, duration_s", [
+    ("full_stack_25dof_reach CoM error max", 0.3),
+    # past the lift-off at 5 s, the first contact switch
+    ("single_support 5 Ns commanded torque jump", 5.05)])
+def test_a_miss_reads_its_figure_from_the_run_summary(name, duration_s):
+    """The figure a miss reports is the run's, on its bound: a short run of the ideal-loop swap."""
+    runs = sweep.sweep_from_data(fall_causes.miss_sweep_data(name), source="miss_causes",
+                                 directory=experiments.DIAGRAMS_DIR)
+    run = next(r for r in runs.runs if r.columns["swap"] == "ideal loop")
+    scenario = load_scenario(runs.scenario_file, runs.scenario_name, run.scenario_text)
+    summary = run_scenario(scenario, duration_s=duration_s).summary
+    cell = fall_causes.miss_cell(name, {"error": None, "summary": summary})
+    *_, key, bound, unit, scale = fall_causes.MISSES[name]
+    assert cell["value"] == summary[key] and np.isfinite(cell["value"])
+    assert cell["met"] == (not summary["fell"] and summary[key] <= bound)
+    assert fall_causes.miss_text(cell, unit, scale).startswith(
+        f"{scale * summary[key]:.2f} {unit}" if cell["met"] else "**")
