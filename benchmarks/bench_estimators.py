@@ -20,10 +20,15 @@ of the true CoM's distance from its reference ("CoM tracking"). Costs [us]: one 
 plus the update event that stores it, every tick but the first (which loads compiled kernels).
 
     python benchmarks/bench_estimators.py [--cases push_recovery,squat_low,single_support]
-        [--actuators ideal,hydraulic] [--duration S]
+        [--actuators ideal,hydraulic] [--duration S] [--ekf-foot-noise 0.01,0.001]
+
+`--ekf-foot-noise` adds standalone EKFs with those values of `estimator.ekf.foot_velocity_noise`
+(how far the filter lets a standing sole drift) beside the two kinds, fed the same inputs: the
+noise model's choice measured on identical sensor data.
 """
 
 import argparse
+import copy
 import math
 import pathlib
 import time
@@ -44,7 +49,10 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 CASES = {"push_recovery": ("diagrams/scenarios.yaml", "push_recovery"),
          "squat_low": ("diagrams/experiments.yaml", "squat_low"),
          "squat_high": ("diagrams/experiments.yaml", "squat_high"),
-         "single_support": ("diagrams/experiments.yaml", "single_support")}
+         "single_support": ("diagrams/experiments.yaml", "single_support"),
+         "full_stack_25dof_reach": ("diagrams/experiments.yaml", "full_stack_25dof_reach")}
+# --actuators names -> the scenario's actuator entry
+ACTUATORS = {"ideal": "!Ideal {}", "hydraulic": "!Hydraulic {}"}
 CLASSES = {"complementary": StateEstimator, "ekf": InvariantEkfEstimator}
 INPUTS = ("joint_state", "imu_orientation", "imu_angular_velocity", "imu_linear_acceleration",
           "references", "foot_wrenches")
@@ -53,10 +61,10 @@ INPUTS = ("joint_state", "imu_orientation", "imu_angular_velocity", "imu_linear_
 class Shadow:
     """A standalone estimator of one kind, stepped by hand on given inputs."""
 
-    def __init__(self, kind, scenario, built):
+    def __init__(self, kind, scenario, built, config=None):
         plant = make_controller_plant(scenario)
         self.system = CLASSES[kind](plant, RobotQuantities(plant, SOLE_FRAMES),
-                                    scenario.estimator, built.initial_state,
+                                    config or scenario.estimator, built.initial_state,
                                     built.controller.reference_layout)
         self.context = self.system.CreateDefaultContext()
         self.ports = {name: self.system.GetInputPort(name) for name in INPUTS
@@ -76,9 +84,18 @@ class Shadow:
         self.estimates.append(np.array(x))
 
 
-def simulate(case, actuator, kind, duration):
+def foot_noise_config(estimator_config, value):
+    """The scenario's estimator configuration as an EKF with `foot_velocity_noise` = value."""
+    config = copy.deepcopy(estimator_config)
+    config.kind = "ekf"
+    config.ekf.foot_velocity_noise = value
+    config.validate()
+    return config
+
+
+def simulate(case, actuator, kind, duration, foot_noises=()):
     filename, name = CASES[case]
-    text = (f"{{actuator: {actuator}, sensors: {{enabled: true}}, "
+    text = (f"{{actuator: {ACTUATORS[actuator]}, sensors: {{enabled: true}}, "
             f"estimator: {{enabled: true, kind: {kind}}}}}")
     scenario = load_scenario(ROOT / filename, name, text)
     built = build_diagram(scenario)
@@ -94,6 +111,9 @@ def simulate(case, actuator, kind, duration):
     imu = built.diagram.GetSubsystemByName("imu")
     imu_context = imu.GetMyContextFromRoot(root)
     shadows = {k: Shadow(k, scenario, built) for k in ESTIMATOR_KINDS}
+    for value in foot_noises:
+        shadows[f"ekf, foot_velocity_noise {value:g}"] = Shadow(
+            "ekf", scenario, built, foot_noise_config(scenario.estimator, value))
     order = list(shadows.values())
     true_states, in_loop, times = [], [], []
     fall = FallMonitor(built, None, scenario.monitor)
@@ -160,14 +180,27 @@ def main():
     parser.add_argument("--actuators", default="ideal")
     parser.add_argument("--duration", type=float, default=None,
                         help="cap each run's simulated time [s] (default: the scenario's)")
+    parser.add_argument("--ekf-foot-noise", default="",
+                        help="comma-separated foot_velocity_noise values [m/s/sqrt(Hz)] of "
+                             "extra standalone EKFs")
     args = parser.parse_args()
+    for actuator in args.actuators.split(","):
+        if actuator not in ACTUATORS:
+            parser.error(f"--actuators: {actuator!r} is not one of {list(ACTUATORS)}")
+    for case in args.cases.split(","):
+        if case not in CASES:
+            parser.error(f"--cases: {case!r} is not one of {list(CASES)}")
+    foot_noises = [float(v) for v in args.ekf_foot_noise.split(",") if v.strip()]
+    for value in foot_noises:
+        if not value > 0:
+            parser.error(f"--ekf-foot-noise: {value} is not a positive number")
     rows = []
     for case in args.cases.split(","):
         for actuator in args.actuators.split(","):
             for kind in ESTIMATOR_KINDS:
                 wall = time.perf_counter()
                 built, times, true_states, in_loop, shadows, fall = simulate(
-                    case, actuator, kind, args.duration)
+                    case, actuator, kind, args.duration, foot_noises)
                 tracking = com_tracking(built, times, true_states)
                 wall = time.perf_counter() - wall
                 replay = np.max(np.abs(shadows[kind].estimates - in_loop)) if len(in_loop) else 0
