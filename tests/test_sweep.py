@@ -265,6 +265,32 @@ def test_noise_seed_and_robustness_sweeps_are_the_documented_runs():
     assert len(scales) == 672 * len(link_names()) and 0.9 <= min(scales) < max(scales) <= 1.1
 
 
+
+def test_push_noise_seed_sweep_is_the_seed_loop_push_table_pushes():
+    """push_noise_seeds.yaml: the torso-front and torso-back-high 9.5 Ns pushes of the push table
+    on the seed's loop, noise seeds 1-8 x the EKF's stance-sole noise 0.01 / 0.001 (32 runs)."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import push_table
+    finally:
+        sys.path.pop(0)
+
+    sweep = load_sweep(SWEEPS / "push_noise_seeds.yaml")
+    assert sorted((r.seed, r.columns["foot_velocity_noise"], r.columns["point"])
+                  for r in sweep.runs) == sorted(
+        (s, f, p) for s in range(1, 9) for f in ("0.01", "0.001")
+        for p in ("torso front", "torso back, high"))
+    for run in sweep.runs:
+        labels = run.columns
+        text = with_variant(push_table.push_text(labels["point"], 9.5), "seed")
+        text = text[:-1] + (f", random_seed: {run.seed}, estimator: {{ekf: "
+                            f"{{foot_velocity_noise: {labels['foot_velocity_noise']}}}}}}}")
+        expected = load_scenario(EXPERIMENTS_FILE, "push_recovery", text)
+        actual = load_scenario(sweep.scenario_file, sweep.scenario_name, run.scenario_text)
+        assert yaml_dump_typed(actual) == yaml_dump_typed(expected), labels
+
 # --- Results and heat maps --------------------------------------------------------------------
 
 def test_timing_entries_are_kept_apart_from_the_physics():
