@@ -195,8 +195,8 @@ def page(results: pathlib.Path, out: str) -> str:
         lines += ["", "Commands: " + "; ".join(f"`{command(stem, loop, out)}`"
                                                for loop in LOOPS), ""]
     lines += [f"Criteria met on the seed's loop: {met} of {met + failed}.", ""]
-    lines += (limit_section(results, out) + causes_section(results, out)
-              + misses_section(results, out))
+    lines += (noise_section(results, out) + limit_section(results, out)
+              + causes_section(results, out) + misses_section(results, out))
     return "\n".join(lines)
 
 
@@ -273,6 +273,43 @@ def misses_section(results, out):
     lines += miss_table(json.loads(path.read_text()))
     lines += ["", "Bold: the bound not met. Command: "
               f"`python examples/fall_causes.py --misses --out {out}`", ""]
+    return lines
+
+
+def noise_section(results, out):
+    """The push table on the seed's loop over noise seeds 1-8 (a sweep's heat-map cells:
+    diagrams/sweeps/push_table_noise_seeds.yaml, then `drake-hid sweep-plot`)."""
+    path = results / "push_table_seed_noise.json"
+    lines = ["## The push table over eight more draws of the sensors' noise", ""]
+    commands = ("`drake-hid sweep diagrams/sweeps/push_table_noise_seeds.yaml --out "
+                "results/push_table_noise`; `drake-hid sweep-plot "
+                "results/push_table_noise/results.csv --x point --y impulse_ns --value fell "
+                f"--out {out}/push_table_seed_noise.png`")
+    if not path.is_file():
+        return lines + [f"Not run ({commands}).", ""]
+    data = json.loads(path.read_text())
+    cells = {(c["x"], c["y"]): c for c in data["cells"]}
+    points = list(dict.fromkeys(c["x"] for c in data["cells"]))
+    impulses = sorted({c["y"] for c in data["cells"]})
+    lines += ["The table above is one draw of the sensors' noise (seed 0, each sensor's own). "
+              "The same 28 PD pushes on noise seeds 1-8: falls of 8 draws.", "",
+              "| push point | " + " | ".join(f"{j:g} Ns" for j in impulses) + " |",
+              "|---|" + "---|" * len(impulses)]
+    for point in points:
+        row = []
+        for j in impulses:
+            c = cells.get((point, j))
+            if c is None or c["value"] is None:
+                row.append("-")
+                continue
+            falls = round((1.0 - c["value"]) * c["runs"])
+            text = f"{falls} of {c['runs']}"
+            if c["errors"]:
+                text += f" ({c['errors']} raised)"
+            row.append(f"**{text}**" if falls else text)
+        lines.append(f"| {point} | " + " | ".join(row) + " |")
+    lines += ["", "![survival over the noise draws](push_table_seed_noise.png)", "",
+              f"Commands: {commands}", ""]
     return lines
 
 

@@ -291,6 +291,30 @@ def test_push_noise_seed_sweep_is_the_seed_loop_push_table_pushes():
         actual = load_scenario(sweep.scenario_file, sweep.scenario_name, run.scenario_text)
         assert yaml_dump_typed(actual) == yaml_dump_typed(expected), labels
 
+
+def test_push_table_noise_seed_sweep_is_the_seed_loop_push_table_over_seeds():
+    """push_table_noise_seeds.yaml: examples/push_table.py's 28 pushes with push_recovery's
+    own (PD) hierarchy on the seed's loop, each on noise seeds 1-8 (224 runs)."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import push_table
+    finally:
+        sys.path.pop(0)
+
+    sweep = load_sweep(SWEEPS / "push_table_noise_seeds.yaml")
+    assert sorted((r.seed, r.columns["point"], r.columns["impulse_ns"]) for r in sweep.runs) == \
+        sorted((s, p, j) for s in range(1, 9) for p in push_table.POINTS
+               for j in push_table.IMPULSES_NS)
+    for run in sweep.runs[::7]:
+        labels = run.columns
+        text = with_variant(push_table.push_text(labels["point"], labels["impulse_ns"]), "seed")
+        text = text[:-1] + f", random_seed: {run.seed}}}"
+        expected = load_scenario(EXPERIMENTS_FILE, "push_recovery", text)
+        actual = load_scenario(sweep.scenario_file, sweep.scenario_name, run.scenario_text)
+        assert yaml_dump_typed(actual) == yaml_dump_typed(expected), labels
+
 # --- Results and heat maps --------------------------------------------------------------------
 
 def test_timing_entries_are_kept_apart_from_the_physics():
