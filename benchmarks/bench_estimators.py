@@ -190,10 +190,19 @@ def main():
     for case in args.cases.split(","):
         if case not in CASES:
             parser.error(f"--cases: {case!r} is not one of {list(CASES)}")
-    foot_noises = [float(v) for v in args.ekf_foot_noise.split(",") if v.strip()]
-    for value in foot_noises:
-        if not value > 0:
-            parser.error(f"--ekf-foot-noise: {value} is not a positive number")
+    foot_noises = []
+    for text in (v.strip() for v in args.ekf_foot_noise.split(",")):
+        if not text:
+            continue
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not value > 0 or not math.isfinite(value):
+            parser.error(f"--ekf-foot-noise: {text!r} is not a positive number")
+        if any(f"{value:g}" == f"{v:g}" for v in foot_noises):
+            parser.error(f"--ekf-foot-noise: {text!r} is given twice")
+        foot_noises.append(value)
     rows = []
     for case in args.cases.split(","):
         for actuator in args.actuators.split(","):

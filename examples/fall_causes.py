@@ -112,8 +112,12 @@ def miss_cell(name, record):
     *_, key, bound, _unit, _scale = MISSES[name]
     s = record["summary"]
     value = s.get(key)
-    return {"fell": s["fell"], "value": value,
+    cell = {"fell": s["fell"], "value": value,
             "met": (not s["fell"]) and value is not None and value <= bound}
+    if value is None:
+        # e.g. single support cut short of its first contact switch
+        cell["missing"] = key
+    return cell
 
 
 def run_misses(args):
@@ -159,6 +163,8 @@ def miss_text(cell, unit, scale):
         return "raised"
     if cell["fell"]:
         return "**fall**"
+    if cell["value"] is None:
+        return f"no {cell['missing']}"
     figure = f"{scale * cell['value']:.2f} {unit}"
     return figure if cell["met"] else f"**{figure}**"
 
@@ -170,18 +176,22 @@ def main():
     parser.add_argument("--pushes", nargs="+", default=None, metavar="POINT=NS",
                         help='pushes instead of the table\'s falls, e.g. "torso front=9.5"')
     parser.add_argument("--out", default="results", help="directory for the JSON")
-    parser.add_argument("--sweep-out", default="results/fall_causes_runs",
-                        help="where the runs' results go; runs already there are not run again")
+    parser.add_argument("--sweep-out", default=None,
+                        help="where the runs' results go (default results/fall_causes_runs, "
+                             "with --misses results/miss_causes_runs); runs already there are "
+                             "not run again")
     parser.add_argument("--serial", action="store_true", help="run in this process")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--misses", action="store_true",
                         help="the swaps for the missed criteria of MISSES instead of the falls")
     args = parser.parse_args()
     if args.misses:
-        if args.sweep_out == parser.get_default("sweep_out"):
-            args.sweep_out = "results/miss_causes_runs"
+        if args.pushes or args.table != parser.get_default("table"):
+            parser.error("--misses runs MISSES' scenarios: it takes no --pushes or --table")
+        args.sweep_out = args.sweep_out or "results/miss_causes_runs"
         run_misses(args)
         return
+    args.sweep_out = args.sweep_out or "results/fall_causes_runs"
     pushes = ([parse_push(p) for p in args.pushes] if args.pushes else falls_of(args.table))
     if not pushes:
         print("no pushes: the table has no falls")

@@ -288,11 +288,18 @@ def noise_section(results, out):
     if not path.is_file():
         return lines + [f"Not run ({commands}).", ""]
     data = json.loads(path.read_text())
+    if (data["value"], data["stat"], data["x"], data["y"]) != ("fell", "mean", "point",
+                                                              "impulse_ns"):
+        raise SystemExit(f"{path}: a map of the survival fraction (value fell, stat mean) over "
+                         f"point x impulse_ns is needed, got value {data['value']!r}, stat "
+                         f"{data['stat']!r} over {data['x']!r} x {data['y']!r}")
     cells = {(c["x"], c["y"]): c for c in data["cells"]}
     points = list(dict.fromkeys(c["x"] for c in data["cells"]))
     impulses = sorted({c["y"] for c in data["cells"]})
+    draws = sorted({c["runs"] + c["errors"] for c in data["cells"]})
     lines += ["The table above is one draw of the sensors' noise (seed 0, each sensor's own). "
-              "The same 28 PD pushes on noise seeds 1-8: falls of 8 draws.", "",
+              f"The same {len(cells)} PD pushes on "
+              f"{'/'.join(str(d) for d in draws)} more draws: falls per push.", "",
               "| push point | " + " | ".join(f"{j:g} Ns" for j in impulses) + " |",
               "|---|" + "---|" * len(impulses)]
     for point in points:

@@ -51,6 +51,32 @@ def test_each_miss_is_its_scenario_on_the_seed_loop_with_every_swap(name):
     assert seed.sensors.enabled and seed.estimator.enabled and seed.delay_ticks == 1
     assert not scenarios["state true"].estimator.enabled
     assert not scenarios["ideal loop"].estimator.enabled
+    assert type(scenarios["actuator ideal"].actuator).__name__ == "Ideal"
+    assert type(seed.actuator).__name__ == "Hydraulic"
+    # the miss's own overrides arrive in every swap (single support's 5 Ns hip push)
+    for scenario in scenarios.values():
+        assert [(p.body, p.start_s) for p in scenario.pushes] == \
+            [(p.body, p.start_s) for p in seed.pushes]
+    if scenario_name == "single_support":
+        assert [(p.body, p.start_s) for p in seed.pushes] == [("pelvis", 8.5)]
+
+
+def test_a_miss_cell_says_fell_over_bound_missing_and_raised():
+    """miss_cell and miss_text on records of each kind (the bound of the reach: 1 mm)."""
+    name = "full_stack_25dof_reach CoM error max"
+
+    def text(summary=None, error=None):
+        cell = fall_causes.miss_cell(name, {"error": error, "summary": summary})
+        return cell, fall_causes.miss_text(cell, "mm", 1e3)
+
+    assert text({"fell": False, "com_error_max_m": 0.8e-3}) == (
+        {"fell": False, "value": 0.8e-3, "met": True}, "0.80 mm")
+    assert text({"fell": False, "com_error_max_m": 1.2e-3})[1] == "**1.20 mm**"
+    assert text({"fell": True, "com_error_max_m": 0.5e-3}) == (
+        {"fell": True, "value": 0.5e-3, "met": False}, "**fall**")
+    cell, shown = text({"fell": False})
+    assert not cell["met"] and shown == "no com_error_max_m"
+    assert text(error="RuntimeError: boom") == ({"error": "RuntimeError: boom"}, "raised")
 
 
 @pytest.mark.parametrize("name, duration_s", [

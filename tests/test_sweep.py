@@ -20,7 +20,7 @@ import pytest
 from drake_hid import yaml_safety
 from drake_hid.errors import SweepError
 from drake_hid.robot.model import link_names
-from drake_hid.sim.experiments import EXPERIMENTS_FILE, with_variant
+from drake_hid.sim.experiments import EXPERIMENTS_FILE, with_keys, with_variant
 from drake_hid.sim.scenario import load_scenario
 from drake_hid.sweep import compare, load_sweep, read_csv, read_records, run_sweep
 from drake_hid.sweep.heatmap import heat_map, write_heat_map
@@ -265,7 +265,6 @@ def test_noise_seed_and_robustness_sweeps_are_the_documented_runs():
     assert len(scales) == 672 * len(link_names()) and 0.9 <= min(scales) < max(scales) <= 1.1
 
 
-
 def test_push_noise_seed_sweep_is_the_seed_loop_push_table_pushes():
     """push_noise_seeds.yaml: the torso-front and torso-back-high 9.5 Ns pushes of the push table
     on the seed's loop, noise seeds 1-8 x the EKF's stance-sole noise 0.01 / 0.001 (32 runs)."""
@@ -284,9 +283,9 @@ def test_push_noise_seed_sweep_is_the_seed_loop_push_table_pushes():
         for p in ("torso front", "torso back, high"))
     for run in sweep.runs:
         labels = run.columns
-        text = with_variant(push_table.push_text(labels["point"], 9.5), "seed")
-        text = text[:-1] + (f", random_seed: {run.seed}, estimator: {{ekf: "
-                            f"{{foot_velocity_noise: {labels['foot_velocity_noise']}}}}}}}")
+        text = with_keys(with_variant(push_table.push_text(labels["point"], 9.5), "seed"),
+                         f"random_seed: {run.seed}, estimator: {{ekf: {{foot_velocity_noise: "
+                         f"{labels['foot_velocity_noise']}}}}}")
         expected = load_scenario(EXPERIMENTS_FILE, "push_recovery", text)
         actual = load_scenario(sweep.scenario_file, sweep.scenario_name, run.scenario_text)
         assert yaml_dump_typed(actual) == yaml_dump_typed(expected), labels
@@ -307,13 +306,18 @@ def test_push_table_noise_seed_sweep_is_the_seed_loop_push_table_over_seeds():
     assert sorted((r.seed, r.columns["point"], r.columns["impulse_ns"]) for r in sweep.runs) == \
         sorted((s, p, j) for s in range(1, 9) for p in push_table.POINTS
                for j in push_table.IMPULSES_NS)
-    for run in sweep.runs[::7]:
+    # every push on one seed, and each seed on one push
+    checked = [r for r in sweep.runs if r.seed == 3 or
+               (r.columns["point"], r.columns["impulse_ns"]) == ("torso back, high", 9.5)]
+    assert len(checked) == 28 + 7
+    for run in checked:
         labels = run.columns
-        text = with_variant(push_table.push_text(labels["point"], labels["impulse_ns"]), "seed")
-        text = text[:-1] + f", random_seed: {run.seed}}}"
+        text = with_keys(with_variant(push_table.push_text(labels["point"], labels["impulse_ns"]),
+                                      "seed"), f"random_seed: {run.seed}")
         expected = load_scenario(EXPERIMENTS_FILE, "push_recovery", text)
         actual = load_scenario(sweep.scenario_file, sweep.scenario_name, run.scenario_text)
         assert yaml_dump_typed(actual) == yaml_dump_typed(expected), labels
+
 
 # --- Results and heat maps --------------------------------------------------------------------
 

@@ -1,11 +1,12 @@
-# The seed's-loop push table's falls over sensor-noise seeds: push_recovery (diagrams/experiments.yaml,
-# the PD momentum gains and the capture planner) on `loop: seed`, the torso-front and the
-# torso-back-high push at 9.5 Ns (examples/push_table.py's points, a 33 ms push at 1 s), on noise
-# seeds 1-8, with the invariant EKF's stance-sole noise at 0.01 (its default until 2026-12-24) and
-# at 0.001 (the default since): 32 runs of 4 s (docs/results/estimators.md).
+# The seed's-loop push table's falls over sensor-noise seeds: push_recovery
+# (diagrams/experiments.yaml, the PD momentum gains and the capture planner) on `loop: seed`,
+# the torso-front and the torso-back-high push at 9.5 Ns (examples/push_table.py's points, a
+# 33 ms push at 1 s), on noise seeds 1-8, with the invariant EKF's stance-sole noise at 0.01
+# (its default until 2026-12-24) and at 0.001 (the default since): 32 runs of 4 s
+# (docs/results/estimators.md).
 #
 #   drake-hid sweep diagrams/sweeps/push_noise_seeds.yaml --out results/push_noise_seeds
-#   drake-hid sweep-plot results/push_noise_seeds/results.csv --x random_seed --y point \
+#   drake-hid sweep-plot results/push_noise_seeds/results.csv --x point --y foot_velocity_noise \
 #       --value fell
 #
 # `random_seed: 0` keeps each sensor's own seed (the push table's draw); N > 0 reseeds every noise

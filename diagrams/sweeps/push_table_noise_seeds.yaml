@@ -2,14 +2,14 @@
 # 4 impulses to 9.5 Ns, a 33 ms push at 1 s) with the PD momentum gains (push_recovery of
 # diagrams/experiments.yaml, the capture planner on) on `loop: seed`, on noise seeds 1-8: 224
 # runs of 4 s. The push table itself is one draw (seed 0, each sensor's own seed); this is how
-# often each push falls over eight others (docs/results/push_table_seed_noise.md).
+# often each push falls over eight others (docs/results/seed_loop.md).
 #
 #   drake-hid sweep diagrams/sweeps/push_table_noise_seeds.yaml --out results/push_table_noise
 #   drake-hid sweep-plot results/push_table_noise/results.csv --x point --y impulse_ns \
 #       --value fell --out docs/results/push_table_seed_noise.png
 #
 # The forces are examples/push_table.py's (impulse / 0.033 s along the push direction, to 4
-# decimals), which tests/test_sweep.py holds equal.
+# decimals): tests/test_sweep.py holds every run's scenario equal to push_table.py's.
 description: "the seed's-loop push table (PD) over noise seeds 1-8: 7 points x 4 impulses x 8 draws"
 
 scenario:

@@ -66,9 +66,9 @@ class EkfConfig:
     # Velocity noise of a stance sole [m/s/sqrt(Hz)]: how far the filter lets a standing foot
     # drift (micro-slip, penetration changes) [est: the simulated soles drift 1e-5 to 5e-5
     # m/sqrt(s) while they stand; 1e-3 leaves the rest for the model's errors. Against the
-    # true state on the seed's loop (push_recovery, squat_low, single_support, the reaching
-    # 25-DoF stack) it gives base-velocity RMS errors 11-34 % and CoM RMS errors 39-68 % below
-    # 1e-2's, the orientation's the same; docs/results/estimators.md].
+    # true state, on identical sensor data: CoM RMS errors 2.2-2.9 times and base velocity
+    # 1.3-1.4 times smaller than 1e-2's on squat_low, single_support and the reaching 25-DoF
+    # stack, within 7 % on push_recovery, the orientation the same; docs/results/estimators.md].
     foot_velocity_noise: float = 1e-3
 
     def validate(self, where: str = "estimator.ekf") -> None:
