@@ -571,6 +571,24 @@ def test_results_of_another_sweep_are_not_mixed_in(small, tmp_path):
         run_sweep(load_sweep(other), path.parent / "serial", serial=True, progress=False)
 
 
+def test_results_from_before_a_default_changed_are_not_passed_off_as_this_runs(small,
+                                                                              monkeypatch):
+    """A run's key covers the scenario its texts resolve to, the code's defaults included: with
+    the same sweep file and results, a default changed in code (here the ideal loop's delay)
+    makes the old results another sweep's, an error naming the run, before anything runs."""
+    from drake_hid.sim import scenario as scenario_module
+
+    path, _, _ = small
+    before = [run.key for run in load_sweep(path).runs]
+    monkeypatch.setitem(scenario_module.LOOPS, "ideal", {"delay_ticks": 1})
+    after = load_sweep(path)
+    assert load_scenario(after.scenario_file, after.scenario_name,
+                         after.runs[0].scenario_text).delay_ticks == 1
+    assert all(a != b for a, b in zip(before, (run.key for run in after.runs)))
+    with pytest.raises(SweepError, match="holds a run 0 that is not this sweep's run 0 .*a "
+                                         "default of the code"):
+        run_sweep(after, path.parent / "serial", serial=True, progress=False)
+
 def test_a_tagged_member_merges_on_its_tag_and_another_tag_replaces_it(tmp_path):
     """Overrides of a tagged union's member on the same tag merge field by field, as pydrake
     merges a second override text (the base text's substeps stay beside an axis's velocity

@@ -216,7 +216,8 @@ class ResultStore:
             if run in keys and record.get("run_key") != keys[run]:
                 raise SweepError(
                     f"{path} holds a run {run} that is not this sweep's run {run} (its scenario, "
-                    f"its overrides or the scenario file's entry differ: key "
+                    f"its overrides, the scenario file's entry or a default of the code "
+                    f"differ: key "
                     f"{record.get('run_key')} != {keys[run]}); give another --out, or delete "
                     f"{self.out_dir} to start again")
             self.records[run] = record

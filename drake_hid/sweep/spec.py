@@ -38,6 +38,7 @@ import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
 
 from drake_hid import yaml_safety
 from drake_hid.errors import ScenarioError, SweepError
@@ -74,8 +75,10 @@ class SweepRun:
             with none, its overrides flattened), the sample's index and sampled values.
         scenario_text: The whole override text: `drake-hid run FILE --scenario_name NAME
             --scenario_text TEXT` runs it alone.
-        key: A digest of the scenario's file entry and the override text: a results row
-            belongs to this run only if its key is this.
+        key: A digest of the scenario's file entry, the override text and the scenario they
+            resolve to (every field, the code's defaults included): a results row belongs to
+            this run only if its key is this, so a changed default does not pass old results
+            off as this run's.
         seed: The scenario's `random_seed` (its sensors' noise).
     """
 
@@ -572,7 +575,9 @@ def _sweep_from_data(data, source: str, directory: pathlib.Path) -> Sweep:
         except ScenarioError as error:
             raise SweepError(f"{where}{error}") from None
         _check_links(run_scenario, where)
-        key = hashlib.sha256(f"{entry}\n{scenario_name}\n{text}".encode()).hexdigest()[:16]
+        resolved = yaml_dump_typed(run_scenario)
+        key = hashlib.sha256(
+            f"{entry}\n{scenario_name}\n{text}\n{resolved}".encode()).hexdigest()[:16]
         runs.append(SweepRun(index=index, columns=columns, scenario_text=text, key=key,
                              seed=run_scenario.random_seed))
     return Sweep(source=source, description=description, scenario_file=scenario_file,
