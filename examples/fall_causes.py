@@ -31,6 +31,7 @@ import argparse
 import json
 import pathlib
 import sys
+import typing
 
 from drake_hid import sweep, yaml_safety
 from drake_hid.sim import experiments
@@ -59,12 +60,24 @@ SWAPS = {
 }
 
 
-# Criteria of issue 17 the seed's loop misses outside the push table: name -> (scenario file,
-# scenario, its overrides, the summary's figure, the bound, the figure's unit and scale).
+class Miss(typing.NamedTuple):
+    """A criterion the seed's loop misses: its run (scenario file, scenario, overrides), the
+    summary's figure, the bound, and the figure's unit and scale for the table."""
+
+    file: str
+    scenario: str
+    text: str
+    key: str
+    bound: float
+    unit: str
+    scale: float
+
+
+# Criteria of issue 17 the seed's loop misses outside the push table, by name.
 MISSES = {
-    "full_stack_25dof_reach CoM error max": (
+    "full_stack_25dof_reach CoM error max": Miss(
         "experiments.yaml", "full_stack_25dof_reach", "{}", "com_error_max_m", 1e-3, "mm", 1e3),
-    "single_support 5 Ns commanded torque jump": (
+    "single_support 5 Ns commanded torque jump": Miss(
         "experiments.yaml", "single_support", hip_push_text(5.0), "max_torque_jump_nm", 0.47,
         "N m", 1.0),
 }
@@ -98,10 +111,10 @@ def sweep_data(pushes):
 
 def miss_sweep_data(name):
     """The sweep of one `MISSES` entry: its scenario on the seed's loop, each swap of `SWAPS`."""
-    file_name, scenario, text, *_ = MISSES[name]
+    miss = MISSES[name]
     return {"description": f"miss causes: {name}, the seed's loop with one part swapped at a time",
-            "scenario": {"file": file_name, "name": scenario,
-                         "scenario_text": experiments.with_keys(text, "loop: seed")},
+            "scenario": {"file": miss.file, "name": miss.scenario,
+                         "scenario_text": experiments.with_keys(miss.text, "loop: seed")},
             "grid": {"swap": SWAPS}}
 
 
@@ -109,14 +122,14 @@ def miss_cell(name, record):
     """One swap's outcome for a `MISSES` entry: fell, the figure, whether it is within bound."""
     if record["error"]:
         return {"error": record["error"]}
-    *_, key, bound, _unit, _scale = MISSES[name]
+    miss = MISSES[name]
     s = record["summary"]
-    value = s.get(key)
+    value = s.get(miss.key)
     cell = {"fell": s["fell"], "value": value,
-            "met": (not s["fell"]) and value is not None and value <= bound}
+            "met": (not s["fell"]) and value is not None and value <= miss.bound}
     if value is None:
         # e.g. single support cut short of its first contact switch
-        cell["missing"] = key
+        cell["missing"] = miss.key
     return cell
 
 
@@ -125,17 +138,17 @@ def run_misses(args):
     for name in MISSES:
         runs = sweep.sweep_from_data(miss_sweep_data(name), source="miss_causes",
                                      directory=experiments.DIAGRAMS_DIR)
-        outcome = sweep.run_sweep(runs, f"{args.sweep_out}/{MISSES[name][1]}",
+        outcome = sweep.run_sweep(runs, f"{args.sweep_out}/{MISSES[name].scenario}",
                                   serial=args.serial, workers=args.workers)
         print(f"{name}: {outcome.ran} runs in {outcome.wall_time_s:.1f} s wall time")
         table[name] = {r["columns"]["swap"]: miss_cell(name, r) for r in outcome.records}
     rows = []
     for name, cells in table.items():
-        *_, bound, unit, scale = MISSES[name]
+        miss = MISSES[name]
         for cell in cells.values():
-            cell["text"] = miss_text(cell, unit, scale)
-        rows.append({"criterion": name, "bound": bound, "bound_text": f"{scale * bound:g} {unit}",
-                     "swaps": cells})
+            cell["text"] = miss_text(cell, miss.unit, miss.scale)
+        rows.append({"criterion": name, "bound": miss.bound,
+                     "bound_text": f"{miss.scale * miss.bound:g} {miss.unit}", "swaps": cells})
     print("\n".join(miss_table(rows)))
     path = f"{args.out}/miss_causes.json"
     experiments.write_json(path, rows)

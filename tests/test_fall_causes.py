@@ -17,12 +17,16 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent / "example
 import fall_causes  # noqa: E402
 
 
+def swapped_scenarios(data):
+    """The sweep of `data` and its runs' scenarios by their swap."""
+    runs = sweep.sweep_from_data(data, source="fall_causes", directory=experiments.DIAGRAMS_DIR)
+    return runs, {run.columns["swap"]: load_scenario(runs.scenario_file, runs.scenario_name,
+                                                     run.scenario_text)
+                  for run in runs.runs}
+
+
 def test_every_swap_is_a_valid_scenario_that_changes_its_part():
-    runs = sweep.sweep_from_data(fall_causes.sweep_data([("torso back, high", 9.5)]),
-                                 source="fall_causes", directory=experiments.DIAGRAMS_DIR)
-    scenarios = {run.columns["swap"]: load_scenario(runs.scenario_file, runs.scenario_name,
-                                                    run.scenario_text)
-                 for run in runs.runs}
+    _, scenarios = swapped_scenarios(fall_causes.sweep_data([("torso back, high", 9.5)]))
     assert list(scenarios) == list(fall_causes.SWAPS)
     seed = scenarios["seed loop"]
     assert seed.sensors.enabled and seed.estimator.enabled and seed.delay_ticks == 1
@@ -40,12 +44,8 @@ def test_every_swap_is_a_valid_scenario_that_changes_its_part():
 @pytest.mark.parametrize("name", list(fall_causes.MISSES))
 def test_each_miss_is_its_scenario_on_the_seed_loop_with_every_swap(name):
     file_name, scenario_name, *_ = fall_causes.MISSES[name]
-    runs = sweep.sweep_from_data(fall_causes.miss_sweep_data(name), source="miss_causes",
-                                 directory=experiments.DIAGRAMS_DIR)
+    runs, scenarios = swapped_scenarios(fall_causes.miss_sweep_data(name))
     assert runs.scenario_name == scenario_name
-    scenarios = {run.columns["swap"]: load_scenario(runs.scenario_file, runs.scenario_name,
-                                                    run.scenario_text)
-                 for run in runs.runs}
     assert list(scenarios) == list(fall_causes.SWAPS)
     seed = scenarios["seed loop"]
     assert seed.sensors.enabled and seed.estimator.enabled and seed.delay_ticks == 1

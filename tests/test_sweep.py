@@ -211,17 +211,35 @@ def test_bad_scenario_part_is_refused(tmp_path):
             assert word in str(error.value), str(error.value)
 
 
+def import_push_table():
+    """examples/push_table.py as a module (its points, impulses and push texts)."""
+    sys.path.insert(0, str(ROOT / "examples"))
+    try:
+        import push_table
+    finally:
+        sys.path.pop(0)
+    return push_table
+
+
+def assert_seed_loop_push_runs(sweep, runs, push_text, keys):
+    """Each of `runs` resolves to push_recovery on the seed's loop with `push_text(labels)` and
+    the keys `keys(run)` put in front, field for field (pydrake's typed dump)."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    for run in runs:
+        text = with_keys(with_variant(push_text(run.columns), "seed"), keys(run))
+        expected = load_scenario(EXPERIMENTS_FILE, "push_recovery", text)
+        actual = load_scenario(sweep.scenario_file, sweep.scenario_name, run.scenario_text)
+        assert yaml_dump_typed(actual) == yaml_dump_typed(expected), run.columns
+
+
 def test_push_table_sweep_is_the_push_table():
     """diagrams/sweeps/push_table.yaml's 56 runs are examples/push_table.py's: each run's
     scenario equals push_recovery (pd) or push_recovery_lqr (lqr) of diagrams/experiments.yaml
     with that script's push text, field for field (pydrake's typed dump)."""
     from pydrake.common.yaml import yaml_dump_typed
 
-    sys.path.insert(0, str(ROOT / "examples"))
-    try:
-        import push_table
-    finally:
-        sys.path.pop(0)
+    push_table = import_push_table()
     sweep = load_sweep(SWEEPS / "push_table.yaml")
     assert len(sweep.runs) == 56
     names = {"pd": "push_recovery", "lqr": "push_recovery_lqr"}
@@ -268,40 +286,22 @@ def test_noise_seed_and_robustness_sweeps_are_the_documented_runs():
 def test_push_noise_seed_sweep_is_the_seed_loop_push_table_pushes():
     """push_noise_seeds.yaml: the torso-front and torso-back-high 9.5 Ns pushes of the push table
     on the seed's loop, noise seeds 1-8 x the EKF's stance-sole noise 0.01 / 0.001 (32 runs)."""
-    from pydrake.common.yaml import yaml_dump_typed
-
-    sys.path.insert(0, str(ROOT / "examples"))
-    try:
-        import push_table
-    finally:
-        sys.path.pop(0)
-
+    push_table = import_push_table()
     sweep = load_sweep(SWEEPS / "push_noise_seeds.yaml")
     assert sorted((r.seed, r.columns["foot_velocity_noise"], r.columns["point"])
                   for r in sweep.runs) == sorted(
         (s, f, p) for s in range(1, 9) for f in ("0.01", "0.001")
         for p in ("torso front", "torso back, high"))
-    for run in sweep.runs:
-        labels = run.columns
-        text = with_keys(with_variant(push_table.push_text(labels["point"], 9.5), "seed"),
-                         f"random_seed: {run.seed}, estimator: {{ekf: {{foot_velocity_noise: "
-                         f"{labels['foot_velocity_noise']}}}}}")
-        expected = load_scenario(EXPERIMENTS_FILE, "push_recovery", text)
-        actual = load_scenario(sweep.scenario_file, sweep.scenario_name, run.scenario_text)
-        assert yaml_dump_typed(actual) == yaml_dump_typed(expected), labels
+    assert_seed_loop_push_runs(
+        sweep, sweep.runs, lambda labels: push_table.push_text(labels["point"], 9.5),
+        lambda run: (f"random_seed: {run.seed}, estimator: {{ekf: {{foot_velocity_noise: "
+                     f"{run.columns['foot_velocity_noise']}}}}}"))
 
 
 def test_push_table_noise_seed_sweep_is_the_seed_loop_push_table_over_seeds():
     """push_table_noise_seeds.yaml: examples/push_table.py's 28 pushes with push_recovery's
     own (PD) hierarchy on the seed's loop, each on noise seeds 1-8 (224 runs)."""
-    from pydrake.common.yaml import yaml_dump_typed
-
-    sys.path.insert(0, str(ROOT / "examples"))
-    try:
-        import push_table
-    finally:
-        sys.path.pop(0)
-
+    push_table = import_push_table()
     sweep = load_sweep(SWEEPS / "push_table_noise_seeds.yaml")
     assert sorted((r.seed, r.columns["point"], r.columns["impulse_ns"]) for r in sweep.runs) == \
         sorted((s, p, j) for s in range(1, 9) for p in push_table.POINTS
@@ -310,13 +310,9 @@ def test_push_table_noise_seed_sweep_is_the_seed_loop_push_table_over_seeds():
     checked = [r for r in sweep.runs if r.seed == 3 or
                (r.columns["point"], r.columns["impulse_ns"]) == ("torso back, high", 9.5)]
     assert len(checked) == 28 + 7
-    for run in checked:
-        labels = run.columns
-        text = with_keys(with_variant(push_table.push_text(labels["point"], labels["impulse_ns"]),
-                                      "seed"), f"random_seed: {run.seed}")
-        expected = load_scenario(EXPERIMENTS_FILE, "push_recovery", text)
-        actual = load_scenario(sweep.scenario_file, sweep.scenario_name, run.scenario_text)
-        assert yaml_dump_typed(actual) == yaml_dump_typed(expected), labels
+    assert_seed_loop_push_runs(
+        sweep, checked, lambda labels: push_table.push_text(labels["point"], labels["impulse_ns"]),
+        lambda run: f"random_seed: {run.seed}")
 
 
 # --- Results and heat maps --------------------------------------------------------------------
@@ -588,6 +584,7 @@ def test_results_from_before_a_default_changed_are_not_passed_off_as_this_runs(s
     with pytest.raises(SweepError, match="holds a run 0 that is not this sweep's run 0 .*a "
                                          "default of the code"):
         run_sweep(after, path.parent / "serial", serial=True, progress=False)
+
 
 def test_a_tagged_member_merges_on_its_tag_and_another_tag_replaces_it(tmp_path):
     """Overrides of a tagged union's member on the same tag merge field by field, as pydrake
