@@ -1,4 +1,6 @@
-"""Identifies K_vc schedules and tunes P/D of one leg's joints (mirrored to the other); writes the gains file."""
+"""Identifies K_vc schedules and tunes P/D of one leg's joints (mirrored to the other), with
+`--upper-body` also the torso's and one arm's of the 25-DoF model (mirrored to the other arm);
+writes the gains file."""
 
 import argparse
 import copy
@@ -11,6 +13,8 @@ from drake_hid.actuators.torque_bench import leg_joint_loads
 from drake_hid.actuators.tuning import TunedActuatorGains, tune_joint
 
 LEG = ("HAA", "HFE", "HFR", "KFE", "AR", "AFE", "AAA")
+TORSO = ("B_TR", "B_TAA", "B_TFE")
+ARM = ("SFE", "SAA", "HR", "EB")
 
 
 def mirrored_entry(plant, tuned, name, other_side):
@@ -36,16 +40,24 @@ def main():
                         help="leg to tune (the other is its mirror image)")
     parser.add_argument("--max_peak_db", type=float, default=3.0)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--upper-body", action="store_true",
+                        help="also tune the torso and the arms (loads from the 25-DoF model, "
+                             "the arm of --side mirrored to the other)")
     parser.add_argument("--output", default="tuned_actuator_gains.yaml")
     args = parser.parse_args()
     from pydrake.multibody.plant import MultibodyPlant
     from drake_hid.robot.model import add_robot
+    variant = "25dof" if args.upper_body else "lower_body"
     plant = MultibodyPlant(0.0)
-    add_robot(plant)
+    add_robot(plant, variant=variant, weld_torso=False)
     plant.Finalize()
-    names = [f"{args.side}_{kind}" for kind in LEG]
     other_side = "L" if args.side == "R" else "R"
+    names = [f"{args.side}_{kind}" for kind in LEG]
     loads = leg_joint_loads(names)
+    if args.upper_body:
+        upper = list(TORSO) + [f"{args.side}_{kind}" for kind in ARM]
+        loads.update(leg_joint_loads(upper, variant="25dof"))
+        names += upper
     gains = TunedActuatorGains()
     print(f"{'joint':8s} {'load':>8s} {'hand Kp':>9s} {'hand BW':>8s} {'peak':>6s} "
           f"{'tuned Kp':>9s} {'Kd':>9s} {'BW':>7s} {'peak':>6s}  K_vc(q) [s/m]")
@@ -55,7 +67,8 @@ def main():
                                      joint.position_upper_limits()[0])
         tuned = tune_joint(config, loads[name], max_peak_db=args.max_peak_db, seed=args.seed)
         gains.joints.append(tuned)
-        gains.joints.append(mirrored_entry(plant, tuned, name, other_side))
+        if not name.startswith("B_"):       # the torso's joints have no other side
+            gains.joints.append(mirrored_entry(plant, tuned, name, other_side))
         print(f"{name:8s} {loads[name].inertia:8.3f} {config.proportional_gain:9.2e} "
               f"{tuned.hand_bandwidth_hz:8.1f} {tuned.hand_peak_db:6.2f} "
               f"{tuned.proportional_gain:9.2e} {tuned.derivative_gain:9.2e} "

@@ -150,3 +150,40 @@ def test_tuned_knee_gains_do_not_degrade_the_15hz_bench(tmp_path):
     with_tuned = bench(f"{{actuator: !Hydraulic {{gains_file: '{path}'}}}}")
     assert with_tuned["torque_rms_error_nm"] <= 1.05 * hand["torque_rms_error_nm"]
     assert abs(with_tuned["torque_amplitude_ratio"] - 1.0) <= 0.1
+
+
+def test_joint_loads_are_the_distal_bodies_inertia_about_each_axis():
+    """A joint's load (the fixed-base mass matrix's diagonal entry) against the spatial inertia
+    of the bodies outboard of it, about the joint's axis through its frame (Drake's
+    CalcSpatialInertia, a second computation): within 1e-9 kg m^2 for a leg, the torso and an
+    arm joint. A torso joint of the 25-DoF model carries the arms: its load exceeds the lower
+    body's by more than 0.1 kg m^2."""
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import JointIndex
+    from drake_hid.actuators.torque_bench import leg_joint_loads
+    from drake_hid.robot.model import BASE_LINK, add_robot, nominal_joint_positions
+
+    names = ["R_KFE", "B_TFE", "L_SFE", "R_EB"]
+    loads = leg_joint_loads(names, variant="25dof")
+    plant = MultibodyPlant(0.0)
+    instance = add_robot(plant, variant="25dof", weld_torso=False)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(BASE_LINK, instance))
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    for name, value in nominal_joint_positions("25dof").items():
+        if plant.HasJointNamed(name):
+            plant.GetJointByName(name).set_angle(context, value)
+    for name in names:
+        joint = plant.GetJointByName(name)
+        outboard = plant.GetBodiesKinematicallyAffectedBy([joint.index()])
+        frame = joint.frame_on_child()
+        inertia = plant.CalcSpatialInertia(context, frame, outboard)
+        axis = joint.revolute_axis()
+        about_axis = axis @ inertia.CalcRotationalInertia().CopyToFullMatrix3() @ axis
+        # The rotor's reflected inertia sits on the joint's diagonal, not in a body.
+        actuator = next(plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices()
+                        if plant.get_joint_actuator(i).joint().index() == joint.index())
+        reflected = actuator.default_reflected_inertia()
+        assert abs(loads[name].inertia - (about_axis + reflected)) <= 1e-9, name
+    lower = leg_joint_loads(["B_TFE"])
+    assert loads["B_TFE"].inertia > lower["B_TFE"].inertia + 0.1

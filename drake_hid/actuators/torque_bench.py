@@ -133,30 +133,39 @@ def add_fixed_base_leg(plant, driven_joints):
     return instance
 
 
-def leg_joint_loads(joint_names, positions=None) -> dict:
-    """Each joint's load on the fixed-base leg: the inertia its actuator sees, others held.
+def leg_joint_loads(joint_names, positions=None, variant="lower_body") -> dict:
+    """Each joint's load on the fixed-base robot: the inertia its actuator sees, others held.
 
-    The inertia is the joint's diagonal entry of the fixed-base mass matrix at `positions`
-    (default the nominal stance angles), i.e. the distal links and the model's reflected
-    actuator inertia about the axis with every other joint locked.
+    The inertia is the joint's diagonal entry of the mass matrix with the pelvis welded, at
+    `positions` (default the variant's nominal stance angles), i.e. the distal links and the
+    model's reflected actuator inertia about the axis with every other joint locked. A torso
+    joint's includes the arms in the 25-DoF variant; a leg joint's differs between the
+    variants only by their stances (the 25-DoF one's ankles are a little different).
+
+    Args:
+        joint_names: joints of `variant` (the torso's are not welded here).
+        positions: {joint name: angle [rad]} (default `nominal_joint_positions(variant)`).
+        variant: "lower_body" or "25dof".
 
     Returns:
         {joint name: JointLoad}.
     """
     from pydrake.multibody.plant import MultibodyPlant
     plant = MultibodyPlant(time_step=0.0)
-    instance = add_robot(plant, weld_torso=True)
+    instance = add_robot(plant, variant=variant, weld_torso=False)
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(BASE_LINK, instance))
     plant.Finalize()
     context = plant.CreateDefaultContext()
     if positions is None:
-        positions = nominal_joint_positions()
+        positions = nominal_joint_positions(variant)
     for name, value in dict(positions).items():
         if plant.HasJointNamed(name):
             plant.GetJointByName(name).set_angle(context, value)
     mass = plant.CalcMassMatrix(context)
     loads = {}
     for name in joint_names:
+        if not plant.HasJointNamed(name):
+            raise ModelError(f"joint {name!r} is not in the {variant!r} model")
         joint = plant.GetJointByName(name)
         i = joint.velocity_start()
         loads[name] = JointLoad(inertia=float(mass[i, i]))
