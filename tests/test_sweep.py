@@ -315,6 +315,46 @@ def test_push_table_noise_seed_sweep_is_the_seed_loop_push_table_over_seeds():
         lambda run: f"random_seed: {run.seed}")
 
 
+
+def test_planner_settings_sweep_changes_one_setting_at_each_falling_push():
+    """planner_settings.yaml: the ideal loop's torso-front and torso-back-high pushes at 10.5 Ns
+    and the seed loop's at 9.5 Ns (examples/push_table.py's pushes), each under push_recovery's
+    planner and 11 variants of it (48 runs). Each run is push_recovery with its push, its loop,
+    and the planner's fields its label names changed, none other."""
+    import dataclasses
+
+    from pydrake.common.yaml import yaml_dump_typed
+
+    push_table = import_push_table()
+    sweep = load_sweep(SWEEPS / "planner_settings.yaml")
+    cases = {"ideal, torso front 10.5 Ns": ("ideal", "torso front", 10.5),
+             "ideal, torso back high 10.5 Ns": ("ideal", "torso back, high", 10.5),
+             "seed, torso front 9.5 Ns": ("seed", "torso front", 9.5),
+             "seed, torso back high 9.5 Ns": ("seed", "torso back, high", 9.5)}
+    changes = {"defaults": set(), "period_s 0.01": {"period_s"}, "knots 40 (1.6 s)": {"knots"},
+               "knots 40 x 0.03 s": {"knots", "knot_interval_s"},
+               "cop_margin_m 0.003": {"cop_margin_m"}, "cop_margin_m 0": {"cop_margin_m"},
+               "posture weights 0.1": {"posture_weight", "terminal_posture_weight"},
+               "posture_weight 10": {"posture_weight"},
+               "terminal_velocity_weight 100": {"terminal_velocity_weight"},
+               "velocity_weight 1": {"velocity_weight"}, "velocity_weight 0.01": {"velocity_weight"},
+               "acceleration_weight 1e-3": {"acceleration_weight"}}
+    assert sorted((r.columns["case"], r.columns["planner"]) for r in sweep.runs) == \
+        sorted((c, p) for c in cases for p in changes)
+    for run in sweep.runs:
+        loop, point, impulse = cases[run.columns["case"]]
+        text = push_table.push_text(point, impulse)
+        if loop == "seed":
+            text = with_variant(text, "seed")
+        expected = load_scenario(EXPERIMENTS_FILE, "push_recovery", text)
+        actual = load_scenario(sweep.scenario_file, sweep.scenario_name, run.scenario_text)
+        planner, default = actual.capture_planner, expected.capture_planner
+        changed = {f.name for f in dataclasses.fields(default)
+                   if getattr(planner, f.name) != getattr(default, f.name)}
+        assert changed == changes[run.columns["planner"]], run.columns
+        assert yaml_dump_typed(dataclasses.replace(actual, capture_planner=default)) == \
+            yaml_dump_typed(expected), run.columns
+
 # --- Results and heat maps --------------------------------------------------------------------
 
 def test_timing_entries_are_kept_apart_from_the_physics():
