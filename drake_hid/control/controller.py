@@ -298,27 +298,33 @@ class BalanceControllerSystem(LeafSystem):
     def _update(self, context, discrete_state):
         return self._tick(context, discrete_state, initializing=False)
 
-    def _load_state(self, context, initializing: bool) -> None:
-        """Loads what the last tick left in `context` into the tick's working copies (zeros
-        when `initializing`); a subclass with more state extends it."""
+    def _load_state(self, held: np.ndarray, initializing: bool) -> None:
+        """Loads what the last tick left into the tick's working copies (zeros when
+        `initializing`) from `held`, the tick's discrete state, which Drake fills with the
+        Context's before the update; a subclass with more state extends it."""
         if initializing:
             self._torques[:] = 0.0
             self._failures = 0
         else:
-            self._torques[:] = self._state_part(context, self._actuation_slice)
-            self._failures = int(self._state_part(context, self._failures_entry))
+            self._torques[:] = held[self._actuation_slice]
+            self._failures = int(held[self._failures_entry])
 
     def _tick(self, context, discrete_state, initializing: bool):
-        self._load_state(context, initializing)
+        # One view of the discrete state for the whole tick: what it loads and what it writes.
+        values = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
+        self._tick_on(context, values, initializing)
+        return EventStatus.Succeeded()
+
+    def _tick_on(self, context, values: np.ndarray, initializing: bool) -> None:
+        """The tick on `values`, the discrete state being updated (a subclass extends it)."""
+        self._load_state(values, initializing)
         self._tick_time = context.get_time()
         x = self.state_port.Eval(context)
         refs = self.references_port.Eval(context)
         torques, diagnostics = self.compute(x, refs)
-        values = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
         values[self._actuation_slice] = torques
         values[self._diagnostics_slice] = diagnostics
         values[self._failures_entry] = self._failures
-        return EventStatus.Succeeded()
 
     def compute(self, x, refs):
         raise NotImplementedError
@@ -463,28 +469,27 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         # The tick's working copy of the integral (loaded from the Context each tick).
         self._integral = np.zeros(3)
 
-    def _load_state(self, context, initializing: bool) -> None:
+    def _load_state(self, held: np.ndarray, initializing: bool) -> None:
         """As the base class, and the refused solutions, the CoM error integral and the warm
         starts: none, zero and none when `initializing` (the initialisation tick runs on a zero
         integral and integrates nothing; the periodic tick at t = 0 does)."""
-        super()._load_state(context, initializing)
+        super()._load_state(held, initializing)
         if initializing:
             self.rejected_solutions = 0
             self._integral[:] = 0.0
             self.solver.forget_warm_starts()
         else:
-            self.rejected_solutions = int(self._state_part(context, self._rejected_entry))
-            self._integral[:] = self._state_part(context, self._integral_slice)
+            self.rejected_solutions = int(held[self._rejected_entry])
+            self._integral[:] = held[self._integral_slice]
         self.inputs.com_error_integral[:] = self._integral
 
-    def _tick(self, context, discrete_state, initializing: bool):
+    def _tick_on(self, context, values: np.ndarray, initializing: bool) -> None:
         """The tick, and then the CoM error integral for the next one: integrated while the
         error is within the momentum task's window, clamped to its bound."""
         integral = self._integral
-        values = discrete_state.get_mutable_vector(self._state_index).get_mutable_value()
         self.solver.warm_starts.bind(values[self._warm_starts_slice])
         try:
-            status = super()._tick(context, discrete_state, initializing)
+            super()._tick_on(context, values, initializing)
         finally:
             self.solver.warm_starts.unbind()
         values[self._rejected_entry] = self.rejected_solutions
@@ -495,7 +500,6 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
                 integral += self.config.period_s * error
             np.clip(integral, -task.integral_bound, task.integral_bound, out=integral)
         values[self._integral_slice] = integral
-        return status
 
     def report_state_entries(self) -> np.ndarray:
         """As the base class's, and the count of refused solutions (it only reports) and the
