@@ -167,7 +167,7 @@ def main():
     print(f"drake-hid: {scenario.description}, {len(recorded)} recorded ticks, "
           f"{controller.layout.num_variables} variables, "
           f"{len(controller.hierarchy.cascade_levels)} cascade levels")
-    rows = []
+    rows, stats = [], []
     for round_ in range(1, args.rounds + 1):
         ours = time_ours(controller, recorded)
         ours_stats = (np.median(ours), np.percentile(ours, 99), ours.max())
@@ -178,12 +178,20 @@ def main():
             print(f"round {round_} TSID       median {tsid_stats[0]:6.0f} us  p99 "
                   f"{tsid_stats[1]:6.0f} us  max {tsid_stats[2]:6.0f} us")
             rows.append((ours_stats[0] / tsid_stats[0], ours_stats[1] / tsid_stats[1]))
+            stats.append((ours_stats[0], ours_stats[1], tsid_stats[0], tsid_stats[1]))
             print(f"round {round_} ratio drake-hid / TSID: median {rows[-1][0]:.2f}, "
                   f"p99 {rows[-1][1]:.2f}")
     if rows:
         medians, p99s = zip(*rows)
         print(f"ratio over {len(rows)} rounds: median {min(medians):.2f}-{max(medians):.2f}, "
               f"p99 {min(p99s):.2f}-{max(p99s):.2f} (target <= 1.0 and <= 1.5)")
+        # The machine's slow spells last seconds, longer than a round's side (about 0.3 s), so
+        # one side of a round can fall in one and the other not: each side's median over the
+        # rounds, and their ratio, is the figure the alternation makes fair.
+        ours_median, ours_p99, tsid_median, tsid_p99 = np.median(stats, axis=0)
+        print(f"median over the {len(rows)} rounds: drake-hid median {ours_median:.0f} us, p99 "
+              f"{ours_p99:.0f} us; TSID median {tsid_median:.0f} us, p99 {tsid_p99:.0f} us; "
+              f"ratio median {ours_median / tsid_median:.2f}, p99 {ours_p99 / tsid_p99:.2f}")
 
 
 if __name__ == "__main__":
