@@ -1,5 +1,6 @@
-"""The controller's whole periodic update handler: its state loaded from the Context, the tick
-(`compute`), its state stored into the next discrete state. `bench_controller.py` times
+"""The controller's whole periodic update handler: the next discrete state filled from the
+Context's (as Drake does before an update), its state loaded from it, the tick (`compute`),
+its state stored into it. `bench_controller.py` times
 `compute` alone; this times what a simulation step pays for the controller.
 
     python benchmarks/bench_update_handler.py [--calls 3000] [--at 0.3]
@@ -29,11 +30,16 @@ def main():
     controller = built.controller
     context = controller.GetMyContextFromRoot(simulator.get_context())
     next_state = context.get_discrete_state().Clone()
+    current = context.get_discrete_state()
     for _ in range(200):
+        next_state.SetFrom(current)
         controller._update(context, next_state)
     times = np.empty(args.calls)
     for i in range(args.calls):
         start = time.perf_counter()
+        # Drake copies the Context's discrete state into the update's before the handler, so
+        # every call starts from the same held state (not the previous call's result).
+        next_state.SetFrom(current)
         controller._update(context, next_state)
         times[i] = time.perf_counter() - start
     times *= 1e3

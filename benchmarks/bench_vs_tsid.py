@@ -16,8 +16,9 @@ With `--robot talos`, ours replays `talos_push` of diagrams/robots.yaml with the
 pushes at base_link, and TSID gets the URDF text drake-hid parses (arms, head and grippers
 welded: `drake_hid.robot.description.urdf_text`), written to a temporary file.
 
-Prints each side's median, p99 and max per round, and the ratios ours / TSID's. Without TSID it
-times our side alone and says so.
+Prints each side's median, p99 and max per round, and the ratios ours / TSID's; then each
+side's median over the rounds of its per-round median and p99, and their ratios (the figure a
+noisy machine leaves fair: use --rounds 10). Without TSID it times our side alone and says so.
 
 `--tracking` (Talos) compares CoM tracking instead, on `talos_com_sine` of diagrams/robots.yaml:
 ours simulated in Drake's MultibodyPlant with contact, TSID's standard biped formulation
@@ -185,12 +186,12 @@ def main():
         medians, p99s = zip(*rows)
         print(f"ratio over {len(rows)} rounds: median {min(medians):.2f}-{max(medians):.2f}, "
               f"p99 {min(p99s):.2f}-{max(p99s):.2f} (target <= 1.0 and <= 1.5)")
-        # The machine's slow spells last seconds, longer than a round's side (about 0.3 s), so
+        # The machine's slow spells last seconds, longer than a round's side (0.2-0.3 s), so
         # one side of a round can fall in one and the other not: each side's median over the
         # rounds, and their ratio, is the figure the alternation makes fair.
         ours_median, ours_p99, tsid_median, tsid_p99 = np.median(stats, axis=0)
-        print(f"median over the {len(rows)} rounds: drake-hid median {ours_median:.0f} us, p99 "
-              f"{ours_p99:.0f} us; TSID median {tsid_median:.0f} us, p99 {tsid_p99:.0f} us; "
+        print(f"median over the {len(rows)} rounds: drake-hid median {ours_median:.1f} us, p99 "
+              f"{ours_p99:.1f} us; TSID median {tsid_median:.1f} us, p99 {tsid_p99:.1f} us; "
               f"ratio median {ours_median / tsid_median:.2f}, p99 {ours_p99 / tsid_p99:.2f}")
 
 

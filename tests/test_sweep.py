@@ -316,11 +316,26 @@ def test_push_table_noise_seed_sweep_is_the_seed_loop_push_table_over_seeds():
 
 
 
+# The capture planner's fields each run of planner_settings*.yaml changes, by its label.
+PLANNER_SETTINGS = {"defaults": {}, "period_s 0.01": {"period_s": 0.01},
+                    "knots 40 (1.6 s)": {"knots": 40},
+                    "knots 40 x 0.03 s": {"knots": 40, "knot_interval_s": 0.03},
+                    "cop_margin_m 0.003": {"cop_margin_m": 0.003},
+                    "cop_margin_m 0": {"cop_margin_m": 0.0},
+                    "posture weights 0.1": {"posture_weight": 0.1,
+                                            "terminal_posture_weight": 0.1},
+                    "posture_weight 10": {"posture_weight": 10.0},
+                    "terminal_velocity_weight 100": {"terminal_velocity_weight": 100.0},
+                    "velocity_weight 1": {"velocity_weight": 1.0},
+                    "velocity_weight 0.01": {"velocity_weight": 0.01},
+                    "acceleration_weight 1e-3": {"acceleration_weight": 1e-3}}
+
+
 def test_planner_settings_sweep_changes_one_setting_at_each_falling_push():
     """planner_settings.yaml: the ideal loop's torso-front and torso-back-high pushes at 10.5 Ns
     and the seed loop's at 9.5 Ns (examples/push_table.py's pushes), each under push_recovery's
     planner and 11 variants of it (48 runs). Each run is push_recovery with its push, its loop,
-    and the planner's fields its label names changed, none other."""
+    and the planner's fields its label names changed to the values it names, none other."""
     import dataclasses
 
     from pydrake.common.yaml import yaml_dump_typed
@@ -331,16 +346,8 @@ def test_planner_settings_sweep_changes_one_setting_at_each_falling_push():
              "ideal, torso back high 10.5 Ns": ("ideal", "torso back, high", 10.5),
              "seed, torso front 9.5 Ns": ("seed", "torso front", 9.5),
              "seed, torso back high 9.5 Ns": ("seed", "torso back, high", 9.5)}
-    changes = {"defaults": set(), "period_s 0.01": {"period_s"}, "knots 40 (1.6 s)": {"knots"},
-               "knots 40 x 0.03 s": {"knots", "knot_interval_s"},
-               "cop_margin_m 0.003": {"cop_margin_m"}, "cop_margin_m 0": {"cop_margin_m"},
-               "posture weights 0.1": {"posture_weight", "terminal_posture_weight"},
-               "posture_weight 10": {"posture_weight"},
-               "terminal_velocity_weight 100": {"terminal_velocity_weight"},
-               "velocity_weight 1": {"velocity_weight"}, "velocity_weight 0.01": {"velocity_weight"},
-               "acceleration_weight 1e-3": {"acceleration_weight"}}
     assert sorted((r.columns["case"], r.columns["planner"]) for r in sweep.runs) == \
-        sorted((c, p) for c in cases for p in changes)
+        sorted((c, p) for c in cases for p in PLANNER_SETTINGS)
     for run in sweep.runs:
         loop, point, impulse = cases[run.columns["case"]]
         text = push_table.push_text(point, impulse)
@@ -349,11 +356,32 @@ def test_planner_settings_sweep_changes_one_setting_at_each_falling_push():
         expected = load_scenario(EXPERIMENTS_FILE, "push_recovery", text)
         actual = load_scenario(sweep.scenario_file, sweep.scenario_name, run.scenario_text)
         planner, default = actual.capture_planner, expected.capture_planner
-        changed = {f.name for f in dataclasses.fields(default)
+        changed = {f.name: getattr(planner, f.name) for f in dataclasses.fields(default)
                    if getattr(planner, f.name) != getattr(default, f.name)}
-        assert changed == changes[run.columns["planner"]], run.columns
+        assert changed == PLANNER_SETTINGS[run.columns["planner"]], run.columns
         assert yaml_dump_typed(dataclasses.replace(actual, capture_planner=default)) == \
             yaml_dump_typed(expected), run.columns
+
+
+def test_planner_settings_noise_seed_sweep_is_the_seed_loop_torso_front_push():
+    """planner_settings_noise_seeds.yaml: the seed loop's torso-front 9.5 Ns push of the push
+    table on noise seeds 1-8, under push_recovery's planner and the eight settings under which
+    it stood on the table's draw (72 runs), each field for field."""
+    push_table = import_push_table()
+    sweep = load_sweep(SWEEPS / "planner_settings_noise_seeds.yaml")
+    stood = ["defaults", "knots 40 (1.6 s)", "knots 40 x 0.03 s", "cop_margin_m 0.003",
+             "cop_margin_m 0", "posture weights 0.1", "posture_weight 10",
+             "terminal_velocity_weight 100", "velocity_weight 1"]
+    assert sorted((r.seed, r.columns["planner"]) for r in sweep.runs) == \
+        sorted((seed, p) for seed in range(1, 9) for p in stood)
+
+    def keys(run):
+        setting = PLANNER_SETTINGS[run.columns["planner"]]
+        fields = "".join(f", {k}: {v!r}" for k, v in setting.items())
+        return f"random_seed: {run.seed}, capture_planner: {{enabled: true{fields}}}"
+
+    assert_seed_loop_push_runs(sweep, sweep.runs,
+                               lambda labels: push_table.push_text("torso front", 9.5), keys)
 
 # --- Results and heat maps --------------------------------------------------------------------
 

@@ -1,15 +1,16 @@
 # The capture planner's settings at the pushes it does not save: the ideal loop's two falls of
 # the 10.5 Ns row (torso front, torso back high; examples/push_limit.py) and the seed's loop's
 # two falls of the push table (the same points at 9.5 Ns; examples/push_table.py --variant
-# seed), each planner setting changed one at a time from push_recovery's (diagrams/experiments.yaml;
-# drake_hid/control/capture.py's CapturePlannerConfig): 48 runs of 4 s, about 3.5 min on 2 workers
+# seed), under push_recovery's planner (diagrams/experiments.yaml; drake_hid/control/capture.py's
+# CapturePlannerConfig) and with one of its settings (or a pair: the knots with their interval,
+# the two posture weights) changed: 48 runs of 4 s, 160-200 s on 2 workers
 # (docs/results/push_recovery.md, "The planner's settings at the falls").
 #
 #   drake-hid sweep diagrams/sweeps/planner_settings.yaml --out results/planner_settings
 #   drake-hid sweep-plot results/planner_settings/results.csv --x case --y planner --value fell
 #
 # The forces are examples/push_table.py's: impulse / 0.033 s, to 4 decimals.
-description: "capture planner settings one at a time at the four falling pushes (ideal 10.5 Ns, seed 9.5 Ns)"
+description: "capture planner settings, one (or a pair) changed, at the four falling pushes (ideal 10.5 Ns, seed 9.5 Ns)"
 
 scenario:
   file: ../experiments.yaml

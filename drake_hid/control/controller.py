@@ -241,9 +241,9 @@ class BalanceControllerSystem(LeafSystem):
         of ending the process."""
         self.state_port = self.DeclareVectorInputPort("estimated_state", state_size)
         self.references_port = self.DeclareVectorInputPort("references", reference_size)
-        # The tick's working copies of the held torques and the failed-tick count: loaded from
-        # the Context before `compute` (the state's actuation and failed-tick entries)
-        # and zeroed by the initialization event. Attributes so that `compute`
+        # The tick's working copies of the held torques and the failed-tick count: loaded before
+        # `compute` from the update's discrete state (Drake's copy of the Context's: its
+        # actuation and failed-tick entries) and zeroed by the initialization event. Attributes so that `compute`
         # also runs outside a Context (tests, benchmarks); none is read before it is loaded.
         self._torques = np.zeros(num_actuators)
         self._failures = 0
@@ -466,7 +466,8 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         self._rejected_entry = extra.start + 3
         self._warm_starts_slice = slice(extra.start + 4, extra.stop)
         self._integrating = [t for t in self.hierarchy.find_tasks("momentum") if t.integrates]
-        # The tick's working copy of the integral (loaded from the Context each tick).
+        # The tick's working copy of the integral (loaded each tick from the update's discrete
+        # state, Drake's copy of the Context's).
         self._integral = np.zeros(3)
 
     def _load_state(self, held: np.ndarray, initializing: bool) -> None:

@@ -44,16 +44,16 @@ from drake_hid.yaml_safety import schema_fields
 # keys and its overrides (so one part can be swapped back: `{loop: seed, actuator: !Ideal {}}`;
 # `actuator: !Hydraulic {substeps: 2}` keeps the loop's other hydraulic settings).
 # Hydraulic force loops with the legs' tuned gains (models/sarcos_lower_body/tuned_gains.yaml,
-# written by `python examples/tune_actuators.py --output models/sarcos_lower_body/tuned_gains.yaml`;
-# the 25-DoF model's torso and arms keep the hand-set ones: tuned by `--upper-body` for their
-# widest bandwidth, the reach's CoM error on this loop grew from 1.29 to 1.64 mm, 1.53 with the
-# torso's alone, 1.39 with the arms' alone), their integral terms, and the
-# velocity compensation scaled with the chambers' pressures; the sensors at their default rates
-# and noise (sources in models/sarcos_lower_body/README.md and drake_hid/sensors); the invariant
-# EKF on them; and the robot's one tick between a state and the torques made from it
-# (`delay_ticks: 1`). Each choice is the one under which the seed's loop stood the push table's
-# falls (docs/results/seed_loop.md: with the complementary filter the torso right and left
-# 9.5 Ns pushes fell, without the pressure scaling or the tuned gains torso front and back high).
+# written by `python examples/tune_actuators.py --output
+# models/sarcos_lower_body/tuned_gains.yaml`; the 25-DoF model's torso and arms keep the hand-set
+# ones: tuned by `--upper-body` for their widest bandwidth, the reach on this loop misses its CoM
+# by more, docs/results/torque_tracking.md), their integral terms, and the velocity compensation
+# scaled with the chambers' pressures; the sensors at their default rates and noise (sources in
+# models/sarcos_lower_body/README.md and drake_hid/sensors); the invariant EKF on them; and the
+# robot's one tick between a state and the torques made from it (`delay_ticks: 1`). Each choice is
+# the one under which the seed's loop stood the push table's falls (docs/results/seed_loop.md:
+# with the complementary filter the torso right and left 9.5 Ns pushes fell, without the pressure
+# scaling or the tuned gains torso front and back high).
 TUNED_GAINS_FILE = MODELS_DIR / PACKAGE_NAME / "tuned_gains.yaml"
 LOOPS = {
     "ideal": {},
