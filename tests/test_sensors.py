@@ -14,7 +14,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 from drake_hid.robot.model import add_robot, set_standing_pose
 from drake_hid.sensors import (
     ForceTorqueSensor, ForceTorqueSensorConfig, Imu, ImuConfig, JointSensors,
-    JointSensorsConfig, LoadCell, LoadCellConfig)
+    JointSensorsConfig, LoadCell, LoadCellConfig, connect_imu)
 
 FT_JOINTS = ("l_ft_sensor_joint", "r_ft_sensor_joint")
 PLATES = ("l_sole_plate", "r_sole_plate")
@@ -22,8 +22,10 @@ NOISE = ForceTorqueSensorConfig(force_noise_std=1.0, torque_noise_std=0.05,
                                 filter_frequency=0.0, seed=11)
 
 
-def build_standing(ft_config):
-    """The robot on the ground, joints held at the standing pose by the plant's implicit PD."""
+def build_standing(ft_config, imu_body="pelvis", connect=None):
+    """The robot on the ground, joints held at the standing pose by the plant's implicit PD;
+    the IMU on `imu_body`, wired by `connect(builder, plant, imu)` (default: the per-body
+    ports)."""
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
         time_step=1e-3, discrete_contact_approximation="sap", contact_model="point"), builder)
@@ -45,12 +47,15 @@ def build_standing(ft_config):
         builder.Connect(plant.get_reaction_forces_output_port(),
                         sensor.GetInputPort("reaction_forces"))
         sensors.append(sensor)
-    imu = builder.AddSystem(Imu(plant, "pelvis", RigidTransform(), ImuConfig(seed=5)))
-    builder.Connect(plant.get_body_poses_output_port(), imu.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                    imu.GetInputPort("body_spatial_velocities"))
-    builder.Connect(plant.get_body_spatial_accelerations_output_port(),
-                    imu.GetInputPort("body_spatial_accelerations"))
+    imu = builder.AddSystem(Imu(plant, imu_body, RigidTransform(), ImuConfig(seed=5)))
+    if connect is None:
+        builder.Connect(plant.get_body_poses_output_port(), imu.GetInputPort("body_poses"))
+        builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                        imu.GetInputPort("body_spatial_velocities"))
+        builder.Connect(plant.get_body_spatial_accelerations_output_port(),
+                        imu.GetInputPort("body_spatial_accelerations"))
+    else:
+        connect(builder, plant, imu)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     root = simulator.get_mutable_context()
@@ -134,6 +139,43 @@ def test_imu_at_rest_reads_gravity_up_and_gyro_bias():
     gyro = imu.GetOutputPort("angular_velocity").Eval(context)
     config = imu.config
     assert np.all(np.abs(gyro - np.array(config.gyro_bias)) < 5 * config.gyro_noise_std + 0.01)
+
+
+def imu_readings_in_motion(connect, imu_body="pelvis"):
+    """The IMU's three outputs every 1 ms over 0.3 s, the robot starting with its pelvis
+    turning and moving (so that the base's angular velocity and acceleration are not zero)."""
+    _, plant, _, imu, simulator = build_standing(NOISE, imu_body, connect)
+    root = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(root)
+    v = np.zeros(plant.num_velocities())
+    v[:6] = [0.4, -0.3, 0.2, 0.1, -0.05, 0.02]
+    plant.SetVelocities(plant_context, v)
+    context = imu.GetMyContextFromRoot(root)
+    readings = []
+    for k in range(300):
+        simulator.AdvanceTo((k + 1) * 1e-3)
+        readings.append(np.concatenate([imu.GetOutputPort(port).Eval(context) for port in (
+            "orientation", "angular_velocity", "linear_acceleration")]))
+    return np.array(readings)
+
+
+def test_imu_on_the_floating_base_reads_the_same_from_the_plant_vectors():
+    """On the floating base, `connect_imu` wires the plant's state and generalized acceleration
+    instead of the per-body velocity and acceleration lists: the readings are bitwise those of
+    the per-body ports, with the base moving. On another body (the welded torso) the IMU has
+    no such ports and `connect_imu` wires the per-body ones."""
+    per_body = imu_readings_in_motion(None)
+    vectors = imu_readings_in_motion(connect_imu)
+    assert np.ptp(per_body[:, 4:7], axis=0).min() > 0.01  # the gyro saw the base turn
+    np.testing.assert_array_equal(vectors, per_body)
+    torso = imu_readings_in_motion(connect_imu, "torso")
+    np.testing.assert_array_equal(torso, imu_readings_in_motion(None, "torso"))
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3), builder)
+    add_robot(plant, weld_torso=True)
+    plant.Finalize()
+    assert Imu(plant, "pelvis").HasInputPort("state")
+    assert not Imu(plant, "torso").HasInputPort("state")
 
 
 def run_joint_sensors(config, steps=50):
@@ -235,3 +277,20 @@ def test_a_sensor_frame_on_a_link_welded_to_the_sole_plate_is_accepted():
                                atol=1e-12)
     with pytest.raises(ModelError, match="'pelvis'.*welded"):
         ForceTorqueSensor(plant, "l_ft_sensor_joint", "pelvis")
+
+
+def test_noise_stream_draws_the_generators_sequence():
+    """`NoiseStream.take` draws ahead in blocks: the numbers it gives, over calls of any size
+    (across the blocks' ends too), are those the Generator gives one call at a time, bitwise;
+    after `forget` and a new state it gives that state's sequence."""
+    from drake_hid.sensors._common import NoiseStream
+
+    sizes = [9, 6, 14, 1030, 3, 14] * 40
+    stream = NoiseStream(np.random.default_rng(7))
+    reference = np.random.default_rng(7)
+    for size in sizes:
+        np.testing.assert_array_equal(stream.take(size), reference.standard_normal(size))
+    state = np.random.default_rng(8).bit_generator.state
+    stream.generator.bit_generator.state = state
+    stream.forget()
+    np.testing.assert_array_equal(stream.take(20), np.random.default_rng(8).standard_normal(20))

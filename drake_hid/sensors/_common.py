@@ -44,22 +44,56 @@ def check_finite(name: str, value: np.ndarray, time: float) -> None:
         raise SignalError(f"{name} got a non-finite input at t={time:.4f}: {value}")
 
 
+class NoiseStream:
+    """A numpy Generator and standard normals drawn from it ahead of their use, in blocks.
+
+    A Generator's standard normals come one after the other from its bit stream, whatever the
+    sizes asked for, so `take(n)` gives what `generator.standard_normal(n)` would have given
+    at that point of the sequence: one draw of `BLOCK` every few hundred ticks instead of a
+    call to the Generator every tick. (Deep-copied with the Context, as the Generator alone
+    was.)
+    """
+
+    BLOCK = 1024
+    __slots__ = ("generator", "_buffer", "_position")
+
+    def __init__(self, generator: np.random.Generator):
+        self.generator = generator
+        self.forget()
+
+    def forget(self) -> None:
+        """Drops what was drawn ahead (after the Generator's state was set)."""
+        self._buffer = np.empty(0)
+        self._position = 0
+
+    def take(self, size: int) -> np.ndarray:
+        """The next `size` standard normals of the sequence (a view of the block)."""
+        start = self._position
+        end = start + size
+        if end > self._buffer.size:
+            self._buffer = np.concatenate(
+                (self._buffer[start:], self.generator.standard_normal(self.BLOCK + size)))
+            start, end = 0, size
+        self._position = end
+        return self._buffer[start:end]
+
+
 class SeededNoise:
     """Gaussian noise from a numpy Generator held in the Context, re-seeded at every simulation
     start, from the sensor's `seed` or from a Drake `RandomSource` that `SetRandomContext`
     draws.
 
-    Declares the Generator as abstract state of `system`, so each Context draws from its own,
-    and a `noise_seed` input port (one number). The sensors call `reset` in their
-    initialization event, so one simulation draws the same sequence whatever ran before in that
-    Context. Unless `add_noise_seed` connected the port, the sequence is the one of `seed`. When
+    Declares the Generator (in a `NoiseStream`) as abstract state of `system`, so each Context
+    draws from its own, and a `noise_seed` input port (one number). The sensors call `reset` in
+    their initialization event, so one simulation draws the same sequence whatever ran before
+    in that Context. Unless `add_noise_seed` connected the port, the sequence is the one of `seed`. When
     it did, the port carries the source's uniform draw: in a default Context that is the
     source's default draw and the sequence is still the one of `seed` (so `seed` alone fixes a
     scenario's noise); after `diagram.SetRandomContext(context, generator)` it is a new draw,
     and the sequence is the one of (`seed`, the draw). (A Python LeafSystem cannot override
     `SetRandomState`, hence the source.)
 
-    The draws advance the Context's Generator in place: a discrete update may not write
+    The draws advance the Context's stream in place: a discrete update may not write
     abstract state, and an unrestricted update would run before the discrete updates of the
     same time and so change what they see. Nothing else reads the Generator, so no cache goes
     stale.
@@ -69,7 +103,7 @@ class SeededNoise:
         self.seed = int(seed)
         self._seeded_state = np.random.default_rng(self.seed).bit_generator.state
         self.index = system.DeclareAbstractState(
-            AbstractValue.Make(np.random.default_rng(self.seed)))
+            AbstractValue.Make(NoiseStream(np.random.default_rng(self.seed))))
         self.seed_input = system.DeclareVectorInputPort(NOISE_SEED_PORT, 1)
         self._default_draw = None
 
@@ -78,9 +112,13 @@ class SeededNoise:
         a default Context."""
         self._default_draw = float(default_draw)
 
+    def stream(self, context) -> NoiseStream:
+        """The `NoiseStream` of `context` (the system's own Context)."""
+        return context.get_abstract_state(self.index).get_value()
+
     def generator(self, context) -> np.random.Generator:
         """The Generator of `context` (the system's own Context)."""
-        return context.get_abstract_state(self.index).get_value()
+        return self.stream(context).generator
 
     def reset(self, context) -> None:
         state = self._seeded_state
@@ -89,10 +127,14 @@ class SeededNoise:
             if draw != self._default_draw:
                 state = np.random.default_rng(
                     [self.seed, int(draw * _DRAW_TO_INTEGER)]).bit_generator.state
-        self.generator(context).bit_generator.state = state
+        stream = self.stream(context)
+        stream.generator.bit_generator.state = state
+        stream.forget()
 
     def normal(self, context, std, size) -> np.ndarray:
-        return self.generator(context).standard_normal(size) * std
+        """`size` normal draws of standard deviation `std` (a number or `size` of them): the
+        Generator's next standard normals times `std`."""
+        return context.get_abstract_state(self.index).get_value().take(size) * std
 
 
 def add_noise_seed(builder, sensors) -> RandomSource:

@@ -31,7 +31,8 @@ the soles' positions in the pelvis frame from the joint encoders.
 import math
 
 import numpy as np
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import EventStatus, LeafSystem, ValueProducer
 
 from drake_hid.compiled import kernel
 from drake_hid.errors import SignalError
@@ -390,8 +391,9 @@ class InvariantEkfEstimator(LeafSystem):
             last update's.
 
     The filter's mean and covariance and which feet stood are discrete state; the periodic
-    update advances them with the step the direct output computes (memoised per tick on the
-    inputs and the state), so a copied or reset Context carries the filter with it. The IMU is
+    update advances them with the step the direct output computes (a cache entry of the
+    Context, on the inputs, the state and the time), so a copied or reset Context carries the
+    filter with it. The IMU is
     taken at the pelvis origin with the pelvis's axes (as `drake_hid.sim.builder` mounts it). With
     no foot in stance the filter runs on the IMU alone.
 
@@ -467,10 +469,6 @@ class InvariantEkfEstimator(LeafSystem):
         self._q_kinematics = self._initial_state[:self.nq].copy()
         # the pelvis at the World origin: the soles' World poses are then in the pelvis frame
         self._q_kinematics[0:7] = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-        # The last tick's answer, keyed by the time, every input and the state it was computed
-        # from: a cache (any Context asking with other values recomputes), not state.
-        self._memo_key = None
-        self._memo = None
 
         self.joint_port = self.DeclareVectorInputPort("joint_state", 2 * n)
         self.orientation_port = self.DeclareVectorInputPort("imu_orientation", 4)
@@ -483,15 +481,24 @@ class InvariantEkfEstimator(LeafSystem):
         self._mean_index = self.DeclareDiscreteState(mean)
         self._covariance_index = self.DeclareDiscreteState(covariance.ravel())
         self._flags_index = self.DeclareDiscreteState(flags)
+        tickets = {self.input_port_ticket(port.get_index()) for port in (
+            self.joint_port, self.orientation_port, self.gyro_port,
+            self.accelerometer_port, self.references_port, self.foot_wrenches_port)}
+        tickets |= {self.discrete_state_ticket(index) for index in (
+            self._mean_index, self._covariance_index, self._flags_index)}
+        tickets.add(self.time_ticket())
+        # The tick's filter step, a cache entry of the Context: the direct output and the update
+        # both read it, and Drake recomputes it when its inputs, the filter's state or the time
+        # change.
+        sizes = (self.nq + self.nv, mean.size, ne * ne, flags.size)
+        self._step_entry = self.DeclareCacheEntry(
+            "filter step", ValueProducer(
+                allocate=lambda: AbstractValue.Make(tuple(np.zeros(k) for k in sizes)),
+                calc=self._calc_step),
+            prerequisites_of_calc=tickets)
         if config.output == "held":
             self.DeclareStateOutputPort("estimated_state", self._state_index)
         else:
-            tickets = {self.input_port_ticket(port.get_index()) for port in (
-                self.joint_port, self.orientation_port, self.gyro_port,
-                self.accelerometer_port, self.references_port, self.foot_wrenches_port)}
-            tickets |= {self.discrete_state_ticket(index) for index in (
-                self._mean_index, self._covariance_index, self._flags_index)}
-            tickets.add(self.time_ticket())
             self.DeclareVectorOutputPort("estimated_state", self.nq + self.nv,
                                          self._calc_output, prerequisites_of_calc=tickets)
         self.DeclarePeriodicDiscreteUpdateEvent(config.update_period, 0.0, self._update)
@@ -508,25 +515,23 @@ class InvariantEkfEstimator(LeafSystem):
         (3 K), gyro bias (3), accelerometer bias (3)."""
         return context.get_discrete_state(self._mean_index).value()
 
-    def _evaluate(self, context):
-        """(estimate, mean, covariance, flags) after this tick, memoised per tick."""
-        t = context.get_time()
-        joints = self.joint_port.Eval(context)
-        quaternion = self.orientation_port.Eval(context)
-        gyro = self.gyro_port.Eval(context)
-        accel = self.accelerometer_port.Eval(context)
-        contact = stance_flags(self, context, self._contact)
+    def _calc_step(self, context, value):
+        """The filter step of `context`'s tick into the cache entry's arrays."""
         state = context.get_discrete_state()
-        mean = state.get_value(self._mean_index)
-        covariance = state.get_value(self._covariance_index)
-        flags = state.get_value(self._flags_index)
-        key = (t, joints.tobytes(), quaternion.tobytes(), gyro.tobytes(), accel.tobytes(),
-               contact.tobytes(), mean.tobytes(), covariance.tobytes(), flags.tobytes())
-        if key != self._memo_key:
-            self._memo = self.step(t, joints, quaternion, gyro, accel, contact, mean,
-                                   covariance, flags)
-            self._memo_key = key
-        return self._memo
+        result = self.step(context.get_time(), self.joint_port.Eval(context),
+                           self.orientation_port.Eval(context), self.gyro_port.Eval(context),
+                           self.accelerometer_port.Eval(context),
+                           stance_flags(self, context, self._contact),
+                           state.get_value(self._mean_index),
+                           state.get_value(self._covariance_index),
+                           state.get_value(self._flags_index))
+        for kept, computed in zip(value.get_mutable_value(), result):
+            kept[:] = computed
+
+    def _evaluate(self, context):
+        """(estimate, mean, covariance (flat), flags) after this tick: the Context's cached
+        filter step (arrays of its cache; copy to keep)."""
+        return self._step_entry.EvalAbstract(context).get_value()
 
     def _calc_output(self, context, output):
         output.SetFromVector(self._evaluate(context)[0])

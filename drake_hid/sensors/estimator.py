@@ -14,7 +14,8 @@ import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import EventStatus, LeafSystem, ValueProducer
 
 from drake_hid.errors import ScenarioError, SignalError
 from drake_hid.validation import check_number
@@ -243,10 +244,6 @@ class StateEstimator(LeafSystem):
         memory[self._m_stood] = 1.0
         self._zero3 = np.zeros(3)
         self._world = plant.world_frame()
-        # The last tick's answer, keyed by the time, every input and the state it was computed
-        # from: a cache (any Context asking with other values recomputes), not state.
-        self._memo_key = None
-        self._memo = None
 
         self.joint_port = self.DeclareVectorInputPort("joint_state", 2 * n)
         self.orientation_port = self.DeclareVectorInputPort("imu_orientation", 4)
@@ -257,13 +254,22 @@ class StateEstimator(LeafSystem):
         self._contact = np.zeros(len(self.soles))
         self._state_index = self.DeclareDiscreteState(self._initial_state)
         self._memory_index = self.DeclareDiscreteState(memory)
+        tickets = {self.input_port_ticket(port.get_index()) for port in (
+            self.joint_port, self.orientation_port, self.gyro_port, self.references_port,
+            self.foot_wrenches_port)}
+        tickets |= {self.discrete_state_ticket(self._memory_index), self.time_ticket()}
+        # The tick's estimation step, a cache entry of the Context: the direct output and the
+        # update both read it, and Drake recomputes it when its inputs, the memory or the time
+        # change.
+        sizes = (self.nq + self.nv, memory.size)
+        self._step_entry = self.DeclareCacheEntry(
+            "estimation step", ValueProducer(
+                allocate=lambda: AbstractValue.Make(tuple(np.zeros(k) for k in sizes)),
+                calc=self._calc_step),
+            prerequisites_of_calc=tickets)
         if config.output == "held":
             self.DeclareStateOutputPort("estimated_state", self._state_index)
         else:
-            tickets = {self.input_port_ticket(port.get_index()) for port in (
-                self.joint_port, self.orientation_port, self.gyro_port, self.references_port,
-                self.foot_wrenches_port)}
-            tickets |= {self.discrete_state_ticket(self._memory_index), self.time_ticket()}
             self.DeclareVectorOutputPort("estimated_state", self.nq + self.nv,
                                          self._calc_output, prerequisites_of_calc=tickets)
         self.DeclarePeriodicDiscreteUpdateEvent(config.update_period, 0.0, self._update)
@@ -275,17 +281,18 @@ class StateEstimator(LeafSystem):
         contact = stance_flags(self, context, self._contact)
         return joints, quaternion, gyro, contact
 
-    def _evaluate(self, context):
-        """(estimate, new memory) from the context's inputs and memory, memoised per tick."""
-        t = context.get_time()
+    def _calc_step(self, context, value):
+        """The estimation step of `context`'s tick into the cache entry's arrays."""
         joints, quaternion, gyro, contact = self._inputs(context)
-        memory = context.get_discrete_state(self._memory_index).value()
-        key = (t, joints.tobytes(), quaternion.tobytes(), gyro.tobytes(), contact.tobytes(),
-               memory.tobytes())
-        if key != self._memo_key:
-            self._memo = self.step(t, joints, quaternion, gyro, contact, memory)
-            self._memo_key = key
-        return self._memo
+        result = self.step(context.get_time(), joints, quaternion, gyro, contact,
+                           context.get_discrete_state(self._memory_index).value())
+        for kept, computed in zip(value.get_mutable_value(), result):
+            kept[:] = computed
+
+    def _evaluate(self, context):
+        """(estimate, new memory) from the context's inputs and memory: the Context's cached
+        estimation step (arrays of its cache; copy to keep)."""
+        return self._step_entry.EvalAbstract(context).get_value()
 
     def _calc_output(self, context, output):
         output.SetFromVector(self._evaluate(context)[0])

@@ -69,6 +69,11 @@ class Imu(LeafSystem):
         body_spatial_velocities: plant.get_body_spatial_velocities_output_port() (abstract).
         body_spatial_accelerations: plant.get_body_spatial_accelerations_output_port()
             (abstract).
+        state, generalized_acceleration: only on the plant's floating base body, which may
+            connect plant.get_state_output_port() and
+            plant.get_generalized_acceleration_output_port() here instead of the two per-body
+            ports above (`connect_imu` does): the base's spatial velocity and acceleration are
+            its entries of v and vdot, the same numbers, without every body's list.
     Output ports:
         orientation: quaternion of R_WS [w, x, y, z], size 4.
         angular_velocity: [rad/s] in S, size 3.
@@ -104,6 +109,16 @@ class Imu(LeafSystem):
             "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
         self._accelerations = self.DeclareAbstractInputPort(
             "body_spatial_accelerations", AbstractValue.Make([SpatialAcceleration()]))
+        # The floating base's velocity and acceleration from the plant's vectors: v and vdot
+        # start with [w_WB; v_WBo] and [alpha_WB; a_WBo] (Drake's quaternion floating joint).
+        self._floating = (body.is_floating_base_body()
+                          and body.floating_velocities_start_in_v() == 0)
+        if self._floating:
+            self._nq = plant.num_positions()
+            self._state_port = self.DeclareVectorInputPort(
+                "state", plant.num_positions() + plant.num_velocities())
+            self._vdot_port = self.DeclareVectorInputPort(
+                "generalized_acceleration", plant.num_velocities())
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(config.update_period, 0.0, self._update)
         ticket = {self.discrete_state_ticket(self._state)}
@@ -122,8 +137,13 @@ class Imu(LeafSystem):
     def _true_readings(self, context):
         """As `TrueReadings`, R_WS as a numpy (3, 3) array."""
         R_WB = self._poses.Eval(context)[self._body_index].rotation().matrix()
-        w_WB_W = self._velocities.Eval(context)[self._body_index].rotational()
-        A_WB = self._accelerations.Eval(context)[self._body_index].get_coeffs()
+        if self._floating and self._state_port.HasValue(context):
+            nq = self._nq
+            w_WB_W = self._state_port.Eval(context)[nq:nq + 3]
+            A_WB = self._vdot_port.Eval(context)[0:6]
+        else:
+            w_WB_W = self._velocities.Eval(context)[self._body_index].rotational()
+            A_WB = self._accelerations.Eval(context)[self._body_index].get_coeffs()
         a_WSo_W = A_WB[3:]
         if self._has_offset:
             # a_WSo = a_WBo + alpha x p + w x (w x p), p = p_BoSo_W.
@@ -170,3 +190,18 @@ class Imu(LeafSystem):
 
     def _calc_acceleration(self, context, output):
         output.SetFromVector(context.get_discrete_state(self._state).value()[7:10])
+
+
+def connect_imu(builder, plant, imu: Imu) -> None:
+    """Connects `imu`'s inputs to `plant`: on the floating base the state and generalized
+    acceleration vectors, on another body the per-body velocity and acceleration ports."""
+    builder.Connect(plant.get_body_poses_output_port(), imu.GetInputPort("body_poses"))
+    if imu.HasInputPort("state"):
+        builder.Connect(plant.get_state_output_port(), imu.GetInputPort("state"))
+        builder.Connect(plant.get_generalized_acceleration_output_port(),
+                        imu.GetInputPort("generalized_acceleration"))
+    else:
+        builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                        imu.GetInputPort("body_spatial_velocities"))
+        builder.Connect(plant.get_body_spatial_accelerations_output_port(),
+                        imu.GetInputPort("body_spatial_accelerations"))

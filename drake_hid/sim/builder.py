@@ -37,7 +37,7 @@ from drake_hid.robot.model import robot_description
 from drake_hid.robot.quantities import RobotQuantities
 from drake_hid.robot.stance import place_on_slope, set_stance
 from drake_hid.sensors import (
-    ForceTorqueSensor, Imu, JointSensors, LoadCell, add_noise_seed)
+    ForceTorqueSensor, Imu, JointSensors, LoadCell, add_noise_seed, connect_imu)
 from drake_hid.sensors.ekf_estimator import InvariantEkfEstimator
 from drake_hid.sensors.estimator import StateEstimator
 from drake_hid.sim.contact_forces import FootContactForces
@@ -282,11 +282,7 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector, descr
     imu = builder.AddNamedSystem("imu", Imu(plant, description.imu,
                                             config=noise_config(config.imu, seed)))
     systems["imu"] = imu
-    builder.Connect(plant.get_body_poses_output_port(), imu.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                    imu.GetInputPort("body_spatial_velocities"))
-    builder.Connect(plant.get_body_spatial_accelerations_output_port(),
-                    imu.GetInputPort("body_spatial_accelerations"))
+    connect_imu(builder, plant, imu)
     for port in ("orientation", "angular_velocity", "linear_acceleration"):
         loggers[f"imu_{port}"] = LogVectorOutput(imu.GetOutputPort(port), builder,
                                                  config.imu.update_period)
