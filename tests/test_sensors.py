@@ -11,10 +11,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
+from drake_hid.errors import ModelError
 from drake_hid.robot.model import add_robot, set_standing_pose
 from drake_hid.sensors import (
     ForceTorqueSensor, ForceTorqueSensorConfig, Imu, ImuConfig, JointSensors,
     JointSensorsConfig, LoadCell, LoadCellConfig, connect_imu)
+from drake_hid.sensors._common import NoiseStream
 
 FT_JOINTS = ("l_ft_sensor_joint", "r_ft_sensor_joint")
 PLATES = ("l_sole_plate", "r_sole_plate")
@@ -178,6 +180,17 @@ def test_imu_on_the_floating_base_reads_the_same_from_the_plant_vectors():
     assert not Imu(plant, "torso").HasInputPort("state")
 
 
+def test_imu_with_half_of_the_base_vectors_connected_is_refused():
+    """The base's state connected without its generalized acceleration: a ModelError naming
+    both ports, not a silent mix of the two wirings."""
+    def state_only(builder, plant, imu):
+        builder.Connect(plant.get_body_poses_output_port(), imu.GetInputPort("body_poses"))
+        builder.Connect(plant.get_state_output_port(), imu.GetInputPort("state"))
+
+    with pytest.raises(ModelError, match="'state'.*'generalized_acceleration'"):
+        build_standing(NOISE, "pelvis", state_only)[4].Initialize()
+
+
 def run_joint_sensors(config, steps=50):
     sensors = JointSensors(2, config)
     context = sensors.CreateDefaultContext()
@@ -283,8 +296,6 @@ def test_noise_stream_draws_the_generators_sequence():
     """`NoiseStream.take` draws ahead in blocks: the numbers it gives, over calls of any size
     (across the blocks' ends too), are those the Generator gives one call at a time, bitwise;
     after `forget` and a new state it gives that state's sequence."""
-    from drake_hid.sensors._common import NoiseStream
-
     sizes = [9, 6, 14, 1030, 3, 14] * 40
     stream = NoiseStream(np.random.default_rng(7))
     reference = np.random.default_rng(7)

@@ -49,9 +49,9 @@ class NoiseStream:
 
     A Generator's standard normals come one after the other from its bit stream, whatever the
     sizes asked for, so `take(n)` gives what `generator.standard_normal(n)` would have given
-    at that point of the sequence: one draw of `BLOCK` every few hundred ticks instead of a
-    call to the Generator every tick. (Deep-copied with the Context, as the Generator alone
-    was.)
+    at that point of the sequence: one call to the Generator every `BLOCK / n` ticks (73 for
+    14 joints, 114 for the IMU's 9 numbers) instead of every tick. The Generator itself is then
+    up to a block ahead of what was taken. (Deep-copied with the Context.)
     """
 
     BLOCK = 1024
@@ -86,10 +86,10 @@ class SeededNoise:
     Declares the Generator (in a `NoiseStream`) as abstract state of `system`, so each Context
     draws from its own, and a `noise_seed` input port (one number). The sensors call `reset` in
     their initialization event, so one simulation draws the same sequence whatever ran before
-    in that Context. Unless `add_noise_seed` connected the port, the sequence is the one of `seed`. When
-    it did, the port carries the source's uniform draw: in a default Context that is the
-    source's default draw and the sequence is still the one of `seed` (so `seed` alone fixes a
-    scenario's noise); after `diagram.SetRandomContext(context, generator)` it is a new draw,
+    in that Context. Unless `add_noise_seed` connected the port, the sequence is the one of
+    `seed`. When it did, the port carries the source's uniform draw: in a default Context that
+    is the source's default draw and the sequence is still the one of `seed` (so `seed` alone
+    fixes a scenario's noise); after `diagram.SetRandomContext(context, generator)` it is a new draw,
     and the sequence is the one of (`seed`, the draw). (A Python LeafSystem cannot override
     `SetRandomState`, hence the source.)
 
@@ -116,10 +116,6 @@ class SeededNoise:
         """The `NoiseStream` of `context` (the system's own Context)."""
         return context.get_abstract_state(self.index).get_value()
 
-    def generator(self, context) -> np.random.Generator:
-        """The Generator of `context` (the system's own Context)."""
-        return self.stream(context).generator
-
     def reset(self, context) -> None:
         state = self._seeded_state
         if self._default_draw is not None:
@@ -133,7 +129,8 @@ class SeededNoise:
 
     def normal(self, context, std, size) -> np.ndarray:
         """`size` normal draws of standard deviation `std` (a number or `size` of them): the
-        Generator's next standard normals times `std`."""
+        stream's next standard normals times `std`."""
+        # `stream` inlined: every sensor calls this every tick.
         return context.get_abstract_state(self.index).get_value().take(size) * std
 
 

@@ -393,9 +393,9 @@ class InvariantEkfEstimator(LeafSystem):
     The filter's mean and covariance and which feet stood are discrete state; the periodic
     update advances them with the step the direct output computes (a cache entry of the
     Context, on the inputs, the state and the time), so a copied or reset Context carries the
-    filter with it. The IMU is
-    taken at the pelvis origin with the pelvis's axes (as `drake_hid.sim.builder` mounts it). With
-    no foot in stance the filter runs on the IMU alone.
+    filter with it. The IMU is taken at the pelvis origin with the pelvis's axes (as
+    `drake_hid.sim.builder` mounts it). With no foot in stance the filter runs on the IMU
+    alone.
 
     Args:
         plant: A finalized MultibodyPlant of the robot (the controller's copy will do); the
@@ -500,7 +500,8 @@ class InvariantEkfEstimator(LeafSystem):
             self.DeclareStateOutputPort("estimated_state", self._state_index)
         else:
             self.DeclareVectorOutputPort("estimated_state", self.nq + self.nv,
-                                         self._calc_output, prerequisites_of_calc=tickets)
+                                         self._calc_output,
+                                         prerequisites_of_calc={self._step_entry.ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(config.update_period, 0.0, self._update)
 
     def covariance(self, context) -> np.ndarray:

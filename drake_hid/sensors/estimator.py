@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
+from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem, ValueProducer
 
 from drake_hid.errors import ScenarioError, SignalError
@@ -271,7 +271,8 @@ class StateEstimator(LeafSystem):
             self.DeclareStateOutputPort("estimated_state", self._state_index)
         else:
             self.DeclareVectorOutputPort("estimated_state", self.nq + self.nv,
-                                         self._calc_output, prerequisites_of_calc=tickets)
+                                         self._calc_output,
+                                         prerequisites_of_calc={self._step_entry.ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(config.update_period, 0.0, self._update)
 
     def _inputs(self, context):

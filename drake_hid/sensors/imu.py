@@ -12,6 +12,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialAcceleration, SpatialVelocity
 from pydrake.systems.framework import LeafSystem
 
+from drake_hid.errors import ModelError
 from drake_hid.sensors._common import (
     SeededNoise, as_vector, check_finite, check_nonnegative, check_period)
 
@@ -70,10 +71,11 @@ class Imu(LeafSystem):
         body_spatial_accelerations: plant.get_body_spatial_accelerations_output_port()
             (abstract).
         state, generalized_acceleration: only on the plant's floating base body, which may
-            connect plant.get_state_output_port() and
+            connect both plant.get_state_output_port() and
             plant.get_generalized_acceleration_output_port() here instead of the two per-body
             ports above (`connect_imu` does): the base's spatial velocity and acceleration are
-            its entries of v and vdot, the same numbers, without every body's list.
+            its entries of v and vdot, the same numbers, without every body's list. Connecting
+            one of the two alone is an error.
     Output ports:
         orientation: quaternion of R_WS [w, x, y, z], size 4.
         angular_velocity: [rad/s] in S, size 3.
@@ -140,6 +142,11 @@ class Imu(LeafSystem):
         if self._floating and self._state_port.HasValue(context):
             nq = self._nq
             w_WB_W = self._state_port.Eval(context)[nq:nq + 3]
+            if not self._vdot_port.HasValue(context):
+                raise ModelError("Imu: its 'state' input is connected but not "
+                                 "'generalized_acceleration'; connect both (connect_imu) or "
+                                 "neither (then 'body_spatial_velocities' and "
+                                 "'body_spatial_accelerations')")
             A_WB = self._vdot_port.Eval(context)[0:6]
         else:
             w_WB_W = self._velocities.Eval(context)[self._body_index].rotational()
