@@ -163,9 +163,10 @@ def imu_readings_in_motion(connect, imu_body="pelvis"):
 
 def test_imu_on_the_floating_base_reads_the_same_from_the_plant_vectors():
     """On the floating base, `connect_imu` wires the plant's state and generalized acceleration
-    instead of the per-body velocity and acceleration lists: the readings are bitwise those of
-    the per-body ports, with the base moving. On another body (the welded torso) the IMU has
-    no such ports and `connect_imu` wires the per-body ones."""
+    instead of the per-body pose, velocity and acceleration lists: the readings (the
+    orientation from the state's quaternion among them) are bitwise those of the per-body
+    ports, with the base moving. On another body (the welded torso) the IMU has no such ports
+    and `connect_imu` wires the per-body ones."""
     per_body = imu_readings_in_motion(None)
     vectors = imu_readings_in_motion(connect_imu)
     assert np.ptp(per_body[:, 4:7], axis=0).min() > 0.01  # the gyro saw the base turn

@@ -58,6 +58,22 @@ def _small_rotation(rotation_vector: np.ndarray) -> np.ndarray:
                      [t * x * z - s * y, t * y * z + s * x, c + t * z * z]])
 
 
+def _quaternion_rotation(w, x, y, z) -> np.ndarray:
+    """R (3, 3) of the quaternion [w, x, y, z] (any norm) as Drake's `RotationMatrix` makes it
+    for the floating base's pose: 2 / |q|^2 with |q|^2 summed as (x^2 + z^2) + (y^2 + w^2),
+    Eigen's pairwise order, so that R is bitwise the plant's body pose (tests/test_sensors.py
+    holds it so with the base moving)."""
+    w, x, y, z = float(w), float(x), float(y), float(z)
+    two = 2.0 / ((x * x + z * z) + (y * y + w * w))
+    sx, sy, sz = two * x, two * y, two * z
+    swx, swy, swz = sx * w, sy * w, sz * w
+    sxx, sxy, sxz = sx * x, sy * x, sz * x
+    syy, syz, szz = sy * y, sz * y, sz * z
+    return np.array([[1.0 - syy - szz, sxy - swz, sxz + swy],
+                     [sxy + swz, 1.0 - sxx - szz, syz - swx],
+                     [sxz - swy, syz + swx, 1.0 - sxx - syy]])
+
+
 class Imu(LeafSystem):
     """IMU on body B at pose X_BS.
 
@@ -72,10 +88,10 @@ class Imu(LeafSystem):
             (abstract).
         state, generalized_acceleration: only on the plant's floating base body, which may
             connect both plant.get_state_output_port() and
-            plant.get_generalized_acceleration_output_port() here instead of the two per-body
-            ports above (`connect_imu` does): the base's spatial velocity and acceleration are
-            its entries of v and vdot, the same numbers, without every body's list. Connecting
-            one of the two alone is an error.
+            plant.get_generalized_acceleration_output_port() here instead of the three per-body
+            ports above (`connect_imu` does): the base's orientation, spatial velocity and
+            acceleration are its entries of q, v and vdot, the same numbers, without every
+            body's list. Connecting one of the two alone is an error.
     Output ports:
         orientation: quaternion of R_WS [w, x, y, z], size 4.
         angular_velocity: [rad/s] in S, size 3.
@@ -111,9 +127,11 @@ class Imu(LeafSystem):
             "body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
         self._accelerations = self.DeclareAbstractInputPort(
             "body_spatial_accelerations", AbstractValue.Make([SpatialAcceleration()]))
-        # The floating base's velocity and acceleration from the plant's vectors: v and vdot
-        # start with [w_WB; v_WBo] and [alpha_WB; a_WBo] (Drake's quaternion floating joint).
+        # The floating base's pose, velocity and acceleration from the plant's vectors: q, v and
+        # vdot start with its quaternion [w, x, y, z], [w_WB; v_WBo] and [alpha_WB; a_WBo]
+        # (Drake's quaternion floating joint).
         self._floating = (body.is_floating_base_body()
+                          and body.floating_positions_start() == 0
                           and body.floating_velocities_start_in_v() == 0)
         if self._floating:
             self._nq = plant.num_positions()
@@ -138,10 +156,11 @@ class Imu(LeafSystem):
 
     def _true_readings(self, context):
         """As `TrueReadings`, R_WS as a numpy (3, 3) array."""
-        R_WB = self._poses.Eval(context)[self._body_index].rotation().matrix()
         if self._floating and self._state_port.HasValue(context):
             nq = self._nq
-            w_WB_W = self._state_port.Eval(context)[nq:nq + 3]
+            x = self._state_port.Eval(context)
+            R_WB = _quaternion_rotation(x[0], x[1], x[2], x[3])
+            w_WB_W = x[nq:nq + 3]
             if not self._vdot_port.HasValue(context):
                 raise ModelError("Imu: its 'state' input is connected but not "
                                  "'generalized_acceleration'; connect both (connect_imu) or "
@@ -149,6 +168,7 @@ class Imu(LeafSystem):
                                  "'body_spatial_accelerations')")
             A_WB = self._vdot_port.Eval(context)[0:6]
         else:
+            R_WB = self._poses.Eval(context)[self._body_index].rotation().matrix()
             w_WB_W = self._velocities.Eval(context)[self._body_index].rotational()
             A_WB = self._accelerations.Eval(context)[self._body_index].get_coeffs()
         a_WSo_W = A_WB[3:]
@@ -201,13 +221,14 @@ class Imu(LeafSystem):
 
 def connect_imu(builder, plant, imu: Imu) -> None:
     """Connects `imu`'s inputs to `plant`: on the floating base the state and generalized
-    acceleration vectors, on another body the per-body velocity and acceleration ports."""
-    builder.Connect(plant.get_body_poses_output_port(), imu.GetInputPort("body_poses"))
+    acceleration vectors, on another body the per-body pose, velocity and acceleration
+    ports."""
     if imu.HasInputPort("state"):
         builder.Connect(plant.get_state_output_port(), imu.GetInputPort("state"))
         builder.Connect(plant.get_generalized_acceleration_output_port(),
                         imu.GetInputPort("generalized_acceleration"))
     else:
+        builder.Connect(plant.get_body_poses_output_port(), imu.GetInputPort("body_poses"))
         builder.Connect(plant.get_body_spatial_velocities_output_port(),
                         imu.GetInputPort("body_spatial_velocities"))
         builder.Connect(plant.get_body_spatial_accelerations_output_port(),
