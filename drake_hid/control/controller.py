@@ -243,8 +243,9 @@ class BalanceControllerSystem(LeafSystem):
         self.references_port = self.DeclareVectorInputPort("references", reference_size)
         # The tick's working copies of the held torques and the failed-tick count: loaded before
         # `compute` from the update's discrete state (Drake's copy of the Context's: its
-        # actuation and failed-tick entries) and zeroed by the initialization event. Attributes so that `compute`
-        # also runs outside a Context (tests, benchmarks); none is read before it is loaded.
+        # actuation and failed-tick entries) and zeroed by the initialization event. Attributes
+        # so that `compute` also runs outside a Context (tests, benchmarks); none is read
+        # before it is loaded.
         self._torques = np.zeros(num_actuators)
         self._failures = 0
         self._tick_time = 0.0

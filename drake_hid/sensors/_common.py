@@ -89,8 +89,8 @@ class SeededNoise:
     in that Context. Unless `add_noise_seed` connected the port, the sequence is the one of
     `seed`. When it did, the port carries the source's uniform draw: in a default Context that
     is the source's default draw and the sequence is still the one of `seed` (so `seed` alone
-    fixes a scenario's noise); after `diagram.SetRandomContext(context, generator)` it is a new draw,
-    and the sequence is the one of (`seed`, the draw). (A Python LeafSystem cannot override
+    fixes a scenario's noise); after `diagram.SetRandomContext(context, generator)` it is a new
+    draw, and the sequence is the one of (`seed`, the draw). (A Python LeafSystem cannot override
     `SetRandomState`, hence the source.)
 
     The draws advance the Context's stream in place: a discrete update may not write

@@ -31,12 +31,11 @@ the soles' positions in the pelvis frame from the joint encoders.
 import math
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import EventStatus, LeafSystem, ValueProducer
+from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_hid.compiled import kernel
 from drake_hid.errors import SignalError
-from drake_hid.sensors.estimator import EstimatorConfig, stance_flags
+from drake_hid.sensors.estimator import EstimatorConfig, declare_step_cache, stance_flags
 
 # Positions in the mean vector: R_WB row-major (9), v (3), p (3), then the soles (3 each), the
 # gyro bias (3), the accelerometer bias (3).
@@ -487,15 +486,9 @@ class InvariantEkfEstimator(LeafSystem):
         tickets |= {self.discrete_state_ticket(index) for index in (
             self._mean_index, self._covariance_index, self._flags_index)}
         tickets.add(self.time_ticket())
-        # The tick's filter step, a cache entry of the Context: the direct output and the update
-        # both read it, and Drake recomputes it when its inputs, the filter's state or the time
-        # change.
-        sizes = (self.nq + self.nv, mean.size, ne * ne, flags.size)
-        self._step_entry = self.DeclareCacheEntry(
-            "filter step", ValueProducer(
-                allocate=lambda: AbstractValue.Make(tuple(np.zeros(k) for k in sizes)),
-                calc=self._calc_step),
-            prerequisites_of_calc=tickets)
+        self._step_entry = declare_step_cache(
+            self, "filter step", (self.nq + self.nv, mean.size, ne * ne, flags.size),
+            self._step_of, tickets)
         if config.output == "held":
             self.DeclareStateOutputPort("estimated_state", self._state_index)
         else:
@@ -516,18 +509,16 @@ class InvariantEkfEstimator(LeafSystem):
         (3 K), gyro bias (3), accelerometer bias (3)."""
         return context.get_discrete_state(self._mean_index).value()
 
-    def _calc_step(self, context, value):
-        """The filter step of `context`'s tick into the cache entry's arrays."""
+    def _step_of(self, context):
+        """`step` on `context`'s inputs, filter state and time."""
         state = context.get_discrete_state()
-        result = self.step(context.get_time(), self.joint_port.Eval(context),
-                           self.orientation_port.Eval(context), self.gyro_port.Eval(context),
-                           self.accelerometer_port.Eval(context),
-                           stance_flags(self, context, self._contact),
-                           state.get_value(self._mean_index),
-                           state.get_value(self._covariance_index),
-                           state.get_value(self._flags_index))
-        for kept, computed in zip(value.get_mutable_value(), result):
-            kept[:] = computed
+        return self.step(context.get_time(), self.joint_port.Eval(context),
+                         self.orientation_port.Eval(context), self.gyro_port.Eval(context),
+                         self.accelerometer_port.Eval(context),
+                         stance_flags(self, context, self._contact),
+                         state.get_value(self._mean_index),
+                         state.get_value(self._covariance_index),
+                         state.get_value(self._flags_index))
 
     def _evaluate(self, context):
         """(estimate, mean, covariance (flat), flags) after this tick: the Context's cached

@@ -159,6 +159,20 @@ class EstimatorConfig:
                                 f"{self.gyro_bias_calibration_s}")
 
 
+def declare_step_cache(system, description, sizes, step, tickets):
+    """Declares on `system` the tick's estimation step as a cache entry of the Context: arrays
+    of `sizes` that `step(context)` (a tuple of arrays the system may reuse) is copied into,
+    recomputed by Drake when one of `tickets` changes. The direct output and the update both
+    read it (`entry.EvalAbstract(context).get_value()`, arrays of the cache: copy to keep)."""
+    def calc(context, value):
+        for kept, computed in zip(value.get_mutable_value(), step(context)):
+            kept[:] = computed
+
+    return system.DeclareCacheEntry(description, ValueProducer(
+        allocate=lambda: AbstractValue.Make(tuple(np.zeros(k) for k in sizes)), calc=calc),
+        prerequisites_of_calc=tickets)
+
+
 def stance_flags(estimator, context, contact):
     """Fills `contact` (one entry per foot) with 1 for the feet that stand, 0 otherwise; returns
     it.
@@ -258,15 +272,9 @@ class StateEstimator(LeafSystem):
             self.joint_port, self.orientation_port, self.gyro_port, self.references_port,
             self.foot_wrenches_port)}
         tickets |= {self.discrete_state_ticket(self._memory_index), self.time_ticket()}
-        # The tick's estimation step, a cache entry of the Context: the direct output and the
-        # update both read it, and Drake recomputes it when its inputs, the memory or the time
-        # change.
-        sizes = (self.nq + self.nv, memory.size)
-        self._step_entry = self.DeclareCacheEntry(
-            "estimation step", ValueProducer(
-                allocate=lambda: AbstractValue.Make(tuple(np.zeros(k) for k in sizes)),
-                calc=self._calc_step),
-            prerequisites_of_calc=tickets)
+        self._step_entry = declare_step_cache(self, "estimation step",
+                                              (self.nq + self.nv, memory.size),
+                                              self._step_of, tickets)
         if config.output == "held":
             self.DeclareStateOutputPort("estimated_state", self._state_index)
         else:
@@ -282,13 +290,11 @@ class StateEstimator(LeafSystem):
         contact = stance_flags(self, context, self._contact)
         return joints, quaternion, gyro, contact
 
-    def _calc_step(self, context, value):
-        """The estimation step of `context`'s tick into the cache entry's arrays."""
+    def _step_of(self, context):
+        """`step` on `context`'s inputs, memory and time."""
         joints, quaternion, gyro, contact = self._inputs(context)
-        result = self.step(context.get_time(), joints, quaternion, gyro, contact,
-                           context.get_discrete_state(self._memory_index).value())
-        for kept, computed in zip(value.get_mutable_value(), result):
-            kept[:] = computed
+        return self.step(context.get_time(), joints, quaternion, gyro, contact,
+                         context.get_discrete_state(self._memory_index).value())
 
     def _evaluate(self, context):
         """(estimate, new memory) from the context's inputs and memory: the Context's cached
