@@ -11,14 +11,23 @@ of a process would spend about 0.1 s on it. `load_cached_kernels` loads the kern
 signatures ahead of that (`build_diagram` calls it), so that the first tick runs at nearly the
 speed of the rest.
 
+Code generated at run time by other means (the capture planner's planar model, which sympy
+differentiates and prints as Python in about 2.5 s) is cached beside numba's by
+`generated_sources`: a later process reads the printed source instead of deriving it again.
+
 Numba's performance hints about non-contiguous operands are silenced for the project's own
 modules: the kernels' products on sliced and transposed blocks (an active set's rows, an
 inherited-row stack) are of a few dozen entries, and the hint would otherwise be the first
 thing a new user's first run prints, while the kernels compile.
 """
 
+import hashlib
+import json
 import os
+import pathlib
+import stat
 import sys
+import tempfile
 import types
 import warnings
 
@@ -152,3 +161,73 @@ def _named_kernels(code, namespace, known, own) -> set:
         if isinstance(constant, types.CodeType):
             found |= _named_kernels(constant, namespace, known, own)
     return found
+
+
+# The largest generated-source cache file read [bytes]; the planar model's is about 0.2 MB.
+GENERATED_SOURCE_MAX_BYTES = 8 << 20
+
+
+def generated_source_directory() -> pathlib.Path | None:
+    """Where `generated_sources` keeps its files: DRAKE_HID_CACHE_DIR if set (empty: no cache),
+    else `drake_hid` in XDG_CACHE_HOME or ~/.cache."""
+    configured = os.environ.get("DRAKE_HID_CACHE_DIR")
+    if configured is not None:
+        return pathlib.Path(configured) if configured else None
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return pathlib.Path(base) / "drake_hid"
+
+
+def generated_sources(name: str, key_parts, generate) -> dict:
+    """The dict of strings `generate()` returns, read from the cache file of `name` where that
+    was written for the same `key_parts` (JSON-serialisable: what the generated text depends
+    on, e.g. the generator's own source and its inputs), else generated and written there.
+
+    The file is read only if it is a regular file of this user that no one else may write,
+    at most `GENERATED_SOURCE_MAX_BYTES`, holding this key and only strings; anything else is
+    generated again and replaces it. Where the directory cannot be made or written, the
+    sources are generated in every process instead."""
+    key = hashlib.sha256(json.dumps(key_parts, sort_keys=True).encode()).hexdigest()
+    directory = generated_source_directory()
+    path = None if directory is None else directory / f"{name}-{key[:32]}.json"
+    if path is not None:
+        sources = _read_generated(path, key)
+        if sources is not None:
+            return sources
+    sources = generate()
+    if path is not None:
+        _write_generated(path, key, sources)
+    return sources
+
+
+def _read_generated(path, key):
+    try:
+        with open(path, "rb") as file:
+            info = os.fstat(file.fileno())
+            if (not stat.S_ISREG(info.st_mode) or info.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
+                    or (hasattr(os, "getuid") and info.st_uid != os.getuid())
+                    or info.st_size > GENERATED_SOURCE_MAX_BYTES):
+                return None
+            data = json.loads(file.read(GENERATED_SOURCE_MAX_BYTES + 1))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or data.get("key") != key:
+        return None
+    sources = data.get("sources")
+    if not isinstance(sources, dict) or not all(
+            isinstance(k, str) and isinstance(v, str) for k, v in sources.items()):
+        return None
+    return sources
+
+
+def _write_generated(path, key, sources):
+    try:
+        path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile("w", dir=path.parent, prefix=path.stem,
+                                         suffix=".tmp", delete=False) as file:
+            json.dump({"key": key, "sources": sources}, file)
+        os.replace(file.name, path)
+    except OSError:
+        try:
+            os.unlink(file.name)
+        except (NameError, OSError):
+            pass

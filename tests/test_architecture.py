@@ -17,8 +17,6 @@ LAYERS = ["errors", "compiled", "yaml_safety", "validation", "geometry", "hqp", 
 DEFERRED = {
     # `drake-hid --help` and the argument errors answer before pydrake is imported.
     "drake_hid.cli": None,
-    # The planar model's symbolic dynamics import sympy: only when a capture planner is built.
-    "drake_hid.control.capture": {"drake_hid.robot"},
 }
 
 

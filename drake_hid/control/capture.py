@@ -37,6 +37,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from drake_hid.control.controller import Hierarchical
 from drake_hid.errors import ScenarioError, SignalError
 from drake_hid.robot import model as hid_model
+from drake_hid.robot import planar
 from drake_hid.tasks import (CenterOfPressure, Friction, JointAccelerationLimits,
                              TorqueLimits)
 from drake_hid.tasks.center_of_pressure import support_rectangle
@@ -388,9 +389,6 @@ class CapturePlanner(LeafSystem):
 
     def __init__(self, plant, config, hierarchy, layout, initial_state):
         super().__init__()
-        # The planar model's symbolic dynamics import sympy (0.4 s): only when a planner is built.
-        from drake_hid.robot import planar
-
         self.config, self.layout, self.plant = config, layout, plant
         self.context = plant.CreateDefaultContext()
         self.model = planar.default_model()

@@ -19,9 +19,13 @@ ankle links, feet and sole plates (fixed to the ground).
 
 import dataclasses
 import functools
+import importlib.metadata
+import inspect
+import math
+import pathlib
 
 import numpy as np
-import sympy as sp
+from drake_hid import compiled
 from drake_hid.robot import model as hid_model
 from pydrake.multibody.plant import MultibodyPlant
 
@@ -144,7 +148,7 @@ def read_params(plant, push_point_torso=PUSH_POINT_TORSO):
 
 
 def _rotate(pitch, p):
-    """p = (x, z) rotated by `pitch` about +y (x' = c x + s z, z' = -s x + c z)."""
+    import sympy as sp
     c, s = sp.cos(pitch), sp.sin(pitch)
     return sp.Matrix([c * p[0] + s * p[1], -s * p[0] + c * p[1]])
 
@@ -154,77 +158,138 @@ def _moment_y(r, f):
     return r[1] * f[0] - r[0] * f[1]
 
 
+# The model's functions: name -> (the module lambdify prints for, as in sympy's `modules`).
+_FUNCTIONS = {"outputs": "numpy", "jacobian": "numpy", "kin": "math", "hip": "numpy"}
+
+
+def _generate_sources(params) -> dict:
+    """The Python source of each of the model's functions (`_FUNCTIONS`), as sympy's lambdify
+    prints them from the symbolic model, and the Jacobian's shape ("jacobian_shape": "rows,
+    columns")."""
+    import sympy as sp
+    P = params
+    q, v, a = (sp.Matrix(sp.symbols(f"{s}0:3")) for s in "qva")
+    f_push_x = sp.Symbol("f_push_x")
+    # pitch of each link = foot pitch (0) minus the axis-signed angles of the joints below
+    sign = [-float(s) for s in P.axis_y]
+    pitch, rate, accel = {}, {}, {}
+    for i, name in enumerate(LINKS):
+        pitch[name] = sum(sign[j] * q[j] for j in range(i + 1))
+        rate[name] = sum(sign[j] * v[j] for j in range(i + 1))
+        accel[name] = sum(sign[j] * a[j] for j in range(i + 1))
+    ankle = sp.Matrix([0, P.h_ankle])
+    knee = ankle + P.l_shank * sp.Matrix([sp.sin(pitch["shank"]), sp.cos(pitch["shank"])])
+    hip = knee + P.l_thigh * sp.Matrix([sp.sin(pitch["thigh"]), sp.cos(pitch["thigh"])])
+    origin = {"shank": knee, "thigh": hip, "upper": hip}
+    com = {n: origin[n] + _rotate(pitch[n], P.links[n][1]) for n in LINKS}
+    foot_com = ankle + sp.Matrix(P.links["foot"][1])
+    push = hip + _rotate(pitch["upper"], P.push_point)
+
+    def velocity(p):
+        return p.jacobian(q) * v
+
+    def acceleration(p):
+        jac = p.jacobian(q)
+        jac_dot = sum((jac.diff(q[i]) * v[i] for i in range(3)), sp.zeros(*jac.shape))
+        return jac * a + jac_dot * v
+
+    acc = {n: acceleration(com[n]) for n in LINKS}
+    g = sp.Matrix([0, -P.gravity])
+    f_push = sp.Matrix([f_push_x, 0])
+
+    def moment(names, point):
+        """Moment about +y at `point` the rest of the robot must apply to links `names`."""
+        total = -_moment_y(push - point, f_push) if "upper" in names else 0
+        for n in names:
+            m, _, inertia = P.links[n]
+            r = com[n] - point
+            total += _moment_y(r, m * acc[n]) + inertia * accel[n] - _moment_y(r, m * g)
+        return total
+
+    # joint j's parent is the link above it: moment on the parent = -tau_j * axis_y_j
+    joint_point = (ankle, knee, hip)
+    tau = [-moment(LINKS[j:], joint_point[j]) / float(P.axis_y[j])
+           + float(P.reflected_inertia[j]) * a[j] for j in range(3)]
+    m_moving = sum(P.links[n][0] for n in LINKS)
+    force = sum((P.links[n][0] * acc[n] for n in LINKS), sp.zeros(2, 1)) \
+        - (m_moving + P.links["foot"][0]) * g - f_push
+    moment_o = moment(LINKS, sp.zeros(2, 1)) - _moment_y(foot_com, P.links["foot"][0] * g)
+    outputs = sp.Matrix(tau + [force[0], force[1], moment_o])
+    c = (sum((P.links[n][0] * com[n] for n in LINKS), sp.zeros(2, 1))
+         + P.links["foot"][0] * foot_com) / P.mass
+    c_dot = sum((P.links[n][0] * velocity(com[n]) for n in LINKS), sp.zeros(2, 1)) / P.mass
+    momentum = sum(_moment_y(com[n] - c, P.links[n][0] * velocity(com[n]))
+                   + P.links[n][2] * rate[n] for n in LINKS)
+    z = list(q) + list(v) + list(a) + [f_push_x]
+    kin = sp.Matrix(list(c) + list(c_dot) + [momentum])
+    hip_kin = sp.Matrix(list(hip) + list(velocity(hip)) + list(acceleration(hip)))
+    # Flat lists of entries, so that each argument may also be a row of many knots' values
+    # (`outputs_batch`); constant entries come back as scalars.
+    jacobian = outputs.jacobian(sp.Matrix(z))
+    functions = {"outputs": ([z], list(outputs)), "jacobian": ([z], list(jacobian)),
+                 "kin": ([z[:6]], list(kin)), "hip": ([z[:9]], hip_kin)}
+    sources = {name: inspect.getsource(sp.lambdify(*functions[name], _FUNCTIONS[name], cse=True))
+               for name in _FUNCTIONS}
+    sources["jacobian_shape"] = "%d,%d" % jacobian.shape
+    return sources
+
+
+@functools.cache
+def _namespace(module: str) -> dict:
+    """The names lambdify's printed code for `module` calls ("numpy" or "math")."""
+    namespace = {}
+    exec(f"from {module} import *", namespace)
+    namespace[module] = np if module == "numpy" else math
+    return namespace
+
+
+def _function(source: str, module: str):
+    """The function lambdify printed as `source`, defined in `module`'s names."""
+    namespace = dict(_namespace(module))
+    exec(compile(source, f"<drake_hid.robot.planar generated, {module}>", "exec"), namespace)
+    return namespace["_lambdifygenerated"]
+
+
+def _params_key(params) -> list:
+    """What the generated sources depend on: this module's source, sympy's version and the
+    parameters (floats exactly, as JSON writes them)."""
+    values = {}
+    for field in dataclasses.fields(params):
+        value = getattr(params, field.name)
+        values[field.name] = value.tolist() if isinstance(value, np.ndarray) else value
+    return [pathlib.Path(__file__).read_text(), importlib.metadata.version("sympy"),
+            _json_ready(values)]
+
+
+def _json_ready(value):
+    """`value` with tuples made lists and numpy scalars floats (JSON's types)."""
+    if isinstance(value, dict):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return value
+
+
 class PlanarModel:
-    """Inverse dynamics and kinematics of the merged planar model (sympy, lambdified once)."""
+    """Inverse dynamics and kinematics of the merged planar model.
+
+    sympy derives them and prints them as Python (lambdify, about 2.5 s); the printed source is
+    cached on disk (`drake_hid.compiled.generated_sources`, keyed by this module's source,
+    sympy's version and the parameters), so that a later process only compiles it."""
 
     def __init__(self, params):
         self.params = params
-        P = params
-        q, v, a = (sp.Matrix(sp.symbols(f"{s}0:3")) for s in "qva")
-        f_push_x = sp.Symbol("f_push_x")
-        # pitch of each link = foot pitch (0) minus the axis-signed angles of the joints below
-        sign = [-float(s) for s in P.axis_y]
-        pitch, rate, accel = {}, {}, {}
-        for i, name in enumerate(LINKS):
-            pitch[name] = sum(sign[j] * q[j] for j in range(i + 1))
-            rate[name] = sum(sign[j] * v[j] for j in range(i + 1))
-            accel[name] = sum(sign[j] * a[j] for j in range(i + 1))
-        ankle = sp.Matrix([0, P.h_ankle])
-        knee = ankle + P.l_shank * sp.Matrix([sp.sin(pitch["shank"]), sp.cos(pitch["shank"])])
-        hip = knee + P.l_thigh * sp.Matrix([sp.sin(pitch["thigh"]), sp.cos(pitch["thigh"])])
-        origin = {"shank": knee, "thigh": hip, "upper": hip}
-        com = {n: origin[n] + _rotate(pitch[n], P.links[n][1]) for n in LINKS}
-        foot_com = ankle + sp.Matrix(P.links["foot"][1])
-        push = hip + _rotate(pitch["upper"], P.push_point)
-
-        def velocity(p):
-            return p.jacobian(q) * v
-
-        def acceleration(p):
-            jac = p.jacobian(q)
-            jac_dot = sum((jac.diff(q[i]) * v[i] for i in range(3)), sp.zeros(*jac.shape))
-            return jac * a + jac_dot * v
-
-        acc = {n: acceleration(com[n]) for n in LINKS}
-        g = sp.Matrix([0, -P.gravity])
-        f_push = sp.Matrix([f_push_x, 0])
-
-        def moment(names, point):
-            """Moment about +y at `point` the rest of the robot must apply to links `names`."""
-            total = -_moment_y(push - point, f_push) if "upper" in names else 0
-            for n in names:
-                m, _, inertia = P.links[n]
-                r = com[n] - point
-                total += _moment_y(r, m * acc[n]) + inertia * accel[n] - _moment_y(r, m * g)
-            return total
-
-        # joint j's parent is the link above it: moment on the parent = -tau_j * axis_y_j
-        joint_point = (ankle, knee, hip)
-        tau = [-moment(LINKS[j:], joint_point[j]) / float(P.axis_y[j])
-               + float(P.reflected_inertia[j]) * a[j] for j in range(3)]
-        m_moving = sum(P.links[n][0] for n in LINKS)
-        force = sum((P.links[n][0] * acc[n] for n in LINKS), sp.zeros(2, 1)) \
-            - (m_moving + P.links["foot"][0]) * g - f_push
-        moment_o = moment(LINKS, sp.zeros(2, 1)) - _moment_y(foot_com, P.links["foot"][0] * g)
-        outputs = sp.Matrix(tau + [force[0], force[1], moment_o])
-        c = (sum((P.links[n][0] * com[n] for n in LINKS), sp.zeros(2, 1))
-             + P.links["foot"][0] * foot_com) / P.mass
-        c_dot = sum((P.links[n][0] * velocity(com[n]) for n in LINKS), sp.zeros(2, 1)) / P.mass
-        momentum = sum(_moment_y(com[n] - c, P.links[n][0] * velocity(com[n]))
-                       + P.links[n][2] * rate[n] for n in LINKS)
-        z = list(q) + list(v) + list(a) + [f_push_x]
-        kin = sp.Matrix(list(c) + list(c_dot) + [momentum])
-        hip_kin = sp.Matrix(list(hip) + list(velocity(hip)) + list(acceleration(hip)))
-        # Flat lists of entries, so that each argument may also be a row of many knots'
-        # values (`outputs_batch`); constant entries come back as scalars.
-        jacobian = outputs.jacobian(sp.Matrix(z))
-        self._jacobian_shape = jacobian.shape
-        self._outputs = sp.lambdify([z], list(outputs), "numpy", cse=True)
-        self._jacobian = sp.lambdify([z], list(jacobian), "numpy", cse=True)
+        sources = compiled.generated_sources("planar_model", _params_key(params),
+                                             lambda: _generate_sources(params))
+        self._jacobian_shape = tuple(int(n) for n in sources["jacobian_shape"].split(","))
+        self._outputs = _function(sources["outputs"], _FUNCTIONS["outputs"])
+        self._jacobian = _function(sources["jacobian"], _FUNCTIONS["jacobian"])
         # on Python floats with the math module: the planner's references output calls it twice
         # a tick, and numpy's scalar arithmetic took 17 us a call, this about 4 us
-        self._kin = sp.lambdify([z[:6]], list(kin), "math", cse=True)
-        self._hip = sp.lambdify([z[:9]], hip_kin, "numpy", cse=True)
+        self._kin = _function(sources["kin"], _FUNCTIONS["kin"])
+        self._hip = _function(sources["hip"], _FUNCTIONS["hip"])
 
     def outputs(self, q, v, a, f_push_x=0.0):
         """Inverse dynamics with the feet fixed, both legs merged.
@@ -269,8 +334,8 @@ class PlanarModel:
 
 @functools.lru_cache(maxsize=1)
 def default_model():
-    """The PlanarModel of the package's robot, built once per process (the lambdified
-    expressions take about 2 s to make; the model holds no state, so systems share it)."""
+    """The PlanarModel of the package's robot, built once per process (its functions are
+    compiled from generated source; the model holds no state, so systems share it)."""
     return PlanarModel(read_params(make_plant()[0]))
 
 
