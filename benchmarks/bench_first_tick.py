@@ -6,7 +6,10 @@ simulates its first 1.2 s. It reports the build's time, the first control tick (
 initialisation tick at t = 0) and the slowest tick after it, from the controller's own
 diagnostics. `preloaded` is the package as it is (`build_diagram` loads the kernels' cached code,
 `drake_hid.compiled.load_cached_kernels`); `on first call` replaces that step by nothing in the
-child, so that each kernel loads on its first call. The two alternate process by process.
+child, so that each kernel loads on its first call. `planar derived` is `preloaded` with an
+empty cache of generated source (DRAKE_HID_CACHE_DIR a new temporary directory), so that the
+build derives the capture planner's planar model with sympy as a machine's first process does
+(`drake_hid.compiled.generated_sources`). The modes alternate process by process.
 
     python benchmarks/bench_first_tick.py [--processes 4] [--loop ideal|seed]
 
@@ -17,9 +20,11 @@ compiling.
 
 import argparse
 import json
+import os
 import pathlib
 import subprocess
 import sys
+import tempfile
 
 import numpy as np
 
@@ -44,14 +49,18 @@ print(json.dumps({"import_s": imported - start, "build_s": finished - imported,
                   "slowest_later_tick_ms": 1e3 * float(diagnostics[1:, total].max()),
                   "wall_s": result.summary["wall_time_s"]}))
 """
-MODES = {"preloaded": "preloaded", "on first call": "first_call"}
+MODES = {"preloaded": "preloaded", "on first call": "first_call", "planar derived": "preloaded"}
 FIGURES = ("import_s", "build_s", "first_tick_ms", "slowest_later_tick_ms", "wall_s")
 
 
 def sample(mode: str, overrides: str) -> dict:
-    completed = subprocess.run(
-        [sys.executable, "-c", CHILD, MODES[mode], str(ROOT / "diagrams" / "experiments.yaml"),
-         overrides], capture_output=True, text=True, check=True, cwd=ROOT)
+    with tempfile.TemporaryDirectory() as empty_cache:
+        env = dict(os.environ)
+        if mode == "planar derived":
+            env["DRAKE_HID_CACHE_DIR"] = empty_cache
+        completed = subprocess.run(
+            [sys.executable, "-c", CHILD, MODES[mode], str(ROOT / "diagrams" / "experiments.yaml"),
+             overrides], capture_output=True, text=True, check=True, cwd=ROOT, env=env)
     return json.loads(completed.stdout.strip().splitlines()[-1])
 
 
@@ -75,8 +84,12 @@ def main() -> None:
             cells.append(f"{mode} {np.median(values):8.3f} / {np.percentile(values, 99):8.3f} / "
                          f"{values.max():8.3f}")
         print(f"  {figure:22s} " + "   ".join(cells))
-    first = [np.median([s["first_tick_ms"] for s in samples[mode]]) for mode in MODES]
-    print(f"  first tick, on first call / preloaded: {first[1] / first[0]:.1f}x")
+    median = {mode: {figure: np.median([s[figure] for s in samples[mode]]) for figure in FIGURES}
+              for mode in MODES}
+    print(f"  first tick, on first call / preloaded: "
+          f"{median['on first call']['first_tick_ms'] / median['preloaded']['first_tick_ms']:.1f}x")
+    print(f"  build, planar derived / preloaded: "
+          f"{median['planar derived']['build_s'] / median['preloaded']['build_s']:.1f}x")
 
 
 if __name__ == "__main__":
