@@ -163,8 +163,10 @@ def _named_kernels(code, namespace, known, own) -> set:
     return found
 
 
-# The largest generated-source cache file read [bytes]; the planar model's is about 0.2 MB.
+# The largest generated-source cache file read [bytes]; the planar model's is about 11 kB.
 GENERATED_SOURCE_MAX_BYTES = 8 << 20
+# Cache directories refused, each warned about once per process.
+_refused_directories = set()
 
 
 def generated_source_directory() -> pathlib.Path | None:
@@ -177,34 +179,68 @@ def generated_source_directory() -> pathlib.Path | None:
     return pathlib.Path(base) / "drake_hid"
 
 
-def generated_sources(name: str, key_parts, generate) -> dict:
+def generated_sources(name: str, key_parts, generate, required=()) -> dict:
     """The dict of strings `generate()` returns, read from the cache file of `name` where that
     was written for the same `key_parts` (JSON-serialisable: what the generated text depends
-    on, e.g. the generator's own source and its inputs), else generated and written there.
+    on, e.g. the generator's own source, its tools' versions and its inputs; None: no cache),
+    else generated and written there.
 
-    The file is read only if it is a regular file of this user that no one else may write,
-    at most `GENERATED_SOURCE_MAX_BYTES`, holding this key and only strings; anything else is
-    generated again and replaces it. Where the directory cannot be made or written, the
-    sources are generated in every process instead."""
+    The cache is private to its user: the directory (`generated_source_directory`) is used
+    only if it is a directory, not a link, of this user that no one else may write (else a
+    warning says why, once, and the sources are generated); a file is read only if it is a
+    regular file, not a link, with one name, of this user, that no one else may write, of at
+    most `GENERATED_SOURCE_MAX_BYTES`, holding this key and only strings, the `required`
+    names among them. Anything else is generated again and replaces it. Where the directory
+    cannot be made or written, or on a system without POSIX owners and `O_NOFOLLOW`, the
+    sources are generated in every process."""
+    directory = None if key_parts is None else _private_directory()
+    if directory is None:
+        return generate()
     key = hashlib.sha256(json.dumps(key_parts, sort_keys=True).encode()).hexdigest()
-    directory = generated_source_directory()
-    path = None if directory is None else directory / f"{name}-{key[:32]}.json"
-    if path is not None:
-        sources = _read_generated(path, key)
-        if sources is not None:
-            return sources
-    sources = generate()
-    if path is not None:
+    path = directory / f"{name}-{key[:32]}.json"
+    sources = _read_generated(path, key, required)
+    if sources is None:
+        sources = generate()
         _write_generated(path, key, sources)
     return sources
 
 
-def _read_generated(path, key):
+def _private_directory() -> pathlib.Path | None:
+    directory = generated_source_directory()
+    if directory is None or not hasattr(os, "getuid") or not hasattr(os, "O_NOFOLLOW"):
+        return None
     try:
-        with open(path, "rb") as file:
+        directory.mkdir(mode=0o700, parents=True, exist_ok=True)
+        info = os.lstat(directory)
+    except OSError:
+        return None
+    if stat.S_ISLNK(info.st_mode) or not stat.S_ISDIR(info.st_mode):
+        reason = "is not a directory (a link or another file)"
+    elif info.st_uid != os.getuid():
+        reason = f"belongs to user {info.st_uid}, not to this one ({os.getuid()})"
+    elif info.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        reason = f"may be written by others (mode {stat.S_IMODE(info.st_mode):o})"
+    else:
+        return directory
+    if str(directory) not in _refused_directories:
+        _refused_directories.add(str(directory))
+        warnings.warn(f"drake_hid: the generated-source cache {directory} {reason}; it is not "
+                      "used (the code is generated in this process). Set DRAKE_HID_CACHE_DIR to "
+                      "a private directory, or to '' for no cache.", stacklevel=3)
+    return None
+
+
+def _read_generated(path, key, required):
+    try:
+        descriptor = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError:
+        return None
+    try:
+        with os.fdopen(descriptor, "rb") as file:
             info = os.fstat(file.fileno())
-            if (not stat.S_ISREG(info.st_mode) or info.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
-                    or (hasattr(os, "getuid") and info.st_uid != os.getuid())
+            if (not stat.S_ISREG(info.st_mode) or info.st_nlink != 1
+                    or info.st_uid != os.getuid()
+                    or info.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
                     or info.st_size > GENERATED_SOURCE_MAX_BYTES):
                 return None
             data = json.loads(file.read(GENERATED_SOURCE_MAX_BYTES + 1))
@@ -216,18 +252,25 @@ def _read_generated(path, key):
     if not isinstance(sources, dict) or not all(
             isinstance(k, str) and isinstance(v, str) for k, v in sources.items()):
         return None
+    if any(name not in sources for name in required):
+        return None
     return sources
 
 
 def _write_generated(path, key, sources):
+    temporary = None
     try:
-        path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile("w", dir=path.parent, prefix=path.stem,
                                          suffix=".tmp", delete=False) as file:
+            temporary = file.name
             json.dump({"key": key, "sources": sources}, file)
-        os.replace(file.name, path)
+        os.replace(temporary, path)         # replaces a link or a file at `path`, not its target
+        temporary = None
     except OSError:
-        try:
-            os.unlink(file.name)
-        except (NameError, OSError):
-            pass
+        pass
+    finally:
+        if temporary is not None:
+            try:
+                os.unlink(temporary)
+            except OSError:
+                pass

@@ -23,6 +23,7 @@ import importlib.metadata
 import inspect
 import math
 import pathlib
+import sys
 
 import numpy as np
 from drake_hid import compiled
@@ -148,6 +149,8 @@ def read_params(plant, push_point_torso=PUSH_POINT_TORSO):
 
 
 def _rotate(pitch, p):
+    """The planar vector p = (x, z) of a link's frame in the model frame, the link pitched by
+    `pitch` (sympy)."""
     import sympy as sp
     c, s = sp.cos(pitch), sp.sin(pitch)
     return sp.Matrix([c * p[0] + s * p[1], -s * p[0] + c * p[1]])
@@ -162,10 +165,9 @@ def _moment_y(r, f):
 _FUNCTIONS = {"outputs": "numpy", "jacobian": "numpy", "kin": "math", "hip": "numpy"}
 
 
-def _generate_sources(params) -> dict:
-    """The Python source of each of the model's functions (`_FUNCTIONS`), as sympy's lambdify
-    prints them from the symbolic model, and the Jacobian's shape ("jacobian_shape": "rows,
-    columns")."""
+def symbolic_functions(params) -> dict:
+    """The model's functions as sympy expressions: name (`_FUNCTIONS`) -> (lambdify's argument
+    list, the expressions); and "jacobian_shape" -> (rows, columns)."""
     import sympy as sp
     P = params
     q, v, a = (sp.Matrix(sp.symbols(f"{s}0:3")) for s in "qva")
@@ -226,11 +228,26 @@ def _generate_sources(params) -> dict:
     # Flat lists of entries, so that each argument may also be a row of many knots' values
     # (`outputs_batch`); constant entries come back as scalars.
     jacobian = outputs.jacobian(sp.Matrix(z))
-    functions = {"outputs": ([z], list(outputs)), "jacobian": ([z], list(jacobian)),
-                 "kin": ([z[:6]], list(kin)), "hip": ([z[:9]], hip_kin)}
-    sources = {name: inspect.getsource(sp.lambdify(*functions[name], _FUNCTIONS[name], cse=True))
-               for name in _FUNCTIONS}
-    sources["jacobian_shape"] = "%d,%d" % jacobian.shape
+    return {"outputs": ([z], list(outputs)), "jacobian": ([z], list(jacobian)),
+            "kin": ([z[:6]], list(kin)), "hip": ([z[:9]], hip_kin),
+            "jacobian_shape": jacobian.shape}
+
+
+def lambdify(function, module: str):
+    """sympy's lambdify of one entry of `symbolic_functions` for `module`, as the model's
+    source is generated."""
+    import sympy as sp
+    return sp.lambdify(*function, module, cse=True)
+
+
+def _generate_sources(params) -> dict:
+    """The Python source of each of the model's functions (`_FUNCTIONS`), as sympy's lambdify
+    prints them from the symbolic model, and the Jacobian's shape ("jacobian_shape": "rows,
+    columns")."""
+    functions = symbolic_functions(params)
+    sources = {name: inspect.getsource(lambdify(functions[name], module))
+               for name, module in _FUNCTIONS.items()}
+    sources["jacobian_shape"] = "%d,%d" % functions["jacobian_shape"]
     return sources
 
 
@@ -250,15 +267,20 @@ def _function(source: str, module: str):
     return namespace["_lambdifygenerated"]
 
 
-def _params_key(params) -> list:
-    """What the generated sources depend on: this module's source, sympy's version and the
-    parameters (floats exactly, as JSON writes them)."""
+def _params_key(params) -> list | None:
+    """What the generated sources depend on: this module's source, Python's, sympy's and
+    mpmath's versions and the parameters (floats exactly, as JSON writes them); None where the
+    source or a version cannot be read (then nothing is cached)."""
     values = {}
     for field in dataclasses.fields(params):
         value = getattr(params, field.name)
         values[field.name] = value.tolist() if isinstance(value, np.ndarray) else value
-    return [pathlib.Path(__file__).read_text(), importlib.metadata.version("sympy"),
-            _json_ready(values)]
+    try:
+        return [pathlib.Path(__file__).read_text(), list(sys.version_info[:2]),
+                importlib.metadata.version("sympy"), importlib.metadata.version("mpmath"),
+                _json_ready(values)]
+    except (OSError, importlib.metadata.PackageNotFoundError):
+        return None
 
 
 def _json_ready(value):
@@ -282,7 +304,8 @@ class PlanarModel:
     def __init__(self, params):
         self.params = params
         sources = compiled.generated_sources("planar_model", _params_key(params),
-                                             lambda: _generate_sources(params))
+                                             lambda: _generate_sources(params),
+                                             required=(*_FUNCTIONS, "jacobian_shape"))
         self._jacobian_shape = tuple(int(n) for n in sources["jacobian_shape"].split(","))
         self._outputs = _function(sources["outputs"], _FUNCTIONS["outputs"])
         self._jacobian = _function(sources["jacobian"], _FUNCTIONS["jacobian"])
