@@ -95,10 +95,10 @@ def test_single_support_in_the_robots_loop_survives_the_touchdown():
 @pytest.mark.experiment
 @pytest.mark.parametrize("name", ["full_stack_25dof", "full_stack_25dof_reach"])
 def test_full_stack_in_the_robots_loop(name):
-    """The 25-DoF stack on hydraulic actuators (every joint) and the estimator: the whole run
-    without a fall or a failed tick, the CoM within 1.5 cm of its reference (measured 7.9 /
-    7.7 mm: the pistons settle 3-4 % short, as on the squats) and, when reaching, each hand's
-    RMS error under 1 cm (measured 4.8 / 3.8 mm; ideal 0.30 / 0.35)."""
+    """The 25-DoF stack on hydraulic actuators (every joint) and the estimator (the EKF these
+    stacks choose): the whole run without a fall or a failed tick, the CoM within 1.5 cm of its
+    reference (measured 0.64 / 0.75 mm) and, when reaching, each hand's RMS error under 1 cm
+    (measured 0.96 / 0.76 mm; ideal 0.30 / 0.35)."""
     summary = experiments.run(name, variant="hydraulic+estimator").summary
     assert not summary["fell"], summary["fall_reason"]
     assert summary["failed_ticks"] == 0

@@ -106,11 +106,13 @@ def test_single_support_on_the_seed_loop(impulse):
 
 
 @pytest.mark.experiment
-@pytest.mark.parametrize("name", ["full_stack_25dof", "full_stack_25dof_unsubstituted"])
+@pytest.mark.parametrize("name", ["full_stack_25dof", "full_stack_25dof_unsubstituted",
+                                  "full_stack_25dof_reach"])
 def test_full_stack_on_the_seed_loop(name):
-    """The 25-DoF stack on the seed's loop (pistons on every joint): no fall, no failed tick,
-    the CoM within 1 mm of its reference (measured 0.76 / 0.76 mm, 0.97 / 0.97 with the EKF's
-    stance-sole noise at 1e-2; before the integral term 7.9 mm)."""
+    """The 25-DoF stacks on the seed's loop (pistons on every joint), the hands reaching
+    included: no fall, no failed tick, the CoM within 1 mm of its reference (measured 0.55 /
+    0.55 / 0.75 mm with the stacks' CoM gains 100 / 20; the reach 1.29 mm at the task's
+    default 40 / 12, docs/results/full_stack.md)."""
     summary = seed_run(name).summary
     assert not summary["fell"], summary["fall_reason"]
     assert summary["failed_ticks"] == 0

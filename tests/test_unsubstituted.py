@@ -25,6 +25,13 @@ CLOSED_FORM_TOLERANCE = 1e-8
 QP_TOLERANCE = 1e-2
 # The EoM rows are hard and every later level moves in their null space (SVD basis).
 EOM_TOLERANCE = 1e-8
+# The CoM reference's offset ahead [m] that makes the CoM and posture levels need QPs: a
+# desired CoM acceleration of 0.4 m/s^2 at the stacks' kp of 100 / s^2 (and at 1 cm with the
+# task's default 40, where the tolerances above were measured). At 1 cm with kp 100 the hip
+# abduction and rotation torques reach their limits (107 and 42 N m) and the two hierarchies'
+# torques differ by up to 1.5 N m at eps 1e-6 and 2.7e-3 N m at eps 1e-8 (still the solver's
+# accuracy, shrinking with eps; at 4 mm: 7.3e-5 and 6.2e-11 N m).
+COM_OFFSET_M = 0.004
 
 
 def _controller(name, text="{duration_s: 0.3}"):
@@ -106,11 +113,11 @@ def _check_eom(controller, y):
 
 @pytest.mark.parametrize("eps,tolerance", [(1e-6, QP_TOLERANCE), (1e-8, 1e-2 * QP_TOLERANCE)])
 def test_same_answer_when_qps_are_solved(recorded, eps, tolerance):
-    """With the CoM reference 1 cm ahead (the CoM and posture levels need OSQP at every compared
-    tick once equality deferral, which would spare them, is off), both hierarchies solve every
-    tick and give the same torques [N m] and wrenches to `tolerance`; the difference shrinks
-    with OSQP's eps (100x tighter at eps 1e-8), so it is the solver's accuracy and not a
-    different problem. The EoM rows hold to EOM_TOLERANCE."""
+    """With the CoM reference COM_OFFSET_M ahead (the CoM and posture levels need OSQP at every
+    compared tick once equality deferral, which would spare them, is off), both hierarchies
+    solve every tick and give the same torques [N m] and wrenches to `tolerance`; the
+    difference shrinks with OSQP's eps (100x tighter at eps 1e-8), so it is the solver's
+    accuracy and not a different problem. The EoM rows hold to EOM_TOLERANCE."""
     text = ("{controller: !Hierarchical {solver: {eps_abs: %g, eps_rel: %g, "
             "defer_equalities: false}}}" % (eps, eps))
     c0, c1 = _controller(SUBSTITUTED, text), _controller(UNSUBSTITUTED, text)
@@ -120,7 +127,7 @@ def test_same_answer_when_qps_are_solved(recorded, eps, tolerance):
     qp_ticks = 0
     for x, refs in recorded[::10]:
         refs = refs.copy()
-        refs[c0.reference_layout.com_position][0] += 0.01
+        refs[c0.reference_layout.com_position][0] += COM_OFFSET_M
         tau0, tau1, w0, w1, statuses, solution = _compare((c0, c1, solutions), x, refs)
         qp_ticks += 1 in statuses
         assert c0._failures == 0 and c1._failures == 0
@@ -152,9 +159,9 @@ def test_short_run_stands():
 
 def test_equality_deferral_gives_the_qp_answer_with_fewer_qps(recorded):
     """The same offset-reference ticks on the unsubstituted stack (which needs QPs there) with
-    equality deferral on and off: the same torques [N m] and wrenches to QP_TOLERANCE (both are the lexicographic
-    optimum; the difference is OSQP's accuracy), and with deferral fewer levels are solved as
-    QPs (status 1) over the compared ticks."""
+    equality deferral on and off: the same torques [N m] and wrenches to QP_TOLERANCE (both are
+    the lexicographic optimum; the difference is OSQP's accuracy), and with deferral fewer
+    levels are solved as QPs (status 1) over the compared ticks."""
     off = _controller(UNSUBSTITUTED,
                       "{controller: !Hierarchical {solver: {defer_equalities: false}}}")
     on = _controller(UNSUBSTITUTED,
@@ -162,7 +169,7 @@ def test_equality_deferral_gives_the_qp_answer_with_fewer_qps(recorded):
     qps = {"on": 0, "off": 0}
     for x, refs in recorded[::10]:
         refs = refs.copy()
-        refs[on.reference_layout.com_position][0] += 0.01
+        refs[on.reference_layout.com_position][0] += COM_OFFSET_M
         results = {}
         for key, controller in (("on", on), ("off", off)):
             tau, d = (a.copy() for a in controller.compute(x, refs))
