@@ -196,14 +196,13 @@ push_recovery_lqr:
 # CoP c x 4, friction c x 4, joint acceleration limits 2x25; 2) CoM PD 3 eq, swing foot
 # (2 - c) x 6 eq; 3) posture 25+6 eq; 4) force regulariser c x 6 eq. Balance while the CoM
 # moves: a 3 cm sideways shift and back, then a vertical sine of 2 cm at 0.3 Hz.
-# The three 25-DoF stacks share two choices (docs/results/full_stack.md, "The CoM's gains"):
-# the CoM's PD gains 100 / 20 [1/s^2, 1/s] (critically damped at 10 rad/s; the task's defaults
-# are 40 / 12), so that on the seed's loop the force loops' tracking error moves the reaching
-# stack's CoM by at most 0.75 mm instead of 1.29-1.42; and, where an estimator runs, the
-# invariant EKF (`estimator.enabled` stays false: the ideal loop reads the true state): the
-# complementary filter's pelvis velocity keeps the soles still, which hands the encoders' noise
-# to the CoM velocity with the body's lever arm, and at these gains its loop fails from the
-# first ticks.
+# The three 25-DoF stacks share two choices (docs/results/full_stack.md, "The CoM's gains"): the
+# CoM's PD gains 100 / 20 [1/s^2, 1/s] (critically damped at 10 rad/s; the task's defaults are 40 /
+# 12), so that on the seed's loop the force loops' tracking error moves the reaching stack's CoM by
+# 0.75-0.91 mm (noise seeds 0-3) instead of 1.25-1.42; and, where an estimator runs, the invariant
+# EKF (`estimator.enabled` stays false: the ideal loop reads the true state): the complementary
+# filter's pelvis velocity keeps the soles still, which hands the encoders' noise to the CoM
+# velocity with the body's lever arm, and at these gains its loop fails from the first ticks.
 full_stack_25dof:
   description: "full stack, 25 DoF, torques substituted (seed table: max 3 ms)"
   duration_s: 8.0
