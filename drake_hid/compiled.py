@@ -181,8 +181,8 @@ def generated_source_directory() -> pathlib.Path | None:
 
 def generated_sources(name: str, key_parts, generate, required=()) -> dict:
     """The dict of strings `generate()` returns, read from the cache file of `name` where that
-    was written for the same `key_parts` (JSON-serialisable: what the generated text depends
-    on, e.g. the generator's own source, its tools' versions and its inputs; None: no cache),
+    was written for the same `key_parts` (JSON-serialisable, numpy arrays allowed: what the
+    generated text depends on, e.g. the generator's own source, its tools' versions and its inputs; None: no cache),
     else generated and written there.
 
     The cache is private to its user: the directory (`generated_source_directory`) is used
@@ -196,7 +196,9 @@ def generated_sources(name: str, key_parts, generate, required=()) -> dict:
     directory = None if key_parts is None else _private_directory()
     if directory is None:
         return generate()
-    key = hashlib.sha256(json.dumps(key_parts, sort_keys=True).encode()).hexdigest()
+    # numpy arrays and scalars as JSON lists and floats
+    text = json.dumps(key_parts, sort_keys=True, default=lambda value: value.tolist())
+    key = hashlib.sha256(text.encode()).hexdigest()
     path = directory / f"{name}-{key[:32]}.json"
     sources = _read_generated(path, key, required)
     if sources is None:

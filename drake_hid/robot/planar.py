@@ -271,35 +271,20 @@ def _params_key(params) -> list | None:
     """What the generated sources depend on: this module's source, Python's, sympy's and
     mpmath's versions and the parameters (floats exactly, as JSON writes them); None where the
     source or a version cannot be read (then nothing is cached)."""
-    values = {}
-    for field in dataclasses.fields(params):
-        value = getattr(params, field.name)
-        values[field.name] = value.tolist() if isinstance(value, np.ndarray) else value
     try:
         return [pathlib.Path(__file__).read_text(), list(sys.version_info[:2]),
                 importlib.metadata.version("sympy"), importlib.metadata.version("mpmath"),
-                _json_ready(values)]
+                dataclasses.asdict(params)]
     except (OSError, importlib.metadata.PackageNotFoundError):
         return None
-
-
-def _json_ready(value):
-    """`value` with tuples made lists and numpy scalars floats (JSON's types)."""
-    if isinstance(value, dict):
-        return {str(k): _json_ready(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_ready(v) for v in value]
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    return value
 
 
 class PlanarModel:
     """Inverse dynamics and kinematics of the merged planar model.
 
     sympy derives them and prints them as Python (lambdify, about 2.5 s); the printed source is
-    cached on disk (`drake_hid.compiled.generated_sources`, keyed by this module's source,
-    sympy's version and the parameters), so that a later process only compiles it."""
+    cached on disk (`drake_hid.compiled.generated_sources`, keyed by `_params_key`), so that a
+    later process only compiles it."""
 
     def __init__(self, params):
         self.params = params
