@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, SolverOptions
 
-from drake_hid.hqp import CascadeOptions, Level, solve
+from drake_hid.hqp import CascadeOptions, CascadeSolver, Level, solve
 
 NUM_PROBLEMS = 240
 # Relaxation of the reference's inherited rows (Clarabel's feasibility is about 1e-8).
@@ -117,18 +117,28 @@ def cascade_objectives(solution):
     return np.array([level.objective for level in solution.levels])
 
 
-STATISTICS = {"backtracked": 0, "deferred_kept": 0, "nonzero_slack_levels": 0}
+STATISTICS = {"backtracked": 0, "deferred_kept": 0, "nonzero_slack_levels": 0,
+              "forced_again": 0}
 
 
 @pytest.mark.parametrize("seed", range(NUM_PROBLEMS))
 def test_cascade_matches_independent_lexicographic_reference(seed):
     """Per-level optimal objectives |v_k|^2 + |w_k|^2 of the cascade, with deferral on and off,
     equal the whole-y Clarabel reference within OBJECTIVE_TOL (relative + absolute); slacks are
-    >= 0 and y is finite."""
+    >= 0 and y is finite. So does a second solve by the same solver, which takes at once the
+    QPs of the levels whose deferral the first found wrong (remember_refused_deferrals)."""
     levels, n = random_problem(seed)
     expected = reference_objectives(levels, n)
-    for defer in (True, False):
-        solution = solve(levels, n, options=CascadeOptions(defer_inequalities=defer))
+    persistent = CascadeSolver(n)
+    persistent.solve(levels)
+    forced = persistent.warm_starts.forced[:len(levels)].copy()
+    STATISTICS["forced_again"] += int(forced.sum())
+    second = persistent.solve(levels)
+    for k in np.flatnonzero(forced):
+        assert second.levels[k].status == "qp", f"seed {seed}: level {k} was to be forced"
+    for defer, solution in ((True, None), (False, None), ("again", second)):
+        if solution is None:
+            solution = solve(levels, n, options=CascadeOptions(defer_inequalities=defer))
         assert solution.success
         assert np.all(np.isfinite(solution.y))
         got = cascade_objectives(solution)
@@ -138,7 +148,7 @@ def test_cascade_matches_independent_lexicographic_reference(seed):
                     f"statuses {[level.status for level in solution.levels]}")
         for level, level_solution in zip(levels, solution.levels):
             assert np.all(level_solution.v >= 0.0)
-            if defer and level.num_inequalities:
+            if defer is True and level.num_inequalities:
                 if level_solution.status == "qp":
                     STATISTICS["backtracked"] += 1
                 elif level_solution.status == "deferred":
@@ -149,7 +159,8 @@ def test_cascade_matches_independent_lexicographic_reference(seed):
 
 def test_random_set_exercises_every_path():
     """The random set is not trivial: it contains levels with non-zero slacks, deferred levels
-    kept and deferred levels proven wrong and re-solved (counts over the seeds above)."""
+    kept, deferred levels proven wrong and re-solved, and levels whose deferral a second solve
+    refused at once (counts over the seeds above)."""
     for seed in range(40):
         levels, n = random_problem(seed)
         solution = solve(levels, n, options=CascadeOptions(defer_inequalities=True))
@@ -160,6 +171,10 @@ def test_random_set_exercises_every_path():
                 STATISTICS["deferred_kept"] += 1
             if level_solution.v.size and level_solution.v.max() > 1e-3:
                 STATISTICS["nonzero_slack_levels"] += 1
+        persistent = CascadeSolver(n)
+        persistent.solve(levels)
+        STATISTICS["forced_again"] += int(persistent.warm_starts.forced.sum())
     assert STATISTICS["backtracked"] > 0
     assert STATISTICS["deferred_kept"] > 0
     assert STATISTICS["nonzero_slack_levels"] > 0
+    assert STATISTICS["forced_again"] > 0

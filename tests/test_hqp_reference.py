@@ -183,6 +183,77 @@ def test_deferred_equality_level_resolved_when_its_least_squares_set_misses_the_
     assert deferred.levels[1].status == "qp"
 
 
+def test_refused_deferral_is_solved_at_once_next_time_and_tried_again_when_it_holds(
+        monkeypatch):
+    """The levels of test_deferred_level_resolved_when_infeasible_with_zero_slack, solved twice
+    by one solver: the first solve backtracks to level 2 (deferred, the final y breaks its
+    row), then to level 1 (its deferral wrong: its optimum has slacks 0.5, 0.5, above its
+    least-squares bound 0). Only level 1 is flagged in the warm-start table: level 2's QP,
+    with y0 fixed by level 1, reaches its own bound, so its deferral would have held. The
+    second solve takes level 1's QP at once and defers level 2, without a backtrack, to the
+    same y as the first to QP_TOL. Made satisfiable (y0 <= 1, y0 >= 0), the forced QP reaches
+    its bound, the flag is cleared, and the next solve defers both levels again (y = (0, 3)
+    to 1e-12). With remember_refused_deferrals False every solve backtracks twice."""
+    from drake_hid.hqp import cascade
+
+    backtracks = []
+    original = cascade._backtrack
+
+    def counting(records, level_index):
+        backtracks.append(level_index)
+        return original(records, level_index)
+
+    monkeypatch.setattr(cascade, "_backtrack", counting)
+    conflict = Level(A=[[1.0, 0.0], [-1.0, 0.0]], a=[-1.0, 2.0], name="conflict")
+    task = Level(A=[[0.0, -1.0]], a=[-10.0], B=[[0.0, 1.0], [1.0, 0.0]], b=[-3.0, 0.0],
+                 name="task")
+    solver = CascadeSolver(2)
+    first = solver.solve([conflict, task])
+    assert backtracks == [1, 0]
+    assert solver.warm_starts.forced.tolist() == [1.0] + [0.0] * 15
+    second = solver.solve([conflict, task])
+    assert backtracks == [1, 0], "the second solve must not defer the levels again"
+    assert [level.status for level in second.levels] == ["qp", "deferred"]
+    np.testing.assert_allclose(second.y, first.y, atol=QP_TOL)
+    np.testing.assert_allclose(second.y, [1.5, 3.0], atol=QP_TOL)
+
+    satisfiable = Level(A=[[1.0, 0.0], [-1.0, 0.0]], a=[-1.0, 0.0], name="conflict")
+    third = solver.solve([satisfiable, task])
+    assert [level.status for level in third.levels] == ["qp", "deferred"]
+    assert backtracks == [1, 0]
+    assert not solver.warm_starts.forced.any()
+    fourth = solver.solve([satisfiable, task])
+    assert [level.status for level in fourth.levels] == ["deferred", "deferred"]
+    assert backtracks == [1, 0]
+    np.testing.assert_allclose(fourth.y, [0.0, 3.0], atol=1e-12)
+
+    off = CascadeSolver(2, CascadeOptions(remember_refused_deferrals=False))
+    backtracks.clear()
+    for _ in range(3):
+        np.testing.assert_array_equal(off.solve([conflict, task]).y, first.y)
+    assert backtracks == [1, 0] * 3
+    assert not off.warm_starts.forced.any()
+
+
+def test_refused_deferrals_live_in_the_bound_table():
+    """The flags are part of the array the warm-start table is bound to (a controller binds it
+    to its Context's state): a solve bound to one array leaves another array's flags alone,
+    and a solve bound to an array without the flag defers (and backtracks) again."""
+    conflict = Level(A=[[1.0, 0.0], [-1.0, 0.0]], a=[-1.0, 2.0], name="conflict")
+    task = Level(A=[[0.0, -1.0]], a=[-10.0], B=[[0.0, 1.0], [1.0, 0.0]], b=[-3.0, 0.0],
+                 name="task")
+    solver = CascadeSolver(2)
+    one, other = np.zeros(solver.warm_starts.size), np.zeros(solver.warm_starts.size)
+    solver.warm_starts.bind(one)
+    solver.solve([conflict, task])
+    assert one[-16] == 1.0 and not other.any()
+    solver.warm_starts.bind(other)
+    solution = solver.solve([conflict, task])
+    assert other[-16] == 1.0
+    assert solution.levels[0].status == "qp"
+    np.testing.assert_allclose(solution.y, [1.5, 3.0], atol=QP_TOL)
+
+
 def test_persistent_solver_reuses_programs_and_matches_fresh_solves():
     """CascadeSolver called repeatedly with changing coefficients of the same shapes builds each
     program once and matches a fresh solve() (to QP_TOL)."""

@@ -19,7 +19,10 @@ Shortcuts, each exact:
   all rows proves the set non-empty ("deferred" confirmed). A later QP that OSQP finds infeasible
   (or fails, or whose result violates the rows), or a final y that violates them, means some
   unconfirmed deferred level was wrong: the cascade returns to the latest one, solves it as a QP
-  and continues from there. Each return forces one more QP, so at most one per level.
+  and continues from there. Each return forces one more QP, so at most one per level. A level
+  whose forced QP's optimum lies clearly above its least-squares bound (its deferral was
+  wrong) is solved as a QP at once in the next call too, until it no longer does
+  (`remember_refused_deferrals`; the flags live in the warm-start table, so in the Context).
 - Equality deferral: an equality-only level whose least-squares step breaks an inherited row is
   deferred the same way, its least-squares set (the step plus the null space of its rows)
   passed down in place of its constrained optimum. The assumption holds iff that set meets the
@@ -110,6 +113,12 @@ class CascadeOptions:
             this call's affine set.
         active_set: Solve a level's QP first on the active set of that start, exactly, with its
             optimality conditions checked (`active_set.py`); OSQP where they fail.
+        remember_refused_deferrals: Where a solve found a level's deferral wrong (its QP's
+            optimal objective above the least-squares bound the deferral assumes, by more than
+            saturation_tolerance times max(1, that bound)), the next solve takes that level's
+            QP at once instead of deferring it first (single support's deferrals fail in runs
+            of consecutive ticks, each failure costing a QP that proves the deferred rows
+            infeasible). Exact either way.
         raise_on_failure: Raise HqpError when a level cannot be solved; if False, return
             success=False with y from the levels above the failed one.
     """
@@ -133,6 +142,7 @@ class CascadeOptions:
     polishing: bool = True
     warm_start: bool = True
     active_set: bool = True
+    remember_refused_deferrals: bool = True
     raise_on_failure: bool = True
     # When OSQP stops without a verdict (iteration limit or "solved inaccurate", typical of thin
     # feasible strips between nearly opposite rows), re-solve that level's program with Clarabel.
@@ -210,7 +220,10 @@ class _LevelRecord:
         time_s: Wall time spent on the level [s], summed over the passes a backtrack makes.
         iterations: OSQP iterations, summed likewise.
         null_space_dim: Dimension of the null space the level leaves.
-        force_qp: A later level proved the level's deferral wrong: solve its QP.
+        force_qp: A later level proved the level's deferral wrong, or the previous call did
+            (`remember_refused_deferrals`): solve its QP.
+        refused: It was forced, and its QP's optimum lies above its least-squares bound
+            (`_refuses_deferral`): its deferral would have been wrong.
         entry: (y, Z, blocks, inherited, pending) as the level found them, where a backtrack
             resumes.
         inequalities: The level's inequality CascadeRows of this call.
@@ -225,8 +238,8 @@ class _LevelRecord:
         svd: (U, s, Vt) of E_rank where neither shortcut applies, else None.
     """
 
-    __slots__ = ("status", "time_s", "iterations", "null_space_dim", "force_qp", "entry",
-                 "inequalities", "equalities", "residual", "E", "E_rank", "rank", "Z_next",
+    __slots__ = ("status", "time_s", "iterations", "null_space_dim", "force_qp", "refused",
+                 "entry", "inequalities", "equalities", "residual", "E", "E_rank", "rank", "Z_next",
                  "normal", "row_space", "svd")
 
     def reset(self, rows):
@@ -235,6 +248,7 @@ class _LevelRecord:
         self.iterations = 0
         self.null_space_dim = 0
         self.force_qp = False
+        self.refused = False
         self.entry = None
         self.inequalities, self.equalities = rows
 
@@ -427,6 +441,8 @@ class CascadeSolver:
         # level be taken in closed form or deferred (its decisions are those of the Python
         # path, which takes over where it ends).
         self._use_kernel = self.options.use_closed_form and self.options.defer_inequalities
+        self._remember_refused = (self.options.remember_refused_deferrals
+                                  and self.options.defer_inequalities)
         # The kernel also solves an equality-only level's QP on its active set, where the
         # Python path would first do the same (its QP unpreconditioned).
         self._kernel_qps = self.options.active_set and not self.options.precondition
@@ -459,10 +475,14 @@ class CascadeSolver:
                 (unless options.raise_on_failure is False).
         """
         start = time.perf_counter()
+        # The levels whose deferral the previous solve found wrong (in the bound table).
+        forced = self.warm_starts.forced
+        refused = self._remember_refused and forced.any()
         # (After two solves in a row that needed a QP, the next ones skip the kernel until one
         # needs none: QP ticks come in runs, single support's for instance, and the kernel's
-        # attempt before each is lost time. Either path gives the same solution.)
-        if self._use_kernel and self._qp_run < 2:
+        # attempt before each is lost time. Either path gives the same solution. The kernel
+        # defers every level, so it cannot take a solve with a refused deferral.)
+        if self._use_kernel and self._qp_run < 2 and not refused:
             solution = self._solve_closed_form(levels, start)
             if solution is not None:
                 self._qp_run = 0
@@ -472,6 +492,9 @@ class CascadeSolver:
         self._qp_run += 1
         records = self._start(levels)
         num_levels = len(records)
+        if refused:
+            for k in np.flatnonzero(forced[:num_levels]).tolist():
+                records[k].force_qp = True
         tolerance = self._violation_bound
         # The cascade's state as a level finds it: y, its null space Z, the inherited rows
         # (blocks, and stacked as G y <= h), the unconfirmed deferred levels.
@@ -503,6 +526,8 @@ class CascadeSolver:
             if y_next is None:
                 try:
                     y_next = self._solve_qp(k, record, y, Z, inherited)
+                    if self._remember_refused and record.force_qp:
+                        record.refused = self._refuses_deferral(record, y, Z, y_next)
                 except _Failure as failure:
                     record.iterations += failure.iterations
                     record.time_s += time.perf_counter() - level_start
@@ -531,6 +556,11 @@ class CascadeSolver:
             k += 1
         if not any(record.status in ("qp", "failed") for record in records):
             self._qp_run = 0
+        if self._remember_refused:
+            forced[:] = 0.0
+            for k, record in enumerate(records[:forced.shape[0]]):
+                if record.refused and record.status == "qp":
+                    forced[k] = 1.0
         return HqpSolution(y=y, levels=_level_solutions(levels, records, y), success=success,
                            solve_time_s=time.perf_counter() - start)
 
@@ -721,6 +751,23 @@ class CascadeSolver:
                 # Its least-squares set may still meet the inherited rows elsewhere.
                 return candidate, "deferred", False
         return None, "qp", False
+
+    def _refuses_deferral(self, record, y, Z, y_next):
+        """Whether level's QP optimum y_next (from y over Z) lies above the least-squares bound
+        its deferral assumes (the equalities' least-squares residual at zero slack), by more than
+        saturation_tolerance times max(1, that bound)."""
+        equalities, inequalities = record.equalities, record.inequalities
+        bound = 0.0
+        objective = 0.0
+        if equalities.matrix.shape[0]:
+            w = equalities.matrix @ self._least_squares_y(record, y, Z) + equalities.offset
+            bound = float(w @ w)
+            w = equalities.matrix @ y_next + equalities.offset
+            objective = float(w @ w)
+        if inequalities.matrix.shape[0]:
+            v = np.maximum(0.0, inequalities.matrix @ y_next + inequalities.offset)
+            objective += float(v @ v)
+        return objective - bound > self.options.saturation_tolerance * max(1.0, bound)
 
     def _pass_down(self, record, k, status, y_next, Z, blocks, inherited):
         """What the level leaves the levels below: (Z_next, blocks, inherited), its

@@ -1,5 +1,6 @@
 """The cascade's warm starts as a flat table of numbers, so that a Drake system can keep them in
-its discrete state (and two Contexts of one Diagram warm-start independently)."""
+its discrete state (and two Contexts of one Diagram warm-start independently): each program's
+last solution, and which levels' deferrals the last solve found wrong."""
 
 import numpy as np
 
@@ -7,6 +8,9 @@ from drake_hid.compiled import kernel
 
 # A program's key: (level, null-space dimension, inequality rows, inherited rows).
 KEY_SIZE = 4
+
+# Levels whose refused deferral the table keeps (deeper levels are always tried deferred first).
+FORCED_LEVELS = 16
 
 
 @kernel
@@ -42,7 +46,9 @@ def store_slot(slots, cursor, k0, k1, k2, k3, y):
 
 class WarmStartTable:
     """Per program key, y of that program's last solve, in `capacity` slots of
-    [used (1); key (KEY_SIZE); y (num_variables)] on one flat array.
+    [used (1); key (KEY_SIZE); y (num_variables)] on one flat array, then the round-robin cursor
+    (1) and one flag per level (FORCED_LEVELS): 1.0 where the last solve found the level's
+    deferral wrong, so that the next one solves its QP without trying the deferral first.
 
     The table reads and writes the array it is bound to (`bind`): its own by default, or a
     slice of a system's next discrete state, which Drake fills with the current state before
@@ -55,14 +61,18 @@ class WarmStartTable:
         self.num_variables = num_variables
         self.capacity = capacity
         self.slot_size = 1 + KEY_SIZE + num_variables
-        self.size = capacity * self.slot_size + 1  # + the round-robin cursor
+        self._slots_size = capacity * self.slot_size
+        self.size = self._slots_size + 1 + FORCED_LEVELS
         self._own = np.zeros(self.size)
         self.bind(self._own)
 
     def bind(self, values: np.ndarray) -> None:
         """Reads and writes `values` (shape (size,)) from now on."""
         self._values = values
-        self._slots = values[:-1].reshape(self.capacity, self.slot_size)
+        end = self._slots_size
+        self._slots = values[:end].reshape(self.capacity, self.slot_size)
+        self._cursor = values[end:end + 1]
+        self._forced = values[end + 1:]
 
     @property
     def slots(self) -> np.ndarray:
@@ -72,7 +82,13 @@ class WarmStartTable:
     @property
     def cursor(self) -> np.ndarray:
         """The round-robin cursor, (1,), a view of the bound array."""
-        return self._values[-1:]
+        return self._cursor
+
+    @property
+    def forced(self) -> np.ndarray:
+        """Per level (FORCED_LEVELS,), 1.0 where the next solve takes its QP at once: a view
+        of the bound array."""
+        return self._forced
 
     def unbind(self) -> None:
         """Back to the table's own array."""
@@ -88,9 +104,9 @@ class WarmStartTable:
         return None if slot < 0 else self._slots[slot, 1 + KEY_SIZE:].copy()
 
     def __setitem__(self, key, y) -> None:
-        store_slot(self._slots, self._values[-1:], float(key[0]), float(key[1]),
+        store_slot(self._slots, self._cursor, float(key[0]), float(key[1]),
                    float(key[2]), float(key[3]), np.asarray(y, dtype=float))
 
     def clear(self) -> None:
-        """No warm starts."""
+        """No warm starts, no level forced."""
         self._values[:] = 0.0
