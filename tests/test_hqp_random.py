@@ -131,10 +131,10 @@ def test_cascade_matches_independent_lexicographic_reference(seed):
     expected = reference_objectives(levels, n)
     persistent = CascadeSolver(n)
     persistent.solve(levels)
-    forced = persistent.warm_starts.forced[:len(levels)].copy()
-    STATISTICS["forced_again"] += int(forced.sum())
+    forced = persistent.warm_starts.forced_levels
+    STATISTICS["forced_again"] += len(forced)
     second = persistent.solve(levels)
-    for k in np.flatnonzero(forced):
+    for k in forced:
         assert second.levels[k].status == "qp", f"seed {seed}: level {k} was to be forced"
     for defer, solution in ((True, None), (False, None), ("again", second)):
         if solution is None:
@@ -173,7 +173,7 @@ def test_random_set_exercises_every_path():
                 STATISTICS["nonzero_slack_levels"] += 1
         persistent = CascadeSolver(n)
         persistent.solve(levels)
-        STATISTICS["forced_again"] += int(persistent.warm_starts.forced.sum())
+        STATISTICS["forced_again"] += len(persistent.warm_starts.forced_levels)
     assert STATISTICS["backtracked"] > 0
     assert STATISTICS["deferred_kept"] > 0
     assert STATISTICS["nonzero_slack_levels"] > 0

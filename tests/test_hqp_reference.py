@@ -210,7 +210,7 @@ def test_refused_deferral_is_solved_at_once_next_time_and_tried_again_when_it_ho
     solver = CascadeSolver(2)
     first = solver.solve([conflict, task])
     assert backtracks == [1, 0]
-    assert solver.warm_starts.forced.tolist() == [1.0] + [0.0] * 15
+    assert solver.warm_starts.forced_levels == (0,)
     second = solver.solve([conflict, task])
     assert backtracks == [1, 0], "the second solve must not defer the levels again"
     assert [level.status for level in second.levels] == ["qp", "deferred"]
@@ -221,7 +221,7 @@ def test_refused_deferral_is_solved_at_once_next_time_and_tried_again_when_it_ho
     third = solver.solve([satisfiable, task])
     assert [level.status for level in third.levels] == ["qp", "deferred"]
     assert backtracks == [1, 0]
-    assert not solver.warm_starts.forced.any()
+    assert solver.warm_starts.forced_levels == ()
     fourth = solver.solve([satisfiable, task])
     assert [level.status for level in fourth.levels] == ["deferred", "deferred"]
     assert backtracks == [1, 0]
@@ -232,7 +232,7 @@ def test_refused_deferral_is_solved_at_once_next_time_and_tried_again_when_it_ho
     for _ in range(3):
         np.testing.assert_array_equal(off.solve([conflict, task]).y, first.y)
     assert backtracks == [1, 0] * 3
-    assert not off.warm_starts.forced.any()
+    assert off.warm_starts.forced_levels == ()
 
 
 def test_refused_deferrals_live_in_the_bound_table():
@@ -246,10 +246,10 @@ def test_refused_deferrals_live_in_the_bound_table():
     one, other = np.zeros(solver.warm_starts.size), np.zeros(solver.warm_starts.size)
     solver.warm_starts.bind(one)
     solver.solve([conflict, task])
-    assert one[-16] == 1.0 and not other.any()
+    assert one[-1] == 1.0 and not other.any()
     solver.warm_starts.bind(other)
     solution = solver.solve([conflict, task])
-    assert other[-16] == 1.0
+    assert other[-1] == 1.0
     assert solution.levels[0].status == "qp"
     np.testing.assert_allclose(solution.y, [1.5, 3.0], atol=QP_TOL)
 

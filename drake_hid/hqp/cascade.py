@@ -51,7 +51,7 @@ from drake_hid.hqp.factor import NormalEquations, full_row_rank, well_conditione
 from drake_hid.hqp.kernels import max_excess
 from drake_hid.hqp.level import HqpSolution, Level, LevelSolution
 from drake_hid.hqp.program import LevelProgram
-from drake_hid.hqp.warm_starts import WarmStartTable
+from drake_hid.hqp.warm_starts import FORCED_LEVELS, WarmStartTable
 from drake_hid.validation import check_integer, check_number
 
 
@@ -476,8 +476,7 @@ class CascadeSolver:
         """
         start = time.perf_counter()
         # The levels whose deferral the previous solve found wrong (in the bound table).
-        forced = self.warm_starts.forced
-        refused = self._remember_refused and forced.any()
+        refused = self._remember_refused and self.warm_starts.forced_bits
         # (After two solves in a row that needed a QP, the next ones skip the kernel until one
         # needs none: QP ticks come in runs, single support's for instance, and the kernel's
         # attempt before each is lost time. Either path gives the same solution. The kernel
@@ -493,8 +492,9 @@ class CascadeSolver:
         records = self._start(levels)
         num_levels = len(records)
         if refused:
-            for k in np.flatnonzero(forced[:num_levels]).tolist():
-                records[k].force_qp = True
+            for k, record in enumerate(records[:FORCED_LEVELS]):
+                if refused >> k & 1:
+                    record.force_qp = True
         tolerance = self._violation_bound
         # The cascade's state as a level finds it: y, its null space Z, the inherited rows
         # (blocks, and stacked as G y <= h), the unconfirmed deferred levels.
@@ -557,10 +557,11 @@ class CascadeSolver:
         if not any(record.status in ("qp", "failed") for record in records):
             self._qp_run = 0
         if self._remember_refused:
-            forced[:] = 0.0
-            for k, record in enumerate(records[:forced.shape[0]]):
+            bits = 0
+            for k, record in enumerate(records[:FORCED_LEVELS]):
                 if record.refused and record.status == "qp":
-                    forced[k] = 1.0
+                    bits |= 1 << k
+            self.warm_starts.forced_bits = bits
         return HqpSolution(y=y, levels=_level_solutions(levels, records, y), success=success,
                            solve_time_s=time.perf_counter() - start)
 

@@ -9,8 +9,9 @@ from drake_hid.compiled import kernel
 # A program's key: (level, null-space dimension, inequality rows, inherited rows).
 KEY_SIZE = 4
 
-# Levels whose refused deferral the table keeps (deeper levels are always tried deferred first).
-FORCED_LEVELS = 16
+# Levels whose refused deferral the table keeps, as the bits of one float (exact up to 2^53;
+# deeper levels are always tried deferred first).
+FORCED_LEVELS = 52
 
 
 @kernel
@@ -47,8 +48,8 @@ def store_slot(slots, cursor, k0, k1, k2, k3, y):
 class WarmStartTable:
     """Per program key, y of that program's last solve, in `capacity` slots of
     [used (1); key (KEY_SIZE); y (num_variables)] on one flat array, then the round-robin cursor
-    (1) and one flag per level (FORCED_LEVELS): 1.0 where the last solve found the level's
-    deferral wrong, so that the next one solves its QP without trying the deferral first.
+    (1) and the levels whose deferral the last solve found wrong (1, bit k for level k, k <
+    FORCED_LEVELS), so that the next one solves their QPs without trying the deferrals first.
 
     The table reads and writes the array it is bound to (`bind`): its own by default, or a
     slice of a system's next discrete state, which Drake fills with the current state before
@@ -62,7 +63,7 @@ class WarmStartTable:
         self.capacity = capacity
         self.slot_size = 1 + KEY_SIZE + num_variables
         self._slots_size = capacity * self.slot_size
-        self.size = self._slots_size + 1 + FORCED_LEVELS
+        self.size = self._slots_size + 2
         self._own = np.zeros(self.size)
         self.bind(self._own)
 
@@ -72,7 +73,7 @@ class WarmStartTable:
         end = self._slots_size
         self._slots = values[:end].reshape(self.capacity, self.slot_size)
         self._cursor = values[end:end + 1]
-        self._forced = values[end + 1:]
+        self._forced = end + 1
 
     @property
     def slots(self) -> np.ndarray:
@@ -85,10 +86,20 @@ class WarmStartTable:
         return self._cursor
 
     @property
-    def forced(self) -> np.ndarray:
-        """Per level (FORCED_LEVELS,), 1.0 where the next solve takes its QP at once: a view
-        of the bound array."""
-        return self._forced
+    def forced_bits(self) -> int:
+        """Bit k set where the next solve takes level k's QP at once (read from the bound
+        array: one scalar, so that a tick with none costs no array call)."""
+        return int(self._values[self._forced])
+
+    @forced_bits.setter
+    def forced_bits(self, bits: int) -> None:
+        self._values[self._forced] = float(bits)
+
+    @property
+    def forced_levels(self) -> tuple:
+        """The levels whose QP the next solve takes at once, in order."""
+        bits = self.forced_bits
+        return tuple(k for k in range(FORCED_LEVELS) if bits >> k & 1)
 
     def unbind(self) -> None:
         """Back to the table's own array."""
