@@ -101,6 +101,37 @@ def test_kernel_solves_an_equality_levels_qp_on_its_active_set():
     assert solved >= 20
 
 
+def test_kernel_takes_forced_levels_as_the_python_path_does():
+    """Levels whose deferral a first solve refused (remember_refused_deferrals): the kernel
+    solves their QPs at once on their active sets, with the saturated rows joining the null
+    space, as the Python path does (statuses, null spaces, slacks, residuals to 1e-14), and
+    refuses the same deferrals again. (The random set's second solves are checked against the
+    independent reference in test_hqp_random.py.)"""
+    solved = saturated = 0
+    for seed in range(150):
+        levels, n = random_problem(seed)
+        first = CascadeSolver(n)
+        first.solve(levels)
+        bits = first.warm_starts.forced_bits
+        if not bits:
+            continue
+        kernel_solver = CascadeSolver(n)
+        kernel = kernel_solver._solve_closed_form(levels, 0.0, bits)
+        python_solver = CascadeSolver(n)
+        python_solver._use_kernel = False
+        python_solver.warm_starts.forced_bits = bits
+        python = python_solver.solve(levels)
+        if kernel is None:
+            continue
+        solved += 1
+        assert_equal(kernel, python)
+        for k in first.warm_starts.forced_levels:
+            assert kernel.levels[k].status == "qp"
+            saturated += bool(kernel.levels[k].v.size and kernel.levels[k].v.max() > 1e-6)
+        assert kernel_solver.warm_starts.forced_bits == python_solver.warm_starts.forced_bits
+    assert solved >= 20 and saturated >= 10, (solved, saturated)
+
+
 def test_kernel_takes_a_narrow_and_a_wide_cascade_and_declines_a_deeper_one():
     """Up to 8 levels the kernel's tuples are 8 wide, up to KERNEL_LEVELS (16) 16 wide (two
     compiled widths): cascades of both widths solve as the Python path does; deeper ones go to

@@ -30,9 +30,10 @@ Shortcuts, each exact:
   optimal sets coincide. It is proven, or sent back to a QP, exactly as above. (On single
   support this took the motion level's QP from every tick to 6 % of them.)
 
-All of these but the QPs run, over all levels at once, in one compiled kernel
-(`closed_form.py`) that makes the same decisions with the same rounding; where a tick needs a QP
-or a backtrack, `CascadeSolver.solve` solves it by the Python path below from the start.
+All of these run, over all levels at once, in one compiled kernel (`closed_form.py`) that makes
+the same decisions with the same rounding, and solves on their active sets the QPs of
+equality-only levels and of levels whose deferral was refused; where a tick needs OSQP or a
+backtrack, `CascadeSolver.solve` solves it by the Python path below from the start.
 """
 
 import time
@@ -448,8 +449,13 @@ class CascadeSolver:
         self._kernel_qps = self.options.active_set and not self.options.precondition
         # The last levels' arrays and the kernel's arguments made of them (_kernel_arguments).
         self._kernel_kept = None
-        # How many solves in a row needed a QP (a timing hint: see solve).
+        # How many solves in a row the kernel could not take (a timing hint: see solve), and
+        # whether the current one is such (OSQP, a backtrack or a failure; any QP where the
+        # kernel takes none).
         self._qp_run = 0
+        self._beyond_kernel = False
+        # The kernel's output: the forced levels whose QP refused their deferral.
+        self._refused_out = np.zeros(1, dtype=np.int64)
 
     def forget_warm_starts(self) -> None:
         """Drops every level's previous solution, so that the next call starts cold (a new
@@ -477,18 +483,18 @@ class CascadeSolver:
         start = time.perf_counter()
         # The levels whose deferral the previous solve found wrong (in the bound table).
         refused = self._remember_refused and self.warm_starts.forced_bits
-        # (After two solves in a row that needed a QP, the next ones skip the kernel until one
-        # needs none: QP ticks come in runs, single support's for instance, and the kernel's
-        # attempt before each is lost time. Either path gives the same solution. The kernel
-        # defers every level, so it cannot take a solve with a refused deferral.)
-        if self._use_kernel and self._qp_run < 2 and not refused:
-            solution = self._solve_closed_form(levels, start)
+        # (After two solves in a row that the kernel could not take, the next ones skip it
+        # until one it could: such ticks come in runs, and the kernel's attempt before each is
+        # lost time. Either path gives the same solution.)
+        if self._use_kernel and self._qp_run < 2:
+            solution = self._solve_closed_form(levels, start, refused or 0)
             if solution is not None:
                 self._qp_run = 0
                 return solution
-        # Counted as a QP solve from here (also if a level's failure raises); undone at the end
-        # if no level needed one.
+        # Counted as a solve beyond the kernel from here (also if a level's failure raises);
+        # undone at the end if it was not.
         self._qp_run += 1
+        self._beyond_kernel = False
         records = self._start(levels)
         num_levels = len(records)
         if refused:
@@ -509,6 +515,7 @@ class CascadeSolver:
                 # Nothing below the unconfirmed deferred levels proved them: the final y does
                 # not meet their rows, so re-solve the latest one.
                 k = _backtrack(records, pending[-1])
+                self._beyond_kernel = True
                 y, Z, blocks, inherited, pending = records[k].entry
             record = records[k]
             level_start = time.perf_counter()
@@ -533,6 +540,7 @@ class CascadeSolver:
                     record.time_s += time.perf_counter() - level_start
                     if pending:
                         k = _backtrack(records, pending[-1])
+                        self._beyond_kernel = True
                         y, Z, blocks, inherited, pending = records[k].entry
                         continue
                     success = False
@@ -554,7 +562,8 @@ class CascadeSolver:
             record.null_space_dim = Z.shape[1]
             record.time_s += time.perf_counter() - level_start
             k += 1
-        if not any(record.status in ("qp", "failed") for record in records):
+        if not (self._beyond_kernel or not success or (
+                not self._kernel_qps and any(record.status == "qp" for record in records))):
             self._qp_run = 0
         if self._remember_refused:
             bits = 0
@@ -565,11 +574,12 @@ class CascadeSolver:
         return HqpSolution(y=y, levels=_level_solutions(levels, records, y), success=success,
                            solve_time_s=time.perf_counter() - start)
 
-    def _solve_closed_form(self, levels, start):
+    def _solve_closed_form(self, levels, start, forced_bits=0):
         """The cascade by the compiled closed-form path (`closed_form.py`), or None where it
         ends before the last level (a QP, an unproven deferral, rows the Python path must
         check or rescale, arrays the kernel does not take): then `solve` goes on by its Python
-        path, from the start."""
+        path, from the start. `forced_bits`: the levels whose QP it takes at once (bit k for
+        level k), on their active sets."""
         arguments = self._kernel_arguments(levels)
         if arguments is None:
             return None
@@ -583,11 +593,14 @@ class CascadeSolver:
                 options.rank_tolerance, options.feasibility_tolerance,
                 self._violation_bound, options.defer_equalities, statuses,
                 null_space_dims, times, self._kernel_qps, ACTIVE_SET_TOLERANCE, MAX_GUESSES,
-                options.warm_start, table.slots, table.cursor)
+                options.warm_start, table.slots, table.cursor, forced_bits,
+                options.saturation_tolerance, self._refused_out)
         except np.linalg.LinAlgError:
             return None  # (an eigenvalue or SVD iteration that did not converge)
         if code != SOLVED:
             return None
+        if self._remember_refused:
+            table.forced_bits = int(self._refused_out[0])
         codes = statuses.tolist()
         if self._kernel_qps:
             self.num_active_set_solves += codes.count(QP)
@@ -895,6 +908,7 @@ class CascadeSolver:
             else:
                 x = None
         if x is None:
+            self._beyond_kernel = True
             program = self._programs.get(key)
             if program is None:
                 program = LevelProgram(r, num_ineq, num_inherited)

@@ -6,13 +6,19 @@ inherited rows. `closed_form_cascade` runs exactly that path of `CascadeSolver.s
 level, with the same factorisations and the same decisions: the rank by a certified QR
 (`factor.full_row_rank`) or else an SVD, the last level by a certified Cholesky factor
 (`factor.well_conditioned_normal_equations`) or the eigenvalue test, the deferrals and their
-proof. Every product and factorisation is the routine numpy or SciPy calls on the same operand
-layout (BLAS dgemm, dsyrk; LAPACK dgeqrf, dormqr, dtrtri, dtrtrs, dpotrf, dpotrs, dgesdd,
-dsyevd), so its results equal the Python path's bit for bit.
+proof. It also solves on its warm start's active set (`active_set.py`) the QPs of an
+equality-only level whose least-squares step breaks an inherited row and cannot be deferred,
+and of the levels whose deferral the previous solve refused (`forced_bits`), a refused level's
+saturated rows joining the null space by SVD as `cascade._pass_down` does. Every product and
+factorisation is the routine numpy or SciPy calls on the same operand layout (BLAS dgemm,
+dsyrk; LAPACK dgeqrf, dormqr, dtrtri, dtrtrs, dpotrf, dpotrs, dgesdd, dsyevd), so its results
+equal the Python path's bit for bit but for an ulp where numpy's and SciPy's builds round the
+SVD path's products differently (tests/test_hqp_closed_form.py).
 
-Where the path ends (a level needs its QP, a deferral is not proven, a row is outside the
-cascade's row-norm range or not finite), the kernel stops and says so; the caller then solves
-the cascade by its Python path from the start, which raises, rescales or solves the QPs.
+Where the path ends (a QP its active set does not solve, a deferral not proven, a row outside
+the cascade's row-norm range or not finite), the kernel stops and says so; the caller then
+solves the cascade by its Python path from the start, which raises, rescales or solves the QPs
+with OSQP.
 """
 
 from __future__ import annotations
@@ -196,13 +202,14 @@ def _z_times_vector(Z, Z_transposed, fortran, x):
 
 
 @kernel
-def _equality_level_qp(k, E, residual, Z, Z_transposed, fortran, identity, y, G, h,
-                       violation_tolerance, rank_tolerance, active_set_tolerance,
-                       max_guesses, use_warm_start, slots, cursor):
-    """cascade._solve_qp of an equality-only level on its warm start's active set: y_next, or
-    an empty array where the active set's checks fail or the result breaks an inherited row
-    (the Python path then solves the cascade, with OSQP where it must). The caller stores
-    y_next as the level's warm start once the whole cascade is solved."""
+def _level_qp(k, E, residual, A, a, Z, Z_transposed, fortran, identity, y, G, h,
+              violation_tolerance, rank_tolerance, active_set_tolerance, max_guesses,
+              use_warm_start, slots, cursor):
+    """cascade._solve_qp of a level (its own inequality rows A, a, none for an equality-only
+    level) on its warm start's active set: y_next, or an empty array where the active set's
+    checks fail or the result breaks an inherited row (the Python path then solves the
+    cascade, with OSQP where it must). The caller stores y_next as the level's warm start once
+    the whole cascade is solved."""
     n = y.shape[0]
     # The Python path's Z_T = Z @ I: Z's values, C-ordered.
     if identity:
@@ -216,15 +223,16 @@ def _equality_level_qp(k, E, residual, Z, Z_transposed, fortran, identity, y, G,
     Gy = _matvec(G, y)
     known_feasible = G.shape[0] == 0 or np.max(Gy - h) <= violation_tolerance
     c = (np.maximum(h, Gy) if known_feasible else h) - Gy
+    F = np.dot(A, Z_c)
+    f = _matvec(A, y) + a
     z0 = np.zeros(r)
     if use_warm_start:
-        slot = find_slot(slots, k, r, 0.0, G.shape[0])
+        slot = find_slot(slots, k, r, A.shape[0], G.shape[0])
         if slot >= 0:
             z0 = _matvec(np.ascontiguousarray(Z_c.T), slots[slot, 5:] - y)
     u = np.empty(r)
-    guesses = solve_on_active_set(np.ascontiguousarray(E), residual, np.zeros((0, r)),
-                                  np.zeros(0), GZ, c, z0, rank_tolerance,
-                                  active_set_tolerance, max_guesses, u)
+    guesses = solve_on_active_set(np.ascontiguousarray(E), residual, F, f, GZ, c, z0,
+                                  rank_tolerance, active_set_tolerance, max_guesses, u)
     if guesses <= 0:
         return np.zeros(0)
     y_next = y + _matvec(Z_c, u)
@@ -234,10 +242,29 @@ def _equality_level_qp(k, E, residual, Z, Z_transposed, fortran, identity, y, G,
 
 
 @kernel
+def _refuses_deferral(A, a, B, b, y_least_squares, y_next, saturation_tolerance):
+    """cascade.CascadeSolver._refuses_deferral: whether the level's QP optimum y_next lies
+    above the least-squares bound its deferral assumes, by more than saturation_tolerance
+    times max(1, that bound)."""
+    bound = 0.0
+    objective = 0.0
+    if B.shape[0]:
+        w = _matvec(B, y_least_squares) + b
+        bound = np.dot(w, w)
+        w = _matvec(B, y_next) + b
+        objective = np.dot(w, w)
+    if A.shape[0]:
+        v = np.maximum(0.0, _matvec(A, y_next) + a)
+        objective += np.dot(v, v)
+    return objective - bound > saturation_tolerance * max(1.0, bound)
+
+
+@kernel
 def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper, rank_tolerance,
                         feasibility_tolerance, violation_tolerance, defer_equalities,
                         statuses, null_space_dims, times, active_set, active_set_tolerance,
-                        max_guesses, use_warm_start, slots, cursor):
+                        max_guesses, use_warm_start, slots, cursor, forced_bits,
+                        saturation_tolerance, refused):
     """The cascade's closed-form path (module docstring), over the levels' weighted rows.
 
     Args:
@@ -258,6 +285,12 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
         use_warm_start: CascadeOptions.warm_start.
         slots, cursor: The warm-start table's slots and round-robin cursor
             (`warm_starts.WarmStartTable`), read and written as the Python path does.
+        forced_bits: Bit k set where level k's QP is taken at once, not deferred
+            (`CascadeOptions.remember_refused_deferrals`); solved on its active set (with
+            `active_set`), else declined.
+        saturation_tolerance: CascadeOptions'.
+        refused: Out, (1,): the bits of the forced levels whose QP optimum refuses their
+            deferral (the next solve's forced_bits), where SOLVED.
 
     Returns:
         (code, values): code SOLVED, or why the Python path must solve the cascade instead
@@ -290,8 +323,10 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
     num_qps = 0
     qp_levels = np.zeros(num_levels, dtype=np.int64)
     qp_null_space_dims = np.zeros(num_levels, dtype=np.int64)
+    qp_inequalities = np.zeros(num_levels, dtype=np.int64)
     qp_inherited = np.zeros(num_levels, dtype=np.int64)
     qp_solutions = np.zeros((num_levels, n))
+    refused_bits = 0
     for k in range(num_levels):
         start = _now(timespec)
         A, a, B, b = As[k], a_s[k], Bs[k], bs[k]
@@ -302,6 +337,7 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
             times[k] = _now(timespec) - start
             continue
         num_ineq, num_eq = A.shape[0], B.shape[0]
+        forced = (forced_bits >> k) & 1
         y_next = y
         status = CLOSED_FORM
         # The null space the level starts from (its QP's, if it needs one).
@@ -377,35 +413,90 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
                     fortran = False
                     r_next = r - rank
             identity = False
+        # The level's QP (cascade._solve_qp on its active set): where its least-squares
+        # step breaks an inherited row and it cannot be deferred, or where it is forced.
+        solve_qp = False
         if num_ineq:
-            # cascade._closed_form: deferred, at slack 0 (defer_inequalities).
-            status = DEFERRED
+            if forced:
+                solve_qp = True
+            else:
+                # cascade._closed_form: deferred, at slack 0 (defer_inequalities).
+                status = DEFERRED
         elif num_eq:
-            if max_excess(G[:num_inherited], h[:num_inherited], y_next) <= 0.0:
+            if forced:
+                solve_qp = True
+            elif max_excess(G[:num_inherited], h[:num_inherited], y_next) <= 0.0:
                 meets_inherited = True
             elif defer_equalities and r_next > 0 and k + 1 < num_levels:
                 status = DEFERRED
-            elif active_set:
-                y_next = _equality_level_qp(
-                    k, E, residual, Z_entry, Z_transposed_entry, fortran_entry,
-                    identity_entry, y, G[:num_inherited], h[:num_inherited],
-                    violation_tolerance, rank_tolerance, active_set_tolerance, max_guesses,
-                    use_warm_start, slots, cursor)
-                if y_next.shape[0] == 0:
-                    return NEEDS_QP, np.zeros(0)
-                status = QP
-                qp_levels[num_qps] = k
-                qp_null_space_dims[num_qps] = r
-                qp_inherited[num_qps] = num_inherited
-                qp_solutions[num_qps] = y_next
-                num_qps += 1
             else:
+                solve_qp = True
+        if solve_qp:
+            if not active_set:
                 return NEEDS_QP, np.zeros(0)
-        if num_ineq:
+            y_least_squares = y_next
+            y_next = _level_qp(
+                k, E, residual, A, a, Z_entry, Z_transposed_entry, fortran_entry,
+                identity_entry, y, G[:num_inherited], h[:num_inherited],
+                violation_tolerance, rank_tolerance, active_set_tolerance, max_guesses,
+                use_warm_start, slots, cursor)
+            if y_next.shape[0] == 0:
+                return NEEDS_QP, np.zeros(0)
+            status = QP
+            if forced and _refuses_deferral(A, a, B, b, y_least_squares, y_next,
+                                            saturation_tolerance):
+                refused_bits |= 1 << k
+            qp_levels[num_qps] = k
+            qp_null_space_dims[num_qps] = r
+            qp_inequalities[num_qps] = num_ineq
+            qp_inherited[num_qps] = num_inherited
+            qp_solutions[num_qps] = y_next
+            num_qps += 1
+        if num_ineq and status == DEFERRED:
             for i in range(num_ineq):
                 G[num_inherited + i] = A[i]
                 h[num_inherited + i] = -a[i] + feasibility_tolerance
             num_inherited += num_ineq
+        elif num_ineq:
+            # cascade._pass_down after a QP: a row at a positive slack joins the null space's
+            # rows, the others are inherited at their optimal slacks.
+            slack = np.maximum(0.0, _matvec(A, y_next) + a)
+            num_saturated = 0
+            for i in range(num_ineq):
+                if slack[i] > saturation_tolerance:
+                    num_saturated += 1
+            if num_saturated:
+                M = np.empty((E.shape[0] + num_saturated, r))
+                M[:E.shape[0]] = E
+                saturated_rows = np.empty((num_saturated, n))
+                row = 0
+                for i in range(num_ineq):
+                    if slack[i] > saturation_tolerance:
+                        saturated_rows[row] = A[i]
+                        row += 1
+                if identity_entry:
+                    M[E.shape[0]:] = np.dot(saturated_rows, np.eye(n))
+                elif fortran_entry:
+                    M[E.shape[0]:] = np.dot(saturated_rows, Z_transposed_entry.T)
+                else:
+                    M[E.shape[0]:] = np.dot(saturated_rows, Z_entry)
+                _, s_m, Vt_m = np.linalg.svd(M, full_matrices=True)
+                scale = rank_tolerance * max(1.0, s_m[0] if s_m.size else 0.0)
+                rank = 0
+                for value in s_m:
+                    if value > scale:
+                        rank += 1
+                rest = np.empty((r - rank, r)).T
+                rest[:, :] = np.ascontiguousarray(Vt_m)[rank:].T
+                Z = _times_z(Z_entry, Z_transposed_entry, fortran_entry, rest)
+                fortran = False
+                identity = False
+                r_next = r - rank
+            for i in range(num_ineq):
+                if slack[i] <= saturation_tolerance:
+                    G[num_inherited] = A[i]
+                    h[num_inherited] = slack[i] - a[i] + feasibility_tolerance
+                    num_inherited += 1
         if status == DEFERRED:
             num_pending += 1
         if num_pending:
@@ -419,8 +510,9 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
     if num_pending:
         return DEFERRAL_UNPROVEN, np.zeros(0)
     for index in range(num_qps):
-        store_slot(slots, cursor, qp_levels[index], qp_null_space_dims[index], 0.0,
-                   qp_inherited[index], qp_solutions[index])
+        store_slot(slots, cursor, qp_levels[index], qp_null_space_dims[index],
+                   qp_inequalities[index], qp_inherited[index], qp_solutions[index])
+    refused[0] = refused_bits
     values = np.empty(size)
     values[:n] = y
     offset = n
