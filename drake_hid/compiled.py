@@ -182,8 +182,8 @@ def generated_source_directory() -> pathlib.Path | None:
 def generated_sources(name: str, key_parts, generate, required=()) -> dict:
     """The dict of strings `generate()` returns, read from the cache file of `name` where that
     was written for the same `key_parts` (JSON-serialisable, numpy arrays allowed: what the
-    generated text depends on, e.g. the generator's own source, its tools' versions and its inputs; None: no cache),
-    else generated and written there.
+    generated text depends on, e.g. the generator's own source, its tools' versions and its
+    inputs; None: no cache), else generated and written there.
 
     The cache is private to its user: the directory (`generated_source_directory`) is used
     only if it is a directory, not a link, of this user that no one else may write (else a

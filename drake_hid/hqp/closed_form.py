@@ -187,6 +187,27 @@ def _rows_as_given(A, a, B, b, lower, upper):
 
 
 @kernel
+def _svd_rank(s, rank_tolerance):
+    """The rank the cascade reads from singular values s (descending): how many exceed
+    rank_tolerance * max(1, s_max)."""
+    scale = rank_tolerance * max(1.0, s[0] if s.size else 0.0)
+    rank = 0
+    for value in s:
+        if value > scale:
+            rank += 1
+    return rank
+
+
+@kernel
+def _trailing_rows_transposed(Vt, rank):
+    """Vt[rank:].T as a Fortran-ordered copy (the null space's basis, laid out as numpy's
+    strided view of an SVD's factor is passed to BLAS)."""
+    rest = np.empty((Vt.shape[0] - rank, Vt.shape[1])).T
+    rest[:, :] = np.ascontiguousarray(Vt)[rank:].T
+    return rest
+
+
+@kernel
 def _times_z(Z, Z_transposed, fortran, B):
     """Z @ B, Z held as the C-ordered Z or (fortran) as Z_transposed' (Fortran order)."""
     if fortran:
@@ -393,11 +414,7 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
                     r_next = r - m
                 else:
                     U, s, Vt = np.linalg.svd(E, full_matrices=True)
-                    scale = rank_tolerance * max(1.0, s[0] if s.size else 0.0)
-                    rank = 0
-                    for value in s:
-                        if value > scale:
-                            rank += 1
+                    rank = _svd_rank(s, rank_tolerance)
                     Vt_rows = np.ascontiguousarray(Vt)
                     if rank:
                         left = np.empty((U.shape[0], rank)).T
@@ -407,9 +424,8 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
                         right[:, :] = Vt_rows[:rank].T
                         y_next = y - _z_times_vector(Z, Z_transposed, fortran,
                                                      _matvec(right, coefficients))
-                    rest = np.empty((r - rank, r)).T
-                    rest[:, :] = Vt_rows[rank:].T
-                    Z = _times_z(Z, Z_transposed, fortran, rest)
+                    Z = _times_z(Z, Z_transposed, fortran,
+                                 _trailing_rows_transposed(Vt_rows, rank))
                     fortran = False
                     r_next = r - rank
             identity = False
@@ -481,14 +497,9 @@ def closed_form_cascade(As, a_s, Bs, bs, num_levels, num_variables, lower, upper
                 else:
                     M[E.shape[0]:] = np.dot(saturated_rows, Z_entry)
                 _, s_m, Vt_m = np.linalg.svd(M, full_matrices=True)
-                scale = rank_tolerance * max(1.0, s_m[0] if s_m.size else 0.0)
-                rank = 0
-                for value in s_m:
-                    if value > scale:
-                        rank += 1
-                rest = np.empty((r - rank, r)).T
-                rest[:, :] = np.ascontiguousarray(Vt_m)[rank:].T
-                Z = _times_z(Z_entry, Z_transposed_entry, fortran_entry, rest)
+                rank = _svd_rank(s_m, rank_tolerance)
+                Z = _times_z(Z_entry, Z_transposed_entry, fortran_entry,
+                             _trailing_rows_transposed(Vt_m, rank))
                 fortran = False
                 identity = False
                 r_next = r - rank
