@@ -6,6 +6,9 @@ runs are the seed's loop (`loop: seed`) and, one part changed each:
 
     actuator ideal      actuator: !Ideal {} (torques straight to the plant)
     state true          estimator: {enabled: false} (the controller reads the plant's state)
+    base pose true, base velocity true, joint positions true, joint velocities true
+                        the estimate with that one part of the state the plant's
+                        (estimator.true_state_parts): which part of the estimate matters
     delay 0             delay_ticks: 0 (the controller reads the state of its own tick)
     noise off           every sensor's noise and bias 0 (encoder quantisation kept)
     noise off, velocity unfiltered
@@ -34,6 +37,7 @@ import sys
 import typing
 
 from drake_hid import sweep, yaml_safety
+from drake_hid.sensors.estimator import STATE_PARTS
 from drake_hid.sim import experiments
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
@@ -51,6 +55,8 @@ SWAPS = {
     "seed loop": {},
     "actuator ideal": {"actuator": {"_tag": "!Ideal"}},
     "state true": {"estimator": {"enabled": False}},
+    **{f"{part.replace('_', ' ')} true": {"estimator": {"true_state_parts": [part]}}
+       for part in STATE_PARTS},
     "delay 0": {"delay_ticks": 0},
     "noise off": NOISE_OFF,
     "noise off, velocity unfiltered": {"sensors": {

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from drake_hid import sweep
+from drake_hid.sensors.estimator import STATE_PARTS
 from drake_hid.sim import experiments
 from drake_hid.sim.scenario import load_scenario
 from drake_hid.sim.simulation import run_scenario
@@ -38,6 +39,11 @@ def test_every_swap_is_a_valid_scenario_that_changes_its_part():
     assert unfiltered.sensors.imu.gyro_noise_std == 0.0
     assert scenarios["noise off"].sensors.joints.velocity_filter_frequency == 50.0
     assert not scenarios["state true"].estimator.enabled
+    for part in STATE_PARTS:
+        swapped = scenarios[f"{part.replace('_', ' ')} true"]
+        assert swapped.estimator.enabled and swapped.estimator.true_state_parts == [part]
+        assert swapped.sensors.enabled and swapped.delay_ticks == 1
+    assert seed.estimator.true_state_parts == []
     assert scenarios["delay 0"].delay_ticks == 0
 
 

@@ -9,6 +9,7 @@ anchored positions put it, and its velocity makes the stance soles' velocities z
 
 import math
 from dataclasses import dataclass, field
+from typing import List
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
@@ -22,6 +23,8 @@ from drake_hid.validation import check_number
 
 
 ESTIMATOR_KINDS = ("complementary", "ekf")
+# The parts of the floating-base state `estimator.true_state_parts` may take from the plant.
+STATE_PARTS = ("base_pose", "base_velocity", "joint_positions", "joint_velocities")
 
 
 @dataclass
@@ -95,6 +98,11 @@ class EstimatorConfig:
         update_period: Estimation period [s] (the 1 kHz loop).
         gyro_bias_calibration_s: Time at the start over which the gyro's mean is taken as its
             bias (the robot stands still) [s]; 0 = no calibration.
+        true_state_parts: Parts of the state the controller and the capture planner read
+            that come from the plant instead of the estimate, any of `STATE_PARTS`
+            (base_pose = the pelvis's quaternion and position, base_velocity = its angular and
+            linear velocity, joint_positions, joint_velocities): to find which part of the
+            estimate a result depends on (examples/fall_causes.py). Empty on the robot's loop.
     """
 
     enabled: bool = False
@@ -132,6 +140,7 @@ class EstimatorConfig:
     # 14-DoF robot's weight (44.9 kg), 19 % of the 25-DoF model's. When no flagged foot reads
     # it, the flags alone decide.
     stance_force_threshold_n: float = 100.0
+    true_state_parts: List[str] = field(default_factory=list)
 
     def validate(self, where: str = "estimator") -> None:
         if self.kind not in ESTIMATOR_KINDS:
@@ -157,6 +166,17 @@ class EstimatorConfig:
         if not self.gyro_bias_calibration_s >= 0:
             raise ScenarioError(f"{where}.gyro_bias_calibration_s must be >= 0, got "
                                 f"{self.gyro_bias_calibration_s}")
+        valid = ", ".join(repr(p) for p in STATE_PARTS)
+        for k, part in enumerate(self.true_state_parts):
+            if part not in STATE_PARTS:
+                raise ScenarioError(f"{where}.true_state_parts[{k}] must be one of {valid}, got "
+                                    f"{part!r}")
+            if part in self.true_state_parts[:k]:
+                raise ScenarioError(f"{where}.true_state_parts[{k}] {part!r} is listed twice")
+        if self.true_state_parts and not self.enabled:
+            raise ScenarioError(
+                f"{where}.true_state_parts {list(self.true_state_parts)} needs {where}.enabled: "
+                f"true (without the estimator the whole state is the plant's)")
 
 
 def declare_step_cache(system, description, sizes, step, tickets):

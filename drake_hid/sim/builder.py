@@ -21,7 +21,7 @@ from pydrake.multibody.plant import (
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import (
-    Gain, LogVectorOutput, MatrixGain, Multiplexer, Saturation, VectorLogSink)
+    Demultiplexer, Gain, LogVectorOutput, MatrixGain, Multiplexer, Saturation, VectorLogSink)
 
 from drake_hid.actuators.hydraulic import Hydraulic, HydraulicActuator, sarcos_actuator_config
 from drake_hid.actuators.tuning import TunedActuatorGains
@@ -396,6 +396,36 @@ def add_estimator(builder, scenario: Scenario, sensors, references, controller, 
     return estimator
 
 
+def add_true_state_parts(builder, plant, estimate: OutputPort, parts) -> OutputPort:
+    """The estimate with the `parts` (`estimator.true_state_parts`) taken from the plant's
+    state: both split into [base pose (7); joint positions; base velocity (6); joint
+    velocities] by Drake's `Demultiplexer` and joined again by a `Multiplexer` (copies, no
+    arithmetic). Returns the joined state's output port."""
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    bases = [plant.get_body(index) for index in plant.GetFloatingBaseBodies()]
+    if (len(bases) != 1 or bases[0].floating_positions_start() != 0
+            or bases[0].floating_velocities_start_in_v() != 0 or nq - 7 != nv - 6):
+        raise ScenarioError(
+            f"estimator.true_state_parts {list(parts)} needs the plant's state to start with one "
+            f"floating base's pose and velocity (q = [quaternion; position; joints], v = "
+            f"[angular; linear; joints]); this plant has {len(bases)} floating bases, "
+            f"{nq} positions and {nv} velocities")
+    joints = nq - 7
+    names = ("base_pose", "joint_positions", "base_velocity", "joint_velocities")
+    sizes = [7, joints, 6, joints]
+    kept = [(name, size) for name, size in zip(names, sizes) if size > 0]
+    sizes = [size for _, size in kept]
+    split_estimate = builder.AddNamedSystem("estimate_parts", Demultiplexer(sizes))
+    split_true = builder.AddNamedSystem("true_state_parts", Demultiplexer(sizes))
+    joined = builder.AddNamedSystem("controller_state_parts", Multiplexer(sizes))
+    builder.Connect(estimate, split_estimate.get_input_port())
+    builder.Connect(plant.get_state_output_port(), split_true.get_input_port())
+    for k, (name, _) in enumerate(kept):
+        source = split_true if name in parts else split_estimate
+        builder.Connect(source.get_output_port(k), joined.get_input_port(k))
+    return joined.get_output_port()
+
+
 def connect_controller_state(builder, scenario: Scenario, plant, controller, estimator,
                              planner, initial_state, period):
     """Connects the state the controller reads: the estimator's (or the plant's), through the
@@ -403,8 +433,12 @@ def connect_controller_state(builder, scenario: Scenario, plant, controller, est
     same delayed state, or the undelayed one. Returns that state's output port."""
     if estimator is not None:
         controller_state = estimator.GetOutputPort("estimated_state")
+        if scenario.estimator.true_state_parts:
+            controller_state = add_true_state_parts(builder, plant, controller_state,
+                                                    scenario.estimator.true_state_parts)
     else:
         controller_state = plant.get_state_output_port()
+    undelayed = controller_state
     if scenario.faults.any_state_faults() and estimator is None:
         # Without sensors and an estimator the controller reads the plant's state: its samples.
         sample_faults = builder.AddNamedSystem("state_faults", SampleFaults(
@@ -418,11 +452,9 @@ def connect_controller_state(builder, scenario: Scenario, plant, controller, est
         controller_state = delay.get_output_port()
     builder.Connect(controller_state, controller.GetInputPort("estimated_state"))
     if planner is not None:
-        if scenario.delay_ticks > 0:
-            state = controller_state
-        else:
-            state = (estimator.GetOutputPort("estimated_state") if estimator is not None
-                     else plant.get_state_output_port())
+        # The delayed state, or without a delay the estimator's (its true parts included) or
+        # the plant's, without the state faults.
+        state = controller_state if scenario.delay_ticks > 0 else undelayed
         builder.Connect(state, planner.GetInputPort("state"))
     return controller_state
 
