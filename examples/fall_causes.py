@@ -23,6 +23,9 @@ They run as one sweep (Dask LocalCluster, one worker per core; `--serial` in thi
         [--pushes "torso front=9.5" ...] --out docs/results
 
 Writes `fall_causes.json` and prints the table (markdown): fell, and CoM excursion, per swap.
+With `--draws N`, every swap that stands is run again on the sensors' noise seeds 1..N
+(`random_seed`), and its cell says on how many of them it stands too: a cause that holds, or a
+draw that happened to stand.
 
 With `--misses`, the same swaps for the seed's-loop criteria other than the push table that
 the loop misses (`MISSES`: the reaching 25-DoF stack's CoM within 1 mm, single support's
@@ -87,6 +90,20 @@ MISSES = {
         "experiments.yaml", "single_support", hip_push_text(5.0), "max_torque_jump_nm", 0.47,
         "N m", 1.0),
 }
+
+
+def draws_sweep_data(standing, draws):
+    """The sweep of the (point, impulse, swap) runs that stood, each on noise seeds
+    1..draws."""
+    runs = []
+    for point, impulse, swap in standing:
+        push = yaml_safety.parse_yaml(push_text(point, impulse), name="push", max_bytes=1 << 16)
+        runs.append({"labels": {"point": point, "impulse_ns": impulse, "swap": swap},
+                     "overrides": {**push, **SWAPS[swap]}})
+    return {"description": "fall causes: the swaps that stood, on more draws of the noise",
+            "scenario": {"file": "experiments.yaml", "name": "push_recovery",
+                         "scenario_text": "{loop: seed}"},
+            "grid": {"random_seed": list(range(1, draws + 1))}, "runs": runs}
 
 
 def falls_of(table_path):
@@ -201,6 +218,8 @@ def main():
                              "not run again")
     parser.add_argument("--serial", action="store_true", help="run in this process")
     parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--draws", type=int, default=0,
+                        help="run each swap that stands again on noise seeds 1..DRAWS")
     parser.add_argument("--misses", action="store_true",
                         help="the swaps for the missed criteria of MISSES instead of the falls")
     args = parser.parse_args()
@@ -231,6 +250,22 @@ def main():
             cell = {"fell": s["fell"], "fall_time_s": s["fall_time_s"],
                     "com_excursion_m": push.get("com_excursion_m")}
         table.setdefault(key, {})[labels["swap"]] = cell
+    if args.draws > 0:
+        standing = [(p, i, swap) for (p, i), cells in table.items()
+                    for swap, cell in cells.items() if "error" not in cell and not cell["fell"]]
+        more = sweep.run_sweep(
+            sweep.sweep_from_data(draws_sweep_data(standing, args.draws), source="fall_causes",
+                                  directory=experiments.DIAGRAMS_DIR),
+            f"{args.sweep_out}/draws", serial=args.serial, workers=args.workers)
+        print(f"fall causes, {args.draws} more draws: {more.ran} runs in "
+              f"{more.wall_time_s:.1f} s wall time")
+        for record in more.records:
+            labels = record["columns"]
+            cell = table[(labels["point"], labels["impulse_ns"])][labels["swap"]]
+            stood = not record["error"] and not record["summary"]["fell"]
+            cell.setdefault("draws", {"stood": 0, "of": 0})
+            cell["draws"]["stood"] += int(stood)
+            cell["draws"]["of"] += 1
     header = "| push | " + " | ".join(SWAPS) + " |"
     lines = [header, "|---|" + "---|" * len(SWAPS)]
     for (point, impulse), cells in table.items():
@@ -244,13 +279,20 @@ def main():
             elif cell["fell"]:
                 shown.append(f"**fall** {cell['fall_time_s']:.2f} s")
             else:
-                shown.append(f"stands, {1e3 * cell['com_excursion_m']:.0f} mm")
+                shown.append(f"stands, {1e3 * cell['com_excursion_m']:.0f} mm"
+                             + draws_text(cell))
         lines.append(f"| {point} {impulse:g} Ns | " + " | ".join(shown) + " |")
     print("\n".join(lines))
     path = f"{args.out}/fall_causes.json"
     experiments.write_json(path, [{"point": p, "impulse_ns": i, "swaps": cells}
                                   for (p, i), cells in table.items()])
     print(f"results written to {path}")
+
+
+def draws_text(cell):
+    """'; on k of N more draws' for a cell run on more noise draws, else ''."""
+    draws = cell.get("draws")
+    return f"; stands on {draws['stood']} of {draws['of']} more draws" if draws else ""
 
 
 if __name__ == "__main__":

@@ -253,10 +253,18 @@ def causes_section(results, out):
             elif c.get("fell"):
                 cells.append(f"**fall** {c['fall_time_s']:.2f} s")
             else:
-                cells.append(f"stands, {mm(c.get('com_excursion_m'))} mm")
+                draws = c.get("draws")
+                cells.append(f"stands, {mm(c.get('com_excursion_m'))} mm"
+                             + (f"; on {draws['stood']} of {draws['of']} more draws"
+                                if draws else ""))
         lines.append(f"| {row['point']} {row['impulse_ns']:g} Ns | " + " | ".join(cells) + " |")
+    ran_draws = {c["draws"]["of"] for row in data for c in row["swaps"].values() if "draws" in c}
+    option = f" --draws {max(ran_draws)}" if ran_draws else ""
+    if ran_draws:
+        lines += ["", f"Each swap that stands ran again on the sensors' noise seeds 1-"
+                  f"{max(ran_draws)} (`random_seed`): on how many of those it stands too."]
     lines += ["", f"Command: `python examples/fall_causes.py --table {out}/push_table_seed.json "
-              f"--out {out}`", ""]
+              f"--out {out}{option}`", ""]
     return lines
 
 

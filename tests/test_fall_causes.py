@@ -67,6 +67,34 @@ def test_each_miss_is_its_scenario_on_the_seed_loop_with_every_swap(name):
         assert [(p.body, p.start_s) for p in seed.pushes] == [("pelvis", 8.5)]
 
 
+def test_the_draws_are_each_standing_swap_on_the_noise_seeds():
+    """--draws: a run per standing swap and noise seed 1..N, each the swap's scenario with its
+    push and that seed."""
+    standing = [("torso front", 9.5, "joint velocities true"),
+                ("torso back, high", 9.5, "actuator ideal")]
+    runs = sweep.sweep_from_data(fall_causes.draws_sweep_data(standing, 3),
+                                 source="fall_causes", directory=experiments.DIAGRAMS_DIR)
+    assert len(runs.runs) == 6
+    pushes = {point: load_scenario(runs.scenario_file, runs.scenario_name,
+                                   fall_causes.push_text(point, 9.5)).pushes
+              for point, _, _ in standing}
+    seeds = {}
+    for run in runs.runs:
+        scenario = load_scenario(runs.scenario_file, runs.scenario_name, run.scenario_text)
+        point, swap = run.columns["point"], run.columns["swap"]
+        seeds.setdefault(swap, []).append(scenario.random_seed)
+        assert scenario.pushes == pushes[point]
+        assert scenario.sensors.enabled and scenario.delay_ticks == 1
+        if swap == "joint velocities true":
+            assert scenario.estimator.true_state_parts == ["joint_velocities"]
+            assert type(scenario.actuator).__name__ == "Hydraulic"
+        else:
+            assert scenario.estimator.true_state_parts == []
+            assert type(scenario.actuator).__name__ == "Ideal"
+    assert {swap: sorted(s) for swap, s in seeds.items()} == {
+        "joint velocities true": [1, 2, 3], "actuator ideal": [1, 2, 3]}
+
+
 def test_a_miss_cell_says_fell_over_bound_missing_and_raised():
     """miss_cell and miss_text on records of each kind (the bound of the reach: 1 mm)."""
     name = "full_stack_25dof_reach CoM error max"
