@@ -31,6 +31,7 @@ the soles' positions in the pelvis frame from the joint encoders.
 import math
 
 import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_hid.compiled import kernel
@@ -368,6 +369,22 @@ def ekf_tick(mean, P, flags, omega, accel, h, stance, quaternion, dt, gravity, p
     return 0
 
 
+def stance_joint_velocities(plant, context, soles, stance, x, nq) -> None:
+    """Corrects the joint velocities of x = [q; v] (in place), by the least change, so that
+    every sole with stance[k] > 0.5 is still at x's base velocity: J_q v_q = -J_b v_b, with
+    the soles' spatial velocity Jacobians (in World, about their origins) at x's positions
+    and the floating base's six velocities first in v. `context` is `plant`'s; its positions
+    are set to x's."""
+    plant.SetPositions(context, x[:nq])
+    world = plant.world_frame()
+    J = np.vstack([plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, sole,
+                                                    np.zeros(3), world, world)
+                   for k, sole in enumerate(soles) if stance[k] > 0.5])
+    v = x[nq:]
+    residual = J @ v
+    v[6:] -= np.linalg.lstsq(J[:, 6:], residual, rcond=None)[0]
+
+
 class InvariantEkfEstimator(LeafSystem):
     """Estimates [q; v] of the floating-base robot by an invariant EKF on the IMU (gyro,
     accelerometer, orientation reading) and the stance soles' positions from leg kinematics.
@@ -415,6 +432,7 @@ class InvariantEkfEstimator(LeafSystem):
         self.soles = robot.foot_frames
         self.contact_slice = reference_layout.contact
         self.nq, self.nv = plant.num_positions(), plant.num_velocities()
+        self._stance_velocities = config.joint_velocities == "stance"
         self._q_index = np.asarray(robot.actuated_q)
         self._v_index = np.asarray(robot.actuated_v)
         n = len(self._q_index)
@@ -578,4 +596,6 @@ class InvariantEkfEstimator(LeafSystem):
         x[nq:nq + 3] = self._omega_W
         x[nq + 3:nq + 6] = m[_V:_V + 3]
         x[nq + self._v_index] = joints[n:]
+        if self._stance_velocities and contact.max() > 0.5:
+            stance_joint_velocities(self.plant, self.context, self.soles, contact, x, nq)
         return x, m, P.ravel(), f

@@ -23,6 +23,8 @@ from drake_hid.validation import check_number
 
 
 ESTIMATOR_KINDS = ("complementary", "ekf")
+# Where the estimate's joint velocities come from (`estimator.joint_velocities`).
+JOINT_VELOCITY_SOURCES = ("encoders", "stance")
 # The parts of the floating-base state `estimator.true_state_parts` may take from the plant.
 STATE_PARTS = ("base_pose", "base_velocity", "joint_positions", "joint_velocities")
 
@@ -98,6 +100,12 @@ class EstimatorConfig:
         update_period: Estimation period [s] (the 1 kHz loop).
         gyro_bias_calibration_s: Time at the start over which the gyro's mean is taken as its
             bias (the robot stands still) [s]; 0 = no calibration.
+        joint_velocities: `encoders`: the joint sensors' velocities (the encoders' filtered
+            differences) as they are; `stance` (`kind: ekf` only): those velocities corrected,
+            by the least change, to keep every stance sole still at the filter's base
+            velocity (J_q qd = -J_b v_b, the soles' spatial velocity Jacobians at the estimated
+            pose): the filter's base velocity comes from the IMU without the velocity filter's
+            lag, which the joints' then share.
         true_state_parts: Parts of the state the controller and the capture planner read
             that come from the plant instead of the estimate, any of `STATE_PARTS`
             (base_pose = the pelvis's quaternion and position, base_velocity = its angular and
@@ -140,6 +148,7 @@ class EstimatorConfig:
     # 14-DoF robot's weight (44.9 kg), 19 % of the 25-DoF model's. When no flagged foot reads
     # it, the flags alone decide.
     stance_force_threshold_n: float = 100.0
+    joint_velocities: str = "encoders"
     true_state_parts: List[str] = field(default_factory=list)
 
     def validate(self, where: str = "estimator") -> None:
@@ -166,6 +175,15 @@ class EstimatorConfig:
         if not self.gyro_bias_calibration_s >= 0:
             raise ScenarioError(f"{where}.gyro_bias_calibration_s must be >= 0, got "
                                 f"{self.gyro_bias_calibration_s}")
+        if self.joint_velocities not in JOINT_VELOCITY_SOURCES:
+            raise ScenarioError(f"{where}.joint_velocities must be one of "
+                                f"{', '.join(repr(k) for k in JOINT_VELOCITY_SOURCES)}, got "
+                                f"{self.joint_velocities!r}")
+        if self.joint_velocities == "stance" and self.kind != "ekf":
+            raise ScenarioError(
+                f"{where}.joint_velocities 'stance' needs {where}.kind 'ekf' (the complementary "
+                f"filter's base velocity is made from the joint velocities), got "
+                f"{self.kind!r}")
         valid = ", ".join(repr(p) for p in STATE_PARTS)
         for k, part in enumerate(self.true_state_parts):
             if part not in STATE_PARTS:

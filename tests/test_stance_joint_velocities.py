@@ -1,0 +1,93 @@
+"""`estimator.joint_velocities: stance`: the EKF's joint velocities corrected, by the least
+change, to keep the stance soles still at the filter's base velocity. Checked against
+independent computations: the constraint through the simulated plant's own Jacobians, the
+change orthogonal to the legs' null space (an SVD), the base and a swing leg untouched."""
+
+import numpy as np
+import pytest
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.analysis import Simulator
+
+from drake_hid.errors import ScenarioError
+from drake_hid.robot.model import SOLE_FRAMES
+from drake_hid.sensors.ekf_estimator import stance_joint_velocities
+from drake_hid.sim import experiments
+from drake_hid.sim.builder import build_diagram, make_controller_plant
+from drake_hid.sim.scenario import load_scenario
+
+SCENARIOS = experiments.DIAGRAMS_DIR / "scenarios.yaml"
+
+
+def sole_jacobians(plant, context, names):
+    world = plant.world_frame()
+    return np.vstack([plant.CalcJacobianSpatialVelocity(
+        context, JacobianWrtVariable.kV, plant.GetFrameByName(name), np.zeros(3), world, world)
+        for name in names])
+
+
+@pytest.mark.parametrize("stance", [(1.0, 1.0), (1.0, 0.0)])
+def test_the_correction_is_the_least_change_that_keeps_the_soles_still(stance):
+    scenario = load_scenario(SCENARIOS, "momentum_balance", "{}")
+    plant = make_controller_plant(scenario)
+    context = plant.CreateDefaultContext()
+    soles = [plant.GetFrameByName(name) for name in SOLE_FRAMES]
+    rng = np.random.default_rng(3)
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    for _ in range(5):
+        q = plant.GetPositions(context) + 0.2 * rng.standard_normal(nq)
+        q[:4] /= np.linalg.norm(q[:4])
+        x = np.concatenate([q, rng.standard_normal(nv)])
+        corrected = x.copy()
+        stance_joint_velocities(plant, context, soles, np.array(stance), corrected, nq)
+        standing = [name for name, s in zip(SOLE_FRAMES, stance) if s > 0.5]
+        other = plant.CreateDefaultContext()
+        plant.SetPositionsAndVelocities(other, corrected)
+        J = sole_jacobians(plant, other, standing)
+        v, v_new = x[nq:], corrected[nq:]
+        assert np.max(np.abs(J @ v_new)) <= 1e-10 * max(1.0, np.max(np.abs(J @ v)))
+        np.testing.assert_array_equal(corrected[:nq], x[:nq])
+        np.testing.assert_array_equal(v_new[:6], v[:6])
+        # least change: orthogonal to every joint motion that moves no stance sole
+        _, s, Vt = np.linalg.svd(J[:, 6:])
+        null = Vt[np.sum(s > 1e-9 * s[0]):]
+        assert np.max(np.abs(null @ (v_new[6:] - v[6:]))) <= 1e-10 * np.max(np.abs(v))
+        if stance == (1.0, 0.0):
+            right = [plant.get_joint(j).velocity_start() for j in plant.GetJointIndices()
+                     if plant.get_joint(j).name().startswith("R_")]
+            assert len(right) == 7
+            np.testing.assert_array_equal(v_new[right], v[right])
+
+
+def test_on_the_seed_loop_the_estimate_keeps_both_soles_still():
+    """On the seed's loop standing (both soles in stance), the estimator's output moves the
+    soles at no velocity through the simulated plant's Jacobians, while the encoders'
+    velocities alone move them."""
+    def estimate(text):
+        scenario = load_scenario(SCENARIOS, "momentum_balance",
+                                 "{loop: seed, duration_s: 0.3%s}" % text)
+        built = build_diagram(scenario)
+        simulator = Simulator(built.diagram)
+        simulator.AdvanceTo(0.25)
+        estimator = built.extras["estimator"]
+        x = estimator.GetOutputPort("estimated_state").Eval(
+            estimator.GetMyContextFromRoot(simulator.get_context()))
+        plant = built.plant
+        context = plant.CreateDefaultContext()
+        plant.SetPositionsAndVelocities(context, x)
+        return sole_jacobians(plant, context, SOLE_FRAMES) @ x[plant.num_positions():]
+
+    corrected = estimate(", estimator: {joint_velocities: stance}")
+    encoders = estimate("")
+    assert np.max(np.abs(corrected)) <= 1e-9
+    assert np.max(np.abs(encoders)) > 1e-4
+
+
+@pytest.mark.parametrize("text, message", [
+    ("{estimator: {enabled: true, kind: ekf, joint_velocities: filtered}}",
+     r"estimator.joint_velocities must be one of 'encoders', 'stance', got 'filtered'"),
+    ("{estimator: {enabled: true, kind: complementary, joint_velocities: stance}}",
+     r"estimator.joint_velocities 'stance' needs estimator.kind 'ekf'"),
+])
+def test_bad_joint_velocity_sources_are_named(text, message):
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(SCENARIOS, "momentum_balance", text)
