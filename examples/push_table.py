@@ -128,13 +128,30 @@ def main():
     parser.add_argument("--cop-shrink", type=float, default=None,
                         help="replace the CoP rectangles' shrink factor (scenario: 0.8 of the "
                              "lengths), for a sensitivity table; write it elsewhere with --table")
+    parser.add_argument("--override", default=None, metavar="YAML",
+                        help="scenario keys over every run's (a YAML flow mapping, e.g. "
+                             "'{estimator: {joint_velocities: stance}}'); its JSON is then "
+                             "<name>_override.json unless --name says otherwise")
+    parser.add_argument("--name", default=None,
+                        help="file-name stem of the JSON (default from --cop-shrink, --variant, "
+                             "--stance and --override)")
     args = parser.parse_args()
+    override = None
+    if args.override is not None:
+        override = args.override.strip()
+        if not (override.startswith("{") and override.endswith("}")):
+            parser.error(f"--override must be a YAML flow mapping {{...}}, got {args.override!r}")
+        if args.results:
+            parser.error("--override changes the runs: it takes no --results")
     if args.cop_shrink is not None and not 0.0 < args.cop_shrink <= 1.0:
         parser.error(f"--cop-shrink must be in (0, 1], got {args.cop_shrink}")
     name = "push_table" if args.cop_shrink is None else f"push_table_shrink_{args.cop_shrink:g}"
     name = experiments.output_name(name, args.variant)
     if args.stance != "leaning":
         name += f"_{args.stance}"
+    if override is not None:
+        name += "_override"
+    name = args.name or name
     meshcat = None
 
     def wanted(labels):
@@ -153,6 +170,9 @@ def main():
                 data["scenario"].get("scenario_text", "{}"), args.variant)
         data["scenario"]["scenario_text"] = experiments.with_stance(
             data["scenario"].get("scenario_text", "{}"), args.stance)
+        if override is not None:
+            data["scenario"]["scenario_text"] = experiments.with_keys(
+                data["scenario"]["scenario_text"], override[1:-1].strip())
         runs = sweep.sweep_from_data(data, source=args.sweep,
                                      directory=pathlib.Path(args.sweep).parent)
         runs = runs.select(lambda run: wanted(run.columns))
@@ -190,6 +210,8 @@ def main():
             + (f" --cop-shrink {args.cop_shrink:g}" if args.cop_shrink is not None else "")
             + (f" --variant {args.variant}" if args.variant != "ideal" else "")
             + (f" --stance {args.stance}" if args.stance != "leaning" else "")
+            + (f" --override '{override}'" if override is not None else "")
+            + (f" --name {args.name}" if args.name else "")
             + f" --table {args.table} --out {args.out}`"
             + ("" if args.points == list(POINTS) and args.impulses == list(IMPULSES_NS)
                else " (a subset of the points or strengths)")
@@ -198,6 +220,7 @@ def main():
                "of the scenario's 0.8." if args.cop_shrink is not None else "")
             + (f" Loop: `{experiments.VARIANTS[args.variant]}` (`--variant {args.variant}`)."
                if args.variant != "ideal" else "")
+            + (f" Every run also has `{override}` (`--override`)." if override is not None else "")
             + (f" Stance: {args.stance}, `robot: {{stance_method: "
                f"{experiments.STANCES[args.stance]}}}` (`--stance {args.stance}`)."
                if args.stance != "leaning" else ""),
