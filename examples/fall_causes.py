@@ -68,6 +68,10 @@ SWAPS = {
     "ideal loop": {"loop": "ideal"},
 }
 
+# The push runs' scenario: push_recovery on the seed's loop.
+SEED_PUSH_SCENARIO = {"file": "experiments.yaml", "name": "push_recovery",
+                      "scenario_text": "{loop: seed}"}
+
 
 class Miss(typing.NamedTuple):
     """A criterion the seed's loop misses: its run (scenario file, scenario, overrides), the
@@ -95,14 +99,11 @@ MISSES = {
 def draws_sweep_data(standing, draws):
     """The sweep of the (point, impulse, swap) runs that stood, each on noise seeds
     1..draws."""
-    runs = []
-    for point, impulse, swap in standing:
-        push = yaml_safety.parse_yaml(push_text(point, impulse), name="push", max_bytes=1 << 16)
-        runs.append({"labels": {"point": point, "impulse_ns": impulse, "swap": swap},
-                     "overrides": {**push, **SWAPS[swap]}})
+    runs = [{"labels": {"point": point, "impulse_ns": impulse, "swap": swap},
+             "overrides": {**push_overrides(point, impulse), **SWAPS[swap]}}
+            for point, impulse, swap in standing]
     return {"description": "fall causes: the swaps that stood, on more draws of the noise",
-            "scenario": {"file": "experiments.yaml", "name": "push_recovery",
-                         "scenario_text": "{loop: seed}"},
+            "scenario": dict(SEED_PUSH_SCENARIO),
             "grid": {"random_seed": list(range(1, draws + 1))}, "runs": runs}
 
 
@@ -119,17 +120,16 @@ def parse_push(text):
     return point, float(impulse)
 
 
+def push_overrides(point, impulse):
+    """push_text's flow mapping, as the plain data a sweep run's overrides are."""
+    return yaml_safety.parse_yaml(push_text(point, impulse), name="push", max_bytes=1 << 16)
+
+
 def sweep_data(pushes):
-    runs = []
-    for point, impulse in pushes:
-        # push_text's flow mapping, as the plain data a sweep run's overrides are
-        runs.append({"labels": {"point": point, "impulse_ns": impulse},
-                     "overrides": yaml_safety.parse_yaml(push_text(point, impulse),
-                                                         name="push", max_bytes=1 << 16)})
+    runs = [{"labels": {"point": point, "impulse_ns": impulse},
+             "overrides": push_overrides(point, impulse)} for point, impulse in pushes]
     return {"description": "fall causes: the seed's loop with one part swapped at a time",
-            "scenario": {"file": "experiments.yaml", "name": "push_recovery",
-                         "scenario_text": "{loop: seed}"},
-            "grid": {"swap": SWAPS}, "runs": runs}
+            "scenario": dict(SEED_PUSH_SCENARIO), "grid": {"swap": SWAPS}, "runs": runs}
 
 
 def miss_sweep_data(name):
@@ -292,7 +292,7 @@ def main():
 def draws_text(cell):
     """'; on k of N more draws' for a cell run on more noise draws, else ''."""
     draws = cell.get("draws")
-    return f"; stands on {draws['stood']} of {draws['of']} more draws" if draws else ""
+    return f"; on {draws['stood']} of {draws['of']} more draws" if draws else ""
 
 
 if __name__ == "__main__":

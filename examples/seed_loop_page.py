@@ -241,6 +241,8 @@ def causes_section(results, out):
     if not path.is_file():
         return lines + [f"Not run (`python examples/fall_causes.py --out {out}`).",
                         ""]
+    from fall_causes import draws_text   # beside this file; imports the sweep package
+
     data = json.loads(path.read_text())
     swaps = list(data[0]["swaps"]) if data else []
     lines += ["| push | " + " | ".join(swaps) + " |", "|---|" + "---|" * len(swaps)]
@@ -253,10 +255,7 @@ def causes_section(results, out):
             elif c.get("fell"):
                 cells.append(f"**fall** {c['fall_time_s']:.2f} s")
             else:
-                draws = c.get("draws")
-                cells.append(f"stands, {mm(c.get('com_excursion_m'))} mm"
-                             + (f"; on {draws['stood']} of {draws['of']} more draws"
-                                if draws else ""))
+                cells.append(f"stands, {mm(c.get('com_excursion_m'))} mm" + draws_text(c))
         lines.append(f"| {row['point']} {row['impulse_ns']:g} Ns | " + " | ".join(cells) + " |")
     ran_draws = {c["draws"]["of"] for row in data for c in row["swaps"].values() if "draws" in c}
     option = f" --draws {max(ran_draws)}" if ran_draws else ""

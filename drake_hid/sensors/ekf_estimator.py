@@ -369,6 +369,10 @@ def ekf_tick(mean, P, flags, omega, accel, h, stance, quaternion, dt, gravity, p
     return 0
 
 
+# The point of a sole frame whose velocity the stance correction holds at zero: its origin.
+_SOLE_ORIGIN = np.zeros(3)
+
+
 def stance_joint_velocities(plant, context, soles, stance, x, nq) -> None:
     """Corrects the joint velocities of x = [q; v] (in place), by the least change, so that
     every sole with stance[k] > 0.5 is still at x's base velocity: J_q v_q = -J_b v_b, with
@@ -378,8 +382,8 @@ def stance_joint_velocities(plant, context, soles, stance, x, nq) -> None:
     plant.SetPositions(context, x[:nq])
     world = plant.world_frame()
     J = np.vstack([plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, sole,
-                                                    np.zeros(3), world, world)
-                   for k, sole in enumerate(soles) if stance[k] > 0.5])
+                                                    _SOLE_ORIGIN, world, world)
+                   for sole, standing in zip(soles, stance) if standing > 0.5])
     v = x[nq:]
     residual = J @ v
     v[6:] -= np.linalg.lstsq(J[:, 6:], residual, rcond=None)[0]
