@@ -9,6 +9,9 @@ runs are the seed's loop (`loop: seed`) and, one part changed each:
     base pose true, base velocity true, joint positions true, joint velocities true
                         the estimate with that one part of the state the plant's
                         (estimator.true_state_parts): which part of the estimate matters
+    joint velocities encoders
+                        estimator: {joint_velocities: encoders}: the encoders' filtered
+                        joint velocities as they are, without the loop's stance correction
     delay 0             delay_ticks: 0 (the controller reads the state of its own tick)
     noise off           every sensor's noise and bias 0 (encoder quantisation kept)
     noise off, velocity unfiltered
@@ -60,6 +63,7 @@ SWAPS = {
     "state true": {"estimator": {"enabled": False}},
     **{f"{part.replace('_', ' ')} true": {"estimator": {"true_state_parts": [part]}}
        for part in STATE_PARTS},
+    "joint velocities encoders": {"estimator": {"joint_velocities": "encoders"}},
     "delay 0": {"delay_ticks": 0},
     "noise off": NOISE_OFF,
     "noise off, velocity unfiltered": {"sensors": {

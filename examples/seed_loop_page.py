@@ -160,8 +160,10 @@ def page(results: pathlib.Path, out: str) -> str:
         "Every experiment on the ideal loop (ideal actuators on the true state, no delay) and on "
         "the seed's robot loop (`loop: seed`, `--variant seed`, `scenario.LOOPS`: the hydraulic "
         "force loops with the legs' tuned gains, their integral terms and the pressure-scaled "
-        "velocity compensation; the sensors at their rates and noise; the invariant EKF on them; "
-        "and one tick between a state and the torques made from it). The criteria are issue "
+        "velocity compensation; the sensors at their rates and noise; the invariant EKF on them, "
+        "its joint velocities corrected to keep the stance soles still (`estimator."
+        "joint_velocities: stance`); and one tick between a state and the torques made from "
+        "it). The criteria are issue "
         "17's for the seed's loop; the ideal loop's figures are beside them. Written by `python "
         f"examples/seed_loop_page.py --results {out}` from the examples' JSON (commands below "
         "each table).", ""]

@@ -44,6 +44,8 @@ def test_every_swap_is_a_valid_scenario_that_changes_its_part():
         assert swapped.estimator.enabled and swapped.estimator.true_state_parts == [part]
         assert swapped.sensors.enabled and swapped.delay_ticks == 1
     assert seed.estimator.true_state_parts == []
+    assert seed.estimator.joint_velocities == "stance"
+    assert scenarios["joint velocities encoders"].estimator.joint_velocities == "encoders"
     assert scenarios["delay 0"].delay_ticks == 0
 
 

@@ -47,8 +47,8 @@ def test_single_support_lift_off_on_the_seed_loop():
     """Single support to 6 s on the seed's loop (the right foot lifts at 5.0 s): no fall, and
     the commanded torques jump across the lift-off by at most 0.47 N m (the step the 15 Hz /
     5 N m bench follows in one tick) more than they step from tick to tick elsewhere in the run,
-    which on this loop is the sensors' noise through the estimate (measured: 2.01 N m across the
-    lift-off, 1.95 elsewhere). Issue 17's 0.47 N m across the switch itself is not met on this
+    which on this loop is the sensors' noise through the estimate (measured: 2.30 N m across the
+    lift-off, 1.88 elsewhere). Issue 17's 0.47 N m across the switch itself is not met on this
     loop (docs/results/seed_loop.md)."""
     summary = seed_run("single_support", "{duration_s: 6.0}").summary
     assert not summary["fell"], summary["fall_reason"]
@@ -79,8 +79,9 @@ def test_slope_starts_on_the_seed_loop():
 def test_squats_on_the_seed_loop(name):
     """Issue 17 item 3: the whole squat on the seed's loop, the true CoM's amplitude ratio in
     [0.9, 1.1], its phase lag under 20 degrees and its RMS error at most 1 mm (measured
-    2026-12-24: 1.004 / 1.003, -0.27 / -0.36 deg, 0.31 / 0.19 mm; 0.67 / 0.45 mm with the EKF's
-    stance-sole noise at 1e-2; before the force loops' integral term, 10.5 / 6.1 mm)."""
+    2026-12-25: 1.003 / 1.003, -0.28 / -0.38 deg, 0.28 / 0.18 mm; 0.31 / 0.19 mm with the
+    encoders' joint velocities uncorrected, 0.67 / 0.45 mm with the EKF's stance-sole noise at
+    1e-2; before the force loops' integral term, 10.5 / 6.1 mm)."""
     summary = seed_run(name).summary
     assert not summary["fell"], summary["fall_reason"]
     assert 0.9 <= summary["com_amplitude_ratio"] <= 1.1
@@ -92,9 +93,9 @@ def test_squats_on_the_seed_loop(name):
 @pytest.mark.parametrize("impulse", [4.5, 5.0, 5.8])
 def test_single_support_on_the_seed_loop(impulse):
     """Single support's full sequence with each of the seed's hip pushes on the seed's loop: no
-    fall, the CoM back within 1 cm after the push (measured excursions 8.8 / 9.8 / 11.7 mm,
+    fall, the CoM back within 1 cm after the push (measured excursions 8.9 / 9.9 / 11.7 mm,
     ideal loop 9.1 / 10.1 / 11.9), and no switch makes the commanded torques jump more than
-    0.47 N m beyond their largest step elsewhere in the run (2.01 against 2.14-2.16 N m; issue 17's
+    0.47 N m beyond their largest step elsewhere in the run (2.30 against 2.17-2.39 N m; issue 17's
     0.47 N m across the switch itself is not met on this loop, docs/results/seed_loop.md)."""
     from single_support import push_text
 
@@ -111,8 +112,8 @@ def test_single_support_on_the_seed_loop(impulse):
 def test_full_stack_on_the_seed_loop(name):
     """The 25-DoF stacks on the seed's loop (pistons on every joint), the hands reaching
     included: no fall, no failed tick, the CoM within 1 mm of its reference (measured 0.55 /
-    0.55 / 0.75 mm with the stacks' CoM gains 100 / 20; the reach 1.29 mm at the task's
-    default 40 / 12, docs/results/full_stack.md)."""
+    0.55 / 0.59 mm with the stacks' CoM gains 100 / 20; the reach 1.29 mm at the task's
+    default 40 / 12 before the loop's stance correction, docs/results/full_stack.md)."""
     summary = seed_run(name).summary
     assert not summary["fell"], summary["fall_reason"]
     assert summary["failed_ticks"] == 0

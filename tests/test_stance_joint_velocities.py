@@ -59,9 +59,9 @@ def test_the_correction_is_the_least_change_that_keeps_the_soles_still(stance):
 
 
 def test_on_the_seed_loop_the_estimate_keeps_both_soles_still():
-    """On the seed's loop standing (both soles in stance), the estimator's output moves the
-    soles at no velocity through the simulated plant's Jacobians, while the encoders'
-    velocities alone move them."""
+    """On the seed's loop standing (both soles in stance), the estimator's output (the loop's
+    default, `joint_velocities: stance`) moves the soles at no velocity through the simulated
+    plant's Jacobians, while the encoders' velocities alone (`encoders`) move them."""
     def estimate(text):
         scenario = load_scenario(SCENARIOS, "momentum_balance",
                                  "{loop: seed, duration_s: 0.3%s}" % text)
@@ -76,8 +76,8 @@ def test_on_the_seed_loop_the_estimate_keeps_both_soles_still():
         plant.SetPositionsAndVelocities(context, x)
         return sole_jacobians(plant, context, SOLE_FRAMES) @ x[plant.num_positions():]
 
-    corrected = estimate(", estimator: {joint_velocities: stance}")
-    encoders = estimate("")
+    corrected = estimate("")
+    encoders = estimate(", estimator: {joint_velocities: encoders}")
     assert np.max(np.abs(corrected)) <= 1e-9
     assert np.max(np.abs(encoders)) > 1e-4
 
@@ -87,7 +87,18 @@ def test_on_the_seed_loop_the_estimate_keeps_both_soles_still():
      r"estimator.joint_velocities must be one of 'encoders', 'stance', got 'filtered'"),
     ("{estimator: {enabled: true, kind: complementary, joint_velocities: stance}}",
      r"estimator.joint_velocities 'stance' needs estimator.kind 'ekf'"),
+    # the seed's loop sets stance with its EKF: swapping its filter back says what to write
+    ("{loop: seed, estimator: {kind: complementary}}",
+     r"needs estimator.kind 'ekf' .* got 'complementary'; with kind 'complementary' write "
+     r"joint_velocities: encoders \(`loop: seed` sets stance with its EKF\)"),
 ])
 def test_bad_joint_velocity_sources_are_named(text, message):
     with pytest.raises(ScenarioError, match=message):
         load_scenario(SCENARIOS, "momentum_balance", text)
+
+
+def test_the_seed_loop_takes_the_complementary_filter_on_the_encoders_velocities():
+    scenario = load_scenario(SCENARIOS, "momentum_balance", "{loop: seed, estimator: {kind: "
+                             "complementary, joint_velocities: encoders}}")
+    assert scenario.estimator.kind == "complementary"
+    assert scenario.estimator.joint_velocities == "encoders" and scenario.delay_ticks == 1

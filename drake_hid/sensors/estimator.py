@@ -183,7 +183,8 @@ class EstimatorConfig:
             raise ScenarioError(
                 f"{where}.joint_velocities 'stance' needs {where}.kind 'ekf' (the complementary "
                 f"filter's base velocity is made from the joint velocities), got "
-                f"{self.kind!r}")
+                f"{self.kind!r}; with kind {self.kind!r} write joint_velocities: encoders "
+                f"(`loop: seed` sets stance with its EKF)")
         valid = ", ".join(repr(p) for p in STATE_PARTS)
         for k, part in enumerate(self.true_state_parts):
             if part not in STATE_PARTS:

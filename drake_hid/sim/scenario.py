@@ -49,18 +49,21 @@ from drake_hid.yaml_safety import schema_fields
 # ones: tuned by `--upper-body` for their widest bandwidth, the reach on this loop misses its CoM
 # by more, docs/results/torque_tracking.md), their integral terms, and the velocity compensation
 # scaled with the chambers' pressures; the sensors at their default rates and noise (sources in
-# models/sarcos_lower_body/README.md and drake_hid/sensors); the invariant EKF on them; and the
+# models/sarcos_lower_body/README.md and drake_hid/sensors); the invariant EKF on them, its joint
+# velocities corrected to keep the stance soles still (`joint_velocities: stance`); and the
 # robot's one tick between a state and the torques made from it (`delay_ticks: 1`). Each choice is
 # the one under which the seed's loop stood the push table's falls (docs/results/seed_loop.md:
 # with the complementary filter the torso right and left 9.5 Ns pushes fell, without the pressure
-# scaling or the tuned gains torso front and back high).
+# scaling or the tuned gains torso front and back high, with the encoders' filtered joint
+# velocities torso front on 7 of 8 noise draws, docs/experiments.md).
 TUNED_GAINS_FILE = MODELS_DIR / PACKAGE_NAME / "tuned_gains.yaml"
 LOOPS = {
     "ideal": {},
     "seed": {"actuator": {"_tag": "!Hydraulic", "gains_file": str(TUNED_GAINS_FILE),
                           "pressure_scaled_compensation": True},
              "sensors": {"enabled": True},
-             "estimator": {"enabled": True, "kind": "ekf"}, "delay_ticks": 1},
+             "estimator": {"enabled": True, "kind": "ekf", "joint_velocities": "stance"},
+             "delay_ticks": 1},
 }
 VARIANTS = ("lower_body", "25dof")
 CONTACT_APPROXIMATIONS = ("sap", "lagged", "similar", "tamsi")
