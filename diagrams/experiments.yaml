@@ -199,7 +199,8 @@ push_recovery_lqr:
 # The three 25-DoF stacks share two choices (docs/results/full_stack.md, "The CoM's gains"): the
 # CoM's PD gains 100 / 20 [1/s^2, 1/s] (critically damped at 10 rad/s; the task's defaults are 40 /
 # 12), so that on the seed's loop the force loops' tracking error moves the reaching stack's CoM by
-# 0.75-0.91 mm (noise seeds 0-3) instead of 1.25-1.42; and, where an estimator runs, the invariant
+# 0.75-0.91 mm (noise seeds 0-3, before the loop's stance correction of the joint velocities;
+# 0.59 mm with it, seed 0) instead of 1.25-1.42; and, where an estimator runs, the invariant
 # EKF (`estimator.enabled` stays false: the ideal loop reads the true state): the complementary
 # filter's pelvis velocity keeps the soles still, which hands the encoders' noise to the CoM
 # velocity with the body's lever arm, and at these gains its loop fails from the first ticks.

@@ -285,7 +285,8 @@ def test_noise_seed_and_robustness_sweeps_are_the_documented_runs():
 
 def test_push_noise_seed_sweep_is_the_seed_loop_push_table_pushes():
     """push_noise_seeds.yaml: the torso-front and torso-back-high 9.5 Ns pushes of the push table
-    on the seed's loop, noise seeds 1-8 x the EKF's stance-sole noise 0.01 / 0.001 (32 runs)."""
+    on the seed's loop with the encoders' joint velocities (the loop of the study it
+    reproduces), noise seeds 1-8 x the EKF's stance-sole noise 0.01 / 0.001 (32 runs)."""
     push_table = import_push_table()
     sweep = load_sweep(SWEEPS / "push_noise_seeds.yaml")
     assert sorted((r.seed, r.columns["foot_velocity_noise"], r.columns["point"])
@@ -294,8 +295,8 @@ def test_push_noise_seed_sweep_is_the_seed_loop_push_table_pushes():
         for p in ("torso front", "torso back, high"))
     assert_seed_loop_push_runs(
         sweep, sweep.runs, lambda labels: push_table.push_text(labels["point"], 9.5),
-        lambda run: (f"random_seed: {run.seed}, estimator: {{ekf: {{foot_velocity_noise: "
-                     f"{run.columns['foot_velocity_noise']}}}}}"))
+        lambda run: (f"random_seed: {run.seed}, estimator: {{joint_velocities: encoders, "
+                     f"ekf: {{foot_velocity_noise: {run.columns['foot_velocity_noise']}}}}}"))
 
 
 def test_push_table_noise_seed_sweep_is_the_seed_loop_push_table_over_seeds():
@@ -331,9 +332,10 @@ PLANNER_SETTINGS = {"defaults": {}, "period_s 0.01": {"period_s": 0.01},
                     "acceleration_weight 1e-3": {"acceleration_weight": 1e-3}}
 
 
-def test_planner_settings_sweep_changes_one_setting_at_each_falling_push():
+def test_planner_settings_sweep_changes_one_setting_at_each_push_of_the_study():
     """planner_settings.yaml: the ideal loop's torso-front and torso-back-high pushes at 10.5 Ns
-    and the seed loop's at 9.5 Ns (examples/push_table.py's pushes), each under push_recovery's
+    and the seed loop's at 9.5 Ns (examples/push_table.py's pushes; the seed's loop with the
+    encoders' joint velocities, as when the study ran), each under push_recovery's
     planner and 11 variants of it (48 runs). Each run is push_recovery with its push, its loop,
     and the planner's fields its label names changed to the values it names, none other."""
     import dataclasses
@@ -351,8 +353,8 @@ def test_planner_settings_sweep_changes_one_setting_at_each_falling_push():
     for run in sweep.runs:
         loop, point, impulse = cases[run.columns["case"]]
         text = push_table.push_text(point, impulse)
-        if loop == "seed":
-            text = with_variant(text, "seed")
+        if loop == "seed":   # the seed's loop of the study: the encoders' joint velocities
+            text = with_keys(with_variant(text, "seed"), "estimator: {joint_velocities: encoders}")
         expected = load_scenario(EXPERIMENTS_FILE, "push_recovery", text)
         actual = load_scenario(sweep.scenario_file, sweep.scenario_name, run.scenario_text)
         planner, default = actual.capture_planner, expected.capture_planner
@@ -378,7 +380,8 @@ def test_planner_settings_noise_seed_sweep_is_the_seed_loop_torso_front_push():
     def keys(run):
         setting = PLANNER_SETTINGS[run.columns["planner"]]
         fields = "".join(f", {k}: {v!r}" for k, v in setting.items())
-        return f"random_seed: {run.seed}, capture_planner: {{enabled: true{fields}}}"
+        return (f"random_seed: {run.seed}, estimator: {{joint_velocities: encoders}}, "
+                f"capture_planner: {{enabled: true{fields}}}")
 
     assert_seed_loop_push_runs(sweep, sweep.runs,
                                lambda labels: push_table.push_text("torso front", 9.5), keys)

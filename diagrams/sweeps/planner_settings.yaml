@@ -4,7 +4,9 @@
 # seed), under push_recovery's planner (diagrams/experiments.yaml; drake_hid/control/capture.py's
 # CapturePlannerConfig) and with one of its settings (or a pair: the knots with their interval,
 # the two posture weights) changed: 48 runs of 4 s, 160-200 s on 2 workers
-# (docs/results/push_recovery.md, "The planner's settings at the falls").
+# (docs/results/push_recovery.md, "The planner's settings at the falls"). The seed's loop is as it
+# was then, with the encoders' joint velocities uncorrected (`estimator: {joint_velocities:
+# encoders}`; with the loop's stance correction, which came after, torso front 9.5 Ns stands).
 #
 #   drake-hid sweep diagrams/sweeps/planner_settings.yaml --out results/planner_settings
 #   drake-hid sweep-plot results/planner_settings/results.csv --x case --y planner --value fell
@@ -20,8 +22,8 @@ grid:
   case:
     "ideal, torso front 10.5 Ns": {pushes: [{body: torso, start_s: 1.0, duration_s: 0.033, force_W: [-318.1818, 0.0, 0.0], p_BoBq_B: [0.12, 0, 0.1]}]}
     "ideal, torso back high 10.5 Ns": {pushes: [{body: torso, start_s: 1.0, duration_s: 0.033, force_W: [318.1818, 0.0, 0.0], p_BoBq_B: [-0.12, 0, 0.3]}]}
-    "seed, torso front 9.5 Ns": {loop: seed, pushes: [{body: torso, start_s: 1.0, duration_s: 0.033, force_W: [-287.8788, 0.0, 0.0], p_BoBq_B: [0.12, 0, 0.1]}]}
-    "seed, torso back high 9.5 Ns": {loop: seed, pushes: [{body: torso, start_s: 1.0, duration_s: 0.033, force_W: [287.8788, 0.0, 0.0], p_BoBq_B: [-0.12, 0, 0.3]}]}
+    "seed, torso front 9.5 Ns": {loop: seed, estimator: {joint_velocities: encoders}, pushes: [{body: torso, start_s: 1.0, duration_s: 0.033, force_W: [-287.8788, 0.0, 0.0], p_BoBq_B: [0.12, 0, 0.1]}]}
+    "seed, torso back high 9.5 Ns": {loop: seed, estimator: {joint_velocities: encoders}, pushes: [{body: torso, start_s: 1.0, duration_s: 0.033, force_W: [287.8788, 0.0, 0.0], p_BoBq_B: [-0.12, 0, 0.3]}]}
 
 runs:
   - labels: {planner: "defaults"}

@@ -1,7 +1,9 @@
 # The seed loop's torso-front 9.5 Ns push (the push table's; examples/push_table.py --variant
 # seed) under push_recovery's planner and the eight settings of planner_settings.yaml under which
 # it stood on the table's noise draw, each on noise seeds 1-8: 72 runs of 4 s, about 6 min on 2
-# workers (docs/results/push_recovery.md, "The planner's settings at the falls").
+# workers (docs/results/push_recovery.md, "The planner's settings at the falls"). The seed's loop
+# as it was then, with the encoders' joint velocities uncorrected (`estimator: {joint_velocities:
+# encoders}`; with the loop's stance correction, which came after, the push stands on all 8).
 #
 #   drake-hid sweep diagrams/sweeps/planner_settings_noise_seeds.yaml \
 #       --out results/planner_settings_noise_seeds
@@ -14,7 +16,7 @@ description: "the seed loop's torso-front 9.5 Ns push: planner settings x noise 
 scenario:
   file: ../experiments.yaml
   name: push_recovery
-  scenario_text: "{loop: seed, pushes: [{body: torso, start_s: 1.0, duration_s: 0.033, force_W: [-287.8788, 0.0, 0.0], p_BoBq_B: [0.12, 0, 0.1]}]}"
+  scenario_text: "{loop: seed, estimator: {joint_velocities: encoders}, pushes: [{body: torso, start_s: 1.0, duration_s: 0.033, force_W: [-287.8788, 0.0, 0.0], p_BoBq_B: [0.12, 0, 0.1]}]}"
 
 grid:
   random_seed: [1, 2, 3, 4, 5, 6, 7, 8]

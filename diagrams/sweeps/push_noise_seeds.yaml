@@ -3,7 +3,9 @@
 # the torso-front and the torso-back-high push at 9.5 Ns (examples/push_table.py's points, a
 # 33 ms push at 1 s), on noise seeds 1-8, with the invariant EKF's stance-sole noise at 0.01
 # (its default until 2026-12-24) and at 0.001 (the default since): 32 runs of 4 s
-# (docs/results/estimators.md).
+# (docs/results/estimators.md). It is the seed's loop as it was then, with the encoders' joint
+# velocities uncorrected (`estimator: {joint_velocities: encoders}`; the loop's stance correction
+# came after, docs/experiments.md), so that it reproduces that page.
 #
 #   drake-hid sweep diagrams/sweeps/push_noise_seeds.yaml --out results/push_noise_seeds
 #   drake-hid sweep-plot results/push_noise_seeds/results.csv --x point --y foot_velocity_noise \
@@ -16,7 +18,7 @@ description: "the seed's-loop push falls over noise seeds 1-8, EKF stance-sole n
 scenario:
   file: ../experiments.yaml
   name: push_recovery
-  scenario_text: "{loop: seed}"
+  scenario_text: "{loop: seed, estimator: {joint_velocities: encoders}}"
 
 grid:
   random_seed: [1, 2, 3, 4, 5, 6, 7, 8]
