@@ -117,8 +117,8 @@ def main():
                   f"--table docs/results/push_table{suffix}[_upright].md --out docs/results`.", ""]
     lines += ["## Where the one push falls", "",
               "Torso back, high at 9.5 Ns (forward, at chest height) is the one push that falls "
-              "on the upright stance, on both loops, and one of the two on the leaning stance on "
-              "the seed's loop (the other, torso front, crouches and does not rise again). "
+              "on the upright stance, on both loops, and the one on the leaning stance on the "
+              "seed's loop. "
               "In each of those runs the hips flex to the end of their range (HFE 1.59 rad) and "
               "the knees straighten to theirs (KFE 0.01 rad) within 0.3 s of the push, the "
               "planner's replans then need the widened bounds or fail, and the robot falls about "
