@@ -12,7 +12,9 @@ Two parts (docs/performance.md, "Simulation step"):
    full-loop push_recovery state (hydraulic, sensors, estimator, planner) simulated to
    `--at` s: the hydraulic update, FootContactForces, ReferenceSource, the estimator's step,
    the IMU's and one F/T sensor's true readings, the capture planner's output and its
-   relinearisation of all knots. Each is called `--calls` times; median, p99, max.
+   relinearisation of all knots; and on the seed loop's state (`loop: seed`), the invariant
+   EKF's step and its stance correction of the joint velocities. Each is called `--calls`
+   times; median, p99, max.
 
 3. With `--memory DURATION`: the process's RSS at every simulated second of full-loop
    push_recovery runs of DURATION s, its growth after the first second (issue 16: <= 10 MB over
@@ -37,6 +39,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector
 
 from bench_controller import stats  # the benchmarks' one distribution line
+from drake_hid.sensors.ekf_estimator import stance_joint_velocities
 from drake_hid.sim.builder import build_diagram
 from drake_hid.sim.scenario import load_scenario
 from drake_hid.sim.simulation import run_scenario
@@ -124,6 +127,31 @@ def component_times(at, calls):
     xd = planner_context.get_discrete_state(planner.state_index).get_value()
     plan = xd[planner.HEADER:].reshape(sqp.n, 9).copy()
     stats("planner relinearisation", timed(lambda: sqp._knot_rows(plan), max(calls // 10, 10)))
+    seed_estimator_times(at, calls)
+
+
+def seed_estimator_times(at, calls):
+    """The seed loop's estimator (the invariant EKF with its stance correction of the joint
+    velocities) on push_recovery's `loop: seed` state at `at` s: its whole step, and the
+    correction alone (on a copy of the step's output, standing)."""
+    scenario = load_scenario(ROOT / "diagrams" / "experiments.yaml", "push_recovery",
+                             "{loop: seed}")
+    built = build_diagram(scenario)
+    simulator = Simulator(built.diagram)
+    simulator.Initialize()
+    simulator.AdvanceTo(at)
+    estimator = built.extras["estimator"]
+    context = estimator.GetMyContextFromRoot(simulator.get_context())
+    print(f"per call, on the seed loop's push_recovery state at t = {at:g} s ({calls} calls):")
+    stats("InvariantEkfEstimator.step", timed(lambda: estimator._step_of(context), calls))
+    x = estimator._step_of(context)[0].copy()
+    stance = np.ones(len(estimator.soles))
+
+    def correct():
+        stance_joint_velocities(estimator.plant, estimator.context, estimator.soles, stance,
+                                x.copy(), estimator.nq)
+
+    stats("  of which stance correction", timed(correct, calls))
 
 
 def memory_growth(duration, streamed):
