@@ -148,8 +148,8 @@ def seed_estimator_times(at, calls):
     stance = np.ones(len(estimator.soles))
 
     def correct():
-        stance_joint_velocities(estimator.plant, estimator.context, estimator.soles, stance,
-                                x.copy(), estimator.nq)
+        stance_joint_velocities(estimator.plant, estimator.context, estimator.soles,
+                                estimator._chains, stance, x.copy(), estimator.nq)
 
     stats("  of which stance correction", timed(correct, calls))
 

@@ -10,7 +10,7 @@ from pydrake.systems.analysis import Simulator
 
 from drake_hid.errors import ScenarioError
 from drake_hid.robot.model import SOLE_FRAMES
-from drake_hid.sensors.ekf_estimator import stance_joint_velocities
+from drake_hid.sensors.ekf_estimator import sole_chains, stance_joint_velocities
 from drake_hid.sim import experiments
 from drake_hid.sim.builder import build_diagram, make_controller_plant
 from drake_hid.sim.scenario import load_scenario
@@ -38,7 +38,8 @@ def test_the_correction_is_the_least_change_that_keeps_the_soles_still(stance):
         q[:4] /= np.linalg.norm(q[:4])
         x = np.concatenate([q, rng.standard_normal(nv)])
         corrected = x.copy()
-        stance_joint_velocities(plant, context, soles, np.array(stance), corrected, nq)
+        stance_joint_velocities(plant, context, soles, sole_chains(plant, soles),
+                                np.array(stance), corrected, nq)
         standing = [name for name, s in zip(SOLE_FRAMES, stance) if s > 0.5]
         other = plant.CreateDefaultContext()
         plant.SetPositionsAndVelocities(other, corrected)
@@ -56,6 +57,84 @@ def test_the_correction_is_the_least_change_that_keeps_the_soles_still(stance):
                      if plant.get_joint(j).name().startswith("R_")]
             assert len(right) == 7
             np.testing.assert_array_equal(v_new[right], v[right])
+
+
+def test_the_chains_are_the_soles_non_zero_joint_columns():
+    """`sole_chains` by the tree's topology against the Jacobians' sparsity: at random
+    configurations each sole's joint columns are non-zero exactly on its chain, and the two
+    chains share no column."""
+    scenario = load_scenario(SCENARIOS, "momentum_balance", "{}")
+    plant = make_controller_plant(scenario)
+    context = plant.CreateDefaultContext()
+    soles = [plant.GetFrameByName(name) for name in SOLE_FRAMES]
+    chains = sole_chains(plant, soles)
+    assert chains.shape == (2, 7)
+    assert not set(chains[0]) & set(chains[1])
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        q = plant.GetPositions(context) + 0.3 * rng.standard_normal(plant.num_positions())
+        q[:4] /= np.linalg.norm(q[:4])
+        plant.SetPositions(context, q)
+        for k, name in enumerate(SOLE_FRAMES):
+            J = sole_jacobians(plant, context, [name])
+            non_zero = np.flatnonzero(np.any(J[:, 6:] != 0.0, axis=0)) + 6
+            np.testing.assert_array_equal(non_zero, chains[k])
+
+
+@pytest.mark.parametrize("stance", [(1.0, 1.0), (0.0, 1.0)])
+def test_the_per_sole_solve_is_numpys_least_squares_on_the_stacked_legs(stance):
+    """The kernel's one minimum-norm solve per sole against numpy's `lstsq` on the stance
+    soles' stacked joint columns (the whole problem at once, by an SVD), within 1e-10 of the
+    velocities' size: the kernel's normal equations carry the legs' condition number squared
+    (about 1e2 here) times the rounding error."""
+    scenario = load_scenario(SCENARIOS, "momentum_balance", "{}")
+    plant = make_controller_plant(scenario)
+    context = plant.CreateDefaultContext()
+    soles = [plant.GetFrameByName(name) for name in SOLE_FRAMES]
+    chains = sole_chains(plant, soles)
+    rng = np.random.default_rng(11)
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    for _ in range(5):
+        q = plant.GetPositions(context) + 0.2 * rng.standard_normal(nq)
+        q[:4] /= np.linalg.norm(q[:4])
+        x = np.concatenate([q, rng.standard_normal(nv)])
+        corrected = x.copy()
+        stance_joint_velocities(plant, context, soles, chains, np.array(stance), corrected, nq)
+        other = plant.CreateDefaultContext()
+        plant.SetPositions(other, q)
+        J = sole_jacobians(plant, other, [n for n, s in zip(SOLE_FRAMES, stance) if s > 0.5])
+        expected = x[nq:].copy()
+        expected[6:] -= np.linalg.lstsq(J[:, 6:], J @ x[nq:], rcond=None)[0]
+        np.testing.assert_allclose(corrected[nq:], expected, rtol=0,
+                                   atol=1e-10 * np.max(np.abs(x[nq:])))
+
+
+def test_a_straight_leg_takes_the_least_squares_solve():
+    """Both knees straight and every joint at zero: each leg's block has rank 5, the kernel's
+    Cholesky factor is refused and the sole's problem is solved by least squares: the result
+    is numpy's minimum-norm `lstsq` on the stacked legs (within 1e-10), finite, and leaves the
+    soles' velocity the least-squares residual only."""
+    scenario = load_scenario(SCENARIOS, "momentum_balance", "{}")
+    plant = make_controller_plant(scenario)
+    context = plant.CreateDefaultContext()
+    soles = [plant.GetFrameByName(name) for name in SOLE_FRAMES]
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    q = np.zeros(nq)
+    q[0] = 1.0
+    plant.SetPositions(context, q)
+    for name in SOLE_FRAMES:
+        assert np.linalg.matrix_rank(sole_jacobians(plant, context, [name])[:, 6:]) == 5
+    v = np.random.default_rng(2).standard_normal(nv)
+    x = np.concatenate([q, v])
+    corrected = x.copy()
+    stance_joint_velocities(plant, context, soles, sole_chains(plant, soles), np.ones(2),
+                            corrected, nq)
+    plant.SetPositions(context, q)
+    J = sole_jacobians(plant, context, SOLE_FRAMES)
+    expected = v.copy()
+    expected[6:] -= np.linalg.lstsq(J[:, 6:], J @ v, rcond=None)[0]
+    assert np.all(np.isfinite(corrected))
+    np.testing.assert_allclose(corrected[nq:], expected, rtol=0, atol=1e-10 * np.max(np.abs(v)))
 
 
 def test_on_the_seed_loop_the_estimate_keeps_both_soles_still():

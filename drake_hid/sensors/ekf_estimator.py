@@ -25,7 +25,9 @@ xi_d1.., zeta_gyro, zeta_accel], covariance P (15 + 3 K square).
       touch-down it starts where the leg put it.
 
 The math of one tick is one compiled kernel (`ekf_tick`) on preallocated arrays; Drake gives
-the soles' positions in the pelvis frame from the joint encoders.
+the soles' positions in the pelvis frame from the joint encoders, and, with
+`joint_velocities: stance`, the soles' Jacobians at the same kinematics, on which a second
+kernel (`stance_correction`) corrects the joint velocities.
 """
 
 import math
@@ -373,20 +375,135 @@ def ekf_tick(mean, P, flags, omega, accel, h, stance, quaternion, dt, gravity, p
 _SOLE_ORIGIN = np.zeros(3)
 
 
-def stance_joint_velocities(plant, context, soles, stance, x, nq) -> None:
+def sole_chains(plant, soles) -> np.ndarray:
+    """The velocity indices of the joints between the floating base and each sole, (K, m) with
+    m the longest chain's length and -1 after a shorter chain's last index: the only columns of
+    a sole's Jacobian that are not zero besides the base's six."""
+    joint_of_child = {}
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        joint_of_child[joint.child_body().index()] = joint
+    chains = []
+    for sole in soles:
+        columns, body = [], sole.body()
+        while body.index() in joint_of_child:
+            joint = joint_of_child[body.index()]
+            if joint.num_velocities() == 6:   # the floating base: its columns are not corrected
+                break
+            start = joint.velocity_start()
+            columns[:0] = range(start, start + joint.num_velocities())
+            body = joint.parent_body()
+        chains.append(columns)
+    table = np.full((len(chains), max(map(len, chains))), -1, dtype=np.int64)
+    for k, columns in enumerate(chains):
+        table[k, :len(columns)] = columns
+    return table
+
+
+@kernel
+def stance_correction(J, v, R, stance, chains):
+    """The least change to v's joint entries (in place) that makes J[6k:6k+6] u = 0 for every
+    stance sole k (stance[k] > 0.5), u = v with the base's angular and translational velocity
+    (v[0:3], v[3:6], in World) rotated by R^T: J are the soles' Jacobians with the floating
+    base at the World origin unrotated, and R the base's orientation, so that J u is the soles'
+    spatial velocity at v expressed in the base frame (R = I for Jacobians taken at the base's
+    pose). Each sole's rows have non-zero joint columns only on its
+    chain (`sole_chains`), and the chains share none, so the minimum-norm least-squares
+    problem of all stance soles (numpy's `lstsq` on the stacked joint columns) is one such
+    problem per sole on its chain's block A (6 x m, m >= 6): the change A^T (A A^T)^-1 r with
+    r = J[6k:6k+6] v, by a Cholesky factor of A A^T. Where A has not full row rank (the
+    factor's pivot <= 1e-12 of the largest diagonal: a straight leg), that sole's problem is
+    numpy's minimum-norm `lstsq` on A instead."""
+    u = v.copy()
+    u[0:3] = R.T @ v[0:3]
+    u[3:6] = R.T @ v[3:6]
+    residuals = np.zeros((stance.size, 6))
+    for k in range(stance.size):
+        if stance[k] > 0.5:
+            residuals[k] = J[6 * k:6 * k + 6] @ u
+    L = np.empty((6, 6))
+    y = np.empty(6)
+    for k in range(stance.size):
+        if stance[k] <= 0.5:
+            continue
+        m = 0
+        while m < chains.shape[1] and chains[k, m] >= 0:
+            m += 1
+        row0 = 6 * k
+        # L L^T = A A^T, lower triangle
+        full_rank = True
+        scale = 0.0
+        for i in range(6):
+            for j in range(i + 1):
+                total = 0.0
+                for c in range(m):
+                    total += J[row0 + i, chains[k, c]] * J[row0 + j, chains[k, c]]
+                L[i, j] = total
+            scale = max(scale, L[i, i])
+        for j in range(6):
+            pivot = L[j, j]
+            for c in range(j):
+                pivot -= L[j, c] * L[j, c]
+            if pivot <= 1e-12 * scale:
+                full_rank = False
+                break
+            L[j, j] = math.sqrt(pivot)
+            for i in range(j + 1, 6):
+                total = L[i, j]
+                for c in range(j):
+                    total -= L[i, c] * L[j, c]
+                L[i, j] = total / L[j, j]
+        if full_rank:
+            for i in range(6):             # L z = r
+                total = residuals[k, i]
+                for c in range(i):
+                    total -= L[i, c] * y[c]
+                y[i] = total / L[i, i]
+            for i in range(5, -1, -1):     # L^T y = z
+                total = y[i]
+                for c in range(i + 1, 6):
+                    total -= L[c, i] * y[c]
+                y[i] = total / L[i, i]
+            for c in range(m):             # v -= A^T y
+                total = 0.0
+                for i in range(6):
+                    total += J[row0 + i, chains[k, c]] * y[i]
+                v[chains[k, c]] -= total
+        else:
+            block = np.empty((6, m))
+            for c in range(m):
+                block[:, c] = J[row0:row0 + 6, chains[k, c]]
+            change = np.linalg.lstsq(block, residuals[k], max(6, m) * 2.220446049250313e-16)[0]
+            for c in range(m):
+                v[chains[k, c]] -= change[c]
+
+
+def sole_jacobians(plant, context, soles, stance, J) -> None:
+    """J[6k:6k+6] = sole k's spatial velocity Jacobian (kV; in World, about its origin) at
+    `context`'s positions, for every sole with stance[k] > 0.5."""
+    world = plant.world_frame()
+    for k, (sole, standing) in enumerate(zip(soles, stance)):
+        if standing > 0.5:
+            J[6 * k:6 * k + 6] = plant.CalcJacobianSpatialVelocity(
+                context, JacobianWrtVariable.kV, sole, _SOLE_ORIGIN, world, world)
+
+
+def stance_joint_velocities(plant, context, soles, chains, stance, x, nq) -> None:
     """Corrects the joint velocities of x = [q; v] (in place), by the least change, so that
     every sole with stance[k] > 0.5 is still at x's base velocity: J_q v_q = -J_b v_b, with
-    the soles' spatial velocity Jacobians (in World, about their origins) at x's positions
-    and the floating base's six velocities first in v. `context` is `plant`'s; its positions
-    are set to x's."""
-    plant.SetPositions(context, x[:nq])
-    world = plant.world_frame()
-    J = np.vstack([plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, sole,
-                                                    _SOLE_ORIGIN, world, world)
-                   for sole, standing in zip(soles, stance) if standing > 0.5])
-    v = x[nq:]
-    residual = J @ v
-    v[6:] -= np.linalg.lstsq(J[:, 6:], residual, rcond=None)[0]
+    the soles' spatial velocity Jacobians at x's positions and the floating base's six
+    velocities (angular, translational, in World) first in v. `context` is `plant`'s; its
+    positions are set to x's joints with the base at the World origin, unrotated (the
+    estimator's kinematics context, which takes the Jacobians there in its step).
+    `chains` is `sole_chains(plant, soles)`."""
+    q = x[:nq].copy()
+    q[0:7] = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    plant.SetPositions(context, q)
+    J = np.zeros((6 * len(soles), plant.num_velocities()))
+    sole_jacobians(plant, context, soles, stance, J)
+    R = np.empty((3, 3))
+    quaternion_to_rotation(x[0:4], R)
+    stance_correction(J, x[nq:], R, np.asarray(stance, dtype=float), chains)
 
 
 class InvariantEkfEstimator(LeafSystem):
@@ -437,6 +554,8 @@ class InvariantEkfEstimator(LeafSystem):
         self.contact_slice = reference_layout.contact
         self.nq, self.nv = plant.num_positions(), plant.num_velocities()
         self._stance_velocities = config.joint_velocities == "stance"
+        self._chains = sole_chains(plant, self.soles)
+        self._sole_jacobians = np.zeros((6 * len(self.soles), self.nv))
         self._q_index = np.asarray(robot.actuated_q)
         self._v_index = np.asarray(robot.actuated_v)
         n = len(self._q_index)
@@ -577,10 +696,14 @@ class InvariantEkfEstimator(LeafSystem):
         q_kin = self._q_kinematics
         q_kin[self._q_index] = joints[:n]
         h = self._h
+        correct = self._stance_velocities and contact.max() > 0.5
         if math.isfinite(joints.sum()):
             self.plant.SetPositions(self.context, q_kin)
             for k, frame in enumerate(self.soles):
                 h[k] = frame.CalcPoseInWorld(self.context).translation()
+            if correct:
+                sole_jacobians(self.plant, self.context, self.soles, contact,
+                               self._sole_jacobians)
         else:
             h[:] = np.nan
         status = ekf_tick(m, P, f, gyro, accel, h, contact, quaternion, self._dt,
@@ -600,6 +723,8 @@ class InvariantEkfEstimator(LeafSystem):
         x[nq:nq + 3] = self._omega_W
         x[nq + 3:nq + 6] = m[_V:_V + 3]
         x[nq + self._v_index] = joints[n:]
-        if self._stance_velocities and contact.max() > 0.5:
-            stance_joint_velocities(self.plant, self.context, self.soles, contact, x, nq)
+        if correct:
+            # the Jacobians at the joints' positions with the pelvis at the World origin
+            stance_correction(self._sole_jacobians, x[nq:], m[_R:_R + 9].reshape(3, 3),
+                              contact, self._chains)
         return x, m, P.ravel(), f
