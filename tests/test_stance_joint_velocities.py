@@ -8,7 +8,7 @@ import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 
-from drake_hid.errors import ScenarioError
+from drake_hid.errors import ModelError, ScenarioError
 from drake_hid.robot.model import SOLE_FRAMES
 from drake_hid.sensors.ekf_estimator import sole_chains, stance_joint_velocities
 from drake_hid.sim import experiments
@@ -38,7 +38,7 @@ def test_the_correction_is_the_least_change_that_keeps_the_soles_still(stance):
         q[:4] /= np.linalg.norm(q[:4])
         x = np.concatenate([q, rng.standard_normal(nv)])
         corrected = x.copy()
-        stance_joint_velocities(plant, context, soles, sole_chains(plant, soles),
+        stance_joint_velocities(plant, context, soles, sole_chains(plant, plant.GetBodyByName("pelvis"), soles),
                                 np.array(stance), corrected, nq)
         standing = [name for name, s in zip(SOLE_FRAMES, stance) if s > 0.5]
         other = plant.CreateDefaultContext()
@@ -67,9 +67,9 @@ def test_the_chains_are_the_soles_non_zero_joint_columns():
     plant = make_controller_plant(scenario)
     context = plant.CreateDefaultContext()
     soles = [plant.GetFrameByName(name) for name in SOLE_FRAMES]
-    chains = sole_chains(plant, soles)
+    chains = sole_chains(plant, plant.GetBodyByName("pelvis"), soles)
     assert chains.shape == (2, 7)
-    assert not set(chains[0]) & set(chains[1])
+    assert not (set(chains[0]) - {-1}) & (set(chains[1]) - {-1})
     rng = np.random.default_rng(5)
     for _ in range(3):
         q = plant.GetPositions(context) + 0.3 * rng.standard_normal(plant.num_positions())
@@ -81,17 +81,28 @@ def test_the_chains_are_the_soles_non_zero_joint_columns():
             np.testing.assert_array_equal(non_zero, chains[k])
 
 
+def test_soles_that_share_a_joint_or_hang_elsewhere_are_refused():
+    scenario = load_scenario(SCENARIOS, "momentum_balance", "{}")
+    plant = make_controller_plant(scenario)
+    left, right = (plant.GetFrameByName(name) for name in SOLE_FRAMES)
+    with pytest.raises(ModelError, match=r"sole frames 'l_sole' and 'l_sole' share the joint"):
+        sole_chains(plant, plant.GetBodyByName("pelvis"), [left, left])
+    with pytest.raises(ModelError, match=r"needs sole frame 'r_sole' below the floating base "
+                                         r"'l_thigh'"):
+        sole_chains(plant, plant.GetBodyByName("l_thigh"), [left, right])
+
+
 @pytest.mark.parametrize("stance", [(1.0, 1.0), (0.0, 1.0)])
 def test_the_per_sole_solve_is_numpys_least_squares_on_the_stacked_legs(stance):
     """The kernel's one minimum-norm solve per sole against numpy's `lstsq` on the stance
     soles' stacked joint columns (the whole problem at once, by an SVD), within 1e-10 of the
     velocities' size: the kernel's normal equations carry the legs' condition number squared
-    (about 1e2 here) times the rounding error."""
+    (the blocks' condition numbers here 13-300) times the rounding error."""
     scenario = load_scenario(SCENARIOS, "momentum_balance", "{}")
     plant = make_controller_plant(scenario)
     context = plant.CreateDefaultContext()
     soles = [plant.GetFrameByName(name) for name in SOLE_FRAMES]
-    chains = sole_chains(plant, soles)
+    chains = sole_chains(plant, plant.GetBodyByName("pelvis"), soles)
     rng = np.random.default_rng(11)
     nq, nv = plant.num_positions(), plant.num_velocities()
     for _ in range(5):
@@ -127,7 +138,7 @@ def test_a_straight_leg_takes_the_least_squares_solve():
     v = np.random.default_rng(2).standard_normal(nv)
     x = np.concatenate([q, v])
     corrected = x.copy()
-    stance_joint_velocities(plant, context, soles, sole_chains(plant, soles), np.ones(2),
+    stance_joint_velocities(plant, context, soles, sole_chains(plant, plant.GetBodyByName("pelvis"), soles), np.ones(2),
                             corrected, nq)
     plant.SetPositions(context, q)
     J = sole_jacobians(plant, context, SOLE_FRAMES)

@@ -37,7 +37,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_hid.compiled import kernel
-from drake_hid.errors import SignalError
+from drake_hid.errors import ModelError, SignalError
 from drake_hid.sensors.estimator import EstimatorConfig, declare_step_cache, stance_flags
 
 # Positions in the mean vector: R_WB row-major (9), v (3), p (3), then the soles (3 each), the
@@ -375,26 +375,37 @@ def ekf_tick(mean, P, flags, omega, accel, h, stance, quaternion, dt, gravity, p
 _SOLE_ORIGIN = np.zeros(3)
 
 
-def sole_chains(plant, soles) -> np.ndarray:
-    """The velocity indices of the joints between the floating base and each sole, (K, m) with
-    m the longest chain's length and -1 after a shorter chain's last index: the only columns of
-    a sole's Jacobian that are not zero besides the base's six."""
+def sole_chains(plant, base, soles) -> np.ndarray:
+    """The velocity indices of the joints between the floating base body `base` and each sole,
+    (K, m) with m the longest chain's length and -1 after a shorter chain's last index: the
+    only columns of a sole's Jacobian that are not zero besides the base's six. Raises
+    ModelError where a sole does not hang from `base` or two soles share a joint (then their
+    problems are not separate, as `stance_correction` solves them)."""
     joint_of_child = {}
     for index in plant.GetJointIndices():
         joint = plant.get_joint(index)
         joint_of_child[joint.child_body().index()] = joint
-    chains = []
+    chains, owner = [], {}
     for sole in soles:
         columns, body = [], sole.body()
-        while body.index() in joint_of_child:
-            joint = joint_of_child[body.index()]
-            if joint.num_velocities() == 6:   # the floating base: its columns are not corrected
-                break
+        while body.index() != base.index():
+            joint = joint_of_child.get(body.index())
+            if joint is None:
+                raise ModelError(f"the stance correction needs sole frame {sole.name()!r} "
+                                 f"below the floating base {base.name()!r}; its body "
+                                 f"{sole.body().name()!r} is not")
             start = joint.velocity_start()
             columns[:0] = range(start, start + joint.num_velocities())
             body = joint.parent_body()
+        for column in columns:
+            if column in owner:
+                raise ModelError(
+                    f"the stance correction solves each sole's legs apart, but sole frames "
+                    f"{owner[column]!r} and {sole.name()!r} share the joint of velocity "
+                    f"{column}")
+            owner[column] = sole.name()
         chains.append(columns)
-    table = np.full((len(chains), max(map(len, chains))), -1, dtype=np.int64)
+    table = np.full((len(chains), max(map(len, chains), default=0)), -1, dtype=np.int64)
     for k, columns in enumerate(chains):
         table[k, :len(columns)] = columns
     return table
@@ -410,10 +421,11 @@ def stance_correction(J, v, R, stance, chains):
     pose). Each sole's rows have non-zero joint columns only on its
     chain (`sole_chains`), and the chains share none, so the minimum-norm least-squares
     problem of all stance soles (numpy's `lstsq` on the stacked joint columns) is one such
-    problem per sole on its chain's block A (6 x m, m >= 6): the change A^T (A A^T)^-1 r with
-    r = J[6k:6k+6] v, by a Cholesky factor of A A^T. Where A has not full row rank (the
-    factor's pivot <= 1e-12 of the largest diagonal: a straight leg), that sole's problem is
-    numpy's minimum-norm `lstsq` on A instead."""
+    problem per sole on its chain's block A (6 x m): the change A^T (A A^T)^-1 r with
+    r = J[6k:6k+6] u, by a Cholesky factor of A A^T. Where A has not full row rank (the
+    factor's pivot <= 1e-12 of the largest diagonal: a straight leg, or a chain of fewer than
+    six joints), that sole's problem is numpy's minimum-norm `lstsq` on A instead; a sole with
+    no joint above the base is left alone."""
     u = v.copy()
     u[0:3] = R.T @ v[0:3]
     u[3:6] = R.T @ v[3:6]
@@ -429,6 +441,8 @@ def stance_correction(J, v, R, stance, chains):
         m = 0
         while m < chains.shape[1] and chains[k, m] >= 0:
             m += 1
+        if m == 0:
+            continue
         row0 = 6 * k
         # L L^T = A A^T, lower triangle
         full_rank = True
@@ -491,11 +505,11 @@ def sole_jacobians(plant, context, soles, stance, J) -> None:
 def stance_joint_velocities(plant, context, soles, chains, stance, x, nq) -> None:
     """Corrects the joint velocities of x = [q; v] (in place), by the least change, so that
     every sole with stance[k] > 0.5 is still at x's base velocity: J_q v_q = -J_b v_b, with
-    the soles' spatial velocity Jacobians at x's positions and the floating base's six
-    velocities (angular, translational, in World) first in v. `context` is `plant`'s; its
-    positions are set to x's joints with the base at the World origin, unrotated (the
-    estimator's kinematics context, which takes the Jacobians there in its step).
-    `chains` is `sole_chains(plant, soles)`."""
+    the soles' spatial velocity Jacobians (about their origins) at x's positions and the
+    floating base's quaternion and six velocities (angular, translational, in World) first in
+    q and v. It takes the Jacobians as the estimator's step does: `context` (`plant`'s) gets
+    x's joint positions with the base at the World origin, unrotated, and x's base velocity
+    is rotated into the base frame (`stance_correction`). `chains` is `sole_chains`."""
     q = x[:nq].copy()
     q[0:7] = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     plant.SetPositions(context, q)
@@ -554,7 +568,9 @@ class InvariantEkfEstimator(LeafSystem):
         self.contact_slice = reference_layout.contact
         self.nq, self.nv = plant.num_positions(), plant.num_velocities()
         self._stance_velocities = config.joint_velocities == "stance"
-        self._chains = sole_chains(plant, self.soles)
+        self._chains = sole_chains(plant, self.base, self.soles) if self._stance_velocities \
+            else None
+        self._R_WB = np.empty((3, 3))
         self._sole_jacobians = np.zeros((6 * len(self.soles), self.nv))
         self._q_index = np.asarray(robot.actuated_q)
         self._v_index = np.asarray(robot.actuated_v)
@@ -724,7 +740,8 @@ class InvariantEkfEstimator(LeafSystem):
         x[nq + 3:nq + 6] = m[_V:_V + 3]
         x[nq + self._v_index] = joints[n:]
         if correct:
-            # the Jacobians at the joints' positions with the pelvis at the World origin
-            stance_correction(self._sole_jacobians, x[nq:], m[_R:_R + 9].reshape(3, 3),
-                              contact, self._chains)
+            # the Jacobians at the joints' positions with the pelvis at the World origin, and
+            # the rotation x's quaternion gives
+            quaternion_to_rotation(self._quaternion, self._R_WB)
+            stance_correction(self._sole_jacobians, x[nq:], self._R_WB, contact, self._chains)
         return x, m, P.ravel(), f
