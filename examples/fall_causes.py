@@ -237,6 +237,11 @@ def main():
     pushes = ([parse_push(p) for p in args.pushes] if args.pushes else falls_of(args.table))
     if not pushes:
         print("no pushes: the table has no falls")
+        if not args.pushes:
+            # the table's swaps are then none: say so, not what an older table's falls were
+            path = f"{args.out}/fall_causes.json"
+            experiments.write_json(path, [])
+            print(f"results written to {path}")
         return
     runs = sweep.sweep_from_data(sweep_data(pushes), source="fall_causes",
                                  directory=experiments.DIAGRAMS_DIR)

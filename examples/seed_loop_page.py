@@ -246,7 +246,11 @@ def causes_section(results, out):
     from fall_causes import draws_text   # beside this file; imports the sweep package
 
     data = json.loads(path.read_text())
-    swaps = list(data[0]["swaps"]) if data else []
+    if not data:
+        return lines + [f"The push table (`{out}/push_table_seed.json`) has no fall: no swap "
+                        "to run.", "", f"Command: `python examples/fall_causes.py --table "
+                        f"{out}/push_table_seed.json --out {out}`", ""]
+    swaps = list(data[0]["swaps"])
     lines += ["| push | " + " | ".join(swaps) + " |", "|---|" + "---|" * len(swaps)]
     for row in data:
         cells = []

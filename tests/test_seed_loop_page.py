@@ -34,3 +34,21 @@ def test_without_draws_the_command_has_none(tmp_path):
     lines = seed_loop_page.causes_section(tmp_path, "docs/results")
     assert "| torso back, high 9.5 Ns | stands, 62.40 mm |" in lines
     assert not any("draws" in line for line in lines)
+
+
+def test_a_table_without_falls_says_so_not_an_older_tables_swaps(tmp_path, monkeypatch):
+    """fall_causes.py on a push table with no fall writes an empty list over the last table's
+    swaps, and the page then says there is none to swap (no table)."""
+    import fall_causes   # beside the page's module
+    table = tmp_path / "push_table_seed.json"
+    table.write_text(json.dumps({"pd": [{"point": "torso front", "impulse_ns": 9.5,
+                                         "fell": False}]}))
+    (tmp_path / "fall_causes.json").write_text(json.dumps(
+        [{"point": "torso front", "impulse_ns": 9.5, "swaps": {"seed loop": {"fell": True}}}]))
+    monkeypatch.setattr(sys, "argv", ["fall_causes.py", "--table", str(table),
+                                      "--out", str(tmp_path)])
+    fall_causes.main()
+    assert json.loads((tmp_path / "fall_causes.json").read_text()) == []
+    lines = seed_loop_page.causes_section(tmp_path, "docs/results")
+    assert any("has no fall: no swap to run" in line for line in lines)
+    assert not any(line.startswith("| push |") for line in lines)
