@@ -101,7 +101,7 @@ def test_single_support_on_the_seed_loop(impulse):
     """Single support's full sequence with each of the seed's hip pushes on the seed's loop: no
     fall, the CoM back within 1 cm after the push (measured excursions 8.9 / 9.9 / 11.7 mm,
     ideal loop 9.1 / 10.1 / 11.9), and no switch makes the commanded torques jump more than
-    0.47 N m beyond their largest step elsewhere in the run (2.30 against 2.17-2.39 N m; issue 17's
+    0.47 N m beyond their largest step elsewhere in the run (2.46 against 2.13-2.27 N m; issue 17's
     0.47 N m across the switch itself is not met on this loop, docs/results/seed_loop.md)."""
     from single_support import push_text
 
