@@ -327,3 +327,16 @@ def test_single_support_on_the_ekf():
     # did not fall: the pelvis ends within 10 cm of its initial height
     assert abs(samples[-1][1][6] - built.initial_state[6]) < 0.1
     assert_errors_below(built, samples, 5e-4, 4e-3, 3e-3)
+
+
+def test_finite_readings_too_large_to_sum_are_refused():
+    """Joint angles each finite but whose sum overflows (1e308) raise SignalError naming the
+    magnitude rather than leaving the filter's state unchanged and unreported."""
+    estimator, context, _, _ = standalone()
+    advance(estimator, context, 1)
+    joints = estimator.joint_port
+    huge = np.full(joints.size(), 1e308)
+    joints.FixValue(context, huge)
+    context.SetTime(0.5)
+    with pytest.raises(SignalError, match=r"too large to sum .*1e\+308"):
+        estimator.get_output_port().Eval(context)

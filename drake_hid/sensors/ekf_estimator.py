@@ -726,9 +726,17 @@ class InvariantEkfEstimator(LeafSystem):
                           self._gravity, self._params, self._num_feet, self._scratch, self._H,
                           self._R_measured, self._quaternion, self._omega_W)
         if status == 1:
-            self._check_finite(t, (("joint_state", joints), ("imu_orientation", quaternion),
-                                   ("imu_angular_velocity", gyro),
-                                   ("imu_linear_acceleration", accel)))
+            inputs = (("joint_state", joints), ("imu_orientation", quaternion),
+                      ("imu_angular_velocity", gyro), ("imu_linear_acceleration", accel))
+            self._check_finite(t, inputs)
+            # every entry finite, but the tick's sums of them are not: entries so large that
+            # adding them overflows (no sensor reads that), or sole positions the kinematics
+            # could not give
+            raise SignalError(
+                f"state estimator inputs at t = {t} are finite but too large to sum (entries "
+                f"up to {max(float(np.max(np.abs(v))) for _, v in inputs):.3g}; "
+                f"sole positions {h.tolist()}): each input must be a sensor reading, far "
+                f"below 1e300 in magnitude")
         if status == 2:
             # The sensors' outputs before their initialization events ran: the prior.
             return x, m, P.ravel(), f
