@@ -160,6 +160,17 @@ def main():
 
     if args.results:
         records = [r for r in sweep.read_records(args.results) if wanted(r["columns"])]
+        # the table's name and text say which loop and stance the runs were on: theirs
+        for option, found, given in (
+                ("--variant", {experiments.variant_of(r["scenario_text"]) for r in records},
+                 args.variant),
+                ("--stance", {experiments.stance_of(r["scenario_text"]) for r in records},
+                 args.stance)):
+            if found and found != {given}:
+                theirs = " and ".join(sorted(found))
+                parser.error(f"the runs in {args.results} are {option} {theirs}, not {option} "
+                             f"{given}: pass {option} {theirs} (a table is of one loop and one "
+                             f"stance)")
     else:
         data = sweep.spec.read_sweep_data(args.sweep)
         if args.cop_shrink is not None:

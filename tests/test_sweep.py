@@ -716,3 +716,28 @@ grid:
     with pytest.raises(SweepError, match=r"'actuator.substeps' is not a field of actuator "
                                          r"\(!Ideal, the scenario's member\)"):
         load_sweep(path)
+
+
+def test_push_table_from_results_refuses_another_loop(tmp_path, monkeypatch, capsys):
+    """`push_table.py --results DIR` on runs of the seed's loop without `--variant seed` (or of
+    the upright stance without `--stance upright`) stops before writing anything, naming the
+    runs' loop and the option to pass: the table's name and text would say the ideal loop."""
+    push_table = import_push_table()
+    record = {"run": 0, "columns": {"feedback": "pd", "point": "torso front", "impulse_ns": 2.5},
+              "scenario_text": with_variant(push_table.push_text("torso front", 2.5), "seed")}
+    results = tmp_path / "runs"
+    results.mkdir()
+    (results / "results.json").write_text(json.dumps({"runs": [record]}))
+    table = tmp_path / "table.md"
+    for extra, words in (([], ["--variant seed", "not --variant ideal"]),
+                         (["--variant", "seed", "--stance", "upright"],
+                          ["--stance leaning", "not --stance upright"])):
+        monkeypatch.setattr(sys, "argv", [
+            "push_table.py", "--no-meshcat", "--results", str(results), "--table", str(table),
+            "--out", str(tmp_path), *extra])
+        with pytest.raises(SystemExit):
+            push_table.main()
+        message = capsys.readouterr().err
+        for word in words:
+            assert word in message, message
+    assert not table.exists() and not list(tmp_path.glob("*.json"))

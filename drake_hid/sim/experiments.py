@@ -92,6 +92,24 @@ def with_variant(scenario_text: str, variant: str) -> str:
     return with_keys(scenario_text, VARIANTS[variant])
 
 
+def variant_of(scenario_text: str) -> str:
+    """The VARIANTS entry whose keys `scenario_text` (a run's override text, as `with_variant`
+    wrote it) holds: the longest such, or `ideal` when it holds none."""
+    for variant in sorted(VARIANTS, key=lambda name: -len(VARIANTS[name])):
+        if VARIANTS[variant] and VARIANTS[variant] in scenario_text:
+            return variant
+    return "ideal"
+
+
+def stance_of(scenario_text: str) -> str:
+    """The STANCES entry `scenario_text` (as `with_stance` wrote it) names; `leaning`, the
+    scenarios' own, when it names none."""
+    for stance, method in STANCES.items():
+        if f"stance_method: {method}" in scenario_text:
+            return stance
+    return "leaning"
+
+
 def with_stance(scenario_text: str, stance: str) -> str:
     """The scenario override text with `robot.stance_method` of `stance` (one of STANCES) put
     in front; the leaning stance, the scenarios' own, leaves the text as it is."""
