@@ -114,14 +114,16 @@ class ForceTorqueSensor(LeafSystem):
         self._filter_matrix = (butterworth_step_matrix(self._b, self._a)
                                if self._b is not None else None)
         self._stacked = np.zeros((3, 6))
-        self._state = self.DeclareDiscreteState(18)
+        # Two groups: the reading y (6), which the output is (Drake's state output: no Python
+        # per tick), and the filter's [s0 (6); s1 (6)]; together the filter's stacked
+        # [y; s0'; s1'].
+        self._reading = self.DeclareDiscreteState(6)
+        self._filter = self.DeclareDiscreteState(12)
         self._input = self.DeclareAbstractInputPort(
             "reaction_forces", AbstractValue.Make([SpatialForce()]))
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(config.update_period, 0.0, self._update)
-        self.DeclareVectorOutputPort(
-            "wrench", 6, self._calc,
-            prerequisites_of_calc={self.discrete_state_ticket(self._state)})
+        self.DeclareStateOutputPort("wrench", self._reading)
 
     def TrueWrench(self, reaction_forces) -> np.ndarray:
         """The noise-free reading [torque; force] in the sensor frame from the reaction forces."""
@@ -137,25 +139,21 @@ class ForceTorqueSensor(LeafSystem):
     def _initialize(self, context, discrete_state):
         self.noise.reset(context)
         reading = self._true(context) + self._bias
-        state = np.zeros(18)
-        state[:6] = reading
+        discrete_state.get_mutable_vector(self._reading).SetFromVector(reading)
         if self._b is not None:
-            state[6:] = butterworth_steady_state(self._b, self._a, reading).ravel()
-        discrete_state.get_mutable_vector(self._state).SetFromVector(state)
+            discrete_state.get_mutable_vector(self._filter).SetFromVector(
+                butterworth_steady_state(self._b, self._a, reading).ravel())
+        else:
+            discrete_state.get_mutable_vector(self._filter).SetZero()
 
     def _update(self, context, discrete_state):
         raw = self._true(context) + self._bias + self.noise.normal(context, self._std, 6)
-        out = discrete_state.get_mutable_vector(self._state)
         if self._filter_matrix is not None:
-            # State [y (6); s0 (6); s1 (6)] is the filter's stacked [y; s0'; s1'].
             stacked = self._stacked
             stacked[0] = raw
-            stacked[1:] = context.get_discrete_state(self._state).value()[6:].reshape(2, 6)
-            out.SetFromVector((self._filter_matrix @ stacked).ravel())
+            stacked[1:] = context.get_discrete_state(self._filter).value().reshape(2, 6)
+            filtered = self._filter_matrix @ stacked
+            discrete_state.get_mutable_vector(self._reading).SetFromVector(filtered[0])
+            discrete_state.get_mutable_vector(self._filter).SetFromVector(filtered[1:].ravel())
         else:
-            state = context.get_discrete_state(self._state).value().copy()
-            state[:6] = raw
-            out.SetFromVector(state)
-
-    def _calc(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state).value()[:6])
+            discrete_state.get_mutable_vector(self._reading).SetFromVector(raw)

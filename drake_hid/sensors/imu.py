@@ -119,8 +119,12 @@ class Imu(LeafSystem):
         self._noise_std = np.array([config.orientation_noise_std] * 3
                                    + [config.gyro_noise_std] * 3
                                    + [config.accelerometer_noise_std] * 3)
-        # [quaternion (4), angular velocity (3), specific force (3), gyro bias (3)]
-        self._state = self.DeclareDiscreteState(13)
+        # Four groups: the quaternion (4), angular velocity (3) and specific force (3), which
+        # the outputs are (Drake's state outputs: no Python per tick), and the gyro bias (3).
+        self._orientation = self.DeclareDiscreteState(4)
+        self._angular_velocity = self.DeclareDiscreteState(3)
+        self._specific_force = self.DeclareDiscreteState(3)
+        self._gyro_bias = self.DeclareDiscreteState(3)
         self._poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()]))
         self._velocities = self.DeclareAbstractInputPort(
@@ -141,13 +145,9 @@ class Imu(LeafSystem):
                 "generalized_acceleration", plant.num_velocities())
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(config.update_period, 0.0, self._update)
-        ticket = {self.discrete_state_ticket(self._state)}
-        self.DeclareVectorOutputPort("orientation", 4, self._calc_orientation,
-                                     prerequisites_of_calc=ticket)
-        self.DeclareVectorOutputPort("angular_velocity", 3, self._calc_angular_velocity,
-                                     prerequisites_of_calc=ticket)
-        self.DeclareVectorOutputPort("linear_acceleration", 3, self._calc_acceleration,
-                                     prerequisites_of_calc=ticket)
+        self.DeclareStateOutputPort("orientation", self._orientation)
+        self.DeclareStateOutputPort("angular_velocity", self._angular_velocity)
+        self.DeclareStateOutputPort("linear_acceleration", self._specific_force)
 
     def TrueReadings(self, context):
         """(R_WS, w_WS_S, specific force in S) without noise or bias, from the inputs."""
@@ -180,43 +180,31 @@ class Imu(LeafSystem):
         # R_SW v = R_WS^T v = v @ R_WS.
         return R_WS, w_WB_W @ R_WS, (a_WSo_W - self._gravity) @ R_WS
 
-    def _sample(self, context, gyro_bias):
+    def _sample(self, context, gyro_bias, discrete_state):
+        """Writes a reading with `gyro_bias` into `discrete_state`."""
         R_WS, w_S, f_S = self._true_readings(context)
         z = self.noise.normal(context, self._noise_std, 9)
         q = RotationMatrix(R_WS @ _small_rotation(z[:3])).ToQuaternion()
-        state = np.empty(13)
-        state[0] = q.w()
-        state[1] = q.x()
-        state[2] = q.y()
-        state[3] = q.z()
-        state[4:7] = w_S + gyro_bias + z[3:6]
-        state[7:10] = f_S + self._accel_bias + z[6:9]
-        state[10:13] = gyro_bias
-        if not math.isfinite(state.sum()):
-            check_finite("Imu", state, context.get_time())
-        return state
+        quaternion = np.array([q.w(), q.x(), q.y(), q.z()])
+        w = w_S + gyro_bias + z[3:6]
+        f = f_S + self._accel_bias + z[6:9]
+        if not math.isfinite(quaternion.sum() + w.sum() + f.sum() + gyro_bias.sum()):
+            check_finite("Imu", np.concatenate([quaternion, w, f, gyro_bias]), context.get_time())
+        discrete_state.get_mutable_vector(self._orientation).SetFromVector(quaternion)
+        discrete_state.get_mutable_vector(self._angular_velocity).SetFromVector(w)
+        discrete_state.get_mutable_vector(self._specific_force).SetFromVector(f)
+        discrete_state.get_mutable_vector(self._gyro_bias).SetFromVector(gyro_bias)
 
     def _initialize(self, context, discrete_state):
         self.noise.reset(context)
-        discrete_state.get_mutable_vector(self._state).SetFromVector(
-            self._sample(context, self._gyro_bias0))
+        self._sample(context, self._gyro_bias0, discrete_state)
 
     def _update(self, context, discrete_state):
-        bias = context.get_discrete_state(self._state).value()[10:13].copy()
+        bias = context.get_discrete_state(self._gyro_bias).value()
         if self.config.gyro_bias_random_walk > 0:
-            bias += self.noise.normal(
+            bias = bias + self.noise.normal(
                 context, self.config.gyro_bias_random_walk * np.sqrt(self.config.update_period), 3)
-        discrete_state.get_mutable_vector(self._state).SetFromVector(
-            self._sample(context, bias))
-
-    def _calc_orientation(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state).value()[:4])
-
-    def _calc_angular_velocity(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state).value()[4:7])
-
-    def _calc_acceleration(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state).value()[7:10])
+        self._sample(context, bias, discrete_state)
 
 
 def connect_imu(builder, plant, imu: Imu) -> None:

@@ -70,19 +70,22 @@ class JointSensors(LeafSystem):
                                  if self._pb is not None else None)
         self._stacked = np.zeros((3, n))
         self._rate = 1.0 / period
-        # [measured q (N), measured v (N), previous raw q (N), velocity filter (2N),
-        #  position filter (2N)]
-        self._state = self.DeclareDiscreteState(7 * n)
+        # Two groups: [measured q (N), measured v (N)], which `measured_state` is (Drake's state
+        # output: no Python per tick), and [previous raw q (N), velocity filter (2N), position
+        # filter (2N)].
+        self._measured = self.DeclareDiscreteState(2 * n)
+        self._memory = self.DeclareDiscreteState(5 * n)
         self._input = self.DeclareVectorInputPort("joint_state", 2 * n)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        ticket = {self.discrete_state_ticket(self._state)}
+        ticket = {self.discrete_state_ticket(self._measured)}
         self.DeclareVectorOutputPort("measured_position", n, self._calc_position,
                                      prerequisites_of_calc=ticket)
         self.DeclareVectorOutputPort("measured_velocity", n, self._calc_velocity,
                                      prerequisites_of_calc=ticket)
-        self.DeclareVectorOutputPort("measured_state", 2 * n, self._calc_state,
-                                     prerequisites_of_calc=ticket)
+        self.DeclareStateOutputPort("measured_state", self._measured)
+        self._new_measured = np.zeros(2 * n)
+        self._new_memory = np.zeros(5 * n)
 
     def _quantise(self, q):
         res = self.config.position_resolution
@@ -94,55 +97,53 @@ class JointSensors(LeafSystem):
         x = self._input.Eval(context)
         check_finite("JointSensors.joint_state", x, context.get_time())
         q = self._quantise(x[:n])
-        state = np.zeros(7 * n)
-        state[:n] = q
-        state[n:2 * n] = x[n:]
-        state[2 * n:3 * n] = q
+        measured = np.concatenate([q, x[n:]])
+        memory = np.zeros(5 * n)
+        memory[:n] = q
         if self._vb is not None:
-            state[3 * n:5 * n] = butterworth_steady_state(self._vb, self._va, x[n:]).ravel()
+            memory[n:3 * n] = butterworth_steady_state(self._vb, self._va, x[n:]).ravel()
         if self._pb is not None:
-            state[5 * n:7 * n] = butterworth_steady_state(self._pb, self._pa, q).ravel()
-        discrete_state.get_mutable_vector(self._state).SetFromVector(state)
+            memory[3 * n:5 * n] = butterworth_steady_state(self._pb, self._pa, q).ravel()
+        discrete_state.get_mutable_vector(self._measured).SetFromVector(measured)
+        discrete_state.get_mutable_vector(self._memory).SetFromVector(memory)
 
     def _update(self, context, discrete_state):
         n = self.num_joints
         x = self._input.Eval(context)
         if not np.isfinite(x.sum()):
             check_finite("JointSensors.joint_state", x, context.get_time())
-        state = context.get_discrete_state(self._state).value()
-        new = state.copy()
+        memory = context.get_discrete_state(self._memory).value()
+        measured, new = self._new_measured, self._new_memory
+        new[:] = memory
         noise = self.noise.normal(context, self.config.position_noise_std, n)
         raw = self._quantise(x[:n] + noise)
-        difference = (raw - state[2 * n:3 * n]) * self._rate
-        new[2 * n:3 * n] = raw
+        difference = (raw - memory[:n]) * self._rate
+        new[:n] = raw
         stacked = self._stacked
         if self._velocity_matrix is not None:
             stacked[0] = difference
-            stacked[1:] = state[3 * n:5 * n].reshape(2, n)
+            stacked[1:] = memory[n:3 * n].reshape(2, n)
             filtered = self._velocity_matrix @ stacked
-            new[n:2 * n] = filtered[0]
-            new[3 * n:5 * n] = filtered[1:].ravel()
+            measured[n:] = filtered[0]
+            new[n:3 * n] = filtered[1:].ravel()
         else:
-            new[n:2 * n] = difference
+            measured[n:] = difference
         if self._position_matrix is not None:
             stacked[0] = raw
-            stacked[1:] = state[5 * n:7 * n].reshape(2, n)
+            stacked[1:] = memory[3 * n:5 * n].reshape(2, n)
             filtered = self._position_matrix @ stacked
-            new[:n] = filtered[0]
-            new[5 * n:7 * n] = filtered[1:].ravel()
+            measured[:n] = filtered[0]
+            new[3 * n:5 * n] = filtered[1:].ravel()
         else:
-            new[:n] = raw
-        discrete_state.get_mutable_vector(self._state).SetFromVector(new)
+            measured[:n] = raw
+        discrete_state.get_mutable_vector(self._measured).SetFromVector(measured)
+        discrete_state.get_mutable_vector(self._memory).SetFromVector(new)
 
     def _calc_position(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state).value()[:self.num_joints])
+        output.SetFromVector(context.get_discrete_state(self._measured).value()[:self.num_joints])
 
     def _calc_velocity(self, context, output):
-        n = self.num_joints
-        output.SetFromVector(context.get_discrete_state(self._state).value()[n:2 * n])
-
-    def _calc_state(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state).value()[:2 * self.num_joints])
+        output.SetFromVector(context.get_discrete_state(self._measured).value()[self.num_joints:])
 
 
 @dataclass
@@ -187,23 +188,25 @@ class LoadCell(LeafSystem):
         self._filter_matrix = (butterworth_step_matrix(self._b, self._a)
                                if self._b is not None else None)
         self._stacked = np.zeros((3, n))
-        self._state = self.DeclareDiscreteState(3 * n)
+        # Two groups: the reading y (N), which the output is (Drake's state output: no Python
+        # per tick), and the filter's [s0 (N); s1 (N)]; together the filter's stacked
+        # [y; s0'; s1'].
+        self._reading = self.DeclareDiscreteState(n)
+        self._filter = self.DeclareDiscreteState(2 * n)
         self._input = self.DeclareVectorInputPort("torque", n)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(config.update_period, 0.0, self._update)
-        self.DeclareVectorOutputPort(
-            "measured_torque", n, self._calc,
-            prerequisites_of_calc={self.discrete_state_ticket(self._state)})
+        self.DeclareStateOutputPort("measured_torque", self._reading)
 
     def _initialize(self, context, discrete_state):
         self.noise.reset(context)
-        n = self.num_joints
         reading = self._input.Eval(context) + self._bias
-        state = np.zeros(3 * n)
-        state[:n] = reading
+        discrete_state.get_mutable_vector(self._reading).SetFromVector(reading)
         if self._b is not None:
-            state[n:] = butterworth_steady_state(self._b, self._a, reading).ravel()
-        discrete_state.get_mutable_vector(self._state).SetFromVector(state)
+            discrete_state.get_mutable_vector(self._filter).SetFromVector(
+                butterworth_steady_state(self._b, self._a, reading).ravel())
+        else:
+            discrete_state.get_mutable_vector(self._filter).SetZero()
 
     def _update(self, context, discrete_state):
         n = self.num_joints
@@ -211,18 +214,12 @@ class LoadCell(LeafSystem):
         if not np.isfinite(torque.sum()):
             check_finite("LoadCell.torque", torque, context.get_time())
         raw = torque + self._bias + self.noise.normal(context, self.config.noise_std, n)
-        state = context.get_discrete_state(self._state).value()
-        out = discrete_state.get_mutable_vector(self._state)
         if self._filter_matrix is not None:
-            # State [y (N); s0 (N); s1 (N)] is the filter's stacked [y; s0'; s1'].
             stacked = self._stacked
             stacked[0] = raw
-            stacked[1:] = state[n:].reshape(2, n)
-            out.SetFromVector((self._filter_matrix @ stacked).ravel())
+            stacked[1:] = context.get_discrete_state(self._filter).value().reshape(2, n)
+            filtered = self._filter_matrix @ stacked
+            discrete_state.get_mutable_vector(self._reading).SetFromVector(filtered[0])
+            discrete_state.get_mutable_vector(self._filter).SetFromVector(filtered[1:].ravel())
         else:
-            new = state.copy()
-            new[:n] = raw
-            out.SetFromVector(new)
-
-    def _calc(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._state).value()[:self.num_joints])
+            discrete_state.get_mutable_vector(self._reading).SetFromVector(raw)

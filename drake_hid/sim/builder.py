@@ -258,7 +258,9 @@ def add_sensors(builder, scenario, plant, joint_names, actuator, selector, descr
                                              config.joints.update_period)
     load_cells = builder.AddNamedSystem("load_cells",
                                         LoadCell(n, noise_config(config.load_cells, seed)))
-    torque_port = (actuator.GetOutputPort("measured_torque") if actuator is not None
+    # The pistons' torque itself (`measured_torque` is the same values through one more
+    # Python output a tick).
+    torque_port = (actuator.GetOutputPort("torque") if actuator is not None
                    else plant.get_net_actuation_output_port())
     builder.Connect(torque_port, load_cells.GetInputPort("torque"))
     loggers["load_cells"] = LogVectorOutput(load_cells.get_output_port(), builder,

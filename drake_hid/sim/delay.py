@@ -39,8 +39,12 @@ class SampleDelay(LeafSystem):
         self._input = self.DeclareVectorInputPort("signal", n)
         # [oldest, ..., newest]: the output is the oldest sample.
         self._samples = self.DeclareDiscreteState(BasicVector(np.tile(initial, self.ticks)))
-        self.DeclareVectorOutputPort("signal", n, self._calc,
-                                     prerequisites_of_calc={self.xd_ticket()})
+        if self.ticks == 1:
+            # the one sample is the whole group: Drake's own state output (no Python per tick)
+            self.DeclareStateOutputPort("signal", self._samples)
+        else:
+            self.DeclareVectorOutputPort("signal", n, self._calc,
+                                         prerequisites_of_calc={self.xd_ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
 
     def _calc(self, context, output):
