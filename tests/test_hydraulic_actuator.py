@@ -185,7 +185,9 @@ def test_left_leg_linkages_mirror_the_right_ones():
 
 def test_scheduled_velocity_compensation_is_np_interp_per_joint():
     """K_vc(q) from a position schedule (a tuned gains file's) equals np.interp joint by joint
-    (1e-12), for schedules of different lengths and angles below, inside and above them."""
+    (1e-12), for schedules of different lengths and angles below, inside and above them; the
+    compiled lookup on floats equals, bit for bit, the numpy one AutoDiffXd's object arrays
+    take."""
     from drake_hid.actuators.hydraulic import HydraulicActuatorConfig, HydraulicCore
 
     joints = [sarcos_joint_config(name) for name in ("R_HFE", "R_KFE", "R_AFE")]
@@ -199,6 +201,8 @@ def test_scheduled_velocity_compensation_is_np_interp_per_joint():
             [rng.uniform(-0.5, 2.0, 3) for _ in range(50)]:
         expected = [np.interp(qi, p, g) for qi, (p, g) in zip(q, schedules)]
         np.testing.assert_allclose(core.velocity_compensation_gain(q), expected, atol=1e-12)
+        by_numpy = core.velocity_compensation_gain(q.astype(object)).astype(float)
+        np.testing.assert_array_equal(core.velocity_compensation_gain(q), by_numpy)
 
 
 @pytest.mark.parametrize("kind", ["KFE", "HFE", "AAA"])

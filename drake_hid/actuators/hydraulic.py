@@ -128,6 +128,23 @@ def _chamber_step(pa, pb, xv, xdot, denominator_a, denominator_b, null, supply, 
             min(max(pb + flow_b / slope_b, tank), supply))
 
 
+@kernel("void(float64[:], float64[:], float64[:], float64[:, :], float64[:], float64[:], "
+        "int64[:], float64[:])")
+def _schedule_gains(q, first, last, knots, gains_flat, slopes_flat, row_start,
+                    out):  # pragma: no cover (compiled)
+    """`HydraulicCore.velocity_compensation_gain`'s piecewise-linear schedules on floats, into
+    out: per joint q held to its schedule's span, the knot at or below it (how many knots lie
+    at or below, less one: the padding knots are +inf) and that knot's line."""
+    for i in range(q.shape[0]):
+        qi = min(max(q[i], first[i]), last[i])
+        count = 0
+        for k in range(knots.shape[1]):
+            if knots[i, k] <= qi:
+                count += 1
+        knot = count + row_start[i]
+        out[i] = gains_flat[knot] + slopes_flat[knot] * (qi - knots.ravel()[knot])
+
+
 @kernel("void(float64[:], float64[:], float64[:], float64[:], float64[:, :], "
         "float64[:, :], float64[:, :], float64[:])")
 def _step(state, q, v, kvc, joint, spool, substep_times, u_out):  # pragma: no cover (compiled)
@@ -709,7 +726,8 @@ class HydraulicCore:
             self._schedule_q[i, :len(positions)] = positions
             gains_table[i, :len(gains)] = gains
             slopes[i, :len(gains) - 1] = np.diff(gains) / np.diff(positions)
-        self._schedule_row_start = np.arange(len(joints)) * width - 1
+        self._schedule_row_start = np.arange(len(joints), dtype=np.int64) * width - 1
+        self._schedule_out = np.zeros(len(joints))
         self._schedule_q_flat = self._schedule_q.ravel()
         self._schedule_k_flat = gains_table.ravel()
         self._schedule_slope_flat = slopes.ravel()
@@ -764,6 +782,11 @@ class HydraulicCore:
             return np.zeros(self.num_joints)
         if self._constant_schedule:
             return self._constant_gains
+        if isinstance(q, np.ndarray) and q.dtype == np.float64:
+            _schedule_gains(q, self._schedule_first, self._schedule_last, self._schedule_q,
+                            self._schedule_k_flat, self._schedule_slope_flat,
+                            self._schedule_row_start, self._schedule_out)
+            return self._schedule_out.copy()
         # np.interp per joint, for all joints at once: q held to each schedule's span, then
         # the knot at or below it (how many knots lie at or below q, less one).
         q = np.minimum(np.maximum(q, self._schedule_first), self._schedule_last)

@@ -17,6 +17,7 @@ its inputs before reading.
 """
 
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import List
@@ -498,9 +499,12 @@ class HierarchicalInverseDynamicsController(BalanceControllerSystem):
         if self._integrating and not initializing:
             task = self._integrating[0]
             error = self.references.com_position - self.robot.p_WCcm
-            if np.linalg.norm(error) < task.config.integral_window_m:
+            # (np.linalg.norm's own sqrt(x . x), and np.clip's maximum-then-minimum, without
+            # their Python wrappers' microseconds a tick)
+            if math.sqrt(error.dot(error)) < task.config.integral_window_m:
                 integral += self.config.period_s * error
-            np.clip(integral, -task.integral_bound, task.integral_bound, out=integral)
+            np.minimum(np.maximum(integral, task.negative_integral_bound, out=integral),
+                       task.integral_bound, out=integral)
         values[self._integral_slice] = integral
 
     def report_state_entries(self) -> np.ndarray:

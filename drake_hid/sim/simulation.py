@@ -55,6 +55,13 @@ class FallMonitor:
         self.plant = plant
         self.inspector = built.scene_graph.model_inspector()
         self.foot_body_indices = {b.index() for b in built.foot_bodies}
+        # int(body index) -> the robot's body's name, for the robot's bodies other than the
+        # feet (a contact of one is a fall); the feet map to None. Other bodies are absent.
+        instance = built.robot_instance
+        self._robot_bodies = {
+            int(index): (None if index in self.foot_body_indices
+                         else plant.get_body(index).name())
+            for index in plant.GetBodyIndices(instance)}
         self.pelvis = plant.GetBodyByName(built.description.base_link,
                                           built.robot_instance)
         self.initial_height = None
@@ -120,14 +127,15 @@ class FallMonitor:
             return f"CoM {distance:.3f} m (horizontally) from the initial support's centre"
         contacts = plant.get_contact_results_output_port().Eval(plant_context)
         foot_contact = False
+        robot_bodies = self._robot_bodies
         for i in range(contacts.num_point_pair_contacts()):
             info = contacts.point_pair_contact_info(i)
-            for body_index in (info.bodyA_index(), info.bodyB_index()):
-                body = plant.get_body(body_index)
-                if body.model_instance() != self.built.robot_instance:
+            for body_index in (int(info.bodyA_index()), int(info.bodyB_index())):
+                if body_index not in robot_bodies:
                     continue
-                if body_index not in self.foot_body_indices:
-                    return f"body {body.name()!r} touched the ground"
+                name = robot_bodies[body_index]
+                if name is not None:
+                    return f"body {name!r} touched the ground"
                 foot_contact = True
         if foot_contact:
             self.last_foot_contact = t

@@ -111,6 +111,7 @@ class MomentumTask(Task):
         with np.errstate(divide="ignore"):
             self.integral_bound = np.where(self.ki > 0, config.integral_limit_m_s2 / self.ki,
                                            np.inf)
+        self.negative_integral_bound = -self.integral_bound
         self.integrates = bool(np.any(self.ki > 0))
         self.mdot_ref = np.zeros(6)
 
