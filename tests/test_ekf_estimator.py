@@ -330,13 +330,12 @@ def test_single_support_on_the_ekf():
 
 
 def test_finite_readings_too_large_to_sum_are_refused():
-    """Joint angles each finite but whose sum overflows (1e308) raise SignalError naming the
-    magnitude rather than leaving the filter's state unchanged and unreported."""
+    """Accelerometer readings each finite but whose sum overflows (1e308 on every axis: the
+    filter's tick tests its inputs by one sum) raise SignalError naming the magnitude rather
+    than leaving the filter's state unchanged and unreported."""
     estimator, context, _, _ = standalone()
     advance(estimator, context, 1)
-    joints = estimator.joint_port
-    huge = np.full(joints.size(), 1e308)
-    joints.FixValue(context, huge)
+    estimator.GetInputPort("imu_linear_acceleration").FixValue(context, np.full(3, 1e308))
     context.SetTime(0.5)
     with pytest.raises(SignalError, match=r"too large to sum .*1e\+308"):
         estimator.get_output_port().Eval(context)

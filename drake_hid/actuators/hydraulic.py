@@ -56,6 +56,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from drake_hid.compiled import kernel
 from drake_hid.errors import ScenarioError, SignalError
 from drake_hid.validation import check_integer, check_number
+from drake_hid.geometry.kernels import all_finite
 
 _LITRE_PER_MINUTE = 1e-3 / 60.0
 
@@ -952,7 +953,7 @@ def HydraulicActuator_(T):
         def _inputs(self, context):
             tau = self._desired.Eval(context)
             xq = self._joint_state.Eval(context)
-            if not np.isfinite(_values(tau).sum() + _values(xq).sum()):
+            if not (all_finite(_values(tau)) and all_finite(_values(xq))):
                 time = _value(context.get_time())
                 raise SignalError(
                     f"HydraulicActuator got a non-finite input at t={time:.4f}: "
@@ -979,7 +980,7 @@ def HydraulicActuator_(T):
             xq = self._joint_state.Eval(context)
             state = _read(context.get_discrete_state(self._state_index))
             torque = self.core.torque(state[:self._core_size], xq[:self.num_joints])
-            if not np.isfinite(_values(torque).sum()):
+            if not all_finite(_values(torque)):
                 raise SignalError(f"HydraulicActuator torque is not finite: {_values(torque)}")
             output.SetFromVector(torque)
 

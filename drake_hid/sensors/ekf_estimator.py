@@ -39,6 +39,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 from drake_hid.compiled import kernel
 from drake_hid.errors import ModelError, SignalError
 from drake_hid.sensors.estimator import EstimatorConfig, declare_step_cache, stance_flags
+from drake_hid.geometry.kernels import all_finite
 
 # Positions in the mean vector: R_WB row-major (9), v (3), p (3), then the soles (3 each), the
 # gyro bias (3), the accelerometer bias (3).
@@ -713,7 +714,7 @@ class InvariantEkfEstimator(LeafSystem):
         q_kin[self._q_index] = joints[:n]
         h = self._h
         correct = self._stance_velocities and contact.max() > 0.5
-        if math.isfinite(joints.sum()):
+        if all_finite(joints):
             self.plant.SetPositions(self.context, q_kin)
             for k, frame in enumerate(self.soles):
                 h[k] = frame.CalcPoseInWorld(self.context).translation()

@@ -20,6 +20,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem, ValueProducer
 
 from drake_hid.errors import ScenarioError, SignalError
 from drake_hid.validation import check_number
+from drake_hid.geometry.kernels import all_finite
 
 
 ESTIMATOR_KINDS = ("complementary", "ekf")
@@ -373,8 +374,7 @@ class StateEstimator(LeafSystem):
         """One estimation step: returns ([q; v], the memory after this step); pure."""
         joints, quaternion, gyro = (np.asarray(value, dtype=float)
                                     for value in (joints, quaternion, gyro))
-        if not math.isfinite(joints.sum() + quaternion.sum() + gyro.sum()):
-            # (a finite sum is all finite entries; an infinite one may be an overflow)
+        if not (all_finite(joints) and all_finite(quaternion) and all_finite(gyro)):
             for name, value in (("joint_state", joints), ("imu_orientation", quaternion),
                                 ("imu_angular_velocity", gyro)):
                 if not np.all(np.isfinite(value)):

@@ -14,6 +14,7 @@ from drake_hid.sensors._common import (
     SeededNoise, as_vector, check_finite, check_nonnegative, check_period)
 from drake_hid.sensors.filters import (
     butterworth_lowpass_coefficients, butterworth_steady_state, butterworth_step_matrix)
+from drake_hid.geometry.kernels import all_finite
 
 
 @dataclass
@@ -132,7 +133,7 @@ class ForceTorqueSensor(LeafSystem):
 
     def _true(self, context):
         wrench = self.TrueWrench(self._input.Eval(context))
-        if not np.isfinite(wrench.sum()):
+        if not all_finite(wrench):
             check_finite(f"ForceTorqueSensor({self.joint_name})", wrench, context.get_time())
         return wrench
 

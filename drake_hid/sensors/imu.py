@@ -15,6 +15,7 @@ from pydrake.systems.framework import LeafSystem
 from drake_hid.errors import ModelError
 from drake_hid.sensors._common import (
     SeededNoise, as_vector, check_finite, check_nonnegative, check_period)
+from drake_hid.geometry.kernels import all_finite
 
 
 @dataclass
@@ -188,7 +189,8 @@ class Imu(LeafSystem):
         quaternion = np.array([q.w(), q.x(), q.y(), q.z()])
         w = w_S + gyro_bias + z[3:6]
         f = f_S + self._accel_bias + z[6:9]
-        if not math.isfinite(quaternion.sum() + w.sum() + f.sum() + gyro_bias.sum()):
+        if not (all_finite(quaternion) and all_finite(w) and all_finite(f)
+                and all_finite(gyro_bias)):
             check_finite("Imu", np.concatenate([quaternion, w, f, gyro_bias]), context.get_time())
         discrete_state.get_mutable_vector(self._orientation).SetFromVector(quaternion)
         discrete_state.get_mutable_vector(self._angular_velocity).SetFromVector(w)

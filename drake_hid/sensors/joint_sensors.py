@@ -11,6 +11,7 @@ from drake_hid.sensors._common import (
     SeededNoise, as_vector, check_finite, check_nonnegative, check_period)
 from drake_hid.sensors.filters import (
     butterworth_lowpass_coefficients, butterworth_steady_state, butterworth_step_matrix)
+from drake_hid.geometry.kernels import all_finite
 
 
 @dataclass
@@ -110,7 +111,7 @@ class JointSensors(LeafSystem):
     def _update(self, context, discrete_state):
         n = self.num_joints
         x = self._input.Eval(context)
-        if not np.isfinite(x.sum()):
+        if not all_finite(x):
             check_finite("JointSensors.joint_state", x, context.get_time())
         memory = context.get_discrete_state(self._memory).value()
         measured, new = self._new_measured, self._new_memory
@@ -211,7 +212,7 @@ class LoadCell(LeafSystem):
     def _update(self, context, discrete_state):
         n = self.num_joints
         torque = self._input.Eval(context)
-        if not np.isfinite(torque.sum()):
+        if not all_finite(torque):
             check_finite("LoadCell.torque", torque, context.get_time())
         raw = torque + self._bias + self.noise.normal(context, self.config.noise_std, n)
         if self._filter_matrix is not None:
