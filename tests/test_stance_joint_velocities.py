@@ -18,6 +18,28 @@ from drake_hid.sim.scenario import load_scenario
 SCENARIOS = experiments.DIAGRAMS_DIR / "scenarios.yaml"
 
 
+@pytest.fixture(scope="module")
+def legs():
+    """The controller's plant of momentum_balance, a Context, its sole frames and their
+    chains."""
+    plant = make_controller_plant(load_scenario(SCENARIOS, "momentum_balance", "{}"))
+    soles = [plant.GetFrameByName(name) for name in SOLE_FRAMES]
+    return (plant, plant.CreateDefaultContext(), soles,
+            sole_chains(plant, plant.GetBodyByName("pelvis"), soles))
+
+
+def random_states(plant, seed, count, spread=0.2):
+    """`count` states [q; v]: the default positions plus `spread` normal noise (the quaternion
+    normalised) and standard normal velocities."""
+    rng = np.random.default_rng(seed)
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    default = plant.GetPositions(plant.CreateDefaultContext())
+    for _ in range(count):
+        q = default + spread * rng.standard_normal(nq)
+        q[:4] /= np.linalg.norm(q[:4])
+        yield np.concatenate([q, rng.standard_normal(nv)])
+
+
 def sole_jacobians(plant, context, names):
     world = plant.world_frame()
     return np.vstack([plant.CalcJacobianSpatialVelocity(
@@ -26,20 +48,12 @@ def sole_jacobians(plant, context, names):
 
 
 @pytest.mark.parametrize("stance", [(1.0, 1.0), (1.0, 0.0)])
-def test_the_correction_is_the_least_change_that_keeps_the_soles_still(stance):
-    scenario = load_scenario(SCENARIOS, "momentum_balance", "{}")
-    plant = make_controller_plant(scenario)
-    context = plant.CreateDefaultContext()
-    soles = [plant.GetFrameByName(name) for name in SOLE_FRAMES]
-    rng = np.random.default_rng(3)
-    nq, nv = plant.num_positions(), plant.num_velocities()
-    for _ in range(5):
-        q = plant.GetPositions(context) + 0.2 * rng.standard_normal(nq)
-        q[:4] /= np.linalg.norm(q[:4])
-        x = np.concatenate([q, rng.standard_normal(nv)])
+def test_the_correction_is_the_least_change_that_keeps_the_soles_still(legs, stance):
+    plant, context, soles, chains = legs
+    nq = plant.num_positions()
+    for x in random_states(plant, seed=3, count=5):
         corrected = x.copy()
-        stance_joint_velocities(plant, context, soles, sole_chains(plant, plant.GetBodyByName("pelvis"), soles),
-                                np.array(stance), corrected, nq)
+        stance_joint_velocities(plant, context, soles, chains, np.array(stance), corrected, nq)
         standing = [name for name, s in zip(SOLE_FRAMES, stance) if s > 0.5]
         other = plant.CreateDefaultContext()
         plant.SetPositionsAndVelocities(other, corrected)
@@ -59,32 +73,23 @@ def test_the_correction_is_the_least_change_that_keeps_the_soles_still(stance):
             np.testing.assert_array_equal(v_new[right], v[right])
 
 
-def test_the_chains_are_the_soles_non_zero_joint_columns():
+def test_the_chains_are_the_soles_non_zero_joint_columns(legs):
     """`sole_chains` by the tree's topology against the Jacobians' sparsity: at random
     configurations each sole's joint columns are non-zero exactly on its chain, and the two
     chains share no column."""
-    scenario = load_scenario(SCENARIOS, "momentum_balance", "{}")
-    plant = make_controller_plant(scenario)
-    context = plant.CreateDefaultContext()
-    soles = [plant.GetFrameByName(name) for name in SOLE_FRAMES]
-    chains = sole_chains(plant, plant.GetBodyByName("pelvis"), soles)
+    plant, context, _, chains = legs
     assert chains.shape == (2, 7)
     assert not (set(chains[0]) - {-1}) & (set(chains[1]) - {-1})
-    rng = np.random.default_rng(5)
-    for _ in range(3):
-        q = plant.GetPositions(context) + 0.3 * rng.standard_normal(plant.num_positions())
-        q[:4] /= np.linalg.norm(q[:4])
-        plant.SetPositions(context, q)
+    for x in random_states(plant, seed=5, count=3, spread=0.3):
+        plant.SetPositions(context, x[:plant.num_positions()])
         for k, name in enumerate(SOLE_FRAMES):
             J = sole_jacobians(plant, context, [name])
             non_zero = np.flatnonzero(np.any(J[:, 6:] != 0.0, axis=0)) + 6
             np.testing.assert_array_equal(non_zero, chains[k])
 
 
-def test_soles_that_share_a_joint_or_hang_elsewhere_are_refused():
-    scenario = load_scenario(SCENARIOS, "momentum_balance", "{}")
-    plant = make_controller_plant(scenario)
-    left, right = (plant.GetFrameByName(name) for name in SOLE_FRAMES)
+def test_soles_that_share_a_joint_or_hang_elsewhere_are_refused(legs):
+    plant, _, (left, right), _ = legs
     with pytest.raises(ModelError, match=r"sole frames 'l_sole' and 'l_sole' share the joint"):
         sole_chains(plant, plant.GetBodyByName("pelvis"), [left, left])
     with pytest.raises(ModelError, match=r"needs sole frame 'r_sole' below the floating base "
@@ -93,22 +98,15 @@ def test_soles_that_share_a_joint_or_hang_elsewhere_are_refused():
 
 
 @pytest.mark.parametrize("stance", [(1.0, 1.0), (0.0, 1.0)])
-def test_the_per_sole_solve_is_numpys_least_squares_on_the_stacked_legs(stance):
+def test_the_per_sole_solve_is_numpys_least_squares_on_the_stacked_legs(legs, stance):
     """The kernel's one minimum-norm solve per sole against numpy's `lstsq` on the stance
     soles' stacked joint columns (the whole problem at once, by an SVD), within 1e-10 of the
     velocities' size: the kernel's normal equations carry the legs' condition number squared
     (the blocks' condition numbers here 13-300) times the rounding error."""
-    scenario = load_scenario(SCENARIOS, "momentum_balance", "{}")
-    plant = make_controller_plant(scenario)
-    context = plant.CreateDefaultContext()
-    soles = [plant.GetFrameByName(name) for name in SOLE_FRAMES]
-    chains = sole_chains(plant, plant.GetBodyByName("pelvis"), soles)
-    rng = np.random.default_rng(11)
-    nq, nv = plant.num_positions(), plant.num_velocities()
-    for _ in range(5):
-        q = plant.GetPositions(context) + 0.2 * rng.standard_normal(nq)
-        q[:4] /= np.linalg.norm(q[:4])
-        x = np.concatenate([q, rng.standard_normal(nv)])
+    plant, context, soles, chains = legs
+    nq = plant.num_positions()
+    for x in random_states(plant, seed=11, count=5):
+        q = x[:nq]
         corrected = x.copy()
         stance_joint_velocities(plant, context, soles, chains, np.array(stance), corrected, nq)
         other = plant.CreateDefaultContext()
@@ -120,15 +118,12 @@ def test_the_per_sole_solve_is_numpys_least_squares_on_the_stacked_legs(stance):
                                    atol=1e-10 * np.max(np.abs(x[nq:])))
 
 
-def test_a_straight_leg_takes_the_least_squares_solve():
+def test_a_straight_leg_takes_the_least_squares_solve(legs):
     """Both knees straight and every joint at zero: each leg's block has rank 5, the kernel's
     Cholesky factor is refused and the sole's problem is solved by least squares: the result
     is numpy's minimum-norm `lstsq` on the stacked legs (within 1e-10), finite, and leaves the
     soles' velocity the least-squares residual only."""
-    scenario = load_scenario(SCENARIOS, "momentum_balance", "{}")
-    plant = make_controller_plant(scenario)
-    context = plant.CreateDefaultContext()
-    soles = [plant.GetFrameByName(name) for name in SOLE_FRAMES]
+    plant, context, soles, chains = legs
     nq, nv = plant.num_positions(), plant.num_velocities()
     q = np.zeros(nq)
     q[0] = 1.0
@@ -138,8 +133,7 @@ def test_a_straight_leg_takes_the_least_squares_solve():
     v = np.random.default_rng(2).standard_normal(nv)
     x = np.concatenate([q, v])
     corrected = x.copy()
-    stance_joint_velocities(plant, context, soles, sole_chains(plant, plant.GetBodyByName("pelvis"), soles), np.ones(2),
-                            corrected, nq)
+    stance_joint_velocities(plant, context, soles, chains, np.ones(2), corrected, nq)
     plant.SetPositions(context, q)
     J = sole_jacobians(plant, context, SOLE_FRAMES)
     expected = v.copy()
