@@ -514,11 +514,18 @@ def stance_joint_velocities(plant, context, soles, chains, stance, x, nq) -> Non
     q = x[:nq].copy()
     q[0:7] = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     plant.SetPositions(context, q)
-    J = np.zeros((6 * len(soles), plant.num_velocities()))
+    correct_at_base_origin(plant, context, soles, chains, np.asarray(stance, dtype=float),
+                           x[0:4], x[nq:], np.zeros((6 * len(soles), plant.num_velocities())),
+                           np.empty((3, 3)))
+
+
+def correct_at_base_origin(plant, context, soles, chains, stance, quaternion, v, J, R) -> None:
+    """`stance_joint_velocities`' correction of v (in place) with `context` already at the
+    joints' positions and the base at the World origin, unrotated; `quaternion` is the base's
+    [w, x, y, z]. J (6 K x nv) and R (3 x 3) are working space."""
     sole_jacobians(plant, context, soles, stance, J)
-    R = np.empty((3, 3))
-    quaternion_to_rotation(x[0:4], R)
-    stance_correction(J, x[nq:], R, np.asarray(stance, dtype=float), chains)
+    quaternion_to_rotation(quaternion, R)
+    stance_correction(J, v, R, stance, chains)
 
 
 class InvariantEkfEstimator(LeafSystem):
@@ -718,9 +725,6 @@ class InvariantEkfEstimator(LeafSystem):
             self.plant.SetPositions(self.context, q_kin)
             for k, frame in enumerate(self.soles):
                 h[k] = frame.CalcPoseInWorld(self.context).translation()
-            if correct:
-                sole_jacobians(self.plant, self.context, self.soles, contact,
-                               self._sole_jacobians)
         else:
             h[:] = np.nan
         status = ekf_tick(m, P, f, gyro, accel, h, contact, quaternion, self._dt,
@@ -749,8 +753,8 @@ class InvariantEkfEstimator(LeafSystem):
         x[nq + 3:nq + 6] = m[_V:_V + 3]
         x[nq + self._v_index] = joints[n:]
         if correct:
-            # the Jacobians at the joints' positions with the pelvis at the World origin, and
-            # the rotation x's quaternion gives
-            quaternion_to_rotation(self._quaternion, self._R_WB)
-            stance_correction(self._sole_jacobians, x[nq:], self._R_WB, contact, self._chains)
+            # the Jacobians in the kinematics context the soles' positions came from (the
+            # pelvis at the World origin), and the rotation x's quaternion gives
+            correct_at_base_origin(self.plant, self.context, self.soles, self._chains, contact,
+                                   self._quaternion, x[nq:], self._sole_jacobians, self._R_WB)
         return x, m, P.ravel(), f
