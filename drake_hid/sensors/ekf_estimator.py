@@ -413,7 +413,7 @@ def sole_chains(plant, base, soles) -> np.ndarray:
 
 
 @kernel
-def stance_correction(J, v, R, stance, chains):
+def stance_correction(J, v, R, stance, chains, u, residuals, L, y):
     """The least change to v's joint entries (in place) that makes J[6k:6k+6] u = 0 for every
     stance sole k (stance[k] > 0.5), u = v with the base's angular and translational velocity
     (v[0:3], v[3:6], in World) rotated by R^T: J are the soles' Jacobians with the floating
@@ -426,16 +426,15 @@ def stance_correction(J, v, R, stance, chains):
     r = J[6k:6k+6] u, by a Cholesky factor of A A^T. Where A has not full row rank (the
     factor's pivot <= 1e-12 of the largest diagonal: a straight leg, or a chain of fewer than
     six joints), that sole's problem is numpy's minimum-norm `lstsq` on A instead; a sole with
-    no joint above the base is left alone."""
-    u = v.copy()
+    no joint above the base is left alone. u (nv), residuals (K x 6), L (6 x 6) and y (6) are
+    working space (`stance_work`)."""
+    u[:] = v
     u[0:3] = R.T @ v[0:3]
     u[3:6] = R.T @ v[3:6]
-    residuals = np.zeros((stance.size, 6))
+    residuals[:] = 0.0
     for k in range(stance.size):
         if stance[k] > 0.5:
             residuals[k] = J[6 * k:6 * k + 6] @ u
-    L = np.empty((6, 6))
-    y = np.empty(6)
     for k in range(stance.size):
         if stance[k] <= 0.5:
             continue
@@ -515,17 +514,25 @@ def stance_joint_velocities(plant, context, soles, chains, stance, x, nq) -> Non
     q[0:7] = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
     plant.SetPositions(context, q)
     correct_at_base_origin(plant, context, soles, chains, np.asarray(stance, dtype=float),
-                           x[0:4], x[nq:], np.zeros((6 * len(soles), plant.num_velocities())),
-                           np.empty((3, 3)))
+                           x[0:4], x[nq:], stance_work(plant.num_velocities(), len(soles)))
 
 
-def correct_at_base_origin(plant, context, soles, chains, stance, quaternion, v, J, R) -> None:
+def stance_work(nv, num_soles):
+    """The stance correction's working space for nv velocities and num_soles soles: the
+    soles' Jacobians (6 K x nv), the base's rotation (3 x 3), then `stance_correction`'s u,
+    residuals, L and y."""
+    return (np.zeros((6 * num_soles, nv)), np.empty((3, 3)), np.empty(nv),
+            np.empty((num_soles, 6)), np.empty((6, 6)), np.empty(6))
+
+
+def correct_at_base_origin(plant, context, soles, chains, stance, quaternion, v, work) -> None:
     """`stance_joint_velocities`' correction of v (in place) with `context` already at the
     joints' positions and the base at the World origin, unrotated; `quaternion` is the base's
-    [w, x, y, z]. J (6 K x nv) and R (3 x 3) are working space."""
+    [w, x, y, z]; `work` is `stance_work`'s."""
+    J, R, u, residuals, L, y = work
     sole_jacobians(plant, context, soles, stance, J)
     quaternion_to_rotation(quaternion, R)
-    stance_correction(J, v, R, stance, chains)
+    stance_correction(J, v, R, stance, chains, u, residuals, L, y)
 
 
 class InvariantEkfEstimator(LeafSystem):
@@ -578,8 +585,7 @@ class InvariantEkfEstimator(LeafSystem):
         self._stance_velocities = config.joint_velocities == "stance"
         self._chains = sole_chains(plant, self.base, self.soles) if self._stance_velocities \
             else None
-        self._R_WB = np.empty((3, 3))
-        self._sole_jacobians = np.zeros((6 * len(self.soles), self.nv))
+        self._stance_work = stance_work(self.nv, len(self.soles))
         self._q_index = np.asarray(robot.actuated_q)
         self._v_index = np.asarray(robot.actuated_v)
         n = len(self._q_index)
@@ -756,5 +762,5 @@ class InvariantEkfEstimator(LeafSystem):
             # the Jacobians in the kinematics context the soles' positions came from (the
             # pelvis at the World origin), and the rotation x's quaternion gives
             correct_at_base_origin(self.plant, self.context, self.soles, self._chains, contact,
-                                   self._quaternion, x[nq:], self._sole_jacobians, self._R_WB)
+                                   self._quaternion, x[nq:], self._stance_work)
         return x, m, P.ravel(), f
