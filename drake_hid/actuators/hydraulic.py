@@ -55,8 +55,8 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from drake_hid.compiled import kernel
 from drake_hid.errors import ScenarioError, SignalError
-from drake_hid.validation import check_integer, check_number
 from drake_hid.geometry.kernels import all_finite
+from drake_hid.validation import check_integer, check_number
 
 _LITRE_PER_MINUTE = 1e-3 / 60.0
 

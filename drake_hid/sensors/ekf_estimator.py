@@ -38,8 +38,8 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from drake_hid.compiled import kernel
 from drake_hid.errors import ModelError, SignalError
-from drake_hid.sensors.estimator import EstimatorConfig, declare_step_cache, stance_flags
 from drake_hid.geometry.kernels import all_finite
+from drake_hid.sensors.estimator import EstimatorConfig, declare_step_cache, stance_flags
 
 # Positions in the mean vector: R_WB row-major (9), v (3), p (3), then the soles (3 each), the
 # gyro bias (3), the accelerometer bias (3).

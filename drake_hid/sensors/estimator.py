@@ -19,8 +19,8 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import EventStatus, LeafSystem, ValueProducer
 
 from drake_hid.errors import ScenarioError, SignalError
-from drake_hid.validation import check_number
 from drake_hid.geometry.kernels import all_finite
+from drake_hid.validation import check_number
 
 
 ESTIMATOR_KINDS = ("complementary", "ekf")

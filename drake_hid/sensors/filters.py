@@ -94,3 +94,40 @@ class ButterworthFilter:
 
     def step(self, x) -> np.ndarray:
         return butterworth_step(self.b, self.a, self.state, np.asarray(x, float))
+
+
+class FilteredReading:
+    """A sensor's reading of C channels through the 2nd-order Butterworth (none at a cut-off of
+    0), its state in `system`'s Context as two discrete groups: the reading y (C), which the
+    system outputs with `DeclareStateOutputPort(name, self.reading)` (no Python per tick), and
+    the filter's [s0; s1] (2 C); together the filter's stacked [y; s0'; s1']."""
+
+    def __init__(self, system, channels: int, cutoff_frequency: float, sample_period: float):
+        self.channels = int(channels)
+        self.b, self.a = (butterworth_lowpass_coefficients(cutoff_frequency, sample_period)
+                          if cutoff_frequency > 0 else (None, None))
+        self._matrix = butterworth_step_matrix(self.b, self.a) if self.b is not None else None
+        self._stacked = np.zeros((3, self.channels))
+        self.reading = system.DeclareDiscreteState(self.channels)
+        self.filter = system.DeclareDiscreteState(2 * self.channels)
+
+    def initialize(self, discrete_state, reading) -> None:
+        """The reading, and the filter as if it had read it for ever."""
+        discrete_state.get_mutable_vector(self.reading).SetFromVector(reading)
+        memory = discrete_state.get_mutable_vector(self.filter)
+        if self.b is not None:
+            memory.SetFromVector(butterworth_steady_state(self.b, self.a, reading).ravel())
+        else:
+            memory.SetZero()
+
+    def update(self, context, discrete_state, raw) -> None:
+        """One sample: the filter of `context` advanced on `raw` into `discrete_state`."""
+        if self._matrix is None:
+            discrete_state.get_mutable_vector(self.reading).SetFromVector(raw)
+            return
+        stacked = self._stacked
+        stacked[0] = raw
+        stacked[1:] = context.get_discrete_state(self.filter).value().reshape(2, self.channels)
+        filtered = self._matrix @ stacked
+        discrete_state.get_mutable_vector(self.reading).SetFromVector(filtered[0])
+        discrete_state.get_mutable_vector(self.filter).SetFromVector(filtered[1:].ravel())

@@ -10,11 +10,10 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.systems.framework import LeafSystem
 
 from drake_hid.errors import ModelError
+from drake_hid.geometry.kernels import all_finite
 from drake_hid.sensors._common import (
     SeededNoise, as_vector, check_finite, check_nonnegative, check_period)
-from drake_hid.sensors.filters import (
-    butterworth_lowpass_coefficients, butterworth_steady_state, butterworth_step_matrix)
-from drake_hid.geometry.kernels import all_finite
+from drake_hid.sensors.filters import FilteredReading
 
 
 @dataclass
@@ -99,9 +98,6 @@ class ForceTorqueSensor(LeafSystem):
         self._bias = as_vector(config.bias, 6, "sensors.force_torque.bias")
         self._std = np.array([config.torque_noise_std] * 3 + [config.force_noise_std] * 3)
         self.noise = SeededNoise(self, config.seed)
-        self._b, self._a = butterworth_lowpass_coefficients(
-            config.filter_frequency, config.update_period) if config.filter_frequency > 0 \
-            else (None, None)
         # The reading as one matrix on the joint's reaction [torque; force] F_CJc_Jc: the
         # wrench on the foot is its negative, shifted to S (torque - p_JcS x force) and
         # expressed in S.
@@ -112,19 +108,12 @@ class ForceTorqueSensor(LeafSystem):
         self._reading_matrix[:3, :3] = -R
         self._reading_matrix[:3, 3:] = R @ skew
         self._reading_matrix[3:, 3:] = -R
-        self._filter_matrix = (butterworth_step_matrix(self._b, self._a)
-                               if self._b is not None else None)
-        self._stacked = np.zeros((3, 6))
-        # Two groups: the reading y (6), which the output is (Drake's state output: no Python
-        # per tick), and the filter's [s0 (6); s1 (6)]; together the filter's stacked
-        # [y; s0'; s1'].
-        self._reading = self.DeclareDiscreteState(6)
-        self._filter = self.DeclareDiscreteState(12)
+        self._filtered = FilteredReading(self, 6, config.filter_frequency, config.update_period)
         self._input = self.DeclareAbstractInputPort(
             "reaction_forces", AbstractValue.Make([SpatialForce()]))
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(config.update_period, 0.0, self._update)
-        self.DeclareStateOutputPort("wrench", self._reading)
+        self.DeclareStateOutputPort("wrench", self._filtered.reading)
 
     def TrueWrench(self, reaction_forces) -> np.ndarray:
         """The noise-free reading [torque; force] in the sensor frame from the reaction forces."""
@@ -139,22 +128,8 @@ class ForceTorqueSensor(LeafSystem):
 
     def _initialize(self, context, discrete_state):
         self.noise.reset(context)
-        reading = self._true(context) + self._bias
-        discrete_state.get_mutable_vector(self._reading).SetFromVector(reading)
-        if self._b is not None:
-            discrete_state.get_mutable_vector(self._filter).SetFromVector(
-                butterworth_steady_state(self._b, self._a, reading).ravel())
-        else:
-            discrete_state.get_mutable_vector(self._filter).SetZero()
+        self._filtered.initialize(discrete_state, self._true(context) + self._bias)
 
     def _update(self, context, discrete_state):
         raw = self._true(context) + self._bias + self.noise.normal(context, self._std, 6)
-        if self._filter_matrix is not None:
-            stacked = self._stacked
-            stacked[0] = raw
-            stacked[1:] = context.get_discrete_state(self._filter).value().reshape(2, 6)
-            filtered = self._filter_matrix @ stacked
-            discrete_state.get_mutable_vector(self._reading).SetFromVector(filtered[0])
-            discrete_state.get_mutable_vector(self._filter).SetFromVector(filtered[1:].ravel())
-        else:
-            discrete_state.get_mutable_vector(self._reading).SetFromVector(raw)
+        self._filtered.update(context, discrete_state, raw)

@@ -13,9 +13,9 @@ from pydrake.multibody.math import SpatialAcceleration, SpatialVelocity
 from pydrake.systems.framework import LeafSystem
 
 from drake_hid.errors import ModelError
+from drake_hid.geometry.kernels import all_finite
 from drake_hid.sensors._common import (
     SeededNoise, as_vector, check_finite, check_nonnegative, check_period)
-from drake_hid.geometry.kernels import all_finite
 
 
 @dataclass

@@ -7,11 +7,12 @@ from typing import List
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from drake_hid.geometry.kernels import all_finite
 from drake_hid.sensors._common import (
     SeededNoise, as_vector, check_finite, check_nonnegative, check_period)
 from drake_hid.sensors.filters import (
-    butterworth_lowpass_coefficients, butterworth_steady_state, butterworth_step_matrix)
-from drake_hid.geometry.kernels import all_finite
+    FilteredReading, butterworth_lowpass_coefficients, butterworth_steady_state,
+    butterworth_step_matrix)
 
 
 @dataclass
@@ -183,31 +184,15 @@ class LoadCell(LeafSystem):
         n = self.num_joints = int(num_joints)
         self._bias = as_vector(config.bias, n, "sensors.load_cells.bias")
         self.noise = SeededNoise(self, config.seed)
-        self._b, self._a = butterworth_lowpass_coefficients(
-            config.filter_frequency, config.update_period) if config.filter_frequency > 0 \
-            else (None, None)
-        self._filter_matrix = (butterworth_step_matrix(self._b, self._a)
-                               if self._b is not None else None)
-        self._stacked = np.zeros((3, n))
-        # Two groups: the reading y (N), which the output is (Drake's state output: no Python
-        # per tick), and the filter's [s0 (N); s1 (N)]; together the filter's stacked
-        # [y; s0'; s1'].
-        self._reading = self.DeclareDiscreteState(n)
-        self._filter = self.DeclareDiscreteState(2 * n)
+        self._filtered = FilteredReading(self, n, config.filter_frequency, config.update_period)
         self._input = self.DeclareVectorInputPort("torque", n)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(config.update_period, 0.0, self._update)
-        self.DeclareStateOutputPort("measured_torque", self._reading)
+        self.DeclareStateOutputPort("measured_torque", self._filtered.reading)
 
     def _initialize(self, context, discrete_state):
         self.noise.reset(context)
-        reading = self._input.Eval(context) + self._bias
-        discrete_state.get_mutable_vector(self._reading).SetFromVector(reading)
-        if self._b is not None:
-            discrete_state.get_mutable_vector(self._filter).SetFromVector(
-                butterworth_steady_state(self._b, self._a, reading).ravel())
-        else:
-            discrete_state.get_mutable_vector(self._filter).SetZero()
+        self._filtered.initialize(discrete_state, self._input.Eval(context) + self._bias)
 
     def _update(self, context, discrete_state):
         n = self.num_joints
@@ -215,12 +200,4 @@ class LoadCell(LeafSystem):
         if not all_finite(torque):
             check_finite("LoadCell.torque", torque, context.get_time())
         raw = torque + self._bias + self.noise.normal(context, self.config.noise_std, n)
-        if self._filter_matrix is not None:
-            stacked = self._stacked
-            stacked[0] = raw
-            stacked[1:] = context.get_discrete_state(self._filter).value().reshape(2, n)
-            filtered = self._filter_matrix @ stacked
-            discrete_state.get_mutable_vector(self._reading).SetFromVector(filtered[0])
-            discrete_state.get_mutable_vector(self._filter).SetFromVector(filtered[1:].ravel())
-        else:
-            discrete_state.get_mutable_vector(self._reading).SetFromVector(raw)
+        self._filtered.update(context, discrete_state, raw)
